@@ -1,0 +1,9 @@
+//! Coax: active probing and influencing of human drivers (Wang, Lyu, Dolan).
+//!
+//! - [`model`]: the mathematics of SPEC §1–4, free of any I/O.
+//! - [`wire`]: the JSON shapes of SPEC §6 and their validation into the model.
+//! - `server` (feature `server`, default): the HTTP service.
+
+pub mod limits;
+pub mod model;
+pub mod wire;

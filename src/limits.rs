@@ -1,0 +1,33 @@
+//! Size limits on what one request may ask of the server. Every limit is a setting
+//! (`coax --help`); the defaults are in the README.
+
+/// Sizes past which input is refused with a 4xx naming the field.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Largest |Φ| of a session.
+    pub max_hypotheses: usize,
+    /// Most estimated parameters per session.
+    pub max_parameters: usize,
+    /// Largest action grid (U^H or U^R).
+    pub max_actions: usize,
+    /// Most vehicles in one state.
+    pub max_vehicles: usize,
+    /// Most observations in one batch.
+    pub max_batch: usize,
+    /// Largest |acceleration| accepted in an observation, m/s²: beyond it no
+    /// vehicle is physical, and squares of it would overflow the utility.
+    pub max_abs_action: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_hypotheses: 4096,
+            max_parameters: 2,
+            max_actions: 101,
+            max_vehicles: 64,
+            max_batch: 1000,
+            max_abs_action: 100.0,
+        }
+    }
+}

@@ -1,0 +1,213 @@
+//! Beliefs over Φ: the Bayesian update with mixing, divergences and estimates
+//! (SPEC §4).
+
+use super::hypothesis::HypothesisSpace;
+
+/// A probability vector over Φ, in Φ's row-major order.
+///
+/// Invariant: entries finite, ≥ 0, summing to 1 (up to rounding).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Belief {
+    probs: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BeliefError {
+    #[error("a prior needs non-negative finite weights with a positive sum")]
+    InvalidPrior,
+    /// Every hypothesis with weight gives the observation zero (or non-finite)
+    /// likelihood, so Bayes' rule is undefined; the belief is left as it was.
+    #[error("the observation has zero likelihood under every hypothesis the belief allows")]
+    ImpossibleObservation,
+}
+
+impl Belief {
+    /// The uniform belief over `n ≥ 1` hypotheses.
+    pub fn uniform(n: usize) -> Self {
+        Self {
+            probs: vec![1.0 / n as f64; n],
+        }
+    }
+
+    /// `weights / Σ weights`; refused unless every weight is finite and ≥ 0 and the
+    /// sum is positive.
+    pub fn from_weights(weights: &[f64]) -> Result<Self, BeliefError> {
+        if weights.iter().any(|w| !w.is_finite() || *w < 0.0) {
+            return Err(BeliefError::InvalidPrior);
+        }
+        let sum: f64 = weights.iter().sum();
+        if !(sum > 0.0 && sum.is_finite()) {
+            return Err(BeliefError::InvalidPrior);
+        }
+        Ok(Self {
+            probs: weights.iter().map(|w| w / sum).collect(),
+        })
+    }
+
+    /// A belief from stored probabilities, as written by [`Belief::probs`].
+    pub fn from_probs_unchecked(probs: Vec<f64>) -> Self {
+        Self { probs }
+    }
+
+    pub fn probs(&self) -> &[f64] {
+        &self.probs
+    }
+
+    pub fn len(&self) -> usize {
+        self.probs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.probs.is_empty()
+    }
+
+    /// The update of SPEC §4 with `log_lik[φ] = log p(u_H | s, u_R, φ)`:
+    ///
+    /// ```text
+    /// log b̃(φ) = log b(φ) + log p(u_H | s, u_R, φ)
+    /// b' = b̃ / Σ b̃,   then   b' ← (1 − ε)·b' + ε/|Φ|
+    /// ```
+    ///
+    /// Computed in log space: the largest `log b̃` is subtracted before `exp`, so the
+    /// normalisation never overflows and the most likely hypothesis never underflows.
+    /// `ε = mixing ∈ [0, 1)`. On [`BeliefError::ImpossibleObservation`] the belief is
+    /// unchanged.
+    pub fn update(&mut self, log_lik: &[f64], mixing: f64) -> Result<(), BeliefError> {
+        debug_assert_eq!(log_lik.len(), self.probs.len());
+        let mut max = f64::NEG_INFINITY;
+        for (b, &l) in self.probs.iter().zip(log_lik) {
+            if *b > 0.0 && l.is_finite() {
+                max = max.max(b.ln() + l);
+            }
+        }
+        if !max.is_finite() {
+            return Err(BeliefError::ImpossibleObservation);
+        }
+        let mut sum = 0.0;
+        for (b, &l) in self.probs.iter_mut().zip(log_lik) {
+            *b = if *b > 0.0 && l.is_finite() {
+                (b.ln() + l - max).exp()
+            } else {
+                0.0
+            };
+            sum += *b;
+        }
+        let floor = mixing / self.probs.len() as f64;
+        for b in &mut self.probs {
+            *b = (1.0 - mixing) * (*b / sum) + floor;
+        }
+        Ok(())
+    }
+
+    /// Shannon entropy `H(b) = −Σ b·ln b`, nats.
+    pub fn entropy(&self) -> f64 {
+        entropy(&self.probs)
+    }
+
+    /// The index of the most likely hypothesis (ties: lowest index).
+    pub fn map_index(&self) -> usize {
+        super::human::argmax_first(&self.probs)
+    }
+
+    /// The MAP estimate: the grid values of the most likely hypothesis, per axis.
+    pub fn map_estimate(&self, space: &HypothesisSpace) -> Vec<f64> {
+        let h = self.map_index();
+        (0..space.axes().len()).map(|a| space.value(h, a)).collect()
+    }
+
+    /// The belief-weighted mean of each parameter, per axis.
+    pub fn mean_estimate(&self, space: &HypothesisSpace) -> Vec<f64> {
+        (0..space.axes().len())
+            .map(|a| {
+                self.probs
+                    .iter()
+                    .enumerate()
+                    .map(|(h, b)| b * space.value(h, a))
+                    .sum()
+            })
+            .collect()
+    }
+}
+
+/// `H(b) = −Σ_{b > 0} b·ln b`, nats.
+pub fn entropy(b: &[f64]) -> f64 {
+    -b.iter()
+        .filter(|&&p| p > 0.0)
+        .map(|&p| p * p.ln())
+        .sum::<f64>()
+}
+
+/// `KL(a‖m) = Σ_{a > 0} a·ln(a/m)`, nats.
+pub fn kl(a: &[f64], m: &[f64]) -> f64 {
+    a.iter()
+        .zip(m)
+        .filter(|(&p, _)| p > 0.0)
+        .map(|(&p, &q)| p * (p / q).ln())
+        .sum()
+}
+
+/// `JSD(a, b) = ½·KL(a‖m) + ½·KL(b‖m)`, `m = (a + b)/2`, nats; in `[0, ln 2]`.
+///
+/// Summed in one pass without materialising `m`.
+pub fn jsd(a: &[f64], b: &[f64]) -> f64 {
+    debug_assert_eq!(a.len(), b.len());
+    let mut total = 0.0;
+    for (&p, &q) in a.iter().zip(b) {
+        let m = 0.5 * (p + q);
+        if p > 0.0 {
+            total += p * (p / m).ln();
+        }
+        if q > 0.0 {
+            total += q * (q / m).ln();
+        }
+    }
+    0.5 * total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn jsd_of_disjoint_beliefs_is_ln_2() {
+        assert!((jsd(&[1.0, 0.0], &[0.0, 1.0]) - std::f64::consts::LN_2).abs() < 1e-15);
+        assert_eq!(jsd(&[0.3, 0.7], &[0.3, 0.7]), 0.0);
+    }
+
+    #[test]
+    fn an_update_that_underflows_in_linear_space_stays_finite() {
+        let mut b = Belief::uniform(3);
+        b.update(&[-2000.0, -2001.0, -5000.0], 0.0).unwrap();
+        let e = 1f64.exp();
+        assert!((b.probs()[0] - e / (e + 1.0)).abs() < 1e-12);
+        assert_eq!(b.probs()[2], 0.0);
+    }
+
+    #[test]
+    fn mixing_keeps_every_hypothesis_alive() {
+        let mut b = Belief::uniform(4);
+        for _ in 0..100 {
+            b.update(&[0.0, -800.0, -800.0, -800.0], 0.01).unwrap();
+        }
+        assert!(b.probs().iter().all(|&p| p >= 0.01 / 4.0));
+    }
+
+    #[test]
+    fn an_observation_no_hypothesis_allows_leaves_the_belief_unchanged() {
+        let mut b = Belief::from_weights(&[1.0, 0.0]).unwrap();
+        let before = b.clone();
+        assert_eq!(
+            b.update(&[f64::NEG_INFINITY, 0.0], 0.0),
+            Err(BeliefError::ImpossibleObservation)
+        );
+        assert_eq!(b, before);
+    }
+
+    #[test]
+    fn priors_are_normalised_and_invalid_ones_refused() {
+        let b = Belief::from_weights(&[1.0, 3.0]).unwrap();
+        assert_eq!(b.probs(), &[0.25, 0.75]);
+        assert!(Belief::from_weights(&[0.0, 0.0]).is_err());
+        assert!(Belief::from_weights(&[-1.0, 2.0]).is_err());
+    }
+}

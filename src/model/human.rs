@@ -1,0 +1,423 @@
+//! The human model the robot holds: utilities, likelihood and predicted response
+//! (SPEC §3).
+
+use super::dynamics::{ballistic, State};
+use super::grid::Grid;
+use super::idm::IdmParams;
+
+/// The human-model fields of SPEC §6's `human` object.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HumanParams {
+    /// V / IDM v0, m/s.
+    pub desired_velocity: f64,
+    /// G, m.
+    pub desired_headway: f64,
+    /// s0_h / IDM s0, m.
+    pub min_gap: f64,
+    /// T_h / IDM T, s.
+    pub time_gap: f64,
+    /// IDM a_max, m/s².
+    pub a_max: f64,
+    /// IDM b, m/s².
+    pub b: f64,
+    /// IDM δ.
+    pub delta: f64,
+    /// IDM b_max, m/s².
+    pub b_max: f64,
+}
+
+impl Default for HumanParams {
+    fn default() -> Self {
+        Self {
+            desired_velocity: 25.0,
+            desired_headway: 30.0,
+            min_gap: 2.0,
+            time_gap: 1.5,
+            a_max: 0.73,
+            b: 1.67,
+            delta: 4.0,
+            b_max: 9.0,
+        }
+    }
+}
+
+impl HumanParams {
+    /// These parameters as an IDM driver: v0 = V, T = T_h, s0 = s0_h.
+    pub fn idm(&self) -> IdmParams {
+        IdmParams {
+            a_max: self.a_max,
+            b: self.b,
+            v0: self.desired_velocity,
+            time_gap: self.time_gap,
+            min_gap: self.min_gap,
+            delta: self.delta,
+            b_max: self.b_max,
+        }
+    }
+}
+
+/// Weights of the `features` utility's terms (all ≥ 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FeatureWeights {
+    pub speed: f64,
+    pub accel: f64,
+    pub headway: f64,
+    pub safety: f64,
+    pub following: f64,
+}
+
+/// The model family of SPEC §3.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum HumanModelKind {
+    Features(FeatureWeights),
+    Idm,
+}
+
+/// The human model of a session: family, fixed parameters, rationality β and the
+/// action grid U^H.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HumanModel {
+    pub kind: HumanModelKind,
+    /// The fields that are not estimated keep these values.
+    pub params: HumanParams,
+    /// β > 0.
+    pub rationality: f64,
+    /// U^H, m/s².
+    pub actions: Grid,
+}
+
+/// What the human's utility needs of `(s, u_R)`, independent of φ and of the human's
+/// action: the human's own kinematics and its leader's position after the step.
+///
+/// The leader is taken from `s` (SPEC §2); it moves by its own action (the robot's
+/// `u_R`, or a background vehicle's IDM acceleration from `s`), which the human's
+/// action cannot change.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ResponseContext {
+    pub dt: f64,
+    /// Human position and speed in `s`.
+    pub x: f64,
+    pub v: f64,
+    pub leader: Option<LeaderContext>,
+}
+
+/// The human's leader in `s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LeaderContext {
+    /// Gap in `s`, m.
+    pub gap: f64,
+    /// Leader speed in `s`, m/s.
+    pub v: f64,
+    /// `x_j' − length_j` after the step, m: the human's gap in `s'` is this minus `x_h'`.
+    pub rear_next: f64,
+}
+
+impl ResponseContext {
+    /// The context of the human in `s` when the robot acts `u_r`; `background` gives
+    /// the acceleration a background leader applies.
+    pub fn new(s: &State, u_r: f64, background: &IdmParams, dt: f64) -> Self {
+        let h = s.human_index();
+        let human = s.human();
+        let leader = s.leader(h).map(|j| {
+            let lead = &s.vehicles()[j];
+            let a = if j == s.robot_index() {
+                u_r
+            } else if j == h {
+                unreachable!("a vehicle does not lead itself")
+            } else {
+                super::dynamics::idm_acceleration_in(s, j, background)
+            };
+            let (x_next, _) = ballistic(lead.x, lead.v, a, dt);
+            LeaderContext {
+                gap: s.gap_to(h, j),
+                v: lead.v,
+                rear_next: x_next - lead.length,
+            }
+        });
+        Self {
+            dt,
+            x: human.x,
+            v: human.v,
+            leader,
+        }
+    }
+}
+
+impl HumanModel {
+    /// The utility `r_φ(s, u_R, u)` of SPEC §3 for the human parameters `p` of one
+    /// hypothesis.
+    ///
+    /// `features`:
+    /// ```text
+    /// r = − w_speed·(v' − V)² − w_accel·u²
+    ///     − [leader]( w_headway·(g' − G)² + w_safety·max(0, s0_h + T_h·v' − g')²
+    ///                 + w_following·((s0_h + T_h·v') / max(g', 0.1))² )
+    /// ```
+    /// `idm`: `r = −(u − a_φ)²`, a_φ the IDM acceleration of the human in `s`.
+    #[inline]
+    pub fn reward(&self, ctx: &ResponseContext, p: &HumanParams, u: f64) -> f64 {
+        match &self.kind {
+            HumanModelKind::Features(w) => {
+                let (x_next, v_next) = ballistic(ctx.x, ctx.v, u, ctx.dt);
+                let gap_next = ctx.leader.map(|l| l.rear_next - x_next);
+                features_reward(w, p, u, v_next, gap_next)
+            }
+            HumanModelKind::Idm => {
+                let a = idm_target(ctx, p);
+                -(u - a) * (u - a)
+            }
+        }
+    }
+
+    /// `r_φ` at every point of U^H, into `out` (length |U^H|).
+    pub fn rewards_on_grid(&self, ctx: &ResponseContext, p: &HumanParams, out: &mut [f64]) {
+        debug_assert_eq!(out.len(), self.actions.len());
+        match &self.kind {
+            HumanModelKind::Features(w) => {
+                for (k, r) in out.iter_mut().enumerate() {
+                    let u = self.actions.value(k);
+                    let (x_next, v_next) = ballistic(ctx.x, ctx.v, u, ctx.dt);
+                    let gap_next = ctx.leader.map(|l| l.rear_next - x_next);
+                    *r = features_reward(w, p, u, v_next, gap_next);
+                }
+            }
+            HumanModelKind::Idm => {
+                let a = idm_target(ctx, p);
+                for (k, r) in out.iter_mut().enumerate() {
+                    let d = self.actions.value(k) - a;
+                    *r = -d * d;
+                }
+            }
+        }
+    }
+
+    /// `log p(u | s, u_R, φ) = β·r_φ(u) − log Σ_{ũ ∈ U^H} exp(β·r_φ(ũ))` (SPEC §3),
+    /// with the log-sum-exp shifted by its maximum so that it never overflows.
+    /// `scratch` has length |U^H|.
+    pub fn log_likelihood(
+        &self,
+        ctx: &ResponseContext,
+        p: &HumanParams,
+        u: f64,
+        scratch: &mut [f64],
+    ) -> f64 {
+        self.rewards_on_grid(ctx, p, scratch);
+        let beta = self.rationality;
+        beta * self.reward(ctx, p, u) - log_sum_exp_scaled(scratch, beta)
+    }
+
+    /// `Q(s, u_R, φ) = argmax_{ũ ∈ U^H} r_φ(ũ)`, ties to the lowest index; returns the
+    /// action's index on U^H. `scratch` has length |U^H|.
+    pub fn best_response_index(
+        &self,
+        ctx: &ResponseContext,
+        p: &HumanParams,
+        scratch: &mut [f64],
+    ) -> usize {
+        self.rewards_on_grid(ctx, p, scratch);
+        argmax_first(scratch)
+    }
+
+    /// `Q(s, u_R, φ)` as an acceleration, m/s².
+    pub fn best_response(
+        &self,
+        ctx: &ResponseContext,
+        p: &HumanParams,
+        scratch: &mut [f64],
+    ) -> f64 {
+        self.actions
+            .value(self.best_response_index(ctx, p, scratch))
+    }
+}
+
+/// The `features` utility from the human's next speed and gap (SPEC §3).
+#[inline]
+fn features_reward(
+    w: &FeatureWeights,
+    p: &HumanParams,
+    u: f64,
+    v_next: f64,
+    gap_next: Option<f64>,
+) -> f64 {
+    let dv = v_next - p.desired_velocity;
+    let mut r = -w.speed * dv * dv - w.accel * u * u;
+    if let Some(g) = gap_next {
+        let wanted = p.min_gap + p.time_gap * v_next;
+        let dg = g - p.desired_headway;
+        let short = (wanted - g).max(0.0);
+        let follow = wanted / g.max(0.1);
+        r -= w.headway * dg * dg + w.safety * short * short + w.following * follow * follow;
+    }
+    r
+}
+
+/// a_φ of the `idm` family: the IDM acceleration of the human in `s` under `p`.
+#[inline]
+fn idm_target(ctx: &ResponseContext, p: &HumanParams) -> f64 {
+    p.idm()
+        .acceleration(ctx.v, ctx.leader.map(|l| (l.gap, l.v)))
+}
+
+/// `log Σ_k exp(β·r_k)`, computed as `m + log Σ exp(β·r_k − m)` with `m = max β·r_k`.
+#[inline]
+pub fn log_sum_exp_scaled(r: &[f64], beta: f64) -> f64 {
+    let m = r.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(beta * x));
+    let sum: f64 = r.iter().map(|&x| (beta * x - m).exp()).sum();
+    m + sum.ln()
+}
+
+/// The index of the first maximum.
+#[inline]
+pub fn argmax_first(values: &[f64]) -> usize {
+    let mut best = 0;
+    for (k, &v) in values.iter().enumerate().skip(1) {
+        if v > values[best] {
+            best = k;
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::dynamics::{Role, Vehicle};
+    use super::*;
+
+    fn weights(
+        speed: f64,
+        accel: f64,
+        headway: f64,
+        safety: f64,
+        following: f64,
+    ) -> FeatureWeights {
+        FeatureWeights {
+            speed,
+            accel,
+            headway,
+            safety,
+            following,
+        }
+    }
+
+    fn model(kind: HumanModelKind) -> HumanModel {
+        HumanModel {
+            kind,
+            params: HumanParams::default(),
+            rationality: 1.0,
+            actions: Grid::new(-4.0, 2.0, 25).unwrap(),
+        }
+    }
+
+    /// Human at x = 0, v = 20 behind the robot at x = 30 (length 5), v = 20.
+    fn following_state() -> State {
+        State::new(vec![
+            Vehicle {
+                role: Role::Robot,
+                lane: 0,
+                x: 30.0,
+                v: 20.0,
+                length: 5.0,
+            },
+            Vehicle {
+                role: Role::Human,
+                lane: 0,
+                x: 0.0,
+                v: 20.0,
+                length: 5.0,
+            },
+        ])
+        .unwrap()
+    }
+
+    fn ctx(u_r: f64) -> ResponseContext {
+        ResponseContext::new(&following_state(), u_r, &IdmParams::default(), 0.1)
+    }
+
+    #[test]
+    fn the_context_moves_the_robot_leader_by_the_robot_action() {
+        let c = ctx(1.0);
+        let l = c.leader.unwrap();
+        assert_eq!(l.gap, 25.0);
+        // Robot: x' = 30 + 2 + 0.005 = 32.005; rear = 27.005.
+        assert!((l.rear_next - 27.005).abs() < 1e-12);
+    }
+
+    #[test]
+    fn each_features_term_matches_a_hand_computation() {
+        let c = ctx(0.0);
+        let p = HumanParams::default();
+        let u = 1.0;
+        // Human: v' = 20.1, x' = 2.005; robot x' = 32, rear 27; g' = 24.995.
+        let (v1, g1) = (20.1, 24.995);
+        let wanted: f64 = 2.0 + 1.5 * v1;
+        let cases = [
+            (weights(1.0, 0.0, 0.0, 0.0, 0.0), -(v1 - 25.0f64).powi(2)),
+            (weights(0.0, 1.0, 0.0, 0.0, 0.0), -1.0),
+            (weights(0.0, 0.0, 1.0, 0.0, 0.0), -(g1 - 30.0f64).powi(2)),
+            (weights(0.0, 0.0, 0.0, 1.0, 0.0), -(wanted - g1).powi(2)),
+            (weights(0.0, 0.0, 0.0, 0.0, 1.0), -(wanted / g1).powi(2)),
+        ];
+        for (w, expected) in cases {
+            let m = model(HumanModelKind::Features(w));
+            let r = m.reward(&c, &p, u);
+            assert!((r - expected).abs() < 1e-9, "{w:?}: {r} vs {expected}");
+        }
+    }
+
+    #[test]
+    fn without_a_leader_only_speed_and_accel_count() {
+        let s = State::new(vec![
+            Vehicle {
+                role: Role::Robot,
+                lane: 1,
+                x: 30.0,
+                v: 20.0,
+                length: 5.0,
+            },
+            Vehicle {
+                role: Role::Human,
+                lane: 0,
+                x: 0.0,
+                v: 20.0,
+                length: 5.0,
+            },
+        ])
+        .unwrap();
+        let c = ResponseContext::new(&s, 0.0, &IdmParams::default(), 0.1);
+        let m = model(HumanModelKind::Features(weights(1.0, 2.0, 5.0, 5.0, 5.0)));
+        let r = m.reward(&c, &HumanParams::default(), -1.0);
+        assert!((r - (-(19.9f64 - 25.0).powi(2) - 2.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_likelihood_is_a_softmax_over_the_action_grid() {
+        let m = model(HumanModelKind::Features(weights(1.0, 1.0, 0.0, 1.0, 1.0)));
+        let c = ctx(0.5);
+        let p = HumanParams::default();
+        let mut scratch = vec![0.0; 25];
+        let total: f64 = (0..25)
+            .map(|k| {
+                m.log_likelihood(&c, &p, m.actions.value(k), &mut scratch)
+                    .exp()
+            })
+            .sum();
+        assert!((total - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_idm_model_prefers_the_idm_acceleration() {
+        let m = model(HumanModelKind::Idm);
+        let c = ctx(0.0);
+        let p = HumanParams::default();
+        let a = p.idm().acceleration(20.0, Some((25.0, 20.0)));
+        let mut scratch = vec![0.0; 25];
+        let best = m.best_response(&c, &p, &mut scratch);
+        assert!((best - a).abs() <= 0.125 + 1e-12, "grid step is 0.25");
+        assert_eq!(m.reward(&c, &p, a), 0.0);
+    }
+
+    #[test]
+    fn ties_in_the_best_response_go_to_the_lowest_index() {
+        assert_eq!(argmax_first(&[1.0, 3.0, 3.0, 2.0]), 1);
+    }
+}

@@ -1,0 +1,18 @@
+//! The mathematics of SPEC §1–4: grids and hypotheses, vehicles and their dynamics,
+//! Treiber's IDM, the human model and beliefs. Nothing here knows about HTTP.
+
+pub mod belief;
+pub mod dynamics;
+pub mod grid;
+pub mod human;
+pub mod hypothesis;
+pub mod idm;
+pub mod session;
+
+pub use belief::{entropy, jsd, kl, Belief, BeliefError};
+pub use dynamics::{ballistic, transition, transition_into, Role, State, StateError, Vehicle};
+pub use grid::{Grid, GridError};
+pub use human::{FeatureWeights, HumanModel, HumanModelKind, HumanParams, ResponseContext};
+pub use hypothesis::{Axis, HypothesisSpace, Param};
+pub use idm::IdmParams;
+pub use session::{Observation, ObservationOutcome, Session, SessionConfig, SessionError};

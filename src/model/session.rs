@@ -1,0 +1,279 @@
+//! A session: one robot–human pair's configuration and belief, and the `step` rule
+//! for applying observations (SPEC §4, §6). No HTTP, no storage.
+
+use std::sync::Arc;
+
+use super::belief::{jsd, Belief, BeliefError};
+use super::dynamics::State;
+use super::grid::Grid;
+use super::human::{HumanModel, HumanParams, ResponseContext};
+use super::hypothesis::HypothesisSpace;
+use super::idm::IdmParams;
+
+/// A validated session configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionConfig {
+    /// Step length, s.
+    pub dt: f64,
+    pub space: HypothesisSpace,
+    pub human: HumanModel,
+    /// U^R, m/s².
+    pub robot_actions: Grid,
+    /// IDM parameters of every background vehicle.
+    pub background: IdmParams,
+    /// The initial belief, normalised.
+    pub prior: Belief,
+    /// ε ∈ [0, 1).
+    pub mixing: f64,
+}
+
+impl SessionConfig {
+    /// The human parameters of every hypothesis, in Φ's order.
+    pub fn hypotheses(&self) -> Vec<HumanParams> {
+        self.space.all_params(&self.human.params)
+    }
+
+    /// `log p(u_H | s, u_R, φ)` for every φ into `out` (SPEC §3).
+    pub fn log_likelihoods(
+        &self,
+        hypotheses: &[HumanParams],
+        state: &State,
+        robot_action: f64,
+        human_action: f64,
+        out: &mut Vec<f64>,
+    ) {
+        let ctx = ResponseContext::new(state, robot_action, &self.background, self.dt);
+        let mut scratch = vec![0.0; self.human.actions.len()];
+        out.clear();
+        out.extend(hypotheses.iter().map(|p| {
+            self.human
+                .log_likelihood(&ctx, p, human_action, &mut scratch)
+        }));
+    }
+}
+
+/// One observation (s, u_R, u_H) with the client's step counter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    pub step: u64,
+    pub state: State,
+    /// m/s².
+    pub robot_action: f64,
+    /// m/s²; any real number, not only a point of U^H.
+    pub human_action: f64,
+}
+
+impl Observation {
+    /// A stable 64-bit FNV-1a digest of every number of the observation, so that a
+    /// retry can be told from a conflicting body across processes and restarts.
+    pub fn fingerprint(&self) -> u64 {
+        let mut h = Fnv1a::default();
+        self.feed(&mut h);
+        h.0
+    }
+
+    fn feed(&self, h: &mut Fnv1a) {
+        h.write(self.step);
+        h.write(self.robot_action.to_bits());
+        h.write(self.human_action.to_bits());
+        for v in self.state.vehicles() {
+            h.write(v.role as u64);
+            h.write(v.lane as u64);
+            h.write(v.x.to_bits());
+            h.write(v.v.to_bits());
+            h.write(v.length.to_bits());
+        }
+    }
+}
+
+struct Fnv1a(u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    fn write(&mut self, word: u64) {
+        for byte in word.to_le_bytes() {
+            self.0 ^= u64::from(byte);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+}
+
+/// What the last applied request was, kept so that a retry is answered without
+/// applying it twice.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LastApplied {
+    /// The step of the request's last observation.
+    pub step: u64,
+    /// Digest of the request's observations, in order.
+    pub fingerprint: u64,
+    /// JSD(belief before, belief after) of the request's last observation, nats.
+    pub jsd_step: f64,
+}
+
+/// The answer to an observation request.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObservationOutcome {
+    /// The step of the last observation of the request.
+    pub step: u64,
+    /// JSD(belief before, belief after) of the last observation, nats.
+    pub jsd_step: f64,
+    /// How many observations this request applied (0 for a replayed retry).
+    pub applied: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SessionError {
+    #[error("step {step} is not after the last applied step {last}")]
+    StaleStep { step: u64, last: u64 },
+    #[error("step {step} was already applied with a different body")]
+    ConflictingRetry { step: u64 },
+    #[error("observation {index}: steps in a batch must increase ({step} follows {previous})")]
+    BatchNotIncreasing {
+        index: usize,
+        step: u64,
+        previous: u64,
+    },
+    #[error("observation {index}: {source}")]
+    Belief {
+        index: usize,
+        #[source]
+        source: BeliefError,
+    },
+}
+
+/// One robot–human pair: configuration, belief and the step counter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Session {
+    config: Arc<SessionConfig>,
+    hypotheses: Arc<[HumanParams]>,
+    belief: Belief,
+    observations: u64,
+    last: Option<LastApplied>,
+}
+
+impl Session {
+    pub fn new(config: Arc<SessionConfig>) -> Self {
+        let belief = config.prior.clone();
+        Self::restore(config, belief, 0, None)
+    }
+
+    /// A session from stored parts; `belief` must have |Φ| entries.
+    pub fn restore(
+        config: Arc<SessionConfig>,
+        belief: Belief,
+        observations: u64,
+        last: Option<LastApplied>,
+    ) -> Self {
+        debug_assert_eq!(belief.len(), config.space.len());
+        let hypotheses = config.hypotheses().into();
+        Self {
+            config,
+            hypotheses,
+            belief,
+            observations,
+            last,
+        }
+    }
+
+    pub fn config(&self) -> &Arc<SessionConfig> {
+        &self.config
+    }
+
+    /// The human parameters of every hypothesis, in Φ's order.
+    pub fn hypotheses(&self) -> &[HumanParams] {
+        &self.hypotheses
+    }
+
+    pub fn belief(&self) -> &Belief {
+        &self.belief
+    }
+
+    /// How many observations have been applied.
+    pub fn observations(&self) -> u64 {
+        self.observations
+    }
+
+    pub fn last_applied(&self) -> Option<LastApplied> {
+        self.last
+    }
+
+    /// Applies `batch` in order, all or nothing (SPEC §4, §6's `step` rule):
+    /// - steps must increase strictly, within the batch and after the last applied one;
+    /// - a request equal to the last applied one (same last step, same observations)
+    ///   is a retry: it returns the stored answer and applies nothing;
+    /// - the same step with another body, or an older step, is an error.
+    ///
+    /// On any error the session is unchanged. `batch` must not be empty.
+    pub fn observe(&mut self, batch: &[Observation]) -> Result<ObservationOutcome, SessionError> {
+        debug_assert!(!batch.is_empty());
+        let first = &batch[0];
+        let last_step = batch[batch.len() - 1].step;
+        let mut digest = Fnv1a::default();
+        for o in batch {
+            o.feed(&mut digest);
+        }
+        if let Some(last) = self.last {
+            if last_step == last.step && digest.0 == last.fingerprint {
+                return Ok(ObservationOutcome {
+                    step: last.step,
+                    jsd_step: last.jsd_step,
+                    applied: 0,
+                });
+            }
+            if first.step == last.step {
+                return Err(SessionError::ConflictingRetry { step: first.step });
+            }
+            if first.step < last.step {
+                return Err(SessionError::StaleStep {
+                    step: first.step,
+                    last: last.step,
+                });
+            }
+        }
+        for (index, pair) in batch.windows(2).enumerate() {
+            if pair[1].step <= pair[0].step {
+                return Err(SessionError::BatchNotIncreasing {
+                    index: index + 1,
+                    step: pair[1].step,
+                    previous: pair[0].step,
+                });
+            }
+        }
+
+        let mut belief = self.belief.clone();
+        let mut log_lik = Vec::with_capacity(belief.len());
+        let mut jsd_step = 0.0;
+        for (index, o) in batch.iter().enumerate() {
+            self.config.log_likelihoods(
+                &self.hypotheses,
+                &o.state,
+                o.robot_action,
+                o.human_action,
+                &mut log_lik,
+            );
+            let before = belief.clone();
+            belief
+                .update(&log_lik, self.config.mixing)
+                .map_err(|source| SessionError::Belief { index, source })?;
+            jsd_step = jsd(before.probs(), belief.probs());
+        }
+
+        self.belief = belief;
+        self.observations += batch.len() as u64;
+        self.last = Some(LastApplied {
+            step: last_step,
+            fingerprint: digest.0,
+            jsd_step,
+        });
+        Ok(ObservationOutcome {
+            step: last_step,
+            jsd_step,
+            applied: batch.len(),
+        })
+    }
+}

@@ -1,0 +1,270 @@
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+/// A session's configuration (SPEC §6). Every field but `parameters` has a default;
+/// `GET /v1/sessions/{id}` returns the effective configuration with all of them filled.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SessionConfig {
+    /// Step length of the robot's observations and of planning, s.
+    #[serde(default = "default_dt")]
+    #[schema(default = 0.1, example = 0.1)]
+    pub dt: f64,
+    /// The estimated parameters (one or two); Φ is their grids' Cartesian product,
+    /// row-major, the first parameter varying slowest.
+    pub parameters: Vec<ParameterGrid>,
+    #[serde(default)]
+    pub human: HumanConfig,
+    #[serde(default)]
+    pub robot: RobotConfig,
+    #[serde(default)]
+    pub background: BackgroundConfig,
+    #[serde(default)]
+    pub belief: BeliefConfig,
+}
+
+fn default_dt() -> f64 {
+    0.1
+}
+
+/// An estimated parameter's grid: values `min + k·(max − min)/(count − 1)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterGrid {
+    pub name: ParameterName,
+    /// Smallest value, in the parameter's unit.
+    pub min: f64,
+    /// Largest value, in the parameter's unit.
+    pub max: f64,
+    /// Number of grid values (≥ 1; 1 gives `min`).
+    pub count: u64,
+}
+
+/// An estimable field of the human model (SPEC §1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ParameterName {
+    /// m/s, both models.
+    DesiredVelocity,
+    /// m, `features` only.
+    DesiredHeadway,
+    /// s, both models.
+    TimeGap,
+    /// m, both models.
+    MinGap,
+    /// m/s², `idm` only.
+    AMax,
+    /// m/s², `idm` only.
+    B,
+}
+
+/// A uniform grid of accelerations, m/s².
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ActionGrid {
+    /// m/s².
+    pub min: f64,
+    /// m/s².
+    pub max: f64,
+    /// Number of actions (≥ 1).
+    pub count: u64,
+}
+
+/// The human model the robot holds (SPEC §3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct HumanConfig {
+    /// Boltzmann rationality β > 0.
+    #[schema(default = 1.0)]
+    pub rationality: f64,
+    /// The human's action grid U^H, m/s². Default −4…2 in 25 steps of 0.25.
+    pub actions: ActionGrid,
+    pub model: HumanModelName,
+    /// Weights of the `features` utility (ignored by `idm`).
+    pub weights: FeatureWeights,
+    /// V, or IDM's v0, m/s.
+    #[schema(default = 25.0)]
+    pub desired_velocity: f64,
+    /// G, m.
+    #[schema(default = 30.0)]
+    pub desired_headway: f64,
+    /// s0_h, or IDM's s0, m.
+    #[schema(default = 2.0)]
+    pub min_gap: f64,
+    /// T_h, or IDM's T, s.
+    #[schema(default = 1.5)]
+    pub time_gap: f64,
+    /// IDM maximum acceleration, m/s².
+    #[schema(default = 0.73)]
+    pub a_max: f64,
+    /// IDM comfortable deceleration, m/s².
+    #[schema(default = 1.67)]
+    pub b: f64,
+    /// IDM acceleration exponent δ.
+    #[schema(default = 4.0)]
+    pub delta: f64,
+    /// IDM hardest braking, m/s².
+    #[schema(default = 9.0)]
+    pub b_max: f64,
+}
+
+impl Default for HumanConfig {
+    fn default() -> Self {
+        Self {
+            rationality: 1.0,
+            actions: ActionGrid {
+                min: -4.0,
+                max: 2.0,
+                count: 25,
+            },
+            model: HumanModelName::Features,
+            weights: FeatureWeights::default(),
+            desired_velocity: 25.0,
+            desired_headway: 30.0,
+            min_gap: 2.0,
+            time_gap: 1.5,
+            a_max: 0.73,
+            b: 1.67,
+            delta: 4.0,
+            b_max: 9.0,
+        }
+    }
+}
+
+/// The human-model family (SPEC §3).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum HumanModelName {
+    /// The weighted utility over the next state.
+    #[default]
+    Features,
+    /// An IDM driver with unknown parameters: `r = −(u − a_φ)²`.
+    Idm,
+}
+
+/// Weights of the `features` utility's terms (each ≥ 0).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct FeatureWeights {
+    /// On `(v' − V)²`, per (m/s)².
+    #[schema(default = 1.0)]
+    pub speed: f64,
+    /// On `u²`, per (m/s²)².
+    #[schema(default = 1.0)]
+    pub accel: f64,
+    /// On `(g' − G)²`, per m².
+    #[schema(default = 0.0)]
+    pub headway: f64,
+    /// On `max(0, s0_h + T_h·v' − g')²`, per m².
+    #[schema(default = 1.0)]
+    pub safety: f64,
+    /// On `((s0_h + T_h·v') / max(g', 0.1))²`, dimensionless.
+    #[schema(default = 1.0)]
+    pub following: f64,
+}
+
+impl Default for FeatureWeights {
+    fn default() -> Self {
+        Self {
+            speed: 1.0,
+            accel: 1.0,
+            headway: 0.0,
+            safety: 1.0,
+            following: 1.0,
+        }
+    }
+}
+
+/// The robot's side of the session.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotConfig {
+    /// The robot's action grid U^R, m/s². Default −3…2 in 9 steps of 0.625.
+    pub actions: ActionGrid,
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        Self {
+            actions: ActionGrid {
+                min: -3.0,
+                max: 2.0,
+                count: 9,
+            },
+        }
+    }
+}
+
+/// IDM parameters of every background vehicle (SPEC §2; the paper's values).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct BackgroundConfig {
+    /// m/s².
+    #[schema(default = 0.73)]
+    pub a_max: f64,
+    /// m/s².
+    #[schema(default = 1.67)]
+    pub b: f64,
+    /// Desired speed, m/s.
+    #[schema(default = 25.0)]
+    pub v0: f64,
+    /// s.
+    #[schema(default = 1.5)]
+    pub time_gap: f64,
+    /// m.
+    #[schema(default = 2.0)]
+    pub min_gap: f64,
+    #[schema(default = 4.0)]
+    pub delta: f64,
+    /// m/s².
+    #[schema(default = 9.0)]
+    pub b_max: f64,
+}
+
+impl Default for BackgroundConfig {
+    fn default() -> Self {
+        Self {
+            a_max: 0.73,
+            b: 1.67,
+            v0: 25.0,
+            time_gap: 1.5,
+            min_gap: 2.0,
+            delta: 4.0,
+            b_max: 9.0,
+        }
+    }
+}
+
+/// The initial belief and the mixing rate ε (SPEC §4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct BeliefConfig {
+    pub prior: Prior,
+    /// ε ∈ [0, 1): after each update `b ← (1 − ε)·b + ε/|Φ|`. 0 is the paper's exact
+    /// recursion; ε > 0 keeps every hypothesis alive and tracks a drifting human.
+    #[schema(default = 0.0)]
+    pub mixing: f64,
+}
+
+impl Default for BeliefConfig {
+    fn default() -> Self {
+        Self {
+            prior: Prior::Named(PriorName::Uniform),
+            mixing: 0.0,
+        }
+    }
+}
+
+/// `"uniform"`, or |Φ| non-negative weights in Φ's order (normalised by the server).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(untagged)]
+pub enum Prior {
+    Named(PriorName),
+    Weights(Vec<f64>),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PriorName {
+    Uniform,
+}

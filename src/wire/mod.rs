@@ -1,0 +1,19 @@
+//! The JSON shapes of SPEC §6, shared by the server and its clients.
+//!
+//! These types only describe the wire; [`validate`] turns them into the model's
+//! validated types (parse, don't validate), naming the offending field on failure.
+//! Unknown fields are rejected everywhere: a misspelt setting must not be silently
+//! replaced by its default.
+
+mod config;
+mod observation;
+mod plan;
+mod problem;
+mod session;
+pub mod validate;
+
+pub use config::*;
+pub use observation::*;
+pub use plan::*;
+pub use problem::*;
+pub use session::*;

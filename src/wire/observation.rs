@@ -1,0 +1,98 @@
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+/// A traffic state: exactly one robot and one human, any number of background
+/// vehicles (up to the server's limit).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TrafficState {
+    pub vehicles: Vec<VehicleState>,
+}
+
+/// One vehicle (SPEC §2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleState {
+    /// The client's name for the vehicle, echoed in predicted states.
+    pub id: String,
+    pub role: VehicleRole,
+    /// Lane index; vehicles interact only within a lane.
+    pub lane: i64,
+    /// Front-bumper position along the road, m.
+    pub x: f64,
+    /// Speed, m/s (≥ 0).
+    pub v: f64,
+    /// Length, m.
+    #[serde(default = "default_length")]
+    #[schema(default = 5.0)]
+    pub length: f64,
+}
+
+fn default_length() -> f64 {
+    5.0
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum VehicleRole {
+    Robot,
+    Human,
+    Background,
+}
+
+/// One observation (s, u_R, u_H).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Observation {
+    /// The client's step counter: strictly increasing; re-sending the last applied
+    /// step with the same body is a safe retry.
+    pub step: u64,
+    /// The state in which both acted.
+    pub state: TrafficState,
+    /// The robot's acceleration in that step, m/s².
+    pub robot_action: f64,
+    /// The human's observed acceleration, m/s² (need not be on the action grid).
+    pub human_action: f64,
+}
+
+/// Several observations, applied in order, all or nothing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ObservationBatch {
+    pub observations: Vec<Observation>,
+}
+
+/// The body of `POST /v1/sessions/{id}/observations`: one observation or a batch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(untagged)]
+pub enum ObservationRequest {
+    Batch(ObservationBatch),
+    Single(Observation),
+}
+
+/// The belief after an observation request.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ObservationResponse {
+    /// The step of the request's last observation.
+    pub step: u64,
+    /// The belief over Φ, row-major.
+    pub belief: Vec<f64>,
+    pub estimate: Estimate,
+    /// H(belief), nats.
+    pub entropy: f64,
+    /// JSD(belief before, belief after) of the request's last observation, nats.
+    pub jsd_step: f64,
+    /// Observations this request applied: 0 for a replayed retry.
+    pub applied: u64,
+}
+
+/// Point estimates of the estimated parameters, keyed by name.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Estimate {
+    /// The grid values of the most likely hypothesis (ties: lowest index).
+    #[schema(value_type = Object, example = json!({"desired_velocity": 23.59}))]
+    pub map: std::collections::BTreeMap<String, f64>,
+    /// The belief-weighted mean of each parameter.
+    #[schema(value_type = Object, example = json!({"desired_velocity": 23.1}))]
+    pub mean: std::collections::BTreeMap<String, f64>,
+}

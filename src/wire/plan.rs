@@ -1,0 +1,144 @@
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::TrafficState;
+
+/// The body of `POST /v1/sessions/{id}/plan` (SPEC §5). Planning never changes the
+/// session.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PlanRequest {
+    pub mode: PlanMode,
+    /// The state to plan from.
+    pub state: TrafficState,
+    /// Number of stages K.
+    #[serde(default = "default_horizon")]
+    #[schema(default = 5)]
+    pub horizon: u64,
+    /// Steps of the session's `dt` each stage's action is held for.
+    #[serde(default = "default_hold")]
+    #[schema(default = 10)]
+    pub hold: u64,
+    #[serde(default)]
+    pub solver: Solver,
+    /// λ, the weight of the safety cost.
+    #[serde(default = "default_safety_weight")]
+    #[schema(default = 1.0)]
+    pub safety_weight: f64,
+    /// Probe only: the information measure.
+    #[serde(default)]
+    pub information: Option<Information>,
+    /// Influence only: `{feature: {target, weight}}`.
+    #[serde(default)]
+    pub objective: Option<BTreeMap<Feature, FeatureTarget>>,
+    /// Influence only: which point estimate the human acts by.
+    #[serde(default)]
+    pub estimate: Option<EstimateKind>,
+}
+
+fn default_horizon() -> u64 {
+    5
+}
+
+fn default_hold() -> u64 {
+    10
+}
+
+fn default_safety_weight() -> f64 {
+    1.0
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanMode {
+    /// Maximise expected information about the human (the paper's eq. 7).
+    Probe,
+    /// Steer the human under the session's estimate (the paper's eq. 10).
+    Influence,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Solver {
+    /// The parallel dynamic program.
+    #[default]
+    Dp,
+    /// Every sequence of U^R^K, for checking; refused past a configured size.
+    Exhaustive,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Information {
+    /// `Σ_φ* b(φ*)·JSD(b, b_T^φ*)`, the paper's measure.
+    #[default]
+    Jsd,
+    /// `Σ_φ* b(φ*)·(H(b) − H(b_T^φ*))`, expected entropy reduction.
+    Entropy,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum EstimateKind {
+    #[default]
+    Map,
+    Mean,
+}
+
+/// An influence feature (SPEC §5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Feature {
+    /// m/s.
+    RobotSpeed,
+    /// m/s.
+    HumanSpeed,
+    /// m.
+    HumanGap,
+    /// m.
+    RobotGap,
+    /// m.
+    RobotX,
+    /// m/s².
+    RobotAccel,
+}
+
+/// A quadratic target: the objective adds `−weight·(feature − target)²` per step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FeatureTarget {
+    /// In the feature's unit.
+    pub target: f64,
+    /// ≥ 0.
+    pub weight: f64,
+}
+
+/// A plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PlanResponse {
+    /// The robot's action per stage, m/s².
+    pub actions: Vec<f64>,
+    /// `actions[0]`, the action to apply now, m/s².
+    pub action: f64,
+    /// The exact objective of the returned plan.
+    pub value: f64,
+    /// Probe only: the plan's information measure, nats.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub info_gain: Option<f64>,
+    /// The plan's safety cost (see the README's definition).
+    pub safety_cost: f64,
+    /// The state after each stage under the MAP hypothesis.
+    pub predicted: Vec<TrafficState>,
+    pub stats: PlanStats,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PlanStats {
+    pub solver: Solver,
+    /// Partial plans expanded.
+    pub nodes: u64,
+    /// Wall-clock planning time, µs.
+    pub micros: u64,
+}

@@ -1,0 +1,508 @@
+//! Wire input → validated model types, naming every offending field.
+
+use std::sync::Arc;
+
+use super::{
+    ActionGrid, HumanModelName, Observation, ParameterName, Prior, SessionConfig, TrafficState,
+    VehicleRole,
+};
+use crate::limits::Limits;
+use crate::model::{self, Axis, Belief, Grid, HypothesisSpace, Param, Role};
+
+/// Every invalid field of a request, each with a dotted path and a message.
+#[derive(Debug, Clone, Default, PartialEq, Eq, thiserror::Error)]
+#[error("{}", self.summary())]
+pub struct ValidationErrors(pub Vec<super::FieldError>);
+
+impl ValidationErrors {
+    fn push(&mut self, field: impl Into<String>, message: impl Into<String>) {
+        self.0.push(super::FieldError {
+            field: field.into(),
+            message: message.into(),
+        });
+    }
+
+    /// One error for `field`.
+    pub fn single(field: impl Into<String>, message: impl Into<String>) -> Self {
+        let mut e = Self::default();
+        e.push(field, message);
+        e
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    fn summary(&self) -> String {
+        self.0
+            .iter()
+            .map(|e| format!("{}: {}", e.field, e.message))
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
+
+    fn into_result<T>(self, value: impl FnOnce() -> T) -> Result<T, Self> {
+        if self.is_empty() {
+            Ok(value())
+        } else {
+            Err(self)
+        }
+    }
+}
+
+/// Checks for one number; each records an error under `field` and returns whether
+/// the value passed, so that dependent checks can be skipped.
+struct Checker<'a> {
+    errors: &'a mut ValidationErrors,
+}
+
+impl Checker<'_> {
+    fn finite(&mut self, field: &str, x: f64) -> bool {
+        if x.is_finite() {
+            true
+        } else {
+            self.errors.push(field, "must be a finite number");
+            false
+        }
+    }
+
+    fn positive(&mut self, field: &str, x: f64) -> bool {
+        if !self.finite(field, x) {
+            return false;
+        }
+        if x > 0.0 {
+            true
+        } else {
+            self.errors.push(field, format!("must be > 0, got {x}"));
+            false
+        }
+    }
+
+    fn non_negative(&mut self, field: &str, x: f64) -> bool {
+        if !self.finite(field, x) {
+            return false;
+        }
+        if x >= 0.0 {
+            true
+        } else {
+            self.errors.push(field, format!("must be ≥ 0, got {x}"));
+            false
+        }
+    }
+
+    /// A grid with `count` in `1..=max_count`.
+    fn grid(
+        &mut self,
+        field: &str,
+        min: f64,
+        max: f64,
+        count: u64,
+        max_count: usize,
+    ) -> Option<Grid> {
+        let ok_min = self.finite(&format!("{field}.min"), min);
+        let ok_max = self.finite(&format!("{field}.max"), max);
+        if count == 0 {
+            self.errors
+                .push(format!("{field}.count"), "must be at least 1");
+            return None;
+        }
+        if count > max_count as u64 {
+            self.errors.push(
+                format!("{field}.count"),
+                format!("must be at most {max_count} (the server's limit), got {count}"),
+            );
+            return None;
+        }
+        if !(ok_min && ok_max) {
+            return None;
+        }
+        match Grid::new(min, max, count as usize) {
+            Ok(g) => Some(g),
+            Err(e) => {
+                self.errors.push(field, e.to_string());
+                None
+            }
+        }
+    }
+}
+
+fn param_of(name: ParameterName) -> Param {
+    match name {
+        ParameterName::DesiredVelocity => Param::DesiredVelocity,
+        ParameterName::DesiredHeadway => Param::DesiredHeadway,
+        ParameterName::TimeGap => Param::TimeGap,
+        ParameterName::MinGap => Param::MinGap,
+        ParameterName::AMax => Param::AMax,
+        ParameterName::B => Param::B,
+    }
+}
+
+impl SessionConfig {
+    /// The model's session configuration, or every invalid field.
+    pub fn validate(&self, limits: &Limits) -> Result<Arc<model::SessionConfig>, ValidationErrors> {
+        let mut errors = ValidationErrors::default();
+        let mut c = Checker {
+            errors: &mut errors,
+        };
+        if c.positive("dt", self.dt) && self.dt > 10.0 {
+            c.errors.push("dt", "must be at most 10 s");
+        }
+
+        let h = &self.human;
+        c.positive("human.rationality", h.rationality);
+        let actions = action_grid(&mut c, "human.actions", &h.actions, limits);
+        let w = &h.weights;
+        for (name, x) in [
+            ("speed", w.speed),
+            ("accel", w.accel),
+            ("headway", w.headway),
+            ("safety", w.safety),
+            ("following", w.following),
+        ] {
+            c.non_negative(&format!("human.weights.{name}"), x);
+        }
+        let kind = match h.model {
+            HumanModelName::Features => model::HumanModelKind::Features(model::FeatureWeights {
+                speed: w.speed,
+                accel: w.accel,
+                headway: w.headway,
+                safety: w.safety,
+                following: w.following,
+            }),
+            HumanModelName::Idm => model::HumanModelKind::Idm,
+        };
+        let is_idm = kind == model::HumanModelKind::Idm;
+        for (name, x) in [
+            ("desired_velocity", h.desired_velocity),
+            ("desired_headway", h.desired_headway),
+            ("min_gap", h.min_gap),
+            ("time_gap", h.time_gap),
+            ("b_max", h.b_max),
+        ] {
+            c.non_negative(&format!("human.{name}"), x);
+        }
+        for (name, x) in [("a_max", h.a_max), ("b", h.b), ("delta", h.delta)] {
+            c.positive(&format!("human.{name}"), x);
+        }
+        if is_idm {
+            c.positive("human.desired_velocity", h.desired_velocity);
+        }
+
+        let axes = parameter_axes(&mut c, self, &kind, is_idm, limits);
+
+        let bg = &self.background;
+        for (name, x) in [
+            ("a_max", bg.a_max),
+            ("b", bg.b),
+            ("v0", bg.v0),
+            ("delta", bg.delta),
+        ] {
+            c.positive(&format!("background.{name}"), x);
+        }
+        for (name, x) in [
+            ("time_gap", bg.time_gap),
+            ("min_gap", bg.min_gap),
+            ("b_max", bg.b_max),
+        ] {
+            c.non_negative(&format!("background.{name}"), x);
+        }
+        let robot_actions = action_grid(&mut c, "robot.actions", &self.robot.actions, limits);
+
+        let mixing = self.belief.mixing;
+        if c.non_negative("belief.mixing", mixing) && mixing >= 1.0 {
+            c.errors.push("belief.mixing", "must be < 1");
+        }
+        let space = axes.map(HypothesisSpace::new);
+        let prior = space.as_ref().and_then(|space| match &self.belief.prior {
+            Prior::Named(_) => Some(Belief::uniform(space.len())),
+            Prior::Weights(w) if w.len() != space.len() => {
+                c.errors.push(
+                    "belief.prior",
+                    format!("needs |Φ| = {} weights, got {}", space.len(), w.len()),
+                );
+                None
+            }
+            Prior::Weights(w) => match Belief::from_weights(w) {
+                Ok(b) => Some(b),
+                Err(e) => {
+                    c.errors.push("belief.prior", e.to_string());
+                    None
+                }
+            },
+        });
+
+        errors.into_result(|| {
+            Arc::new(model::SessionConfig {
+                dt: self.dt,
+                space: space.expect("checked"),
+                human: model::HumanModel {
+                    kind,
+                    params: model::HumanParams {
+                        desired_velocity: h.desired_velocity,
+                        desired_headway: h.desired_headway,
+                        min_gap: h.min_gap,
+                        time_gap: h.time_gap,
+                        a_max: h.a_max,
+                        b: h.b,
+                        delta: h.delta,
+                        b_max: h.b_max,
+                    },
+                    rationality: h.rationality,
+                    actions: actions.expect("checked"),
+                },
+                robot_actions: robot_actions.expect("checked"),
+                background: model::IdmParams {
+                    a_max: bg.a_max,
+                    b: bg.b,
+                    v0: bg.v0,
+                    time_gap: bg.time_gap,
+                    min_gap: bg.min_gap,
+                    delta: bg.delta,
+                    b_max: bg.b_max,
+                },
+                prior: prior.expect("checked"),
+                mixing,
+            })
+        })
+    }
+}
+
+fn action_grid(c: &mut Checker, field: &str, g: &ActionGrid, limits: &Limits) -> Option<Grid> {
+    c.grid(field, g.min, g.max, g.count, limits.max_actions)
+}
+
+fn parameter_axes(
+    c: &mut Checker,
+    config: &SessionConfig,
+    kind: &model::HumanModelKind,
+    is_idm: bool,
+    limits: &Limits,
+) -> Option<Vec<Axis>> {
+    let params = &config.parameters;
+    if params.is_empty() {
+        c.errors
+            .push("parameters", "estimate at least one parameter");
+        return None;
+    }
+    if params.len() > limits.max_parameters {
+        c.errors.push(
+            "parameters",
+            format!(
+                "at most {} estimated parameters, got {}",
+                limits.max_parameters,
+                params.len()
+            ),
+        );
+        return None;
+    }
+    let mut axes = Vec::with_capacity(params.len());
+    let mut ok = true;
+    for (i, p) in params.iter().enumerate() {
+        let field = format!("parameters[{i}]");
+        let param = param_of(p.name);
+        if !param.is_estimable_in(kind) {
+            c.errors.push(
+                format!("{field}.name"),
+                format!(
+                    "`{}` is not a field of the `{}` model",
+                    param.name(),
+                    model_name(is_idm)
+                ),
+            );
+            ok = false;
+        }
+        if axes.iter().any(|a: &Axis| a.param == param) {
+            c.errors.push(
+                format!("{field}.name"),
+                format!("`{}` is estimated twice", param.name()),
+            );
+            ok = false;
+        }
+        match c.grid(&field, p.min, p.max, p.count, limits.max_hypotheses) {
+            Some(grid) => {
+                let needs_positive =
+                    is_idm && matches!(param, Param::DesiredVelocity | Param::AMax | Param::B);
+                if needs_positive && grid.min() <= 0.0 {
+                    c.errors.push(
+                        format!("{field}.min"),
+                        format!("`{}` must stay above 0 in the idm model", param.name()),
+                    );
+                    ok = false;
+                }
+                if !needs_positive && grid.min() < 0.0 {
+                    c.errors.push(
+                        format!("{field}.min"),
+                        format!("`{}` must be ≥ 0", param.name()),
+                    );
+                    ok = false;
+                }
+                axes.push(Axis { param, grid });
+            }
+            None => ok = false,
+        }
+    }
+    if !ok {
+        return None;
+    }
+    let size = axes
+        .iter()
+        .try_fold(1usize, |n, a| n.checked_mul(a.grid.len()))
+        .unwrap_or(usize::MAX);
+    if size > limits.max_hypotheses {
+        c.errors.push(
+            "parameters",
+            format!(
+                "|Φ| = {size} hypotheses exceeds the server's limit of {}",
+                limits.max_hypotheses
+            ),
+        );
+        return None;
+    }
+    Some(axes)
+}
+
+fn model_name(is_idm: bool) -> &'static str {
+    if is_idm {
+        "idm"
+    } else {
+        "features"
+    }
+}
+
+impl TrafficState {
+    /// The model's state; `field` is this state's path in the request.
+    pub fn validate(&self, field: &str, limits: &Limits) -> Result<model::State, ValidationErrors> {
+        let mut errors = ValidationErrors::default();
+        self.check_into(field, limits, &mut errors).ok_or(errors)
+    }
+
+    fn check_into(
+        &self,
+        field: &str,
+        limits: &Limits,
+        errors: &mut ValidationErrors,
+    ) -> Option<model::State> {
+        let before = errors.0.len();
+        if self.vehicles.len() > limits.max_vehicles {
+            errors.push(
+                format!("{field}.vehicles"),
+                format!(
+                    "at most {} vehicles, got {}",
+                    limits.max_vehicles,
+                    self.vehicles.len()
+                ),
+            );
+            return None;
+        }
+        let mut c = Checker { errors };
+        let mut vehicles = Vec::with_capacity(self.vehicles.len());
+        for (i, v) in self.vehicles.iter().enumerate() {
+            let f = format!("{field}.vehicles[{i}]");
+            c.finite(&format!("{f}.x"), v.x);
+            c.non_negative(&format!("{f}.v"), v.v);
+            c.non_negative(&format!("{f}.length"), v.length);
+            vehicles.push(model::Vehicle {
+                role: match v.role {
+                    VehicleRole::Robot => Role::Robot,
+                    VehicleRole::Human => Role::Human,
+                    VehicleRole::Background => Role::Background,
+                },
+                lane: v.lane,
+                x: v.x,
+                v: v.v,
+                length: v.length,
+            });
+        }
+        match model::State::new(vehicles) {
+            Ok(s) if errors.0.len() == before => Some(s),
+            Ok(_) => None,
+            Err(e) => {
+                errors.push(format!("{field}.vehicles"), e.to_string());
+                None
+            }
+        }
+    }
+}
+
+impl Observation {
+    /// The model's observation; `field` is this observation's path in the request
+    /// (empty for a body that is the observation itself).
+    pub fn validate(
+        &self,
+        field: &str,
+        limits: &Limits,
+    ) -> Result<model::Observation, ValidationErrors> {
+        let mut errors = ValidationErrors::default();
+        let o = self.check_into(field, limits, &mut errors);
+        o.ok_or(errors)
+    }
+
+    fn check_into(
+        &self,
+        field: &str,
+        limits: &Limits,
+        errors: &mut ValidationErrors,
+    ) -> Option<model::Observation> {
+        let prefix = |name: &str| {
+            if field.is_empty() {
+                name.to_string()
+            } else {
+                format!("{field}.{name}")
+            }
+        };
+        let state = self.state.check_into(&prefix("state"), limits, errors);
+        let mut ok = state.is_some();
+        for (name, a) in [
+            ("robot_action", self.robot_action),
+            ("human_action", self.human_action),
+        ] {
+            let mut c = Checker {
+                errors: &mut *errors,
+            };
+            if !c.finite(&prefix(name), a) {
+                ok = false;
+            } else if a.abs() > limits.max_abs_action {
+                errors.push(
+                    prefix(name),
+                    format!("|{name}| must be at most {} m/s²", limits.max_abs_action),
+                );
+                ok = false;
+            }
+        }
+        ok.then(|| model::Observation {
+            step: self.step,
+            state: state.expect("checked"),
+            robot_action: self.robot_action,
+            human_action: self.human_action,
+        })
+    }
+}
+
+/// Validates a batch of observations (`observations[i]…` paths).
+pub fn validate_batch(
+    batch: &[Observation],
+    limits: &Limits,
+) -> Result<Vec<model::Observation>, ValidationErrors> {
+    let mut errors = ValidationErrors::default();
+    if batch.is_empty() {
+        errors.push("observations", "a batch needs at least one observation");
+        return Err(errors);
+    }
+    if batch.len() > limits.max_batch {
+        errors.push(
+            "observations",
+            format!(
+                "at most {} observations per batch, got {}",
+                limits.max_batch,
+                batch.len()
+            ),
+        );
+        return Err(errors);
+    }
+    let out: Vec<_> = batch
+        .iter()
+        .enumerate()
+        .filter_map(|(i, o)| o.check_into(&format!("observations[{i}]"), limits, &mut errors))
+        .collect();
+    errors.into_result(|| out)
+}
