@@ -1,0 +1,35 @@
+# syntax=docker/dockerfile:1
+# Multi-stage build of the Coax server.
+#
+# Base images are build arguments so that the image can be built where no registry
+# is reachable, from bases made offline (see deploy/README.md):
+#   docker build --build-arg BUILDER_IMAGE=rust:1.95-bookworm \
+#                --build-arg RUNTIME_IMAGE=debian:bookworm-slim -t coax .
+ARG BUILDER_IMAGE=rust:1.95-bookworm
+ARG RUNTIME_IMAGE=debian:bookworm-slim
+
+FROM ${BUILDER_IMAGE} AS builder
+WORKDIR /src
+# Dependency layer: build the dependency graph against stub sources first, so that
+# editing src/ does not rebuild every crate.
+COPY Cargo.toml Cargo.lock ./
+COPY clients/rust/coax-client/Cargo.toml clients/rust/coax-client/Cargo.toml
+COPY clients/rust/coax-sim/Cargo.toml clients/rust/coax-sim/Cargo.toml
+RUN mkdir -p src benches clients/rust/coax-client/src clients/rust/coax-sim/src \
+ && echo 'fn main() {}' > src/main.rs && touch src/lib.rs \
+ && touch clients/rust/coax-client/src/lib.rs \
+ && echo 'fn main() {}' > clients/rust/coax-sim/src/main.rs && touch clients/rust/coax-sim/src/lib.rs \
+ && cargo build --release --locked -p coax --bin coax || true
+COPY . .
+RUN touch src/main.rs src/lib.rs && cargo build --release --locked -p coax --bin coax
+
+FROM ${RUNTIME_IMAGE} AS runtime
+RUN useradd --system --uid 10001 --no-create-home coax
+COPY --from=builder /src/target/release/coax /usr/local/bin/coax
+USER 10001
+ENV COAX_BIND=0.0.0.0:8080 \
+    COAX_LOG_FORMAT=json
+EXPOSE 8080
+HEALTHCHECK --interval=10s --timeout=2s --retries=3 \
+  CMD ["/usr/local/bin/coax", "healthcheck"]
+ENTRYPOINT ["/usr/local/bin/coax"]

@@ -1,0 +1,234 @@
+//! A typed async client for the Coax v1 API (SPEC §6).
+//!
+//! The request and response types are the server's own ([`coax::wire`]), so the two
+//! cannot drift apart. Observations are retried on transport errors and 5xx answers:
+//! that is safe because the server applies a re-sent step with the same body only
+//! once and answers it with the stored result.
+//!
+//! ```no_run
+//! # async fn demo() -> Result<(), coax_client::Error> {
+//! use coax_client::{wire, Client};
+//! let client = Client::new("http://127.0.0.1:8080");
+//! let config: wire::SessionConfig = serde_json::from_str(
+//!     r#"{"parameters": [{"name": "desired_velocity", "min": 0, "max": 36, "count": 30}]}"#,
+//! ).unwrap();
+//! let session = client.create_session(&config).await?;
+//! println!("{} starts with entropy {:.3} nats", session.id, session.entropy);
+//! # Ok(()) }
+//! ```
+
+use std::time::Duration;
+
+use reqwest::{Method, StatusCode};
+use serde::{de::DeserializeOwned, Serialize};
+
+pub use coax::wire;
+use wire::{
+    Observation, ObservationBatch, ObservationResponse, PlanRequest, PlanResponse, Problem,
+    SessionConfig, SessionView,
+};
+
+/// What can go wrong talking to Coax.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The server answered with a problem document (RFC 9457).
+    #[error("{status}: {} — {}", problem.title, problem.detail)]
+    Problem {
+        status: StatusCode,
+        problem: Box<Problem>,
+    },
+    /// The server answered an unexpected status without a problem document.
+    #[error("unexpected {status}: {body}")]
+    Unexpected { status: StatusCode, body: String },
+    /// Connection, timeout or body-decoding failure.
+    #[error(transparent)]
+    Transport(#[from] reqwest::Error),
+}
+
+impl Error {
+    /// The HTTP status, when the server answered.
+    pub fn status(&self) -> Option<StatusCode> {
+        match self {
+            Error::Problem { status, .. } | Error::Unexpected { status, .. } => Some(*status),
+            Error::Transport(e) => e.status(),
+        }
+    }
+
+    /// Transport failures and 5xx answers may succeed when retried.
+    fn is_retryable(&self) -> bool {
+        match self {
+            Error::Transport(e) => e.is_connect() || e.is_timeout() || e.is_request(),
+            Error::Problem { status, .. } | Error::Unexpected { status, .. } => {
+                status.is_server_error()
+            }
+        }
+    }
+}
+
+/// How observation requests are retried.
+#[derive(Debug, Clone, Copy)]
+pub struct RetryPolicy {
+    /// Attempts after the first.
+    pub retries: u32,
+    /// Delay before the first retry; doubled after each.
+    pub backoff: Duration,
+}
+
+impl Default for RetryPolicy {
+    fn default() -> Self {
+        Self {
+            retries: 3,
+            backoff: Duration::from_millis(50),
+        }
+    }
+}
+
+/// A Coax server at one base URL.
+#[derive(Debug, Clone)]
+pub struct Client {
+    http: reqwest::Client,
+    base: String,
+    retry: RetryPolicy,
+}
+
+impl Client {
+    /// A client for the server at `base_url` (e.g. `http://127.0.0.1:8080`).
+    pub fn new(base_url: impl Into<String>) -> Self {
+        let http = reqwest::Client::builder()
+            .timeout(Duration::from_secs(30))
+            .build()
+            .expect("a TLS backend is compiled in");
+        Self::with_http(http, base_url)
+    }
+
+    /// A client using a configured `reqwest::Client` (timeouts, proxies, TLS).
+    pub fn with_http(http: reqwest::Client, base_url: impl Into<String>) -> Self {
+        let base = base_url.into().trim_end_matches('/').to_string();
+        Self {
+            http,
+            base,
+            retry: RetryPolicy::default(),
+        }
+    }
+
+    pub fn with_retry(mut self, retry: RetryPolicy) -> Self {
+        self.retry = retry;
+        self
+    }
+
+    pub fn base_url(&self) -> &str {
+        &self.base
+    }
+
+    /// `POST /v1/sessions`.
+    pub async fn create_session(&self, config: &SessionConfig) -> Result<SessionView, Error> {
+        self.send(Method::POST, "/v1/sessions", Some(config)).await
+    }
+
+    /// `GET /v1/sessions/{id}`.
+    pub async fn session(&self, id: &str) -> Result<SessionView, Error> {
+        self.send::<(), _>(Method::GET, &format!("/v1/sessions/{id}"), None)
+            .await
+    }
+
+    /// `DELETE /v1/sessions/{id}`.
+    pub async fn delete_session(&self, id: &str) -> Result<(), Error> {
+        let url = format!("{}/v1/sessions/{id}", self.base);
+        let response = self.http.delete(url).send().await?;
+        check(response).await.map(drop)
+    }
+
+    /// `POST /v1/sessions/{id}/observations` with one observation, retried by the
+    /// [`RetryPolicy`] (safe by the step rule).
+    pub async fn observe(
+        &self,
+        id: &str,
+        observation: &Observation,
+    ) -> Result<ObservationResponse, Error> {
+        self.send_retrying(&format!("/v1/sessions/{id}/observations"), observation)
+            .await
+    }
+
+    /// `POST /v1/sessions/{id}/observations` with a batch, applied all or nothing.
+    pub async fn observe_batch(
+        &self,
+        id: &str,
+        observations: Vec<Observation>,
+    ) -> Result<ObservationResponse, Error> {
+        let body = ObservationBatch { observations };
+        self.send_retrying(&format!("/v1/sessions/{id}/observations"), &body)
+            .await
+    }
+
+    /// `POST /v1/sessions/{id}/plan`.
+    pub async fn plan(&self, id: &str, request: &PlanRequest) -> Result<PlanResponse, Error> {
+        self.send(Method::POST, &format!("/v1/sessions/{id}/plan"), Some(request))
+            .await
+    }
+
+    /// `GET /healthz`: whether the process is up.
+    pub async fn healthy(&self) -> Result<(), Error> {
+        let response = self.http.get(format!("{}/healthz", self.base)).send().await?;
+        check(response).await.map(drop)
+    }
+
+    /// `GET /readyz`: whether the server can reach its session store.
+    pub async fn ready(&self) -> Result<(), Error> {
+        let response = self.http.get(format!("{}/readyz", self.base)).send().await?;
+        check(response).await.map(drop)
+    }
+
+    async fn send_retrying<B: Serialize, T: DeserializeOwned>(
+        &self,
+        path: &str,
+        body: &B,
+    ) -> Result<T, Error> {
+        let mut delay = self.retry.backoff;
+        let mut attempt = 0;
+        loop {
+            match self.send(Method::POST, path, Some(body)).await {
+                Err(e) if attempt < self.retry.retries && e.is_retryable() => {
+                    attempt += 1;
+                    tokio::time::sleep(delay).await;
+                    delay *= 2;
+                }
+                other => return other,
+            }
+        }
+    }
+
+    async fn send<B: Serialize, T: DeserializeOwned>(
+        &self,
+        method: Method,
+        path: &str,
+        body: Option<&B>,
+    ) -> Result<T, Error> {
+        let mut request = self.http.request(method, format!("{}{path}", self.base));
+        if let Some(body) = body {
+            request = request.json(body);
+        }
+        let response = check(request.send().await?).await?;
+        Ok(response.json().await?)
+    }
+}
+
+/// Passes 2xx responses through; turns others into [`Error`], keeping the problem
+/// document when there is one.
+async fn check(response: reqwest::Response) -> Result<reqwest::Response, Error> {
+    let status = response.status();
+    if status.is_success() {
+        return Ok(response);
+    }
+    let body = response.text().await?;
+    match serde_json_problem(&body) {
+        Some(problem) => Err(Error::Problem {
+            status,
+            problem: Box::new(problem),
+        }),
+        None => Err(Error::Unexpected { status, body }),
+    }
+}
+
+fn serde_json_problem(body: &str) -> Option<Problem> {
+    serde_json::from_str(body).ok()
+}

@@ -1,0 +1,588 @@
+//! The robot that Coax drives: it reports every step to the server and follows the
+//! plans the server returns (SCENARIOS.md, issue 4's robot loop).
+//!
+//! Each step the controller sends the observation of the step before it — the state
+//! `s` the accelerations came from, the robot's `u_R` and the human's `u_H` (read
+//! from the world after the step) — and then chooses the robot's command:
+//! - `passive`: hold the cruise speed (a P-controller, [`HoldSpeed`]);
+//! - `probe`: at every stage boundary (each `hold` steps) ask `POST …/plan` with
+//!   `mode = probe` and hold the plan's first action for the stage (MPC);
+//! - `influence`: the same with `mode = influence` and the manoeuvre's objective.
+//!
+//! The active approach alternates `passive_s` of passive observation with `probe_s`
+//! of probing; the passive approach only observes. Both decide at the same moment
+//! ([`Schedule`]) and then run the same manoeuvre from their own estimate.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use coax_client::{wire, Client};
+use serde::{Deserialize, Serialize};
+use tokio::runtime::Handle;
+
+use crate::controller::{HoldSpeed, RobotCommand, RobotController};
+use crate::metrics::Notes;
+use crate::scenario::{HUMAN_ID, ROBOT_ID};
+use crate::world::{Vehicle, VehicleClass, World};
+
+/// Belief snapshots are kept this often, s (the paper's figures: every 10 s).
+pub const SNAPSHOT_EVERY_S: f64 = 10.0;
+
+/// Active (probing) or passive (observe only).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Approach {
+    Active,
+    Passive,
+}
+
+impl Approach {
+    pub fn name(self) -> &'static str {
+        match self {
+            Approach::Active => "active",
+            Approach::Passive => "passive",
+        }
+    }
+}
+
+/// When the robot probes and when it decides.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Schedule {
+    /// Passive observation per cycle, s (the paper: 5).
+    pub passive_s: f64,
+    /// Probing per cycle, s (the paper: 5).
+    pub probe_s: f64,
+    /// Planning stages K (the paper's MPC horizon is 5 s: K·hold·dt).
+    pub horizon: u64,
+    /// Steps per stage.
+    pub hold: u64,
+    /// Earliest decision, s.
+    pub decide_min_s: f64,
+    /// Latest decision, s: the manoeuvre starts here whatever the belief says.
+    pub decide_max_s: f64,
+    /// Converged when the MAP has not moved for this long, s…
+    pub stable_s: f64,
+    /// …and holds at least this much probability.
+    pub stable_mass: f64,
+}
+
+/// The manoeuvre that uses the estimate.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Manoeuvre {
+    /// Scenario 1: if the estimated desired velocity is at least `cutoff`, wait until
+    /// the widest gap of `target_lane` is alongside the human, then slow to
+    /// `block_speed` in front of it until it changes lanes.
+    Block {
+        /// m/s (the paper: 23).
+        cutoff: f64,
+        /// m/s (the authors' code: 17).
+        block_speed: f64,
+        target_lane: i32,
+        /// Start blocking when the gap's middle is within this distance of the
+        /// human, m.
+        alongside_m: f64,
+    },
+    /// Scenario 2: change into `target_lane` (when it is safe) and open a gap ahead
+    /// of the robot sized from an upper credible bound of the belief.
+    OpenGap {
+        target_lane: i32,
+        /// The belief's quantile used as the human's desired headway (e.g. 0.9).
+        quantile: f64,
+        /// Added to the bound, m (the authors added 15).
+        margin_m: f64,
+        /// Speed while opening the gap, m/s.
+        open_speed: f64,
+    },
+}
+
+/// Everything the robot needs besides the server.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotPlan {
+    pub schedule: Schedule,
+    pub manoeuvre: Manoeuvre,
+    /// Cruise speed while observing, m/s.
+    pub cruise_speed: f64,
+    /// λ of the plan requests.
+    pub safety_weight: f64,
+}
+
+/// What the controller is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    Passive,
+    Probe,
+    /// Decided, waiting for the manoeuvre's moment (holding speed).
+    Wait,
+    Influence,
+    /// Manoeuvre over (or not started: the estimate was below the cutoff).
+    Cruise,
+}
+
+impl Mode {
+    fn name(self) -> &'static str {
+        match self {
+            Mode::Passive => "passive",
+            Mode::Probe => "probe",
+            Mode::Wait => "wait",
+            Mode::Influence => "influence",
+            Mode::Cruise => "cruise",
+        }
+    }
+}
+
+/// What the robot knew when it decided.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Decision {
+    /// s.
+    pub t: f64,
+    pub map: f64,
+    pub mean: f64,
+    /// nats.
+    pub entropy: f64,
+    /// The belief quantile used by the manoeuvre (scenario 2), in the parameter's unit.
+    pub bound: f64,
+    /// Whether the manoeuvre is run (scenario 1: the estimate reached the cutoff).
+    pub manoeuvre: bool,
+    /// Scenario 2: the gap the robot opens ahead of itself, m.
+    pub gap_target_m: Option<f64>,
+}
+
+/// A belief and estimates after one step.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BeliefSample {
+    pub t: f64,
+    pub belief: Vec<f64>,
+    pub map: f64,
+    pub mean: f64,
+    pub entropy: f64,
+}
+
+/// The Coax-driven robot (module docs).
+pub struct CoaxRobot {
+    client: Client,
+    runtime: Handle,
+    session: String,
+    approach: Approach,
+    plan: RobotPlan,
+    /// The estimated parameter's name and grid values.
+    parameter: String,
+    grid: Vec<f64>,
+    /// Human standstill gap for the `time_gap` variant's headway, m.
+    human_min_gap: f64,
+    cruise: HoldSpeed,
+    mode: Mode,
+    step: u64,
+    /// The state before the step in flight and the command applied in it.
+    pending: Option<Vec<Vehicle>>,
+    stage_action: f64,
+    steps_left_in_stage: u64,
+    map_since: (f64, f64),
+    decision: Option<Decision>,
+    gap_target: Option<f64>,
+    /// Everything recorded for the outputs.
+    pub beliefs: Vec<BeliefSample>,
+    pub plan_latency_ms: Vec<f64>,
+    /// (t, the robot's gap to its leader), s and m, after the decision.
+    pub robot_gaps: Vec<(f64, f64)>,
+    pub errors: Vec<String>,
+    last: Option<BeliefSample>,
+}
+
+impl CoaxRobot {
+    /// Creates the session on the server. `human_min_gap` turns a `time_gap`
+    /// estimate into a headway (s0 + T·v) for the gap manoeuvre.
+    pub fn start(
+        client: Client,
+        runtime: Handle,
+        config: &wire::SessionConfig,
+        approach: Approach,
+        plan: RobotPlan,
+        human_min_gap: f64,
+    ) -> Result<Self, coax_client::Error> {
+        let view = runtime.block_on(client.create_session(config))?;
+        let p = &config.parameters[0];
+        let grid = (0..p.count)
+            .map(|k| {
+                if p.count == 1 {
+                    p.min
+                } else {
+                    p.min + k as f64 * (p.max - p.min) / (p.count - 1) as f64
+                }
+            })
+            .collect();
+        let parameter = serde_json::to_value(p.name)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default();
+        let sample = sample_of(0.0, &view.belief, &view.estimate, view.entropy, &parameter);
+        Ok(Self {
+            client,
+            runtime,
+            session: view.id,
+            approach,
+            cruise: HoldSpeed::new(plan.cruise_speed),
+            plan,
+            parameter,
+            grid,
+            human_min_gap,
+            mode: Mode::Passive,
+            step: 0,
+            pending: None,
+            stage_action: 0.0,
+            steps_left_in_stage: 0,
+            map_since: (0.0, f64::NAN),
+            decision: None,
+            gap_target: None,
+            beliefs: vec![sample.clone()],
+            plan_latency_ms: Vec::new(),
+            robot_gaps: Vec::new(),
+            errors: Vec::new(),
+            last: Some(sample),
+        })
+    }
+
+    pub fn session_id(&self) -> &str {
+        &self.session
+    }
+
+    pub fn decision(&self) -> Option<&Decision> {
+        self.decision.as_ref()
+    }
+
+    /// Deletes the session.
+    pub fn finish(self) -> Result<(), coax_client::Error> {
+        self.runtime
+            .block_on(self.client.delete_session(&self.session))
+    }
+
+    /// Sends the observation of the step just taken.
+    fn report(&mut self, t: f64, world: &World) {
+        let Some(before) = self.pending.take() else {
+            return;
+        };
+        let (Some(robot), Some(human)) = (world.robot(), world.human()) else {
+            return;
+        };
+        let observation = wire::Observation {
+            step: self.step,
+            state: traffic_state(&before),
+            robot_action: robot.a,
+            human_action: human.a,
+        };
+        self.step += 1;
+        match self
+            .runtime
+            .block_on(self.client.observe(&self.session, &observation))
+        {
+            Ok(r) => {
+                let s = sample_of(t, &r.belief, &r.estimate, r.entropy, &self.parameter);
+                if s.map != self.map_since.1 {
+                    self.map_since = (t, s.map);
+                }
+                let every = (SNAPSHOT_EVERY_S / world.dt()).round().max(1.0) as u64;
+                if world.steps() % every == 0 {
+                    self.beliefs.push(s.clone());
+                }
+                self.last = Some(s);
+            }
+            Err(e) => self.errors.push(format!("t = {t:.1} s: observation: {e}")),
+        }
+    }
+
+    /// The mode for time `t` before the decision.
+    fn gathering_mode(&self, t: f64) -> Mode {
+        let s = self.plan.schedule;
+        let cycle = s.passive_s + s.probe_s;
+        match self.approach {
+            Approach::Passive => Mode::Passive,
+            Approach::Active if t % cycle < s.passive_s - 1e-9 => Mode::Passive,
+            Approach::Active => Mode::Probe,
+        }
+    }
+
+    fn converged(&self, t: f64) -> bool {
+        let s = self.plan.schedule;
+        let Some(last) = &self.last else { return false };
+        let k = self
+            .grid
+            .iter()
+            .position(|g| (g - last.map).abs() < 1e-9)
+            .unwrap_or(0);
+        t - self.map_since.0 >= s.stable_s && last.belief[k] >= s.stable_mass
+    }
+
+    fn decide(&mut self, t: f64, world: &World) {
+        let last = self.last.clone().expect("a belief exists from the start");
+        let (manoeuvre, bound, gap_target) = match self.plan.manoeuvre {
+            Manoeuvre::Block { cutoff, .. } => (last.map >= cutoff, last.map, None),
+            Manoeuvre::OpenGap {
+                quantile, margin_m, ..
+            } => {
+                let bound = quantile_of(&self.grid, &last.belief, quantile);
+                let v = world.human().map_or(self.plan.cruise_speed, |h| h.v);
+                let headway = if self.parameter == "time_gap" {
+                    self.human_min_gap + bound * v
+                } else {
+                    bound
+                };
+                (true, bound, Some(headway + margin_m))
+            }
+        };
+        self.gap_target = gap_target;
+        self.decision = Some(Decision {
+            t,
+            map: last.map,
+            mean: last.mean,
+            entropy: last.entropy,
+            bound,
+            manoeuvre,
+            gap_target_m: gap_target,
+        });
+        self.mode = if manoeuvre { Mode::Wait } else { Mode::Cruise };
+    }
+
+    /// Whether the manoeuvre's moment has come (scenario 1: the gap is alongside).
+    fn manoeuvre_ready(&self, world: &World) -> bool {
+        match self.plan.manoeuvre {
+            Manoeuvre::Block {
+                target_lane,
+                alongside_m,
+                ..
+            } => match (world.widest_gap(target_lane), world.human()) {
+                (Some(gap), Some(h)) => (gap.middle() - h.x).abs() <= alongside_m,
+                _ => false,
+            },
+            Manoeuvre::OpenGap { .. } => true,
+        }
+    }
+
+    fn plan_request(&self, world: &World, mode: wire::PlanMode) -> wire::PlanRequest {
+        let s = self.plan.schedule;
+        let (information, objective, estimate) = match mode {
+            wire::PlanMode::Probe => (Some(wire::Information::Jsd), None, None),
+            wire::PlanMode::Influence => (
+                None,
+                Some(self.influence_objective()),
+                Some(wire::EstimateKind::Map),
+            ),
+        };
+        wire::PlanRequest {
+            mode,
+            state: traffic_state(world.vehicles()),
+            horizon: s.horizon,
+            hold: s.hold,
+            solver: wire::Solver::Dp,
+            safety_weight: self.plan.safety_weight,
+            information,
+            objective,
+            estimate,
+        }
+    }
+
+    fn influence_objective(&self) -> BTreeMap<wire::Feature, wire::FeatureTarget> {
+        let mut o = BTreeMap::new();
+        match self.plan.manoeuvre {
+            Manoeuvre::Block { block_speed, .. } => {
+                o.insert(
+                    wire::Feature::RobotSpeed,
+                    wire::FeatureTarget {
+                        target: block_speed,
+                        weight: 1.0,
+                    },
+                );
+            }
+            Manoeuvre::OpenGap { open_speed, .. } => {
+                o.insert(
+                    wire::Feature::RobotGap,
+                    wire::FeatureTarget {
+                        target: self.gap_target.unwrap_or(0.0),
+                        weight: 0.05,
+                    },
+                );
+                o.insert(
+                    wire::Feature::RobotSpeed,
+                    wire::FeatureTarget {
+                        target: open_speed,
+                        weight: 0.2,
+                    },
+                );
+            }
+        }
+        o.insert(
+            wire::Feature::RobotAccel,
+            wire::FeatureTarget {
+                target: 0.0,
+                weight: 0.1,
+            },
+        );
+        o
+    }
+
+    /// The first action of a fresh plan, or holding speed if planning failed.
+    fn replan(&mut self, t: f64, world: &World, mode: wire::PlanMode) -> f64 {
+        let request = self.plan_request(world, mode);
+        let started = Instant::now();
+        let answer = self
+            .runtime
+            .block_on(self.client.plan(&self.session, &request));
+        self.plan_latency_ms
+            .push(started.elapsed().as_secs_f64() * 1e3);
+        match answer {
+            Ok(plan) => plan.action,
+            Err(e) => {
+                self.errors.push(format!("t = {t:.1} s: plan: {e}"));
+                world.robot().map_or(0.0, |r| self.cruise.accel(r.v))
+            }
+        }
+    }
+
+    fn human_changed_lane(world: &World, lane: i32) -> bool {
+        world.human().is_some_and(|h| h.lane == lane)
+    }
+}
+
+impl RobotController for CoaxRobot {
+    fn act(&mut self, t: f64, world: &World) -> RobotCommand {
+        self.report(t, world);
+        let schedule = self.plan.schedule;
+        if self.decision.is_none() {
+            let due = t >= schedule.decide_max_s - 1e-9
+                || (t >= schedule.decide_min_s - 1e-9 && self.converged(t));
+            if due {
+                self.decide(t, world);
+            } else {
+                let mode = self.gathering_mode(t);
+                if mode != self.mode {
+                    self.steps_left_in_stage = 0;
+                }
+                self.mode = mode;
+            }
+        }
+        if self.mode == Mode::Wait && self.manoeuvre_ready(world) {
+            self.mode = Mode::Influence;
+            self.steps_left_in_stage = 0;
+        }
+        let mut change_lane = None;
+        if self.mode == Mode::Influence {
+            match self.plan.manoeuvre {
+                Manoeuvre::Block { target_lane, .. } => {
+                    if Self::human_changed_lane(world, target_lane) {
+                        self.mode = Mode::Cruise;
+                    }
+                }
+                Manoeuvre::OpenGap { target_lane, .. } => {
+                    if world.robot().is_some_and(|r| r.lane != target_lane) {
+                        change_lane = Some(target_lane);
+                    }
+                    if Self::human_changed_lane(world, target_lane) {
+                        self.mode = Mode::Cruise;
+                    }
+                }
+            }
+        }
+
+        let robot_v = world.robot().map_or(0.0, |r| r.v);
+        let accel = match self.mode {
+            Mode::Passive | Mode::Wait | Mode::Cruise => self.cruise.accel(robot_v),
+            Mode::Probe | Mode::Influence => {
+                if self.steps_left_in_stage == 0 {
+                    let kind = if self.mode == Mode::Probe {
+                        wire::PlanMode::Probe
+                    } else {
+                        wire::PlanMode::Influence
+                    };
+                    self.stage_action = self.replan(t, world, kind);
+                    self.steps_left_in_stage = schedule.hold;
+                }
+                self.steps_left_in_stage -= 1;
+                self.stage_action
+            }
+        };
+        if self.decision.is_some() {
+            if let Some(leader) = world.leader_of(ROBOT_ID) {
+                self.robot_gaps.push((t, leader.gap));
+            }
+        }
+        self.pending = Some(world.vehicles().to_vec());
+        RobotCommand { accel, change_lane }
+    }
+
+    fn notes(&self) -> Notes {
+        Notes {
+            entropy: self.last.as_ref().map(|s| s.entropy),
+            map: self.last.as_ref().map(|s| s.map),
+            mean: self.last.as_ref().map(|s| s.mean),
+            mode: Some(self.mode.name().to_string()),
+        }
+    }
+}
+
+/// The world's vehicles as the server's state.
+pub fn traffic_state(vehicles: &[Vehicle]) -> wire::TrafficState {
+    wire::TrafficState {
+        vehicles: vehicles
+            .iter()
+            .map(|v| wire::VehicleState {
+                id: match v.id {
+                    ROBOT_ID => "robot".to_string(),
+                    HUMAN_ID => "human".to_string(),
+                    id => format!("bg{id}"),
+                },
+                role: match v.class {
+                    VehicleClass::Robot => wire::VehicleRole::Robot,
+                    VehicleClass::Human => wire::VehicleRole::Human,
+                    VehicleClass::Background => wire::VehicleRole::Background,
+                },
+                lane: i64::from(v.lane),
+                x: v.x,
+                v: v.v,
+                length: v.length,
+            })
+            .collect(),
+    }
+}
+
+fn sample_of(
+    t: f64,
+    belief: &[f64],
+    estimate: &wire::Estimate,
+    entropy: f64,
+    parameter: &str,
+) -> BeliefSample {
+    BeliefSample {
+        t,
+        belief: belief.to_vec(),
+        map: estimate.map.get(parameter).copied().unwrap_or(f64::NAN),
+        mean: estimate.mean.get(parameter).copied().unwrap_or(f64::NAN),
+        entropy,
+    }
+}
+
+/// The smallest grid value whose cumulative probability reaches `q`.
+pub fn quantile_of(grid: &[f64], belief: &[f64], q: f64) -> f64 {
+    let mut cumulative = 0.0;
+    for (g, b) in grid.iter().zip(belief) {
+        cumulative += b;
+        if cumulative >= q - 1e-12 {
+            return *g;
+        }
+    }
+    *grid.last().expect("a grid has a value")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_quantile_is_the_first_grid_value_reaching_the_mass() {
+        let grid = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(quantile_of(&grid, &[0.1, 0.5, 0.3, 0.1], 0.9), 3.0);
+        assert_eq!(quantile_of(&grid, &[0.1, 0.5, 0.3, 0.1], 0.5), 2.0);
+        assert_eq!(quantile_of(&grid, &[0.0, 0.0, 0.0, 1.0], 0.9), 4.0);
+    }
+}

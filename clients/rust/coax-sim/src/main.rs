@@ -1,0 +1,236 @@
+//! `coax-sim`: run the ground-truth world without a server and look at it.
+//!
+//! ```text
+//! coax-sim world scenario1 --controller hold --out out/s1 [--set human.v0=27]...
+//! coax-sim config scenario2 [--set ...]      # print the full config as JSON
+//! coax-sim paper [--server URL] [--out results] [--only velocity] [--set velocity.world.human.idm.v0=27]
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use coax_client::Client;
+use coax_sim::controller::HoldSpeed;
+use coax_sim::embedded::EmbeddedServer;
+use coax_sim::paper::PaperConfig;
+use coax_sim::paper_run::{run_paper, summary_markdown};
+use coax_sim::metrics::{class_series, RunSummary};
+use coax_sim::output::{metrics_csv, trajectory_csv, write_json, write_text};
+use coax_sim::plot::{class_metric_chart, speeds_chart, ClassMetric};
+use coax_sim::run::run;
+use coax_sim::scenario::ScenarioConfig;
+
+#[derive(Parser)]
+#[command(
+    name = "coax-sim",
+    version,
+    about = "Ground-truth traffic world for Coax"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the world with a local robot controller and write CSV, JSON and SVG plots.
+    World {
+        /// `scenario1`, `scenario2`, or a path to a scenario JSON file.
+        scenario: String,
+        /// The robot's controller.
+        #[arg(long, value_enum, default_value_t = ControllerKind::Hold)]
+        controller: ControllerKind,
+        /// Speed the hold controller keeps, m/s (default: the robot's initial speed).
+        #[arg(long)]
+        target: Option<f64>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Override a config field: `--set key.path=value` (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
+    /// The paper's case studies against Coax: both scenarios, active and passive.
+    /// Starts a Coax server inside this process unless `--server` names one.
+    Paper {
+        /// Use this Coax server instead of an embedded one (e.g. http://127.0.0.1:8080).
+        #[arg(long)]
+        server: Option<String>,
+        /// Output directory.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// A JSON file with the experiments (`coax-sim paper-config` prints the default).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Run only these experiments: velocity, headway, headway_paper (repeatable).
+        #[arg(long)]
+        only: Vec<String>,
+        /// Override a field: `--set velocity.world.human.idm.v0=27` (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
+    /// Print the paper experiments' full config (after `--set`s) as JSON.
+    PaperConfig {
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
+    /// Print a scenario's full config (after `--set`s) as JSON.
+    Config {
+        scenario: String,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ControllerKind {
+    /// Hold a constant speed (the passive robot).
+    Hold,
+}
+
+fn main() -> ExitCode {
+    match execute(Cli::parse().command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("coax-sim: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+type Error = Box<dyn std::error::Error>;
+
+fn execute(command: Command) -> Result<(), Error> {
+    match command {
+        Command::Paper {
+            server,
+            out,
+            config,
+            only,
+            sets,
+        } => paper(server, &out, config.as_deref(), &only, &sets),
+        Command::PaperConfig { sets } => {
+            let config = PaperConfig::load(None, &sets)?;
+            println!("{}", serde_json::to_string_pretty(&config)?);
+            Ok(())
+        }
+        Command::Config { scenario, sets } => {
+            let config = ScenarioConfig::load(&scenario, &sets)?;
+            println!("{}", serde_json::to_string_pretty(&config)?);
+            Ok(())
+        }
+        Command::World {
+            scenario,
+            controller: ControllerKind::Hold,
+            target,
+            out,
+            sets,
+        } => {
+            let config = ScenarioConfig::load(&scenario, &sets)?;
+            let mut controller = HoldSpeed::new(target.unwrap_or(config.robot.v));
+            let mut world = config.build()?;
+            let result = run(&mut world, &mut controller, config.steps());
+            write_outputs(&out, &config, &result)?;
+            println!(
+                "{}: {} steps, {:.1} s simulated, outputs in {}",
+                config.name,
+                result.series.samples.len() - 1,
+                result.series.end_time(),
+                out.display()
+            );
+            match &result.stop {
+                None => Ok(()),
+                Some(stop) => Err(stop.to_string().into()),
+            }
+        }
+    }
+}
+
+fn paper(
+    server: Option<String>,
+    out: &Path,
+    config: Option<&Path>,
+    only: &[String],
+    sets: &[String],
+) -> Result<(), Error> {
+    let config = PaperConfig::load(config, sets)?;
+    // The embedded server and its runtime live until the runs are over.
+    let (embedded, runtime);
+    let (url, handle) = match server {
+        Some(url) => {
+            runtime = tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(1)
+                .enable_all()
+                .build()?;
+            (url, runtime.handle().clone())
+        }
+        None => {
+            embedded = EmbeddedServer::start()?;
+            (embedded.url(), embedded.runtime().handle().clone())
+        }
+    };
+    let client = Client::new(url.clone());
+    handle
+        .block_on(client.ready())
+        .map_err(|e| format!("Coax at {url} is not ready: {e}"))?;
+    eprintln!("coax-sim: Coax at {url}; writing {}", out.display());
+    let summary = run_paper(&client, &handle, &config, only, out).map_err(|e| e.to_string())?;
+    print!("{}", summary_markdown(&summary));
+    let failures: Vec<String> = summary
+        .experiments
+        .iter()
+        .flat_map(|(name, runs)| {
+            runs.iter().filter_map(move |(approach, r)| {
+                (r.collisions > 0 || !r.errors.is_empty())
+                    .then(|| format!("{name} {approach}: {} collision(s), errors: {:?}", r.collisions, r.errors))
+            })
+        })
+        .collect();
+    if failures.is_empty() {
+        Ok(())
+    } else {
+        Err(failures.join("\n").into())
+    }
+}
+
+fn write_outputs(
+    out: &Path,
+    config: &ScenarioConfig,
+    result: &coax_sim::run::Run,
+) -> Result<(), Error> {
+    let classes = class_series(&result.series);
+    write_json(&out.join("config.json"), config)?;
+    write_text(&out.join("trajectory.csv"), &trajectory_csv(&result.series))?;
+    write_text(&out.join("metrics.csv"), &metrics_csv(&classes))?;
+    let summary = RunSummary::new(
+        &config.name,
+        &result.series,
+        result.stop.as_ref().map(|e| e.to_string()),
+    );
+    write_json(&out.join("summary.json"), &summary)?;
+    let runs = [("hold", classes.as_slice())];
+    let name = &config.name;
+    write_text(
+        &out.join("velocity_deviation.svg"),
+        &class_metric_chart(
+            &format!("{name}: velocity deviation"),
+            ClassMetric::VelocityDeviation,
+            &runs,
+        )?,
+    )?;
+    write_text(
+        &out.join("cumulative_control.svg"),
+        &class_metric_chart(
+            &format!("{name}: cumulative absolute control"),
+            ClassMetric::CumulativeControl,
+            &runs,
+        )?,
+    )?;
+    write_text(
+        &out.join("speeds.svg"),
+        &speeds_chart(&format!("{name}: speeds"), &result.series)?,
+    )?;
+    Ok(())
+}

@@ -1,0 +1,359 @@
+//! The paper's two case studies against a Coax server: each experiment run with the
+//! active and the passive robot, then summarised beside the paper's numbers.
+//!
+//! Experiments (SCENARIOS.md):
+//! - `velocity`: scenario 1, the `features` model estimating `desired_velocity`
+//!   (30 values 0…36 m/s); the robot blocks a fast human so it changes lanes.
+//! - `headway`: scenario 2, well-posed variant: the `idm` model estimating
+//!   `time_gap` (30 values 0.5…3.4 s, truth 1.5 s, i.e. s0 + T·v = 32 m at 20 m/s).
+//! - `headway_paper`: scenario 2 as the paper states it: the `features` model
+//!   estimating `desired_headway` (30 values 0…350 m) with a strong headway weight.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use coax_client::wire;
+use serde::{Deserialize, Serialize};
+
+use crate::coax_robot::{Approach, BeliefSample, Decision, Manoeuvre, RobotPlan, Schedule};
+use crate::metrics::{class_series, human_outcome, mean_speed_over_last, speed_before};
+use crate::run::Run;
+use crate::scenario::{ScenarioConfig, HUMAN_ID};
+use crate::world::VehicleClass;
+
+/// One experiment: the world, the session the robot opens, and the robot's plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Experiment {
+    /// The world (SCENARIOS.md).
+    pub world: ScenarioConfig,
+    /// The session the robot creates on the server.
+    pub session: wire::SessionConfig,
+    pub robot: RobotPlan,
+    /// The true value of the estimated parameter (its unit), for scoring only.
+    pub truth: f64,
+    /// Unit of the estimated parameter, for labels.
+    pub unit: String,
+}
+
+/// The three experiments, by name (`velocity`, `headway`, `headway_paper`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperConfig {
+    pub velocity: Experiment,
+    pub headway: Experiment,
+    pub headway_paper: Experiment,
+}
+
+fn grid(name: wire::ParameterName, min: f64, max: f64, count: u64) -> Vec<wire::ParameterGrid> {
+    vec![wire::ParameterGrid {
+        name,
+        min,
+        max,
+        count,
+    }]
+}
+
+fn schedule(decide_max_s: f64) -> Schedule {
+    Schedule {
+        passive_s: 5.0,
+        probe_s: 5.0,
+        horizon: 5,
+        hold: 10,
+        decide_min_s: 30.0,
+        decide_max_s,
+        stable_s: 10.0,
+        stable_mass: 0.5,
+    }
+}
+
+fn open_gap() -> Manoeuvre {
+    Manoeuvre::OpenGap {
+        target_lane: 1,
+        quantile: 0.9,
+        margin_m: 15.0,
+        open_speed: 15.0,
+    }
+}
+
+impl Default for PaperConfig {
+    fn default() -> Self {
+        let s1 = ScenarioConfig::scenario1();
+        let s2 = ScenarioConfig::scenario2();
+        let base_session = |parameters, human: wire::HumanConfig| wire::SessionConfig {
+            dt: s1.dt,
+            parameters,
+            human,
+            robot: wire::RobotConfig::default(),
+            background: wire::BackgroundConfig::default(),
+            belief: wire::BeliefConfig::default(),
+        };
+        let velocity = Experiment {
+            truth: s1.human.idm.v0,
+            session: base_session(
+                grid(wire::ParameterName::DesiredVelocity, 0.0, 36.0, 30),
+                wire::HumanConfig::default(),
+            ),
+            robot: RobotPlan {
+                schedule: schedule(50.0),
+                manoeuvre: Manoeuvre::Block {
+                    cutoff: 23.0,
+                    block_speed: 17.0,
+                    target_lane: 1,
+                    alongside_m: 20.0,
+                },
+                cruise_speed: s1.robot.v,
+                safety_weight: 1.0,
+            },
+            world: s1,
+            unit: "m/s".into(),
+        };
+        // The robot's model of the scenario-2 human: the paper's IDM values for the
+        // fields it does not estimate (v0 = 20 m/s).
+        let idm_human = wire::HumanConfig {
+            model: wire::HumanModelName::Idm,
+            desired_velocity: s2.human.idm.v0,
+            ..wire::HumanConfig::default()
+        };
+        let headway = Experiment {
+            truth: s2.human.idm.time_gap,
+            session: base_session(grid(wire::ParameterName::TimeGap, 0.5, 3.4, 30), idm_human),
+            robot: RobotPlan {
+                schedule: schedule(70.0),
+                manoeuvre: open_gap(),
+                cruise_speed: s2.robot.v,
+                safety_weight: 1.0,
+            },
+            world: s2.clone(),
+            unit: "s".into(),
+        };
+        let features_headway = wire::HumanConfig {
+            desired_velocity: s2.human.idm.v0,
+            weights: wire::FeatureWeights {
+                speed: 1.0,
+                accel: 1.0,
+                headway: 1.0,
+                safety: 1.0,
+                following: 0.0,
+            },
+            ..wire::HumanConfig::default()
+        };
+        let headway_paper = Experiment {
+            // The IDM human's desired headway at 20 m/s: s0 + T·v.
+            truth: s2.human.idm.min_gap + s2.human.idm.time_gap * s2.robot.v,
+            session: base_session(
+                grid(wire::ParameterName::DesiredHeadway, 0.0, 350.0, 30),
+                features_headway,
+            ),
+            robot: RobotPlan {
+                schedule: schedule(70.0),
+                manoeuvre: open_gap(),
+                cruise_speed: s2.robot.v,
+                safety_weight: 1.0,
+            },
+            world: s2,
+            unit: "m".into(),
+        };
+        Self {
+            velocity,
+            headway,
+            headway_paper,
+        }
+    }
+}
+
+impl PaperConfig {
+    /// The default experiments, or a JSON file, with `--set` overrides applied
+    /// (`velocity.world.human.idm.v0=27`, `headway.robot.manoeuvre.quantile=0.8`).
+    pub fn load(file: Option<&Path>, sets: &[String]) -> Result<Self, Box<dyn std::error::Error>> {
+        let mut value = match file {
+            Some(path) => serde_json::from_str(&std::fs::read_to_string(path)?)?,
+            None => serde_json::to_value(Self::default())?,
+        };
+        for set in sets {
+            crate::overrides::apply(&mut value, set)?;
+        }
+        let config: Self = serde_json::from_value(value)?;
+        for (_, e) in config.experiments() {
+            e.world.check()?;
+        }
+        Ok(config)
+    }
+
+    pub fn experiments(&self) -> [(&'static str, &Experiment); 3] {
+        [
+            ("velocity", &self.velocity),
+            ("headway", &self.headway),
+            ("headway_paper", &self.headway_paper),
+        ]
+    }
+}
+
+/// One run's record: the world's run and what the robot knew.
+pub struct RunRecord {
+    pub approach: Approach,
+    pub run: Run,
+    pub beliefs: Vec<BeliefSample>,
+    pub decision: Option<Decision>,
+    pub plan_latency_ms: Vec<f64>,
+    /// (t, the robot's gap to its leader) while the robot is in the target lane.
+    pub robot_gaps: Vec<(f64, f64)>,
+    pub errors: Vec<String>,
+}
+
+/// `summary.json`'s entry for one run (issue 4's fields).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunEntry {
+    /// Final MAP estimate, in the parameter's unit.
+    pub estimate: f64,
+    /// When that estimate was read, s.
+    pub estimate_at_s: f64,
+    pub truth: f64,
+    /// The estimate the manoeuvre was sized from, and when.
+    pub decision: Option<Decision>,
+    /// Σ|a|·dt, m/s; background averaged over background vehicles.
+    pub cumulative_control: ControlTotals,
+    pub collisions: usize,
+    /// Scenario 1: the human's mean speed over the last 20 s against its speed before
+    /// the influence (or before the decision, when there was none), %.
+    pub velocity_gain_pct: Option<f64>,
+    /// Whether the human changed lanes.
+    pub merged: bool,
+    pub merge_time_s: Option<f64>,
+    pub plan_latency_ms: Percentiles,
+    /// Belief entropy when the manoeuvre was decided, nats.
+    pub entropy_at_manoeuvre: Option<f64>,
+    /// Scenario 2: the robot's gap to its leader when the human merged (or the
+    /// largest it reached), m.
+    pub gap_opened_m: Option<f64>,
+    pub errors: Vec<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ControlTotals {
+    pub robot: f64,
+    pub human: f64,
+    pub background: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Percentiles {
+    pub p50: f64,
+    pub p99: f64,
+    pub count: usize,
+}
+
+pub fn percentiles(samples: &[f64]) -> Percentiles {
+    let mut s = samples.to_vec();
+    s.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        if s.is_empty() {
+            0.0
+        } else {
+            s[((q * (s.len() - 1) as f64).round() as usize).min(s.len() - 1)]
+        }
+    };
+    Percentiles {
+        p50: at(0.5),
+        p99: at(0.99),
+        count: s.len(),
+    }
+}
+
+impl RunEntry {
+    pub fn new(experiment: &Experiment, name: &str, record: &RunRecord) -> Self {
+        let series = &record.run.series;
+        let classes = class_series(series);
+        let control = |class| {
+            classes
+                .iter()
+                .find(|c| c.class == class)
+                .and_then(|c| c.cumulative_control.last().copied())
+                .unwrap_or(0.0)
+        };
+        let last = record.beliefs.last();
+        let human = human_outcome(series);
+        let human_track = series.track_of(HUMAN_ID);
+        let influence_start = influence_start(series).or(record.decision.as_ref().map(|d| d.t));
+        let velocity_gain_pct = (name == "velocity")
+            .then(|| {
+                let k = human_track?;
+                let before = speed_before(series, k, influence_start?)?;
+                let after = mean_speed_over_last(series, k, 20.0)?;
+                Some(100.0 * (after - before) / before)
+            })
+            .flatten();
+        let gap_opened_m = (name != "velocity")
+            .then(|| robot_gap_at_merge(record, human.as_ref().and_then(|h| h.merge_time)))
+            .flatten();
+        Self {
+            estimate: last.map_or(f64::NAN, |b| b.map),
+            estimate_at_s: last.map_or(0.0, |b| b.t),
+            truth: experiment.truth,
+            entropy_at_manoeuvre: record.decision.as_ref().map(|d| d.entropy),
+            decision: record.decision.clone(),
+            cumulative_control: ControlTotals {
+                robot: control(VehicleClass::Robot),
+                human: control(VehicleClass::Human),
+                background: control(VehicleClass::Background),
+            },
+            collisions: usize::from(record.run.collision().is_some()),
+            velocity_gain_pct,
+            merged: human.as_ref().is_some_and(|h| h.merged),
+            merge_time_s: human.as_ref().and_then(|h| h.merge_time),
+            plan_latency_ms: percentiles(&record.plan_latency_ms),
+            gap_opened_m,
+            errors: record.errors.clone(),
+        }
+    }
+}
+
+/// The first time the robot's mode was `influence`.
+fn influence_start(series: &crate::metrics::TimeSeries) -> Option<f64> {
+    series
+        .samples
+        .iter()
+        .find(|s| s.notes.mode.as_deref() == Some("influence"))
+        .map(|s| s.t)
+}
+
+/// The robot's gap to its same-lane leader just before the human merged, or the
+/// largest it had while influencing when the human did not merge.
+fn robot_gap_at_merge(record: &RunRecord, merge_time: Option<f64>) -> Option<f64> {
+    match merge_time {
+        Some(t) => record
+            .robot_gaps
+            .iter()
+            .take_while(|(ts, _)| *ts < t - 1e-9)
+            .last()
+            .map(|(_, g)| *g),
+        None => record
+            .robot_gaps
+            .iter()
+            .filter(|(ts, _)| record.decision.as_ref().is_some_and(|d| *ts >= d.t))
+            .map(|(_, g)| *g)
+            .max_by(f64::total_cmp),
+    }
+}
+
+/// The paper's figures for the summary table (SCENARIOS.md).
+pub fn paper_reference() -> BTreeMap<&'static str, serde_json::Value> {
+    use serde_json::json;
+    BTreeMap::from([
+        (
+            "velocity",
+            json!({
+                "active_estimate": 23.56, "passive_estimate": 19.86, "estimate_at_s": 50,
+                "velocity_gain_pct": 20.04, "background_control": 15.68,
+                "authors_run_control": {"robot": 4.20, "human": 14.58, "background": 15.86}
+            }),
+        ),
+        (
+            "headway_paper",
+            json!({
+                "active_estimate": 48.27, "passive_estimate": 108.62, "estimate_at_s": 70,
+                "control_reduction_pct": {"robot": 40.36, "human": 14.33, "background": 37.66}
+            }),
+        ),
+    ])
+}

@@ -1,0 +1,265 @@
+//! Runs the paper's experiments against a server and writes what they showed:
+//! per run CSV time series, `summary.json`, `summary.md` and SVG plots.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use coax_client::Client;
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use serde::Serialize;
+use tokio::runtime::Handle;
+
+use crate::coax_robot::{Approach, CoaxRobot};
+use crate::metrics::class_series;
+use crate::output::{metrics_csv, trajectory_csv, write_json, write_text};
+use crate::paper::{paper_reference, Experiment, PaperConfig, RunEntry, RunRecord};
+use crate::plot::{belief_snapshots, class_metric_chart, estimate_chart, BeliefRun, ClassMetric, Curve};
+use crate::run::run_with;
+
+type Error = Box<dyn std::error::Error + Send + Sync>;
+
+/// Runs one experiment with one approach.
+pub fn run_one(
+    client: &Client,
+    runtime: &Handle,
+    experiment: &Experiment,
+    approach: Approach,
+    progress: &ProgressBar,
+) -> Result<RunRecord, Error> {
+    let mut world = experiment.world.build()?;
+    let mut robot = CoaxRobot::start(
+        client.clone(),
+        runtime.clone(),
+        &experiment.session,
+        approach,
+        experiment.robot.clone(),
+        experiment.world.human.idm.min_gap,
+    )?;
+    let steps = experiment.world.steps();
+    progress.set_length(steps);
+    let run = run_with(&mut world, &mut robot, steps, |_, _| progress.inc(1));
+    progress.finish();
+    let record = RunRecord {
+        approach,
+        beliefs: std::mem::take(&mut robot.beliefs),
+        decision: robot.decision().cloned(),
+        plan_latency_ms: std::mem::take(&mut robot.plan_latency_ms),
+        robot_gaps: std::mem::take(&mut robot.robot_gaps),
+        errors: std::mem::take(&mut robot.errors),
+        run,
+    };
+    robot.finish()?;
+    Ok(record)
+}
+
+/// `summary.json`: per experiment, per approach.
+#[derive(Debug, Serialize)]
+pub struct Summary {
+    pub experiments: BTreeMap<String, BTreeMap<String, RunEntry>>,
+    /// The paper's figures (SCENARIOS.md), for comparison.
+    pub paper: BTreeMap<&'static str, serde_json::Value>,
+    /// Wall-clock time of the whole run, s.
+    pub wall_s: f64,
+}
+
+/// Runs every experiment named in `only` (all when empty) with both approaches, in
+/// parallel, and writes the outputs under `out`.
+pub fn run_paper(
+    client: &Client,
+    runtime: &Handle,
+    config: &PaperConfig,
+    only: &[String],
+    out: &Path,
+) -> Result<Summary, Error> {
+    let started = std::time::Instant::now();
+    let bars = MultiProgress::new();
+    let style = ProgressStyle::with_template("{prefix:>22} {bar:40} {pos}/{len} steps")
+        .expect("a valid template");
+    let chosen: Vec<(&str, &Experiment)> = config
+        .experiments()
+        .into_iter()
+        .filter(|(name, _)| only.is_empty() || only.iter().any(|o| o == name))
+        .collect();
+    let jobs: Vec<(&str, &Experiment, Approach, ProgressBar)> = chosen
+        .iter()
+        .flat_map(|&(name, e)| {
+            [Approach::Active, Approach::Passive].map(|a| {
+                let bar = bars.add(ProgressBar::new(e.world.steps()));
+                bar.set_style(style.clone());
+                bar.set_prefix(format!("{name} {}", a.name()));
+                (name, e, a, bar)
+            })
+        })
+        .collect();
+    let results: Vec<Result<RunRecord, Error>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = jobs
+            .iter()
+            .map(|(_, e, a, bar)| scope.spawn(move || run_one(client, runtime, e, *a, bar)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|_| Err("a run panicked".into())))
+            .collect()
+    });
+
+    let mut experiments: BTreeMap<String, BTreeMap<String, RunEntry>> = BTreeMap::new();
+    let mut records: BTreeMap<&str, Vec<RunRecord>> = BTreeMap::new();
+    for ((name, e, a, _), result) in jobs.iter().zip(results) {
+        let record = result.map_err(|err| format!("{name} {}: {err}", a.name()))?;
+        let dir = out.join(name).join(a.name());
+        write_run(&dir, &record)?;
+        experiments
+            .entry(name.to_string())
+            .or_default()
+            .insert(a.name().to_string(), RunEntry::new(e, name, &record));
+        records.entry(name).or_default().push(record);
+    }
+    for (name, e) in &chosen {
+        write_plots(&out.join(name), name, e, &records[name])?;
+    }
+    let summary = Summary {
+        experiments,
+        paper: paper_reference(),
+        wall_s: started.elapsed().as_secs_f64(),
+    };
+    write_json(&out.join("summary.json"), &summary)?;
+    write_text(&out.join("summary.md"), &summary_markdown(&summary))?;
+    Ok(summary)
+}
+
+fn write_run(dir: &Path, record: &RunRecord) -> Result<(), Error> {
+    let series = &record.run.series;
+    write_text(&dir.join("trajectory.csv"), &trajectory_csv(series))?;
+    write_text(&dir.join("metrics.csv"), &metrics_csv(&class_series(series)))?;
+    let mut beliefs = String::from("t,entropy,map,mean,belief...\n");
+    for b in &record.beliefs {
+        let _ = write!(beliefs, "{},{},{},{}", b.t, b.entropy, b.map, b.mean);
+        for p in &b.belief {
+            let _ = write!(beliefs, ",{p}");
+        }
+        beliefs.push('\n');
+    }
+    write_text(&dir.join("beliefs.csv"), &beliefs)?;
+    Ok(())
+}
+
+fn write_plots(dir: &Path, name: &str, e: &Experiment, records: &[RunRecord]) -> Result<(), Error> {
+    let p = &e.session.parameters[0];
+    let grid: Vec<f64> = (0..p.count)
+        .map(|k| p.min + k as f64 * (p.max - p.min) / (p.count.max(2) - 1) as f64)
+        .collect();
+    let label = format!("{} ({})", serde_json::to_value(p.name)?.as_str().unwrap_or(""), e.unit);
+    let runs: Vec<BeliefRun> = records
+        .iter()
+        .map(|r| BeliefRun {
+            label: r.approach.name().to_string(),
+            snapshots: r.beliefs.iter().map(|b| (b.t, b.belief.clone())).collect(),
+        })
+        .collect();
+    write_text(
+        &dir.join("belief_snapshots.svg"),
+        &belief_snapshots(&format!("{name}: belief every 10 s"), &label, &grid, Some(e.truth), &runs)?,
+    )?;
+    let curves = |f: fn(&crate::metrics::Notes) -> Option<f64>| -> Vec<Curve> {
+        records
+            .iter()
+            .map(|r| Curve {
+                label: r.approach.name().to_string(),
+                points: r
+                    .run
+                    .series
+                    .samples
+                    .iter()
+                    .filter_map(|s| f(&s.notes).map(|y| (s.t, y)))
+                    .collect(),
+            })
+            .collect()
+    };
+    write_text(
+        &dir.join("estimate.svg"),
+        &estimate_chart(&format!("{name}: MAP estimate"), &label, Some(e.truth), &curves(|n| n.map))?,
+    )?;
+    write_text(
+        &dir.join("entropy.svg"),
+        &estimate_chart(&format!("{name}: belief entropy"), "entropy (nats)", None, &curves(|n| n.entropy))?,
+    )?;
+    let classes: Vec<(&str, Vec<_>)> = records
+        .iter()
+        .map(|r| (r.approach.name(), class_series(&r.run.series)))
+        .collect();
+    let by_run: Vec<(&str, &[_])> = classes.iter().map(|(n, c)| (*n, c.as_slice())).collect();
+    for (file, metric, title) in [
+        ("velocity_deviation.svg", ClassMetric::VelocityDeviation, "velocity deviation"),
+        ("cumulative_control.svg", ClassMetric::CumulativeControl, "cumulative absolute control"),
+    ] {
+        write_text(
+            &dir.join(file),
+            &class_metric_chart(&format!("{name}: {title}"), metric, &by_run)?,
+        )?;
+    }
+    Ok(())
+}
+
+fn fmt(x: Option<f64>, digits: usize) -> String {
+    x.filter(|x| x.is_finite())
+        .map_or("–".to_string(), |x| format!("{x:.digits$}"))
+}
+
+/// `summary.md`: our figures beside the paper's.
+pub fn summary_markdown(summary: &Summary) -> String {
+    let mut md = String::from("# Coax reproduction of the paper's case studies\n\n");
+    let _ = writeln!(md, "Wall-clock time: {:.1} s.\n", summary.wall_s);
+    let paper_estimates: BTreeMap<&str, (f64, f64)> = [
+        ("velocity", (23.56, 19.86)),
+        ("headway_paper", (48.27, 108.62)),
+    ]
+    .into_iter()
+    .collect();
+    md.push_str("| experiment | approach | estimate | truth | paper's estimate | entropy at manoeuvre (nats) | control robot / human / background (m/s) | merged | velocity gain % | gap opened (m) | collisions | plan p50 / p99 (ms) |\n");
+    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for (name, runs) in &summary.experiments {
+        for (approach, r) in runs {
+            let paper = paper_estimates.get(name.as_str()).map(|(a, p)| {
+                if approach == "active" {
+                    *a
+                } else {
+                    *p
+                }
+            });
+            let c = &r.cumulative_control;
+            let _ = writeln!(
+                md,
+                "| {name} | {approach} | {} (at {:.0} s) | {} | {} | {} | {:.2} / {:.2} / {:.2} | {} | {} | {} | {} | {:.1} / {:.1} |",
+                fmt(Some(r.estimate), 2),
+                r.estimate_at_s,
+                fmt(Some(r.truth), 2),
+                fmt(paper, 2),
+                fmt(r.entropy_at_manoeuvre, 2),
+                c.robot,
+                c.human,
+                c.background,
+                if r.merged { "yes" } else { "no" },
+                fmt(r.velocity_gain_pct, 1),
+                fmt(r.gap_opened_m, 1),
+                r.collisions,
+                r.plan_latency_ms.p50,
+                r.plan_latency_ms.p99,
+            );
+        }
+    }
+    md.push_str("\nThe paper: scenario 1 — active 23.56 m/s, passive 19.86 m/s at 50 s, +20.04 % human velocity, ≈15.68 m/s background control; scenario 2 — active 48.27 m, passive 108.62 m at 70 s, control reduced by 40.36 % (robot), 14.33 % (human), 37.66 % (background).\n");
+    for (name, runs) in &summary.experiments {
+        if let (Some(a), Some(p)) = (runs.get("active"), runs.get("passive")) {
+            let red = |x: f64, y: f64| if y > 0.0 { 100.0 * (y - x) / y } else { f64::NAN };
+            let _ = writeln!(
+                md,
+                "\n{name}: active vs passive cumulative control reduction — robot {:.1} %, human {:.1} %, background {:.1} %.",
+                red(a.cumulative_control.robot, p.cumulative_control.robot),
+                red(a.cumulative_control.human, p.cumulative_control.human),
+                red(a.cumulative_control.background, p.cumulative_control.background),
+            );
+        }
+    }
+    md
+}
