@@ -7,3 +7,5 @@
 pub mod limits;
 pub mod model;
 pub mod wire;
+#[cfg(feature = "server")]
+pub mod server;

@@ -1,1 +1,50 @@
-fn main() {}
+//! `coax`: serve the API, or print its OpenAPI document (`coax openapi`).
+
+use std::process::ExitCode;
+
+use clap::Parser;
+use coax::server::settings::{Command, LogFormat};
+use coax::server::{Application, Settings};
+use tracing_subscriber::EnvFilter;
+
+#[tokio::main]
+async fn main() -> ExitCode {
+    let settings = Settings::parse();
+    if let Some(Command::Openapi) = settings.command {
+        let doc = coax::server::openapi();
+        match doc.to_pretty_json() {
+            Ok(text) => {
+                println!("{text}");
+                return ExitCode::SUCCESS;
+            }
+            Err(e) => {
+                eprintln!("cannot render the OpenAPI document: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
+    }
+    let server = settings.server;
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    let logs = tracing_subscriber::fmt().with_env_filter(filter);
+    match server.log_format {
+        LogFormat::Text => logs.init(),
+        LogFormat::Json => logs.json().init(),
+    }
+
+    let app = match Application::build(&server).await {
+        Ok(app) => app,
+        Err(e) => {
+            tracing::error!(error = %e, bind = %server.bind, "cannot bind");
+            return ExitCode::FAILURE;
+        }
+    };
+    match app.local_addr() {
+        Ok(addr) => tracing::info!(%addr, "listening"),
+        Err(e) => tracing::warn!(error = %e, "listening on an unknown address"),
+    }
+    if let Err(e) = app.run().await {
+        tracing::error!(error = %e, "server failed");
+        return ExitCode::FAILURE;
+    }
+    ExitCode::SUCCESS
+}

@@ -1,0 +1,182 @@
+//! The one HTTP error type: every failure becomes an RFC 9457 problem document
+//! (`application/problem+json`), its status chosen in [`ApiError::status`] by one
+//! exhaustive `match` over the domain errors.
+//!
+//! Status policy (also in the OpenAPI document):
+//! - 400: the body is not JSON (syntax error, trailing characters, truncated);
+//! - 404: no live session has the id (never created, deleted, expired, not a UUID);
+//! - 409: the observation's `step` is older than the last applied one, or equal to
+//!   it with another body;
+//! - 413: the body is over the size limit; 415: the content type is not JSON;
+//! - 422: well-formed JSON whose values are invalid: wrong types, unknown or missing
+//!   fields, numbers out of range (`1e999`), failed validation, steps that do not
+//!   increase within a batch, an observation no hypothesis can explain;
+//! - 503: the server holds its limit of live sessions (a capacity condition of the
+//!   server, not the client's request rate, hence not 429);
+//! - 500: anything else; the body says nothing internal and the cause is logged once.
+
+use axum::http::{header, HeaderValue, StatusCode};
+use axum::response::{IntoResponse, Response};
+
+use super::store::StoreError;
+use crate::model::SessionError;
+use crate::wire::validate::ValidationErrors;
+use crate::wire::{FieldError, Problem};
+
+/// The media type of every error body.
+pub const PROBLEM_JSON: &str = "application/problem+json";
+
+#[derive(Debug, thiserror::Error)]
+pub enum ApiError {
+    /// The body is not JSON; `field` is where parsing stopped, when known.
+    #[error("malformed JSON: {message}")]
+    MalformedJson {
+        field: Option<String>,
+        message: String,
+    },
+    /// Well-formed input with invalid values, each field named.
+    #[error("invalid request: {0}")]
+    Invalid(ValidationErrors),
+    #[error("unsupported content type")]
+    UnsupportedMediaType,
+    #[error("the body is over the limit of {limit} bytes")]
+    PayloadTooLarge { limit: usize },
+    /// The path's id is not a UUID, so it names no session.
+    #[error("no session {0}")]
+    UnknownSession(String),
+    /// An observation request the session refused; `batch` tells how fields are named.
+    #[error("{error}")]
+    Observation { error: SessionError, batch: bool },
+    #[error(transparent)]
+    Store(StoreError),
+    /// A bug or a failure of the machinery; the message is logged, never sent.
+    #[error("internal error: {0}")]
+    Internal(String),
+}
+
+impl From<ValidationErrors> for ApiError {
+    fn from(e: ValidationErrors) -> Self {
+        Self::Invalid(e)
+    }
+}
+
+impl From<StoreError> for ApiError {
+    fn from(e: StoreError) -> Self {
+        Self::Store(e)
+    }
+}
+
+impl ApiError {
+    pub fn status(&self) -> StatusCode {
+        match self {
+            Self::MalformedJson { .. } => StatusCode::BAD_REQUEST,
+            Self::Invalid(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            Self::UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            Self::PayloadTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
+            Self::UnknownSession(_) => StatusCode::NOT_FOUND,
+            Self::Observation { error, .. } => match error {
+                SessionError::StaleStep { .. } | SessionError::ConflictingRetry { .. } => {
+                    StatusCode::CONFLICT
+                }
+                SessionError::BatchNotIncreasing { .. } | SessionError::Belief { .. } => {
+                    StatusCode::UNPROCESSABLE_ENTITY
+                }
+            },
+            Self::Store(error) => match error {
+                StoreError::NotFound(_) => StatusCode::NOT_FOUND,
+                StoreError::Full { .. } => StatusCode::SERVICE_UNAVAILABLE,
+                StoreError::Backend(_) => StatusCode::INTERNAL_SERVER_ERROR,
+            },
+            Self::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+        }
+    }
+
+    /// The problem document; for a 500 it says nothing of the cause.
+    pub fn problem(&self) -> Problem {
+        let status = self.status();
+        let (slug, title) = match status {
+            StatusCode::BAD_REQUEST => ("malformed-json", "Malformed JSON"),
+            StatusCode::UNPROCESSABLE_ENTITY => ("invalid-request", "Invalid request"),
+            StatusCode::CONFLICT => ("step-conflict", "Step conflict"),
+            StatusCode::NOT_FOUND => ("session-not-found", "Session not found"),
+            StatusCode::SERVICE_UNAVAILABLE => ("session-limit", "Session limit reached"),
+            StatusCode::INTERNAL_SERVER_ERROR => {
+                return problem(status, "An internal error occurred.".into(), Vec::new())
+            }
+            _ => return problem(status, self.to_string(), self.field_errors()),
+        };
+        Problem {
+            kind: format!("urn:coax:problem:{slug}"),
+            title: title.into(),
+            status: status.as_u16(),
+            detail: self.to_string(),
+            errors: self.field_errors(),
+        }
+    }
+
+    fn field_errors(&self) -> Vec<FieldError> {
+        let one = |field: String, message: String| vec![FieldError { field, message }];
+        match self {
+            Self::MalformedJson { field, message } => field
+                .clone()
+                .map(|f| one(f, message.clone()))
+                .unwrap_or_default(),
+            Self::Invalid(errors) => errors.0.clone(),
+            Self::Observation { error, batch } => {
+                let at = |index: usize, name: &str| match (batch, name) {
+                    (true, "") => format!("observations[{index}]"),
+                    (true, _) => format!("observations[{index}].{name}"),
+                    (false, _) => name.to_string(),
+                };
+                let field = match error {
+                    SessionError::StaleStep { .. } | SessionError::ConflictingRetry { .. } => {
+                        at(0, "step")
+                    }
+                    SessionError::BatchNotIncreasing { index, .. } => at(*index, "step"),
+                    SessionError::Belief { index, .. } => at(*index, "human_action"),
+                };
+                one(field, error.to_string())
+            }
+            Self::UnsupportedMediaType
+            | Self::PayloadTooLarge { .. }
+            | Self::UnknownSession(_)
+            | Self::Store(_)
+            | Self::Internal(_) => Vec::new(),
+        }
+    }
+}
+
+/// A problem document for a bare HTTP status (`about:blank`, RFC 9457 §4.2.1).
+pub fn problem(status: StatusCode, detail: String, errors: Vec<FieldError>) -> Problem {
+    Problem {
+        kind: "about:blank".into(),
+        title: status.canonical_reason().unwrap_or("Error").into(),
+        status: status.as_u16(),
+        detail,
+        errors,
+    }
+}
+
+/// `problem` as an `application/problem+json` response.
+pub fn problem_response(problem: &Problem) -> Response {
+    let status = StatusCode::from_u16(problem.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+    let body = serde_json::to_vec(problem).unwrap_or_default();
+    (
+        status,
+        [(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON))],
+        body,
+    )
+        .into_response()
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let status = self.status();
+        if status == StatusCode::INTERNAL_SERVER_ERROR {
+            tracing::error!(error = %self, "request failed");
+        } else if status.is_server_error() {
+            tracing::warn!(error = %self, "request refused");
+        }
+        problem_response(&self.problem())
+    }
+}

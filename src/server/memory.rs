@@ -1,0 +1,191 @@
+//! The default, in-process [`SessionStore`].
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Weak};
+use std::time::{Duration, Instant};
+
+use parking_lot::RwLock;
+
+use super::store::{Record, SessionId, SessionStore, StoreError, StoreFuture, Update};
+
+/// Sessions in a hash map behind a read–write lock that is never held across an
+/// `await`; each session has its own async mutex, so concurrent observations to one
+/// session queue up (none is lost) while other sessions proceed. Updates run on
+/// tokio's blocking pool: a large batch is CPU work that must not stall the reactor.
+///
+/// A session idle for longer than `ttl` is gone: every access checks it, and
+/// [`MemoryStore::spawn_sweeper`] frees the memory of sessions nobody asks for.
+#[derive(Debug)]
+pub struct MemoryStore {
+    sessions: RwLock<HashMap<SessionId, Arc<Slot>>>,
+    ttl: Duration,
+    max_sessions: usize,
+    epoch: Instant,
+}
+
+#[derive(Debug)]
+struct Slot {
+    record: Arc<tokio::sync::Mutex<Record>>,
+    /// Last access, ms since the store's epoch.
+    touched: AtomicU64,
+}
+
+impl MemoryStore {
+    /// A store whose sessions expire after `ttl` idle and that holds at most
+    /// `max_sessions` live sessions.
+    pub fn new(ttl: Duration, max_sessions: usize) -> Self {
+        Self {
+            sessions: RwLock::default(),
+            ttl,
+            max_sessions,
+            epoch: Instant::now(),
+        }
+    }
+
+    /// Removes expired sessions every `period` until the store is dropped.
+    pub fn spawn_sweeper(self: &Arc<Self>, period: Duration) -> tokio::task::JoinHandle<()> {
+        let store: Weak<Self> = Arc::downgrade(self);
+        tokio::spawn(async move {
+            let mut ticks = tokio::time::interval(period);
+            ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+            loop {
+                ticks.tick().await;
+                match store.upgrade() {
+                    Some(store) => {
+                        store.sweep();
+                    }
+                    None => return,
+                }
+            }
+        })
+    }
+
+    /// Removes every expired session; returns how many.
+    pub fn sweep(&self) -> usize {
+        let now = self.now();
+        let mut sessions = self.sessions.write();
+        let before = sessions.len();
+        sessions.retain(|_, slot| !self.is_expired(slot, now));
+        before - sessions.len()
+    }
+
+    fn now(&self) -> u64 {
+        self.epoch.elapsed().as_millis() as u64
+    }
+
+    fn is_expired(&self, slot: &Slot, now: u64) -> bool {
+        let idle = now.saturating_sub(slot.touched.load(Ordering::Relaxed));
+        u128::from(idle) > self.ttl.as_millis()
+    }
+
+    /// The live slot of `id`, touched; an expired one is removed.
+    fn live(&self, id: SessionId) -> Result<Arc<Slot>, StoreError> {
+        let now = self.now();
+        let slot = self
+            .sessions
+            .read()
+            .get(&id)
+            .cloned()
+            .ok_or(StoreError::NotFound(id))?;
+        if self.is_expired(&slot, now) {
+            self.remove_if_same(id, &slot);
+            return Err(StoreError::NotFound(id));
+        }
+        slot.touched.fetch_max(now, Ordering::Relaxed);
+        Ok(slot)
+    }
+
+    fn remove_if_same(&self, id: SessionId, slot: &Arc<Slot>) {
+        let mut sessions = self.sessions.write();
+        if sessions.get(&id).is_some_and(|s| Arc::ptr_eq(s, slot)) {
+            sessions.remove(&id);
+        }
+    }
+
+    fn is_current(&self, id: SessionId, slot: &Arc<Slot>) -> bool {
+        self.sessions
+            .read()
+            .get(&id)
+            .is_some_and(|s| Arc::ptr_eq(s, slot))
+    }
+}
+
+impl SessionStore for MemoryStore {
+    fn create(&self, record: Record) -> StoreFuture<'_, SessionId> {
+        Box::pin(async move {
+            let now = self.now();
+            let slot = Arc::new(Slot {
+                record: Arc::new(tokio::sync::Mutex::new(record)),
+                touched: AtomicU64::new(now),
+            });
+            let mut sessions = self.sessions.write();
+            if sessions.len() >= self.max_sessions {
+                sessions.retain(|_, slot| !self.is_expired(slot, now));
+            }
+            if sessions.len() >= self.max_sessions {
+                return Err(StoreError::Full {
+                    limit: self.max_sessions,
+                });
+            }
+            let id = loop {
+                let id = uuid::Uuid::new_v4();
+                if !sessions.contains_key(&id) {
+                    break id;
+                }
+            };
+            sessions.insert(id, slot);
+            Ok(id)
+        })
+    }
+
+    fn get(&self, id: SessionId) -> StoreFuture<'_, Record> {
+        Box::pin(async move {
+            let slot = self.live(id)?;
+            let record = slot.record.lock().await.clone();
+            Ok(record)
+        })
+    }
+
+    fn delete(&self, id: SessionId) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            let slot = self.live(id)?;
+            self.remove_if_same(id, &slot);
+            Ok(())
+        })
+    }
+
+    fn update_with(&self, id: SessionId, update: Update) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            let slot = self.live(id)?;
+            let mut record = Arc::clone(&slot.record).lock_owned().await;
+            // Deleted (or expired and swept) while this update waited its turn.
+            if !self.is_current(id, &slot) {
+                return Err(StoreError::NotFound(id));
+            }
+            tokio::task::spawn_blocking(move || {
+                let mut draft = record.clone();
+                if update(&mut draft) {
+                    *record = draft;
+                }
+            })
+            .await
+            .map_err(|e| StoreError::Backend(format!("session update panicked: {e}")))?;
+            slot.touched.fetch_max(self.now(), Ordering::Relaxed);
+            Ok(())
+        })
+    }
+
+    fn ping(&self) -> StoreFuture<'_, ()> {
+        Box::pin(async { Ok(()) })
+    }
+
+    fn live_sessions(&self) -> usize {
+        let now = self.now();
+        self.sessions
+            .read()
+            .values()
+            .filter(|slot| !self.is_expired(slot, now))
+            .count()
+    }
+}

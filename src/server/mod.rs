@@ -1,0 +1,210 @@
+//! The HTTP service (SPEC §6): a thin adapter from JSON over HTTP to [`crate::model`].
+//!
+//! - [`routes`]: the one route table, from which the router and the OpenAPI
+//!   document are both built, and one module per resource;
+//! - [`extract`]: the JSON extractor; [`error`]: the problem-document error type;
+//! - [`store`]: the [`SessionStore`] trait; [`memory`]: its in-process implementation;
+//! - [`metrics`]: Prometheus series; [`settings`]: flags and environment.
+
+pub mod error;
+pub mod extract;
+pub mod memory;
+pub mod metrics;
+pub mod routes;
+pub mod settings;
+pub mod store;
+
+use std::io;
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::extract::Request;
+use axum::http::{header, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::{middleware, Extension, Router};
+use tower_http::limit::RequestBodyLimitLayer;
+use tower_http::timeout::TimeoutLayer;
+use tower_http::trace::TraceLayer;
+use utoipa_swagger_ui::SwaggerUi;
+
+pub use error::ApiError;
+pub use memory::MemoryStore;
+pub use metrics::Metrics;
+pub use settings::{ServerSettings, Settings};
+pub use store::{Record, SessionId, SessionStore, StoreError, StoredRecord};
+
+use crate::limits::Limits;
+use extract::BodyLimit;
+
+/// What every handler shares.
+#[derive(Clone)]
+pub struct AppState {
+    pub store: Arc<dyn SessionStore>,
+    pub limits: Limits,
+    pub metrics: Arc<Metrics>,
+    /// Largest request body, bytes.
+    pub max_body_bytes: usize,
+    /// Longest a request may take.
+    pub request_timeout: Duration,
+}
+
+impl AppState {
+    /// The state of a server with `settings` over `store`.
+    pub fn new(store: Arc<dyn SessionStore>, settings: &ServerSettings) -> Self {
+        Self {
+            store,
+            limits: settings.limits(),
+            metrics: Arc::default(),
+            max_body_bytes: settings.max_body_bytes,
+            request_timeout: settings.request_timeout(),
+        }
+    }
+}
+
+/// The whole service: the route table, `/openapi.json`, `/docs`, and the middleware
+/// (metrics, one tracing span per request, timeout, body limit, problem bodies for
+/// errors raised outside the handlers).
+pub fn app(state: AppState) -> Router {
+    let limit = state.max_body_bytes;
+    let timeout = state.request_timeout;
+    let metrics = Arc::clone(&state.metrics);
+    let (router, api) = routes::router(state);
+    router
+        .merge(SwaggerUi::new("/docs").url("/openapi.json", api))
+        .fallback(|| async {
+            error::problem_response(&error::problem(
+                StatusCode::NOT_FOUND,
+                "no such resource".into(),
+                Vec::new(),
+            ))
+        })
+        .layer(Extension(BodyLimit(limit)))
+        .layer(RequestBodyLimitLayer::new(limit))
+        .layer(TimeoutLayer::with_status_code(
+            StatusCode::SERVICE_UNAVAILABLE,
+            timeout,
+        ))
+        .layer(middleware::map_response(move |r: Response| async move {
+            problem_for_bare_error(r, limit, timeout)
+        }))
+        .layer(TraceLayer::new_for_http().make_span_with(|req: &Request| {
+            tracing::info_span!("request", method = %req.method(), path = %req.uri().path())
+        }))
+        .layer(middleware::from_fn_with_state(metrics, metrics::track))
+}
+
+/// The OpenAPI document of [`app`], as served at `/openapi.json`.
+pub fn openapi() -> utoipa::openapi::OpenApi {
+    let store = Arc::new(MemoryStore::new(Duration::from_secs(1), 1));
+    routes::router(AppState::new(store, &ServerSettings::defaults())).1
+}
+
+/// Gives an error response that is not a problem document (raised by the router or
+/// a middleware: 405, 413, the timeout's 503) a problem document.
+fn problem_for_bare_error(response: Response, limit: usize, timeout: Duration) -> Response {
+    let status = response.status();
+    let is_problem = response
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .is_some_and(|v| v.as_bytes() == error::PROBLEM_JSON.as_bytes());
+    if !(status.is_client_error() || status.is_server_error()) || is_problem {
+        return response;
+    }
+    let detail = match status {
+        StatusCode::PAYLOAD_TOO_LARGE => format!("the body is over the limit of {limit} bytes"),
+        StatusCode::SERVICE_UNAVAILABLE => format!(
+            "the request took longer than the server's limit of {} s",
+            timeout.as_secs_f64()
+        ),
+        StatusCode::METHOD_NOT_ALLOWED => "this resource does not support the method".into(),
+        _ => status.canonical_reason().unwrap_or("error").into(),
+    };
+    let (mut parts, _) = response.into_parts();
+    let fresh = error::problem_response(&error::problem(status, detail, Vec::new()));
+    parts.headers.remove(header::CONTENT_LENGTH);
+    let (fresh_parts, body) = fresh.into_parts();
+    parts.headers.extend(fresh_parts.headers);
+    Response::from_parts(parts, body).into_response()
+}
+
+/// A bound, not yet running server.
+pub struct Application {
+    listener: tokio::net::TcpListener,
+    router: Router,
+    store: Arc<MemoryStore>,
+    ttl: Duration,
+}
+
+impl Application {
+    /// Binds `settings.bind` (port 0: a free port) and builds the service over a
+    /// [`MemoryStore`].
+    pub async fn build(settings: &ServerSettings) -> io::Result<Self> {
+        let ttl = settings.session_ttl();
+        let store = Arc::new(MemoryStore::new(ttl, settings.max_sessions));
+        let state = AppState::new(Arc::clone(&store) as Arc<dyn SessionStore>, settings);
+        let listener = tokio::net::TcpListener::bind(settings.bind).await?;
+        Ok(Self {
+            listener,
+            router: app(state),
+            store,
+            ttl,
+        })
+    }
+
+    /// The address actually bound.
+    pub fn local_addr(&self) -> io::Result<SocketAddr> {
+        self.listener.local_addr()
+    }
+
+    pub fn port(&self) -> io::Result<u16> {
+        Ok(self.local_addr()?.port())
+    }
+
+    /// Serves until `shutdown` completes, then finishes the requests in flight.
+    pub async fn run_until(
+        self,
+        shutdown: impl std::future::Future<Output = ()> + Send + 'static,
+    ) -> io::Result<()> {
+        let sweep_every = (self.ttl / 4).clamp(Duration::from_millis(100), Duration::from_secs(60));
+        let sweeper = self.store.spawn_sweeper(sweep_every);
+        let result = axum::serve(self.listener, self.router)
+            .with_graceful_shutdown(shutdown)
+            .await;
+        sweeper.abort();
+        result
+    }
+
+    /// Serves until SIGINT or SIGTERM.
+    pub async fn run(self) -> io::Result<()> {
+        self.run_until(shutdown_signal()).await
+    }
+}
+
+/// Completes on SIGINT (Ctrl-C) or, on Unix, SIGTERM.
+pub async fn shutdown_signal() {
+    let interrupt = async {
+        if let Err(e) = tokio::signal::ctrl_c().await {
+            tracing::error!(error = %e, "cannot listen for SIGINT");
+            std::future::pending::<()>().await;
+        }
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(e) => {
+                tracing::error!(error = %e, "cannot listen for SIGTERM");
+                std::future::pending::<()>().await;
+            }
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        () = interrupt => tracing::info!("SIGINT: shutting down"),
+        () = terminate => tracing::info!("SIGTERM: shutting down"),
+    }
+}

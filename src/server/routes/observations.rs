@@ -1,0 +1,95 @@
+//! `POST /v1/sessions/{id}/observations`.
+
+use axum::extract::{Path, State};
+use axum::Json;
+use serde::de::IgnoredAny;
+use serde::Deserialize;
+
+use super::sessions::{estimate, parse_id};
+use crate::limits::Limits;
+use crate::model;
+use crate::server::error::ApiError;
+use crate::server::extract::{decode, JsonBytes};
+use crate::server::AppState;
+use crate::wire::{self, ObservationRequest, ObservationResponse, Problem};
+
+/// Applies one observation, or `{"observations": [...]}` in order and all or
+/// nothing. Steps must increase; re-sending the last applied request is a safe
+/// retry (same answer, `applied: 0`); an older step, or the last one with another
+/// body, is 409. A refused request leaves the session as it was.
+#[utoipa::path(
+    post,
+    path = "/v1/sessions/{id}/observations",
+    tag = "sessions",
+    params(("id" = String, Path, description = "Session id (UUID v4)")),
+    request_body = ObservationRequest,
+    responses(
+        (status = 200, description = "The belief after the request", body = ObservationResponse),
+        (status = 400, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No live session has this id", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "A stale or conflicting `step`", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "The body is over the size limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "The content type is not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid observation; `errors` names each field", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn observe(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    JsonBytes(body): JsonBytes,
+) -> Result<Json<ObservationResponse>, ApiError> {
+    let id = parse_id(&id)?;
+    let (batch, is_batch) = parse_observations(&body, &state.limits)?;
+    let answer = state
+        .store
+        .update(id, move |record| {
+            let outcome = record.session.observe(&batch)?;
+            Ok::<_, model::SessionError>(response(&record.session, outcome))
+        })
+        .await?;
+    let response = answer.map_err(|error| ApiError::Observation {
+        error,
+        batch: is_batch,
+    })?;
+    state.metrics.record_belief_updates(response.applied);
+    Ok(Json(response))
+}
+
+/// Only whether the body has an `observations` key: a batch is told from a single
+/// observation by that key, so that each is decoded (and its errors named) as what
+/// it is, rather than by serde's untagged guessing.
+#[derive(Deserialize)]
+struct BatchProbe {
+    observations: Option<IgnoredAny>,
+}
+
+/// The validated observations of a body and whether it was a batch.
+fn parse_observations(
+    body: &[u8],
+    limits: &Limits,
+) -> Result<(Vec<model::Observation>, bool), ApiError> {
+    let is_batch = serde_json::from_slice::<BatchProbe>(body)
+        .map(|p| p.observations.is_some())
+        .unwrap_or(false);
+    if is_batch {
+        let batch: wire::ObservationBatch = decode(body)?;
+        let observations = wire::validate::validate_batch(&batch.observations, limits)?;
+        Ok((observations, true))
+    } else {
+        let single: wire::Observation = decode(body)?;
+        Ok((vec![single.validate("", limits)?], false))
+    }
+}
+
+fn response(session: &model::Session, outcome: model::ObservationOutcome) -> ObservationResponse {
+    let belief = session.belief();
+    ObservationResponse {
+        step: outcome.step,
+        belief: belief.probs().to_vec(),
+        estimate: estimate(session),
+        entropy: belief.entropy(),
+        jsd_step: outcome.jsd_step,
+        applied: outcome.applied as u64,
+    }
+}

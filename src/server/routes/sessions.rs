@@ -1,0 +1,133 @@
+//! `POST /v1/sessions`, `GET` and `DELETE /v1/sessions/{id}`.
+
+use std::collections::BTreeMap;
+
+use axum::extract::{Path, State};
+use axum::http::{header, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+
+use crate::model::Session;
+use crate::server::error::ApiError;
+use crate::server::extract::ApiJson;
+use crate::server::store::{Record, SessionId};
+use crate::server::AppState;
+use crate::wire::{Estimate, Problem, SessionConfig, SessionView};
+
+/// Creates a session from a configuration; every field but `parameters` has a
+/// default, and the answer shows the effective configuration.
+#[utoipa::path(
+    post,
+    path = "/v1/sessions",
+    tag = "sessions",
+    request_body = SessionConfig,
+    responses(
+        (status = 201, description = "Created; `Location` names the session", body = SessionView,
+            headers(("location" = String, description = "/v1/sessions/{id}"))),
+        (status = 400, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "The body is over the size limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "The content type is not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid configuration; `errors` names each field", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The server holds its limit of live sessions", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn create_session(
+    State(state): State<AppState>,
+    ApiJson(config): ApiJson<SessionConfig>,
+) -> Result<Response, ApiError> {
+    let model = config.validate(&state.limits)?;
+    let record = Record {
+        config,
+        session: Session::new(model),
+    };
+    let view_of = record.clone();
+    let id = state.store.create(record).await?;
+    let view = session_view(id, &view_of);
+    let location = format!("/v1/sessions/{id}");
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, location)],
+        Json(view),
+    )
+        .into_response())
+}
+
+/// The session: effective configuration, steps applied, belief, estimate, entropy.
+#[utoipa::path(
+    get,
+    path = "/v1/sessions/{id}",
+    tag = "sessions",
+    params(("id" = String, Path, description = "Session id (UUID v4)")),
+    responses(
+        (status = 200, description = "The session", body = SessionView),
+        (status = 404, description = "No live session has this id", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_session(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<SessionView>, ApiError> {
+    let id = parse_id(&id)?;
+    let record = state.store.get(id).await?;
+    Ok(Json(session_view(id, &record)))
+}
+
+/// Deletes the session.
+#[utoipa::path(
+    delete,
+    path = "/v1/sessions/{id}",
+    tag = "sessions",
+    params(("id" = String, Path, description = "Session id (UUID v4)")),
+    responses(
+        (status = 204, description = "Deleted"),
+        (status = 404, description = "No live session has this id", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn delete_session(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<StatusCode, ApiError> {
+    let id = parse_id(&id)?;
+    state.store.delete(id).await?;
+    Ok(StatusCode::NO_CONTENT)
+}
+
+/// The session id of a path; one that is not a UUID names no session (404).
+pub fn parse_id(id: &str) -> Result<SessionId, ApiError> {
+    SessionId::parse_str(id).map_err(|_| ApiError::UnknownSession(id.to_string()))
+}
+
+pub fn session_view(id: SessionId, record: &Record) -> SessionView {
+    let session = &record.session;
+    let belief = session.belief();
+    SessionView {
+        id: id.to_string(),
+        config: record.config.clone(),
+        steps: session.observations(),
+        last_step: session.last_applied().map(|l| l.step),
+        belief: belief.probs().to_vec(),
+        estimate: estimate(session),
+        entropy: belief.entropy(),
+    }
+}
+
+/// The MAP and mean estimates of the session's belief, keyed by parameter name.
+pub fn estimate(session: &Session) -> Estimate {
+    let space = &session.config().space;
+    let belief = session.belief();
+    let named = |values: Vec<f64>| -> BTreeMap<String, f64> {
+        space
+            .axes()
+            .iter()
+            .zip(values)
+            .map(|(axis, v)| (axis.param.name().to_string(), v))
+            .collect()
+    };
+    Estimate {
+        map: named(belief.map_estimate(space)),
+        mean: named(belief.mean_estimate(space)),
+    }
+}

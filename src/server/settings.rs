@@ -1,0 +1,113 @@
+//! The server's settings: command-line flags, each also an environment variable.
+
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use crate::limits::Limits;
+
+/// Coax: a belief-tracking, planning REST service for robot–human driving pairs.
+#[derive(Debug, Clone, Parser)]
+#[command(version, about)]
+pub struct Settings {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    #[command(flatten)]
+    pub server: ServerSettings,
+}
+
+#[derive(Debug, Clone, Subcommand)]
+pub enum Command {
+    /// Serve the API (the default).
+    Serve,
+    /// Print the OpenAPI document and exit (`coax openapi > openapi/openapi.json`).
+    Openapi,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct ServerSettings {
+    /// Address to listen on; port 0 picks a free port.
+    #[arg(long, env = "COAX_BIND", default_value = "127.0.0.1:8080")]
+    pub bind: SocketAddr,
+    /// Log line format.
+    #[arg(long, env = "COAX_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
+    pub log_format: LogFormat,
+    /// A session idle for this long is deleted, s.
+    #[arg(long, env = "COAX_SESSION_TTL_SECS", default_value_t = 3600)]
+    pub session_ttl_secs: u64,
+    /// Most live sessions; creating one more is answered 503.
+    #[arg(long, env = "COAX_MAX_SESSIONS", default_value_t = 10_000)]
+    pub max_sessions: usize,
+    /// Largest request body, bytes; larger ones are answered 413.
+    #[arg(long, env = "COAX_MAX_BODY_BYTES", default_value_t = 1024 * 1024)]
+    pub max_body_bytes: usize,
+    /// Longest a request may take, s; slower ones are answered 503.
+    #[arg(long, env = "COAX_REQUEST_TIMEOUT_SECS", default_value_t = 30)]
+    pub request_timeout_secs: u64,
+    #[command(flatten)]
+    pub limits: LimitSettings,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LogFormat {
+    /// Human-readable lines.
+    Text,
+    /// One JSON object per line.
+    Json,
+}
+
+/// Every field of [`Limits`], as a flag; the defaults are [`Limits::default`]'s.
+#[derive(Debug, Clone, Args)]
+pub struct LimitSettings {
+    /// Largest |Φ| of a session.
+    #[arg(long, env = "COAX_MAX_HYPOTHESES", default_value_t = Limits::default().max_hypotheses)]
+    pub max_hypotheses: usize,
+    /// Most estimated parameters per session.
+    #[arg(long, env = "COAX_MAX_PARAMETERS", default_value_t = Limits::default().max_parameters)]
+    pub max_parameters: usize,
+    /// Largest action grid (U^H or U^R).
+    #[arg(long, env = "COAX_MAX_ACTIONS", default_value_t = Limits::default().max_actions)]
+    pub max_actions: usize,
+    /// Most vehicles in one state.
+    #[arg(long, env = "COAX_MAX_VEHICLES", default_value_t = Limits::default().max_vehicles)]
+    pub max_vehicles: usize,
+    /// Most observations in one batch.
+    #[arg(long, env = "COAX_MAX_BATCH", default_value_t = Limits::default().max_batch)]
+    pub max_batch: usize,
+    /// Largest |acceleration| accepted in an observation, m/s².
+    #[arg(long, env = "COAX_MAX_ABS_ACTION", default_value_t = Limits::default().max_abs_action)]
+    pub max_abs_action: f64,
+}
+
+impl From<&LimitSettings> for Limits {
+    fn from(s: &LimitSettings) -> Self {
+        Self {
+            max_hypotheses: s.max_hypotheses,
+            max_parameters: s.max_parameters,
+            max_actions: s.max_actions,
+            max_vehicles: s.max_vehicles,
+            max_batch: s.max_batch,
+            max_abs_action: s.max_abs_action,
+        }
+    }
+}
+
+impl ServerSettings {
+    /// The settings of `coax` run with no flags (`COAX_…` variables still apply).
+    pub fn defaults() -> Self {
+        Settings::parse_from(["coax"]).server
+    }
+
+    pub fn limits(&self) -> Limits {
+        Limits::from(&self.limits)
+    }
+
+    pub fn session_ttl(&self) -> Duration {
+        Duration::from_secs(self.session_ttl_secs)
+    }
+
+    pub fn request_timeout(&self) -> Duration {
+        Duration::from_secs(self.request_timeout_secs)
+    }
+}
