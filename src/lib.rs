@@ -6,6 +6,6 @@
 
 pub mod limits;
 pub mod model;
-pub mod wire;
 #[cfg(feature = "server")]
 pub mod server;
+pub mod wire;
