@@ -4,7 +4,7 @@ use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{FromRequest, Request};
 use axum::http::{header, HeaderMap, StatusCode};
-use serde::de::DeserializeOwned;
+use serde::de::{DeserializeOwned, IgnoredAny};
 
 use super::error::ApiError;
 use crate::wire::validate::ValidationErrors;
@@ -89,6 +89,15 @@ fn is_json(headers: &HeaderMap) -> bool {
 pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     let mut de = serde_json::Deserializer::from_slice(bytes);
     let value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        // A body that does not fit `T` may also not be JSON at all further on
+        // (`{} trailing`, a truncated object): not being JSON takes precedence.
+        if e.inner().classify() == serde_json::error::Category::Data {
+            if let Err(syntax) = serde_json::from_slice::<IgnoredAny>(bytes) {
+                if !is_out_of_range(&syntax) {
+                    return json_error(None, syntax);
+                }
+            }
+        }
         let field = field_name(&e.path().to_string(), e.inner());
         json_error(field, e.into_inner())
     })?;
@@ -98,10 +107,8 @@ pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
 
 fn json_error(field: Option<String>, e: serde_json::Error) -> ApiError {
     use serde_json::error::Category;
+    let out_of_range = is_out_of_range(&e);
     let message = without_position(&e);
-    // serde_json counts an unrepresentable number (1e999) as a syntax error, but the
-    // text is well-formed JSON: its value is what is wrong.
-    let out_of_range = message.starts_with("number out of range");
     match e.classify() {
         Category::Syntax | Category::Eof | Category::Io if !out_of_range => {
             ApiError::MalformedJson { field, message }
@@ -111,6 +118,12 @@ fn json_error(field: Option<String>, e: serde_json::Error) -> ApiError {
             ApiError::Invalid(ValidationErrors::single(field, message))
         }
     }
+}
+
+/// serde_json counts an unrepresentable number (`1e999`) as a syntax error, but the
+/// text is well-formed JSON: its value is what is wrong.
+fn is_out_of_range(e: &serde_json::Error) -> bool {
+    e.to_string().starts_with("number out of range")
 }
 
 /// serde_json's message without its " at line 1 column 7" suffix.
