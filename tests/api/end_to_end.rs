@@ -1,0 +1,117 @@
+//! The real `coax` binary on a real port.
+
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+use crate::helpers::{config, observation};
+
+const COAX: &str = env!("CARGO_BIN_EXE_coax");
+
+/// A port that was free a moment ago.
+fn free_port() -> u16 {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+    listener.local_addr().expect("addr").port()
+}
+
+struct Server(Child);
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn sigterm(child: &Child) {
+    let status = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(status.success());
+}
+
+#[tokio::test]
+async fn the_binary_serves_create_observe_get_and_stops_on_sigterm() {
+    let port = free_port();
+    let mut server = Server(
+        Command::new(COAX)
+            .env("COAX_BIND", format!("127.0.0.1:{port}"))
+            .env("COAX_LOG_FORMAT", "json")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start coax"),
+    );
+    let base = format!("http://127.0.0.1:{port}");
+    let client = reqwest::Client::new();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        match client.get(format!("{base}/healthz")).send().await {
+            Ok(r) if r.status().is_success() => break,
+            _ if Instant::now() < deadline => tokio::time::sleep(Duration::from_millis(50)).await,
+            other => panic!("coax did not come up: {other:?}"),
+        }
+    }
+
+    let created = client
+        .post(format!("{base}/v1/sessions"))
+        .json(&config())
+        .send()
+        .await
+        .expect("create");
+    assert_eq!(created.status(), reqwest::StatusCode::CREATED);
+    let id = created.json::<Value>().await.expect("json")["id"]
+        .as_str()
+        .expect("id")
+        .to_string();
+    let observed = client
+        .post(format!("{base}/v1/sessions/{id}/observations"))
+        .json(&observation(1, 0))
+        .send()
+        .await
+        .expect("observe");
+    assert_eq!(observed.status(), reqwest::StatusCode::OK);
+    let observed: Value = observed.json().await.expect("json");
+    let view: Value = client
+        .get(format!("{base}/v1/sessions/{id}"))
+        .send()
+        .await
+        .expect("get")
+        .json()
+        .await
+        .expect("json");
+    assert_eq!(view["steps"], 1);
+    assert_eq!(view["belief"], observed["belief"]);
+
+    sigterm(&server.0);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let status = loop {
+        if let Some(status) = server.0.try_wait().expect("wait") {
+            break status;
+        }
+        assert!(Instant::now() < deadline, "coax ignored SIGTERM");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    assert!(status.success(), "coax exited with {status}");
+}
+
+#[test]
+fn coax_openapi_prints_the_committed_document() {
+    let out = Command::new(COAX)
+        .arg("openapi")
+        .output()
+        .expect("run coax openapi");
+    assert!(out.status.success());
+    let printed: Value = serde_json::from_slice(&out.stdout).expect("json");
+    let committed: Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi/openapi.json"))
+            .expect("read"),
+    )
+    .expect("json");
+    assert!(
+        printed == committed,
+        "`coax openapi` differs from openapi/openapi.json"
+    );
+}

@@ -1,0 +1,193 @@
+//! `TestApp`: the real router, called with `oneshot`, and request helpers.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::body::Body;
+use axum::http::{header, Method, Request, StatusCode};
+use axum::Router;
+use coax::server::{app, AppState, MemoryStore, ServerSettings, SessionStore};
+use http_body_util::BodyExt;
+use serde_json::{json, Value};
+use tower::ServiceExt;
+
+pub struct TestApp {
+    pub router: Router,
+    pub state: AppState,
+    pub store: Arc<MemoryStore>,
+}
+
+pub struct TestResponse {
+    pub status: StatusCode,
+    pub content_type: Option<String>,
+    pub body: Vec<u8>,
+}
+
+impl TestResponse {
+    pub fn json(&self) -> Value {
+        serde_json::from_slice(&self.body)
+            .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&self.body)))
+    }
+
+    pub fn text(&self) -> String {
+        String::from_utf8_lossy(&self.body).into_owned()
+    }
+
+    /// Asserts a problem document with `status` and returns it.
+    pub fn problem(&self, status: StatusCode) -> Value {
+        assert_eq!(self.status, status, "body: {}", self.text());
+        assert_eq!(
+            self.content_type.as_deref(),
+            Some("application/problem+json"),
+            "body: {}",
+            self.text()
+        );
+        let p = self.json();
+        assert_eq!(p["status"], status.as_u16());
+        assert!(p["title"].is_string() && p["detail"].is_string(), "{p}");
+        p
+    }
+
+    /// The fields a problem document names.
+    pub fn fields(&self) -> Vec<String> {
+        self.json()["errors"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .map(|e| e["field"].as_str().unwrap_or_default().to_string())
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+}
+
+/// Settings for tests: the defaults, with no environment taken into account.
+pub fn settings() -> ServerSettings {
+    let mut s = ServerSettings::defaults();
+    s.max_body_bytes = 1024 * 1024;
+    s.max_sessions = 10_000;
+    s.session_ttl_secs = 3600;
+    s
+}
+
+impl TestApp {
+    pub fn new() -> Self {
+        Self::with(settings(), Duration::from_secs(3600))
+    }
+
+    pub fn with(settings: ServerSettings, ttl: Duration) -> Self {
+        let store = Arc::new(MemoryStore::new(ttl, settings.max_sessions));
+        let state = AppState::new(Arc::clone(&store) as Arc<dyn SessionStore>, &settings);
+        Self {
+            router: app(state.clone()),
+            state,
+            store,
+        }
+    }
+
+    pub async fn request(
+        &self,
+        method: Method,
+        uri: &str,
+        content_type: Option<&str>,
+        body: impl Into<Body>,
+    ) -> TestResponse {
+        let headers: Vec<(&str, &str)> = content_type
+            .map(|ct| vec![("content-type", ct)])
+            .unwrap_or_default();
+        self.request_with(method, uri, &headers, body).await
+    }
+
+    pub async fn request_with(
+        &self,
+        method: Method,
+        uri: &str,
+        headers: &[(&str, &str)],
+        body: impl Into<Body>,
+    ) -> TestResponse {
+        let mut req = Request::builder().method(method).uri(uri);
+        for (name, value) in headers {
+            req = req.header(*name, *value);
+        }
+        let response = self
+            .router
+            .clone()
+            .oneshot(req.body(body.into()).expect("request"))
+            .await
+            .expect("infallible");
+        let status = response.status();
+        let content_type = response
+            .headers()
+            .get(header::CONTENT_TYPE)
+            .map(|v| v.to_str().expect("ascii").to_string());
+        let body = response
+            .into_body()
+            .collect()
+            .await
+            .expect("body")
+            .to_bytes()
+            .to_vec();
+        TestResponse {
+            status,
+            content_type,
+            body,
+        }
+    }
+
+    pub async fn get(&self, uri: &str) -> TestResponse {
+        self.request(Method::GET, uri, None, Body::empty()).await
+    }
+
+    pub async fn post_raw(&self, uri: &str, body: impl Into<Vec<u8>>) -> TestResponse {
+        self.request(Method::POST, uri, Some("application/json"), body.into())
+            .await
+    }
+
+    pub async fn post(&self, uri: &str, body: &Value) -> TestResponse {
+        self.post_raw(uri, body.to_string()).await
+    }
+
+    /// Creates a session from `config` and returns its id.
+    pub async fn create_session(&self, config: &Value) -> String {
+        let r = self.post("/v1/sessions", config).await;
+        assert_eq!(r.status, StatusCode::CREATED, "{}", r.text());
+        r.json()["id"].as_str().expect("id").to_string()
+    }
+
+    /// The session as `GET` shows it.
+    pub async fn session(&self, id: &str) -> Value {
+        let r = self.get(&format!("/v1/sessions/{id}")).await;
+        assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+        r.json()
+    }
+
+    pub async fn observe(&self, id: &str, body: &Value) -> TestResponse {
+        self.post(&format!("/v1/sessions/{id}/observations"), body)
+            .await
+    }
+
+    pub async fn observe_raw(&self, id: &str, body: impl Into<Vec<u8>>) -> TestResponse {
+        self.post_raw(&format!("/v1/sessions/{id}/observations"), body)
+            .await
+    }
+}
+
+/// A small valid session configuration: five hypotheses on `desired_velocity`.
+pub fn config() -> Value {
+    json!({"parameters": [{"name": "desired_velocity", "min": 10, "max": 30, "count": 5}]})
+}
+
+/// A valid observation at `step`; `k` varies the numbers.
+pub fn observation(step: u64, k: u64) -> Value {
+    let k = k as f64;
+    json!({
+        "step": step,
+        "state": {"vehicles": [
+            {"id": "robot", "role": "robot", "lane": 0, "x": 30.0 + k, "v": 20.0},
+            {"id": "human", "role": "human", "lane": 0, "x": 0.0, "v": 18.0 + 0.1 * k},
+            {"id": "car", "role": "background", "lane": 1, "x": 10.0, "v": 25.0}
+        ]},
+        "robot_action": -0.5 + 0.1 * k,
+        "human_action": 0.25 - 0.05 * k
+    })
+}

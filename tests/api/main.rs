@@ -1,0 +1,10 @@
+//! Integration tests of the HTTP API (SPEC §6), all in one test binary.
+
+mod bad_input;
+mod end_to_end;
+mod helpers;
+mod observations;
+mod openapi;
+mod operations;
+mod sessions;
+mod store;
