@@ -13,6 +13,7 @@
 //!   increase within a batch, an observation no hypothesis can explain;
 //! - 503: the server holds its limit of live sessions (a capacity condition of the
 //!   server, not the client's request rate, hence not 429);
+//! - 503 also from `/readyz` when the session store does not answer;
 //! - 500: anything else; the body says nothing internal and the cause is logged once.
 
 use axum::http::{header, HeaderValue, StatusCode};
@@ -49,6 +50,9 @@ pub enum ApiError {
     Observation { error: SessionError, batch: bool },
     #[error(transparent)]
     Store(StoreError),
+    /// The session store does not answer (`/readyz`); the cause is logged only.
+    #[error("the session store is not reachable")]
+    Unready(StoreError),
     /// A bug or a failure of the machinery; the message is logged, never sent.
     #[error("internal error: {0}")]
     Internal(String),
@@ -87,6 +91,7 @@ impl ApiError {
                 StoreError::Full { .. } => StatusCode::SERVICE_UNAVAILABLE,
                 StoreError::Backend(_) => StatusCode::INTERNAL_SERVER_ERROR,
             },
+            Self::Unready(_) => StatusCode::SERVICE_UNAVAILABLE,
             Self::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -94,16 +99,11 @@ impl ApiError {
     /// The problem document; for a 500 it says nothing of the cause.
     pub fn problem(&self) -> Problem {
         let status = self.status();
-        let (slug, title) = match status {
-            StatusCode::BAD_REQUEST => ("malformed-json", "Malformed JSON"),
-            StatusCode::UNPROCESSABLE_ENTITY => ("invalid-request", "Invalid request"),
-            StatusCode::CONFLICT => ("step-conflict", "Step conflict"),
-            StatusCode::NOT_FOUND => ("session-not-found", "Session not found"),
-            StatusCode::SERVICE_UNAVAILABLE => ("session-limit", "Session limit reached"),
-            StatusCode::INTERNAL_SERVER_ERROR => {
-                return problem(status, "An internal error occurred.".into(), Vec::new())
-            }
-            _ => return problem(status, self.to_string(), self.field_errors()),
+        if status == StatusCode::INTERNAL_SERVER_ERROR {
+            return problem(status, "An internal error occurred.".into(), Vec::new());
+        }
+        let Some((slug, title)) = self.class() else {
+            return problem(status, self.to_string(), self.field_errors());
         };
         Problem {
             kind: format!("urn:coax:problem:{slug}"),
@@ -111,6 +111,34 @@ impl ApiError {
             status: status.as_u16(),
             detail: self.to_string(),
             errors: self.field_errors(),
+        }
+    }
+
+    /// The problem type's slug and title; `None` for a bare HTTP status
+    /// (`about:blank`).
+    fn class(&self) -> Option<(&'static str, &'static str)> {
+        match self {
+            Self::MalformedJson { .. } => Some(("malformed-json", "Malformed JSON")),
+            Self::Invalid(_) => Some(("invalid-request", "Invalid request")),
+            Self::Observation { error, .. } => match error {
+                SessionError::StaleStep { .. } | SessionError::ConflictingRetry { .. } => {
+                    Some(("step-conflict", "Step conflict"))
+                }
+                SessionError::BatchNotIncreasing { .. } | SessionError::Belief { .. } => {
+                    Some(("invalid-request", "Invalid request"))
+                }
+            },
+            Self::UnknownSession(_) | Self::Store(StoreError::NotFound(_)) => {
+                Some(("session-not-found", "Session not found"))
+            }
+            Self::Store(StoreError::Full { .. }) => {
+                Some(("session-limit", "Session limit reached"))
+            }
+            Self::Unready(_) => Some(("not-ready", "Not ready")),
+            Self::UnsupportedMediaType
+            | Self::PayloadTooLarge { .. }
+            | Self::Store(StoreError::Backend(_))
+            | Self::Internal(_) => None,
         }
     }
 
@@ -141,6 +169,7 @@ impl ApiError {
             | Self::PayloadTooLarge { .. }
             | Self::UnknownSession(_)
             | Self::Store(_)
+            | Self::Unready(_)
             | Self::Internal(_) => Vec::new(),
         }
     }
@@ -172,10 +201,13 @@ pub fn problem_response(problem: &Problem) -> Response {
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let status = self.status();
-        if status == StatusCode::INTERNAL_SERVER_ERROR {
-            tracing::error!(error = %self, "request failed");
-        } else if status.is_server_error() {
-            tracing::warn!(error = %self, "request refused");
+        match &self {
+            Self::Unready(cause) => tracing::warn!(error = %cause, "not ready"),
+            _ if status == StatusCode::INTERNAL_SERVER_ERROR => {
+                tracing::error!(error = %self, "request failed");
+            }
+            _ if status.is_server_error() => tracing::warn!(error = %self, "request refused"),
+            _ => {}
         }
         problem_response(&self.problem())
     }

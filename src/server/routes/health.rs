@@ -24,7 +24,10 @@ pub struct Health {
     get,
     path = "/healthz",
     tag = "operations",
-    responses((status = 200, description = "Alive", body = Health))
+    responses(
+        (status = 200, description = "Alive", body = Health),
+        (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
+    )
 )]
 pub async fn healthz() -> Json<Health> {
     Json(Health { status: "ok" })
@@ -37,11 +40,11 @@ pub async fn healthz() -> Json<Health> {
     tag = "operations",
     responses(
         (status = 200, description = "Ready", body = Health),
-        (status = 500, description = "The session store cannot be reached", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The session store cannot be reached", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn readyz(State(state): State<AppState>) -> Result<Json<Health>, ApiError> {
-    state.store.ping().await?;
+    state.store.ping().await.map_err(ApiError::Unready)?;
     Ok(Json(Health { status: "ok" }))
 }
 
@@ -52,7 +55,10 @@ pub async fn readyz(State(state): State<AppState>) -> Result<Json<Health>, ApiEr
     get,
     path = "/metrics",
     tag = "operations",
-    responses((status = 200, description = "Prometheus text format 0.0.4", body = String, content_type = "text/plain"))
+    responses(
+        (status = 200, description = "Prometheus text format 0.0.4", body = String, content_type = "text/plain"),
+        (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
+    )
 )]
 pub async fn metrics(State(state): State<AppState>) -> impl IntoResponse {
     let text = state.metrics.render(state.store.live_sessions());
