@@ -1,0 +1,90 @@
+//! Failures of the machinery: a broken store, a request past the timeout.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::http::StatusCode;
+use coax::server::store::{StoreFuture, Update};
+use coax::server::{app, AppState, Record, SessionId, SessionStore, StoreError};
+
+use crate::helpers::{config, observation, settings, TestApp};
+
+const SECRET: &str = "redis://admin:hunter2@10.0.0.7";
+
+/// A store whose backend is down.
+struct BrokenStore;
+
+impl SessionStore for BrokenStore {
+    fn create(&self, _: Record) -> StoreFuture<'_, SessionId> {
+        Box::pin(async { Err(StoreError::Backend(format!("{SECRET} refused"))) })
+    }
+    fn get(&self, _: SessionId) -> StoreFuture<'_, Record> {
+        Box::pin(async { Err(StoreError::Backend(format!("{SECRET} refused"))) })
+    }
+    fn delete(&self, _: SessionId) -> StoreFuture<'_, ()> {
+        Box::pin(async { Err(StoreError::Backend(format!("{SECRET} refused"))) })
+    }
+    fn update_with(&self, _: SessionId, _: Update) -> StoreFuture<'_, ()> {
+        Box::pin(async { Err(StoreError::Backend(format!("{SECRET} refused"))) })
+    }
+    fn ping(&self) -> StoreFuture<'_, ()> {
+        Box::pin(async { Err(StoreError::Backend(format!("{SECRET} refused"))) })
+    }
+    fn live_sessions(&self) -> usize {
+        0
+    }
+}
+
+fn broken_app() -> TestApp {
+    let mut test = TestApp::new();
+    let state = AppState::new(Arc::new(BrokenStore), &settings());
+    test.router = app(state.clone());
+    test.state = state;
+    test
+}
+
+#[tokio::test]
+async fn a_store_failure_is_a_500_that_says_nothing_internal() {
+    let app = broken_app();
+    let r = app.post("/v1/sessions", &config()).await;
+    let p = r.problem(StatusCode::INTERNAL_SERVER_ERROR);
+    assert!(
+        !r.text().contains("hunter2") && !r.text().contains("redis"),
+        "{p}"
+    );
+    let id = uuid::Uuid::new_v4();
+    let r = app.get(&format!("/v1/sessions/{id}")).await;
+    r.problem(StatusCode::INTERNAL_SERVER_ERROR);
+    assert!(!r.text().contains("hunter2"));
+}
+
+#[tokio::test]
+async fn readyz_is_503_when_the_store_does_not_answer() {
+    let app = broken_app();
+    let r = app.get("/readyz").await;
+    r.problem(StatusCode::SERVICE_UNAVAILABLE);
+    assert!(!r.text().contains("hunter2"));
+    assert_eq!(app.get("/healthz").await.status, StatusCode::OK);
+}
+
+#[tokio::test]
+async fn a_request_past_the_timeout_is_503_and_a_retry_is_safe() {
+    let mut test = TestApp::new();
+    let id = test.create_session(&config()).await;
+    let mut state = test.state.clone();
+    state.request_timeout = Duration::from_nanos(1);
+    let fast = test.router.clone();
+    test.router = app(state);
+    let batch: Vec<_> = (1..=200).map(|k| observation(k, k % 7)).collect();
+    let body = serde_json::json!({ "observations": batch });
+    let p = test
+        .observe(&id, &body)
+        .await
+        .problem(StatusCode::SERVICE_UNAVAILABLE);
+    assert_eq!(p["type"], "about:blank");
+    // The update may have finished after the answer: re-sending it is a safe retry.
+    test.router = fast;
+    let r = test.observe(&id, &body).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    assert_eq!(test.session(&id).await["steps"], 200);
+}
