@@ -8,4 +8,5 @@ mod observations;
 mod openapi;
 mod operations;
 mod sessions;
+mod shutdown;
 mod store;

@@ -1,0 +1,59 @@
+//! `Application` on a real port (port 0): graceful shutdown.
+
+use std::time::Duration;
+
+use coax::server::Application;
+use serde_json::{json, Value};
+
+use crate::helpers::{observation, settings};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn shutdown_finishes_the_requests_in_flight() {
+    let mut s = settings();
+    s.bind = "127.0.0.1:0".parse().expect("address");
+    let app = Application::build(&s).await.expect("bind");
+    let base = format!("http://127.0.0.1:{}", app.port().expect("port"));
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    let server = tokio::spawn(app.run_until(async {
+        let _ = stopped.await;
+    }));
+
+    let client = reqwest::Client::new();
+    // A batch heavy enough to still be running when shutdown begins.
+    let config = json!({"parameters": [
+        {"name": "desired_velocity", "min": 10, "max": 30, "count": 40},
+        {"name": "time_gap", "min": 0.5, "max": 3, "count": 25}
+    ]});
+    let created: Value = client
+        .post(format!("{base}/v1/sessions"))
+        .json(&config)
+        .send()
+        .await
+        .expect("create")
+        .json()
+        .await
+        .expect("json");
+    let id = created["id"].as_str().expect("id").to_string();
+    let batch: Vec<Value> = (1..=400).map(|k| observation(k, k % 5)).collect();
+    let request = client
+        .post(format!("{base}/v1/sessions/{id}/observations"))
+        .json(&json!({ "observations": batch }))
+        .send();
+    let in_flight = tokio::spawn(request);
+    tokio::time::sleep(Duration::from_millis(50)).await;
+    stop.send(()).expect("server is running");
+
+    let response = in_flight.await.expect("task").expect("answered");
+    assert_eq!(response.status(), reqwest::StatusCode::OK);
+    let answer: Value = response.json().await.expect("json");
+    assert_eq!(answer["applied"], 400);
+    tokio::time::timeout(Duration::from_secs(10), server)
+        .await
+        .expect("shut down")
+        .expect("task")
+        .expect("served");
+    assert!(
+        client.get(format!("{base}/healthz")).send().await.is_err(),
+        "the port is closed after shutdown"
+    );
+}
