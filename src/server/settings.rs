@@ -34,7 +34,8 @@ pub struct ServerSettings {
     #[arg(long, env = "COAX_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
     /// A session idle for this long is deleted, s.
-    #[arg(long, env = "COAX_SESSION_TTL_SECS", default_value_t = 3600)]
+    #[arg(long, env = "COAX_SESSION_TTL_SECS", default_value_t = 3600,
+          value_parser = clap::value_parser!(u64).range(1..))]
     pub session_ttl_secs: u64,
     /// Most live sessions; creating one more is answered 503.
     #[arg(long, env = "COAX_MAX_SESSIONS", default_value_t = 10_000)]
@@ -43,7 +44,8 @@ pub struct ServerSettings {
     #[arg(long, env = "COAX_MAX_BODY_BYTES", default_value_t = 1024 * 1024)]
     pub max_body_bytes: usize,
     /// Longest a request may take, s; slower ones are answered 503.
-    #[arg(long, env = "COAX_REQUEST_TIMEOUT_SECS", default_value_t = 30)]
+    #[arg(long, env = "COAX_REQUEST_TIMEOUT_SECS", default_value_t = 30,
+          value_parser = clap::value_parser!(u64).range(1..))]
     pub request_timeout_secs: u64,
     #[command(flatten)]
     pub limits: LimitSettings,

@@ -172,6 +172,16 @@ async fn a_batch_over_the_limit_is_422_naming_observations() {
 }
 
 #[tokio::test]
+async fn an_empty_batch_is_422_naming_observations() {
+    refuses_observation(
+        br#"{"observations": []}"#,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        Some("observations"),
+    )
+    .await;
+}
+
+#[tokio::test]
 async fn a_bad_observation_anywhere_in_a_batch_applies_none_of_it() {
     let bad = with(observation(3, 0), "/state/vehicles/0/v", json!(-1.0));
     let bad: Value = serde_json::from_slice(&bad).expect("json");
