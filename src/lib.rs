@@ -6,4 +6,6 @@
 
 pub mod limits;
 pub mod model;
+#[cfg(feature = "server")]
+pub mod server;
 pub mod wire;
