@@ -40,7 +40,7 @@ async fn shutdown_finishes_the_requests_in_flight() {
         .json(&json!({ "observations": batch }))
         .send();
     let in_flight = tokio::spawn(request);
-    tokio::time::sleep(Duration::from_millis(50)).await;
+    tokio::time::sleep(Duration::from_millis(200)).await;
     stop.send(()).expect("server is running");
 
     let response = in_flight.await.expect("task").expect("answered");

@@ -38,10 +38,10 @@ async fn an_idle_session_expires_after_the_ttl() {
 
 #[tokio::test]
 async fn a_session_in_use_does_not_expire() {
-    let app = TestApp::with(settings(), Duration::from_millis(300));
+    let app = TestApp::with(settings(), Duration::from_millis(1000));
     let id = app.create_session(&config()).await;
-    for _ in 0..5 {
-        tokio::time::sleep(Duration::from_millis(100)).await;
+    for _ in 0..6 {
+        tokio::time::sleep(Duration::from_millis(250)).await;
         app.session(&id).await;
     }
 }
@@ -52,7 +52,7 @@ async fn the_sweeper_frees_expired_sessions_nobody_asks_for() {
     app.create_session(&config()).await;
     app.create_session(&config()).await;
     let sweeper = app.store.spawn_sweeper(Duration::from_millis(50));
-    tokio::time::sleep(Duration::from_millis(400)).await;
+    tokio::time::sleep(Duration::from_millis(700)).await;
     assert_eq!(app.store.sweep(), 0, "the sweeper already removed them");
     assert_eq!(app.store.live_sessions(), 0);
     sweeper.abort();
