@@ -6,4 +6,5 @@
 
 pub mod limits;
 pub mod model;
+pub mod planner;
 pub mod wire;

@@ -17,6 +17,16 @@ pub struct Limits {
     /// Largest |acceleration| accepted in an observation, m/s²: beyond it no
     /// vehicle is physical, and squares of it would overflow the utility.
     pub max_abs_action: f64,
+    /// Most stages K of a plan.
+    pub max_horizon: usize,
+    /// Most steps a plan's stage may hold its action.
+    pub max_hold: usize,
+    /// Most sequences |U^R|^K the `exhaustive` solver enumerates.
+    pub max_plan_sequences: u64,
+    /// Largest planning work `W` (likelihood evaluations in the worst case, see
+    /// `docs/planner.md`): `|Φ|²·|U^H|·hold·E`, E the stage expansions of the solver.
+    /// The default admits the joint 30×30 reference case (W ≈ 1.55·10¹¹).
+    pub max_plan_work: f64,
 }
 
 impl Default for Limits {
@@ -28,6 +38,10 @@ impl Default for Limits {
             max_vehicles: 64,
             max_batch: 1000,
             max_abs_action: 100.0,
+            max_horizon: 20,
+            max_hold: 100,
+            max_plan_sequences: 200_000,
+            max_plan_work: 2e11,
         }
     }
 }

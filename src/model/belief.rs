@@ -53,6 +53,13 @@ impl Belief {
         &self.probs
     }
 
+    /// Overwrites this belief with `probs` (a normalised vector as [`Belief::probs`]
+    /// returns), reusing the allocation: the planner copies beliefs in its hot loop.
+    pub fn assign_probs(&mut self, probs: &[f64]) {
+        self.probs.clear();
+        self.probs.extend_from_slice(probs);
+    }
+
     pub fn len(&self) -> usize {
         self.probs.len()
     }

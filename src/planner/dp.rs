@@ -1,0 +1,147 @@
+//! The `dp` solver: a forward dynamic program over the robot's speed lattice.
+//!
+//! Stage k's nodes are partial plans (u_0 … u_{k−1}), each carrying every branch of
+//! its rollouts (states and projected beliefs). A node's *cell* is the sum of its
+//! action indices: on a uniform action grid that is the robot's speed after k stages
+//! (before clipping at 0), so stage k has at most `(|U^R| − 1)·k + 1` cells. Each
+//! stage extends every kept node by every action (in parallel, `par_chunks` on the
+//! planner's pool), scores the children by the objective of their partial rollouts,
+//! and keeps the best `per_cell` feasible children of each cell. At the last stage
+//! every feasible child competes; the best `candidates` by score are returned for
+//! exact re-evaluation. Infeasible children are dropped at once.
+//!
+//! The objective is not additive over stages (the information gain is a function of
+//! the final belief), so this is a heuristic DP: the kept partial plan of a cell is
+//! the one whose rollouts so far score best.
+
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+
+use super::objective::Objective;
+use super::pool::ThreadScratch;
+use super::rollout::{expand, RolloutSet, Scenario};
+
+/// The search's result: the best final candidates (action indices), best first, and
+/// the number of stage expansions.
+pub struct Outcome {
+    pub candidates: Vec<Vec<u16>>,
+    pub nodes: u64,
+}
+
+/// Settings of the search.
+#[derive(Debug, Clone, Copy)]
+pub struct Settings {
+    pub horizon: usize,
+    pub per_cell: usize,
+    pub candidates: usize,
+    /// Children per `par_chunks` task.
+    pub grain: usize,
+}
+
+/// Runs the search from `nodes[0]` (the root). `nodes` and `children` are reused
+/// pools of sets; `threads[i]` is the scratch of the pool's thread i.
+pub fn search(
+    pool: &rayon::ThreadPool,
+    threads: &[Mutex<ThreadScratch>],
+    nodes: &mut Vec<RolloutSet>,
+    children: &mut Vec<RolloutSet>,
+    sc: &Scenario,
+    objective: &Objective,
+    settings: Settings,
+) -> Outcome {
+    let n_actions = sc.robot_actions().len();
+    let mut live = 1;
+    let mut expanded = 0u64;
+    for k in 0..settings.horizon {
+        let tasks = live * n_actions;
+        if children.len() < tasks {
+            children.resize_with(tasks, RolloutSet::new);
+        }
+        let parents = &nodes[..live];
+        let grain = settings.grain.max(1);
+        pool.install(|| {
+            children[..tasks]
+                .par_chunks_mut(grain)
+                .enumerate()
+                .for_each(|(c, chunk)| {
+                    let t = rayon::current_thread_index().unwrap_or(0);
+                    let mut guard = threads[t].lock().expect("scratch lock");
+                    let th = &mut *guard;
+                    for (i, child) in chunk.iter_mut().enumerate() {
+                        let task = c * grain + i;
+                        let parent = &parents[task / n_actions];
+                        expand(
+                            sc,
+                            task % n_actions,
+                            parent,
+                            child,
+                            &mut th.tmp,
+                            &mut th.step,
+                        );
+                        child.score = if child.infeasible {
+                            f64::NEG_INFINITY
+                        } else {
+                            objective.value(child)
+                        };
+                    }
+                });
+        });
+        expanded += tasks as u64;
+
+        let mut order: Vec<usize> = (0..tasks).filter(|&i| !children[i].infeasible).collect();
+        if k + 1 == settings.horizon {
+            order.sort_by(|&a, &b| {
+                children[b]
+                    .score
+                    .total_cmp(&children[a].score)
+                    .then(a.cmp(&b))
+            });
+            let candidates = order
+                .iter()
+                .take(settings.candidates.max(1))
+                .map(|&i| children[i].actions.clone())
+                .collect();
+            return Outcome {
+                candidates,
+                nodes: expanded,
+            };
+        }
+        order.sort_by(|&a, &b| {
+            children[a]
+                .cell
+                .cmp(&children[b].cell)
+                .then(children[b].score.total_cmp(&children[a].score))
+                .then(a.cmp(&b))
+        });
+        let mut kept = Vec::with_capacity(order.len());
+        let mut run = 0;
+        for (pos, &i) in order.iter().enumerate() {
+            if pos > 0 && children[order[pos - 1]].cell == children[i].cell {
+                run += 1;
+            } else {
+                run = 0;
+            }
+            if run < settings.per_cell.max(1) {
+                kept.push(i);
+            }
+        }
+        if nodes.len() < kept.len() {
+            nodes.resize_with(kept.len(), RolloutSet::new);
+        }
+        for (j, &i) in kept.iter().enumerate() {
+            std::mem::swap(&mut nodes[j], &mut children[i]);
+        }
+        live = kept.len();
+        if live == 0 {
+            return Outcome {
+                candidates: Vec::new(),
+                nodes: expanded,
+            };
+        }
+    }
+    Outcome {
+        candidates: Vec::new(),
+        nodes: expanded,
+    }
+}

@@ -1,0 +1,63 @@
+//! The objective a plan maximises (SPEC §5), evaluated on a set of rollouts.
+
+use super::probe;
+use super::request::Information;
+use super::rollout::RolloutSet;
+
+/// The terms of a plan's objective.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Terms {
+    pub value: f64,
+    /// Probe only, nats.
+    pub info_gain: Option<f64>,
+    /// m²·s.
+    pub safety_cost: f64,
+}
+
+/// How a set of rollouts is scored.
+#[derive(Debug, Clone, Copy)]
+pub enum Objective<'a> {
+    /// `info_gain − λ·safety_cost`; `prior` is the start belief in the rollouts'
+    /// hypothesis order and `prior_entropy` its entropy.
+    Probe {
+        prior: &'a [f64],
+        prior_entropy: f64,
+        information: Information,
+        safety_weight: f64,
+    },
+    /// `Σ_n r(s_n) − λ·safety_cost` over the single rollout under φ̂.
+    Influence { safety_weight: f64 },
+}
+
+impl Objective<'_> {
+    pub fn terms(&self, set: &RolloutSet) -> Terms {
+        let safety_cost: f64 = set.branches().iter().map(|b| b.weight * b.safety).sum();
+        match *self {
+            Objective::Probe {
+                prior,
+                prior_entropy,
+                information,
+                safety_weight,
+            } => {
+                let info = probe::information(set, prior, prior_entropy, information);
+                Terms {
+                    value: info - safety_weight * safety_cost,
+                    info_gain: Some(info),
+                    safety_cost,
+                }
+            }
+            Objective::Influence { safety_weight } => {
+                let reward: f64 = set.branches().iter().map(|b| b.weight * b.reward).sum();
+                Terms {
+                    value: reward - safety_weight * safety_cost,
+                    info_gain: None,
+                    safety_cost,
+                }
+            }
+        }
+    }
+
+    pub fn value(&self, set: &RolloutSet) -> f64 {
+        self.terms(set).value
+    }
+}

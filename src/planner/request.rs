@@ -1,0 +1,154 @@
+//! What the planner is asked and what it answers (SPEC §5).
+
+use crate::model::{Belief, HumanParams, SessionConfig, State};
+
+/// The information measure of a probe plan.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Information {
+    /// `Σ_φ* b(φ*)·JSD(b, b_T^φ*)`, nats (the paper's eq. 7).
+    #[default]
+    Jsd,
+    /// `Σ_φ* b(φ*)·(H(b) − H(b_T^φ*))`, nats (expected entropy reduction).
+    Entropy,
+}
+
+/// Which point estimate φ̂ the human acts by in an influence plan (SPEC §4).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Estimate {
+    /// The grid values of the most likely hypothesis.
+    #[default]
+    Map,
+    /// The belief-weighted mean of each estimated parameter.
+    Mean,
+}
+
+/// The solver.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Solver {
+    /// The forward dynamic program over the robot's speed lattice ([`super::dp`]).
+    #[default]
+    Dp,
+    /// Every sequence of `U^R^K` ([`super::exhaustive`]).
+    Exhaustive,
+}
+
+/// An influence feature of SPEC §5, read from a state `s_n`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum InfluenceFeature {
+    /// Robot speed, m/s.
+    RobotSpeed,
+    /// Human speed, m/s.
+    HumanSpeed,
+    /// The human's gap to its leader, m (no leader: the term is 0).
+    HumanGap,
+    /// The robot's gap to its leader, m (no leader: the term is 0).
+    RobotGap,
+    /// Robot position, m.
+    RobotX,
+    /// The robot's action in the step that led to `s_n`, m/s².
+    RobotAccel,
+}
+
+/// One term `−weight·(feature − target)²` of the influence objective.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FeatureTerm {
+    pub feature: InfluenceFeature,
+    /// In the feature's unit.
+    pub target: f64,
+    /// ≥ 0, per unit².
+    pub weight: f64,
+}
+
+/// Probe or influence.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Mode {
+    Probe {
+        information: Information,
+    },
+    /// `objective` is non-empty.
+    Influence {
+        objective: Vec<FeatureTerm>,
+        estimate: Estimate,
+    },
+}
+
+/// A validated plan request (built by `wire::PlanRequest::validate`).
+///
+/// Requirements: `horizon ≥ 1`, `hold ≥ 1`, `safety_weight` finite and ≥ 0, every
+/// influence term finite with weight ≥ 0.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanSpec {
+    pub mode: Mode,
+    /// K, stages.
+    pub horizon: usize,
+    /// Steps of the session's `dt` each stage's action is held for.
+    pub hold: usize,
+    pub solver: Solver,
+    /// λ ≥ 0, the weight of the safety cost.
+    pub safety_weight: f64,
+}
+
+/// Everything one plan needs, borrowed from the session and the request. Planning
+/// changes nothing of it.
+#[derive(Debug, Clone, Copy)]
+pub struct PlanInput<'a> {
+    pub config: &'a SessionConfig,
+    /// The session's hypotheses, `config.hypotheses()`.
+    pub hypotheses: &'a [HumanParams],
+    /// The current belief b over Φ.
+    pub belief: &'a Belief,
+    /// The state s to plan from.
+    pub state: &'a State,
+    pub spec: &'a PlanSpec,
+}
+
+/// A plan and its exact objective.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// u_0 … u_{K−1}, m/s², points of U^R.
+    pub actions: Vec<f64>,
+    /// The exact objective of `actions`: `info_gain − λ·safety_cost` (probe) or
+    /// `Σ_n −Σ_f w_f (f(s_n) − target_f)² − λ·safety_cost` (influence).
+    pub value: f64,
+    /// Probe only: the information measure, nats.
+    pub info_gain: Option<f64>,
+    /// See [`super::safety`], m²·s.
+    pub safety_cost: f64,
+    /// The state after each stage (K states): under the MAP hypothesis for probe,
+    /// under φ̂ (the estimate the plan assumes) for influence.
+    pub predicted: Vec<State>,
+    pub solver: Solver,
+    /// Stage expansions (partial plans extended by one stage) during the search,
+    /// plus the stages of the exact re-evaluations.
+    pub nodes: u64,
+    /// Wall-clock planning time, µs.
+    pub micros: u64,
+}
+
+/// Why no plan is returned. Each variant is a client error (4xx): the request is
+/// well-formed but too big, or has no answer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// The worst-case work of the request exceeds the configured budget.
+    #[error(
+        "planning work {work:.3e} exceeds the budget {budget:.3e} \
+         (|Φ| = {hypotheses}, |U^H| = {human_actions}, |U^R| = {robot_actions}, \
+         K = {horizon}, hold = {hold})"
+    )]
+    OverBudget {
+        work: f64,
+        budget: f64,
+        hypotheses: usize,
+        human_actions: usize,
+        robot_actions: usize,
+        horizon: usize,
+        hold: usize,
+    },
+    /// `exhaustive` would enumerate more sequences than allowed.
+    #[error("exhaustive planning would enumerate |U^R|^K = {sequences} sequences, more than the limit {limit}")]
+    TooManySequences { sequences: u64, limit: u64 },
+    /// Every plan the solver examined lets two vehicles overlap under a hypothesis
+    /// of weight above the feasibility threshold.
+    #[error("no feasible plan: every examined plan makes two vehicles overlap under a hypothesis of weight above {threshold}")]
+    NoFeasiblePlan { threshold: f64 },
+}

@@ -1,0 +1,313 @@
+//! The rollout engine: SPEC §5's per-hypothesis rollouts, stepped for many φ* at once.
+//!
+//! For each φ* the rollout is: the human acts `u_H = Q(s_n, u_R, φ*)`, the belief is
+//! updated with `(s_n, u_R, u_H)` (SPEC §4), then `s_{n+1} = T(s_n, u_R, u_H)`. The
+//! state and belief of that rollout depend on φ* only through the human's actions so
+//! far, so the φ* whose responses have coincided share one [`Branch`]; a branch splits
+//! when its members respond differently. The results are bit-for-bit those of one
+//! rollout per φ*, at the cost of one per distinct response history.
+//!
+//! One step of a branch costs |S|·|U^H| utilities and exps (`S` the hypotheses whose
+//! likelihood is tracked): the utility rows `r_φ(s_n, u_R, ·)` serve both `Q` for the
+//! members (their argmax) and every member group's likelihood
+//! `log p(u_H | φ) = β·r_φ(u_H) − log Σ_ũ exp(β·r_φ(ũ))`, whose normaliser does not
+//! depend on `u_H`. A hypothesis with belief exactly 0 stays at 0 (Bayes' rule), so its
+//! likelihood is not computed.
+
+use super::influence;
+use super::request::FeatureTerm;
+use super::safety;
+use crate::model::human::{argmax_first, log_sum_exp_scaled};
+use crate::model::{
+    transition_into, Belief, Grid, HumanParams, ResponseContext, SessionConfig, State,
+};
+
+/// What a rollout needs that does not change during one plan.
+#[derive(Debug, Clone, Copy)]
+pub struct Scenario<'a> {
+    pub config: &'a SessionConfig,
+    /// The parameters of the tracked hypotheses S, in the rollouts' (compact) order;
+    /// every member of a rollout indexes into it.
+    pub params: &'a [HumanParams],
+    /// Whether beliefs are updated (probe) or only states stepped (influence).
+    pub track_belief: bool,
+    /// Members with weight above this make an overlap infeasible.
+    pub feasibility_threshold: f64,
+    /// The influence objective's terms (empty for probe).
+    pub influence: &'a [FeatureTerm],
+    pub hold: usize,
+}
+
+impl Scenario<'_> {
+    pub fn robot_actions(&self) -> &Grid {
+        &self.config.robot_actions
+    }
+}
+
+/// One hypothesis φ* whose rollout is followed, with its prior weight b(φ*).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Member {
+    /// Index into [`Scenario::params`].
+    pub hyp: u32,
+    pub weight: f64,
+    /// The member's last response, an index on U^H (scratch).
+    q: u32,
+}
+
+impl Member {
+    pub fn new(hyp: usize, weight: f64) -> Self {
+        Self {
+            hyp: hyp as u32,
+            weight,
+            q: 0,
+        }
+    }
+}
+
+/// The rollout shared by the members whose responses have coincided.
+#[derive(Debug, Clone)]
+pub struct Branch {
+    /// s_n.
+    pub state: State,
+    /// b_n over S (unused without belief tracking).
+    pub belief: Belief,
+    start: usize,
+    end: usize,
+    /// Σ b(φ*) over the members.
+    pub weight: f64,
+    guarded: bool,
+    /// `Σ_n c(s_n)·dt` so far, m²·s ([`safety::state_cost`]).
+    pub safety: f64,
+    /// `Σ_n r(s_n)` of the influence objective so far.
+    pub reward: f64,
+}
+
+/// A partial plan: its action indices and every branch of its rollouts. Buffers are
+/// kept when a set is reused, so stepping allocates only while a set grows.
+#[derive(Debug, Clone)]
+pub struct RolloutSet {
+    branches: Vec<Branch>,
+    len: usize,
+    members: Vec<Member>,
+    /// Some rollout made a watched pair overlap under a member above the threshold.
+    pub infeasible: bool,
+    /// Action indices on U^R, one per stage so far.
+    pub actions: Vec<u16>,
+    /// Σ of the action indices: the robot's speed cell on a uniform grid.
+    pub cell: usize,
+    /// The search's score of this partial plan.
+    pub score: f64,
+}
+
+impl RolloutSet {
+    pub fn new() -> Self {
+        Self {
+            branches: Vec::new(),
+            len: 0,
+            members: Vec::new(),
+            infeasible: false,
+            actions: Vec::new(),
+            cell: 0,
+            score: 0.0,
+        }
+    }
+
+    /// The root of a plan: one branch in `state` with belief `belief` followed by
+    /// `members`.
+    pub fn reset_root(&mut self, state: &State, belief: &[f64], members: &[Member]) {
+        self.len = 0;
+        self.members.clear();
+        self.members.extend_from_slice(members);
+        self.infeasible = false;
+        self.actions.clear();
+        self.cell = 0;
+        self.score = 0.0;
+        let b = self.next_slot(state);
+        b.state = state.clone();
+        b.belief.assign_probs(belief);
+        b.start = 0;
+        b.end = members.len();
+        b.weight = members.iter().map(|m| m.weight).sum();
+        b.guarded = false;
+        b.safety = 0.0;
+        b.reward = 0.0;
+    }
+
+    pub fn branches(&self) -> &[Branch] {
+        &self.branches[..self.len]
+    }
+
+    /// The branch followed by hypothesis `hyp`, if it is a member.
+    pub fn branch_of(&self, hyp: usize) -> Option<&Branch> {
+        self.branches().iter().find(|b| {
+            self.members[b.start..b.end]
+                .iter()
+                .any(|m| m.hyp as usize == hyp)
+        })
+    }
+
+    fn next_slot(&mut self, template: &State) -> &mut Branch {
+        if self.len == self.branches.len() {
+            self.branches.push(Branch {
+                state: template.clone(),
+                belief: Belief::uniform(1),
+                start: 0,
+                end: 0,
+                weight: 0.0,
+                guarded: false,
+                safety: 0.0,
+                reward: 0.0,
+            });
+        }
+        self.len += 1;
+        &mut self.branches[self.len - 1]
+    }
+}
+
+impl Default for RolloutSet {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Per-thread buffers of [`step`].
+#[derive(Debug, Default)]
+pub struct StepScratch {
+    rows: Vec<f64>,
+    lse: Vec<f64>,
+    has_row: Vec<bool>,
+    log_lik: Vec<f64>,
+    transition: Vec<f64>,
+}
+
+impl StepScratch {
+    fn ensure(&mut self, hypotheses: usize, actions: usize) {
+        self.rows.resize(hypotheses * actions, 0.0);
+        self.lse.resize(hypotheses, 0.0);
+        self.has_row.resize(hypotheses, false);
+        self.log_lik.resize(hypotheses, f64::NEG_INFINITY);
+    }
+}
+
+/// Advances every branch of `src` by one step of robot action `u_r` (m/s²) into `dst`
+/// (SPEC §5's rollout step), accumulating safety cost and influence reward and
+/// flagging infeasibility. `dst`'s previous content is discarded. Stops early once
+/// `dst` is infeasible.
+pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws: &mut StepScratch) {
+    let human = &sc.config.human;
+    let beta = human.rationality;
+    let nu = human.actions.len();
+    let ns = sc.params.len();
+    let background = &sc.config.background;
+    let dt = sc.config.dt;
+    ws.ensure(ns, nu);
+
+    dst.len = 0;
+    dst.members.clear();
+    dst.infeasible = src.infeasible;
+    dst.actions.clone_from(&src.actions);
+    dst.cell = src.cell;
+    dst.score = src.score;
+
+    for b in src.branches() {
+        let ctx = ResponseContext::new(&b.state, u_r, background, dt);
+        let probs = b.belief.probs();
+        ws.has_row.iter_mut().for_each(|h| *h = false);
+        if sc.track_belief {
+            for (j, &p) in probs.iter().enumerate() {
+                if p > 0.0 {
+                    let row = &mut ws.rows[j * nu..(j + 1) * nu];
+                    human.rewards_on_grid(&ctx, &sc.params[j], row);
+                    ws.lse[j] = log_sum_exp_scaled(row, beta);
+                    ws.has_row[j] = true;
+                }
+            }
+        }
+        let start = dst.members.len();
+        for m in &src.members[b.start..b.end] {
+            let j = m.hyp as usize;
+            let row = &mut ws.rows[j * nu..(j + 1) * nu];
+            if !ws.has_row[j] {
+                human.rewards_on_grid(&ctx, &sc.params[j], row);
+                ws.has_row[j] = true;
+            }
+            let q = argmax_first(row) as u32;
+            dst.members.push(Member { q, ..*m });
+        }
+        let end = dst.members.len();
+        // Keys are unique (hyp), so the unstable sort is deterministic.
+        dst.members[start..end].sort_unstable_by_key(|m| (m.q, m.hyp));
+
+        let mut g0 = start;
+        while g0 < end {
+            let q = dst.members[g0].q;
+            let mut g1 = g0 + 1;
+            while g1 < end && dst.members[g1].q == q {
+                g1 += 1;
+            }
+            let group = &dst.members[g0..g1];
+            let weight: f64 = group.iter().map(|m| m.weight).sum();
+            let guarded = group.iter().any(|m| m.weight > sc.feasibility_threshold);
+            let u_h = human.actions.value(q as usize);
+            if sc.track_belief {
+                for (j, l) in ws.log_lik[..ns].iter_mut().enumerate() {
+                    *l = if probs[j] > 0.0 {
+                        beta * ws.rows[j * nu + q as usize] - ws.lse[j]
+                    } else {
+                        f64::NEG_INFINITY
+                    };
+                }
+            }
+            let slot = dst.next_slot(&b.state);
+            transition_into(
+                &b.state,
+                u_r,
+                u_h,
+                background,
+                dt,
+                &mut ws.transition,
+                &mut slot.state,
+            );
+            if sc.track_belief {
+                slot.belief.assign_probs(probs);
+                // An observation no tracked hypothesis allows leaves the belief as it
+                // was (Belief::update's contract); it cannot happen for u_H = Q(φ*).
+                let _ = slot.belief.update(&ws.log_lik[..ns], sc.config.mixing);
+            }
+            slot.start = g0;
+            slot.end = g1;
+            slot.weight = weight;
+            slot.guarded = guarded;
+            slot.safety = b.safety + safety::state_cost(&slot.state, background) * dt;
+            slot.reward = b.reward + influence::step_reward(sc.influence, &slot.state, u_r);
+            if guarded && safety::overlaps(&slot.state) {
+                dst.infeasible = true;
+                return;
+            }
+            g0 = g1;
+        }
+    }
+}
+
+/// Extends `parent` by one stage: robot action index `action` held for `hold` steps,
+/// into `child`. `tmp` is a scratch set.
+pub fn expand(
+    sc: &Scenario,
+    action: usize,
+    parent: &RolloutSet,
+    child: &mut RolloutSet,
+    tmp: &mut RolloutSet,
+    ws: &mut StepScratch,
+) {
+    let u_r = sc.robot_actions().value(action);
+    step(sc, u_r, parent, child, ws);
+    for _ in 1..sc.hold {
+        if child.infeasible {
+            break;
+        }
+        step(sc, u_r, child, tmp, ws);
+        std::mem::swap(child, tmp);
+    }
+    child.actions.push(action as u16);
+    child.cell = parent.cell + action;
+}
