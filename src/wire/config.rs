@@ -159,18 +159,33 @@ pub struct FeatureWeights {
     #[schema(default = 1.0)]
     pub safety: f64,
     /// On `((s0_h + T_h·v') / max(g', 0.1))²`, dimensionless.
-    #[schema(default = 1.0)]
+    #[schema(default = 100.0)]
     pub following: f64,
 }
 
 impl Default for FeatureWeights {
+    /// speed 1, accel 1, headway 0, safety 1, following 100.
+    ///
+    /// Calibrated on scenario 1's following state (`docs/planner.md`): the human 45 m
+    /// behind the robot, both at 20 m/s, belief after 5 s of passive observation of an
+    /// IDM human with v0 = 25 (it peaks at 22.3–23.6 m/s under these weights). With
+    /// speed = accel = 1 the greedy response is `u ≈ 0.1·(V − v)`, so V shows in the
+    /// human's action; `following` is what makes that depend on the robot (SPEC §3). At
+    /// `following` = 1 (or 20) its pull at 40–60 m is too weak, and braking, which
+    /// pushes every hypothesis against the action grid's edge differently, is the most
+    /// informative plan; at 100 the follower's response is dominated by the gap when
+    /// the robot stays close, so the probe plan is to accelerate away (5 s at +2 m/s²:
+    /// info_gain 0.078 nats against 0.060 braking at −3 and 0.054 holding speed);
+    /// past ~150 holding speed is as informative again. `safety` 1 only acts when the
+    /// gap is below `s0_h + T_h·v'`; `headway` is off unless the desired headway is
+    /// estimated.
     fn default() -> Self {
         Self {
             speed: 1.0,
             accel: 1.0,
             headway: 0.0,
             safety: 1.0,
-            following: 1.0,
+            following: 100.0,
         }
     }
 }

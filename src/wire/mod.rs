@@ -11,6 +11,7 @@ mod plan;
 mod problem;
 mod session;
 pub mod validate;
+pub mod validate_plan;
 
 pub use config::*;
 pub use observation::*;

@@ -142,3 +142,51 @@ pub struct PlanStats {
     /// Wall-clock planning time, µs.
     pub micros: u64,
 }
+
+impl From<crate::planner::Solver> for Solver {
+    fn from(s: crate::planner::Solver) -> Self {
+        match s {
+            crate::planner::Solver::Dp => Solver::Dp,
+            crate::planner::Solver::Exhaustive => Solver::Exhaustive,
+        }
+    }
+}
+
+impl PlanResponse {
+    /// The response for `plan`; `start` is the request's state, whose vehicle ids
+    /// (in the same order) name the vehicles of the predicted states.
+    pub fn from_plan(plan: &crate::planner::Plan, start: &TrafficState) -> Self {
+        let predicted = plan
+            .predicted
+            .iter()
+            .map(|s| TrafficState {
+                vehicles: s
+                    .vehicles()
+                    .iter()
+                    .zip(&start.vehicles)
+                    .map(|(v, named)| super::VehicleState {
+                        id: named.id.clone(),
+                        role: named.role,
+                        lane: v.lane,
+                        x: v.x,
+                        v: v.v,
+                        length: v.length,
+                    })
+                    .collect(),
+            })
+            .collect();
+        Self {
+            action: plan.actions[0],
+            actions: plan.actions.clone(),
+            value: plan.value,
+            info_gain: plan.info_gain,
+            safety_cost: plan.safety_cost,
+            predicted,
+            stats: PlanStats {
+                solver: plan.solver.into(),
+                nodes: plan.nodes,
+                micros: plan.micros,
+            },
+        }
+    }
+}
