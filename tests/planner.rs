@@ -139,3 +139,519 @@ fn both_solvers_return_the_best_plan_of_the_probe_vectors() {
         }
     }
 }
+
+/// A seeded SplitMix64, so that random instances are reproducible without a crate.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+
+    fn below(&mut self, n: u64) -> u64 {
+        self.next() % n
+    }
+}
+
+fn car(role: Role, lane: i64, x: f64, v: f64) -> Vehicle {
+    Vehicle {
+        role,
+        lane,
+        x,
+        v,
+        length: 5.0,
+    }
+}
+
+/// A random instance small enough to enumerate: both models, one or two parameters,
+/// background traffic in both lanes, a random belief.
+struct Instance {
+    config: Arc<SessionConfig>,
+    hypotheses: Vec<HumanParams>,
+    state: State,
+    horizon: usize,
+    hold: usize,
+}
+
+fn random_instance(seed: u64) -> Instance {
+    let mut rng = Rng(seed);
+    let idm = rng.below(2) == 0;
+    let two = rng.below(2) == 0;
+    let grid = |name, min, max, count| wire::ParameterGrid {
+        name,
+        min,
+        max,
+        count,
+    };
+    let mut parameters = vec![grid(
+        wire::ParameterName::DesiredVelocity,
+        10.0,
+        32.0,
+        if two { 3 } else { 3 + rng.below(5) },
+    )];
+    if two {
+        parameters.push(grid(wire::ParameterName::TimeGap, 0.8, 2.4, 3));
+    }
+    let mut human = wire::HumanConfig {
+        rationality: rng.range(0.5, 3.0),
+        actions: wire::ActionGrid {
+            min: -4.0,
+            max: 2.0,
+            count: 7 + rng.below(7),
+        },
+        ..Default::default()
+    };
+    if idm {
+        human.model = wire::HumanModelName::Idm;
+    }
+    let robot_count = 3 + rng.below(2);
+    let config = wire::SessionConfig {
+        dt: 0.1,
+        parameters,
+        human,
+        robot: wire::RobotConfig {
+            actions: wire::ActionGrid {
+                min: -3.0,
+                max: 2.0,
+                count: robot_count,
+            },
+        },
+        background: Default::default(),
+        belief: wire::BeliefConfig {
+            prior: wire::Prior::Named(wire::PriorName::Uniform),
+            mixing: if rng.below(2) == 0 { 0.0 } else { 0.01 },
+        },
+    };
+    let mut config = config;
+    let n: usize = config.parameters.iter().map(|p| p.count as usize).product();
+    let weights: Vec<f64> = (0..n).map(|_| rng.unit().powi(3) + 1e-4).collect();
+    config.belief.prior = wire::Prior::Weights(weights);
+    let config = config.validate(&Limits::default()).expect("valid");
+    let v = rng.range(15.0, 25.0);
+    let gap = rng.range(15.0, 60.0);
+    let state = State::new(vec![
+        car(Role::Robot, 0, 100.0 + gap, rng.range(15.0, 25.0)),
+        car(Role::Human, 0, 100.0, v),
+        car(
+            Role::Background,
+            1,
+            rng.range(60.0, 140.0),
+            rng.range(18.0, 26.0),
+        ),
+        car(
+            Role::Background,
+            0,
+            100.0 + gap + rng.range(20.0, 80.0),
+            rng.range(15.0, 25.0),
+        ),
+    ])
+    .unwrap();
+    let hypotheses = config.hypotheses();
+    let horizon = if robot_count == 3 { 4 } else { 3 };
+    Instance {
+        config,
+        hypotheses,
+        state,
+        horizon,
+        hold: 2 + rng.below(3) as usize,
+    }
+}
+
+impl Instance {
+    fn input<'a>(&'a self, spec: &'a PlanSpec) -> PlanInput<'a> {
+        PlanInput {
+            config: &self.config,
+            hypotheses: &self.hypotheses,
+            belief: &self.config.prior,
+            state: &self.state,
+            spec,
+        }
+    }
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+#[test]
+fn dp_reaches_99_percent_of_the_exhaustive_optimum_on_random_instances() {
+    let p = planner(2);
+    let mut ratios = Vec::new();
+    for seed in 0..24 {
+        let inst = random_instance(seed);
+        let dp = probe_spec(inst.horizon, inst.hold, Solver::Dp, 0.0);
+        let ex = probe_spec(inst.horizon, inst.hold, Solver::Exhaustive, 0.0);
+        let a = p.plan(&inst.input(&dp)).unwrap();
+        let b = p.plan(&inst.input(&ex)).unwrap();
+        assert!(
+            a.value <= b.value + 1e-12,
+            "seed {seed}: dp beat exhaustive"
+        );
+        let ratio = if b.value > 0.0 {
+            a.value / b.value
+        } else {
+            1.0
+        };
+        ratios.push(ratio);
+        assert!(
+            ratio >= 0.99,
+            "seed {seed}: dp {} vs exhaustive {}",
+            a.value,
+            b.value
+        );
+    }
+    let worst = ratios.iter().cloned().fold(f64::INFINITY, f64::min);
+    println!(
+        "dp/exhaustive over {} instances: worst {worst:.6}, median {:.6}",
+        ratios.len(),
+        median(&mut ratios)
+    );
+}
+
+#[test]
+fn dp_reaches_99_percent_of_the_exhaustive_optimum_for_influence() {
+    let p = planner(2);
+    let mut ratios = Vec::new();
+    for seed in 100..120 {
+        let inst = random_instance(seed);
+        let objective = vec![
+            FeatureTerm {
+                feature: InfluenceFeature::HumanSpeed,
+                target: 24.0,
+                weight: 1.0,
+            },
+            FeatureTerm {
+                feature: InfluenceFeature::RobotAccel,
+                target: 0.0,
+                weight: 0.1,
+            },
+        ];
+        let spec = |solver| PlanSpec {
+            mode: Mode::Influence {
+                objective: objective.clone(),
+                estimate: if seed % 2 == 0 {
+                    coax::planner::Estimate::Map
+                } else {
+                    coax::planner::Estimate::Mean
+                },
+            },
+            horizon: inst.horizon,
+            hold: inst.hold,
+            solver,
+            safety_weight: 0.01,
+        };
+        let (dp, ex) = (spec(Solver::Dp), spec(Solver::Exhaustive));
+        let a = p.plan(&inst.input(&dp)).unwrap();
+        let b = p.plan(&inst.input(&ex)).unwrap();
+        assert!(a.value <= b.value + 1e-9, "seed {seed}");
+        // Values are costs (≤ 0): the ratio of the optimum to dp's, 1 when equal.
+        let ratio = if a.value < 0.0 {
+            b.value / a.value
+        } else {
+            1.0
+        };
+        ratios.push(ratio);
+        assert!(
+            ratio >= 0.99,
+            "seed {seed}: dp {} vs exhaustive {}",
+            a.value,
+            b.value
+        );
+    }
+    let worst = ratios.iter().cloned().fold(f64::INFINITY, f64::min);
+    println!(
+        "influence dp/exhaustive over {} instances: worst {worst:.6}, median {:.6}",
+        ratios.len(),
+        median(&mut ratios)
+    );
+}
+
+/// SPEC §5's probe objective computed the naive way: one rollout per φ*, the
+/// model's `best_response`, `SessionConfig::log_likelihoods`, `Belief::update` and
+/// `transition`. Returns (info_gain, safety_cost, feasible).
+fn reference_probe(inst: &Instance, actions: &[f64], hold: usize) -> (f64, f64, bool) {
+    let c = &inst.config;
+    let prior = &c.prior;
+    let mut scratch = vec![0.0; c.human.actions.len()];
+    let mut ll = Vec::new();
+    let (mut info, mut cost, mut feasible) = (0.0, 0.0, true);
+    for (star, &w) in prior.probs().iter().enumerate() {
+        if w == 0.0 {
+            continue;
+        }
+        let mut b: Belief = prior.clone();
+        let mut s = inst.state.clone();
+        let mut safety_cost = 0.0;
+        for &u in actions {
+            for _ in 0..hold {
+                let ctx = ResponseContext::new(&s, u, &c.background, c.dt);
+                let u_h = c
+                    .human
+                    .best_response(&ctx, &inst.hypotheses[star], &mut scratch);
+                c.log_likelihoods(&inst.hypotheses, &s, u, u_h, &mut ll);
+                b.update(&ll, c.mixing).unwrap();
+                s = transition(&s, u, u_h, &c.background, c.dt);
+                safety_cost += safety::state_cost(&s, &c.background) * c.dt;
+                if w > safety::DEFAULT_FEASIBILITY_THRESHOLD && safety::overlaps(&s) {
+                    feasible = false;
+                }
+            }
+        }
+        info += w * jsd(prior.probs(), b.probs());
+        cost += w * safety_cost;
+    }
+    (info, cost, feasible)
+}
+
+#[test]
+fn the_returned_value_equals_an_independent_re_evaluation_of_the_plan() {
+    let p = planner(2);
+    for seed in 200..210 {
+        let inst = random_instance(seed);
+        let spec = probe_spec(inst.horizon, inst.hold, Solver::Dp, 0.05);
+        let plan = p.plan(&inst.input(&spec)).unwrap();
+        let (info, cost, feasible) = reference_probe(&inst, &plan.actions, inst.hold);
+        assert!(feasible, "seed {seed}");
+        let value = info - 0.05 * cost;
+        assert!(
+            (plan.info_gain.unwrap() - info).abs() <= 1e-12,
+            "seed {seed}"
+        );
+        assert!(
+            (plan.safety_cost - cost).abs() <= 1e-9 * cost.max(1.0),
+            "seed {seed}"
+        );
+        assert!(
+            (plan.value - value).abs() <= 1e-9,
+            "seed {seed}: {} vs {value}",
+            plan.value
+        );
+    }
+}
+
+#[test]
+fn the_exhaustive_optimum_is_never_beaten_by_random_sequences() {
+    let p = planner(2);
+    let mut rng = Rng(7);
+    for seed in 300..306 {
+        let inst = random_instance(seed);
+        let spec = probe_spec(inst.horizon, inst.hold, Solver::Exhaustive, 0.02);
+        let best = p.plan(&inst.input(&spec)).unwrap();
+        let n = inst.config.robot_actions.len() as u64;
+        for _ in 0..30 {
+            let seq: Vec<usize> = (0..inst.horizon).map(|_| rng.below(n) as usize).collect();
+            let e = p.evaluate(&inst.input(&spec), &seq);
+            if e.feasible {
+                assert!(
+                    e.value <= best.value + 1e-12,
+                    "seed {seed}: {seq:?} beats the optimum"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn dp_gives_the_same_answer_with_one_and_two_threads() {
+    let (one, two) = (planner(1), planner(2));
+    assert_eq!((one.threads(), two.threads()), (1, 2));
+    for seed in 400..408 {
+        let inst = random_instance(seed);
+        let spec = probe_spec(inst.horizon, inst.hold, Solver::Dp, 0.1);
+        let a = one.plan(&inst.input(&spec)).unwrap();
+        let b = two.plan(&inst.input(&spec)).unwrap();
+        assert_eq!(a.actions, b.actions, "seed {seed}");
+        assert_eq!(a.value.to_bits(), b.value.to_bits(), "seed {seed}");
+        assert_eq!(a.predicted, b.predicted, "seed {seed}");
+        assert_eq!(a.nodes, b.nodes);
+    }
+}
+
+/// The human 12 m behind the robot and 8 m/s faster: braking hard overlaps.
+fn tailgating_instance() -> Instance {
+    let mut inst = random_instance(1);
+    inst.state = State::new(vec![
+        car(Role::Robot, 0, 117.0, 15.0),
+        car(Role::Human, 0, 100.0, 23.0),
+    ])
+    .unwrap();
+    inst.horizon = 3;
+    inst.hold = 10;
+    inst
+}
+
+#[test]
+fn infeasible_plans_are_never_returned() {
+    let p = planner(2);
+    let inst = tailgating_instance();
+    let n = inst.config.robot_actions.len();
+    let spec = probe_spec(inst.horizon, inst.hold, Solver::Exhaustive, 0.0);
+    let braking = p.evaluate(&inst.input(&spec), &vec![0; inst.horizon]);
+    assert!(
+        !braking.feasible,
+        "hard braking in front of a faster human overlaps"
+    );
+    for solver in [Solver::Dp, Solver::Exhaustive] {
+        let spec = probe_spec(inst.horizon, inst.hold, solver, 0.0);
+        let plan = p.plan(&inst.input(&spec)).unwrap();
+        let idx: Vec<usize> = plan
+            .actions
+            .iter()
+            .map(|&u| action_index(&inst.config, u))
+            .collect();
+        assert!(p.evaluate(&inst.input(&spec), &idx).feasible, "{solver:?}");
+        assert!(idx.iter().all(|&i| i < n));
+    }
+    // Already overlapping and closing in: nothing is feasible.
+    let mut crash = tailgating_instance();
+    crash.state = State::new(vec![
+        car(Role::Robot, 0, 103.0, 10.0),
+        car(Role::Human, 0, 100.0, 25.0),
+    ])
+    .unwrap();
+    for solver in [Solver::Dp, Solver::Exhaustive] {
+        let spec = probe_spec(crash.horizon, crash.hold, solver, 0.0);
+        assert!(matches!(
+            p.plan(&crash.input(&spec)),
+            Err(PlanError::NoFeasiblePlan { .. })
+        ));
+    }
+}
+
+#[test]
+fn requests_over_the_work_budget_or_the_sequence_limit_are_refused() {
+    let inst = random_instance(3);
+    let config = PlannerConfig {
+        work_budget: 1e3,
+        max_sequences: 10,
+        ..PlannerConfig::from_limits(&Limits::default(), 1)
+    };
+    let p = Planner::new(config).unwrap();
+    let spec = probe_spec(inst.horizon, inst.hold, Solver::Dp, 0.0);
+    match p.plan(&inst.input(&spec)) {
+        Err(PlanError::OverBudget {
+            hypotheses,
+            horizon,
+            ..
+        }) => {
+            assert_eq!(hypotheses, inst.hypotheses.len());
+            assert_eq!(horizon, inst.horizon);
+        }
+        other => panic!("{other:?}"),
+    }
+    let p = Planner::new(PlannerConfig {
+        max_sequences: 10,
+        ..PlannerConfig::from_limits(&Limits::default(), 1)
+    })
+    .unwrap();
+    let spec = probe_spec(inst.horizon, inst.hold, Solver::Exhaustive, 0.0);
+    let e = p.plan(&inst.input(&spec)).unwrap_err();
+    assert!(
+        matches!(e, PlanError::TooManySequences { limit: 10, .. }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("sequences"));
+}
+
+/// Scenario 1's following state: the human 45 m behind the robot in the outer lane,
+/// both at 20 m/s, inner-lane background traffic; the belief after 5 s of passive
+/// observation (the robot holds 20 m/s) of an IDM human with v0 = 25, applied through
+/// `Session::observe`, with the session's default human model.
+fn scenario_one_after_passive_observation() -> (Arc<SessionConfig>, Belief, State) {
+    let config = wire::SessionConfig {
+        dt: 0.1,
+        parameters: vec![wire::ParameterGrid {
+            name: wire::ParameterName::DesiredVelocity,
+            min: 0.0,
+            max: 36.0,
+            count: 30,
+        }],
+        human: Default::default(),
+        robot: Default::default(),
+        background: Default::default(),
+        belief: Default::default(),
+    }
+    .validate(&Limits::default())
+    .unwrap();
+    let mut s = State::new(vec![
+        car(Role::Robot, 0, 150.0, 20.0),
+        car(Role::Human, 0, 100.0, 20.0),
+        car(Role::Background, 1, 60.0, 22.0),
+        car(Role::Background, 1, 130.0, 22.0),
+        car(Role::Background, 1, 180.0, 22.0),
+    ])
+    .unwrap();
+    let truth = coax::model::IdmParams {
+        v0: 25.0,
+        ..Default::default()
+    };
+    let mut session = Session::new(Arc::clone(&config));
+    for step in 0..50 {
+        let a = coax::model::dynamics::idm_acceleration_in(&s, s.human_index(), &truth);
+        let o = coax::model::Observation {
+            step,
+            state: s.clone(),
+            robot_action: 0.0,
+            human_action: a,
+        };
+        session.observe(&[o]).unwrap();
+        s = transition(&s, 0.0, a, &config.background, config.dt);
+    }
+    (config, session.belief().clone(), s)
+}
+
+#[test]
+fn in_scenario_one_the_probe_plan_accelerates_away_and_gains_clearly_more_than_braking_or_holding()
+{
+    let (config, belief, state) = scenario_one_after_passive_observation();
+    let map = belief.map_estimate(&config.space)[0];
+    assert!((20.0..=24.0).contains(&map), "passive MAP {map}");
+    let gap = state.gap(state.human_index()).unwrap();
+    assert!((35.0..=55.0).contains(&gap), "gap {gap}");
+    let hypotheses = config.hypotheses();
+    let spec = probe_spec(5, 10, Solver::Dp, 1.0);
+    let input = PlanInput {
+        config: &config,
+        hypotheses: &hypotheses,
+        belief: &belief,
+        state: &state,
+        spec: &spec,
+    };
+    let p = planner(2);
+    let plan = p.plan(&input).unwrap();
+    assert!(
+        plan.actions[0] > 0.0,
+        "the first action opens the gap: {:?}",
+        plan.actions
+    );
+    let mean: f64 = plan.actions.iter().sum::<f64>() / plan.actions.len() as f64;
+    assert!(mean > 1.0, "the robot accelerates away: {:?}", plan.actions);
+    let gain = plan.info_gain.unwrap();
+    // U^R = −3…2 in steps of 0.625: index 0 brakes hardest; 0.125 m/s² (index 5)
+    // is the closest to holding speed.
+    let holding = action_index(&config, 0.125);
+    let brake = p.evaluate(&input, &[0; 5]).info_gain.unwrap();
+    let speed_kept = p.evaluate(&input, &[holding; 5]).info_gain.unwrap();
+    println!(
+        "probe {:?}: {gain:.5} nats; braking {brake:.5}; holding speed {speed_kept:.5}",
+        plan.actions
+    );
+    assert!(gain >= 1.2 * brake, "probe {gain} vs braking {brake}");
+    assert!(
+        gain >= 1.2 * speed_kept,
+        "probe {gain} vs holding speed {speed_kept}"
+    );
+}
