@@ -1,11 +1,13 @@
 //! Coax: active probing and influencing of human drivers (Wang, Lyu, Dolan).
 //!
 //! - [`model`]: the mathematics of SPEC §1–4, free of any I/O.
+//! - [`planner`]: the probe and influence planners of SPEC §5 (dp, exhaustive).
 //! - [`wire`]: the JSON shapes of SPEC §6 and their validation into the model.
 //! - `server` (feature `server`, default): the HTTP service.
 
 pub mod limits;
 pub mod model;
+pub mod planner;
 #[cfg(feature = "server")]
 pub mod server;
 pub mod wire;
