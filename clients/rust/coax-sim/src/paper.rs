@@ -80,8 +80,9 @@ impl Default for PaperConfig {
     fn default() -> Self {
         let s1 = ScenarioConfig::scenario1();
         let s2 = ScenarioConfig::scenario2();
+        let dt = s1.dt;
         let base_session = |parameters, human: wire::HumanConfig| wire::SessionConfig {
-            dt: s1.dt,
+            dt,
             parameters,
             human,
             robot: wire::RobotConfig::default(),
