@@ -10,7 +10,8 @@
 //! - 413: the body is over the size limit; 415: the content type is not JSON;
 //! - 422: well-formed JSON whose values are invalid: wrong types, unknown or missing
 //!   fields, numbers out of range (`1e999`), failed validation, steps that do not
-//!   increase within a batch, an observation no hypothesis can explain;
+//!   increase within a batch, an observation no hypothesis can explain, a plan over
+//!   the planner's work budget or the exhaustive limit, or with no feasible answer;
 //! - 503: the server holds its limit of live sessions (a capacity condition of the
 //!   server, not the client's request rate, hence not 429);
 //! - 503 also from `/readyz` when the session store does not answer;
@@ -21,6 +22,7 @@ use axum::response::{IntoResponse, Response};
 
 use super::store::StoreError;
 use crate::model::SessionError;
+use crate::planner::PlanError;
 use crate::wire::validate::ValidationErrors;
 use crate::wire::{FieldError, Problem};
 
@@ -48,6 +50,9 @@ pub enum ApiError {
     /// An observation request the session refused; `batch` tells how fields are named.
     #[error("{error}")]
     Observation { error: SessionError, batch: bool },
+    /// A plan request the planner refused (too big, or nothing feasible).
+    #[error("{0}")]
+    Plan(PlanError),
     #[error(transparent)]
     Store(StoreError),
     /// The session store does not answer (`/readyz`); the cause is logged only.
@@ -61,6 +66,12 @@ pub enum ApiError {
 impl From<ValidationErrors> for ApiError {
     fn from(e: ValidationErrors) -> Self {
         Self::Invalid(e)
+    }
+}
+
+impl From<PlanError> for ApiError {
+    fn from(e: PlanError) -> Self {
+        Self::Plan(e)
     }
 }
 
@@ -85,6 +96,11 @@ impl ApiError {
                 SessionError::BatchNotIncreasing { .. } | SessionError::Belief { .. } => {
                     StatusCode::UNPROCESSABLE_ENTITY
                 }
+            },
+            Self::Plan(error) => match error {
+                PlanError::OverBudget { .. }
+                | PlanError::TooManySequences { .. }
+                | PlanError::NoFeasiblePlan { .. } => StatusCode::UNPROCESSABLE_ENTITY,
             },
             Self::Store(error) => match error {
                 StoreError::NotFound(_) => StatusCode::NOT_FOUND,
@@ -135,6 +151,12 @@ impl ApiError {
                 Some(("session-limit", "Session limit reached"))
             }
             Self::Unready(_) => Some(("not-ready", "Not ready")),
+            Self::Plan(error) => match error {
+                PlanError::OverBudget { .. } | PlanError::TooManySequences { .. } => {
+                    Some(("plan-too-large", "Plan request too large"))
+                }
+                PlanError::NoFeasiblePlan { .. } => Some(("no-feasible-plan", "No feasible plan")),
+            },
             Self::UnsupportedMediaType
             | Self::PayloadTooLarge { .. }
             | Self::Store(StoreError::Backend(_))
@@ -164,6 +186,15 @@ impl ApiError {
                     SessionError::Belief { index, .. } => at(*index, "human_action"),
                 };
                 one(field, error.to_string())
+            }
+            // The field a client changes to make the request acceptable.
+            Self::Plan(error) => {
+                let field = match error {
+                    PlanError::OverBudget { .. } => "horizon",
+                    PlanError::TooManySequences { .. } => "solver",
+                    PlanError::NoFeasiblePlan { .. } => "state",
+                };
+                one(field.to_string(), error.to_string())
             }
             Self::UnsupportedMediaType
             | Self::PayloadTooLarge { .. }

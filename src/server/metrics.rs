@@ -27,6 +27,8 @@ const BUCKETS: [f64; 14] = [
 pub struct Metrics {
     requests: Mutex<BTreeMap<RequestKey, Latencies>>,
     belief_updates: AtomicU64,
+    plans: AtomicU64,
+    plan_micros: AtomicU64,
 }
 
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
@@ -66,6 +68,12 @@ impl Metrics {
     /// Counts `n` observations applied to a belief.
     pub fn record_belief_updates(&self, n: u64) {
         self.belief_updates.fetch_add(n, Ordering::Relaxed);
+    }
+
+    /// Counts one plan computed in `micros` µs of planner time.
+    pub fn record_plan(&self, micros: u64) {
+        self.plans.fetch_add(1, Ordering::Relaxed);
+        self.plan_micros.fetch_add(micros, Ordering::Relaxed);
     }
 
     /// Every series, in the text exposition format.
@@ -116,6 +124,20 @@ impl Metrics {
             out,
             "coax_belief_updates_total {}",
             self.belief_updates.load(Ordering::Relaxed)
+        );
+        out.push_str("# HELP coax_plans_total Plans computed.\n");
+        out.push_str("# TYPE coax_plans_total counter\n");
+        let _ = writeln!(
+            out,
+            "coax_plans_total {}",
+            self.plans.load(Ordering::Relaxed)
+        );
+        out.push_str("# HELP coax_plan_compute_seconds_total Planner time spent on plans.\n");
+        out.push_str("# TYPE coax_plan_compute_seconds_total counter\n");
+        let _ = writeln!(
+            out,
+            "coax_plan_compute_seconds_total {}",
+            self.plan_micros.load(Ordering::Relaxed) as f64 * 1e-6
         );
         out
     }

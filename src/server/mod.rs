@@ -36,6 +36,7 @@ pub use settings::{ServerSettings, Settings};
 pub use store::{Record, SessionId, SessionStore, StoreError, StoredRecord};
 
 use crate::limits::Limits;
+use crate::planner::{Planner, PlannerConfig};
 use extract::BodyLimit;
 
 /// What every handler shares.
@@ -44,6 +45,8 @@ pub struct AppState {
     pub store: Arc<dyn SessionStore>,
     pub limits: Limits,
     pub metrics: Arc<Metrics>,
+    /// The planner and its dedicated thread pool.
+    pub planner: Arc<Planner>,
     /// Largest request body, bytes.
     pub max_body_bytes: usize,
     /// Longest a request may take.
@@ -53,10 +56,17 @@ pub struct AppState {
 impl AppState {
     /// The state of a server with `settings` over `store`.
     pub fn new(store: Arc<dyn SessionStore>, settings: &ServerSettings) -> Self {
+        let limits = settings.limits();
+        let planner = Planner::new(PlannerConfig::from_limits(
+            &limits,
+            settings.planner_threads(),
+        ))
+        .expect("the planner's thread pool starts");
         Self {
             store,
-            limits: settings.limits(),
+            limits,
             metrics: Arc::default(),
+            planner: Arc::new(planner),
             max_body_bytes: settings.max_body_bytes,
             request_timeout: settings.request_timeout(),
         }

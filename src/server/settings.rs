@@ -47,6 +47,10 @@ pub struct ServerSettings {
     #[arg(long, env = "COAX_REQUEST_TIMEOUT_SECS", default_value_t = 30,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub request_timeout_secs: u64,
+    /// Threads of the planner's dedicated pool (0: one per core). Planning never
+    /// runs on the async workers.
+    #[arg(long, env = "COAX_PLANNER_THREADS", default_value_t = 0)]
+    pub planner_threads: usize,
     #[command(flatten)]
     pub limits: LimitSettings,
 }
@@ -80,6 +84,18 @@ pub struct LimitSettings {
     /// Largest |acceleration| accepted in an observation, m/s².
     #[arg(long, env = "COAX_MAX_ABS_ACTION", default_value_t = Limits::default().max_abs_action)]
     pub max_abs_action: f64,
+    /// Most stages K of a plan.
+    #[arg(long, env = "COAX_MAX_HORIZON", default_value_t = Limits::default().max_horizon)]
+    pub max_horizon: usize,
+    /// Most steps a plan's stage may hold its action.
+    #[arg(long, env = "COAX_MAX_HOLD", default_value_t = Limits::default().max_hold)]
+    pub max_hold: usize,
+    /// Most sequences |U^R|^K the `exhaustive` solver enumerates.
+    #[arg(long, env = "COAX_MAX_PLAN_SEQUENCES", default_value_t = Limits::default().max_plan_sequences)]
+    pub max_plan_sequences: u64,
+    /// The planner's work budget per request (docs/planner.md).
+    #[arg(long, env = "COAX_MAX_PLAN_WORK", default_value_t = Limits::default().max_plan_work)]
+    pub max_plan_work: f64,
 }
 
 impl From<&LimitSettings> for Limits {
@@ -91,6 +107,10 @@ impl From<&LimitSettings> for Limits {
             max_vehicles: s.max_vehicles,
             max_batch: s.max_batch,
             max_abs_action: s.max_abs_action,
+            max_horizon: s.max_horizon,
+            max_hold: s.max_hold,
+            max_plan_sequences: s.max_plan_sequences,
+            max_plan_work: s.max_plan_work,
         }
     }
 }
@@ -107,6 +127,15 @@ impl ServerSettings {
 
     pub fn session_ttl(&self) -> Duration {
         Duration::from_secs(self.session_ttl_secs)
+    }
+
+    /// The planner's pool size: `planner_threads`, or one per core.
+    pub fn planner_threads(&self) -> usize {
+        if self.planner_threads > 0 {
+            self.planner_threads
+        } else {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        }
     }
 
     pub fn request_timeout(&self) -> Duration {

@@ -7,6 +7,7 @@ mod helpers;
 mod observations;
 mod openapi;
 mod operations;
+mod plan;
 mod sessions;
 mod shutdown;
 mod store;

@@ -22,7 +22,7 @@ async fn creating_a_session_answers_201_with_the_effective_config_and_a_uniform_
         c["human"]["actions"],
         json!({"min": -4.0, "max": 2.0, "count": 25})
     );
-    assert_eq!(c["human"]["weights"]["following"], 1.0);
+    assert_eq!(c["human"]["weights"]["following"], 100.0);
     assert_eq!(c["robot"]["actions"]["count"], 9);
     assert_eq!(c["background"]["v0"], 25.0);
     assert_eq!(c["belief"], json!({"prior": "uniform", "mixing": 0.0}));

@@ -2,6 +2,7 @@
 
 pub mod health;
 pub mod observations;
+pub mod plan;
 pub mod sessions;
 
 use axum::Router;
@@ -38,6 +39,7 @@ pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
         .routes(routes!(sessions::create_session))
         .routes(routes!(sessions::get_session, sessions::delete_session))
         .routes(routes!(observations::observe))
+        .routes(routes!(plan::plan))
         .routes(routes!(health::healthz))
         .routes(routes!(health::readyz))
         .routes(routes!(health::metrics))

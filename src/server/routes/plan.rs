@@ -1,0 +1,61 @@
+//! `POST /v1/sessions/{id}/plan`.
+
+use std::sync::Arc;
+
+use axum::extract::{Path, State};
+use axum::Json;
+
+use super::sessions::parse_id;
+use crate::planner::PlanInput;
+use crate::server::error::ApiError;
+use crate::server::extract::ApiJson;
+use crate::server::AppState;
+use crate::wire::{PlanRequest, PlanResponse, Problem};
+
+/// Plans the robot's next actions from the session's current belief (SPEC §5):
+/// `probe` maximises the expected information about the human minus λ·safety cost,
+/// `influence` the feature objective under the session's estimate. Planning runs
+/// on the planner's own thread pool and never changes the session.
+#[utoipa::path(
+    post,
+    path = "/v1/sessions/{id}/plan",
+    tag = "sessions",
+    params(("id" = String, Path, description = "Session id (UUID v4)")),
+    request_body = PlanRequest,
+    responses(
+        (status = 200, description = "The plan and its exact objective", body = PlanResponse),
+        (status = 400, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No live session has this id", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "The body is over the size limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "The content type is not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid request (`errors` names each field), over the planner's work budget or the exhaustive limit, or no feasible plan", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The request outlived the request timeout", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn plan(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiJson(request): ApiJson<PlanRequest>,
+) -> Result<Json<PlanResponse>, ApiError> {
+    let id = parse_id(&id)?;
+    let (start, spec) = request.validate(&state.limits)?;
+    let record = state.store.get(id).await?;
+    let planner = Arc::clone(&state.planner);
+    // The planner blocks its caller while its rayon pool works; a blocking-pool
+    // thread waits for it, so tokio's workers keep serving other requests.
+    let plan = tokio::task::spawn_blocking(move || {
+        let session = &record.session;
+        planner.plan(&PlanInput {
+            config: session.config(),
+            hypotheses: session.hypotheses(),
+            belief: session.belief(),
+            state: &start,
+            spec: &spec,
+        })
+    })
+    .await
+    .map_err(|e| ApiError::Internal(format!("the planner task failed: {e}")))??;
+    state.metrics.record_plan(plan.micros);
+    Ok(Json(PlanResponse::from_plan(&plan, &request.state)))
+}
