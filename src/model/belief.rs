@@ -155,17 +155,20 @@ pub fn kl(a: &[f64], m: &[f64]) -> f64 {
 
 /// `JSD(a, b) = ½·KL(a‖m) + ½·KL(b‖m)`, `m = (a + b)/2`, nats; in `[0, ln 2]`.
 ///
-/// Summed in one pass without materialising `m`.
+/// Summed in one pass without materialising `m`, each term as
+/// `p·(ln 2 + ln(p/(p + q)))`: `(p + q)/2` of a subnormal `p` rounds to 0 and
+/// would make `p/m` infinite, while `p/(p + q)` stays in (0, 1].
 pub fn jsd(a: &[f64], b: &[f64]) -> f64 {
     debug_assert_eq!(a.len(), b.len());
+    let ln2 = std::f64::consts::LN_2;
     let mut total = 0.0;
     for (&p, &q) in a.iter().zip(b) {
-        let m = 0.5 * (p + q);
+        let sum = p + q;
         if p > 0.0 {
-            total += p * (p / m).ln();
+            total += p * (ln2 + (p / sum).ln());
         }
         if q > 0.0 {
-            total += q * (q / m).ln();
+            total += q * (ln2 + (q / sum).ln());
         }
     }
     0.5 * total
@@ -179,6 +182,13 @@ mod tests {
     fn jsd_of_disjoint_beliefs_is_ln_2() {
         assert!((jsd(&[1.0, 0.0], &[0.0, 1.0]) - std::f64::consts::LN_2).abs() < 1e-15);
         assert_eq!(jsd(&[0.3, 0.7], &[0.3, 0.7]), 0.0);
+    }
+
+    #[test]
+    fn jsd_stays_finite_with_subnormal_probabilities() {
+        let tiny = f64::from_bits(1); // 5e-324: half of it rounds to 0
+        let d = jsd(&[1.0 - 1e-9, 1e-9, tiny], &[1.0 - 1e-9, 1e-9, 0.0]);
+        assert!(d.is_finite() && d >= 0.0, "{d}");
     }
 
     #[test]

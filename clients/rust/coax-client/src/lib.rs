@@ -40,7 +40,14 @@ pub enum Error {
     /// The server answered an unexpected status without a problem document.
     #[error("unexpected {status}: {body}")]
     Unexpected { status: StatusCode, body: String },
-    /// Connection, timeout or body-decoding failure.
+    /// A 2xx answer whose body is not the expected JSON.
+    #[error("cannot decode the {status} answer: {message}; body: {body}")]
+    Decode {
+        status: StatusCode,
+        message: String,
+        body: String,
+    },
+    /// Connection or timeout failure.
     #[error(transparent)]
     Transport(#[from] reqwest::Error),
 }
@@ -49,7 +56,9 @@ impl Error {
     /// The HTTP status, when the server answered.
     pub fn status(&self) -> Option<StatusCode> {
         match self {
-            Error::Problem { status, .. } | Error::Unexpected { status, .. } => Some(*status),
+            Error::Problem { status, .. }
+            | Error::Unexpected { status, .. }
+            | Error::Decode { status, .. } => Some(*status),
             Error::Transport(e) => e.status(),
         }
     }
@@ -61,6 +70,7 @@ impl Error {
             Error::Problem { status, .. } | Error::Unexpected { status, .. } => {
                 status.is_server_error()
             }
+            Error::Decode { .. } => false,
         }
     }
 }
@@ -162,19 +172,31 @@ impl Client {
 
     /// `POST /v1/sessions/{id}/plan`.
     pub async fn plan(&self, id: &str, request: &PlanRequest) -> Result<PlanResponse, Error> {
-        self.send(Method::POST, &format!("/v1/sessions/{id}/plan"), Some(request))
-            .await
+        self.send(
+            Method::POST,
+            &format!("/v1/sessions/{id}/plan"),
+            Some(request),
+        )
+        .await
     }
 
     /// `GET /healthz`: whether the process is up.
     pub async fn healthy(&self) -> Result<(), Error> {
-        let response = self.http.get(format!("{}/healthz", self.base)).send().await?;
+        let response = self
+            .http
+            .get(format!("{}/healthz", self.base))
+            .send()
+            .await?;
         check(response).await.map(drop)
     }
 
     /// `GET /readyz`: whether the server can reach its session store.
     pub async fn ready(&self) -> Result<(), Error> {
-        let response = self.http.get(format!("{}/readyz", self.base)).send().await?;
+        let response = self
+            .http
+            .get(format!("{}/readyz", self.base))
+            .send()
+            .await?;
         check(response).await.map(drop)
     }
 
@@ -208,7 +230,13 @@ impl Client {
             request = request.json(body);
         }
         let response = check(request.send().await?).await?;
-        Ok(response.json().await?)
+        let status = response.status();
+        let body = response.bytes().await?;
+        serde_json::from_slice(&body).map_err(|e| Error::Decode {
+            status,
+            message: e.to_string(),
+            body: String::from_utf8_lossy(&body[..body.len().min(2048)]).into_owned(),
+        })
     }
 }
 
