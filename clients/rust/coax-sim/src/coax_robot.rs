@@ -65,6 +65,17 @@ pub struct Schedule {
     pub stable_s: f64,
     /// …and holds at least this much probability.
     pub stable_mass: f64,
+    /// What the active robot does in its passive phases.
+    pub passive_hold: PassiveHold,
+}
+
+/// The active robot's passive phases: keep the speed the last probe left it at (the
+/// paper's "holds its speed"), or return to the cruise speed (probing "around" it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PassiveHold {
+    Current,
+    Cruise,
 }
 
 /// The manoeuvre that uses the estimate.
@@ -94,6 +105,9 @@ pub enum Manoeuvre {
         margin_m: f64,
         /// Speed while opening the gap, m/s.
         open_speed: f64,
+        /// The human is alongside the gap when its rear bumper is this far ahead of
+        /// the robot's front, m.
+        alongside_m: f64,
     },
 }
 
@@ -224,7 +238,11 @@ impl CoaxRobot {
             runtime,
             session: view.id,
             approach,
-            cruise: HoldSpeed::new(plan.cruise_speed),
+            // Back to cruise gently: half the default gain.
+            cruise: HoldSpeed {
+                gain: 0.5,
+                ..HoldSpeed::new(plan.cruise_speed)
+            },
             plan,
             parameter,
             grid,
@@ -315,7 +333,7 @@ impl CoaxRobot {
         t - self.map_since.0 >= s.stable_s && last.belief[k] >= s.stable_mass
     }
 
-    fn decide(&mut self, t: f64, world: &World) {
+    fn decide(&mut self, t: f64) {
         let last = self.last.clone().expect("a belief exists from the start");
         let (manoeuvre, bound, gap_target) = match self.plan.manoeuvre {
             Manoeuvre::Block { cutoff, .. } => (last.map >= cutoff, last.map, None),
@@ -323,7 +341,8 @@ impl CoaxRobot {
                 quantile, margin_m, ..
             } => {
                 let bound = quantile_of(&self.grid, &last.belief, quantile);
-                let v = world.human().map_or(self.plan.cruise_speed, |h| h.v);
+                // A time gap becomes a headway at the cruise speed: s0 + T·v.
+                let v = self.plan.cruise_speed;
                 let headway = if self.parameter == "time_gap" {
                     self.human_min_gap + bound * v
                 } else {
@@ -366,7 +385,7 @@ impl CoaxRobot {
             wire::PlanMode::Probe => (Some(wire::Information::Jsd), None, None),
             wire::PlanMode::Influence => (
                 None,
-                Some(self.influence_objective()),
+                Some(self.influence_objective(world)),
                 Some(wire::EstimateKind::Map),
             ),
         };
@@ -383,42 +402,38 @@ impl CoaxRobot {
         }
     }
 
-    fn influence_objective(&self) -> BTreeMap<wire::Feature, wire::FeatureTarget> {
+    fn influence_objective(&self, world: &World) -> BTreeMap<wire::Feature, wire::FeatureTarget> {
+        let target = |target: f64, weight: f64| wire::FeatureTarget { target, weight };
         let mut o = BTreeMap::new();
         match self.plan.manoeuvre {
             Manoeuvre::Block { block_speed, .. } => {
-                o.insert(
-                    wire::Feature::RobotSpeed,
-                    wire::FeatureTarget {
-                        target: block_speed,
-                        weight: 1.0,
-                    },
-                );
+                o.insert(wire::Feature::RobotSpeed, target(block_speed, 1.0));
             }
-            Manoeuvre::OpenGap { open_speed, .. } => {
-                o.insert(
-                    wire::Feature::RobotGap,
-                    wire::FeatureTarget {
-                        target: self.gap_target.unwrap_or(0.0),
-                        weight: 0.05,
-                    },
-                );
-                o.insert(
-                    wire::Feature::RobotSpeed,
-                    wire::FeatureTarget {
-                        target: open_speed,
-                        weight: 0.2,
-                    },
-                );
+            Manoeuvre::OpenGap {
+                open_speed,
+                alongside_m,
+                target_lane,
+                ..
+            } => {
+                // Open the gap and let the human come alongside it, then keep pace
+                // with the human so the gap stays beside it until it merges.
+                let gap = self.gap_target.unwrap_or(0.0);
+                let (robot, human) = (world.robot(), world.human());
+                let robot_gap = world.leader_of(ROBOT_ID).map_or(f64::INFINITY, |l| l.gap);
+                let alongside = match (robot, human) {
+                    (Some(r), Some(h)) => h.x - h.length - r.x >= alongside_m,
+                    _ => false,
+                };
+                let in_lane = robot.is_some_and(|r| r.lane == target_lane);
+                let speed = if in_lane && robot_gap >= gap && alongside {
+                    human.map_or(self.plan.cruise_speed, |h| h.v)
+                } else {
+                    open_speed
+                };
+                o.insert(wire::Feature::RobotSpeed, target(speed, 1.0));
             }
         }
-        o.insert(
-            wire::Feature::RobotAccel,
-            wire::FeatureTarget {
-                target: 0.0,
-                weight: 0.1,
-            },
-        );
+        o.insert(wire::Feature::RobotAccel, target(0.0, 0.1));
         o
     }
 
@@ -440,6 +455,22 @@ impl CoaxRobot {
         }
     }
 
+    /// Between plans after the decision the robot drives as an IDM driver toward
+    /// the cruise speed (SPEC §2's IDM), so that it never runs into a vehicle that
+    /// has just merged in front of it.
+    fn follow(&self, world: &World) -> f64 {
+        let Some(robot) = world.robot() else {
+            return 0.0;
+        };
+        let idm = coax::model::IdmParams {
+            v0: self.plan.cruise_speed,
+            ..coax::model::IdmParams::default()
+        };
+        let lead = world.leader_of(ROBOT_ID).map(|l| (l.gap, l.v));
+        idm.acceleration(robot.v, lead)
+            .min(self.cruise.accel(robot.v).max(0.0))
+    }
+
     fn human_changed_lane(world: &World, lane: i32) -> bool {
         world.human().is_some_and(|h| h.lane == lane)
     }
@@ -453,7 +484,7 @@ impl RobotController for CoaxRobot {
             let due = t >= schedule.decide_max_s - 1e-9
                 || (t >= schedule.decide_min_s - 1e-9 && self.converged(t));
             if due {
-                self.decide(t, world);
+                self.decide(t);
             } else {
                 let mode = self.gathering_mode(t);
                 if mode != self.mode {
@@ -486,8 +517,12 @@ impl RobotController for CoaxRobot {
         }
 
         let robot_v = world.robot().map_or(0.0, |r| r.v);
+        let hold_current =
+            self.approach == Approach::Active && schedule.passive_hold == PassiveHold::Current;
         let accel = match self.mode {
-            Mode::Passive | Mode::Wait | Mode::Cruise => self.cruise.accel(robot_v),
+            Mode::Passive if hold_current => 0.0,
+            Mode::Passive => self.cruise.accel(robot_v),
+            Mode::Wait | Mode::Cruise => self.follow(world),
             Mode::Probe | Mode::Influence => {
                 if self.steps_left_in_stage == 0 {
                     let kind = if self.mode == Mode::Probe {

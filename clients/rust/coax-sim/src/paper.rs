@@ -15,7 +15,9 @@ use std::path::Path;
 use coax_client::wire;
 use serde::{Deserialize, Serialize};
 
-use crate::coax_robot::{Approach, BeliefSample, Decision, Manoeuvre, RobotPlan, Schedule};
+use crate::coax_robot::{
+    Approach, BeliefSample, Decision, Manoeuvre, PassiveHold, RobotPlan, Schedule,
+};
 use crate::metrics::{class_series, human_outcome, mean_speed_over_last, speed_before};
 use crate::run::Run;
 use crate::scenario::{ScenarioConfig, HUMAN_ID};
@@ -54,7 +56,7 @@ fn grid(name: wire::ParameterName, min: f64, max: f64, count: u64) -> Vec<wire::
     }]
 }
 
-fn schedule(decide_max_s: f64) -> Schedule {
+fn schedule(decide_max_s: f64, passive_hold: PassiveHold) -> Schedule {
     Schedule {
         passive_s: 5.0,
         probe_s: 5.0,
@@ -64,6 +66,7 @@ fn schedule(decide_max_s: f64) -> Schedule {
         decide_max_s,
         stable_s: 10.0,
         stable_mass: 0.5,
+        passive_hold,
     }
 }
 
@@ -73,12 +76,18 @@ fn open_gap() -> Manoeuvre {
         quantile: 0.9,
         margin_m: 15.0,
         open_speed: 15.0,
+        alongside_m: 2.0,
     }
 }
 
 impl Default for PaperConfig {
     fn default() -> Self {
-        let s1 = ScenarioConfig::scenario1();
+        // Long enough for the blocked human to change lanes and show its speed-up
+        // over the last 20 s.
+        let s1 = ScenarioConfig {
+            duration: 130.0,
+            ..ScenarioConfig::scenario1()
+        };
         let s2 = ScenarioConfig::scenario2();
         let dt = s1.dt;
         let base_session = |parameters, human: wire::HumanConfig| wire::SessionConfig {
@@ -89,19 +98,30 @@ impl Default for PaperConfig {
             background: wire::BackgroundConfig::default(),
             belief: wire::BeliefConfig::default(),
         };
+        // The `following` weight sets how far above its own speed a human that keeps
+        // a gap is read to want to drive: 50 (the server's default is 100, tuned
+        // for the probe objective alone) lets the passive robot's estimate sink
+        // toward its own speed as SCENARIOS.md describes, and probing still pays.
+        let velocity_human = wire::HumanConfig {
+            weights: wire::FeatureWeights {
+                following: 50.0,
+                ..wire::FeatureWeights::default()
+            },
+            ..wire::HumanConfig::default()
+        };
         let velocity = Experiment {
             truth: s1.human.idm.v0,
             session: base_session(
                 grid(wire::ParameterName::DesiredVelocity, 0.0, 36.0, 30),
-                wire::HumanConfig::default(),
+                velocity_human,
             ),
             robot: RobotPlan {
-                schedule: schedule(50.0),
+                schedule: schedule(50.0, PassiveHold::Current),
                 manoeuvre: Manoeuvre::Block {
                     cutoff: 23.0,
                     block_speed: 17.0,
                     target_lane: 1,
-                    alongside_m: 20.0,
+                    alongside_m: 60.0,
                 },
                 cruise_speed: s1.robot.v,
                 safety_weight: 1.0,
@@ -116,11 +136,22 @@ impl Default for PaperConfig {
             desired_velocity: s2.human.idm.v0,
             ..wire::HumanConfig::default()
         };
+        // Scenario 2 probes "around 20 m/s": gentler robot actions than the default.
+        let gentle = wire::RobotConfig {
+            actions: wire::ActionGrid {
+                min: -1.0,
+                max: 1.0,
+                count: 9,
+            },
+        };
         let headway = Experiment {
             truth: s2.human.idm.time_gap,
-            session: base_session(grid(wire::ParameterName::TimeGap, 0.5, 3.4, 30), idm_human),
+            session: wire::SessionConfig {
+                robot: gentle.clone(),
+                ..base_session(grid(wire::ParameterName::TimeGap, 0.5, 3.4, 30), idm_human)
+            },
             robot: RobotPlan {
-                schedule: schedule(70.0),
+                schedule: schedule(70.0, PassiveHold::Cruise),
                 manoeuvre: open_gap(),
                 cruise_speed: s2.robot.v,
                 safety_weight: 1.0,
@@ -142,12 +173,15 @@ impl Default for PaperConfig {
         let headway_paper = Experiment {
             // The IDM human's desired headway at 20 m/s: s0 + T·v.
             truth: s2.human.idm.min_gap + s2.human.idm.time_gap * s2.robot.v,
-            session: base_session(
-                grid(wire::ParameterName::DesiredHeadway, 0.0, 350.0, 30),
-                features_headway,
-            ),
+            session: wire::SessionConfig {
+                robot: gentle,
+                ..base_session(
+                    grid(wire::ParameterName::DesiredHeadway, 0.0, 350.0, 30),
+                    features_headway,
+                )
+            },
             robot: RobotPlan {
-                schedule: schedule(70.0),
+                schedule: schedule(70.0, PassiveHold::Cruise),
                 manoeuvre: open_gap(),
                 cruise_speed: s2.robot.v,
                 safety_weight: 1.0,
@@ -212,8 +246,10 @@ pub struct RunEntry {
     pub truth: f64,
     /// The estimate the manoeuvre was sized from, and when.
     pub decision: Option<Decision>,
-    /// Σ|a|·dt, m/s; background averaged over background vehicles.
+    /// Σ|a|·dt over the whole run, m/s; background averaged over background vehicles.
     pub cumulative_control: ControlTotals,
+    /// The same from the decision on: what the manoeuvre cost, probing excluded.
+    pub cumulative_control_manoeuvre: Option<ControlTotals>,
     pub collisions: usize,
     /// Scenario 1: the human's mean speed over the last 20 s against its speed before
     /// the influence (or before the decision, when there was none), %.
@@ -265,12 +301,22 @@ impl RunEntry {
     pub fn new(experiment: &Experiment, name: &str, record: &RunRecord) -> Self {
         let series = &record.run.series;
         let classes = class_series(series);
-        let control = |class| {
-            classes
+        let control_since = |class, t0: f64| {
+            let Some(c) = classes.iter().find(|c| c.class == class) else {
+                return 0.0;
+            };
+            let start = series
+                .samples
                 .iter()
-                .find(|c| c.class == class)
-                .and_then(|c| c.cumulative_control.last().copied())
-                .unwrap_or(0.0)
+                .position(|s| s.t >= t0 - 1e-9)
+                .and_then(|k| c.cumulative_control.get(k).copied())
+                .unwrap_or(0.0);
+            c.cumulative_control.last().copied().unwrap_or(0.0) - start
+        };
+        let totals = |t0: f64| ControlTotals {
+            robot: control_since(VehicleClass::Robot, t0),
+            human: control_since(VehicleClass::Human, t0),
+            background: control_since(VehicleClass::Background, t0),
         };
         let last = record.beliefs.last();
         let human = human_outcome(series);
@@ -293,11 +339,8 @@ impl RunEntry {
             truth: experiment.truth,
             entropy_at_manoeuvre: record.decision.as_ref().map(|d| d.entropy),
             decision: record.decision.clone(),
-            cumulative_control: ControlTotals {
-                robot: control(VehicleClass::Robot),
-                human: control(VehicleClass::Human),
-                background: control(VehicleClass::Background),
-            },
+            cumulative_control: totals(0.0),
+            cumulative_control_manoeuvre: record.decision.as_ref().map(|d| totals(d.t)),
             collisions: usize::from(record.run.collision().is_some()),
             velocity_gain_pct,
             merged: human.as_ref().is_some_and(|h| h.merged),

@@ -249,8 +249,8 @@ pub fn summary_markdown(summary: &Summary) -> String {
     ]
     .into_iter()
     .collect();
-    md.push_str("| experiment | approach | estimate | truth | paper's estimate | entropy at manoeuvre (nats) | control robot / human / background (m/s) | merged | velocity gain % | gap opened (m) | collisions | plan p50 / p99 (ms) |\n");
-    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("| experiment | approach | estimate | truth | paper's estimate | entropy at manoeuvre (nats) | control robot / human / background (m/s) | of which after the decision | merged | velocity gain % | gap opened (m) | collisions | plan p50 / p99 (ms) |\n");
+    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (name, runs) in &summary.experiments {
         for (approach, r) in runs {
             let paper =
@@ -266,7 +266,7 @@ pub fn summary_markdown(summary: &Summary) -> String {
             let c = &r.cumulative_control;
             let _ = writeln!(
                 md,
-                "| {name} | {approach} | {} (at {:.0} s) | {} | {} | {} | {:.2} / {:.2} / {:.2} | {} | {} | {} | {} | {:.1} / {:.1} |",
+                "| {name} | {approach} | {} (at {:.0} s) | {} | {} | {} | {:.2} / {:.2} / {:.2} | {} | {} | {} | {} | {} | {:.1} / {:.1} |",
                 fmt(Some(r.estimate), 2),
                 r.estimate_at_s,
                 fmt(Some(r.truth), 2),
@@ -275,6 +275,10 @@ pub fn summary_markdown(summary: &Summary) -> String {
                 c.robot,
                 c.human,
                 c.background,
+                r.cumulative_control_manoeuvre.map_or("–".to_string(), |m| format!(
+                    "{:.2} / {:.2} / {:.2}",
+                    m.robot, m.human, m.background
+                )),
                 if r.merged { "yes" } else { "no" },
                 fmt(r.velocity_gain_pct, 1),
                 fmt(r.gap_opened_m, 1),
@@ -287,20 +291,30 @@ pub fn summary_markdown(summary: &Summary) -> String {
     md.push_str("\nThe paper: scenario 1 — active 23.56 m/s, passive 19.86 m/s at 50 s, +20.04 % human velocity, ≈15.68 m/s background control; scenario 2 — active 48.27 m, passive 108.62 m at 70 s, control reduced by 40.36 % (robot), 14.33 % (human), 37.66 % (background).\n");
     for (name, runs) in &summary.experiments {
         if let (Some(a), Some(p)) = (runs.get("active"), runs.get("passive")) {
-            let red = |x: f64, y: f64| {
-                if y > 0.0 {
-                    100.0 * (y - x) / y
-                } else {
-                    f64::NAN
-                }
+            // Reduction of the active run's control against the passive one's, %;
+            // none where the passive run spent (almost) nothing.
+            let red = |x: f64, y: f64| (y > 1e-6).then(|| 100.0 * (y - x) / y);
+            let line = |what: &str,
+                        x: &crate::paper::ControlTotals,
+                        y: &crate::paper::ControlTotals| {
+                format!(
+                    "\n{name}: active vs passive reduction of cumulative control {what} — robot {} %, human {} %, background {} %.\n",
+                    fmt(red(x.robot, y.robot), 1),
+                    fmt(red(x.human, y.human), 1),
+                    fmt(red(x.background, y.background), 1),
+                )
             };
-            let _ = writeln!(
-                md,
-                "\n{name}: active vs passive cumulative control reduction — robot {:.1} %, human {:.1} %, background {:.1} %.",
-                red(a.cumulative_control.robot, p.cumulative_control.robot),
-                red(a.cumulative_control.human, p.cumulative_control.human),
-                red(a.cumulative_control.background, p.cumulative_control.background),
-            );
+            md.push_str(&line(
+                "(whole run)",
+                &a.cumulative_control,
+                &p.cumulative_control,
+            ));
+            if let (Some(x), Some(y)) = (
+                &a.cumulative_control_manoeuvre,
+                &p.cumulative_control_manoeuvre,
+            ) {
+                md.push_str(&line("(after the decision)", x, y));
+            }
         }
     }
     md
