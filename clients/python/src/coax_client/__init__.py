@@ -1,0 +1,21 @@
+"""Python client of Coax, the belief-tracking and planning service for active
+probing of human drivers (SPEC §6), and a SUMO driver (``coax_client.sumo``).
+
+Quick start::
+
+    from coax_client import Client, SessionConfig, ParameterGrid
+
+    with Client("http://127.0.0.1:8080") as coax:
+        s = coax.create_session(SessionConfig(parameters=[
+            ParameterGrid("desired_velocity", 0, 36, 30)]))
+        print(s.id, s.estimate.map)
+"""
+
+from .client import AsyncClient, Client, RETRY_STATUSES
+from .errors import ApiError, CoaxError, TransportError
+from .models import *  # noqa: F401,F403
+from .models import __all__ as _models_all
+
+__version__ = "0.1.0"
+
+__all__ = ["Client", "AsyncClient", "RETRY_STATUSES", "ApiError", "CoaxError", "TransportError", *_models_all]

@@ -1,0 +1,155 @@
+"""``python -m coax_client.sumo scenario1 --server URL`` (or ``--embedded``).
+
+Runs SCENARIOS.md's scenario 1 in SUMO with Coax driving the robot, writes
+``<out>/scenario1.csv`` (one row per step), ``<out>/scenario1.json`` (summary and
+belief snapshots) and ``<out>/scenario1.png``, and exits non-zero on a collision, a
+server error, or (with ``--require-plan``) a server without ``/plan``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import List, Optional
+
+from ..client import Client
+from ..errors import CoaxError
+from .network import IdmType, Layout
+from .scenario1 import Scenario1, Scenario1Config, ScenarioFailed
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m coax_client.sumo", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="scenario", required=True)
+    s = sub.add_parser("scenario1", help="probe desired velocity, then block a fast human",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    where = s.add_mutually_exclusive_group(required=True)
+    where.add_argument("--server", help="Coax base URL, e.g. http://127.0.0.1:8080")
+    where.add_argument("--embedded", action="store_true", help="start the coax binary on a free loopback port")
+    s.add_argument("--coax-bin", help="coax binary for --embedded (default: $COAX_BIN, target/{release,debug}/coax)")
+    s.add_argument("--out", default="results/sumo", help="output directory")
+    s.add_argument("--duration", type=float, default=60.0, help="simulated time, s")
+    s.add_argument("--approach", choices=["active", "passive"], default="active")
+    s.add_argument("--require-plan", action="store_true", help="fail when the server has no /plan instead of holding speed")
+    s.add_argument("--traci", action="store_true", help="run SUMO as a TraCI server process instead of in-process libsumo")
+    s.add_argument("--seed", type=int, default=1, help="SUMO seed and background gap jitter")
+    g = s.add_argument_group("the SUMO human (the truth)")
+    g.add_argument("--true-desired-speed", type=float, default=25.0, help="the human's IDM v0 (vType maxSpeed), m/s")
+    g.add_argument("--human-accel", type=float, default=0.73)
+    g.add_argument("--human-decel", type=float, default=1.67)
+    g.add_argument("--human-tau", type=float, default=1.5)
+    g.add_argument("--human-min-gap", type=float, default=2.0)
+    g.add_argument("--human-delta", type=float, default=4.0)
+    g.add_argument("--human-sigma", type=float, default=0.0)
+    g.add_argument("--human-lc-speed-gain", type=float, default=1.0, help="LC2013 lcSpeedGain")
+    g.add_argument("--human-lc-keep-right", type=float, default=1.0, help="LC2013 lcKeepRight")
+    g.add_argument("--human-v", type=float, default=20.0, help="initial speed, m/s")
+    b = s.add_argument_group("background traffic (left lane)")
+    b.add_argument("--background-count", type=int, default=12)
+    b.add_argument("--background-speed", type=float, default=24.0, help="initial speed, m/s")
+    b.add_argument("--background-desired-speed", type=float, default=30.0, help="IDM v0, m/s")
+    b.add_argument("--background-sigma", type=float, default=0.0)
+    b.add_argument("--wide-gap", type=float, default=180.0, help="m")
+    r = s.add_argument_group("the robot")
+    r.add_argument("--headway", type=float, default=100.0, help="robot ahead of the human, bumper to bumper, m")
+    r.add_argument("--cruise-speed", type=float, default=20.0)
+    r.add_argument("--cutoff", type=float, default=23.0, help="influence when MAP desired velocity ≥ this, m/s")
+    r.add_argument("--block-speed", type=float, default=17.0, help="influence target robot speed, m/s")
+    r.add_argument("--decide-min-s", type=float, default=20.0, help="earliest influence decision, s")
+    r.add_argument("--passive-s", type=float, default=5.0)
+    r.add_argument("--probe-s", type=float, default=5.0)
+    r.add_argument("--horizon", type=int, default=5)
+    r.add_argument("--hold", type=int, default=10)
+    r.add_argument("--safety-weight", type=float, default=1.0)
+    m = s.add_argument_group("the session (Coax's model)")
+    m.add_argument("--rationality", type=float, default=1.0)
+    m.add_argument("--human-model", choices=["features", "idm"], default="features")
+    m.add_argument("--mixing", type=float, default=0.0)
+    s.add_argument("-v", "--verbose", action="store_true")
+    return p
+
+
+def config_from_args(a: argparse.Namespace) -> Scenario1Config:
+    return Scenario1Config(
+        duration=a.duration,
+        approach=a.approach,
+        human=IdmType(accel=a.human_accel, decel=a.human_decel, tau=a.human_tau, min_gap=a.human_min_gap,
+                      delta=a.human_delta, max_speed=a.true_desired_speed, sigma=a.human_sigma,
+                      lc_speed_gain=a.human_lc_speed_gain, lc_keep_right=a.human_lc_keep_right),
+        background=IdmType(max_speed=a.background_desired_speed, sigma=a.background_sigma),
+        layout=Layout(human_v=a.human_v, headway=a.headway, robot_v=a.cruise_speed,
+                      background_count=a.background_count, background_v=a.background_speed,
+                      wide_gap=a.wide_gap, seed=a.seed),
+        cruise_speed=a.cruise_speed,
+        passive_s=a.passive_s,
+        probe_s=a.probe_s,
+        horizon=a.horizon,
+        hold=a.hold,
+        safety_weight=a.safety_weight,
+        cutoff=a.cutoff,
+        block_speed=a.block_speed,
+        decide_min_s=a.decide_min_s,
+        rationality=a.rationality,
+        human_model=a.human_model,
+        mixing=a.mixing,
+        require_plan=a.require_plan,
+        use_traci=a.traci,
+    )
+
+
+def run_scenario1(url: str, config: Scenario1Config, out: Path) -> int:
+    """Run, write the outputs, and return the exit code (0 = success)."""
+    log = logging.getLogger("coax_client.sumo")
+    with Client(url) as client:
+        run = Scenario1(client, config)
+        failure: Optional[str] = None
+        try:
+            summary = run.run()
+        except (CoaxError, ScenarioFailed) as e:
+            failure = f"{type(e).__name__}: {e}"
+            summary = run.summary()
+        summary["failure"] = failure
+        if run.records:
+            run.write_csv(out / "scenario1.csv")
+            from .plot import plot_run
+
+            plot_run(run.records, summary, out / "scenario1.png")
+        run.write_summary(out / "scenario1.json", summary)
+    brief = {k: summary[k] for k in (
+        "approach", "steps", "truth_desired_velocity", "final_map", "final_mean", "final_entropy",
+        "decision_t", "human_lane_changes", "human_speed_before_influence", "human_speed_last_10s",
+        "collisions", "plan_available", "plan_calls", "plan_fallback_steps", "plan_latency_ms_mean", "wall_s",
+        "failure")}
+    print(json.dumps(brief, indent=2, default=str))
+    print(f"wrote {out / 'scenario1.csv'}, {out / 'scenario1.json'}, {out / 'scenario1.png'}")
+    if summary["plan_available"] is False:
+        log.warning("!! this run used the hold-speed FALLBACK: the server had no /plan")
+    if failure:
+        log.error("run failed: %s", failure)
+        return 1
+    if summary["collisions"]:
+        log.error("run failed: %d collision(s)", len(summary["collisions"]))
+        return 1
+    return 0
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    a = _parser().parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if a.verbose else logging.INFO,
+                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    config = config_from_args(a)
+    out = Path(a.out)
+    if a.embedded:
+        from ..server import CoaxServer
+
+        with CoaxServer(a.coax_bin) as server:
+            return run_scenario1(server.url, config, out)
+    return run_scenario1(a.server, config, out)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
