@@ -35,11 +35,11 @@ class Flaky503(httpx.AsyncBaseTransport):
         self.inner = httpx.AsyncHTTPTransport()
         self.sent = 0
 
-    async def handle_request(self, request):
+    async def handle_async_request(self, request):
         self.sent += 1
         if self.sent == 1:
             return httpx.Response(503, json={"type": "about:blank", "title": "busy", "status": 503, "detail": ""})
-        return await self.inner.handle_request(request)
+        return await self.inner.handle_async_request(request)
 
 
 def test_the_async_client_retries_a_503_observation(base_url, velocity_config):

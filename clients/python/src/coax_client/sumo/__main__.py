@@ -45,7 +45,8 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--human-min-gap", type=float, default=2.0)
     g.add_argument("--human-delta", type=float, default=4.0)
     g.add_argument("--human-sigma", type=float, default=0.0)
-    g.add_argument("--human-lc-speed-gain", type=float, default=1.0, help="LC2013 lcSpeedGain")
+    g.add_argument("--human-lc-speed-gain", type=float, default=5.0, help="LC2013 lcSpeedGain")
+    g.add_argument("--human-lc-assertive", type=float, default=3.0, help="LC2013 lcAssertive")
     g.add_argument("--human-lc-keep-right", type=float, default=1.0, help="LC2013 lcKeepRight")
     g.add_argument("--human-v", type=float, default=20.0, help="initial speed, m/s")
     b = s.add_argument_group("background traffic (left lane)")
@@ -68,7 +69,10 @@ def _parser() -> argparse.ArgumentParser:
     m = s.add_argument_group("the session (Coax's model)")
     m.add_argument("--rationality", type=float, default=1.0)
     m.add_argument("--human-model", choices=["features", "idm"], default="features")
-    m.add_argument("--mixing", type=float, default=0.0)
+    m.add_argument("--mixing", type=float, default=0.0, help="belief mixing ε")
+    m.add_argument("--grid-min", type=float, default=0.0, help="desired-velocity grid, m/s (idm: > 0)")
+    m.add_argument("--grid-max", type=float, default=36.0)
+    m.add_argument("--grid-count", type=int, default=30)
     s.add_argument("-v", "--verbose", action="store_true")
     return p
 
@@ -79,7 +83,8 @@ def config_from_args(a: argparse.Namespace) -> Scenario1Config:
         approach=a.approach,
         human=IdmType(accel=a.human_accel, decel=a.human_decel, tau=a.human_tau, min_gap=a.human_min_gap,
                       delta=a.human_delta, max_speed=a.true_desired_speed, sigma=a.human_sigma,
-                      lc_speed_gain=a.human_lc_speed_gain, lc_keep_right=a.human_lc_keep_right),
+                      lc_speed_gain=a.human_lc_speed_gain, lc_keep_right=a.human_lc_keep_right,
+                      lc_assertive=a.human_lc_assertive),
         background=IdmType(max_speed=a.background_desired_speed, sigma=a.background_sigma),
         layout=Layout(human_v=a.human_v, headway=a.headway, robot_v=a.cruise_speed,
                       background_count=a.background_count, background_v=a.background_speed,
@@ -96,6 +101,9 @@ def config_from_args(a: argparse.Namespace) -> Scenario1Config:
         rationality=a.rationality,
         human_model=a.human_model,
         mixing=a.mixing,
+        grid_min=a.grid_min,
+        grid_max=a.grid_max,
+        grid_count=a.grid_count,
         require_plan=a.require_plan,
         use_traci=a.traci,
     )
@@ -141,6 +149,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     a = _parser().parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if a.verbose else logging.INFO,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    if not a.verbose:
+        logging.getLogger("httpx").setLevel(logging.WARNING)
     config = config_from_args(a)
     out = Path(a.out)
     if a.embedded:

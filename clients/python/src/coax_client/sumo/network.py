@@ -155,12 +155,14 @@ def write_scenario(
     ]
     for i, x in enumerate(layout.background_positions(background)):
         vehicles.append((f"bg{i}", "background_t", 1, x, layout.background_v))
+    # Everyone starts exactly where the layout puts them: insertion checks off (a
+    # jittered gap below SUMO's insertion safety margin would otherwise delay a car).
     for vid, vtype, lane, x, v in vehicles:
         if x < background.length or x > road_length:
             raise ValueError(f"{vid} would start off the road at {x:.1f} m")
         lines.append(
             f'  <vehicle id="{vid}" type="{vtype}" route="r" depart="0" departLane="{lane}" '
-            f'departPos="{x:.3f}" departSpeed="{v:.3f}"/>\n'
+            f'departPos="{x:.3f}" departSpeed="{v:.3f}" insertionChecks="none"/>\n'
         )
     lines.append("</routes>\n")
     routes = directory / "scenario1.rou.xml"

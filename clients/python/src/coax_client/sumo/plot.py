@@ -59,6 +59,7 @@ def plot_run(records: List[Any], summary: Dict[str, Any], path: Path) -> None:
     lane_ax.plot(t, [r.human_lane for r in records], color="tab:purple", alpha=0.5, drawstyle="steps-post")
     lane_ax.set_ylabel("human lane", color="tab:purple")
     lane_ax.set_yticks([0, 1])
+    lane_ax.set_ylim(-2.5, 1.3)  # keeps lane 0 clear of the speed lines
 
     ax3.plot(t, [r.entropy for r in records], color="tab:gray")
     ax3.set_ylabel("entropy (nats)")
