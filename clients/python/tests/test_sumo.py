@@ -66,3 +66,16 @@ def test_without_plan_the_robot_holds_speed_loudly_unless_plan_is_required(base_
         assert {r.command for r in run.records if r.mode == "probe"} == {"fallback"}
         with pytest.raises(ScenarioFailed, match="require-plan"):
             Scenario1(client, Scenario1Config(duration=7.0, require_plan=True)).run()
+
+
+def test_a_collision_makes_the_command_exit_non_zero(base_url, tmp_path):
+    # The robot starts overlapping the human: SUMO reports the collision at once.
+    code = main(["scenario1", "--server", base_url, "--out", str(tmp_path), "--duration", "2",
+                 "--headway", "-3"])
+    assert code == 1
+    summary = json.loads((tmp_path / "scenario1.json").read_text())
+    assert summary["collisions"] and set(summary["collisions"][0]["vehicles"]) >= {"robot", "human"}
+
+
+def test_an_unreachable_server_makes_the_command_exit_non_zero(tmp_path):
+    assert main(["scenario1", "--server", "http://127.0.0.1:9", "--out", str(tmp_path), "--duration", "1"]) == 1
