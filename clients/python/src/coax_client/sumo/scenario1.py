@@ -158,6 +158,8 @@ class Scenario1:
         self.decision_t: Optional[float] = None
         self.human_lane_changes: List[Tuple[float, int, int]] = []
         self.session_id: Optional[str] = None
+        # |SUMO getLeader gap + minGap − SPEC §2 gap from the state sent|, m.
+        self.max_gap_discrepancy = 0.0
         self.grid = ParameterGrid("desired_velocity", config.grid_min, config.grid_max, config.grid_count)
 
     # -- the session ------------------------------------------------------
@@ -320,6 +322,9 @@ class Scenario1:
             robot = state.by_role("robot")
             human = state.by_role("human")
             leader, gap = self._human_leader(sumo)
+            spec_gap = _spec_gap(state, human)
+            if not math.isnan(gap) and not math.isnan(spec_gap):
+                self.max_gap_discrepancy = max(self.max_gap_discrepancy, abs(gap - spec_gap))
 
             # Choose the mode.
             previous = mode
@@ -448,6 +453,7 @@ class Scenario1:
             "plan_latency_ms_max": max(self.plan_latency_ms) if self.plan_latency_ms else None,
             "human_cumulative_abs_control": sum(abs(x.human_a) for x in r) * c.dt,
             "robot_cumulative_abs_control": sum(abs(x.robot_a) for x in r) * c.dt,
+            "max_gap_discrepancy_m": self.max_gap_discrepancy,
             "wall_s": getattr(self, "wall_s", None),
             "snapshots": [{k: v for k, v in s.items() if k != "belief"} for s in self.snapshots],
             "config": _jsonable(asdict(c)),
@@ -468,6 +474,16 @@ class Scenario1:
         full["belief_snapshots"] = self.snapshots
         full["grid"] = self.grid.values()
         path.write_text(json.dumps(full, indent=2, allow_nan=False, default=str))
+
+
+def _spec_gap(state: TrafficState, me: VehicleState) -> float:
+    """SPEC §2's gap of ``me`` in ``state``: to the nearest vehicle ahead in its lane,
+    ``x_j − x_i − length_j``; NaN without a leader."""
+    ahead = [v for v in state.vehicles if v.id != me.id and v.lane == me.lane and v.x > me.x]
+    if not ahead:
+        return math.nan
+    leader = min(ahead, key=lambda v: v.x)
+    return leader.x - me.x - (leader.length if leader.length is not None else 5.0)
 
 
 def _fmt(v: Any) -> Any:
