@@ -14,6 +14,8 @@ from coax_client.sumo.scenario1 import Scenario1, Scenario1Config, ScenarioFaile
 
 from conftest import require_plan  # noqa: E402
 
+pytestmark = pytest.mark.sumo
+
 TRUTH = 25.0
 
 

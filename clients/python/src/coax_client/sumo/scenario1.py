@@ -344,12 +344,9 @@ class Scenario1:
             if mode == "passive":
                 a, command = self._hold(robot.v, c.cruise_speed), "hold"
             else:
-                if stage_left == 0:
+                if stage_left == 0:  # a stage boundary: plan (MPC), hold the first action
                     planned = self._plan(state, mode)
-                    if planned is None:
-                        stage_action, command = math.nan, "fallback"
-                    else:
-                        stage_action, command = planned, "plan"
+                    stage_action = math.nan if planned is None else planned
                     stage_left = c.hold
                 command = "fallback" if math.isnan(stage_action) else "plan"
                 if command == "fallback":
@@ -416,7 +413,6 @@ class Scenario1:
         c = self.config
         r = self.records
         truth = c.human.max_speed
-        first = r[0] if r else None
         last = r[-1] if r else None
 
         def mean_speed(lo: float, hi: float) -> Optional[float]:
@@ -425,9 +421,6 @@ class Scenario1:
 
         before = mean_speed((self.decision_t or 0) - 10.0, self.decision_t or 0) if self.decision_t else None
         after = mean_speed(c.duration - 10.0, c.duration + 1) if self.decision_t else None
-        prior_map = None
-        if first is not None:
-            prior_map = self.grid.values()[0]
         return {
             "scenario": "scenario1",
             "approach": c.approach,
@@ -437,7 +430,6 @@ class Scenario1:
             "final_map": last.map if last else None,
             "final_mean": last.mean if last else None,
             "final_entropy": last.entropy if last else None,
-            "initial_map": prior_map,
             "initial_abs_error_mean": abs(sum(self.grid.values()) / len(self.grid.values()) - truth),
             "final_abs_error_mean": abs(last.mean - truth) if last else None,
             "final_abs_error_map": abs(last.map - truth) if last else None,
