@@ -113,10 +113,7 @@ fn main() {
     for (name, belief, state) in [
         ("passive", b.clone(), s.clone()),
         ("uniform", config.prior.clone(), uniform_state.clone()),
-    ]
-    .into_iter()
-    .take(1)
-    {
+    ] {
         let input = PlanInput {
             config: &config,
             hypotheses: &hyps,
@@ -132,13 +129,14 @@ fn main() {
             let t = Instant::now();
             let plan = planner.plan(&input).unwrap();
             println!(
-                "{name}: {:?} value {:.5} info {:.5} safety {:.3} nodes {} {:?}",
+                "{name}: {:?} value {:.5} info {:.5} safety {:.3} nodes {} {:?} search {}us",
                 plan.actions,
                 plan.value,
                 plan.info_gain.unwrap(),
                 plan.safety_cost,
                 plan.nodes,
-                t.elapsed()
+                t.elapsed(),
+                plan.search_micros
             );
         }
         for (label, a) in [

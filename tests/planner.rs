@@ -637,8 +637,13 @@ fn in_scenario_one_the_probe_plan_accelerates_away_and_gains_clearly_more_than_b
         "the first action opens the gap: {:?}",
         plan.actions
     );
-    let mean: f64 = plan.actions.iter().sum::<f64>() / plan.actions.len() as f64;
-    assert!(mean > 1.0, "the robot accelerates away: {:?}", plan.actions);
+    let end = plan.predicted.last().unwrap();
+    let opened = end.gap(end.human_index()).unwrap();
+    assert!(
+        opened > gap + 10.0,
+        "the robot accelerates away: gap {gap:.1} → {opened:.1} m under {:?}",
+        plan.actions
+    );
     let gain = plan.info_gain.unwrap();
     // U^R = −3…2 in steps of 0.625: index 0 brakes hardest; 0.125 m/s² (index 5)
     // is the closest to holding speed.

@@ -34,6 +34,9 @@ pub struct Outcome {
 pub struct Settings {
     pub horizon: usize,
     pub per_cell: usize,
+    /// At most this many cells survive a stage (the best by score): a beam over the
+    /// lattice.
+    pub max_cells: usize,
     pub candidates: usize,
     /// Children per `par_chunks` task.
     pub grain: usize,
@@ -125,6 +128,32 @@ pub fn search(
             if run < settings.per_cell.max(1) {
                 kept.push(i);
             }
+        }
+        // The beam: past `max_cells` cells, keep the best-scoring cell and cells
+        // evenly spread over the occupied speed range (the partial score is myopic:
+        // a plan that pays off late, like accelerating away, scores low early).
+        let max_cells = settings.max_cells.max(2);
+        let mut cells: Vec<(usize, f64)> = Vec::new();
+        for &i in &kept {
+            if cells.last().is_none_or(|&(c, _)| c != children[i].cell) {
+                cells.push((children[i].cell, children[i].score));
+            }
+        }
+        if cells.len() > max_cells {
+            let best = (0..cells.len())
+                .max_by(|&a, &b| cells[a].1.total_cmp(&cells[b].1).then(b.cmp(&a)))
+                .expect("non-empty");
+            let mut keep = vec![false; cells.len()];
+            keep[best] = true;
+            let spread = max_cells - 1;
+            for t in 0..spread {
+                keep[t * (cells.len() - 1) / (spread - 1).max(1)] = true;
+            }
+            let chosen: Vec<usize> = (0..cells.len())
+                .filter(|&c| keep[c])
+                .map(|c| cells[c].0)
+                .collect();
+            kept.retain(|&i| chosen.contains(&children[i].cell));
         }
         if nodes.len() < kept.len() {
             nodes.resize_with(kept.len(), RolloutSet::new);

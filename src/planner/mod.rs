@@ -15,6 +15,7 @@ pub mod budget;
 pub mod dp;
 pub mod exhaustive;
 pub mod influence;
+pub mod kernel;
 pub mod objective;
 pub mod pool;
 pub mod probe;

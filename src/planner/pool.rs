@@ -28,14 +28,20 @@ pub struct PlannerConfig {
     pub max_sequences: u64,
     /// An overlap under a hypothesis with b(φ*) above this makes a plan infeasible.
     pub feasibility_threshold: f64,
-    /// `dp` searches with the rollouts of the φ* with b(φ*) ≥ this only (capped at
-    /// the feasibility threshold, so that feasibility in the search is exact, and at
-    /// max b, so that the MAP is always followed).
-    pub search_hypothesis_threshold: f64,
+    /// `dp`'s objective follows the φ* with b(φ*) ≥ this only (capped at max b, so
+    /// that the MAP is always followed); the others above the feasibility threshold
+    /// are followed for feasibility only, so feasibility in the search is exact.
+    pub search_follow_threshold: f64,
+    /// At most this many followed φ* (representatives of equal-mass strata).
+    pub search_max_followed: usize,
     /// `dp` tracks the belief over the hypotheses with b ≥ this only (renormalised).
     pub search_support_threshold: f64,
+    /// At most this many tracked hypotheses (representatives of equal-mass strata).
+    pub search_max_tracked: usize,
     /// Partial plans `dp` keeps per speed cell.
     pub per_cell: usize,
+    /// Speed cells `dp` keeps per stage (the best by score).
+    pub max_cells: usize,
     /// Final `dp` candidates re-evaluated exactly.
     pub candidates: usize,
     /// Children per parallel task.
@@ -50,10 +56,13 @@ impl PlannerConfig {
             work_budget: limits.max_plan_work,
             max_sequences: limits.max_plan_sequences,
             feasibility_threshold: DEFAULT_FEASIBILITY_THRESHOLD,
-            search_hypothesis_threshold: 1e-3,
-            search_support_threshold: 1e-6,
+            search_follow_threshold: 1e-3,
+            search_max_followed: 8,
+            search_support_threshold: 1e-4,
+            search_max_tracked: 12,
             per_cell: 1,
-            candidates: 4,
+            max_cells: 12,
+            candidates: 2,
             grain: 1,
         }
     }
@@ -108,60 +117,116 @@ impl std::fmt::Debug for Planner {
     }
 }
 
-/// The hypotheses one search follows: parameters, start belief and members, in a
-/// compact order.
+/// The hypotheses one search follows: parameters (the first `tracked` are the
+/// beliefs' support), start belief over them and members, in a compact order.
 struct Followed {
     params: Vec<HumanParams>,
+    tracked: usize,
     prior: Vec<f64>,
     members: Vec<Member>,
 }
 
+/// At most `cap` representatives of the hypotheses `idx` (in Φ order): all of them
+/// with their own weight if they fit, else one per stratum of equal belief mass (the
+/// most likely of the stratum, carrying the stratum's mass).
+fn representatives(idx: &[usize], probs: &[f64], cap: usize) -> Vec<(usize, f64)> {
+    let cap = cap.max(1);
+    if idx.len() <= cap {
+        return idx.iter().map(|&j| (j, probs[j])).collect();
+    }
+    let total: f64 = idx.iter().map(|&j| probs[j]).sum();
+    let width = total / cap as f64;
+    let mut out: Vec<(usize, f64, usize, f64)> = Vec::with_capacity(cap); // (best, mass, stratum, best b)
+    let mut cum = 0.0;
+    for &j in idx {
+        let b = probs[j];
+        let stratum = (((cum + 0.5 * b) / width) as usize).min(cap - 1);
+        cum += b;
+        match out.last_mut() {
+            Some(last) if last.2 == stratum => {
+                last.1 += b;
+                if b > last.3 {
+                    last.0 = j;
+                    last.3 = b;
+                }
+            }
+            _ => out.push((j, b, stratum, b)),
+        }
+    }
+    out.into_iter().map(|(j, mass, _, _)| (j, mass)).collect()
+}
+
 impl Followed {
     /// Every hypothesis tracked, every φ* with b(φ*) > 0 followed: the exact rollouts.
-    fn exact(input: &PlanInput) -> Self {
+    fn exact(input: &PlanInput, threshold: f64) -> Self {
         let probs = input.belief.probs();
         Self {
             params: input.hypotheses.to_vec(),
+            tracked: probs.len(),
             prior: probs.to_vec(),
             members: probs
                 .iter()
                 .enumerate()
                 .filter(|(_, &b)| b > 0.0)
-                .map(|(j, &b)| Member::new(j, b))
+                .map(|(j, &b)| Member::new(j, b, b > threshold))
                 .collect(),
         }
     }
 
-    /// The pruned rollouts of `dp`'s search (see [`PlannerConfig`]).
+    /// The pruned rollouts of `dp`'s search (see [`PlannerConfig`]): the support is
+    /// `{b ≥ min(t_support, max b)}`, at most `max_tracked` representatives; the
+    /// followed φ* are `{b ≥ min(t_follow, max b)}`, at most `max_followed`
+    /// representatives; every other φ* with b above the feasibility threshold is
+    /// followed with weight 0, for feasibility only.
     fn pruned(input: &PlanInput, config: &PlannerConfig) -> Self {
         let probs = input.belief.probs();
         let max_b = probs.iter().cloned().fold(0.0, f64::max);
-        let t_star = config
-            .search_hypothesis_threshold
-            .min(config.feasibility_threshold)
-            .min(max_b);
-        let t_support = config.search_support_threshold.min(t_star);
-        let support: Vec<usize> = (0..probs.len())
-            .filter(|&j| probs[j] > 0.0 && probs[j] >= t_support)
-            .collect();
-        let mass: f64 = support.iter().map(|&j| probs[j]).sum();
+        let above = |t: f64| -> Vec<usize> {
+            let t = t.min(max_b);
+            (0..probs.len())
+                .filter(|&j| probs[j] > 0.0 && probs[j] >= t)
+                .collect()
+        };
+        let tracked = representatives(
+            &above(config.search_support_threshold),
+            probs,
+            config.search_max_tracked,
+        );
+        let mass: f64 = tracked.iter().map(|&(_, m)| m).sum();
+        let mut params: Vec<HumanParams> =
+            tracked.iter().map(|&(j, _)| input.hypotheses[j]).collect();
+        let prior = tracked.iter().map(|&(_, m)| m / mass).collect();
+        let followed = representatives(
+            &above(config.search_follow_threshold),
+            probs,
+            config.search_max_followed,
+        );
+        let threshold = config.feasibility_threshold;
+        let mut members = Vec::new();
+        for &(j, m) in &followed {
+            params.push(input.hypotheses[j]);
+            members.push(Member::new(params.len() - 1, m, probs[j] > threshold));
+        }
+        for (j, &b) in probs.iter().enumerate() {
+            if b > threshold && !followed.iter().any(|&(f, _)| f == j) {
+                params.push(input.hypotheses[j]);
+                members.push(Member::new(params.len() - 1, 0.0, true));
+            }
+        }
         Self {
-            params: support.iter().map(|&j| input.hypotheses[j]).collect(),
-            prior: support.iter().map(|&j| probs[j] / mass).collect(),
-            members: support
-                .iter()
-                .enumerate()
-                .filter(|(_, &j)| probs[j] >= t_star)
-                .map(|(c, &j)| Member::new(c, probs[j]))
-                .collect(),
+            params,
+            tracked: tracked.len(),
+            prior,
+            members,
         }
     }
 
     fn single(params: HumanParams) -> Self {
         Self {
             params: vec![params],
+            tracked: 1,
             prior: vec![1.0],
-            members: vec![Member::new(0, 1.0)],
+            members: vec![Member::new(0, 1.0, true)],
         }
     }
 }
@@ -245,7 +310,7 @@ impl Planner {
         let mut ws = self.take_workspace();
         let result = self.plan_in(input, &mut ws);
         self.return_workspace(ws);
-        let (actions, terms, nodes, followed_for_prediction) = result?;
+        let (actions, terms, nodes, followed_for_prediction, search_micros) = result?;
         let grid = &input.config.robot_actions;
         let predicted = self.predict(input, &followed_for_prediction, &actions);
         Ok(Plan {
@@ -257,6 +322,7 @@ impl Planner {
             solver: input.spec.solver,
             nodes,
             micros: started.elapsed().as_micros() as u64,
+            search_micros,
         })
     }
 
@@ -280,7 +346,8 @@ impl Planner {
         &self,
         input: &PlanInput,
         ws: &mut Workspace,
-    ) -> Result<(Vec<u16>, Terms, u64, HumanParams), PlanError> {
+    ) -> Result<(Vec<u16>, Terms, u64, HumanParams, u64), PlanError> {
+        let started = Instant::now();
         let spec = input.spec;
         let no_plan = PlanError::NoFeasiblePlan {
             threshold: self.config.feasibility_threshold,
@@ -288,7 +355,7 @@ impl Planner {
         let (exact, pruned, safety_weight, information, influence, predicted_params) =
             match &spec.mode {
                 Mode::Probe { information } => (
-                    Followed::exact(input),
+                    Followed::exact(input, self.config.feasibility_threshold),
                     (spec.solver == Solver::Dp).then(|| Followed::pruned(input, &self.config)),
                     spec.safety_weight,
                     Some(*information),
@@ -310,8 +377,7 @@ impl Planner {
                     )
                 }
             };
-        let threshold = self.config.feasibility_threshold;
-        let scenario = |f| make_scenario(input, f, information.is_some(), threshold, influence);
+        let scenario = |f| make_scenario(input, f, information.is_some(), influence);
         let objective = |f| make_objective(f, information, safety_weight);
         let exact_sc = scenario(&exact);
         let exact_obj = objective(&exact);
@@ -330,11 +396,15 @@ impl Planner {
                     &ws.threads,
                     &mut ws.nodes,
                     &mut ws.children,
-                    &scenario(search),
+                    &Scenario {
+                        fast: pruned.is_some(),
+                        ..scenario(search)
+                    },
                     &objective(search),
                     dp::Settings {
                         horizon: spec.horizon,
                         per_cell: self.config.per_cell,
+                        max_cells: self.config.max_cells,
                         candidates: self.config.candidates,
                         grain: self.config.grain,
                     },
@@ -356,6 +426,7 @@ impl Planner {
         if candidates.is_empty() {
             return Err(no_plan);
         }
+        let search_micros = started.elapsed().as_micros() as u64;
 
         let root = &ws.exact_root;
         let threads = &ws.threads;
@@ -377,7 +448,13 @@ impl Planner {
             }
         }
         let (i, terms) = best.ok_or(no_plan)?;
-        Ok((candidates[i].clone(), terms, nodes, predicted_params))
+        Ok((
+            candidates[i].clone(),
+            terms,
+            nodes,
+            predicted_params,
+            search_micros,
+        ))
     }
 
     /// The state after each stage of `actions` when the human acts by `params`.
@@ -386,8 +463,9 @@ impl Planner {
         let sc = Scenario {
             config: input.config,
             params: &followed.params,
+            tracked: followed.tracked,
             track_belief: false,
-            feasibility_threshold: f64::INFINITY,
+            fast: false,
             influence: &[],
             hold: input.spec.hold,
         };
@@ -409,7 +487,11 @@ impl Planner {
     pub fn evaluate(&self, input: &PlanInput, actions: &[usize]) -> Evaluation {
         let spec = input.spec;
         let (followed, information, influence) = match &spec.mode {
-            Mode::Probe { information } => (Followed::exact(input), Some(*information), &[][..]),
+            Mode::Probe { information } => (
+                Followed::exact(input, self.config.feasibility_threshold),
+                Some(*information),
+                &[][..],
+            ),
             Mode::Influence {
                 objective,
                 estimate,
@@ -419,13 +501,7 @@ impl Planner {
                 &objective[..],
             ),
         };
-        let sc = make_scenario(
-            input,
-            &followed,
-            information.is_some(),
-            self.config.feasibility_threshold,
-            influence,
-        );
+        let sc = make_scenario(input, &followed, information.is_some(), influence);
         let obj = make_objective(&followed, information, spec.safety_weight);
         let mut root = RolloutSet::new();
         root.reset_root(input.state, &followed.prior, &followed.members);
@@ -472,14 +548,14 @@ fn make_scenario<'a>(
     input: &PlanInput<'a>,
     followed: &'a Followed,
     track_belief: bool,
-    feasibility_threshold: f64,
     influence: &'a [FeatureTerm],
 ) -> Scenario<'a> {
     Scenario {
         config: input.config,
         params: &followed.params,
+        tracked: followed.tracked,
         track_belief,
-        feasibility_threshold,
+        fast: false,
         influence,
         hold: input.spec.hold,
     }

@@ -123,6 +123,8 @@ pub struct Plan {
     pub nodes: u64,
     /// Wall-clock planning time, µs.
     pub micros: u64,
+    /// Of which the search (before the exact re-evaluation and prediction), µs.
+    pub search_micros: u64,
 }
 
 /// Why no plan is returned. Each variant is a client error (4xx): the request is

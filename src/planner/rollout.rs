@@ -15,6 +15,7 @@
 //! likelihood is not computed.
 
 use super::influence;
+use super::kernel::{log_sum_exp_scaled_fast, ActionTable};
 use super::request::FeatureTerm;
 use super::safety;
 use crate::model::human::{argmax_first, log_sum_exp_scaled};
@@ -26,13 +27,16 @@ use crate::model::{
 #[derive(Debug, Clone, Copy)]
 pub struct Scenario<'a> {
     pub config: &'a SessionConfig,
-    /// The parameters of the tracked hypotheses S, in the rollouts' (compact) order;
-    /// every member of a rollout indexes into it.
+    /// Hypothesis parameters in the rollouts' (compact) order: the first `tracked`
+    /// are the support S of the beliefs; every member indexes into all of them.
     pub params: &'a [HumanParams],
+    /// |S|: beliefs have this length.
+    pub tracked: usize,
     /// Whether beliefs are updated (probe) or only states stepped (influence).
     pub track_belief: bool,
-    /// Members with weight above this make an overlap infeasible.
-    pub feasibility_threshold: f64,
+    /// Search only: normalise likelihoods with an approximate exp (relative error
+    /// < 1e-11). Exact evaluations use the model's `log_sum_exp_scaled`.
+    pub fast: bool,
     /// The influence objective's terms (empty for probe).
     pub influence: &'a [FeatureTerm],
     pub hold: usize,
@@ -50,15 +54,18 @@ pub struct Member {
     /// Index into [`Scenario::params`].
     pub hyp: u32,
     pub weight: f64,
+    /// Whether an overlap in this member's rollout makes the plan infeasible.
+    pub guard: bool,
     /// The member's last response, an index on U^H (scratch).
     q: u32,
 }
 
 impl Member {
-    pub fn new(hyp: usize, weight: f64) -> Self {
+    pub fn new(hyp: usize, weight: f64, guard: bool) -> Self {
         Self {
             hyp: hyp as u32,
             weight,
+            guard,
             q: 0,
         }
     }
@@ -178,6 +185,9 @@ pub struct StepScratch {
     has_row: Vec<bool>,
     log_lik: Vec<f64>,
     transition: Vec<f64>,
+    table: ActionTable,
+    /// Utility rows computed so far (a machine-independent measure of work).
+    pub rows_computed: u64,
 }
 
 impl StepScratch {
@@ -198,6 +208,7 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
     let beta = human.rationality;
     let nu = human.actions.len();
     let ns = sc.params.len();
+    let nt = sc.tracked;
     let background = &sc.config.background;
     let dt = sc.config.dt;
     ws.ensure(ns, nu);
@@ -213,12 +224,24 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
         let ctx = ResponseContext::new(&b.state, u_r, background, dt);
         let probs = b.belief.probs();
         ws.has_row.iter_mut().for_each(|h| *h = false);
-        if sc.track_belief {
+        // A branch of zero weight (followed for feasibility only) adds nothing to the
+        // objective: its belief is not updated, and its few rows skip the table.
+        let update = sc.track_belief && b.weight > 0.0;
+        let use_table = update || b.end - b.start > 2;
+        if use_table {
+            ws.table.fill(human, &ctx);
+        }
+        if update {
+            ws.rows_computed += probs.iter().filter(|&&p| p > 0.0).count() as u64;
             for (j, &p) in probs.iter().enumerate() {
                 if p > 0.0 {
                     let row = &mut ws.rows[j * nu..(j + 1) * nu];
-                    human.rewards_on_grid(&ctx, &sc.params[j], row);
-                    ws.lse[j] = log_sum_exp_scaled(row, beta);
+                    ws.table.rewards(human, &ctx, &sc.params[j], row);
+                    ws.lse[j] = if sc.fast {
+                        log_sum_exp_scaled_fast(row, beta)
+                    } else {
+                        log_sum_exp_scaled(row, beta)
+                    };
                     ws.has_row[j] = true;
                 }
             }
@@ -228,8 +251,13 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
             let j = m.hyp as usize;
             let row = &mut ws.rows[j * nu..(j + 1) * nu];
             if !ws.has_row[j] {
-                human.rewards_on_grid(&ctx, &sc.params[j], row);
+                if use_table {
+                    ws.table.rewards(human, &ctx, &sc.params[j], row);
+                } else {
+                    human.rewards_on_grid(&ctx, &sc.params[j], row);
+                }
                 ws.has_row[j] = true;
+                ws.rows_computed += 1;
             }
             let q = argmax_first(row) as u32;
             dst.members.push(Member { q, ..*m });
@@ -247,10 +275,10 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
             }
             let group = &dst.members[g0..g1];
             let weight: f64 = group.iter().map(|m| m.weight).sum();
-            let guarded = group.iter().any(|m| m.weight > sc.feasibility_threshold);
+            let guarded = group.iter().any(|m| m.guard);
             let u_h = human.actions.value(q as usize);
-            if sc.track_belief {
-                for (j, l) in ws.log_lik[..ns].iter_mut().enumerate() {
+            if update {
+                for (j, l) in ws.log_lik[..nt].iter_mut().enumerate() {
                     *l = if probs[j] > 0.0 {
                         beta * ws.rows[j * nu + q as usize] - ws.lse[j]
                     } else {
@@ -268,11 +296,11 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
                 &mut ws.transition,
                 &mut slot.state,
             );
-            if sc.track_belief {
-                slot.belief.assign_probs(probs);
+            slot.belief.assign_probs(probs);
+            if update {
                 // An observation no tracked hypothesis allows leaves the belief as it
                 // was (Belief::update's contract); it cannot happen for u_H = Q(φ*).
-                let _ = slot.belief.update(&ws.log_lik[..ns], sc.config.mixing);
+                let _ = slot.belief.update(&ws.log_lik[..nt], sc.config.mixing);
             }
             slot.start = g0;
             slot.end = g1;
