@@ -129,14 +129,16 @@ fn main() {
             let t = Instant::now();
             let plan = planner.plan(&input).unwrap();
             println!(
-                "{name}: {:?} value {:.5} info {:.5} safety {:.3} nodes {} {:?} search {}us",
+                "{name}: {:?} value {:.5} info {:.5} safety {:.3} nodes {} {:?} search {}us rows {} + {}",
                 plan.actions,
                 plan.value,
                 plan.info_gain.unwrap(),
                 plan.safety_cost,
                 plan.nodes,
                 t.elapsed(),
-                plan.search_micros
+                plan.search_micros,
+                plan.search_rows,
+                plan.exact_rows
             );
         }
         for (label, a) in [

@@ -60,7 +60,7 @@ impl ActionTable {
     ) {
         match &human.kind {
             HumanModelKind::Features(w) => {
-                for k in 0..out.len() {
+                for (k, out) in out.iter_mut().enumerate() {
                     let v_next = self.v_next[k];
                     let dv = v_next - p.desired_velocity;
                     let mut r = -w.speed * dv * dv - self.accel_cost[k];
@@ -74,7 +74,7 @@ impl ActionTable {
                             + w.safety * short * short
                             + w.following * follow * follow;
                     }
-                    out[k] = r;
+                    *out = r;
                 }
             }
             HumanModelKind::Idm => {
@@ -99,32 +99,35 @@ pub fn log_sum_exp_scaled_fast(r: &[f64], beta: f64) -> f64 {
     m + sum.ln()
 }
 
-/// `e^x` for `x ≤ 0` by `2^k·e^r`, `k = round(x/ln 2)`, `|r| ≤ ln2/2`, with a
-/// degree-10 Taylor polynomial for `e^r` (truncation error < 3·10⁻¹³ relative).
+/// `2^(j/8)`, j = 0…7.
+const EXP2_EIGHTHS: [f64; 8] = [
+    1.0,
+    1.090_507_732_665_257_7,
+    1.189_207_115_002_721,
+    1.296_839_554_651_009_6,
+    std::f64::consts::SQRT_2,
+    1.542_210_825_407_940_7,
+    1.681_792_830_507_429,
+    1.834_008_086_409_342_4,
+];
+
+/// `e^x` for `x ≤ 0` as `2^n·2^(j/8)·e^r`, `k = 8n + j = round(8x/ln 2)`,
+/// `|r| ≤ ln2/16`, with a degree-5 Taylor polynomial for `e^r` (truncation error
+/// < 10⁻¹¹ relative). Short dependency chains: about twice libm's throughput here.
 #[inline]
 fn exp_nonpositive(x: f64) -> f64 {
     const SHIFTER: f64 = 6_755_399_441_055_744.0; // 1.5·2^52: adding it rounds to an integer.
     if x < -700.0 {
         return 0.0;
     }
-    let k = (x * std::f64::consts::LOG2_E + SHIFTER) - SHIFTER;
-    let r = x - k * std::f64::consts::LN_2;
-    let mut p = 1.0 / 3_628_800.0;
-    for c in [
-        1.0 / 362_880.0,
-        1.0 / 40_320.0,
-        1.0 / 5_040.0,
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
-        0.5,
-        1.0,
-        1.0,
-    ] {
-        p = p * r + c;
-    }
-    p * f64::from_bits(((k as i64 + 1023) as u64) << 52)
+    let kf = (x * (8.0 * std::f64::consts::LOG2_E) + SHIFTER) - SHIFTER;
+    let r = x - kf * (std::f64::consts::LN_2 / 8.0);
+    let k = kf as i64;
+    let r2 = r * r;
+    // Estrin: (1 + r) + r²·((1/2 + r/6) + r²·(1/24 + r/120)).
+    let p = (1.0 + r) + r2 * ((0.5 + r * (1.0 / 6.0)) + r2 * (1.0 / 24.0 + r * (1.0 / 120.0)));
+    let scale = f64::from_bits((((k >> 3) + 1023) as u64) << 52);
+    p * EXP2_EIGHTHS[(k & 7) as usize] * scale
 }
 
 #[cfg(test)]

@@ -117,6 +117,10 @@ impl std::fmt::Debug for Planner {
     }
 }
 
+/// The largest total prior mass of φ* an exact evaluation leaves out (its least
+/// likely ones); see [`Followed::exact`].
+pub const EXACT_TAIL_MASS: f64 = 1e-12;
+
 /// The hypotheses one search follows: parameters (the first `tracked` are the
 /// beliefs' support), start belief over them and members, in a compact order.
 struct Followed {
@@ -157,9 +161,24 @@ fn representatives(idx: &[usize], probs: &[f64], cap: usize) -> Vec<(usize, f64)
 }
 
 impl Followed {
-    /// Every hypothesis tracked, every φ* with b(φ*) > 0 followed: the exact rollouts.
+    /// Every hypothesis tracked, every φ* with b(φ*) > 0 followed except the least
+    /// likely ones whose total mass is at most [`EXACT_TAIL_MASS`]: the exact rollouts.
+    /// Leaving out mass m changes `info_gain` by at most `m·ln 2` (JSD ≤ ln 2) and the
+    /// safety cost by `m` times a rollout's: below 10⁻¹² nats, under any tolerance a
+    /// client can check, and it makes the joint grids' long tails of ~10⁻³⁰⁰ weights free.
     fn exact(input: &PlanInput, threshold: f64) -> Self {
         let probs = input.belief.probs();
+        let mut ascending: Vec<usize> = (0..probs.len()).filter(|&j| probs[j] > 0.0).collect();
+        ascending.sort_by(|&a, &b| probs[a].total_cmp(&probs[b]).then(a.cmp(&b)));
+        let mut tail = 0.0;
+        let mut skip = vec![false; probs.len()];
+        for &j in &ascending {
+            if tail + probs[j] > EXACT_TAIL_MASS || probs[j] > threshold {
+                break;
+            }
+            tail += probs[j];
+            skip[j] = true;
+        }
         Self {
             params: input.hypotheses.to_vec(),
             tracked: probs.len(),
@@ -167,7 +186,7 @@ impl Followed {
             members: probs
                 .iter()
                 .enumerate()
-                .filter(|(_, &b)| b > 0.0)
+                .filter(|&(j, &b)| b > 0.0 && !skip[j])
                 .map(|(j, &b)| Member::new(j, b, b > threshold))
                 .collect(),
         }
@@ -310,7 +329,7 @@ impl Planner {
         let mut ws = self.take_workspace();
         let result = self.plan_in(input, &mut ws);
         self.return_workspace(ws);
-        let (actions, terms, nodes, followed_for_prediction, search_micros) = result?;
+        let (actions, terms, nodes, followed_for_prediction, search_micros, rows) = result?;
         let grid = &input.config.robot_actions;
         let predicted = self.predict(input, &followed_for_prediction, &actions);
         Ok(Plan {
@@ -323,6 +342,8 @@ impl Planner {
             nodes,
             micros: started.elapsed().as_micros() as u64,
             search_micros,
+            search_rows: rows.0,
+            exact_rows: rows.1,
         })
     }
 
@@ -346,8 +367,15 @@ impl Planner {
         &self,
         input: &PlanInput,
         ws: &mut Workspace,
-    ) -> Result<(Vec<u16>, Terms, u64, HumanParams, u64), PlanError> {
+    ) -> Result<(Vec<u16>, Terms, u64, HumanParams, u64, (u64, u64)), PlanError> {
         let started = Instant::now();
+        let rows = |ws: &Workspace| -> u64 {
+            ws.threads
+                .iter()
+                .map(|t| t.lock().expect("scratch lock").step.rows_computed)
+                .sum()
+        };
+        let rows_at_start = rows(ws);
         let spec = input.spec;
         let no_plan = PlanError::NoFeasiblePlan {
             threshold: self.config.feasibility_threshold,
@@ -427,6 +455,7 @@ impl Planner {
             return Err(no_plan);
         }
         let search_micros = started.elapsed().as_micros() as u64;
+        let rows_after_search = rows(ws);
 
         let root = &ws.exact_root;
         let threads = &ws.threads;
@@ -448,12 +477,17 @@ impl Planner {
             }
         }
         let (i, terms) = best.ok_or(no_plan)?;
+        let rows_after_exact = rows(ws);
         Ok((
             candidates[i].clone(),
             terms,
             nodes,
             predicted_params,
             search_micros,
+            (
+                rows_after_search - rows_at_start,
+                rows_after_exact - rows_after_search,
+            ),
         ))
     }
 

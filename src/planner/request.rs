@@ -125,6 +125,11 @@ pub struct Plan {
     pub micros: u64,
     /// Of which the search (before the exact re-evaluation and prediction), µs.
     pub search_micros: u64,
+    /// Utility rows `r_φ(s_n, u_R, ·)` on U^H computed by the search and by the exact
+    /// re-evaluation: the unit of work (a row is |U^H| utilities, and |U^H| exps when
+    /// its hypothesis is tracked).
+    pub search_rows: u64,
+    pub exact_rows: u64,
 }
 
 /// Why no plan is returned. Each variant is a client error (4xx): the request is

@@ -1,0 +1,267 @@
+//! The planner's reference instance (docs/planner.md): |Φ| = 30 (desired_velocity
+//! 0…36), |U^H| = 25, |U^R| = 9, K = 5, hold = 10, dt = 0.1, scenario 1's following
+//! state. Every iteration checks the answer against the one computed before timing.
+//!
+//! `cargo bench -j1 --bench planner -- --warm-up-time 1 --measurement-time 5`
+
+use std::hint::black_box;
+use std::sync::Arc;
+
+use coax::limits::Limits;
+use coax::model::{transition, Belief, Observation, Role, Session, SessionConfig, State, Vehicle};
+use coax::planner::{
+    Estimate, FeatureTerm, InfluenceFeature, Information, Mode, Plan, PlanInput, PlanSpec, Planner,
+    PlannerConfig, Solver,
+};
+use coax::wire;
+use criterion::{criterion_group, criterion_main, Criterion};
+
+fn car(role: Role, lane: i64, x: f64, v: f64) -> Vehicle {
+    Vehicle {
+        role,
+        lane,
+        x,
+        v,
+        length: 5.0,
+    }
+}
+
+fn config(joint: bool) -> Arc<SessionConfig> {
+    let mut parameters = vec![wire::ParameterGrid {
+        name: wire::ParameterName::DesiredVelocity,
+        min: 0.0,
+        max: 36.0,
+        count: 30,
+    }];
+    if joint {
+        parameters.push(wire::ParameterGrid {
+            name: wire::ParameterName::TimeGap,
+            min: 0.5,
+            max: 3.4,
+            count: 30,
+        });
+    }
+    wire::SessionConfig {
+        dt: 0.1,
+        parameters,
+        human: Default::default(),
+        robot: Default::default(),
+        background: Default::default(),
+        belief: Default::default(),
+    }
+    .validate(&Limits::default())
+    .unwrap()
+}
+
+/// Scenario 1's following state: the human 45 m behind the robot, both at 20 m/s,
+/// inner-lane background traffic.
+fn following_state() -> State {
+    State::new(vec![
+        car(Role::Robot, 0, 150.0, 20.0),
+        car(Role::Human, 0, 100.0, 20.0),
+        car(Role::Background, 1, 60.0, 22.0),
+        car(Role::Background, 1, 130.0, 22.0),
+        car(Role::Background, 1, 180.0, 22.0),
+    ])
+    .unwrap()
+}
+
+/// 5 s of passive observation (the robot holds 20 m/s) of an IDM human with v0 = 25.
+fn after_passive_observation(config: &Arc<SessionConfig>) -> (Belief, State) {
+    let truth = coax::model::IdmParams {
+        v0: 25.0,
+        ..Default::default()
+    };
+    let mut s = following_state();
+    let mut session = Session::new(Arc::clone(config));
+    for step in 0..50 {
+        let a = coax::model::dynamics::idm_acceleration_in(&s, s.human_index(), &truth);
+        let o = Observation {
+            step,
+            state: s.clone(),
+            robot_action: 0.0,
+            human_action: a,
+        };
+        session.observe(&[o]).unwrap();
+        s = transition(&s, 0.0, a, &config.background, config.dt);
+    }
+    (session.belief().clone(), s)
+}
+
+fn probe() -> PlanSpec {
+    PlanSpec {
+        mode: Mode::Probe {
+            information: Information::Jsd,
+        },
+        horizon: 5,
+        hold: 10,
+        solver: Solver::Dp,
+        safety_weight: 1.0,
+    }
+}
+
+fn influence() -> PlanSpec {
+    PlanSpec {
+        mode: Mode::Influence {
+            objective: vec![
+                FeatureTerm {
+                    feature: InfluenceFeature::RobotSpeed,
+                    target: 17.0,
+                    weight: 1.0,
+                },
+                FeatureTerm {
+                    feature: InfluenceFeature::RobotAccel,
+                    target: 0.0,
+                    weight: 0.1,
+                },
+            ],
+            estimate: Estimate::Map,
+        },
+        ..probe()
+    }
+}
+
+fn planner(threads: usize) -> Planner {
+    Planner::new(PlannerConfig::from_limits(&Limits::default(), threads)).unwrap()
+}
+
+/// This process's user + system CPU time, in clock ticks (1/100 s on Linux), from
+/// /proc/self/stat: under a loaded machine CPU time per plan is steadier than wall time.
+fn cpu_ticks() -> Option<u64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let after = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    Some(fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?)
+}
+
+fn check(plan: &Plan, expected: &Plan) {
+    assert_eq!(plan.actions, expected.actions);
+    assert_eq!(plan.value.to_bits(), expected.value.to_bits());
+}
+
+fn bench_case(
+    c: &mut Criterion,
+    name: &str,
+    planner: &Planner,
+    config: &SessionConfig,
+    belief: &Belief,
+    state: &State,
+    spec: &PlanSpec,
+) {
+    let hypotheses = config.hypotheses();
+    let input = PlanInput {
+        config,
+        hypotheses: &hypotheses,
+        belief,
+        state,
+        spec,
+    };
+    let expected = planner.plan(&input).unwrap();
+    eprintln!(
+        "{name}: actions {:?} value {:.6} info_gain {:?} nodes {} search {} µs of {} µs, rows search {} exact {}",
+        expected.actions,
+        expected.value,
+        expected.info_gain,
+        expected.nodes,
+        expected.search_micros,
+        expected.micros,
+        expected.search_rows,
+        expected.exact_rows
+    );
+    let runs = (2_000_000 / expected.micros.max(1)).clamp(2, 50);
+    let started = (cpu_ticks(), std::time::Instant::now());
+    for _ in 0..runs {
+        check(&planner.plan(&input).unwrap(), &expected);
+    }
+    if let (Some(t0), Some(t1)) = (started.0, cpu_ticks()) {
+        eprintln!(
+            "{name}: CPU {:.1} ms per plan, wall {:.1} ms per plan (mean of {runs})",
+            (t1 - t0) as f64 * 10.0 / runs as f64,
+            started.1.elapsed().as_secs_f64() * 1e3 / runs as f64
+        );
+    }
+    c.bench_function(name, |b| {
+        b.iter(|| {
+            let plan = planner.plan(black_box(&input)).unwrap();
+            check(&plan, &expected);
+            plan
+        })
+    });
+}
+
+fn reference(c: &mut Criterion) {
+    let config = config(false);
+    let (belief, state) = after_passive_observation(&config);
+    let uniform = config.prior.clone();
+    let start = following_state();
+    let two = planner(2);
+    let one = planner(1);
+    bench_case(
+        c,
+        "probe_after_passive/2_threads",
+        &two,
+        &config,
+        &belief,
+        &state,
+        &probe(),
+    );
+    bench_case(
+        c,
+        "probe_after_passive/1_thread",
+        &one,
+        &config,
+        &belief,
+        &state,
+        &probe(),
+    );
+    bench_case(
+        c,
+        "probe_uniform_prior/2_threads",
+        &two,
+        &config,
+        &uniform,
+        &start,
+        &probe(),
+    );
+    bench_case(
+        c,
+        "probe_uniform_prior/1_thread",
+        &one,
+        &config,
+        &uniform,
+        &start,
+        &probe(),
+    );
+    bench_case(
+        c,
+        "influence/2_threads",
+        &two,
+        &config,
+        &belief,
+        &state,
+        &influence(),
+    );
+}
+
+fn joint(c: &mut Criterion) {
+    let config = config(true);
+    let (belief, state) = after_passive_observation(&config);
+    let two = planner(2);
+    bench_case(
+        c,
+        "joint_30x30_probe_after_passive/2_threads",
+        &two,
+        &config,
+        &belief,
+        &state,
+        &probe(),
+    );
+}
+
+criterion_group!(benches, reference);
+criterion_group! {
+    name = slow;
+    config = Criterion::default().sample_size(10);
+    targets = joint
+}
+criterion_main!(benches, slow);
