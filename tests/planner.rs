@@ -660,3 +660,9 @@ fn in_scenario_one_the_probe_plan_accelerates_away_and_gains_clearly_more_than_b
         "probe {gain} vs holding speed {speed_kept}"
     );
 }
+
+#[test]
+fn a_planner_can_be_shared_between_threads() {
+    fn shared<T: Send + Sync>() {}
+    shared::<Planner>();
+}
