@@ -94,8 +94,31 @@ impl ActionTable {
 /// search only: `m + ln Σ exp(β·r_k − m)`, `m = max β·r_k`.
 #[inline]
 pub fn log_sum_exp_scaled_fast(r: &[f64], beta: f64) -> f64 {
-    let m = r.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(beta * x));
-    let sum: f64 = r.iter().map(|&x| exp_nonpositive(beta * x - m)).sum();
+    // Four independent accumulators: the serial max/add chains, not the exps, bound
+    // a single-accumulator loop.
+    let mut mx = [f64::NEG_INFINITY; 4];
+    let chunks = r.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for i in 0..4 {
+            mx[i] = mx[i].max(beta * c[i]);
+        }
+    }
+    let mut m = mx[0].max(mx[1]).max(mx[2].max(mx[3]));
+    for &x in rest {
+        m = m.max(beta * x);
+    }
+    let mut acc = [0.0; 4];
+    let chunks = r.chunks_exact(4);
+    for c in chunks {
+        for i in 0..4 {
+            acc[i] += exp_nonpositive(beta * c[i] - m);
+        }
+    }
+    let mut sum = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for &x in rest {
+        sum += exp_nonpositive(beta * x - m);
+    }
     m + sum.ln()
 }
 
@@ -132,6 +155,23 @@ fn exp_nonpositive(x: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_fast_normaliser_matches_the_models_to_1e_11() {
+        let r: Vec<f64> = (0..25)
+            .map(|k| -((k as f64 - 9.3) * 0.37).powi(2) - 3.0)
+            .collect();
+        for beta in [0.5, 1.0, 3.0] {
+            for n in [1, 3, 4, 13, 25] {
+                let a = super::log_sum_exp_scaled_fast(&r[..n], beta);
+                let b = crate::model::human::log_sum_exp_scaled(&r[..n], beta);
+                assert!(
+                    (a - b).abs() <= 1e-11 * b.abs().max(1.0),
+                    "{beta} {n}: {a} vs {b}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn the_fast_exp_is_accurate_to_1e_11() {
         let mut x = 0.0;
