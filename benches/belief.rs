@@ -1,0 +1,145 @@
+//! Belief-update benchmarks (issue 2's speed targets, SPEC §3–4).
+//!
+//! One belief update is |Φ| likelihoods over |U^H| = 25 human actions followed by
+//! `Belief::update`. Four cases: the `features` and `idm` human models, each with
+//! |Φ| = 30 (`desired_velocity`) and |Φ| = 900 (30 × 30, `desired_velocity` ×
+//! `time_gap`). Targets: ≤ 3 µs for |Φ| = 30 and ≤ 80 µs for |Φ| = 900.
+//!
+//! The state is scenario 1's following state: the robot 100 m ahead of the human,
+//! both at 20 m/s in lane 0, three background vehicles in lane 1.
+//!
+//! Each case is measured twice:
+//! - `likelihoods+update`: `SessionConfig::log_likelihoods` then `Belief::update`,
+//!   from the prior every iteration;
+//! - `observe`: the whole `Session::observe` of one observation (step rule,
+//!   fingerprint, likelihoods, update, `jsd_step`), on a fresh copy of the session.
+//!
+//! Every iteration checks its answer against one computed before timing starts, so a
+//! fast wrong path fails the bench instead of winning it.
+
+use std::hint::black_box;
+use std::sync::Arc;
+
+use coax::limits::Limits;
+use coax::model::{Belief, Observation, Role, Session, SessionConfig, State, Vehicle};
+use coax::wire;
+use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
+
+/// Robot 100 m ahead of the human at 20 m/s in lane 0; background traffic in lane 1.
+fn following_state() -> State {
+    let car = |role, lane, x, v| Vehicle {
+        role,
+        lane,
+        x,
+        v,
+        length: 5.0,
+    };
+    State::new(vec![
+        car(Role::Robot, 0, 100.0, 20.0),
+        car(Role::Human, 0, 0.0, 20.0),
+        car(Role::Background, 1, -30.0, 22.0),
+        car(Role::Background, 1, 40.0, 18.0),
+        car(Role::Background, 1, 120.0, 25.0),
+    ])
+    .expect("one robot, one human")
+}
+
+fn config(model: wire::HumanModelName, joint: bool) -> Arc<SessionConfig> {
+    let grid = |name, min, max| wire::ParameterGrid {
+        name,
+        min,
+        max,
+        count: 30,
+    };
+    // The authors' velocity grid 0…36 m/s; `idm` needs v0 > 0, so it starts at 1 m/s.
+    let v_min = match model {
+        wire::HumanModelName::Features => 0.0,
+        wire::HumanModelName::Idm => 1.0,
+    };
+    let mut parameters = vec![grid(wire::ParameterName::DesiredVelocity, v_min, 36.0)];
+    if joint {
+        parameters.push(grid(wire::ParameterName::TimeGap, 0.5, 3.0));
+    }
+    let c = wire::SessionConfig {
+        dt: 0.1,
+        parameters,
+        human: wire::HumanConfig {
+            model,
+            ..Default::default()
+        },
+        robot: Default::default(),
+        background: Default::default(),
+        belief: Default::default(),
+    };
+    c.validate(&Limits::default()).expect("valid bench config")
+}
+
+fn observation(step: u64) -> Observation {
+    Observation {
+        step,
+        state: following_state(),
+        robot_action: 0.5,
+        human_action: 0.31,
+    }
+}
+
+fn bench_belief_update(c: &mut Criterion) {
+    let mut group = c.benchmark_group("belief_update");
+    for (name, model) in [
+        ("features", wire::HumanModelName::Features),
+        ("idm", wire::HumanModelName::Idm),
+    ] {
+        for joint in [false, true] {
+            let cfg = config(model, joint);
+            let n = cfg.space.len();
+            let id = format!("{name}/phi={n}");
+            let hypotheses = cfg.hypotheses();
+            let o = observation(1);
+
+            // The answer, computed once outside the timed loops.
+            let mut expected = cfg.prior.clone();
+            let mut log_lik = Vec::with_capacity(n);
+            cfg.log_likelihoods(&hypotheses, &o.state, 0.5, 0.31, &mut log_lik);
+            expected.update(&log_lik, cfg.mixing).expect("possible");
+            let mut fresh = Session::new(Arc::clone(&cfg));
+            let expected_jsd = fresh.observe(std::slice::from_ref(&o)).unwrap().jsd_step;
+            assert_eq!(fresh.belief(), &expected);
+
+            group.bench_function(BenchmarkId::new("likelihoods+update", &id), |b| {
+                b.iter_batched_ref(
+                    || cfg.prior.clone(),
+                    |belief: &mut Belief| {
+                        cfg.log_likelihoods(
+                            &hypotheses,
+                            black_box(&o.state),
+                            black_box(o.robot_action),
+                            black_box(o.human_action),
+                            &mut log_lik,
+                        );
+                        belief.update(&log_lik, cfg.mixing).expect("possible");
+                        assert_eq!(belief.probs(), expected.probs());
+                    },
+                    BatchSize::SmallInput,
+                )
+            });
+
+            let session = Session::new(Arc::clone(&cfg));
+            group.bench_function(BenchmarkId::new("observe", &id), |b| {
+                b.iter_batched_ref(
+                    || session.clone(),
+                    |s: &mut Session| {
+                        let outcome = s.observe(black_box(std::slice::from_ref(&o))).unwrap();
+                        assert_eq!(outcome.applied, 1);
+                        assert_eq!(outcome.jsd_step, expected_jsd);
+                        assert_eq!(s.belief().probs(), expected.probs());
+                    },
+                    BatchSize::SmallInput,
+                )
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_belief_update);
+criterion_main!(benches);
