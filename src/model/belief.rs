@@ -72,24 +72,34 @@ impl Belief {
     /// normalisation never overflows and the most likely hypothesis never underflows.
     /// `ε = mixing ∈ [0, 1)`. On [`BeliefError::ImpossibleObservation`] the belief is
     /// unchanged.
+    ///
+    /// `log b̃` is computed once per hypothesis (one `ln`) and held in the belief's own
+    /// storage between the two passes; a hypothesis that is ruled out (b = 0 or a
+    /// non-finite likelihood) holds −∞ there, whose `exp` is the 0 it gets.
     pub fn update(&mut self, log_lik: &[f64], mixing: f64) -> Result<(), BeliefError> {
         debug_assert_eq!(log_lik.len(), self.probs.len());
-        let mut max = f64::NEG_INFINITY;
-        for (b, &l) in self.probs.iter().zip(log_lik) {
-            if *b > 0.0 && l.is_finite() {
-                max = max.max(b.ln() + l);
-            }
-        }
-        if !max.is_finite() {
+        let possible = |b: f64, l: f64| b > 0.0 && l.is_finite();
+        if !self
+            .probs
+            .iter()
+            .zip(log_lik)
+            .any(|(&b, &l)| possible(b, l))
+        {
             return Err(BeliefError::ImpossibleObservation);
         }
-        let mut sum = 0.0;
+        // From here on the update cannot fail, so the belief's storage may hold log b̃.
+        let mut max = f64::NEG_INFINITY;
         for (b, &l) in self.probs.iter_mut().zip(log_lik) {
-            *b = if *b > 0.0 && l.is_finite() {
-                (b.ln() + l - max).exp()
+            *b = if possible(*b, l) {
+                b.ln() + l
             } else {
-                0.0
+                f64::NEG_INFINITY
             };
+            max = max.max(*b);
+        }
+        let mut sum = 0.0;
+        for b in &mut self.probs {
+            *b = (*b - max).exp();
             sum += *b;
         }
         let floor = mixing / self.probs.len() as f64;

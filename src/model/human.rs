@@ -239,21 +239,70 @@ fn features_reward(
     v_next: f64,
     gap_next: Option<f64>,
 ) -> f64 {
-    let dv = v_next - p.desired_velocity;
-    let mut r = -w.speed * dv * dv - w.accel * u * u;
-    if let Some(g) = gap_next {
-        let wanted = p.min_gap + p.time_gap * v_next;
-        let dg = g - p.desired_headway;
-        let short = (wanted - g).max(0.0);
-        let follow = wanted / g.max(0.1);
-        r -= w.headway * dg * dg + w.safety * short * short + w.following * follow * follow;
+    features_reward_parts(
+        w,
+        p,
+        w.accel * u * u,
+        v_next,
+        gap_next.map(|g| (g, g.max(0.1))),
+    )
+}
+
+/// The `features` utility (SPEC §3) from its φ-independent parts: `accel_cost =
+/// w_accel·u²`, the next speed `v'`, and with a leader `(g', max(g', 0.1))`.
+///
+/// Split out of [`features_reward`] so that the many-hypothesis fast path
+/// (`likelihood.rs`) computes those parts once per action and still performs exactly
+/// the same floating-point operations per hypothesis: its utilities are bit-identical.
+#[inline(always)]
+pub(super) fn features_reward_parts(
+    w: &FeatureWeights,
+    p: &HumanParams,
+    accel_cost: f64,
+    v_next: f64,
+    gap_next: Option<(f64, f64)>,
+) -> f64 {
+    let mut r = features_free_reward(w, p, accel_cost, v_next);
+    if let Some((g, g_floor)) = gap_next {
+        r -= features_leader_cost(w, p, v_next, g, g_floor);
     }
     r
 }
 
+/// The terms of the `features` utility that do not need a leader:
+/// `− w_speed·(v' − V)² − w_accel·u²`, with `accel_cost = w_accel·u²`.
+#[inline(always)]
+pub(super) fn features_free_reward(
+    w: &FeatureWeights,
+    p: &HumanParams,
+    accel_cost: f64,
+    v_next: f64,
+) -> f64 {
+    let dv = v_next - p.desired_velocity;
+    -w.speed * dv * dv - accel_cost
+}
+
+/// The leader terms of the `features` utility, as a cost:
+/// `w_headway·(g' − G)² + w_safety·max(0, s0_h + T_h·v' − g')² + w_following·((s0_h + T_h·v') / g_floor)²`
+/// with `g_floor = max(g', 0.1)`.
+#[inline(always)]
+pub(super) fn features_leader_cost(
+    w: &FeatureWeights,
+    p: &HumanParams,
+    v_next: f64,
+    g: f64,
+    g_floor: f64,
+) -> f64 {
+    let wanted = p.min_gap + p.time_gap * v_next;
+    let dg = g - p.desired_headway;
+    let short = (wanted - g).max(0.0);
+    let follow = wanted / g_floor;
+    w.headway * dg * dg + w.safety * short * short + w.following * follow * follow
+}
+
 /// a_φ of the `idm` family: the IDM acceleration of the human in `s` under `p`.
 #[inline]
-fn idm_target(ctx: &ResponseContext, p: &HumanParams) -> f64 {
+pub(super) fn idm_target(ctx: &ResponseContext, p: &HumanParams) -> f64 {
     p.idm()
         .acceleration(ctx.v, ctx.leader.map(|l| (l.gap, l.v)))
 }

@@ -7,6 +7,7 @@ pub mod grid;
 pub mod human;
 pub mod hypothesis;
 pub mod idm;
+pub mod likelihood;
 pub mod session;
 
 pub use belief::{entropy, jsd, kl, Belief, BeliefError};
@@ -15,4 +16,5 @@ pub use grid::{Grid, GridError};
 pub use human::{FeatureWeights, HumanModel, HumanModelKind, HumanParams, ResponseContext};
 pub use hypothesis::{Axis, HypothesisSpace, Param};
 pub use idm::IdmParams;
+pub use likelihood::LikelihoodScratch;
 pub use session::{Observation, ObservationOutcome, Session, SessionConfig, SessionError};

@@ -1,6 +1,7 @@
 //! A session: one robot–human pair's configuration and belief, and the `step` rule
 //! for applying observations (SPEC §4, §6). No HTTP, no storage.
 
+use std::cell::RefCell;
 use std::sync::Arc;
 
 use super::belief::{jsd, Belief, BeliefError};
@@ -9,6 +10,7 @@ use super::grid::Grid;
 use super::human::{HumanModel, HumanParams, ResponseContext};
 use super::hypothesis::HypothesisSpace;
 use super::idm::IdmParams;
+use super::likelihood::LikelihoodScratch;
 
 /// A validated session configuration.
 #[derive(Debug, Clone, PartialEq)]
@@ -34,6 +36,9 @@ impl SessionConfig {
     }
 
     /// `log p(u_H | s, u_R, φ)` for every φ into `out` (SPEC §3).
+    ///
+    /// Uses a per-thread [`LikelihoodScratch`], so that it allocates nothing but
+    /// `out`'s growth; [`SessionConfig::log_likelihoods_with`] takes an explicit one.
     pub fn log_likelihoods(
         &self,
         hypotheses: &[HumanParams],
@@ -42,13 +47,30 @@ impl SessionConfig {
         human_action: f64,
         out: &mut Vec<f64>,
     ) {
+        thread_local! {
+            static SCRATCH: RefCell<LikelihoodScratch> = RefCell::default();
+        }
+        SCRATCH.with_borrow_mut(|scratch| {
+            self.log_likelihoods_with(hypotheses, state, robot_action, human_action, scratch, out)
+        });
+    }
+
+    /// [`SessionConfig::log_likelihoods`] reusing `scratch`: no allocation once the
+    /// buffers have grown to |U^H| and `out` to |Φ|. The values are
+    /// [`HumanModel::log_likelihoods_into`]'s (within a few ulp of
+    /// [`HumanModel::log_likelihood`]'s).
+    pub fn log_likelihoods_with(
+        &self,
+        hypotheses: &[HumanParams],
+        state: &State,
+        robot_action: f64,
+        human_action: f64,
+        scratch: &mut LikelihoodScratch,
+        out: &mut Vec<f64>,
+    ) {
         let ctx = ResponseContext::new(state, robot_action, &self.background, self.dt);
-        let mut scratch = vec![0.0; self.human.actions.len()];
-        out.clear();
-        out.extend(hypotheses.iter().map(|p| {
-            self.human
-                .log_likelihood(&ctx, p, human_action, &mut scratch)
-        }));
+        self.human
+            .log_likelihoods_into(&ctx, hypotheses, human_action, scratch, out);
     }
 }
 
@@ -245,9 +267,12 @@ impl Session {
             }
         }
 
+        // All or nothing: the batch is applied to a copy. `jsd_step` is the last
+        // observation's, so only the belief before that one is kept: for a single
+        // observation it is the session's own, and nothing is copied a second time.
         let mut belief = self.belief.clone();
+        let mut before_last: Option<Belief> = None;
         let mut log_lik = Vec::with_capacity(belief.len());
-        let mut jsd_step = 0.0;
         for (index, o) in batch.iter().enumerate() {
             self.config.log_likelihoods(
                 &self.hypotheses,
@@ -256,12 +281,15 @@ impl Session {
                 o.human_action,
                 &mut log_lik,
             );
-            let before = belief.clone();
+            if index + 1 == batch.len() && index > 0 {
+                before_last = Some(belief.clone());
+            }
             belief
                 .update(&log_lik, self.config.mixing)
                 .map_err(|source| SessionError::Belief { index, source })?;
-            jsd_step = jsd(before.probs(), belief.probs());
         }
+        let before = before_last.as_ref().unwrap_or(&self.belief);
+        let jsd_step = jsd(before.probs(), belief.probs());
 
         self.belief = belief;
         self.observations += batch.len() as u64;
