@@ -158,17 +158,20 @@ pub fn kl(a: &[f64], m: &[f64]) -> f64 {
 
 /// `JSD(a, b) = ½·KL(a‖m) + ½·KL(b‖m)`, `m = (a + b)/2`, nats; in `[0, ln 2]`.
 ///
-/// Summed in one pass without materialising `m`.
+/// Summed in one pass without materialising `m`, with `p/m` written `2p/(p + q)`:
+/// the same number for normal `p + q` (halving is exact there), and no division by a
+/// zero `m` when `p + q` is the smallest subnormal, whose half rounds to 0 (which made
+/// the JSD +∞).
 pub fn jsd(a: &[f64], b: &[f64]) -> f64 {
     debug_assert_eq!(a.len(), b.len());
     let mut total = 0.0;
     for (&p, &q) in a.iter().zip(b) {
-        let m = 0.5 * (p + q);
+        let sum = p + q;
         if p > 0.0 {
-            total += p * (p / m).ln();
+            total += p * (2.0 * p / sum).ln();
         }
         if q > 0.0 {
-            total += q * (q / m).ln();
+            total += q * (2.0 * q / sum).ln();
         }
     }
     0.5 * total
@@ -182,6 +185,13 @@ mod tests {
     fn jsd_of_disjoint_beliefs_is_ln_2() {
         assert!((jsd(&[1.0, 0.0], &[0.0, 1.0]) - std::f64::consts::LN_2).abs() < 1e-15);
         assert_eq!(jsd(&[0.3, 0.7], &[0.3, 0.7]), 0.0);
+    }
+
+    #[test]
+    fn jsd_stays_finite_on_the_smallest_subnormal() {
+        let tiny = f64::from_bits(1);
+        let d = jsd(&[1.0 - tiny, tiny], &[1.0, 0.0]);
+        assert!(d.is_finite() && d >= 0.0, "{d}");
     }
 
     #[test]

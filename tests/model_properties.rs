@@ -1,0 +1,334 @@
+//! Properties of SPEC §3–4 that must hold for every input within the limits
+//! (issue 2), checked on random inputs with `proptest`:
+//! - JSD is symmetric, zero on equal beliefs and at most ln 2;
+//! - a belief stays a probability vector (finite, ≥ 0, summing to 1 within 1e-12)
+//!   under any finite observation within the limits and any mixing ε ∈ [0, 1);
+//! - an observation that every hypothesis explains equally (all log-likelihoods
+//!   equal) leaves the belief as it was, apart from the mixing:
+//!   `b' = (1 − ε)·b + ε/|Φ|` per entry, within 1e-12 relative for |log p| ≤ 100 and
+//!   within 1e-12 + 1e-15·|log p| relative in general (the rounding of `ln b + log p`);
+//! - with ε > 0 no hypothesis ever drops below ε/|Φ| (exactly, not approximately);
+//! - the many-hypothesis fast path (`HumanModel::log_likelihoods_into`) equals the
+//!   definition (`HumanModel::log_likelihood`, one hypothesis at a time with libm's
+//!   `exp`) within 1e-12 relative, and so do the beliefs they update to.
+
+use std::sync::Arc;
+
+use coax::model::{
+    jsd, Axis, Belief, FeatureWeights, Grid, HumanModel, HumanModelKind, HumanParams,
+    HypothesisSpace, IdmParams, LikelihoodScratch, Observation, Param, ResponseContext, Role,
+    Session, SessionConfig, State, Vehicle,
+};
+use proptest::prelude::*;
+
+/// `|got − want| ≤ 1e-12·max(1, |want|)`.
+fn close_log(got: f64, want: f64) -> bool {
+    (got - want).abs() <= 1e-12 * want.abs().max(1.0)
+}
+
+/// `|got − want| ≤ 1e-12·max(got, want) + 1e-300` (probabilities; the absolute part
+/// only matters for entries at the edge of underflow).
+fn close_prob(got: f64, want: f64) -> bool {
+    (got - want).abs() <= 1e-12 * got.abs().max(want.abs()) + 1e-300
+}
+
+fn is_probability_vector(b: &[f64]) -> bool {
+    let sum: f64 = b.iter().sum();
+    b.iter().all(|p| p.is_finite() && *p >= 0.0) && (sum - 1.0).abs() <= 1e-12
+}
+
+/// Non-negative weights with a positive sum, some of them zero.
+fn weights(n: std::ops::RangeInclusive<usize>) -> impl Strategy<Value = Vec<f64>> {
+    prop::collection::vec(prop_oneof![1 => Just(0.0), 4 => 1e-6..1.0f64], n)
+        .prop_filter("positive sum", |w| w.iter().sum::<f64>() > 0.0)
+}
+
+fn belief(n: std::ops::RangeInclusive<usize>) -> impl Strategy<Value = Belief> {
+    weights(n).prop_map(|w| Belief::from_weights(&w).unwrap())
+}
+
+fn equal_beliefs() -> impl Strategy<Value = (Belief, Belief)> {
+    (1usize..40).prop_flat_map(|n| (belief(n..=n), belief(n..=n)))
+}
+
+fn vehicle(role: Role) -> impl Strategy<Value = Vehicle> {
+    (0i64..2, -200.0..200.0f64, 0.0..40.0f64, 0.0..10.0f64).prop_map(move |(lane, x, v, length)| {
+        Vehicle {
+            role,
+            lane,
+            x,
+            v,
+            length,
+        }
+    })
+}
+
+/// A robot, a human and up to four background vehicles, anywhere (overlaps included).
+fn state() -> impl Strategy<Value = State> {
+    (
+        vehicle(Role::Robot),
+        vehicle(Role::Human),
+        prop::collection::vec(vehicle(Role::Background), 0..5),
+    )
+        .prop_map(|(r, h, bg)| {
+            let mut vehicles = vec![h, r];
+            vehicles.extend(bg);
+            State::new(vehicles).unwrap()
+        })
+}
+
+fn kind() -> impl Strategy<Value = HumanModelKind> {
+    prop_oneof![
+        (
+            0.0..5.0f64,
+            0.0..5.0f64,
+            0.0..5.0f64,
+            0.0..5.0f64,
+            0.0..5.0f64
+        )
+            .prop_map(|(speed, accel, headway, safety, following)| {
+                HumanModelKind::Features(FeatureWeights {
+                    speed,
+                    accel,
+                    headway,
+                    safety,
+                    following,
+                })
+            }),
+        Just(HumanModelKind::Idm),
+    ]
+}
+
+/// Human parameters valid for both families (SPEC §3: v0, a_max, b > 0).
+fn params() -> impl Strategy<Value = HumanParams> {
+    (
+        (0.1..40.0f64, 0.0..300.0f64, 0.0..10.0f64, 0.0..4.0f64),
+        (0.1..5.0f64, 0.1..5.0f64, 1.0..8.0f64, 0.0..15.0f64),
+    )
+        .prop_map(
+            |((desired_velocity, desired_headway, min_gap, time_gap), (a_max, b, delta, b_max))| {
+                HumanParams {
+                    desired_velocity,
+                    desired_headway,
+                    min_gap,
+                    time_gap,
+                    a_max,
+                    b,
+                    delta,
+                    b_max,
+                }
+            },
+        )
+}
+
+fn model() -> impl Strategy<Value = HumanModel> {
+    (
+        kind(),
+        params(),
+        0.05..10.0f64,
+        -10.0..0.0f64,
+        0.0..10.0f64,
+        1usize..=101,
+    )
+        .prop_map(
+            |(kind, params, rationality, min, width, count)| HumanModel {
+                kind,
+                params,
+                rationality,
+                actions: Grid::new(min, min + width, count).unwrap(),
+            },
+        )
+}
+
+/// A session config with one or two estimated parameters and any mixing ε ∈ [0, 1).
+fn session_config() -> impl Strategy<Value = Arc<SessionConfig>> {
+    (
+        model(),
+        (1usize..=12, 1usize..=12, any::<bool>()),
+        (0.01..1.0f64, prop_oneof![Just(0.0), 0.0..0.999f64]),
+        weights(1..=144),
+    )
+        .prop_map(|(human, (n1, n2, joint), (dt, mixing), prior)| {
+            let mut axes = vec![Axis {
+                param: Param::DesiredVelocity,
+                grid: Grid::new(0.5, 36.0, n1).unwrap(),
+            }];
+            if joint {
+                axes.push(Axis {
+                    param: Param::TimeGap,
+                    grid: Grid::new(0.5, 3.0, n2).unwrap(),
+                });
+            }
+            let space = HypothesisSpace::new(axes);
+            // Reuse the random weights as a prior, cycled to |Φ|, kept positive somewhere.
+            let mut w: Vec<f64> = prior.iter().cycle().take(space.len()).copied().collect();
+            w[0] += 1e-3;
+            Arc::new(SessionConfig {
+                dt,
+                space,
+                human,
+                robot_actions: Grid::new(-3.0, 2.0, 9).unwrap(),
+                background: IdmParams::default(),
+                prior: Belief::from_weights(&w).unwrap(),
+                mixing,
+            })
+        })
+}
+
+/// A robot or human acceleration within the default limit |a| ≤ 100 m/s².
+fn action() -> impl Strategy<Value = f64> {
+    -100.0..100.0f64
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(128))]
+
+    #[test]
+    fn jsd_is_symmetric_non_negative_and_at_most_ln_2((a, b) in equal_beliefs()) {
+        let ab = jsd(a.probs(), b.probs());
+        let ba = jsd(b.probs(), a.probs());
+        prop_assert!(ab.is_finite());
+        prop_assert!((ab - ba).abs() <= 1e-15, "{ab} vs {ba}");
+        prop_assert!(ab >= -1e-15, "{ab}");
+        prop_assert!(ab <= std::f64::consts::LN_2 + 1e-12, "{ab}");
+    }
+
+    #[test]
+    fn jsd_of_a_belief_with_itself_is_zero(b in belief(1..=60)) {
+        prop_assert_eq!(jsd(b.probs(), b.probs()), 0.0);
+    }
+
+    #[test]
+    fn a_belief_stays_a_probability_vector_under_any_observations(
+        config in session_config(),
+        observations in prop::collection::vec((state(), action(), action()), 1..6),
+    ) {
+        let mut session = Session::new(Arc::clone(&config));
+        for (step, (state, robot_action, human_action)) in observations.into_iter().enumerate() {
+            let o = Observation { step: step as u64 + 1, state, robot_action, human_action };
+            let outcome = session.observe(&[o]).expect("a finite observation is possible");
+            let b = session.belief().probs();
+            prop_assert!(is_probability_vector(b), "{b:?}");
+            let d = outcome.jsd_step;
+            let range = -1e-15..=std::f64::consts::LN_2 + 1e-12;
+            prop_assert!(range.contains(&d), "jsd_step {d}");
+        }
+    }
+
+    #[test]
+    fn equal_likelihoods_leave_the_belief_unchanged_but_for_mixing(
+        b in belief(1..=200),
+        log_lik in -100.0..100.0f64,
+        mixing in prop_oneof![Just(0.0), 0.0..0.999f64],
+    ) {
+        let mut updated = b.clone();
+        updated.update(&vec![log_lik; b.len()], mixing).unwrap();
+        let floor = mixing / b.len() as f64;
+        for (&got, &before) in updated.probs().iter().zip(b.probs()) {
+            let want = (1.0 - mixing) * before + floor;
+            prop_assert!(close_prob(got, want), "{got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn an_observation_identical_hypotheses_explain_equally_changes_nothing_but_mixing(
+        config in session_config(),
+        (state, robot_action, human_action) in (state(), action(), action()),
+    ) {
+        // Every hypothesis sets `desired_velocity` to the same value: Φ is |Φ| copies
+        // of one human, so every hypothesis gives the observation the same likelihood.
+        let n = config.space.len();
+        let mut same = (*config).clone();
+        same.space = HypothesisSpace::new(vec![Axis {
+            param: Param::DesiredVelocity,
+            grid: Grid::new(21.0, 21.0, n).unwrap(),
+        }]);
+        let same = Arc::new(same);
+        let mut log_lik = Vec::new();
+        same.log_likelihoods(&same.hypotheses(), &state, robot_action, human_action, &mut log_lik);
+        prop_assert!(log_lik.iter().all(|l| l.to_bits() == log_lik[0].to_bits()));
+        let mut session = Session::new(Arc::clone(&same));
+        let o = Observation { step: 1, state, robot_action, human_action };
+        session.observe(&[o]).unwrap();
+        // The update adds log p to ln b before subtracting the largest sum, so its
+        // rounding grows with |log p|: 1e-12 relative, plus 1e-15 per nat of |log p|
+        // (here up to ~1e5 nats: β ≤ 10, |u| ≤ 100 m/s²).
+        let tolerance = 1e-12 + 1e-15 * log_lik[0].abs();
+        let floor = same.mixing / n as f64;
+        for (&got, &before) in session.belief().probs().iter().zip(same.prior.probs()) {
+            let want = (1.0 - same.mixing) * before + floor;
+            prop_assert!(
+                (got - want).abs() <= tolerance * want,
+                "{got} vs {want}, log p = {}", log_lik[0]
+            );
+        }
+    }
+
+    #[test]
+    fn with_mixing_no_hypothesis_drops_below_its_floor(
+        b in belief(1..=100),
+        mixing in 1e-6..0.999f64,
+        updates in prop::collection::vec(
+            prop::collection::vec(prop_oneof![4 => -1e4..0.0f64, 1 => Just(f64::NEG_INFINITY)], 100),
+            1..20,
+        ),
+    ) {
+        let mut b = b;
+        let n = b.len();
+        let floor = mixing / n as f64;
+        for mut log_lik in updates {
+            log_lik.resize(n, -1.0);
+            // Never impossible: the most likely hypothesis keeps a finite likelihood.
+            let best = b.map_index();
+            log_lik[best] = log_lik[best].max(-1e4);
+            b.update(&log_lik, mixing).unwrap();
+            prop_assert!(b.probs().iter().all(|&p| p >= floor), "{:?} floor {floor}", b.probs());
+            prop_assert!(is_probability_vector(b.probs()));
+        }
+    }
+
+    #[test]
+    fn the_fast_likelihoods_equal_the_definition(
+        model in model(),
+        hypotheses in prop::collection::vec(params(), 1..40),
+        (state, robot_action, human_action) in (state(), action(), action()),
+        dt in 0.01..1.0f64,
+    ) {
+        let ctx = ResponseContext::new(&state, robot_action, &IdmParams::default(), dt);
+        let mut fast = Vec::new();
+        model.log_likelihoods_into(&ctx, &hypotheses, human_action, &mut LikelihoodScratch::default(), &mut fast);
+        let mut scratch = vec![0.0; model.actions.len()];
+        let slow: Vec<f64> = hypotheses
+            .iter()
+            .map(|p| model.log_likelihood(&ctx, p, human_action, &mut scratch))
+            .collect();
+        prop_assert_eq!(fast.len(), slow.len());
+        for (i, (&f, &s)) in fast.iter().zip(&slow).enumerate() {
+            prop_assert!(close_log(f, s), "hypothesis {i}: fast {f} vs definition {s}");
+        }
+
+        let prior = Belief::uniform(hypotheses.len());
+        let (mut b_fast, mut b_slow) = (prior.clone(), prior);
+        b_fast.update(&fast, 0.0).unwrap();
+        b_slow.update(&slow, 0.0).unwrap();
+        for (&f, &s) in b_fast.probs().iter().zip(b_slow.probs()) {
+            prop_assert!(close_prob(f, s), "belief: fast {f} vs definition {s}");
+        }
+    }
+
+    #[test]
+    fn session_likelihoods_reuse_their_scratch_without_changing_a_bit(
+        config in session_config(),
+        observations in prop::collection::vec((state(), action(), action()), 2..4),
+    ) {
+        let hypotheses = config.hypotheses();
+        let mut scratch = LikelihoodScratch::default();
+        for (state, robot_action, human_action) in observations {
+            let (mut reused, mut fresh) = (Vec::new(), Vec::new());
+            config.log_likelihoods_with(&hypotheses, &state, robot_action, human_action, &mut scratch, &mut reused);
+            config.log_likelihoods(&hypotheses, &state, robot_action, human_action, &mut fresh);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            prop_assert_eq!(bits(&reused), bits(&fresh));
+        }
+    }
+}
