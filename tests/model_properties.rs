@@ -290,10 +290,16 @@ proptest! {
     #[test]
     fn the_fast_likelihoods_equal_the_definition(
         model in model(),
-        hypotheses in prop::collection::vec(params(), 1..40),
+        pairs in prop::collection::vec((params(), 0.0..4.0f64), 1..20),
         (state, robot_action, human_action) in (state(), action(), action()),
         dt in 0.01..1.0f64,
     ) {
+        // Neighbours that share `desired_velocity`, as in a joint grid, exercise the
+        // fast path's reuse of the IDM free-road term.
+        let hypotheses: Vec<HumanParams> = pairs
+            .iter()
+            .flat_map(|&(p, time_gap)| [p, HumanParams { time_gap, ..p }])
+            .collect();
         let ctx = ResponseContext::new(&state, robot_action, &IdmParams::default(), dt);
         let mut fast = Vec::new();
         model.log_likelihoods_into(&ctx, &hypotheses, human_action, &mut LikelihoodScratch::default(), &mut fast);

@@ -302,7 +302,7 @@ pub(super) fn features_leader_cost(
 
 /// a_φ of the `idm` family: the IDM acceleration of the human in `s` under `p`.
 #[inline]
-pub(super) fn idm_target(ctx: &ResponseContext, p: &HumanParams) -> f64 {
+fn idm_target(ctx: &ResponseContext, p: &HumanParams) -> f64 {
     p.idm()
         .acceleration(ctx.v, ctx.leader.map(|l| (l.gap, l.v)))
 }

@@ -44,7 +44,20 @@ impl IdmParams {
     /// ```
     #[inline]
     pub fn acceleration(&self, v: f64, lead: Option<(f64, f64)>) -> f64 {
-        let free = 1.0 - (v / self.v0).powf(self.delta);
+        self.acceleration_with_free_term(self.free_term(v), v, lead)
+    }
+
+    /// The free-road term `1 − (v/v0)^δ` of [`IdmParams::acceleration`]; it depends on
+    /// `v0` and `δ` only, so callers that evaluate many parameter sets sharing them
+    /// (a hypothesis grid over `time_gap`, say) compute its `powf` once.
+    #[inline]
+    pub fn free_term(&self, v: f64) -> f64 {
+        1.0 - (v / self.v0).powf(self.delta)
+    }
+
+    /// [`IdmParams::acceleration`] given `free = self.free_term(v)`: the same number.
+    #[inline]
+    pub fn acceleration_with_free_term(&self, free: f64, v: f64, lead: Option<(f64, f64)>) -> f64 {
         let a = match lead {
             None => self.a_max * free,
             Some((gap, _)) if gap <= 0.0 => -self.b_max,

@@ -14,7 +14,8 @@
 //!   instead of once per (φ, action), with the same floating-point operations, so every
 //!   utility `r_φ(ũ)` is bit-identical to [`HumanModel::reward`]'s;
 //! - for `idm`, `a_φ` depends on φ alone: one IDM evaluation per hypothesis, not one
-//!   per action;
+//!   per action, its `powf` shared by neighbours with the same `v0`, and the whole
+//!   log-sum-exp shared by neighbours with the same `a_φ` (all that brake at −b_max);
 //! - `exp` is [`exp_nonpositive`], a branch-free polynomial that the compiler inlines
 //!   and vectorises, within a few ulp of libm's `exp`; its terms are summed in four
 //!   interleaved partial sums. Both change the log-sum-exp by a few units in the last
@@ -28,8 +29,8 @@
 
 use super::dynamics::ballistic;
 use super::human::{features_free_reward, features_leader_cost, features_reward_parts};
-use super::human::{idm_target, HumanModel, HumanModelKind, HumanParams};
 use super::human::{FeatureWeights, ResponseContext};
+use super::human::{HumanModel, HumanModelKind, HumanParams};
 
 /// Reusable memory for [`HumanModel::log_likelihoods_into`]: the φ-independent
 /// per-action values of one `(s, u_R)`, one array per quantity so that the loops over
@@ -169,8 +170,23 @@ fn kernel(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
             // a_φ depends on φ alone, and often repeats between neighbours (every
             // hypothesis that brakes at −b_max): then so does the whole log-sum-exp.
             let mut last: Option<(f64, f64)> = None;
+            // The free-road term depends on (v0, δ) only: one `powf` per distinct pair
+            // in a row (a grid whose later axis is not `desired_velocity`).
+            let mut free: Option<((u64, u64), f64)> = None;
+            let lead = ctx.leader.map(|l| (l.gap, l.v));
             for (l, p) in out.iter_mut().zip(job.hypotheses) {
-                let a = idm_target(ctx, p);
+                let idm = p.idm();
+                let key = (idm.v0.to_bits(), idm.delta.to_bits());
+                let free_term = match free {
+                    Some((k, f)) if k == key => f,
+                    _ => {
+                        let f = idm.free_term(ctx.v);
+                        free = Some((key, f));
+                        f
+                    }
+                };
+                // = idm_target(ctx, p), bit for bit.
+                let a = idm.acceleration_with_free_term(free_term, ctx.v, lead);
                 let lse = match last {
                     Some((a_last, lse)) if a_last.to_bits() == a.to_bits() => lse,
                     _ => {
