@@ -21,9 +21,9 @@
 //!   interleaved partial sums. Both change the log-sum-exp by a few units in the last
 //!   place (relative error ≲ 1e-15; `tests/model_properties.rs` checks ≤ 1e-12
 //!   against [`HumanModel::log_likelihood`]);
-//! - the loops are compiled three times — baseline x86-64, AVX2, AVX-512F — and the
-//!   widest the CPU has runs; all three do the same IEEE operations in the same order
-//!   (no fused multiply-add), so they give bit-identical results;
+//! - the loops are compiled twice — baseline x86-64 and AVX2 — and AVX2 runs where
+//!   the CPU has it; both do the same IEEE operations in the same order (no fused
+//!   multiply-add), so they give bit-identical results;
 //! - all buffers live in a reusable [`LikelihoodScratch`]: no allocation per call once
 //!   it has grown to |U^H|.
 
@@ -111,23 +111,18 @@ struct Job<'a> {
     u: f64,
 }
 
-/// Runs [`kernel`] compiled for AVX-512 or AVX2 when the CPU has them (detected once,
-/// then a cached load), else for the baseline target.
+/// Runs [`kernel`] compiled for AVX2 when the CPU has it (detected once, then a
+/// cached load), else for the baseline target (SSE2 on x86-64).
 ///
-/// Every path performs the same IEEE-754 operations in the same order — no fused
+/// Both paths perform the same IEEE-754 operations in the same order — no fused
 /// multiply-add, a fixed summation pattern — so the results are bit-identical whichever
-/// runs; only the vector width differs.
+/// runs; only the vector width differs. (An AVX-512F build measured no faster than
+/// AVX2 on the 2-core Xeon of `docs/benchmarks.md`, and slower for `idm`.)
 fn dispatch(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F, the only requirement of this function.
-            return unsafe { x86::kernel_avx512(job, scratch, out) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, the only requirement of this function.
-            return unsafe { x86::kernel_avx2(job, scratch, out) };
-        }
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, the only requirement of this function.
+        return unsafe { x86::kernel_avx2(job, scratch, out) };
     }
     kernel(job, scratch, out)
 }
@@ -136,13 +131,16 @@ fn dispatch(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
 mod x86 {
     use super::{kernel, Job, LikelihoodScratch};
 
-    #[target_feature(enable = "avx512f")]
-    pub(super) fn kernel_avx512(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
-        kernel(job, scratch, out)
-    }
-
+    /// [`kernel`] with AVX2 enabled.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
-    pub(super) fn kernel_avx2(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
+    pub(super) unsafe fn kernel_avx2(
+        job: &Job<'_>,
+        scratch: &mut LikelihoodScratch,
+        out: &mut [f64],
+    ) {
         kernel(job, scratch, out)
     }
 }
@@ -436,11 +434,6 @@ mod tests {
                     // SAFETY: the CPU supports AVX2.
                     unsafe { x86::kernel_avx2(&job, &mut scratch, &mut wide) };
                     assert_eq!(bits(&wide), bits(&baseline), "avx2");
-                }
-                if std::arch::is_x86_feature_detected!("avx512f") {
-                    // SAFETY: the CPU supports AVX-512F.
-                    unsafe { x86::kernel_avx512(&job, &mut scratch, &mut wide) };
-                    assert_eq!(bits(&wide), bits(&baseline), "avx512");
                 }
             }
         }
