@@ -79,24 +79,34 @@ impl Belief {
     /// normalisation never overflows and the most likely hypothesis never underflows.
     /// `ε = mixing ∈ [0, 1)`. On [`BeliefError::ImpossibleObservation`] the belief is
     /// unchanged.
+    ///
+    /// `log b̃` is computed once per hypothesis (one `ln`) and held in the belief's own
+    /// storage between the two passes; a hypothesis that is ruled out (b = 0 or a
+    /// non-finite likelihood) holds −∞ there, whose `exp` is the 0 it gets.
     pub fn update(&mut self, log_lik: &[f64], mixing: f64) -> Result<(), BeliefError> {
         debug_assert_eq!(log_lik.len(), self.probs.len());
-        let mut max = f64::NEG_INFINITY;
-        for (b, &l) in self.probs.iter().zip(log_lik) {
-            if *b > 0.0 && l.is_finite() {
-                max = max.max(b.ln() + l);
-            }
-        }
-        if !max.is_finite() {
+        let possible = |b: f64, l: f64| b > 0.0 && l.is_finite();
+        if !self
+            .probs
+            .iter()
+            .zip(log_lik)
+            .any(|(&b, &l)| possible(b, l))
+        {
             return Err(BeliefError::ImpossibleObservation);
         }
-        let mut sum = 0.0;
+        // From here on the update cannot fail, so the belief's storage may hold log b̃.
+        let mut max = f64::NEG_INFINITY;
         for (b, &l) in self.probs.iter_mut().zip(log_lik) {
-            *b = if *b > 0.0 && l.is_finite() {
-                (b.ln() + l - max).exp()
+            *b = if possible(*b, l) {
+                b.ln() + l
             } else {
-                0.0
+                f64::NEG_INFINITY
             };
+            max = max.max(*b);
+        }
+        let mut sum = 0.0;
+        for b in &mut self.probs {
+            *b = (*b - max).exp();
             sum += *b;
         }
         let floor = mixing / self.probs.len() as f64;
@@ -155,20 +165,20 @@ pub fn kl(a: &[f64], m: &[f64]) -> f64 {
 
 /// `JSD(a, b) = ½·KL(a‖m) + ½·KL(b‖m)`, `m = (a + b)/2`, nats; in `[0, ln 2]`.
 ///
-/// Summed in one pass without materialising `m`, each term as
-/// `p·(ln 2 + ln(p/(p + q)))`: `(p + q)/2` of a subnormal `p` rounds to 0 and
-/// would make `p/m` infinite, while `p/(p + q)` stays in (0, 1].
+/// Summed in one pass without materialising `m`, with `p/m` written `2p/(p + q)`:
+/// the same number for normal `p + q` (halving is exact there), and no division by a
+/// zero `m` when `p + q` is the smallest subnormal, whose half rounds to 0 (which made
+/// the JSD +∞).
 pub fn jsd(a: &[f64], b: &[f64]) -> f64 {
     debug_assert_eq!(a.len(), b.len());
-    let ln2 = std::f64::consts::LN_2;
     let mut total = 0.0;
     for (&p, &q) in a.iter().zip(b) {
         let sum = p + q;
         if p > 0.0 {
-            total += p * (ln2 + (p / sum).ln());
+            total += p * (2.0 * p / sum).ln();
         }
         if q > 0.0 {
-            total += q * (ln2 + (q / sum).ln());
+            total += q * (2.0 * q / sum).ln();
         }
     }
     0.5 * total
@@ -185,9 +195,9 @@ mod tests {
     }
 
     #[test]
-    fn jsd_stays_finite_with_subnormal_probabilities() {
-        let tiny = f64::from_bits(1); // 5e-324: half of it rounds to 0
-        let d = jsd(&[1.0 - 1e-9, 1e-9, tiny], &[1.0 - 1e-9, 1e-9, 0.0]);
+    fn jsd_stays_finite_on_the_smallest_subnormal() {
+        let tiny = f64::from_bits(1);
+        let d = jsd(&[1.0 - tiny, tiny], &[1.0, 0.0]);
         assert!(d.is_finite() && d >= 0.0, "{d}");
     }
 
