@@ -1,6 +1,8 @@
-//! `coax`: serve the API, or print its OpenAPI document (`coax openapi`).
+//! `coax`: serve the API, print its OpenAPI document (`coax openapi`), or probe a
+//! running server (`coax healthcheck`).
 
 use std::process::ExitCode;
+use std::time::Duration;
 
 use clap::Parser;
 use coax::server::settings::{Command, LogFormat};
@@ -23,6 +25,18 @@ async fn main() -> ExitCode {
             }
         }
     }
+    if let Some(Command::Healthcheck { timeout_ms }) = settings.command {
+        let target = coax::server::healthcheck::target(settings.server.bind);
+        return match coax::server::healthcheck::probe(target, Duration::from_millis(timeout_ms))
+            .await
+        {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("{e}");
+                ExitCode::FAILURE
+            }
+        };
+    }
     let server = settings.server;
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
     let logs = tracing_subscriber::fmt().with_env_filter(filter);
@@ -39,7 +53,7 @@ async fn main() -> ExitCode {
         }
     };
     match app.local_addr() {
-        Ok(addr) => tracing::info!(%addr, "listening"),
+        Ok(addr) => tracing::info!(%addr, store = %server.store, "listening"),
         Err(e) => tracing::warn!(error = %e, "listening on an unknown address"),
     }
     if let Err(e) = app.run().await {

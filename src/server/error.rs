@@ -13,6 +13,10 @@
 //!   increase within a batch, an observation no hypothesis can explain;
 //! - 503: the server holds its limit of live sessions (a capacity condition of the
 //!   server, not the client's request rate, hence not 429);
+//! - 503 with `Retry-After` when the session store cannot be reached (Redis down or
+//!   too slow) or the session was changed concurrently too often to apply the
+//!   update; nothing was applied, and re-sending the request is safe (the `step`
+//!   rule answers a request that did get through as a retry);
 //! - 503 also from `/readyz` when the session store does not answer;
 //! - 500: anything else; the body says nothing internal and the cause is logged once.
 
@@ -26,6 +30,11 @@ use crate::wire::{FieldError, Problem};
 
 /// The media type of every error body.
 pub const PROBLEM_JSON: &str = "application/problem+json";
+
+/// `Retry-After` of a 503 for a store that is down or contended, s: long enough
+/// for a reconnect attempt (the Redis store retries its connection within ~1 s),
+/// short enough that a client loses little time.
+pub const RETRY_AFTER_SECS: u32 = 1;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ApiError {
@@ -90,27 +99,54 @@ impl ApiError {
                 StoreError::NotFound(_) => StatusCode::NOT_FOUND,
                 StoreError::Full { .. } => StatusCode::SERVICE_UNAVAILABLE,
                 StoreError::Backend(_) => StatusCode::INTERNAL_SERVER_ERROR,
+                StoreError::Unavailable(_) | StoreError::Contended { .. } => {
+                    StatusCode::SERVICE_UNAVAILABLE
+                }
             },
             Self::Unready(_) => StatusCode::SERVICE_UNAVAILABLE,
             Self::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
 
-    /// The problem document; for a 500 it says nothing of the cause.
+    /// The problem document; for a 500, or a store that cannot be reached, it says
+    /// nothing of the cause.
     pub fn problem(&self) -> Problem {
         let status = self.status();
         if status == StatusCode::INTERNAL_SERVER_ERROR {
             return problem(status, "An internal error occurred.".into(), Vec::new());
         }
+        let detail = match self {
+            Self::Store(StoreError::Unavailable(_)) => {
+                "the session store cannot be reached; retry later (re-sending an observation is safe)".into()
+            }
+            _ => self.to_string(),
+        };
         let Some((slug, title)) = self.class() else {
-            return problem(status, self.to_string(), self.field_errors());
+            return problem(status, detail, self.field_errors());
         };
         Problem {
             kind: format!("urn:coax:problem:{slug}"),
             title: title.into(),
             status: status.as_u16(),
-            detail: self.to_string(),
+            detail,
             errors: self.field_errors(),
+        }
+    }
+
+    /// Seconds after which a retry may succeed, for the `Retry-After` header.
+    fn retry_after(&self) -> Option<u32> {
+        match self {
+            Self::Store(StoreError::Unavailable(_) | StoreError::Contended { .. })
+            | Self::Unready(_) => Some(RETRY_AFTER_SECS),
+            Self::MalformedJson { .. }
+            | Self::Invalid(_)
+            | Self::UnsupportedMediaType
+            | Self::PayloadTooLarge { .. }
+            | Self::UnknownSession(_)
+            | Self::Observation { .. }
+            | Self::Store(StoreError::NotFound(_) | StoreError::Full { .. })
+            | Self::Store(StoreError::Backend(_))
+            | Self::Internal(_) => None,
         }
     }
 
@@ -133,6 +169,12 @@ impl ApiError {
             }
             Self::Store(StoreError::Full { .. }) => {
                 Some(("session-limit", "Session limit reached"))
+            }
+            Self::Store(StoreError::Unavailable(_)) => {
+                Some(("store-unavailable", "Session store unavailable"))
+            }
+            Self::Store(StoreError::Contended { .. }) => {
+                Some(("session-contended", "Session busy"))
             }
             Self::Unready(_) => Some(("not-ready", "Not ready")),
             Self::UnsupportedMediaType
@@ -209,6 +251,12 @@ impl IntoResponse for ApiError {
             _ if status.is_server_error() => tracing::warn!(error = %self, "request refused"),
             _ => {}
         }
-        problem_response(&self.problem())
+        let mut response = problem_response(&self.problem());
+        if let Some(secs) = self.retry_after() {
+            response
+                .headers_mut()
+                .insert(header::RETRY_AFTER, HeaderValue::from(secs));
+        }
+        response
     }
 }

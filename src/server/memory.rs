@@ -155,7 +155,7 @@ impl SessionStore for MemoryStore {
         })
     }
 
-    fn update_with(&self, id: SessionId, update: Update) -> StoreFuture<'_, ()> {
+    fn update_with(&self, id: SessionId, mut update: Update) -> StoreFuture<'_, ()> {
         Box::pin(async move {
             let slot = self.live(id)?;
             let mut record = Arc::clone(&slot.record).lock_owned().await;

@@ -4,12 +4,16 @@
 //!   document are both built, and one module per resource;
 //! - [`extract`]: the JSON extractor; [`error`]: the problem-document error type;
 //! - [`store`]: the [`SessionStore`] trait; [`memory`]: its in-process implementation;
-//! - [`metrics`]: Prometheus series; [`settings`]: flags and environment.
+//!   [`redis_store`]: the one in Redis, shared by replicas;
+//! - [`metrics`]: Prometheus series; [`settings`]: flags and environment;
+//! - [`healthcheck`]: `coax healthcheck`, the container's probe.
 
 pub mod error;
 pub mod extract;
+pub mod healthcheck;
 pub mod memory;
 pub mod metrics;
+pub mod redis_store;
 pub mod routes;
 pub mod settings;
 pub mod store;
@@ -32,7 +36,8 @@ use utoipa_swagger_ui::SwaggerUi;
 pub use error::ApiError;
 pub use memory::MemoryStore;
 pub use metrics::Metrics;
-pub use settings::{ServerSettings, Settings};
+pub use redis_store::RedisStore;
+pub use settings::{ServerSettings, Settings, StoreSpec};
 pub use store::{Record, SessionId, SessionStore, StoreError, StoredRecord};
 
 use crate::limits::Limits;
@@ -150,23 +155,50 @@ fn problem_for_bare_error(response: Response, limit: usize, timeout: Duration) -
 pub struct Application {
     listener: tokio::net::TcpListener,
     router: Router,
-    store: Arc<MemoryStore>,
-    ttl: Duration,
+    store: Backend,
+}
+
+/// The store of an [`Application`], for its background task.
+enum Backend {
+    Memory {
+        store: Arc<MemoryStore>,
+        ttl: Duration,
+    },
+    Redis(Arc<RedisStore>),
 }
 
 impl Application {
-    /// Binds `settings.bind` (port 0: a free port) and builds the service over a
-    /// [`MemoryStore`].
+    /// Binds `settings.bind` (port 0: a free port) and builds the service over the
+    /// store `settings.store` names. A Redis store does not connect yet: the server
+    /// starts while Redis is down, and `/readyz` tells when it is reachable.
     pub async fn build(settings: &ServerSettings) -> io::Result<Self> {
         let ttl = settings.session_ttl();
-        let store = Arc::new(MemoryStore::new(ttl, settings.max_sessions));
-        let state = AppState::new(Arc::clone(&store) as Arc<dyn SessionStore>, settings);
+        let (store, shared): (Backend, Arc<dyn SessionStore>) = match &settings.store {
+            StoreSpec::Memory => {
+                let store = Arc::new(MemoryStore::new(ttl, settings.max_sessions));
+                let shared = Arc::clone(&store) as Arc<dyn SessionStore>;
+                (Backend::Memory { store, ttl }, shared)
+            }
+            StoreSpec::Redis(url) => {
+                let store = RedisStore::new(
+                    url,
+                    settings.limits(),
+                    ttl,
+                    settings.max_sessions,
+                    settings.store_timeout(),
+                )
+                .map_err(io::Error::other)?;
+                let store = Arc::new(store);
+                let shared = Arc::clone(&store) as Arc<dyn SessionStore>;
+                (Backend::Redis(store), shared)
+            }
+        };
+        let state = AppState::new(shared, settings);
         let listener = tokio::net::TcpListener::bind(settings.bind).await?;
         Ok(Self {
             listener,
             router: app(state),
             store,
-            ttl,
         })
     }
 
@@ -184,12 +216,18 @@ impl Application {
         self,
         shutdown: impl std::future::Future<Output = ()> + Send + 'static,
     ) -> io::Result<()> {
-        let sweep_every = (self.ttl / 4).clamp(Duration::from_millis(100), Duration::from_secs(60));
-        let sweeper = self.store.spawn_sweeper(sweep_every);
+        let background = match &self.store {
+            Backend::Memory { store, ttl } => {
+                let every = (*ttl / 4).clamp(Duration::from_millis(100), Duration::from_secs(60));
+                store.spawn_sweeper(every)
+            }
+            // The live-session count of `/metrics` lags by at most this.
+            Backend::Redis(store) => store.spawn_counter(Duration::from_secs(5)),
+        };
         let result = axum::serve(self.listener, self.router)
             .with_graceful_shutdown(shutdown)
             .await;
-        sweeper.abort();
+        background.abort();
         result
     }
 

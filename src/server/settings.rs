@@ -23,6 +23,13 @@ pub enum Command {
     Serve,
     /// Print the OpenAPI document and exit (`coax openapi > openapi/openapi.json`).
     Openapi,
+    /// Ask the server at the configured bind address for `GET /healthz`; exit 0 if
+    /// it answers 200 within the timeout, 1 otherwise (the container HEALTHCHECK).
+    Healthcheck {
+        /// Give up after this long, ms.
+        #[arg(long, default_value_t = 2000)]
+        timeout_ms: u64,
+    },
 }
 
 #[derive(Debug, Clone, Args)]
@@ -47,8 +54,67 @@ pub struct ServerSettings {
     #[arg(long, env = "COAX_REQUEST_TIMEOUT_SECS", default_value_t = 30,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub request_timeout_secs: u64,
+    /// Where sessions live: `memory` (this process only, lost on exit) or a Redis
+    /// URL `redis://[:PASSWORD@]HOST:PORT/DB`, shared by every replica that names it
+    /// and kept across restarts.
+    #[arg(long, env = "COAX_STORE", default_value = "memory")]
+    pub store: StoreSpec,
+    /// Longest one call to a networked session store may take, ms; a slower (or
+    /// unreachable) store is answered 503 with `Retry-After`.
+    #[arg(long, env = "COAX_STORE_TIMEOUT_MS", default_value_t = 1000,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub store_timeout_ms: u64,
     #[command(flatten)]
     pub limits: LimitSettings,
+}
+
+/// Which [`SessionStore`](super::SessionStore) to use.
+#[derive(Clone, PartialEq, Eq)]
+pub enum StoreSpec {
+    /// [`MemoryStore`](super::MemoryStore).
+    Memory,
+    /// [`RedisStore`](super::RedisStore) at this URL.
+    Redis(String),
+}
+
+impl std::str::FromStr for StoreSpec {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s == "memory" {
+            return Ok(Self::Memory);
+        }
+        let is_redis = ["redis://", "rediss://", "redis+unix://", "unix://"]
+            .iter()
+            .any(|scheme| s.starts_with(scheme));
+        if !is_redis {
+            return Err("expected `memory` or a URL redis://HOST:PORT/DB".into());
+        }
+        redis::Client::open(s).map_err(|e| format!("not a Redis URL: {e}"))?;
+        Ok(Self::Redis(s.to_string()))
+    }
+}
+
+impl std::fmt::Debug for StoreSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Display::fmt(self, f)
+    }
+}
+
+/// The spec with any password left out, for logs.
+impl std::fmt::Display for StoreSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Memory => f.write_str("memory"),
+            Self::Redis(url) => match url.split_once('@') {
+                Some((scheme_and_auth, host)) => {
+                    let scheme = scheme_and_auth.split("://").next().unwrap_or("redis");
+                    write!(f, "{scheme}://***@{host}")
+                }
+                None => f.write_str(url),
+            },
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -111,5 +177,9 @@ impl ServerSettings {
 
     pub fn request_timeout(&self) -> Duration {
         Duration::from_secs(self.request_timeout_secs)
+    }
+
+    pub fn store_timeout(&self) -> Duration {
+        Duration::from_millis(self.store_timeout_ms)
     }
 }

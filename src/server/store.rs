@@ -3,8 +3,8 @@
 //!
 //! The trait is object-safe and asynchronous so that a networked store (Redis) can
 //! implement it: [`SessionStore::update_with`] is one atomic read-modify-write of one
-//! session, which a Redis store implements with `WATCH`/`MULTI` or a Lua script over
-//! a [`StoredRecord`].
+//! session, which the Redis store ([`super::redis_store`]) implements as an
+//! optimistic compare-and-set of a versioned [`StoredRecord`], retried on conflict.
 
 use std::future::Future;
 use std::pin::Pin;
@@ -25,7 +25,12 @@ pub type StoreFuture<'a, T> = Pin<Box<dyn Future<Output = Result<T, StoreError>>
 
 /// An update of one record; it returns whether the record must be written back
 /// (`false`: the update failed and the record is left as it was).
-pub type Update = Box<dyn FnOnce(&mut Record) -> bool + Send + 'static>;
+///
+/// It is `FnMut` because an optimistic store runs it again, on a fresh copy of the
+/// record, when another writer changed the record in between; only the run whose
+/// result is written back (or, for `false`, the last run) counts, so an update must
+/// depend on nothing but the record it is given.
+pub type Update = Box<dyn FnMut(&mut Record) -> bool + Send + 'static>;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StoreError {
@@ -35,9 +40,18 @@ pub enum StoreError {
     /// The store holds as many live sessions as it may.
     #[error("the server holds its limit of {limit} live sessions")]
     Full { limit: usize },
-    /// The store cannot be reached or failed; the message is for the log only.
+    /// The store failed in a way a retry will not mend (a bug, a corrupt record);
+    /// the message is for the log only.
     #[error("session store failure: {0}")]
     Backend(String),
+    /// The store cannot be reached right now (down, restarting, too slow); a retry
+    /// later may succeed. The message is for the log only.
+    #[error("session store unavailable: {0}")]
+    Unavailable(String),
+    /// Other writers kept changing the session while this update was computed, and
+    /// the store gave up after `attempts` tries; nothing was written.
+    #[error("session {id} was changed concurrently {attempts} times; nothing was applied")]
+    Contended { id: SessionId, attempts: u32 },
 }
 
 /// What the server keeps of one session: the effective wire configuration (as
@@ -134,23 +148,27 @@ pub trait SessionStore: Send + Sync + 'static {
     /// Deletes the session.
     fn delete(&self, id: SessionId) -> StoreFuture<'_, ()>;
 
-    /// Runs `update` on the session's record, atomically (see the trait's contract).
+    /// Runs `update` on the session's record, atomically (see the trait's contract);
+    /// `update` may run more than once (see [`Update`]).
     fn update_with(&self, id: SessionId, update: Update) -> StoreFuture<'_, ()>;
 
     /// Whether the store can serve requests (`/readyz`).
     fn ping(&self) -> StoreFuture<'_, ()>;
 
-    /// How many sessions are live.
+    /// How many sessions are live. Synchronous, for `/metrics`: a networked store
+    /// answers from a count it refreshes in the background, so the figure may lag
+    /// by its refresh period.
     fn live_sessions(&self) -> usize;
 }
 
 impl dyn SessionStore {
     /// Runs `f` on the session's record atomically and returns its result; the
-    /// record is written back only when `f` returns `Ok`.
+    /// record is written back only when `f` returns `Ok`. `f` may run more than once
+    /// (see [`Update`]); the result returned is that of the run that counted.
     pub async fn update<T, E>(
         &self,
         id: SessionId,
-        f: impl FnOnce(&mut Record) -> Result<T, E> + Send + 'static,
+        mut f: impl FnMut(&mut Record) -> Result<T, E> + Send + 'static,
     ) -> Result<Result<T, E>, StoreError>
     where
         T: Send + 'static,

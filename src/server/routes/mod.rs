@@ -23,7 +23,9 @@ conflicting `step`; 413 for a body over the size limit; 415 for a content type o
 than JSON; 422 for well-formed JSON with invalid values (wrong type, unknown or missing \
 field, number out of range such as `1e999`, failed validation), each field named in \
 `errors[].field` as a dotted path; 503 when the server holds its limit of live \
-sessions or a request outlives the request timeout; 500 otherwise."
+sessions, a request outlives the request timeout, or the session store cannot be \
+reached or is contended (then with `Retry-After`; re-sending an observation is safe); \
+500 otherwise."
     ),
     tags(
         (name = "sessions", description = "Sessions and their beliefs"),

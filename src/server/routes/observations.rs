@@ -31,6 +31,8 @@ use crate::wire::{self, ObservationRequest, ObservationResponse, Problem};
         (status = 413, description = "The body is over the size limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The content type is not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid observation; `errors` names each field", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The session store cannot be reached (`Retry-After` says when to retry)", body = Problem, content_type = "application/problem+json",
+            headers(("retry-after" = u32, description = "Seconds after which a retry may succeed"))),
         (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
     )
 )]

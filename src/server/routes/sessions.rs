@@ -28,7 +28,8 @@ use crate::wire::{Estimate, Problem, SessionConfig, SessionView};
         (status = 413, description = "The body is over the size limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The content type is not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid configuration; `errors` names each field", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The server holds its limit of live sessions", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The server holds its limit of live sessions, or the session store cannot be reached (then with `Retry-After`)", body = Problem, content_type = "application/problem+json",
+            headers(("retry-after" = u32, description = "Seconds after which a retry may succeed"))),
         (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -62,6 +63,8 @@ pub async fn create_session(
     responses(
         (status = 200, description = "The session", body = SessionView),
         (status = 404, description = "No live session has this id", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The session store cannot be reached (`Retry-After` says when to retry)", body = Problem, content_type = "application/problem+json",
+            headers(("retry-after" = u32, description = "Seconds after which a retry may succeed"))),
         (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -83,6 +86,8 @@ pub async fn get_session(
     responses(
         (status = 204, description = "Deleted"),
         (status = 404, description = "No live session has this id", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The session store cannot be reached (`Retry-After` says when to retry)", body = Problem, content_type = "application/problem+json",
+            headers(("retry-after" = u32, description = "Seconds after which a retry may succeed"))),
         (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
     )
 )]

@@ -162,19 +162,31 @@ impl Client {
 
     /// `POST /v1/sessions/{id}/plan`.
     pub async fn plan(&self, id: &str, request: &PlanRequest) -> Result<PlanResponse, Error> {
-        self.send(Method::POST, &format!("/v1/sessions/{id}/plan"), Some(request))
-            .await
+        self.send(
+            Method::POST,
+            &format!("/v1/sessions/{id}/plan"),
+            Some(request),
+        )
+        .await
     }
 
     /// `GET /healthz`: whether the process is up.
     pub async fn healthy(&self) -> Result<(), Error> {
-        let response = self.http.get(format!("{}/healthz", self.base)).send().await?;
+        let response = self
+            .http
+            .get(format!("{}/healthz", self.base))
+            .send()
+            .await?;
         check(response).await.map(drop)
     }
 
     /// `GET /readyz`: whether the server can reach its session store.
     pub async fn ready(&self) -> Result<(), Error> {
-        let response = self.http.get(format!("{}/readyz", self.base)).send().await?;
+        let response = self
+            .http
+            .get(format!("{}/readyz", self.base))
+            .send()
+            .await?;
         check(response).await.map(drop)
     }
 

@@ -14,10 +14,10 @@ use clap::{Parser, Subcommand, ValueEnum};
 use coax_client::Client;
 use coax_sim::controller::HoldSpeed;
 use coax_sim::embedded::EmbeddedServer;
-use coax_sim::paper::PaperConfig;
-use coax_sim::paper_run::{run_paper, summary_markdown};
 use coax_sim::metrics::{class_series, RunSummary};
 use coax_sim::output::{metrics_csv, trajectory_csv, write_json, write_text};
+use coax_sim::paper::PaperConfig;
+use coax_sim::paper_run::{run_paper, summary_markdown};
 use coax_sim::plot::{class_metric_chart, speeds_chart, ClassMetric};
 use coax_sim::run::run;
 use coax_sim::scenario::ScenarioConfig;
@@ -183,8 +183,12 @@ fn paper(
         .iter()
         .flat_map(|(name, runs)| {
             runs.iter().filter_map(move |(approach, r)| {
-                (r.collisions > 0 || !r.errors.is_empty())
-                    .then(|| format!("{name} {approach}: {} collision(s), errors: {:?}", r.collisions, r.errors))
+                (r.collisions > 0 || !r.errors.is_empty()).then(|| {
+                    format!(
+                        "{name} {approach}: {} collision(s), errors: {:?}",
+                        r.collisions, r.errors
+                    )
+                })
             })
         })
         .collect();

@@ -14,7 +14,9 @@ use crate::coax_robot::{Approach, CoaxRobot};
 use crate::metrics::class_series;
 use crate::output::{metrics_csv, trajectory_csv, write_json, write_text};
 use crate::paper::{paper_reference, Experiment, PaperConfig, RunEntry, RunRecord};
-use crate::plot::{belief_snapshots, class_metric_chart, estimate_chart, BeliefRun, ClassMetric, Curve};
+use crate::plot::{
+    belief_snapshots, class_metric_chart, estimate_chart, BeliefRun, ClassMetric, Curve,
+};
 use crate::run::run_with;
 
 type Error = Box<dyn std::error::Error + Send + Sync>;
@@ -131,7 +133,10 @@ pub fn run_paper(
 fn write_run(dir: &Path, record: &RunRecord) -> Result<(), Error> {
     let series = &record.run.series;
     write_text(&dir.join("trajectory.csv"), &trajectory_csv(series))?;
-    write_text(&dir.join("metrics.csv"), &metrics_csv(&class_series(series)))?;
+    write_text(
+        &dir.join("metrics.csv"),
+        &metrics_csv(&class_series(series)),
+    )?;
     let mut beliefs = String::from("t,entropy,map,mean,belief...\n");
     for b in &record.beliefs {
         let _ = write!(beliefs, "{},{},{},{}", b.t, b.entropy, b.map, b.mean);
@@ -149,7 +154,11 @@ fn write_plots(dir: &Path, name: &str, e: &Experiment, records: &[RunRecord]) ->
     let grid: Vec<f64> = (0..p.count)
         .map(|k| p.min + k as f64 * (p.max - p.min) / (p.count.max(2) - 1) as f64)
         .collect();
-    let label = format!("{} ({})", serde_json::to_value(p.name)?.as_str().unwrap_or(""), e.unit);
+    let label = format!(
+        "{} ({})",
+        serde_json::to_value(p.name)?.as_str().unwrap_or(""),
+        e.unit
+    );
     let runs: Vec<BeliefRun> = records
         .iter()
         .map(|r| BeliefRun {
@@ -159,7 +168,13 @@ fn write_plots(dir: &Path, name: &str, e: &Experiment, records: &[RunRecord]) ->
         .collect();
     write_text(
         &dir.join("belief_snapshots.svg"),
-        &belief_snapshots(&format!("{name}: belief every 10 s"), &label, &grid, Some(e.truth), &runs)?,
+        &belief_snapshots(
+            &format!("{name}: belief every 10 s"),
+            &label,
+            &grid,
+            Some(e.truth),
+            &runs,
+        )?,
     )?;
     let curves = |f: fn(&crate::metrics::Notes) -> Option<f64>| -> Vec<Curve> {
         records
@@ -178,11 +193,21 @@ fn write_plots(dir: &Path, name: &str, e: &Experiment, records: &[RunRecord]) ->
     };
     write_text(
         &dir.join("estimate.svg"),
-        &estimate_chart(&format!("{name}: MAP estimate"), &label, Some(e.truth), &curves(|n| n.map))?,
+        &estimate_chart(
+            &format!("{name}: MAP estimate"),
+            &label,
+            Some(e.truth),
+            &curves(|n| n.map),
+        )?,
     )?;
     write_text(
         &dir.join("entropy.svg"),
-        &estimate_chart(&format!("{name}: belief entropy"), "entropy (nats)", None, &curves(|n| n.entropy))?,
+        &estimate_chart(
+            &format!("{name}: belief entropy"),
+            "entropy (nats)",
+            None,
+            &curves(|n| n.entropy),
+        )?,
     )?;
     let classes: Vec<(&str, Vec<_>)> = records
         .iter()
@@ -190,8 +215,16 @@ fn write_plots(dir: &Path, name: &str, e: &Experiment, records: &[RunRecord]) ->
         .collect();
     let by_run: Vec<(&str, &[_])> = classes.iter().map(|(n, c)| (*n, c.as_slice())).collect();
     for (file, metric, title) in [
-        ("velocity_deviation.svg", ClassMetric::VelocityDeviation, "velocity deviation"),
-        ("cumulative_control.svg", ClassMetric::CumulativeControl, "cumulative absolute control"),
+        (
+            "velocity_deviation.svg",
+            ClassMetric::VelocityDeviation,
+            "velocity deviation",
+        ),
+        (
+            "cumulative_control.svg",
+            ClassMetric::CumulativeControl,
+            "cumulative absolute control",
+        ),
     ] {
         write_text(
             &dir.join(file),
@@ -220,13 +253,16 @@ pub fn summary_markdown(summary: &Summary) -> String {
     md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (name, runs) in &summary.experiments {
         for (approach, r) in runs {
-            let paper = paper_estimates.get(name.as_str()).map(|(a, p)| {
-                if approach == "active" {
-                    *a
-                } else {
-                    *p
-                }
-            });
+            let paper =
+                paper_estimates.get(name.as_str()).map(
+                    |(a, p)| {
+                        if approach == "active" {
+                            *a
+                        } else {
+                            *p
+                        }
+                    },
+                );
             let c = &r.cumulative_control;
             let _ = writeln!(
                 md,
@@ -251,7 +287,13 @@ pub fn summary_markdown(summary: &Summary) -> String {
     md.push_str("\nThe paper: scenario 1 — active 23.56 m/s, passive 19.86 m/s at 50 s, +20.04 % human velocity, ≈15.68 m/s background control; scenario 2 — active 48.27 m, passive 108.62 m at 70 s, control reduced by 40.36 % (robot), 14.33 % (human), 37.66 % (background).\n");
     for (name, runs) in &summary.experiments {
         if let (Some(a), Some(p)) = (runs.get("active"), runs.get("passive")) {
-            let red = |x: f64, y: f64| if y > 0.0 { 100.0 * (y - x) / y } else { f64::NAN };
+            let red = |x: f64, y: f64| {
+                if y > 0.0 {
+                    100.0 * (y - x) / y
+                } else {
+                    f64::NAN
+                }
+            };
             let _ = writeln!(
                 md,
                 "\n{name}: active vs passive cumulative control reduction — robot {:.1} %, human {:.1} %, background {:.1} %.",

@@ -1,0 +1,462 @@
+//! A [`SessionStore`] in Redis: sessions shared by every replica that names the same
+//! Redis, kept across restarts of the server.
+//!
+//! # Layout
+//!
+//! - `coax:session:{id}`, a hash: `v` the record's version (an integer, 1 at
+//!   creation, +1 per write), `c` the wire configuration as JSON (written once), `s`
+//!   the state (belief, observation count, [`LastApplied`]) in the binary form of
+//!   [`encode_state`]. The key expires after the TTL; every access renews it.
+//! - `coax:sessions`, a sorted set: session id → the key's expiry time (ms, Redis'
+//!   clock). It counts live sessions for the session limit and `/metrics` without
+//!   `SCAN`; expired members are pruned on every create and every count refresh.
+//!
+//! # Updates
+//!
+//! [`SessionStore::update_with`] is optimistic: read `v` and the record, run the
+//! update locally (on the blocking pool), then write with a Lua compare-and-set that
+//! succeeds only if `v` is still what was read. On a conflict it retries, after a
+//! random (jittered, exponentially growing) pause, up to [`MAX_ATTEMPTS`] times.
+//! The write is one script, so it is atomic: a replica that dies before it wrote
+//! nothing, one that dies after it wrote everything; no lock is ever held, so a
+//! dead replica blocks nobody. A batch is one write. The `step` rule holds across
+//! replicas because [`LastApplied`] is part of the versioned record.
+//!
+//! # Faults
+//!
+//! Every Redis call is bounded by the store timeout; a call that fails for a
+//! transient reason (connection refused or dropped, timeout, Redis loading its
+//! data) is [`StoreError::Unavailable`] (503 with `Retry-After`). The connection
+//! manager reconnects by itself, so service resumes when Redis is back. A call that
+//! timed out may still have been applied by Redis: the client's retry of the same
+//! request is then answered by the `step` rule as a replay.
+
+use std::hash::{BuildHasher, Hasher};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, LazyLock, Weak};
+use std::time::Duration;
+
+use redis::aio::{ConnectionManager, ConnectionManagerConfig};
+use redis::{RedisError, RetryMethod, Script};
+
+use super::store::{
+    Record, SessionId, SessionStore, StoreError, StoreFuture, StoredLastApplied, StoredRecord,
+    Update,
+};
+use crate::limits::Limits;
+use crate::wire;
+
+/// Tries of one update before it is refused as [`StoreError::Contended`].
+pub const MAX_ATTEMPTS: u32 = 32;
+
+const INDEX_KEY: &str = "coax:sessions";
+
+fn session_key(id: SessionId) -> String {
+    format!("coax:session:{id}")
+}
+
+/// Creates a session unless the limit is reached. KEYS: session, index. ARGV:
+/// config, state, ttl ms, limit, id. Returns the live count after, -1 when full,
+/// -2 when the id is taken.
+static CREATE: LazyLock<Script> = LazyLock::new(|| {
+    Script::new(
+        r"
+local t = redis.call('TIME')
+local now = tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
+redis.call('ZREMRANGEBYSCORE', KEYS[2], '-inf', now)
+local live = redis.call('ZCARD', KEYS[2])
+if live >= tonumber(ARGV[4]) then return -1 end
+if redis.call('EXISTS', KEYS[1]) == 1 then return -2 end
+redis.call('HSET', KEYS[1], 'v', 1, 'c', ARGV[1], 's', ARGV[2])
+redis.call('PEXPIRE', KEYS[1], ARGV[3])
+redis.call('ZADD', KEYS[2], now + tonumber(ARGV[3]), ARGV[5])
+return live + 1
+",
+    )
+});
+
+/// Reads a session and renews its expiry. KEYS: session, index. ARGV: ttl ms, id.
+/// Returns nil, or `[version, config, state]`.
+static LOAD: LazyLock<Script> = LazyLock::new(|| {
+    Script::new(
+        r"
+local r = redis.call('HMGET', KEYS[1], 'v', 'c', 's')
+if not r[1] then return false end
+redis.call('PEXPIRE', KEYS[1], ARGV[1])
+local t = redis.call('TIME')
+local now = tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
+redis.call('ZADD', KEYS[2], 'XX', now + tonumber(ARGV[1]), ARGV[2])
+return r
+",
+    )
+});
+
+/// Writes the state if the version is still the one read. KEYS: session, index.
+/// ARGV: expected version, state, ttl ms, id. Returns 1 written, 0 conflict, -1 gone.
+static COMPARE_AND_SET: LazyLock<Script> = LazyLock::new(|| {
+    Script::new(
+        r"
+local v = redis.call('HGET', KEYS[1], 'v')
+if not v then return -1 end
+if v ~= ARGV[1] then return 0 end
+redis.call('HINCRBY', KEYS[1], 'v', 1)
+redis.call('HSET', KEYS[1], 's', ARGV[2])
+redis.call('PEXPIRE', KEYS[1], ARGV[3])
+local t = redis.call('TIME')
+local now = tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
+redis.call('ZADD', KEYS[2], 'XX', now + tonumber(ARGV[3]), ARGV[4])
+return 1
+",
+    )
+});
+
+/// Deletes a session. KEYS: session, index. ARGV: id. Returns 1 deleted, 0 absent.
+static DELETE: LazyLock<Script> = LazyLock::new(|| {
+    Script::new(
+        r"
+local n = redis.call('DEL', KEYS[1])
+redis.call('ZREM', KEYS[2], ARGV[1])
+return n
+",
+    )
+});
+
+/// Prunes expired members of the index and counts the rest. KEYS: index.
+static COUNT: LazyLock<Script> = LazyLock::new(|| {
+    Script::new(
+        r"
+local t = redis.call('TIME')
+local now = tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
+redis.call('ZREMRANGEBYSCORE', KEYS[1], '-inf', now)
+return redis.call('ZCARD', KEYS[1])
+",
+    )
+});
+
+/// Sessions in Redis (see the module documentation).
+pub struct RedisStore {
+    connection: ConnectionManager,
+    limits: Limits,
+    ttl: Duration,
+    max_sessions: usize,
+    /// Bound on every Redis call.
+    timeout: Duration,
+    /// Live sessions as last counted ([`RedisStore::refresh_count`]).
+    live: AtomicUsize,
+}
+
+impl std::fmt::Debug for RedisStore {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RedisStore")
+            .field("ttl", &self.ttl)
+            .field("max_sessions", &self.max_sessions)
+            .field("timeout", &self.timeout)
+            .finish_non_exhaustive()
+    }
+}
+
+impl RedisStore {
+    /// A store at `url` whose sessions expire after `ttl` idle, that holds at most
+    /// `max_sessions` live sessions (across all replicas) and gives every Redis call
+    /// at most `timeout`. It does not connect yet: a Redis that is down makes the
+    /// requests (and `/readyz`) fail, not the start of the server.
+    pub fn new(
+        url: &str,
+        limits: Limits,
+        ttl: Duration,
+        max_sessions: usize,
+        timeout: Duration,
+    ) -> Result<Self, StoreError> {
+        let client = redis::Client::open(url)
+            .map_err(|e| StoreError::Backend(format!("invalid Redis URL: {e}")))?;
+        let config = ConnectionManagerConfig::new()
+            .set_connection_timeout(Some(timeout))
+            .set_response_timeout(Some(timeout))
+            // Few, quick reconnect attempts: each request that finds the connection
+            // broken starts a new round, so recovery follows Redis' return quickly.
+            .set_number_of_retries(2)
+            .set_min_delay(Duration::from_millis(50))
+            .set_max_delay(Duration::from_millis(500));
+        let connection = ConnectionManager::new_lazy_with_config(client, config)
+            .map_err(|e| StoreError::Backend(format!("cannot set up Redis: {e}")))?;
+        Ok(Self {
+            connection,
+            limits,
+            ttl,
+            max_sessions,
+            timeout,
+            live: AtomicUsize::new(0),
+        })
+    }
+
+    /// Recounts live sessions every `period` until the store is dropped.
+    pub fn spawn_counter(self: &Arc<Self>, period: Duration) -> tokio::task::JoinHandle<()> {
+        let store: Weak<Self> = Arc::downgrade(self);
+        tokio::spawn(async move {
+            let mut ticks = tokio::time::interval(period);
+            ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+            loop {
+                ticks.tick().await;
+                let Some(store) = store.upgrade() else { return };
+                if let Err(e) = store.refresh_count().await {
+                    tracing::debug!(error = %e, "cannot count live sessions");
+                }
+            }
+        })
+    }
+
+    /// Counts live sessions now (and prunes the index); returns the count.
+    pub async fn refresh_count(&self) -> Result<usize, StoreError> {
+        let invocation = COUNT.key(INDEX_KEY);
+        let live: usize = self.call(invocation.invoke_async(&mut self.conn())).await?;
+        self.live.store(live, Ordering::Relaxed);
+        Ok(live)
+    }
+
+    fn conn(&self) -> ConnectionManager {
+        self.connection.clone()
+    }
+
+    fn ttl_ms(&self) -> u64 {
+        self.ttl.as_millis().max(1) as u64
+    }
+
+    /// `call`, bounded by the store timeout, its error classified.
+    async fn call<T>(
+        &self,
+        call: impl std::future::Future<Output = Result<T, RedisError>>,
+    ) -> Result<T, StoreError> {
+        match tokio::time::timeout(self.timeout, call).await {
+            Ok(Ok(value)) => Ok(value),
+            Ok(Err(e)) => Err(classify(&e)),
+            Err(_) => Err(StoreError::Unavailable(format!(
+                "Redis did not answer within {} ms",
+                self.timeout.as_millis()
+            ))),
+        }
+    }
+
+    /// The session's version and record, its expiry renewed.
+    async fn load(&self, id: SessionId) -> Result<(u64, Record), StoreError> {
+        let mut invocation = LOAD.key(session_key(id));
+        invocation
+            .key(INDEX_KEY)
+            .arg(self.ttl_ms())
+            .arg(id.to_string());
+        let found: Option<(u64, Vec<u8>, Vec<u8>)> =
+            self.call(invocation.invoke_async(&mut self.conn())).await?;
+        let (version, config, state) = found.ok_or(StoreError::NotFound(id))?;
+        let record = decode(&config, &state)?.restore(&self.limits)?;
+        Ok((version, record))
+    }
+
+    /// Writes `record`'s state if the session is still at `version`; `Ok(false)`
+    /// on a conflict.
+    async fn compare_and_set(
+        &self,
+        id: SessionId,
+        version: u64,
+        record: &Record,
+    ) -> Result<bool, StoreError> {
+        let state = encode_state(&StoredRecord::from(record));
+        let mut invocation = COMPARE_AND_SET.key(session_key(id));
+        invocation
+            .key(INDEX_KEY)
+            .arg(version)
+            .arg(state)
+            .arg(self.ttl_ms())
+            .arg(id.to_string());
+        let outcome: i64 = self.call(invocation.invoke_async(&mut self.conn())).await?;
+        match outcome {
+            1 => Ok(true),
+            0 => Ok(false),
+            _ => Err(StoreError::NotFound(id)),
+        }
+    }
+}
+
+/// Transient failures (the connection, a timeout, Redis busy loading or failing
+/// over) are [`StoreError::Unavailable`]; anything else is a [`StoreError::Backend`].
+fn classify(e: &RedisError) -> StoreError {
+    let transient = e.is_io_error()
+        || e.is_timeout()
+        || e.is_connection_dropped()
+        || e.is_connection_refusal()
+        || !matches!(e.retry_method(), RetryMethod::NoRetry);
+    if transient {
+        StoreError::Unavailable(e.to_string())
+    } else {
+        StoreError::Backend(e.to_string())
+    }
+}
+
+/// A random pause before try `attempt` (1, 2, …) of a conflicting update: uniform in
+/// [0, min(1 ms · 2^attempt, 64 ms)], so that writers that collided spread out.
+fn backoff(attempt: u32) -> Duration {
+    let cap_us = 1000u64 << attempt.min(6);
+    let random = std::collections::hash_map::RandomState::new()
+        .build_hasher()
+        .finish();
+    Duration::from_micros(random % (cap_us + 1))
+}
+
+const STATE_FORMAT: u8 = 1;
+
+/// The state of a record in a compact binary form that keeps every f64 bit for bit:
+/// format byte (1), observations (u64), a flag byte for [`StoredLastApplied`] and, if
+/// set, its step (u64), fingerprint (u64) and `jsd_step` (f64), then the belief as
+/// f64 — all little-endian.
+pub fn encode_state(record: &StoredRecord) -> Vec<u8> {
+    let mut out = Vec::with_capacity(34 + 8 * record.belief.len());
+    out.push(STATE_FORMAT);
+    out.extend_from_slice(&record.observations.to_le_bytes());
+    match record.last {
+        None => out.push(0),
+        Some(last) => {
+            out.push(1);
+            out.extend_from_slice(&last.step.to_le_bytes());
+            out.extend_from_slice(&last.fingerprint.to_le_bytes());
+            out.extend_from_slice(&last.jsd_step.to_bits().to_le_bytes());
+        }
+    }
+    for p in &record.belief {
+        out.extend_from_slice(&p.to_bits().to_le_bytes());
+    }
+    out
+}
+
+/// The stored record of a configuration (JSON) and a state ([`encode_state`]).
+pub fn decode(config: &[u8], state: &[u8]) -> Result<StoredRecord, StoreError> {
+    let corrupt = |what: &str| StoreError::Backend(format!("corrupt stored session: {what}"));
+    let config: wire::SessionConfig =
+        serde_json::from_slice(config).map_err(|e| corrupt(&format!("config: {e}")))?;
+    let mut rest = state;
+    let mut take = |n: usize| -> Result<&[u8], StoreError> {
+        if rest.len() < n {
+            return Err(corrupt("state is truncated"));
+        }
+        let (head, tail) = rest.split_at(n);
+        rest = tail;
+        Ok(head)
+    };
+    let word = |bytes: &[u8]| u64::from_le_bytes(bytes.try_into().expect("8 bytes"));
+    if take(1)? != [STATE_FORMAT] {
+        return Err(corrupt("unknown state format"));
+    }
+    let observations = word(take(8)?);
+    let last = match take(1)? {
+        [0] => None,
+        [1] => Some(StoredLastApplied {
+            step: word(take(8)?),
+            fingerprint: word(take(8)?),
+            jsd_step: f64::from_bits(word(take(8)?)),
+        }),
+        _ => return Err(corrupt("bad flag")),
+    };
+    if rest.len() % 8 != 0 {
+        return Err(corrupt("belief is not a whole number of f64"));
+    }
+    let belief = rest
+        .chunks_exact(8)
+        .map(|b| f64::from_bits(word(b)))
+        .collect();
+    Ok(StoredRecord {
+        config,
+        belief,
+        observations,
+        last,
+    })
+}
+
+impl SessionStore for RedisStore {
+    fn create(&self, record: Record) -> StoreFuture<'_, SessionId> {
+        Box::pin(async move {
+            let stored = StoredRecord::from(&record);
+            let config = serde_json::to_vec(&stored.config)
+                .map_err(|e| StoreError::Backend(format!("cannot serialise config: {e}")))?;
+            let state = encode_state(&stored);
+            loop {
+                let id = uuid::Uuid::new_v4();
+                let mut invocation = CREATE.key(session_key(id));
+                invocation
+                    .key(INDEX_KEY)
+                    .arg(&config)
+                    .arg(&state)
+                    .arg(self.ttl_ms())
+                    .arg(self.max_sessions)
+                    .arg(id.to_string());
+                let outcome: i64 = self.call(invocation.invoke_async(&mut self.conn())).await?;
+                match outcome {
+                    -1 => {
+                        return Err(StoreError::Full {
+                            limit: self.max_sessions,
+                        })
+                    }
+                    -2 => continue,
+                    live => {
+                        self.live.store(live.max(0) as usize, Ordering::Relaxed);
+                        return Ok(id);
+                    }
+                }
+            }
+        })
+    }
+
+    fn get(&self, id: SessionId) -> StoreFuture<'_, Record> {
+        Box::pin(async move { Ok(self.load(id).await?.1) })
+    }
+
+    fn delete(&self, id: SessionId) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            let mut invocation = DELETE.key(session_key(id));
+            invocation.key(INDEX_KEY).arg(id.to_string());
+            let deleted: i64 = self.call(invocation.invoke_async(&mut self.conn())).await?;
+            if deleted == 0 {
+                return Err(StoreError::NotFound(id));
+            }
+            // Saturating: the count may be stale.
+            let _ = self
+                .live
+                .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |n| n.checked_sub(1));
+            Ok(())
+        })
+    }
+
+    fn update_with(&self, id: SessionId, update: Update) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            let mut update = update;
+            for attempt in 1..=MAX_ATTEMPTS {
+                let (version, record) = self.load(id).await?;
+                let (returned, record, commit) = tokio::task::spawn_blocking(move || {
+                    let mut record = record;
+                    let commit = update(&mut record);
+                    (update, record, commit)
+                })
+                .await
+                .map_err(|e| StoreError::Backend(format!("session update panicked: {e}")))?;
+                update = returned;
+                if !commit || self.compare_and_set(id, version, &record).await? {
+                    return Ok(());
+                }
+                tokio::time::sleep(backoff(attempt)).await;
+            }
+            Err(StoreError::Contended {
+                id,
+                attempts: MAX_ATTEMPTS,
+            })
+        })
+    }
+
+    fn ping(&self) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            let _: String = self
+                .call(redis::cmd("PING").query_async(&mut self.conn()))
+                .await?;
+            Ok(())
+        })
+    }
+
+    fn live_sessions(&self) -> usize {
+        self.live.load(Ordering::Relaxed)
+    }
+}
