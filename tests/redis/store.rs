@@ -1,0 +1,173 @@
+//! `RedisStore` through the `SessionStore` trait, against a real Redis.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use coax::limits::Limits;
+use coax::server::redis_store::{decode, encode_state};
+use coax::server::{Record, RedisStore, SessionStore, StoreError, StoredRecord};
+use coax::wire;
+
+use crate::helpers::{config, model_session, observation, RedisServer};
+
+fn store(redis: &RedisServer, ttl: Duration, max_sessions: usize) -> Arc<dyn SessionStore> {
+    Arc::new(
+        RedisStore::new(
+            &redis.url(),
+            Limits::default(),
+            ttl,
+            max_sessions,
+            Duration::from_millis(500),
+        )
+        .expect("store"),
+    )
+}
+
+fn record() -> Record {
+    let config: wire::SessionConfig = serde_json::from_value(config()).expect("config");
+    Record {
+        config,
+        session: model_session(&crate::helpers::config()),
+    }
+}
+
+fn model_observation(step: u64, k: u64) -> coax::model::Observation {
+    let o: wire::Observation = serde_json::from_value(observation(step, k)).expect("obs");
+    o.validate("", &Limits::default()).expect("valid")
+}
+
+#[test]
+fn the_stored_state_keeps_every_bit_of_the_belief() {
+    let mut r = record();
+    let batch: Vec<_> = (1..=7).map(|k| model_observation(k, k)).collect();
+    r.session.observe(&batch).expect("applied");
+    let stored = StoredRecord::from(&r);
+    let config = serde_json::to_vec(&stored.config).expect("json");
+    let back = decode(&config, &encode_state(&stored)).expect("decode");
+    assert_eq!(back, stored);
+    let restored = back.restore(&Limits::default()).expect("restore");
+    assert_eq!(restored, r);
+}
+
+#[test]
+fn a_corrupt_state_is_refused_not_misread() {
+    let stored = StoredRecord::from(&record());
+    let config = serde_json::to_vec(&stored.config).expect("json");
+    let mut state = encode_state(&stored);
+    state.pop();
+    assert!(matches!(
+        decode(&config, &state),
+        Err(StoreError::Backend(_))
+    ));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn concurrent_updates_from_two_stores_on_one_redis_lose_none() {
+    let redis = RedisServer::start();
+    let a = store(&redis, Duration::from_secs(60), 100);
+    let b = store(&redis, Duration::from_secs(60), 100);
+    let id = a.create(record()).await.expect("created");
+    let tasks: Vec<_> = (0..48)
+        .map(|i| {
+            let store = Arc::clone(if i % 2 == 0 { &a } else { &b });
+            tokio::spawn(async move {
+                store
+                    .update(id, |r| {
+                        // A pure function of the record it is given: a retry after
+                        // a conflict computes the step afresh.
+                        let next = r.session.last_applied().map_or(1, |l| l.step + 1);
+                        r.session.observe(&[model_observation(next, next % 5)])
+                    })
+                    .await
+                    .expect("store")
+                    .expect("applied")
+            })
+        })
+        .collect();
+    for t in tasks {
+        t.await.expect("task");
+    }
+    let got = b.get(id).await.expect("live");
+    assert_eq!(got.session.observations(), 48);
+    let mut serial = record();
+    for step in 1..=48 {
+        serial
+            .session
+            .observe(&[model_observation(step, step % 5)])
+            .expect("applies");
+    }
+    assert_eq!(got, serial, "the same as applying every update in turn");
+}
+
+#[tokio::test]
+async fn a_failed_update_writes_nothing() {
+    let redis = RedisServer::start();
+    let s = store(&redis, Duration::from_secs(60), 100);
+    let id = s.create(record()).await.expect("created");
+    let before = s.get(id).await.expect("live");
+    let result = s
+        .update(id, |r| {
+            r.session.observe(&[model_observation(1, 0)])?;
+            Err::<(), _>(coax::model::SessionError::ConflictingRetry { step: 1 })
+        })
+        .await
+        .expect("store");
+    assert!(result.is_err());
+    assert_eq!(s.get(id).await.expect("live"), before);
+}
+
+#[tokio::test]
+async fn the_session_limit_holds_and_deleted_or_expired_sessions_free_their_place() {
+    let redis = RedisServer::start();
+    let s = store(&redis, Duration::from_millis(400), 2);
+    let first = s.create(record()).await.expect("1");
+    s.create(record()).await.expect("2");
+    assert_eq!(s.live_sessions(), 2);
+    assert_eq!(s.create(record()).await, Err(StoreError::Full { limit: 2 }));
+    s.delete(first).await.expect("deleted");
+    assert_eq!(s.get(first).await, Err(StoreError::NotFound(first)));
+    assert_eq!(s.delete(first).await, Err(StoreError::NotFound(first)));
+    let third = s.create(record()).await.expect("a place was freed");
+    tokio::time::sleep(Duration::from_millis(900)).await;
+    assert_eq!(
+        s.get(third).await,
+        Err(StoreError::NotFound(third)),
+        "expired"
+    );
+    s.create(record())
+        .await
+        .expect("expired sessions free their place");
+}
+
+#[tokio::test]
+async fn a_session_in_use_does_not_expire() {
+    let redis = RedisServer::start();
+    let s = store(&redis, Duration::from_millis(600), 10);
+    let id = s.create(record()).await.expect("created");
+    for _ in 0..6 {
+        tokio::time::sleep(Duration::from_millis(200)).await;
+        s.get(id).await.expect("still live");
+    }
+}
+
+#[tokio::test]
+async fn an_unreachable_redis_is_unavailable_quickly_and_service_resumes() {
+    let mut redis = RedisServer::start_persistent();
+    let s = store(&redis, Duration::from_secs(60), 10);
+    let id = s.create(record()).await.expect("created");
+    redis.kill();
+    let started = std::time::Instant::now();
+    assert!(matches!(s.ping().await, Err(StoreError::Unavailable(_))));
+    assert!(matches!(s.get(id).await, Err(StoreError::Unavailable(_))));
+    assert!(
+        started.elapsed() < Duration::from_secs(3),
+        "bounded by the store timeout"
+    );
+    redis.restart();
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
+    while s.ping().await.is_err() {
+        assert!(std::time::Instant::now() < deadline, "no reconnect");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert_eq!(s.get(id).await.expect("kept"), record());
+}
