@@ -11,17 +11,21 @@ ARG RUNTIME_IMAGE=debian:bookworm-slim
 FROM ${BUILDER_IMAGE} AS builder
 WORKDIR /src
 # Dependency layer: build the dependency graph against stub sources first, so that
-# editing src/ does not rebuild every crate.
+# editing src/ does not rebuild every crate. Every workspace member's manifest is
+# copied, and deploy/stub-sources.sh gives every target they declare ([[bin]],
+# [[bench]], …) a stub file, since Cargo refuses a manifest whose targets are
+# missing. The stubs are removed again before the real sources come in.
 COPY Cargo.toml Cargo.lock ./
 COPY clients/rust/coax-client/Cargo.toml clients/rust/coax-client/Cargo.toml
 COPY clients/rust/coax-sim/Cargo.toml clients/rust/coax-sim/Cargo.toml
-RUN mkdir -p src benches clients/rust/coax-client/src clients/rust/coax-sim/src \
- && echo 'fn main() {}' > src/main.rs && touch src/lib.rs \
- && touch clients/rust/coax-client/src/lib.rs \
- && echo 'fn main() {}' > clients/rust/coax-sim/src/main.rs && touch clients/rust/coax-sim/src/lib.rs \
- && cargo build --release --locked -p coax --bin coax || true
+COPY deploy/stub-sources.sh /usr/local/bin/stub-sources
+RUN stub-sources Cargo.toml clients/rust/coax-client/Cargo.toml clients/rust/coax-sim/Cargo.toml \
+        > /tmp/stubs \
+ && cargo build --release --locked -p coax --bin coax \
+ && xargs rm -f < /tmp/stubs \
+ && rm -rf target/release/.fingerprint/coax-* target/release/deps/coax-* target/release/deps/libcoax-*
 COPY . .
-RUN touch src/main.rs src/lib.rs && cargo build --release --locked -p coax --bin coax
+RUN cargo build --release --locked -p coax --bin coax
 
 FROM ${RUNTIME_IMAGE} AS runtime
 RUN useradd --system --uid 10001 --no-create-home coax
