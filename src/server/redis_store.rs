@@ -4,9 +4,10 @@
 //! # Layout
 //!
 //! - `coax:session:{id}`, a hash: `v` the record's version (an integer, 1 at
-//!   creation, +1 per write), `c` the wire configuration as JSON (written once), `s`
-//!   the state (belief, observation count, [`LastApplied`]) in the binary form of
-//!   [`encode_state`]. The key expires after the TTL; every access renews it.
+//!   creation, +1 per write), `c` the wire configuration as JSON (written once, and
+//!   read and validated once per process: it never changes), `s` the state (belief,
+//!   observation count, [`LastApplied`]) in the binary form of [`encode_state`]. The
+//!   key expires after the TTL; every access renews it.
 //! - `coax:sessions`, a sorted set: session id → the key's expiry time (ms, Redis'
 //!   clock). It counts live sessions for the session limit and `/metrics` without
 //!   `SCAN`; expired members are pruned on every create and every count refresh.
@@ -31,6 +32,7 @@
 //! timed out may still have been applied by Redis: the client's retry of the same
 //! request is then answered by the `step` rule as a replay.
 
+use std::collections::HashMap;
 use std::hash::{BuildHasher, Hasher};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, LazyLock, Weak};
@@ -44,6 +46,8 @@ use super::store::{
     Update,
 };
 use crate::limits::Limits;
+use crate::model::session::LastApplied;
+use crate::model::{self, Belief, Session};
 use crate::wire;
 
 /// Tries of one update before it is refused as [`StoreError::Contended`].
@@ -75,12 +79,18 @@ return live + 1
     )
 });
 
-/// Reads a session and renews its expiry. KEYS: session, index. ARGV: ttl ms, id.
-/// Returns nil, or `[version, config, state]`.
+/// Reads a session and renews its expiry. KEYS: session, index. ARGV: ttl ms, id,
+/// `1` to include the configuration. Returns nil, or `[version, config or nil, state]`.
 static LOAD: LazyLock<Script> = LazyLock::new(|| {
     Script::new(
         r"
-local r = redis.call('HMGET', KEYS[1], 'v', 'c', 's')
+local r
+if ARGV[3] == '1' then
+  r = redis.call('HMGET', KEYS[1], 'v', 'c', 's')
+else
+  local vs = redis.call('HMGET', KEYS[1], 'v', 's')
+  r = {vs[1], false, vs[2]}
+end
 if not r[1] then return false end
 redis.call('PEXPIRE', KEYS[1], ARGV[1])
 local t = redis.call('TIME')
@@ -133,9 +143,21 @@ return redis.call('ZCARD', KEYS[1])
     )
 });
 
+/// Most configurations [`RedisStore`] keeps parsed; past it the cache starts over.
+const CONFIG_CACHE_ENTRIES: usize = 65_536;
+
+/// A session's configuration, parsed and validated: it never changes after the
+/// session is created (and ids are never reused), so each process does this once
+/// per session and then reads only the version and the state from Redis.
+struct Config {
+    wire: wire::SessionConfig,
+    model: Arc<model::SessionConfig>,
+}
+
 /// Sessions in Redis (see the module documentation).
 pub struct RedisStore {
     connection: ConnectionManager,
+    configs: parking_lot::Mutex<HashMap<SessionId, Arc<Config>>>,
     limits: Limits,
     ttl: Duration,
     max_sessions: usize,
@@ -181,6 +203,7 @@ impl RedisStore {
             .map_err(|e| StoreError::Backend(format!("cannot set up Redis: {e}")))?;
         Ok(Self {
             connection,
+            configs: parking_lot::Mutex::default(),
             limits,
             ttl,
             max_sessions,
@@ -238,16 +261,60 @@ impl RedisStore {
 
     /// The session's version and record, its expiry renewed.
     async fn load(&self, id: SessionId) -> Result<(u64, Record), StoreError> {
+        let cached = self.configs.lock().get(&id).cloned();
         let mut invocation = LOAD.key(session_key(id));
         invocation
             .key(INDEX_KEY)
             .arg(self.ttl_ms())
-            .arg(id.to_string());
-        let found: Option<(u64, Vec<u8>, Vec<u8>)> =
+            .arg(id.to_string())
+            .arg(if cached.is_some() { "0" } else { "1" });
+        let found: Option<(u64, Option<Vec<u8>>, Vec<u8>)> =
             self.call(invocation.invoke_async(&mut self.conn())).await?;
         let (version, config, state) = found.ok_or(StoreError::NotFound(id))?;
-        let record = decode(&config, &state)?.restore(&self.limits)?;
+        let config = match cached {
+            Some(config) => config,
+            None => self.parse_config(id, &config.unwrap_or_default())?,
+        };
+        let (belief, observations, last) = decode_state(&state)?;
+        if belief.len() != config.model.space.len() {
+            return Err(StoreError::Backend(format!(
+                "stored belief has {} entries, |Φ| = {}",
+                belief.len(),
+                config.model.space.len()
+            )));
+        }
+        let last = last.map(|l| LastApplied {
+            step: l.step,
+            fingerprint: l.fingerprint,
+            jsd_step: l.jsd_step,
+        });
+        let session = Session::restore(
+            Arc::clone(&config.model),
+            Belief::from_probs_unchecked(belief),
+            observations,
+            last,
+        );
+        let record = Record {
+            config: config.wire.clone(),
+            session,
+        };
         Ok((version, record))
+    }
+
+    /// Parses and validates a stored configuration, and keeps it.
+    fn parse_config(&self, id: SessionId, json: &[u8]) -> Result<Arc<Config>, StoreError> {
+        let wire: wire::SessionConfig = serde_json::from_slice(json)
+            .map_err(|e| StoreError::Backend(format!("corrupt stored config: {e}")))?;
+        let model = wire
+            .validate(&self.limits)
+            .map_err(|e| StoreError::Backend(format!("stored config is invalid: {e}")))?;
+        let config = Arc::new(Config { wire, model });
+        let mut configs = self.configs.lock();
+        if configs.len() >= CONFIG_CACHE_ENTRIES {
+            configs.clear();
+        }
+        configs.insert(id, Arc::clone(&config));
+        Ok(config)
     }
 
     /// Writes `record`'s state if the session is still at `version`; `Ok(false)`
@@ -327,9 +394,22 @@ pub fn encode_state(record: &StoredRecord) -> Vec<u8> {
 
 /// The stored record of a configuration (JSON) and a state ([`encode_state`]).
 pub fn decode(config: &[u8], state: &[u8]) -> Result<StoredRecord, StoreError> {
+    let config: wire::SessionConfig = serde_json::from_slice(config)
+        .map_err(|e| StoreError::Backend(format!("corrupt stored config: {e}")))?;
+    let (belief, observations, last) = decode_state(state)?;
+    Ok(StoredRecord {
+        config,
+        belief,
+        observations,
+        last,
+    })
+}
+
+/// Belief, observation count and last applied request of a state ([`encode_state`]).
+type State = (Vec<f64>, u64, Option<StoredLastApplied>);
+
+fn decode_state(state: &[u8]) -> Result<State, StoreError> {
     let corrupt = |what: &str| StoreError::Backend(format!("corrupt stored session: {what}"));
-    let config: wire::SessionConfig =
-        serde_json::from_slice(config).map_err(|e| corrupt(&format!("config: {e}")))?;
     let mut rest = state;
     let mut take = |n: usize| -> Result<&[u8], StoreError> {
         if rest.len() < n {
@@ -360,12 +440,7 @@ pub fn decode(config: &[u8], state: &[u8]) -> Result<StoredRecord, StoreError> {
         .chunks_exact(8)
         .map(|b| f64::from_bits(word(b)))
         .collect();
-    Ok(StoredRecord {
-        config,
-        belief,
-        observations,
-        last,
-    })
+    Ok((belief, observations, last))
 }
 
 impl SessionStore for RedisStore {
@@ -411,6 +486,7 @@ impl SessionStore for RedisStore {
             let mut invocation = DELETE.key(session_key(id));
             invocation.key(INDEX_KEY).arg(id.to_string());
             let deleted: i64 = self.call(invocation.invoke_async(&mut self.conn())).await?;
+            self.configs.lock().remove(&id);
             if deleted == 0 {
                 return Err(StoreError::NotFound(id));
             }
