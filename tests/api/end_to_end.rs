@@ -97,6 +97,47 @@ async fn the_binary_serves_create_observe_get_and_stops_on_sigterm() {
     assert!(status.success(), "coax exited with {status}");
 }
 
+#[tokio::test]
+async fn coax_healthcheck_exits_0_for_a_live_server_and_1_for_none() {
+    let port = free_port();
+    let _server = Server(
+        Command::new(COAX)
+            .env("COAX_BIND", format!("0.0.0.0:{port}"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start coax"),
+    );
+    let check = |bind: String| {
+        Command::new(COAX)
+            .env("COAX_BIND", bind)
+            .args(["healthcheck", "--timeout-ms", "1000"])
+            .stderr(Stdio::null())
+            .status()
+            .expect("run coax healthcheck")
+    };
+    let deadline = Instant::now() + Duration::from_secs(20);
+    // 0.0.0.0 is reached on loopback.
+    while !check(format!("0.0.0.0:{port}")).success() {
+        assert!(
+            Instant::now() < deadline,
+            "coax healthcheck never succeeded"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let none = check(format!("127.0.0.1:{}", free_port()));
+    assert_eq!(none.code(), Some(1));
+}
+
+#[test]
+fn a_store_url_with_a_password_is_logged_without_it() {
+    use coax::server::StoreSpec;
+    let spec: StoreSpec = "redis://:hunter2@10.0.0.7:6379/0".parse().expect("valid");
+    assert_eq!(spec.to_string(), "redis://***@10.0.0.7:6379/0");
+    assert_eq!("memory".parse::<StoreSpec>(), Ok(StoreSpec::Memory));
+    assert!("postgres://x".parse::<StoreSpec>().is_err());
+}
+
 #[test]
 fn coax_openapi_prints_the_committed_document() {
     let out = Command::new(COAX)

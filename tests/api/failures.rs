@@ -35,6 +35,69 @@ impl SessionStore for BrokenStore {
     }
 }
 
+/// A store whose backend cannot be reached right now.
+struct UnreachableStore;
+
+impl SessionStore for UnreachableStore {
+    fn create(&self, _: Record) -> StoreFuture<'_, SessionId> {
+        Box::pin(async { Err(StoreError::Unavailable(format!("{SECRET}: refused"))) })
+    }
+    fn get(&self, _: SessionId) -> StoreFuture<'_, Record> {
+        Box::pin(async { Err(StoreError::Unavailable(format!("{SECRET}: refused"))) })
+    }
+    fn delete(&self, _: SessionId) -> StoreFuture<'_, ()> {
+        Box::pin(async { Err(StoreError::Unavailable(format!("{SECRET}: refused"))) })
+    }
+    fn update_with(&self, id: SessionId, _: Update) -> StoreFuture<'_, ()> {
+        Box::pin(async move { Err(StoreError::Contended { id, attempts: 32 }) })
+    }
+    fn ping(&self) -> StoreFuture<'_, ()> {
+        Box::pin(async { Err(StoreError::Unavailable(format!("{SECRET}: refused"))) })
+    }
+    fn live_sessions(&self) -> usize {
+        0
+    }
+}
+
+#[tokio::test]
+async fn an_unreachable_store_is_a_503_with_retry_after_that_says_nothing_internal() {
+    let mut test = TestApp::new();
+    let state = AppState::new(Arc::new(UnreachableStore), &settings());
+    test.router = app(state.clone());
+    test.state = state;
+    let id = uuid::Uuid::new_v4();
+    for r in [
+        test.post("/v1/sessions", &config()).await,
+        test.get(&format!("/v1/sessions/{id}")).await,
+        test.get("/readyz").await,
+    ] {
+        let p = r.problem(StatusCode::SERVICE_UNAVAILABLE);
+        assert!(
+            !r.text().contains("hunter2") && !r.text().contains("redis"),
+            "{p}"
+        );
+    }
+    let p = test
+        .observe(&id.to_string(), &observation(1, 0))
+        .await
+        .problem(StatusCode::SERVICE_UNAVAILABLE);
+    assert_eq!(p["type"], "urn:coax:problem:session-contended");
+    assert_eq!(test.get("/healthz").await.status, StatusCode::OK);
+
+    let response = tower::ServiceExt::oneshot(
+        test.router.clone(),
+        axum::http::Request::get(format!("/v1/sessions/{id}"))
+            .body(axum::body::Body::empty())
+            .expect("request"),
+    )
+    .await
+    .expect("infallible");
+    assert_eq!(
+        response.headers().get("retry-after").map(|v| v.as_bytes()),
+        Some(&b"1"[..])
+    );
+}
+
 fn broken_app() -> TestApp {
     let mut test = TestApp::new();
     let state = AppState::new(Arc::new(BrokenStore), &settings());
