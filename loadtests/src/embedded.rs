@@ -1,0 +1,52 @@
+//! A Coax server inside this process on a free loopback port, on a runtime of its
+//! own, spoken to over real HTTP (as `coax-sim`'s embedded mode does).
+
+use std::net::SocketAddr;
+
+use clap::Parser;
+use coax::server::{Application, Settings};
+use tokio::runtime::Runtime;
+use tokio::sync::oneshot;
+
+/// A running embedded server; dropping it stops the server.
+pub struct EmbeddedServer {
+    addr: SocketAddr,
+    stop: Option<oneshot::Sender<()>>,
+    _runtime: Runtime,
+}
+
+impl EmbeddedServer {
+    /// The server with its default settings on `127.0.0.1:0`, on two worker threads.
+    pub fn start() -> std::io::Result<Self> {
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .thread_name("coax-embedded")
+            .enable_all()
+            .build()?;
+        let settings = Settings::parse_from(["coax", "--bind", "127.0.0.1:0"]).server;
+        let app = runtime.block_on(Application::build(&settings))?;
+        let addr = app.local_addr()?;
+        let (stop, stopped) = oneshot::channel::<()>();
+        runtime.spawn(app.run_until(async {
+            let _ = stopped.await;
+        }));
+        Ok(Self {
+            addr,
+            stop: Some(stop),
+            _runtime: runtime,
+        })
+    }
+
+    /// `http://127.0.0.1:PORT`.
+    pub fn url(&self) -> String {
+        format!("http://{}", self.addr)
+    }
+}
+
+impl Drop for EmbeddedServer {
+    fn drop(&mut self) {
+        if let Some(stop) = self.stop.take() {
+            let _ = stop.send(());
+        }
+    }
+}
