@@ -81,6 +81,8 @@ pub struct Checks {
     pub observations_acked: AtomicU64,
     /// Observations answered 200 with another step, or not applied.
     pub wrong_acks: AtomicU64,
+    /// The first wrong acknowledgement's body (truncated), to see what went wrong.
+    pub first_wrong_ack: OnceLock<String>,
     /// Reads during the run whose `steps` was not what the robot had acknowledged.
     pub read_mismatches: AtomicU64,
     /// Sessions whose final step count was checked.
@@ -100,6 +102,8 @@ pub struct ChecksSummary {
     pub create_failures: u64,
     pub observations_acked: u64,
     pub wrong_acks: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub first_wrong_ack: Option<String>,
     pub read_mismatches: u64,
     pub sessions_checked: u64,
     pub lost_updates: u64,
@@ -116,6 +120,7 @@ impl Checks {
             create_failures: n(&self.create_failures),
             observations_acked: n(&self.observations_acked),
             wrong_acks: n(&self.wrong_acks),
+            first_wrong_ack: self.first_wrong_ack.get().cloned(),
             read_mismatches: n(&self.read_mismatches),
             sessions_checked: n(&self.sessions_checked),
             lost_updates: n(&self.lost_updates),
@@ -428,6 +433,12 @@ async fn drive(user: &mut GooseUser, fleet: &Fleet, robot: &mut Robot) -> Transa
         }
         (Some(200), _) => {
             fleet.checks.wrong_acks.fetch_add(1, Ordering::Relaxed);
+            let _ = fleet.checks.first_wrong_ack.get_or_init(|| {
+                // The end of the body: the belief's numbers come first and are long.
+                let n = answer.body.chars().count();
+                let tail: String = answer.body.chars().skip(n.saturating_sub(400)).collect();
+                format!("step {step}: …{tail}")
+            });
             robot.uncertain += 1;
             let _ = user.set_failure("wrong acknowledgement", &mut answer.request, None, None);
         }
