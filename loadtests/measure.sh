@@ -1,0 +1,93 @@
+#!/usr/bin/env bash
+# The measurements in loadtests/README.md: the release `coax` server and the load
+# generator as two processes on loopback, a fresh server per run, each run ≤ 60 s.
+#
+#   loadtests/measure.sh paced|unpaced|held|knee|all
+#
+# Reports (JSON + Markdown) go to $OUT (default loadtests/results). Build first:
+#   cargo build --release -j1 -p coax -p coax-loadtests --bins
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=${OUT:-loadtests/results}
+mkdir -p "$out"
+server=""
+addr=""
+
+start_server() {
+    local log="$out/server.log"
+    # No per-request log lines (tower_http at INFO), but the "listening" line.
+    RUST_LOG=warn,coax=info target/release/coax --bind 127.0.0.1:0 --log-format json "$@" >"$log" 2>&1 &
+    server=$!
+    addr=""
+    for _ in $(seq 1 100); do
+        addr=$(grep -o '"addr":"127\.0\.0\.1:[0-9]*"' "$log" | head -n1 | cut -d'"' -f4 || true)
+        [ -n "$addr" ] && return 0
+        sleep 0.1
+    done
+    echo "the server did not start"; cat "$log"; exit 1
+}
+
+stop_server() {
+    if [ -n "$server" ] && kill -0 "$server" 2>/dev/null; then
+        kill -TERM "$server"
+        wait "$server" || true
+    fi
+    server=""
+}
+trap stop_server EXIT
+
+# Runs the load generator against the current server; a failed check is recorded in
+# the report and does not stop the remaining runs.
+load() {
+    target/release/coax-loadtests --host "http://$addr" --server-pid "$server" \
+        --report "$out" "$@" | tail -n 20 || true
+}
+
+# GET /healthz with wrk: 1 thread, $1 connections, $2 s.
+healthz() {
+    wrk -t1 -c"$1" -d"$2"s --latency "http://$addr/healthz"
+}
+
+paced() {
+    start_server
+    load --label paced-1000 --users 1000 --ramp-up 10 --run-time 30
+    stop_server
+}
+
+unpaced() {
+    start_server
+    healthz 16 10 >"$out/healthz-alone.txt"
+    for users in 4 16 64; do
+        load --label "unpaced-$users" --users "$users" --pacing unpaced --ramp-up 1 --run-time 15
+    done
+    # The saturating load again, with /healthz measured beside it.
+    healthz 4 15 >"$out/healthz-beside-unpaced-16.txt" &
+    local wrk=$!
+    load --label unpaced-16-with-healthz --users 16 --pacing unpaced --ramp-up 1 --run-time 15
+    wait "$wrk"
+    stop_server
+}
+
+held() {
+    start_server
+    # 10 000 sessions (the default --max-sessions), each stepping at 0.5 Hz.
+    load --label held-10000 --users 10000 --step-hz 0.5 --read-every 0 --ramp-up 25 --run-time 20
+    stop_server
+}
+
+knee() {
+    for users in ${KNEE_USERS:-250 500 750 1000 1500}; do
+        start_server
+        load --label "knee-$users" --users "$users" --ramp-up 10 --run-time 20
+        stop_server
+    done
+}
+
+case "${1:-all}" in
+    paced) paced ;;
+    unpaced) unpaced ;;
+    held) held ;;
+    knee) knee ;;
+    all) paced; unpaced; held; knee ;;
+    *) echo "usage: $0 paced|unpaced|held|knee|all"; exit 2 ;;
+esac
