@@ -81,6 +81,10 @@ struct Args {
     /// Per-request timeout, s.
     #[arg(long, default_value_t = 30)]
     timeout: u64,
+    /// Turn goose's own request metrics off (a message per request to goose's
+    /// aggregator): less generator CPU; the report's figures are ours either way.
+    #[arg(long)]
+    no_goose_metrics: bool,
 }
 
 impl Args {
@@ -115,7 +119,7 @@ impl Args {
     /// (they would bind ports), no metric reset after the ramp-up (errors there
     /// count), and our report instead of goose's tables.
     fn goose_configuration(&self, host: &str) -> Result<GooseConfiguration, String> {
-        let args: Vec<String> = [
+        let mut args: Vec<String> = [
             "--host",
             host,
             "--users",
@@ -136,6 +140,9 @@ impl Args {
         .iter()
         .map(|s| s.to_string())
         .collect();
+        if self.no_goose_metrics {
+            args.push("--no-metrics".into());
+        }
         GooseConfiguration::parse_args_default(&args).map_err(|e| e.to_string())
     }
 }
