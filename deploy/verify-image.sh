@@ -93,7 +93,7 @@ manifests=$(sed -n 's/^RUN stub-sources \(.*\) \\$/\1/p' Dockerfile)
 # afterwards, exactly as the Dockerfile does, or the next build would link them.
 (cd "$stub" && "$repo/deploy/stub-sources.sh" $manifests > stubs \
     && echo "stubs: $(tr '\n' ' ' < stubs)" \
-    && CARGO_TARGET_DIR="$repo/target" cargo build -j1 --release --locked -p coax --bin coax --quiet) \
+    && CARGO_TARGET_DIR="$repo/target" cargo build -j"${CARGO_BUILD_JOBS:-1}" --release --locked -p coax --bin coax --quiet) \
     || fail "the dependency layer does not build"
 rm -rf "$repo"/target/release/.fingerprint/coax-* "$repo"/target/release/deps/coax-* \
     "$repo"/target/release/deps/libcoax-* "$repo/target/release/coax"
@@ -128,7 +128,7 @@ mkdir -p "$work/context"
 if [[ -n "$prebuilt" ]]; then
     cp "$prebuilt" "$work/context/coax"
 else
-    cargo build -j1 --release --locked --bin coax --quiet
+    cargo build -j"${CARGO_BUILD_JOBS:-1}" --release --locked --bin coax --quiet
     cp target/release/coax "$work/context/coax"
 fi
 buildah bud --quiet --format docker --isolation chroot --layers=false \
