@@ -163,14 +163,19 @@ impl SessionStore for MemoryStore {
             if !self.is_current(id, &slot) {
                 return Err(StoreError::NotFound(id));
             }
-            tokio::task::spawn_blocking(move || {
+            let mut apply = move |record: &mut Record| {
                 let mut draft = record.clone();
                 if update(&mut draft) {
                     *record = draft;
                 }
-            })
-            .await
-            .map_err(|e| StoreError::Backend(format!("session update panicked: {e}")))?;
+            };
+            if record.updates_inline() {
+                apply(&mut record);
+            } else {
+                tokio::task::spawn_blocking(move || apply(&mut record))
+                    .await
+                    .map_err(|e| StoreError::Backend(format!("session update panicked: {e}")))?;
+            }
             slot.touched.fetch_max(self.now(), Ordering::Relaxed);
             Ok(())
         })

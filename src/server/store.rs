@@ -62,6 +62,25 @@ pub struct Record {
     pub session: Session,
 }
 
+impl Record {
+    /// Likelihood terms of one observation, |Φ|·|U^H|: what an update costs.
+    pub fn work_per_observation(&self) -> usize {
+        let config = self.session.config();
+        config.space.len() * config.human.actions.len()
+    }
+
+    /// Whether an update of this session is cheap enough to run on the async worker
+    /// itself: at most [`INLINE_WORK`] likelihood terms per observation (a few µs,
+    /// ≤ 20 ms for the largest batch). Handing such an update to the blocking pool
+    /// costs more than the update.
+    pub fn updates_inline(&self) -> bool {
+        self.work_per_observation() <= INLINE_WORK
+    }
+}
+
+/// See [`Record::updates_inline`]: |Φ| = 30 with |U^H| = 25 is 750.
+pub const INLINE_WORK: usize = 4096;
+
 /// The serialisable form of a [`Record`]: everything [`Session::restore`] needs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StoredRecord {
