@@ -182,14 +182,14 @@ fn paper(
         .experiments
         .iter()
         .flat_map(|(name, runs)| {
-            runs.iter().filter_map(move |(approach, r)| {
-                (r.collisions > 0 || !r.errors.is_empty()).then(|| {
+            runs.iter()
+                .filter(|(_, r)| r.collisions > 0 || !r.errors.is_empty())
+                .map(move |(approach, r)| {
                     format!(
                         "{name} {approach}: {} collision(s), errors: {:?}",
                         r.collisions, r.errors
                     )
                 })
-            })
         })
         .collect();
     if failures.is_empty() {
