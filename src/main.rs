@@ -34,7 +34,7 @@ async fn main() -> ExitCode {
     let app = match Application::build(&server).await {
         Ok(app) => app,
         Err(e) => {
-            tracing::error!(error = %e, bind = %server.bind, "cannot bind");
+            tracing::error!(error = %e, bind = %server.bind, "cannot start");
             return ExitCode::FAILURE;
         }
     };

@@ -12,6 +12,10 @@
 //!   fields, numbers out of range (`1e999`), failed validation, steps that do not
 //!   increase within a batch, an observation no hypothesis can explain, a plan over
 //!   the planner's work budget or the exhaustive limit, or with no feasible answer;
+//! - 401: keys are configured and the request has no valid `Authorization: Bearer`
+//!   key (with `WWW-Authenticate: Bearer`);
+//! - 429 (with `Retry-After`): the tenant is over its request rate, or holds its
+//!   limit of live sessions;
 //! - 503: the server holds its limit of live sessions (a capacity condition of the
 //!   server, not the client's request rate, hence not 429);
 //! - 503 also from `/readyz` when the session store does not answer;
@@ -58,6 +62,15 @@ pub enum ApiError {
     /// The session store does not answer (`/readyz`); the cause is logged only.
     #[error("the session store is not reachable")]
     Unready(StoreError),
+    /// No valid API key (keys are configured); the key is never part of the message.
+    #[error("a valid API key is required: `Authorization: Bearer KEY`")]
+    Unauthorized,
+    /// The tenant is over its request rate; `retry_after` in whole seconds.
+    #[error("too many requests: retry in {retry_after} s")]
+    RateLimited { retry_after: u64 },
+    /// The tenant holds `limit` live sessions; one expires in `retry_after` s at most.
+    #[error("this tenant holds its limit of {limit} live sessions")]
+    TenantSessionLimit { limit: usize, retry_after: u64 },
     /// A bug or a failure of the machinery; the message is logged, never sent.
     #[error("internal error: {0}")]
     Internal(String),
@@ -108,6 +121,10 @@ impl ApiError {
                 StoreError::Backend(_) => StatusCode::INTERNAL_SERVER_ERROR,
             },
             Self::Unready(_) => StatusCode::SERVICE_UNAVAILABLE,
+            Self::Unauthorized => StatusCode::UNAUTHORIZED,
+            Self::RateLimited { .. } | Self::TenantSessionLimit { .. } => {
+                StatusCode::TOO_MANY_REQUESTS
+            }
             Self::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -151,6 +168,11 @@ impl ApiError {
                 Some(("session-limit", "Session limit reached"))
             }
             Self::Unready(_) => Some(("not-ready", "Not ready")),
+            Self::Unauthorized => Some(("unauthorized", "Unauthorized")),
+            Self::RateLimited { .. } => Some(("rate-limited", "Too many requests")),
+            Self::TenantSessionLimit { .. } => {
+                Some(("tenant-session-limit", "Tenant session limit reached"))
+            }
             Self::Plan(error) => match error {
                 PlanError::OverBudget { .. } | PlanError::TooManySequences { .. } => {
                     Some(("plan-too-large", "Plan request too large"))
@@ -201,6 +223,9 @@ impl ApiError {
             | Self::UnknownSession(_)
             | Self::Store(_)
             | Self::Unready(_)
+            | Self::Unauthorized
+            | Self::RateLimited { .. }
+            | Self::TenantSessionLimit { .. }
             | Self::Internal(_) => Vec::new(),
         }
     }
@@ -240,6 +265,17 @@ impl IntoResponse for ApiError {
             _ if status.is_server_error() => tracing::warn!(error = %self, "request refused"),
             _ => {}
         }
-        problem_response(&self.problem())
+        let mut response = problem_response(&self.problem());
+        let headers = response.headers_mut();
+        match self {
+            Self::Unauthorized => {
+                headers.insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
+            }
+            Self::RateLimited { retry_after } | Self::TenantSessionLimit { retry_after, .. } => {
+                headers.insert(header::RETRY_AFTER, HeaderValue::from(retry_after));
+            }
+            _ => {}
+        }
+        response
     }
 }

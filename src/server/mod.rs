@@ -6,6 +6,7 @@
 //! - [`store`]: the [`SessionStore`] trait; [`memory`]: its in-process implementation;
 //! - [`metrics`]: Prometheus series; [`settings`]: flags and environment.
 
+pub mod access;
 pub mod error;
 pub mod extract;
 pub mod memory;
@@ -13,6 +14,7 @@ pub mod metrics;
 pub mod routes;
 pub mod settings;
 pub mod store;
+pub mod tenant_sessions;
 
 use std::io;
 use std::net::SocketAddr;
@@ -29,6 +31,7 @@ use tower_http::trace::{DefaultOnResponse, TraceLayer};
 use tracing::Level;
 use utoipa_swagger_ui::SwaggerUi;
 
+pub use access::{Access, AccessSettings, ApiKeys, Tenant};
 pub use error::ApiError;
 pub use memory::MemoryStore;
 pub use metrics::Metrics;
@@ -38,6 +41,7 @@ pub use store::{Record, SessionId, SessionStore, StoreError, StoredRecord};
 use crate::limits::Limits;
 use crate::planner::{Planner, PlannerConfig};
 use extract::BodyLimit;
+use tenant_sessions::TenantSessions;
 
 /// What every handler shares.
 #[derive(Clone)]
@@ -51,25 +55,49 @@ pub struct AppState {
     pub max_body_bytes: usize,
     /// Longest a request may take.
     pub request_timeout: Duration,
+    /// API keys, the `/metrics` key and the request rate limit.
+    pub access: Arc<Access>,
+    /// The per-tenant limit of live sessions, when one is set.
+    pub tenant_sessions: Option<Arc<TenantSessions>>,
 }
 
 impl AppState {
     /// The state of a server with `settings` over `store`.
+    ///
+    /// # Panics
+    /// When the API keys file cannot be read or is invalid; [`AppState::try_new`]
+    /// returns that as an error.
     pub fn new(store: Arc<dyn SessionStore>, settings: &ServerSettings) -> Self {
+        Self::try_new(store, settings).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// The state of a server with `settings` over `store`, or why the settings
+    /// cannot be used (the API keys file).
+    pub fn try_new(
+        store: Arc<dyn SessionStore>,
+        settings: &ServerSettings,
+    ) -> Result<Self, String> {
+        let access = Access::from_settings(&settings.access)?;
+        let tenant_sessions = settings.access.max_sessions_per_tenant.map(|limit| {
+            let limit = usize::try_from(limit).unwrap_or(usize::MAX);
+            Arc::new(TenantSessions::new(limit, settings.session_ttl()))
+        });
         let limits = settings.limits();
         let planner = Planner::new(PlannerConfig::from_limits(
             &limits,
             settings.planner_threads(),
         ))
         .expect("the planner's thread pool starts");
-        Self {
+        Ok(Self {
             store,
             limits,
             metrics: Arc::default(),
             planner: Arc::new(planner),
             max_body_bytes: settings.max_body_bytes,
             request_timeout: settings.request_timeout(),
-        }
+            access: Arc::new(access),
+            tenant_sessions,
+        })
     }
 }
 
@@ -80,6 +108,7 @@ pub fn app(state: AppState) -> Router {
     let limit = state.max_body_bytes;
     let timeout = state.request_timeout;
     let metrics = Arc::clone(&state.metrics);
+    let access = Arc::clone(&state.access);
     let (router, api) = routes::router(state);
     router
         .merge(SwaggerUi::new("/docs").url("/openapi.json", api))
@@ -101,6 +130,9 @@ pub fn app(state: AppState) -> Router {
         .layer(middleware::map_response(move |r: Response| async move {
             problem_for_bare_error(r, limit, timeout)
         }))
+        // Before the body is read: an unauthenticated or rate-limited request costs
+        // no more than its headers.
+        .layer(middleware::from_fn_with_state(access, access::guard))
         .layer(
             TraceLayer::new_for_http()
                 .make_span_with(|req: &Request| {
@@ -170,7 +202,14 @@ impl Application {
     pub async fn build(settings: &ServerSettings) -> io::Result<Self> {
         let ttl = settings.session_ttl();
         let store = Arc::new(MemoryStore::new(ttl, settings.max_sessions));
-        let state = AppState::new(Arc::clone(&store) as Arc<dyn SessionStore>, settings);
+        let state = AppState::try_new(Arc::clone(&store) as Arc<dyn SessionStore>, settings)
+            .map_err(|e| io::Error::new(io::ErrorKind::InvalidInput, e))?;
+        match state.access.keys() {
+            None => tracing::warn!(
+                "no API keys configured (--api-keys): /v1 is open to anyone who can reach it"
+            ),
+            Some(keys) => tracing::info!(tenants = keys.tenants(), "API keys required on /v1"),
+        }
         let listener = tokio::net::TcpListener::bind(settings.bind).await?;
         Ok(Self {
             listener,

@@ -53,6 +53,9 @@ pub struct ServerSettings {
     pub planner_threads: usize,
     #[command(flatten)]
     pub limits: LimitSettings,
+    /// API keys, `/metrics` key and per-tenant limits (docs/security.md).
+    #[command(flatten)]
+    pub access: super::access::AccessSettings,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -46,6 +46,9 @@ pub enum StoreError {
 pub struct Record {
     pub config: wire::SessionConfig,
     pub session: Session,
+    /// The tenant that created the session and alone may use it (`""`: the one
+    /// tenant of a server without API keys).
+    pub tenant: String,
 }
 
 /// The serialisable form of a [`Record`]: everything [`Session::restore`] needs.
@@ -57,6 +60,9 @@ pub struct StoredRecord {
     /// Observations applied so far.
     pub observations: u64,
     pub last: Option<StoredLastApplied>,
+    /// [`Record::tenant`]; absent in records stored before tenants existed.
+    #[serde(default)]
+    pub tenant: String,
 }
 
 /// [`LastApplied`], serialisable.
@@ -79,6 +85,7 @@ impl From<&Record> for StoredRecord {
                 fingerprint: l.fingerprint,
                 jsd_step: l.jsd_step,
             }),
+            tenant: record.tenant.clone(),
         }
     }
 }
@@ -112,6 +119,7 @@ impl StoredRecord {
         Ok(Record {
             config: self.config,
             session,
+            tenant: self.tenant,
         })
     }
 }

@@ -4,7 +4,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use axum::body::Body;
-use axum::http::{header, Method, Request, StatusCode};
+use axum::http::{header, HeaderMap, Method, Request, StatusCode};
 use axum::Router;
 use coax::server::{app, AppState, MemoryStore, ServerSettings, SessionStore};
 use http_body_util::BodyExt;
@@ -20,6 +20,7 @@ pub struct TestApp {
 pub struct TestResponse {
     pub status: StatusCode,
     pub content_type: Option<String>,
+    pub headers: HeaderMap,
     pub body: Vec<u8>,
 }
 
@@ -27,6 +28,11 @@ impl TestResponse {
     pub fn json(&self) -> Value {
         serde_json::from_slice(&self.body)
             .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&self.body)))
+    }
+
+    /// The value of header `name`, when present and text.
+    pub fn header(&self, name: &str) -> Option<&str> {
+        self.headers.get(name).and_then(|v| v.to_str().ok())
     }
 
     pub fn text(&self) -> String {
@@ -120,6 +126,7 @@ impl TestApp {
             .headers()
             .get(header::CONTENT_TYPE)
             .map(|v| v.to_str().expect("ascii").to_string());
+        let headers = response.headers().clone();
         let body = response
             .into_body()
             .collect()
@@ -130,6 +137,7 @@ impl TestApp {
         TestResponse {
             status,
             content_type,
+            headers,
             body,
         }
     }
@@ -190,4 +198,36 @@ pub fn observation(step: u64, k: u64) -> Value {
         "robot_action": -0.5 + 0.1 * k,
         "human_action": 0.25 - 0.05 * k
     })
+}
+
+/// A keys file with `text`, in the temporary directory; each call a new file.
+pub fn keys_file(text: &str) -> std::path::PathBuf {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    static NEXT: AtomicUsize = AtomicUsize::new(0);
+    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    let path = std::env::temp_dir().join(format!("coax-keys-{}-{n}.txt", std::process::id()));
+    std::fs::write(&path, text).expect("write keys file");
+    path
+}
+
+impl TestApp {
+    /// `method uri` with `Authorization: Bearer key` and, when given, a JSON body.
+    pub async fn request_as(
+        &self,
+        key: &str,
+        method: Method,
+        uri: &str,
+        body: Option<&Value>,
+    ) -> TestResponse {
+        let auth = format!("Bearer {key}");
+        let mut headers = vec![("authorization", auth.as_str())];
+        let body = match body {
+            Some(value) => {
+                headers.push(("content-type", "application/json"));
+                Body::from(value.to_string())
+            }
+            None => Body::empty(),
+        };
+        self.request_with(method, uri, &headers, body).await
+    }
 }

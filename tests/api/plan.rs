@@ -5,7 +5,7 @@ use serde_json::{json, Value};
 
 use crate::helpers::{config, observation, TestApp};
 
-fn state() -> Value {
+pub fn state() -> Value {
     json!({"vehicles": [
         {"id": "robot", "role": "robot", "lane": 0, "x": 60.0, "v": 20.0},
         {"id": "human", "role": "human", "lane": 0, "x": 0.0, "v": 20.0},
@@ -13,7 +13,7 @@ fn state() -> Value {
     ]})
 }
 
-fn probe(solver: &str) -> Value {
+pub fn probe(solver: &str) -> Value {
     json!({"mode": "probe", "state": state(), "horizon": 3, "hold": 5, "solver": solver})
 }
 

@@ -21,6 +21,7 @@ fn record() -> Record {
     Record {
         config,
         session: Session::new(model),
+        tenant: "tenant-a".into(),
     }
 }
 

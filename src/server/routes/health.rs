@@ -55,8 +55,11 @@ pub async fn readyz(State(state): State<AppState>) -> Result<Json<Health>, ApiEr
     get,
     path = "/metrics",
     tag = "operations",
+    security((), ("bearer" = [])),
     responses(
         (status = 200, description = "Prometheus text format 0.0.4", body = String, content_type = "text/plain"),
+        (status = 401, description = "`--metrics-key` is set and the request does not carry it as `Authorization: Bearer`", body = Problem, content_type = "application/problem+json",
+            headers(("www-authenticate" = String, description = "`Bearer`"))),
         (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
     )
 )]

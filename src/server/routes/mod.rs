@@ -24,14 +24,47 @@ conflicting `step`; 413 for a body over the size limit; 415 for a content type o
 than JSON; 422 for well-formed JSON with invalid values (wrong type, unknown or missing \
 field, number out of range such as `1e999`, failed validation), each field named in \
 `errors[].field` as a dotted path; 503 when the server holds its limit of live \
-sessions or a request outlives the request timeout; 500 otherwise."
+sessions or a request outlives the request timeout; 500 otherwise.\n\n\
+Access and limits (docs/security.md): when the server has API keys (`--api-keys FILE`, \
+one `tenant:key` or `tenant:sha256:<hex>` a line) every `/v1` request needs \
+`Authorization: Bearer KEY`, else 401 with `WWW-Authenticate: Bearer`; without keys the \
+API is open. A session belongs to the tenant that created it: for any other tenant it \
+is 404, exactly as an id that does not exist. `/healthz` and `/readyz` are always open; \
+`/metrics` needs `Bearer METRICS_KEY` when `--metrics-key` is set. Limits, each a flag \
+and a `COAX_*` variable: the request body (`--max-body-bytes`, default 1 MiB, 413), \
+the time of one request (`--request-timeout-secs`, default 30 s, 503), the planner's \
+work budget (`--max-plan-work`, 422), live sessions in all (`--max-sessions`, default \
+10 000, 503) and per tenant (`--max-sessions-per-tenant`, default unlimited, 429 with \
+`Retry-After`), and `/v1` requests per tenant (`--rate-limit-per-sec`, with \
+`--rate-limit-burst` defaulting to one second's worth; default off; 429 with \
+`Retry-After`). Duplicate keys in a JSON object are refused (422, naming the key)."
     ),
+    modifiers(&BearerScheme),
     tags(
         (name = "sessions", description = "Sessions and their beliefs"),
         (name = "operations", description = "Liveness, readiness and metrics")
     )
 )]
 struct ApiDoc;
+
+/// The `bearer` security scheme the `/v1` operations and `/metrics` name.
+struct BearerScheme;
+
+impl utoipa::Modify for BearerScheme {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
+        let scheme = HttpBuilder::new()
+            .scheme(HttpAuthScheme::Bearer)
+            .description(Some(
+                "An API key of the server's keys file (`--api-keys`), or the `/metrics` key",
+            ))
+            .build();
+        openapi
+            .components
+            .get_or_insert_with(Default::default)
+            .add_security_scheme("bearer", SecurityScheme::Http(scheme));
+    }
+}
 
 /// The routes of SPEC §6 and their OpenAPI document.
 pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {

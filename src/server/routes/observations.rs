@@ -1,16 +1,16 @@
 //! `POST /v1/sessions/{id}/observations`.
 
 use axum::extract::{Path, State};
-use axum::Json;
+use axum::{Extension, Json};
 use serde::de::IgnoredAny;
 use serde::Deserialize;
 
-use super::sessions::{estimate, parse_id};
+use super::sessions::{check_owner, estimate, parse_id};
 use crate::limits::Limits;
 use crate::model;
 use crate::server::error::ApiError;
 use crate::server::extract::{decode, JsonBytes};
-use crate::server::AppState;
+use crate::server::{AppState, Tenant};
 use crate::wire::{self, ObservationRequest, ObservationResponse, Problem};
 
 /// Applies one observation, or `{"observations": [...]}` in order and all or
@@ -21,6 +21,7 @@ use crate::wire::{self, ObservationRequest, ObservationResponse, Problem};
     post,
     path = "/v1/sessions/{id}/observations",
     tag = "sessions",
+    security((), ("bearer" = [])),
     params(("id" = String, Path, description = "Session id (UUID v4)")),
     request_body = ObservationRequest,
     responses(
@@ -31,27 +32,45 @@ use crate::wire::{self, ObservationRequest, ObservationResponse, Problem};
         (status = 413, description = "The body is over the size limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The content type is not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid observation; `errors` names each field", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "API keys are configured and the request has no valid `Authorization: Bearer` key", body = Problem, content_type = "application/problem+json",
+            headers(("www-authenticate" = String, description = "`Bearer`"))),
+        (status = 429, description = "The tenant is over its request rate", body = Problem, content_type = "application/problem+json",
+            headers(("retry-after" = u64, description = "Seconds to wait before trying again"))),
         (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn observe(
     State(state): State<AppState>,
+    Extension(tenant): Extension<Tenant>,
     Path(id): Path<String>,
     JsonBytes(body): JsonBytes,
 ) -> Result<Json<ObservationResponse>, ApiError> {
     let id = parse_id(&id)?;
     let (batch, is_batch) = parse_observations(&body, &state.limits)?;
+    let owner = tenant.clone();
     let answer = state
         .store
         .update(id, move |record| {
-            let outcome = record.session.observe(&batch)?;
-            Ok::<_, model::SessionError>(response(&record.session, outcome))
+            check_owner(record, &owner, id)?;
+            let outcome =
+                record
+                    .session
+                    .observe(&batch)
+                    .map_err(|error| ApiError::Observation {
+                        error,
+                        batch: is_batch,
+                    })?;
+            Ok::<_, ApiError>(response(&record.session, outcome))
         })
-        .await?;
-    let response = answer.map_err(|error| ApiError::Observation {
-        error,
-        batch: is_batch,
-    })?;
+        .await;
+    if let Some(counts) = &state.tenant_sessions {
+        match &answer {
+            Ok(Ok(_)) => counts.touch(&tenant, id),
+            Err(crate::server::StoreError::NotFound(_)) => counts.forget(&tenant, id),
+            _ => {}
+        }
+    }
+    let response = answer??;
     state.metrics.record_belief_updates(response.applied);
     Ok(Json(response))
 }

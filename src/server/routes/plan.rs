@@ -3,13 +3,13 @@
 use std::sync::Arc;
 
 use axum::extract::{Path, State};
-use axum::Json;
+use axum::{Extension, Json};
 
-use super::sessions::parse_id;
+use super::sessions::{owned_record, parse_id};
 use crate::planner::PlanInput;
 use crate::server::error::ApiError;
 use crate::server::extract::ApiJson;
-use crate::server::AppState;
+use crate::server::{AppState, Tenant};
 use crate::wire::{PlanRequest, PlanResponse, Problem};
 
 /// Plans the robot's next actions from the session's current belief (SPEC §5):
@@ -20,6 +20,7 @@ use crate::wire::{PlanRequest, PlanResponse, Problem};
     post,
     path = "/v1/sessions/{id}/plan",
     tag = "sessions",
+    security((), ("bearer" = [])),
     params(("id" = String, Path, description = "Session id (UUID v4)")),
     request_body = PlanRequest,
     responses(
@@ -29,18 +30,23 @@ use crate::wire::{PlanRequest, PlanResponse, Problem};
         (status = 413, description = "The body is over the size limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The content type is not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid request (`errors` names each field), over the planner's work budget or the exhaustive limit, or no feasible plan", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "API keys are configured and the request has no valid `Authorization: Bearer` key", body = Problem, content_type = "application/problem+json",
+            headers(("www-authenticate" = String, description = "`Bearer`"))),
+        (status = 429, description = "The tenant is over its request rate", body = Problem, content_type = "application/problem+json",
+            headers(("retry-after" = u64, description = "Seconds to wait before trying again"))),
         (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "The request outlived the request timeout", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn plan(
     State(state): State<AppState>,
+    Extension(tenant): Extension<Tenant>,
     Path(id): Path<String>,
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<Json<PlanResponse>, ApiError> {
     let id = parse_id(&id)?;
     let (start, spec) = request.validate(&state.limits)?;
-    let record = state.store.get(id).await?;
+    let record = owned_record(&state, &tenant, id).await?;
     let planner = Arc::clone(&state.planner);
     // The planner blocks its caller while its rayon pool works; a blocking-pool
     // thread waits for it, so tokio's workers keep serving other requests.

@@ -5,13 +5,13 @@ use std::collections::BTreeMap;
 use axum::extract::{Path, State};
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
-use axum::Json;
+use axum::{Extension, Json};
 
 use crate::model::Session;
 use crate::server::error::ApiError;
 use crate::server::extract::ApiJson;
-use crate::server::store::{Record, SessionId};
-use crate::server::AppState;
+use crate::server::store::{Record, SessionId, StoreError};
+use crate::server::{AppState, Tenant};
 use crate::wire::{Estimate, Problem, SessionConfig, SessionView};
 
 /// Creates a session from a configuration; every field but `parameters` has a
@@ -20,6 +20,7 @@ use crate::wire::{Estimate, Problem, SessionConfig, SessionView};
     post,
     path = "/v1/sessions",
     tag = "sessions",
+    security((), ("bearer" = [])),
     request_body = SessionConfig,
     responses(
         (status = 201, description = "Created; `Location` names the session", body = SessionView,
@@ -29,20 +30,33 @@ use crate::wire::{Estimate, Problem, SessionConfig, SessionView};
         (status = 415, description = "The content type is not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid configuration; `errors` names each field", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "The server holds its limit of live sessions", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "API keys are configured and the request has no valid `Authorization: Bearer` key", body = Problem, content_type = "application/problem+json",
+            headers(("www-authenticate" = String, description = "`Bearer`"))),
+        (status = 429, description = "The tenant is over its request rate, or (creating a session) holds its limit of live sessions", body = Problem, content_type = "application/problem+json",
+            headers(("retry-after" = u64, description = "Seconds to wait before trying again"))),
         (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn create_session(
     State(state): State<AppState>,
+    Extension(tenant): Extension<Tenant>,
     ApiJson(config): ApiJson<SessionConfig>,
 ) -> Result<Response, ApiError> {
     let model = config.validate(&state.limits)?;
     let record = Record {
         config,
         session: Session::new(model),
+        tenant: tenant.to_string(),
     };
     let view_of = record.clone();
+    let admission = match &state.tenant_sessions {
+        Some(counts) => Some((counts, counts.admit(&tenant)?)),
+        None => None,
+    };
     let id = state.store.create(record).await?;
+    if let Some((counts, admission)) = admission {
+        counts.created(admission, id);
+    }
     let view = session_view(id, &view_of);
     let location = format!("/v1/sessions/{id}");
     Ok((
@@ -58,19 +72,25 @@ pub async fn create_session(
     get,
     path = "/v1/sessions/{id}",
     tag = "sessions",
+    security((), ("bearer" = [])),
     params(("id" = String, Path, description = "Session id (UUID v4)")),
     responses(
         (status = 200, description = "The session", body = SessionView),
         (status = 404, description = "No live session has this id", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "API keys are configured and the request has no valid `Authorization: Bearer` key", body = Problem, content_type = "application/problem+json",
+            headers(("www-authenticate" = String, description = "`Bearer`"))),
+        (status = 429, description = "The tenant is over its request rate", body = Problem, content_type = "application/problem+json",
+            headers(("retry-after" = u64, description = "Seconds to wait before trying again"))),
         (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn get_session(
     State(state): State<AppState>,
+    Extension(tenant): Extension<Tenant>,
     Path(id): Path<String>,
 ) -> Result<Json<SessionView>, ApiError> {
     let id = parse_id(&id)?;
-    let record = state.store.get(id).await?;
+    let record = owned_record(&state, &tenant, id).await?;
     Ok(Json(session_view(id, &record)))
 }
 
@@ -79,20 +99,64 @@ pub async fn get_session(
     delete,
     path = "/v1/sessions/{id}",
     tag = "sessions",
+    security((), ("bearer" = [])),
     params(("id" = String, Path, description = "Session id (UUID v4)")),
     responses(
         (status = 204, description = "Deleted"),
         (status = 404, description = "No live session has this id", body = Problem, content_type = "application/problem+json"),
+        (status = 401, description = "API keys are configured and the request has no valid `Authorization: Bearer` key", body = Problem, content_type = "application/problem+json",
+            headers(("www-authenticate" = String, description = "`Bearer`"))),
+        (status = 429, description = "The tenant is over its request rate", body = Problem, content_type = "application/problem+json",
+            headers(("retry-after" = u64, description = "Seconds to wait before trying again"))),
         (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn delete_session(
     State(state): State<AppState>,
+    Extension(tenant): Extension<Tenant>,
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
     let id = parse_id(&id)?;
+    // The owner never changes, so checking it first leaves no race that matters.
+    owned_record(&state, &tenant, id).await?;
     state.store.delete(id).await?;
+    if let Some(counts) = &state.tenant_sessions {
+        counts.forget(&tenant, id);
+    }
     Ok(StatusCode::NO_CONTENT)
+}
+
+/// The record of session `id` when `tenant` owns it. Another tenant's session is
+/// answered exactly as one that does not exist (404 `session-not-found`), so that
+/// a tenant cannot learn whether an id is in use.
+pub async fn owned_record(
+    state: &AppState,
+    tenant: &Tenant,
+    id: SessionId,
+) -> Result<Record, ApiError> {
+    let record = match state.store.get(id).await {
+        Ok(record) => record,
+        Err(e) => {
+            if let (StoreError::NotFound(_), Some(counts)) = (&e, &state.tenant_sessions) {
+                counts.forget(tenant, id);
+            }
+            return Err(e.into());
+        }
+    };
+    check_owner(&record, tenant, id)?;
+    if let Some(counts) = &state.tenant_sessions {
+        counts.touch(tenant, id);
+    }
+    Ok(record)
+}
+
+/// [`StoreError::NotFound`] unless `tenant` owns `record`.
+pub fn check_owner(record: &Record, tenant: &Tenant, id: SessionId) -> Result<(), ApiError> {
+    if record.tenant == tenant.as_str() {
+        Ok(())
+    } else {
+        Err(ApiError::Store(StoreError::NotFound(id)))
+    }
 }
 
 /// The session id of a path; one that is not a UUID names no session (404).

@@ -18,7 +18,11 @@ fn summary() -> &'static Summary {
         let config = PaperConfig::load(None, &[]).expect("the default experiments load");
         let summary = run_paper(&client, server.runtime().handle(), &config, &[], &out)
             .expect("the experiments run");
-        for file in ["summary.json", "summary.md", "velocity/belief_snapshots.svg"] {
+        for file in [
+            "summary.json",
+            "summary.md",
+            "velocity/belief_snapshots.svg",
+        ] {
             assert!(out.join(file).is_file(), "{file} was not written");
         }
         let _ = std::fs::remove_dir_all(&out);
@@ -70,14 +74,20 @@ fn scenario_2_probing_makes_the_belief_certain_sooner_and_the_manoeuvre_cheaper(
         active.entropy_at_manoeuvre.unwrap(),
         passive.entropy_at_manoeuvre.unwrap(),
     );
-    assert!(ha < hp, "entropy at the manoeuvre: active {ha}, passive {hp}");
+    assert!(
+        ha < hp,
+        "entropy at the manoeuvre: active {ha}, passive {hp}"
+    );
     let (ga, gp) = (active.gap_opened_m.unwrap(), passive.gap_opened_m.unwrap());
     assert!(ga < gp, "gap opened: active {ga} m, passive {gp} m");
     let (ca, cp) = (
         active.cumulative_control_manoeuvre.unwrap(),
         passive.cumulative_control_manoeuvre.unwrap(),
     );
-    assert!(ca.robot < cp.robot, "robot control after the decision: {ca:?} vs {cp:?}");
+    assert!(
+        ca.robot < cp.robot,
+        "robot control after the decision: {ca:?} vs {cp:?}"
+    );
     assert!(
         ca.background < cp.background,
         "background control after the decision: {ca:?} vs {cp:?}"

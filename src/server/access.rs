@@ -1,0 +1,331 @@
+//! Who may call the API and how often (docs/security.md): API keys that name a
+//! tenant, the optional key of `/metrics`, and a request rate limit per tenant.
+//!
+//! - With no keys file the server is open: every request belongs to the one
+//!   tenant [`Tenant::open`], and start-up logs a warning.
+//! - With a keys file every `/v1` request needs `Authorization: Bearer KEY`;
+//!   without a valid key it is answered 401 with `WWW-Authenticate: Bearer`.
+//! - Keys are stored as SHA-256 digests (the file may hold `tenant:sha256:<hex>`
+//!   instead of the key itself) and compared in constant time against every
+//!   configured digest; neither the key nor the header is ever logged.
+//! - `/healthz`, `/readyz`, `/openapi.json` and `/docs` are always open; `/metrics`
+//!   needs `Bearer METRICS_KEY` when `--metrics-key` is set.
+
+use std::fmt;
+use std::num::NonZeroU32;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::extract::{Request, State};
+use axum::http::header;
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use clap::Args;
+use governor::clock::{Clock, DefaultClock};
+use governor::{DefaultKeyedRateLimiter, Quota, RateLimiter};
+use sha2::{Digest, Sha256};
+use subtle::ConstantTimeEq;
+
+use super::error::ApiError;
+
+/// The flags of access control, each also an environment variable.
+#[derive(Debug, Clone, Default, Args)]
+pub struct AccessSettings {
+    /// File of API keys, one `tenant:key` or `tenant:sha256:<hex of SHA-256(key)>`
+    /// a line, `#` comments. With it every `/v1` request needs
+    /// `Authorization: Bearer KEY`; without it the API is open.
+    #[arg(long = "api-keys", env = "COAX_API_KEYS_FILE")]
+    pub api_keys_file: Option<PathBuf>,
+    /// The bearer token `/metrics` requires; unset: `/metrics` is open.
+    #[arg(long, env = "COAX_METRICS_KEY", hide_env_values = true)]
+    pub metrics_key: Option<String>,
+    /// Most live sessions one tenant may hold; creating one more is answered 429.
+    /// Unset: only the server-wide `--max-sessions` applies.
+    #[arg(long, env = "COAX_MAX_SESSIONS_PER_TENANT",
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_sessions_per_tenant: Option<u64>,
+    /// Sustained `/v1` requests per second one tenant may make; past it (and the
+    /// burst) requests are answered 429. Unset: no rate limit.
+    #[arg(long, env = "COAX_RATE_LIMIT_PER_SEC",
+          value_parser = clap::value_parser!(u32).range(1..))]
+    pub rate_limit_per_sec: Option<u32>,
+    /// Requests one tenant may make at once above the sustained rate
+    /// (default: one second's worth, `--rate-limit-per-sec`).
+    #[arg(long, env = "COAX_RATE_LIMIT_BURST", requires = "rate_limit_per_sec",
+          value_parser = clap::value_parser!(u32).range(1..))]
+    pub rate_limit_burst: Option<u32>,
+}
+
+/// The tenant a request acts for; sessions belong to the tenant that created them.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Tenant(Arc<str>);
+
+impl Tenant {
+    /// The one tenant of a server without keys.
+    pub fn open() -> Self {
+        Self(Arc::from(""))
+    }
+
+    pub fn new(name: &str) -> Self {
+        Self(Arc::from(name))
+    }
+
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+impl fmt::Display for Tenant {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// A SHA-256 digest of a key.
+type KeyDigest = [u8; 32];
+
+fn digest(key: &str) -> KeyDigest {
+    Sha256::digest(key.as_bytes()).into()
+}
+
+/// The configured API keys, as digests with their tenants.
+#[derive(Clone, PartialEq, Eq)]
+pub struct ApiKeys {
+    entries: Vec<(Tenant, KeyDigest)>,
+}
+
+impl fmt::Debug for ApiKeys {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("ApiKeys")
+            .field("keys", &self.entries.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl ApiKeys {
+    /// Reads a keys file (see [`ApiKeys::parse`]).
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("cannot read the API keys file {}: {e}", path.display()))?;
+        Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// Keys from `text`: one `tenant:key` or `tenant:sha256:<64 hex digits>` a line;
+    /// blank lines and lines starting with `#` are skipped. A tenant is non-empty
+    /// and has no `:`; a key is non-empty. Errors name the line, never the key.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let mut entries = Vec::new();
+        for (n, line) in text.lines().enumerate() {
+            let line = line.trim();
+            if line.is_empty() || line.starts_with('#') {
+                continue;
+            }
+            let line_no = n + 1;
+            let (tenant, key) = line
+                .split_once(':')
+                .ok_or_else(|| format!("line {line_no}: expected `tenant:key`"))?;
+            let tenant = tenant.trim();
+            if tenant.is_empty() || key.is_empty() {
+                return Err(format!("line {line_no}: empty tenant or key"));
+            }
+            let digest = match key.strip_prefix("sha256:") {
+                Some(hex) => parse_hex_digest(hex.trim()).ok_or_else(|| {
+                    format!("line {line_no}: `sha256:` must be followed by 64 hex digits")
+                })?,
+                None => digest(key),
+            };
+            entries.push((Tenant::new(tenant), digest));
+        }
+        if entries.is_empty() {
+            return Err("the API keys file has no keys".into());
+        }
+        Ok(Self { entries })
+    }
+
+    /// The tenant whose key is `key`. Every configured digest is compared, in
+    /// constant time, whichever matches.
+    pub fn tenant_of(&self, key: &str) -> Option<&Tenant> {
+        let presented = digest(key);
+        let mut found = None;
+        for (tenant, expected) in &self.entries {
+            if bool::from(expected.ct_eq(&presented)) {
+                found = found.or(Some(tenant));
+            }
+        }
+        found
+    }
+
+    /// How many distinct tenants have keys.
+    pub fn tenants(&self) -> usize {
+        let mut names: Vec<&str> = self.entries.iter().map(|(t, _)| t.as_str()).collect();
+        names.sort_unstable();
+        names.dedup();
+        names.len()
+    }
+}
+
+fn parse_hex_digest(hex: &str) -> Option<KeyDigest> {
+    if hex.len() != 64 || !hex.is_ascii() {
+        return None;
+    }
+    let mut out = [0u8; 32];
+    for (i, byte) in out.iter_mut().enumerate() {
+        *byte = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).ok()?;
+    }
+    Some(out)
+}
+
+/// Access control as the middleware applies it.
+pub struct Access {
+    keys: Option<ApiKeys>,
+    metrics_key: Option<KeyDigest>,
+    limiter: Option<DefaultKeyedRateLimiter<Tenant>>,
+}
+
+impl fmt::Debug for Access {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Access")
+            .field("keys", &self.keys)
+            .field("metrics_key", &self.metrics_key.is_some())
+            .field("rate_limited", &self.limiter.is_some())
+            .finish()
+    }
+}
+
+impl Access {
+    /// Access control from `settings`; reads the keys file.
+    pub fn from_settings(settings: &AccessSettings) -> Result<Self, String> {
+        let keys = settings
+            .api_keys_file
+            .as_deref()
+            .map(ApiKeys::load)
+            .transpose()?;
+        let limiter = settings.rate_limit_per_sec.map(|rate| {
+            let rate = NonZeroU32::new(rate).unwrap_or(NonZeroU32::MIN);
+            let burst = settings
+                .rate_limit_burst
+                .and_then(NonZeroU32::new)
+                .unwrap_or(rate);
+            RateLimiter::keyed(Quota::per_second(rate).allow_burst(burst))
+        });
+        Ok(Self {
+            keys,
+            metrics_key: settings.metrics_key.as_deref().map(digest),
+            limiter,
+        })
+    }
+
+    /// Whether `/v1` needs a key.
+    pub fn is_open(&self) -> bool {
+        self.keys.is_none()
+    }
+
+    pub fn keys(&self) -> Option<&ApiKeys> {
+        self.keys.as_ref()
+    }
+
+    /// The tenant of a `/v1` request with these headers, or why it is refused.
+    fn authenticate(&self, headers: &axum::http::HeaderMap) -> Result<Tenant, ApiError> {
+        let Some(keys) = &self.keys else {
+            return Ok(Tenant::open());
+        };
+        bearer(headers)
+            .and_then(|key| keys.tenant_of(key))
+            .cloned()
+            .ok_or(ApiError::Unauthorized)
+    }
+
+    /// Whether a `/metrics` request with these headers may be answered.
+    fn may_read_metrics(&self, headers: &axum::http::HeaderMap) -> bool {
+        match &self.metrics_key {
+            None => true,
+            Some(expected) => {
+                bearer(headers).is_some_and(|key| bool::from(expected.ct_eq(&digest(key))))
+            }
+        }
+    }
+
+    /// Takes one request from `tenant`'s allowance; refused with how long to wait.
+    fn admit(&self, tenant: &Tenant) -> Result<(), ApiError> {
+        let Some(limiter) = &self.limiter else {
+            return Ok(());
+        };
+        limiter.check_key(tenant).map_err(|not_until| {
+            let wait = not_until.wait_time_from(DefaultClock::default().now());
+            ApiError::RateLimited {
+                retry_after: retry_after_secs(wait),
+            }
+        })
+    }
+}
+
+/// Whole seconds a client should wait for `wait` to pass (at least 1).
+pub fn retry_after_secs(wait: Duration) -> u64 {
+    (wait.as_secs() + u64::from(wait.subsec_nanos() > 0)).max(1)
+}
+
+/// The token of an `Authorization: Bearer TOKEN` header.
+fn bearer(headers: &axum::http::HeaderMap) -> Option<&str> {
+    let value = headers.get(header::AUTHORIZATION)?.to_str().ok()?;
+    let (scheme, token) = value.split_once(' ')?;
+    let token = token.trim();
+    (scheme.eq_ignore_ascii_case("bearer") && !token.is_empty()).then_some(token)
+}
+
+/// The middleware: authenticates and rate-limits `/v1` requests, putting the
+/// [`Tenant`] in the request's extensions, and guards `/metrics`.
+pub async fn guard(State(access): State<Arc<Access>>, mut req: Request, next: Next) -> Response {
+    let path = req.uri().path();
+    if path == "/v1" || path.starts_with("/v1/") {
+        let tenant = match access.authenticate(req.headers()) {
+            Ok(tenant) => tenant,
+            Err(e) => return e.into_response(),
+        };
+        if let Err(e) = access.admit(&tenant) {
+            return e.into_response();
+        }
+        req.extensions_mut().insert(tenant);
+    } else if path == "/metrics" && !access.may_read_metrics(req.headers()) {
+        return ApiError::Unauthorized.into_response();
+    }
+    next.run(req).await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_keys_file_names_tenants_by_plain_or_hashed_keys() {
+        let hashed: String = digest("s3cret-b")
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
+        let keys = ApiKeys::parse(&format!(
+            "# comment\n\ntenant-a:s3cret-a\ntenant-b:sha256:{hashed}\n"
+        ))
+        .expect("valid");
+        assert_eq!(keys.tenant_of("s3cret-a"), Some(&Tenant::new("tenant-a")));
+        assert_eq!(keys.tenant_of("s3cret-b"), Some(&Tenant::new("tenant-b")));
+        assert_eq!(keys.tenant_of("s3cret-c"), None);
+        assert_eq!(keys.tenant_of(&format!("sha256:{hashed}")), None);
+        assert_eq!(keys.tenants(), 2);
+    }
+
+    #[test]
+    fn a_bad_keys_file_is_refused_without_echoing_the_key() {
+        for text in ["", "# only\n", "no-colon-secret", ":key", "t:sha256:abc"] {
+            let e = ApiKeys::parse(text).expect_err(text);
+            assert!(!e.contains("secret"), "{e}");
+        }
+    }
+
+    #[test]
+    fn retry_after_rounds_up_to_whole_seconds() {
+        assert_eq!(retry_after_secs(Duration::ZERO), 1);
+        assert_eq!(retry_after_secs(Duration::from_millis(10)), 1);
+        assert_eq!(retry_after_secs(Duration::from_secs(2)), 2);
+        assert_eq!(retry_after_secs(Duration::from_millis(2001)), 3);
+    }
+}
