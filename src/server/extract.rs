@@ -4,7 +4,7 @@ use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{FromRequest, Request};
 use axum::http::{header, HeaderMap, StatusCode};
-use serde::de::{DeserializeOwned, IgnoredAny};
+use serde::de::DeserializeOwned;
 
 use super::error::ApiError;
 use crate::wire::validate::ValidationErrors;
@@ -91,8 +91,12 @@ pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     let value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         // A body that does not fit `T` may also not be JSON at all further on
         // (`{} trailing`, a truncated object): not being JSON takes precedence.
+        // The check parses a full `Value`, not `IgnoredAny`: only that validates the
+        // strings it skips (UTF-8, lone surrogates) and bounds the nesting depth
+        // (serde_json's recursion limit, 128), so that a body nested 10 000 deep is
+        // 400 whatever type it was decoded as.
         if e.inner().classify() == serde_json::error::Category::Data {
-            if let Err(syntax) = serde_json::from_slice::<IgnoredAny>(bytes) {
+            if let Err(syntax) = serde_json::from_slice::<serde_json::Value>(bytes) {
                 if !is_out_of_range(&syntax) {
                     return json_error(None, syntax);
                 }

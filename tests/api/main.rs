@@ -5,6 +5,7 @@ mod end_to_end;
 mod failures;
 mod helpers;
 mod limits;
+mod malformed;
 mod observations;
 mod openapi;
 mod operations;
