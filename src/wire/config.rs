@@ -12,6 +12,7 @@ pub struct SessionConfig {
     pub dt: f64,
     /// The estimated parameters (one or two); Φ is their grids' Cartesian product,
     /// row-major, the first parameter varying slowest.
+    #[schema(min_items = 1)]
     pub parameters: Vec<ParameterGrid>,
     #[serde(default)]
     pub human: HumanConfig,
