@@ -13,7 +13,7 @@
 # Environment:
 #   COAX_BIN       the coax binary (default: target/debug/coax, built here)
 #   ST_SEED        schemathesis seed (default: 8)
-#   ST_EXAMPLES    most examples per operation and phase (default: 25)
+#   ST_EXAMPLES    most examples per operation and phase (default: 100)
 #   ST_VENV        venv directory (default: a fresh temporary one, removed after)
 #   PYTHON         interpreter for the venv (default: python3)
 set -euo pipefail
@@ -22,7 +22,7 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 started=$(date +%s)
 seed="${ST_SEED:-8}"
-examples="${ST_EXAMPLES:-25}"
+examples="${ST_EXAMPLES:-100}"
 
 work="$(mktemp -d "${TMPDIR:-/tmp}/coax-schemathesis.XXXXXX")"
 server_pid=""
