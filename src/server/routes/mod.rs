@@ -68,7 +68,7 @@ impl utoipa::Modify for BearerScheme {
 
 /// The routes of SPEC §6 and their OpenAPI document.
 pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
-    OpenApiRouter::with_openapi(ApiDoc::openapi())
+    let router = OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(sessions::create_session))
         .routes(routes!(sessions::get_session, sessions::delete_session))
         .routes(routes!(observations::observe))
@@ -76,6 +76,39 @@ pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
         .routes(routes!(health::healthz))
         .routes(routes!(health::readyz))
         .routes(routes!(health::metrics))
-        .with_state(state)
-        .split_for_parts()
+        .with_state(state);
+    let (router, mut api) = router.split_for_parts();
+    link_created_session(&mut api);
+    (router, api)
+}
+
+/// OpenAPI links from the `id` of `POST /v1/sessions`'s answer to the operations on
+/// that session, so that clients and stateful fuzzers (schemathesis) can follow them.
+fn link_created_session(api: &mut utoipa::openapi::OpenApi) {
+    use utoipa::openapi::extensions::Extensions;
+    use utoipa::openapi::link::LinkBuilder;
+    use utoipa::openapi::RefOr;
+    let created = api
+        .paths
+        .paths
+        .get_mut("/v1/sessions")
+        .and_then(|item| item.post.as_mut())
+        .and_then(|op| op.responses.responses.get_mut("201"));
+    let Some(RefOr::T(created)) = created else {
+        return;
+    };
+    for (name, operation) in [
+        ("GetSession", "get_session"),
+        ("DeleteSession", "delete_session"),
+        ("Observe", "observe"),
+        ("Plan", "plan"),
+    ] {
+        // utoipa 5.5 serialises `Link::operation_id` as `operation_id`, not as the
+        // spec's `operationId`; the key goes in through the flattened extensions.
+        let link = LinkBuilder::new()
+            .parameter("id", "$response.body#/id")
+            .extensions(Some(Extensions::from_iter([("operationId", operation)])))
+            .build();
+        created.links.insert(name.to_string(), RefOr::T(link));
+    }
 }
