@@ -148,3 +148,14 @@ async fn a_record_survives_serialisation_and_restore() {
     let retry = again.session.observe(&batch).expect("retry");
     assert_eq!(retry.applied, 0, "the retry rule survives a restore");
 }
+
+#[tokio::test]
+async fn a_record_keeps_its_tenant_and_one_stored_without_a_tenant_is_the_open_one() {
+    let limits = Limits::default();
+    let r = record();
+    let mut value = serde_json::to_value(StoredRecord::from(&r)).expect("serialise");
+    assert_eq!(value["tenant"], "tenant-a");
+    value.as_object_mut().expect("object").remove("tenant");
+    let stored: StoredRecord = serde_json::from_value(value).expect("deserialise");
+    assert_eq!(stored.restore(&limits).expect("restore").tenant, "");
+}
