@@ -29,8 +29,9 @@ use subtle::ConstantTimeEq;
 
 use super::error::ApiError;
 
-/// The flags of access control, each also an environment variable.
-#[derive(Debug, Clone, Default, Args)]
+/// The flags of access control, each also an environment variable. Its `Debug`
+/// hides the metrics key.
+#[derive(Clone, Default, Args)]
 pub struct AccessSettings {
     /// File of API keys, one `tenant:key` or `tenant:sha256:<hex of SHA-256(key)>`
     /// a line, `#` comments. With it every `/v1` request needs
@@ -55,6 +56,21 @@ pub struct AccessSettings {
     #[arg(long, env = "COAX_RATE_LIMIT_BURST", requires = "rate_limit_per_sec",
           value_parser = clap::value_parser!(u32).range(1..))]
     pub rate_limit_burst: Option<u32>,
+}
+
+impl fmt::Debug for AccessSettings {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("AccessSettings")
+            .field("api_keys_file", &self.api_keys_file)
+            .field(
+                "metrics_key",
+                &self.metrics_key.as_ref().map(|_| "<hidden>"),
+            )
+            .field("max_sessions_per_tenant", &self.max_sessions_per_tenant)
+            .field("rate_limit_per_sec", &self.rate_limit_per_sec)
+            .field("rate_limit_burst", &self.rate_limit_burst)
+            .finish()
+    }
 }
 
 /// The tenant a request acts for; sessions belong to the tenant that created them.
