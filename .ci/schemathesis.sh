@@ -65,18 +65,22 @@ for _ in $(seq 1 100); do
 done
 
 set +e
+# Run in the temporary directory: schemathesis keeps a cache in `.schemathesis/`.
+cd "$work"
 "$venv/bin/schemathesis" run "http://127.0.0.1:$port/openapi.json" \
     --checks all \
     --exclude-checks positive_data_acceptance \
     --seed "$seed" \
     --max-examples "$examples" \
     --workers 1 \
+    --generation-database none \
     --header "Authorization: Bearer $key" \
     --request-timeout 30 \
     --no-color \
     --report junit --report-dir "$root/target/schemathesis"
 status=$?
 set -e
+cd "$root"
 
 if grep -q "panicked" "$work/server.log"; then
     echo "schemathesis.sh: the server panicked:"
