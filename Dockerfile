@@ -18,8 +18,9 @@ WORKDIR /src
 COPY Cargo.toml Cargo.lock ./
 COPY clients/rust/coax-client/Cargo.toml clients/rust/coax-client/Cargo.toml
 COPY clients/rust/coax-sim/Cargo.toml clients/rust/coax-sim/Cargo.toml
+COPY loadtests/Cargo.toml loadtests/Cargo.toml
 COPY deploy/stub-sources.sh /usr/local/bin/stub-sources
-RUN stub-sources Cargo.toml clients/rust/coax-client/Cargo.toml clients/rust/coax-sim/Cargo.toml \
+RUN stub-sources Cargo.toml clients/rust/coax-client/Cargo.toml clients/rust/coax-sim/Cargo.toml loadtests/Cargo.toml \
         > /tmp/stubs \
  && cargo build --release --locked -p coax --bin coax \
  && xargs rm -f < /tmp/stubs \

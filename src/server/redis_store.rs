@@ -275,7 +275,7 @@ impl RedisStore {
             Some(config) => config,
             None => self.parse_config(id, &config.unwrap_or_default())?,
         };
-        let (belief, observations, last) = decode_state(&state)?;
+        let (belief, observations, last, tenant) = decode_state(&state)?;
         if belief.len() != config.model.space.len() {
             return Err(StoreError::Backend(format!(
                 "stored belief has {} entries, |Φ| = {}",
@@ -296,6 +296,7 @@ impl RedisStore {
         );
         let record = Record {
             config: config.wire.clone(),
+            tenant,
             session,
         };
         Ok((version, record))
@@ -367,15 +368,20 @@ fn backoff(attempt: u32) -> Duration {
     Duration::from_micros(random % (cap_us + 1))
 }
 
-const STATE_FORMAT: u8 = 1;
+/// Format 1 had no tenant; format 2 adds it (format 1 reads as the open tenant).
+const STATE_FORMAT: u8 = 2;
 
 /// The state of a record in a compact binary form that keeps every f64 bit for bit:
-/// format byte (1), observations (u64), a flag byte for [`StoredLastApplied`] and, if
-/// set, its step (u64), fingerprint (u64) and `jsd_step` (f64), then the belief as
-/// f64 — all little-endian.
+/// format byte (2), the owning tenant (u16 length + UTF-8), observations (u64), a flag
+/// byte for [`StoredLastApplied`] and, if set, its step (u64), fingerprint (u64) and
+/// `jsd_step` (f64), then the belief as f64 — all little-endian.
 pub fn encode_state(record: &StoredRecord) -> Vec<u8> {
-    let mut out = Vec::with_capacity(34 + 8 * record.belief.len());
+    let tenant = record.tenant.as_bytes();
+    let tenant = &tenant[..tenant.len().min(usize::from(u16::MAX))];
+    let mut out = Vec::with_capacity(36 + tenant.len() + 8 * record.belief.len());
     out.push(STATE_FORMAT);
+    out.extend_from_slice(&(tenant.len() as u16).to_le_bytes());
+    out.extend_from_slice(tenant);
     out.extend_from_slice(&record.observations.to_le_bytes());
     match record.last {
         None => out.push(0),
@@ -396,17 +402,19 @@ pub fn encode_state(record: &StoredRecord) -> Vec<u8> {
 pub fn decode(config: &[u8], state: &[u8]) -> Result<StoredRecord, StoreError> {
     let config: wire::SessionConfig = serde_json::from_slice(config)
         .map_err(|e| StoreError::Backend(format!("corrupt stored config: {e}")))?;
-    let (belief, observations, last) = decode_state(state)?;
+    let (belief, observations, last, tenant) = decode_state(state)?;
     Ok(StoredRecord {
         config,
+        tenant,
         belief,
         observations,
         last,
     })
 }
 
-/// Belief, observation count and last applied request of a state ([`encode_state`]).
-type State = (Vec<f64>, u64, Option<StoredLastApplied>);
+/// Belief, observation count, last applied request and tenant of a state
+/// ([`encode_state`]).
+type State = (Vec<f64>, u64, Option<StoredLastApplied>, String);
 
 fn decode_state(state: &[u8]) -> Result<State, StoreError> {
     let corrupt = |what: &str| StoreError::Backend(format!("corrupt stored session: {what}"));
@@ -420,9 +428,15 @@ fn decode_state(state: &[u8]) -> Result<State, StoreError> {
         Ok(head)
     };
     let word = |bytes: &[u8]| u64::from_le_bytes(bytes.try_into().expect("8 bytes"));
-    if take(1)? != [STATE_FORMAT] {
-        return Err(corrupt("unknown state format"));
-    }
+    let tenant = match take(1)? {
+        [1] => String::new(),
+        [STATE_FORMAT] => {
+            let len = u16::from_le_bytes(take(2)?.try_into().expect("2 bytes"));
+            String::from_utf8(take(usize::from(len))?.to_vec())
+                .map_err(|_| corrupt("tenant is not UTF-8"))?
+        }
+        _ => return Err(corrupt("unknown state format")),
+    };
     let observations = word(take(8)?);
     let last = match take(1)? {
         [0] => None,
@@ -440,7 +454,7 @@ fn decode_state(state: &[u8]) -> Result<State, StoreError> {
         .chunks_exact(8)
         .map(|b| f64::from_bits(word(b)))
         .collect();
-    Ok((belief, observations, last))
+    Ok((belief, observations, last, tenant))
 }
 
 impl SessionStore for RedisStore {

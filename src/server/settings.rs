@@ -70,6 +70,9 @@ pub struct ServerSettings {
     pub store_timeout_ms: u64,
     #[command(flatten)]
     pub limits: LimitSettings,
+    /// API keys, `/metrics` key and per-tenant limits (docs/security.md).
+    #[command(flatten)]
+    pub access: super::access::AccessSettings,
 }
 
 /// Which [`SessionStore`](super::SessionStore) to use.

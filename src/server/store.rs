@@ -60,6 +60,9 @@ pub enum StoreError {
 pub struct Record {
     pub config: wire::SessionConfig,
     pub session: Session,
+    /// The tenant that created the session and alone may use it (`""`: the one
+    /// tenant of a server without API keys).
+    pub tenant: String,
 }
 
 impl Record {
@@ -90,6 +93,9 @@ pub struct StoredRecord {
     /// Observations applied so far.
     pub observations: u64,
     pub last: Option<StoredLastApplied>,
+    /// [`Record::tenant`]; absent in records stored before tenants existed.
+    #[serde(default)]
+    pub tenant: String,
 }
 
 /// [`LastApplied`], serialisable.
@@ -112,6 +118,7 @@ impl From<&Record> for StoredRecord {
                 fingerprint: l.fingerprint,
                 jsd_step: l.jsd_step,
             }),
+            tenant: record.tenant.clone(),
         }
     }
 }
@@ -145,6 +152,7 @@ impl StoredRecord {
         Ok(Record {
             config: self.config,
             session,
+            tenant: self.tenant,
         })
     }
 }

@@ -133,7 +133,10 @@ async fn readyz_is_503_when_the_store_does_not_answer() {
 #[tokio::test]
 async fn a_request_past_the_timeout_is_503_and_a_retry_is_safe() {
     let mut test = TestApp::new();
-    let id = test.create_session(&config()).await;
+    // |Φ|·|U^H| = 200·25 is past the inline-update threshold, so the update runs on
+    // the blocking pool and the request can outlive its timeout.
+    let heavy = serde_json::json!({"parameters": [{"name": "desired_velocity", "min": 10, "max": 30, "count": 200}]});
+    let id = test.create_session(&heavy).await;
     let mut state = test.state.clone();
     state.request_timeout = Duration::from_nanos(1);
     let fast = test.router.clone();

@@ -27,6 +27,8 @@ fn record() -> Record {
     let config: wire::SessionConfig = serde_json::from_value(config()).expect("config");
     Record {
         config,
+        // Not the open tenant, so that every round trip also carries the owner.
+        tenant: "team-a".to_string(),
         session: model_session(&crate::helpers::config()),
     }
 }

@@ -26,8 +26,22 @@ field, number out of range such as `1e999`, failed validation), each field named
 `errors[].field` as a dotted path; 503 when the server holds its limit of live \
 sessions, a request outlives the request timeout, or the session store cannot be \
 reached or is contended (then with `Retry-After`; re-sending an observation is safe); \
-500 otherwise."
+500 otherwise.\n\n\
+Access and limits (docs/security.md): when the server has API keys (`--api-keys FILE`, \
+one `tenant:key` or `tenant:sha256:<hex>` a line) every `/v1` request needs \
+`Authorization: Bearer KEY`, else 401 with `WWW-Authenticate: Bearer`; without keys the \
+API is open. A session belongs to the tenant that created it: for any other tenant it \
+is 404, exactly as an id that does not exist. `/healthz` and `/readyz` are always open; \
+`/metrics` needs `Bearer METRICS_KEY` when `--metrics-key` is set. Limits, each a flag \
+and a `COAX_*` variable: the request body (`--max-body-bytes`, default 1 MiB, 413), \
+the time of one request (`--request-timeout-secs`, default 30 s, 503), the planner's \
+work budget (`--max-plan-work`, 422), live sessions in all (`--max-sessions`, default \
+10 000, 503) and per tenant (`--max-sessions-per-tenant`, default unlimited, 429 with \
+`Retry-After`), and `/v1` requests per tenant (`--rate-limit-per-sec`, with \
+`--rate-limit-burst` defaulting to one second's worth; default off; 429 with \
+`Retry-After`). Duplicate keys in a JSON object are refused (422, naming the key)."
     ),
+    modifiers(&BearerScheme),
     tags(
         (name = "sessions", description = "Sessions and their beliefs"),
         (name = "operations", description = "Liveness, readiness and metrics")
@@ -35,9 +49,28 @@ reached or is contended (then with `Retry-After`; re-sending an observation is s
 )]
 struct ApiDoc;
 
+/// The `bearer` security scheme the `/v1` operations and `/metrics` name.
+struct BearerScheme;
+
+impl utoipa::Modify for BearerScheme {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
+        let scheme = HttpBuilder::new()
+            .scheme(HttpAuthScheme::Bearer)
+            .description(Some(
+                "An API key of the server's keys file (`--api-keys`), or the `/metrics` key",
+            ))
+            .build();
+        openapi
+            .components
+            .get_or_insert_with(Default::default)
+            .add_security_scheme("bearer", SecurityScheme::Http(scheme));
+    }
+}
+
 /// The routes of SPEC §6 and their OpenAPI document.
 pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
-    OpenApiRouter::with_openapi(ApiDoc::openapi())
+    let router = OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(sessions::create_session))
         .routes(routes!(sessions::get_session, sessions::delete_session))
         .routes(routes!(observations::observe))
@@ -45,6 +78,39 @@ pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
         .routes(routes!(health::healthz))
         .routes(routes!(health::readyz))
         .routes(routes!(health::metrics))
-        .with_state(state)
-        .split_for_parts()
+        .with_state(state);
+    let (router, mut api) = router.split_for_parts();
+    link_created_session(&mut api);
+    (router, api)
+}
+
+/// OpenAPI links from the `id` of `POST /v1/sessions`'s answer to the operations on
+/// that session, so that clients and stateful fuzzers (schemathesis) can follow them.
+fn link_created_session(api: &mut utoipa::openapi::OpenApi) {
+    use utoipa::openapi::extensions::Extensions;
+    use utoipa::openapi::link::LinkBuilder;
+    use utoipa::openapi::RefOr;
+    let created = api
+        .paths
+        .paths
+        .get_mut("/v1/sessions")
+        .and_then(|item| item.post.as_mut())
+        .and_then(|op| op.responses.responses.get_mut("201"));
+    let Some(RefOr::T(created)) = created else {
+        return;
+    };
+    for (name, operation) in [
+        ("GetSession", "get_session"),
+        ("DeleteSession", "delete_session"),
+        ("Observe", "observe"),
+        ("Plan", "plan"),
+    ] {
+        // utoipa 5.5 serialises `Link::operation_id` as `operation_id`, not as the
+        // spec's `operationId`; the key goes in through the flattened extensions.
+        let link = LinkBuilder::new()
+            .parameter("id", "$response.body#/id")
+            .extensions(Some(Extensions::from_iter([("operationId", operation)])))
+            .build();
+        created.links.insert(name.to_string(), RefOr::T(link));
+    }
 }
