@@ -85,7 +85,7 @@ impl Default for PaperConfig {
         // Long enough for the blocked human to change lanes and show its speed-up
         // over the last 20 s.
         let s1 = ScenarioConfig {
-            duration: 130.0,
+            duration: 150.0,
             ..ScenarioConfig::scenario1()
         };
         let s2 = ScenarioConfig::scenario2();
