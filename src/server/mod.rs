@@ -138,6 +138,9 @@ pub fn app(state: AppState) -> Router {
         // Before the body is read: an unauthenticated or rate-limited request costs
         // no more than its headers.
         .layer(middleware::from_fn_with_state(access, access::guard))
+        // One line per request at DEBUG (`RUST_LOG=info,coax::server=debug,tower_http=debug`):
+        // at INFO a fleet's 10 Hz observations would flood the log and cost a write each.
+        // Refusals that matter to an operator (5xx) are logged by `ApiError` at WARN/ERROR.
         .layer(
             TraceLayer::new_for_http()
                 .make_span_with(|req: &Request| {
@@ -145,14 +148,14 @@ pub fn app(state: AppState) -> Router {
                         .extensions()
                         .get::<MatchedPath>()
                         .map_or("unmatched", MatchedPath::as_str);
-                    tracing::info_span!(
+                    tracing::debug_span!(
                         "request",
                         method = %req.method(),
                         route,
                         path = %req.uri().path(),
                     )
                 })
-                .on_response(DefaultOnResponse::new().level(Level::INFO))
+                .on_response(DefaultOnResponse::new().level(Level::DEBUG))
                 // A 500's cause is logged once, by `ApiError`; not again here.
                 .on_failure(()),
         )
