@@ -150,7 +150,7 @@ const CONFIG_CACHE_ENTRIES: usize = 65_536;
 /// session is created (and ids are never reused), so each process does this once
 /// per session and then reads only the version and the state from Redis.
 struct Config {
-    wire: wire::SessionConfig,
+    wire: Arc<wire::SessionConfig>,
     model: Arc<model::SessionConfig>,
 }
 
@@ -295,7 +295,7 @@ impl RedisStore {
             last,
         );
         let record = Record {
-            config: config.wire.clone(),
+            config: Arc::clone(&config.wire),
             tenant,
             session,
         };
@@ -309,7 +309,10 @@ impl RedisStore {
         let model = wire
             .validate(&self.limits)
             .map_err(|e| StoreError::Backend(format!("stored config is invalid: {e}")))?;
-        let config = Arc::new(Config { wire, model });
+        let config = Arc::new(Config {
+            wire: Arc::new(wire),
+            model,
+        });
         let mut configs = self.configs.lock();
         if configs.len() >= CONFIG_CACHE_ENTRIES {
             configs.clear();

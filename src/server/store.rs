@@ -58,7 +58,9 @@ pub enum StoreError {
 /// `GET` returns it) and the model session built from it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Record {
-    pub config: wire::SessionConfig,
+    /// Shared, never changed after creation: an update clones the record as its
+    /// draft, and should copy the belief, not the configuration.
+    pub config: Arc<wire::SessionConfig>,
     pub session: Session,
     /// The tenant that created the session and alone may use it (`""`: the one
     /// tenant of a server without API keys).
@@ -110,7 +112,7 @@ impl From<&Record> for StoredRecord {
     fn from(record: &Record) -> Self {
         let s = &record.session;
         Self {
-            config: record.config.clone(),
+            config: (*record.config).clone(),
             belief: s.belief().probs().to_vec(),
             observations: s.observations(),
             last: s.last_applied().map(|l| StoredLastApplied {
@@ -150,7 +152,7 @@ impl StoredRecord {
             last,
         );
         Ok(Record {
-            config: self.config,
+            config: Arc::new(self.config),
             session,
             tenant: self.tenant,
         })

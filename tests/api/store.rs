@@ -19,7 +19,7 @@ fn record() -> Record {
     let config: wire::SessionConfig = serde_json::from_value(config()).expect("config");
     let model = config.validate(&Limits::default()).expect("valid");
     Record {
-        config,
+        config: std::sync::Arc::new(config),
         session: Session::new(model),
         tenant: "tenant-a".into(),
     }
@@ -123,7 +123,7 @@ async fn a_failed_update_leaves_the_record_as_it_was() {
     let before = store.get(id).await.expect("live");
     let result = store
         .update(id, |r| {
-            r.config.dt = 99.0;
+            Arc::make_mut(&mut r.config).dt = 99.0;
             Err::<(), _>("refused")
         })
         .await

@@ -26,7 +26,7 @@ fn store(redis: &RedisServer, ttl: Duration, max_sessions: usize) -> Arc<dyn Ses
 fn record() -> Record {
     let config: wire::SessionConfig = serde_json::from_value(config()).expect("config");
     Record {
-        config,
+        config: std::sync::Arc::new(config),
         // Not the open tenant, so that every round trip also carries the owner.
         tenant: "team-a".to_string(),
         session: model_session(&crate::helpers::config()),

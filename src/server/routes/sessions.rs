@@ -45,7 +45,7 @@ pub async fn create_session(
 ) -> Result<Response, ApiError> {
     let model = config.validate(&state.limits)?;
     let record = Record {
-        config,
+        config: std::sync::Arc::new(config),
         session: Session::new(model),
         tenant: tenant.to_string(),
     };
@@ -174,7 +174,7 @@ pub fn session_view(id: SessionId, record: &Record) -> SessionView {
     let belief = session.belief();
     SessionView {
         id: id.to_string(),
-        config: record.config.clone(),
+        config: (*record.config).clone(),
         steps: session.observations(),
         last_step: session.last_applied().map(|l| l.step),
         belief: belief.probs().to_vec(),
