@@ -10,7 +10,7 @@ secs=${2:-10}
 log=$(mktemp)
 target/release/coax --bind 127.0.0.1:0 --log-format json >"$log" 2>&1 &
 server=$!
-trap 'kill $server 2>/dev/null || true; rm -f "$log"' EXIT
+trap 'kill $server 2>/dev/null || true; rm -f "$log" "$log.observe"' EXIT
 addr=""
 for _ in $(seq 1 100); do
     addr=$(grep -o '"addr":"127\.0\.0\.1:[0-9]*"' "$log" | head -n1 | cut -d'"' -f4 || true)
@@ -29,5 +29,12 @@ echo "== GET /healthz, $conns connections, $secs s"
 wrk -t"$conns" -c"$conns" -d"${secs}s" --latency "http://$addr/healthz"
 echo "== POST /v1/sessions/{id}/observations (|Φ| = 30, |U^H| = 25), $conns connections, $secs s"
 SESSIONS=$(IFS=,; echo "${ids[*]}") wrk -t"$conns" -c"$conns" -d"${secs}s" --latency \
-    -s loadtests/wrk/observe.lua "http://$addr"
+    -s loadtests/wrk/observe.lua "http://$addr" | tee "$log.observe"
 echo "== load average: $(cut -d' ' -f1-3 /proc/loadavg)"
+# Every observation must have been answered 200 (wrk counts the others).
+if grep -q "Non-2xx" "$log.observe"; then
+    echo "some observations were refused"; exit 1
+fi
+for id in "${ids[@]}"; do
+    curl -sf "http://$addr/v1/sessions/$id" >/dev/null || { echo "session $id lost"; exit 1; }
+done

@@ -2,6 +2,11 @@
 -- session (ids from the SESSIONS environment variable, comma-separated), so that
 -- the observation endpoint is measured the same way as GET /healthz.
 --   SESSIONS=id1,id2,... wrk -t4 -c4 -d10s -s observe.lua http://127.0.0.1:PORT
+--
+-- The generator shares the 2 cores with the server, so each request is cheap to
+-- make: the bodies differ only in `step` and in one of 7 human actions, and are put
+-- together from pieces made once. No `response` callback (it would make wrk parse
+-- every answer in Lua); wrk counts non-2xx answers itself, and wrk.sh fails on any.
 local ids = {}
 for id in string.gmatch(os.getenv("SESSIONS") or "", "[^,]+") do
   ids[#ids + 1] = id
@@ -13,23 +18,25 @@ function setup(thread)
   next_thread = next_thread + 1
 end
 
+local head
+local tails = {}
 local step = 0
+
+function init(args)
+  head = "POST /v1/sessions/" .. id .. "/observations HTTP/1.1\r\n" ..
+    "Host: " .. wrk.host .. ":" .. wrk.port .. "\r\n" ..
+    "Content-Type: application/json\r\nContent-Length: "
+  for k = 0, 6 do
+    tails[k] = ',"state":{"vehicles":[' ..
+      '{"id":"av","role":"robot","lane":0,"x":150,"v":20},' ..
+      '{"id":"human","role":"human","lane":0,"x":100,"v":20.5},' ..
+      '{"id":"bg","role":"background","lane":1,"x":90,"v":24}]},' ..
+      '"robot_action":0.1,"human_action":' .. string.format("%.1f", 0.3 - 0.1 * k) .. '}'
+  end
+end
 
 function request()
   step = step + 1
-  local body = string.format(
-    '{"step":%d,"state":{"vehicles":[' ..
-    '{"id":"av","role":"robot","lane":0,"x":%.3f,"v":20},' ..
-    '{"id":"human","role":"human","lane":0,"x":%.3f,"v":20.5},' ..
-    '{"id":"bg","role":"background","lane":1,"x":90,"v":24}]},' ..
-    '"robot_action":0.1,"human_action":%.3f}',
-    step, 150 + 2 * step, 100 + 2 * step, 0.3 - 0.1 * (step % 7))
-  return wrk.format("POST", "/v1/sessions/" .. id .. "/observations",
-    {["Content-Type"] = "application/json"}, body)
-end
-
-function response(status, headers, body)
-  if status ~= 200 then
-    io.stderr:write("status " .. status .. ": " .. body .. "\n")
-  end
+  local body = '{"step":' .. step .. tails[step % 7]
+  return head .. #body .. "\r\n\r\n" .. body
 end
