@@ -1,7 +1,6 @@
 //! `coax-loadtests`: a fleet of simulated robots against a Coax server, one goose
 //! user per robot (see `loadtests/README.md`).
 
-mod embedded;
 mod procfs;
 mod report;
 mod robot;
@@ -13,6 +12,7 @@ use std::process::ExitCode;
 use std::time::{Duration, SystemTime};
 
 use clap::Parser;
+use coax::server::EmbeddedServer;
 use goose::config::GooseConfiguration;
 use goose::GooseAttack;
 use gumdrop::Options;
@@ -154,7 +154,7 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     }
     let server = if args.embedded {
-        match embedded::EmbeddedServer::start() {
+        match EmbeddedServer::start() {
             Ok(s) => Some(s),
             Err(e) => {
                 eprintln!("error: cannot start the embedded server: {e}");
@@ -166,7 +166,7 @@ fn main() -> ExitCode {
     };
     let host = server
         .as_ref()
-        .map_or_else(|| args.host.clone(), embedded::EmbeddedServer::url);
+        .map_or_else(|| args.host.clone(), EmbeddedServer::url);
     let server_pid = if args.embedded {
         Some(std::process::id())
     } else {

@@ -9,6 +9,7 @@
 //! - [`healthcheck`]: `coax healthcheck`, the container's probe.
 
 pub mod access;
+pub mod embedded;
 pub mod error;
 pub mod extract;
 pub mod healthcheck;
@@ -36,6 +37,7 @@ use tracing::Level;
 use utoipa_swagger_ui::SwaggerUi;
 
 pub use access::{Access, AccessSettings, ApiKeys, Tenant};
+pub use embedded::EmbeddedServer;
 pub use error::ApiError;
 pub use memory::MemoryStore;
 pub use metrics::Metrics;

@@ -29,7 +29,6 @@
 pub mod coax_robot;
 pub mod collision;
 pub mod controller;
-pub mod embedded;
 pub mod idm;
 pub mod lane_change;
 pub mod metrics;

@@ -11,9 +11,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+use coax::server::EmbeddedServer;
 use coax_client::Client;
 use coax_sim::controller::HoldSpeed;
-use coax_sim::embedded::EmbeddedServer;
 use coax_sim::metrics::{class_series, RunSummary};
 use coax_sim::output::{metrics_csv, trajectory_csv, write_json, write_text};
 use coax_sim::paper::PaperConfig;

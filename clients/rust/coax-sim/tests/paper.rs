@@ -3,8 +3,8 @@
 
 use std::sync::OnceLock;
 
+use coax::server::EmbeddedServer;
 use coax_client::Client;
-use coax_sim::embedded::EmbeddedServer;
 use coax_sim::paper::{PaperConfig, RunEntry};
 use coax_sim::paper_run::{run_paper, Summary};
 

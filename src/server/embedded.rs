@@ -1,10 +1,11 @@
-//! A Coax server inside this process, on a free loopback port, spoken to over real
-//! HTTP like any other.
+//! A Coax server inside this process, on a free loopback port and a runtime of its
+//! own, spoken to over real HTTP like any other: `coax-sim`'s and the load tests'
+//! embedded mode.
 
 use std::net::SocketAddr;
 
+use super::{Application, Settings};
 use clap::Parser;
-use coax::server::{settings::Settings, Application};
 use tokio::runtime::Runtime;
 use tokio::sync::oneshot;
 
@@ -16,7 +17,8 @@ pub struct EmbeddedServer {
 }
 
 impl EmbeddedServer {
-    /// Starts the server with its default settings on `127.0.0.1:0`.
+    /// Starts the server with its default settings on `127.0.0.1:0`, on two worker
+    /// threads.
     pub fn start() -> std::io::Result<Self> {
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
