@@ -8,7 +8,7 @@ use axum::http::{header, HeaderMap, Method, Request, StatusCode};
 use axum::Router;
 use coax::server::{app, AppState, MemoryStore, ServerSettings, SessionStore};
 use http_body_util::BodyExt;
-use serde_json::{json, Value};
+use serde_json::Value;
 use tower::ServiceExt;
 
 pub struct TestApp {
@@ -180,25 +180,9 @@ impl TestApp {
     }
 }
 
-/// A small valid session configuration: five hypotheses on `desired_velocity`.
-pub fn config() -> Value {
-    json!({"parameters": [{"name": "desired_velocity", "min": 10, "max": 30, "count": 5}]})
-}
-
-/// A valid observation at `step`; `k` varies the numbers.
-pub fn observation(step: u64, k: u64) -> Value {
-    let k = k as f64;
-    json!({
-        "step": step,
-        "state": {"vehicles": [
-            {"id": "robot", "role": "robot", "lane": 0, "x": 30.0 + k, "v": 20.0},
-            {"id": "human", "role": "human", "lane": 0, "x": 0.0, "v": 18.0 + 0.1 * k},
-            {"id": "car", "role": "background", "lane": 1, "x": 10.0, "v": 25.0}
-        ]},
-        "robot_action": -0.5 + 0.1 * k,
-        "human_action": 0.25 - 0.05 * k
-    })
-}
+#[path = "../common/fixtures.rs"]
+mod fixtures;
+pub use fixtures::{config, observation};
 
 /// A keys file with `text`, in the temporary directory; each call a new file.
 pub fn keys_file(text: &str) -> std::path::PathBuf {

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use coax::limits::Limits;
 use coax::model::Session;
 use coax::wire;
-use serde_json::{json, Value};
+use serde_json::Value;
 
 pub const COAX: &str = env!("CARGO_BIN_EXE_coax");
 
@@ -188,25 +188,9 @@ impl Drop for CoaxServer {
     }
 }
 
-/// A small valid session configuration: five hypotheses on `desired_velocity`.
-pub fn config() -> Value {
-    json!({"parameters": [{"name": "desired_velocity", "min": 10, "max": 30, "count": 5}]})
-}
-
-/// A valid observation at `step`; `k` varies the numbers.
-pub fn observation(step: u64, k: u64) -> Value {
-    let k = k as f64;
-    json!({
-        "step": step,
-        "state": {"vehicles": [
-            {"id": "robot", "role": "robot", "lane": 0, "x": 30.0 + k, "v": 20.0},
-            {"id": "human", "role": "human", "lane": 0, "x": 0.0, "v": 18.0 + 0.1 * k},
-            {"id": "car", "role": "background", "lane": 1, "x": 10.0, "v": 25.0}
-        ]},
-        "robot_action": -0.5 + 0.1 * k,
-        "human_action": 0.25 - 0.05 * k
-    })
-}
+#[path = "../common/fixtures.rs"]
+mod fixtures;
+pub use fixtures::{config, observation};
 
 /// A fresh model session of `config`.
 pub fn model_session(config: &Value) -> Session {
