@@ -115,32 +115,48 @@ impl Metrics {
             );
         }
         drop(requests);
-        out.push_str("# HELP coax_sessions_live Sessions held by the store.\n");
-        out.push_str("# TYPE coax_sessions_live gauge\n");
-        let _ = writeln!(out, "coax_sessions_live {live_sessions}");
-        out.push_str("# HELP coax_belief_updates_total Observations applied to beliefs.\n");
-        out.push_str("# TYPE coax_belief_updates_total counter\n");
-        let _ = writeln!(
-            out,
-            "coax_belief_updates_total {}",
-            self.belief_updates.load(Ordering::Relaxed)
+        scalar(
+            &mut out,
+            "coax_sessions_live",
+            "gauge",
+            "Sessions held by the store.",
+            live_sessions,
         );
-        out.push_str("# HELP coax_plans_total Plans computed.\n");
-        out.push_str("# TYPE coax_plans_total counter\n");
-        let _ = writeln!(
-            out,
-            "coax_plans_total {}",
-            self.plans.load(Ordering::Relaxed)
+        let updates = self.belief_updates.load(Ordering::Relaxed);
+        scalar(
+            &mut out,
+            "coax_belief_updates_total",
+            "counter",
+            "Observations applied to beliefs.",
+            updates,
         );
-        out.push_str("# HELP coax_plan_compute_seconds_total Planner time spent on plans.\n");
-        out.push_str("# TYPE coax_plan_compute_seconds_total counter\n");
-        let _ = writeln!(
-            out,
-            "coax_plan_compute_seconds_total {}",
-            self.plan_micros.load(Ordering::Relaxed) as f64 * 1e-6
+        let plans = self.plans.load(Ordering::Relaxed);
+        scalar(
+            &mut out,
+            "coax_plans_total",
+            "counter",
+            "Plans computed.",
+            plans,
+        );
+        let seconds = self.plan_micros.load(Ordering::Relaxed) as f64 * 1e-6;
+        scalar(
+            &mut out,
+            "coax_plan_compute_seconds_total",
+            "counter",
+            "Planner time spent on plans.",
+            seconds,
         );
         out
     }
+}
+
+/// One unlabelled series in the text exposition format: its HELP and TYPE lines, then
+/// its value.
+fn scalar(out: &mut String, name: &str, kind: &str, help: &str, value: impl std::fmt::Display) {
+    let _ = writeln!(
+        out,
+        "# HELP {name} {help}\n# TYPE {name} {kind}\n{name} {value}"
+    );
 }
 
 impl RequestKey {
