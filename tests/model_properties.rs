@@ -10,7 +10,10 @@
 //! - with ε > 0 no hypothesis ever drops below ε/|Φ| (exactly, not approximately);
 //! - the many-hypothesis fast path (`HumanModel::log_likelihoods_into`) equals the
 //!   definition (`HumanModel::log_likelihood`, one hypothesis at a time with libm's
-//!   `exp`) within 1e-12 relative, and so do the beliefs they update to.
+//!   `exp`) within 1e-12 relative to the larger of the result and the utilities
+//!   β·|r| it is computed from (the scale of their rounding), on lists of hypotheses
+//!   and on joint grids, and the beliefs they update to agree as closely as those
+//!   log-likelihoods allow.
 
 use std::sync::Arc;
 
@@ -20,10 +23,12 @@ use coax::model::{
     Session, SessionConfig, State, Vehicle,
 };
 use proptest::prelude::*;
+use proptest::test_runner::TestCaseError;
 
-/// `|got − want| ≤ 1e-12·max(1, |want|)`.
-fn close_log(got: f64, want: f64) -> bool {
-    (got - want).abs() <= 1e-12 * want.abs().max(1.0)
+/// `|got − want| ≤ 1e-12·max(1, |want|, scale)`: a log-likelihood computed from
+/// utilities of up to `scale` nats, whose rounding it carries.
+fn close_log_at(got: f64, want: f64, scale: f64) -> bool {
+    (got - want).abs() <= 1e-12 * want.abs().max(scale).max(1.0)
 }
 
 /// `|got − want| ≤ 1e-12·max(got, want) + 1e-300` (probabilities; the absolute part
@@ -300,26 +305,29 @@ proptest! {
             .iter()
             .flat_map(|&(p, time_gap)| [p, HumanParams { time_gap, ..p }])
             .collect();
-        let ctx = ResponseContext::new(&state, robot_action, &IdmParams::default(), dt);
-        let mut fast = Vec::new();
-        model.log_likelihoods_into(&ctx, &hypotheses, human_action, &mut LikelihoodScratch::default(), &mut fast);
-        let mut scratch = vec![0.0; model.actions.len()];
-        let slow: Vec<f64> = hypotheses
-            .iter()
-            .map(|p| model.log_likelihood(&ctx, p, human_action, &mut scratch))
-            .collect();
-        prop_assert_eq!(fast.len(), slow.len());
-        for (i, (&f, &s)) in fast.iter().zip(&slow).enumerate() {
-            prop_assert!(close_log(f, s), "hypothesis {i}: fast {f} vs definition {s}");
-        }
+        fast_likelihoods_equal_the_definition(&model, &hypotheses, &state, robot_action, human_action, dt)?;
+    }
 
-        let prior = Belief::uniform(hypotheses.len());
-        let (mut b_fast, mut b_slow) = (prior.clone(), prior);
-        b_fast.update(&fast, 0.0).unwrap();
-        b_slow.update(&slow, 0.0).unwrap();
-        for (&f, &s) in b_fast.probs().iter().zip(b_slow.probs()) {
-            prop_assert!(close_prob(f, s), "belief: fast {f} vs definition {s}");
-        }
+    #[test]
+    fn the_fast_likelihoods_equal_the_definition_on_joint_grids(
+        model in model(),
+        base in params(),
+        (n1, n2, leader, speed_first) in (1usize..=12, 1usize..=12, 0usize..3, any::<bool>()),
+        (state, robot_action, human_action) in (state(), action(), action()),
+        dt in 0.01..1.0f64,
+    ) {
+        // V × a leader parameter, either way round: the grids whose `features`
+        // utilities the fast path factors into a speed row times a leader row.
+        let speed = Axis { param: Param::DesiredVelocity, grid: Grid::new(0.5, 36.0, n1).unwrap() };
+        let (param, min, max) = [
+            (Param::TimeGap, 0.0, 4.0),
+            (Param::MinGap, 0.0, 10.0),
+            (Param::DesiredHeadway, 0.0, 300.0),
+        ][leader];
+        let other = Axis { param, grid: Grid::new(min, max, n2).unwrap() };
+        let axes = if speed_first { vec![speed, other] } else { vec![other, speed] };
+        let hypotheses = HypothesisSpace::new(axes).all_params(&base);
+        fast_likelihoods_equal_the_definition(&model, &hypotheses, &state, robot_action, human_action, dt)?;
     }
 
     #[test]
@@ -337,4 +345,64 @@ proptest! {
             prop_assert_eq!(bits(&reused), bits(&fresh));
         }
     }
+}
+
+/// `HumanModel::log_likelihoods_into` against `HumanModel::log_likelihood` of every
+/// hypothesis, and the beliefs they update a uniform prior to.
+fn fast_likelihoods_equal_the_definition(
+    model: &HumanModel,
+    hypotheses: &[HumanParams],
+    state: &State,
+    robot_action: f64,
+    human_action: f64,
+    dt: f64,
+) -> Result<(), TestCaseError> {
+    let ctx = ResponseContext::new(state, robot_action, &IdmParams::default(), dt);
+    let mut fast = Vec::new();
+    model.log_likelihoods_into(
+        &ctx,
+        hypotheses,
+        human_action,
+        &mut LikelihoodScratch::default(),
+        &mut fast,
+    );
+    let mut scratch = vec![0.0; model.actions.len()];
+    let slow: Vec<f64> = hypotheses
+        .iter()
+        .map(|p| model.log_likelihood(&ctx, p, human_action, &mut scratch))
+        .collect();
+    prop_assert_eq!(fast.len(), slow.len());
+    for (i, ((&f, &s), p)) in fast.iter().zip(&slow).zip(hypotheses).enumerate() {
+        // log p is a difference of β·r(u) and a log-sum-exp of β·r(ũ_k): summed in
+        // another order, the utilities round differently at their own scale.
+        model.rewards_on_grid(&ctx, p, &mut scratch);
+        let scale = scratch
+            .iter()
+            .chain(std::iter::once(&model.reward(&ctx, p, human_action)))
+            .fold(0.0f64, |m, r| m.max((model.rationality * r).abs()));
+        prop_assert!(
+            close_log_at(f, s, scale),
+            "hypothesis {i}: fast {f} vs definition {s}, utilities up to {scale:e} nats ({:e})",
+            (f - s).abs() / scale.max(1.0)
+        );
+    }
+
+    // Log-likelihoods off by at most δ move a posterior by at most e^{2δ} − 1 ≈ 2δ
+    // relative (its own term and the normaliser).
+    let delta = fast
+        .iter()
+        .zip(&slow)
+        .fold(0.0f64, |m, (f, s)| m.max((f - s).abs()));
+    let prior = Belief::uniform(hypotheses.len());
+    let (mut b_fast, mut b_slow) = (prior.clone(), prior);
+    b_fast.update(&fast, 0.0).unwrap();
+    b_slow.update(&slow, 0.0).unwrap();
+    for (&f, &s) in b_fast.probs().iter().zip(b_slow.probs()) {
+        let close = (f - s).abs() <= (1e-12 + 2.5 * delta) * f.abs().max(s.abs()) + 1e-300;
+        prop_assert!(
+            close,
+            "belief: fast {f} vs definition {s}, log-likelihoods within {delta:e}"
+        );
+    }
+    Ok(())
 }

@@ -11,16 +11,25 @@
 //! file computes the same numbers for a whole hypothesis set faster:
 //! - everything of `r_φ(ũ)` that does not depend on φ — `ũ`, `w_accel·ũ²`, the human's
 //!   next speed `v'(ũ)` and gap `g'(ũ)`, `max(g', 0.1)` — is computed once per action
-//!   instead of once per (φ, action), with the same floating-point operations, so every
-//!   utility `r_φ(ũ)` is bit-identical to [`HumanModel::reward`]'s;
+//!   instead of once per (φ, action), with the same floating-point operations, so on
+//!   the term-by-term path every utility `r_φ(ũ)` is bit-identical to
+//!   [`HumanModel::reward`]'s;
+//! - for `features`, a hypothesis set that is a grid over V and the leader
+//!   parameters factors: `exp(β·r)` is a speed row times a leader row, so a 30 × 30
+//!   grid needs 60 rows of exps and 900 dot products instead of 900 rows
+//!   (`Factoring`);
 //! - for `idm`, `a_φ` depends on φ alone: one IDM evaluation per hypothesis, not one
 //!   per action, its `powf` shared by neighbours with the same `v0`, and the whole
 //!   log-sum-exp shared by neighbours with the same `a_φ` (all that brake at −b_max);
+//! - a utility that is a Gaussian on a uniform grid — `idm`'s `−(ũ − a_φ)²`, and the
+//!   `features` speed term `−w_speed·(v' − V)²` on the grid of next speeds — has its
+//!   terms computed as powers of one `exp` (`GaussianOnGrid`);
 //! - `exp` is [`exp_nonpositive`], a branch-free polynomial that the compiler inlines
 //!   and vectorises, within a few ulp of libm's `exp`; its terms are summed in four
-//!   interleaved partial sums. Both change the log-sum-exp by a few units in the last
-//!   place (relative error ≲ 1e-15; `tests/model_properties.rs` checks ≤ 1e-12
-//!   against [`HumanModel::log_likelihood`]);
+//!   interleaved partial sums. These change the log-sum-exp by a few units in the
+//!   last place of the utilities it sums (`tests/model_properties.rs` checks ≤ 1e-12
+//!   relative to the larger of the result and β·|r| against
+//!   [`HumanModel::log_likelihood`]);
 //! - the loops are compiled twice — baseline x86-64 and AVX2 — and AVX2 runs where
 //!   the CPU has it; both do the same IEEE operations in the same order (no fused
 //!   multiply-add), so they give bit-identical results;
@@ -49,6 +58,14 @@ pub struct LikelihoodScratch {
     gap_floor: Vec<f64>,
     /// `r_φ(ũ_k)` of the hypothesis at hand.
     rewards: Vec<f64>,
+    /// A factored `features` set's rows `A_V` and `B_L`, |U^H| values each, and the
+    /// observed action's `β·a_V(u) − m_V` and `β·b_L(u) − m_L` (see [`Factoring`]).
+    speed_rows: Vec<f64>,
+    leader_rows: Vec<f64>,
+    speed_offsets: Vec<f64>,
+    leader_offsets: Vec<f64>,
+    /// `G_j` of [`GaussianOnGrid`].
+    shape: Vec<f64>,
 }
 
 impl LikelihoodScratch {
@@ -159,15 +176,25 @@ fn kernel(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
                 v_next,
                 gap_next: ctx.leader.map(|l| l.rear_next - x_next),
             };
-            for (l, p) in out.iter_mut().zip(job.hypotheses) {
-                features_rewards_on_grid(w, p, scratch, ctx.leader.is_some());
-                *l = beta * observed.reward(w, p) - log_sum_exp_fast(&mut scratch.rewards, beta);
+            match Factoring::of(job.hypotheses) {
+                // Worth it when rows are shared (speeds + leaders < |Φ|) or the speed
+                // rows come without exps (V alone).
+                Some(f) if f.speeds + f.leaders < job.hypotheses.len() || f.leaders == 1 => {
+                    features_factored(job, w, &f, &observed, scratch, out)
+                }
+                _ => {
+                    for (l, p) in out.iter_mut().zip(job.hypotheses) {
+                        *l = beta * observed.reward(w, p)
+                            - features_log_sum_exp(w, p, scratch, ctx.leader.is_some(), beta);
+                    }
+                }
             }
         }
         HumanModelKind::Idm => {
             // a_φ depends on φ alone, and often repeats between neighbours (every
             // hypothesis that brakes at −b_max): then so does the whole log-sum-exp.
-            let mut last: Option<(f64, f64)> = None;
+            let mut last: Option<(f64, (f64, f64))> = None;
+            let gaussian = GaussianOnGrid::new(beta, &scratch.u, &mut scratch.shape);
             // The free-road term depends on (v0, δ) only: one `powf` per distinct pair
             // in a row (a grid whose later axis is not `desired_velocity`).
             let mut free: Option<((u64, u64), f64)> = None;
@@ -185,22 +212,345 @@ fn kernel(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
                 };
                 // = idm_target(ctx, p), bit for bit.
                 let a = idm.acceleration_with_free_term(free_term, ctx.v, lead);
-                let lse = match last {
+                let (shift, ln_sum) = match last {
                     Some((a_last, lse)) if a_last.to_bits() == a.to_bits() => lse,
                     _ => {
-                        for (r, &ug) in scratch.rewards.iter_mut().zip(&scratch.u) {
-                            let d = ug - a;
-                            *r = -d * d;
-                        }
-                        let lse = log_sum_exp_fast(&mut scratch.rewards, beta);
+                        let fast = gaussian.as_ref().and_then(|g| g.log_sum_exp(a, &scratch.u));
+                        let lse = match fast {
+                            Some(lse) => lse,
+                            None => {
+                                for (r, &ug) in scratch.rewards.iter_mut().zip(&scratch.u) {
+                                    let d = ug - a;
+                                    *r = -d * d;
+                                }
+                                (log_sum_exp_fast(&mut scratch.rewards, beta), 0.0)
+                            }
+                        };
                         last = Some((a, lse));
                         lse
                     }
                 };
-                *l = beta * (-(u - a) * (u - a)) - lse;
+                *l = (beta * (-(u - a) * (u - a)) - shift) - ln_sum;
             }
         }
     }
+}
+
+/// `log Σ_k exp(β·r_φ(ũ_k))` of one `features` hypothesis, term by term.
+#[inline(always)]
+fn features_log_sum_exp(
+    w: &FeatureWeights,
+    p: &HumanParams,
+    scratch: &mut LikelihoodScratch,
+    has_leader: bool,
+    beta: f64,
+) -> f64 {
+    features_rewards_on_grid(w, p, scratch, has_leader);
+    log_sum_exp_fast(&mut scratch.rewards, beta)
+}
+
+/// How a `features` hypothesis set factors: Φ = speeds × leaders, row-major either
+/// way round, where a *speed* is a value of V and a *leader* a triple (G, s0_h, T_h).
+///
+/// Why: the `features` utility is a sum `r = a_V(ũ) + b_L(ũ)` of a speed term
+/// `a_V = −w_speed·(v' − V)²` and a term `b_L = −w_accel·ũ² − [leader]·cost_L(ũ)` that
+/// does not involve V (SPEC §3), so `exp(β·r) = exp(β·a_V)·exp(β·b_L)` and
+///
+/// ```text
+/// Σ_k exp(β·r_φ(ũ_k)) = e^{m_V + m_L} · Σ_k A_V[k]·B_L[k],
+///     A_V[k] = exp(β·a_V(ũ_k) − m_V),  B_L[k] = exp(β·b_L(ũ_k) − m_L),
+/// ```
+///
+/// with `m_V`, `m_L` the rows' maxima. On a V × T_h grid of 30 × 30 that is 60 rows
+/// of exps instead of 900, and 900 dot products.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Factoring {
+    speeds: usize,
+    leaders: usize,
+    /// V varies slowest (Φ = V × leader) rather than fastest.
+    speed_major: bool,
+}
+
+impl Factoring {
+    /// The factoring of `h`, if it is a row-major product of its speeds and leaders
+    /// (every grid of SPEC §1 over V and the leader parameters is); a set that is
+    /// not — any list of hypotheses is allowed here — takes the term-by-term path.
+    fn of(h: &[HumanParams]) -> Option<Self> {
+        let speed = |p: &HumanParams| p.desired_velocity.to_bits();
+        let leader = |p: &HumanParams| {
+            (
+                p.desired_headway.to_bits(),
+                p.min_gap.to_bits(),
+                p.time_gap.to_bits(),
+            )
+        };
+        let n = h.len();
+        let first = h.first()?;
+        // Φ = V × leaders: V constant in blocks of m, the leaders repeating with period m.
+        let m = h.iter().take_while(|p| speed(p) == speed(first)).count();
+        if n % m == 0
+            && (0..n)
+                .all(|i| speed(&h[i]) == speed(&h[i - i % m]) && leader(&h[i]) == leader(&h[i % m]))
+        {
+            return Some(Self {
+                speeds: n / m,
+                leaders: m,
+                speed_major: true,
+            });
+        }
+        // Φ = leaders × V.
+        let m = h.iter().take_while(|p| leader(p) == leader(first)).count();
+        if n % m == 0
+            && (0..n)
+                .all(|i| leader(&h[i]) == leader(&h[i - i % m]) && speed(&h[i]) == speed(&h[i % m]))
+        {
+            return Some(Self {
+                speeds: m,
+                leaders: n / m,
+                speed_major: false,
+            });
+        }
+        None
+    }
+
+    /// The hypothesis of speed `i` and leader `j`.
+    fn hypothesis(&self, i: usize, j: usize) -> usize {
+        if self.speed_major {
+            i * self.leaders + j
+        } else {
+            j * self.speeds + i
+        }
+    }
+}
+
+/// The log-likelihood of every hypothesis of a factored `features` set into `out`
+/// (see [`Factoring`]), as
+///
+/// ```text
+/// log p = (β·a_V(u) − m_V) + (β·b_L(u) − m_L) − ln Σ_k A_V[k]·B_L[k],
+/// ```
+///
+/// each bracket a difference of like magnitudes, so that no large utility cancels
+/// against the log-sum-exp. A hypothesis whose dot product is too small to trust
+/// (the rows' peaks far apart, so that the terms that matter may have underflowed)
+/// is computed term by term instead.
+#[inline(always)]
+fn features_factored(
+    job: &Job<'_>,
+    w: &FeatureWeights,
+    f: &Factoring,
+    observed: &ObservedAction,
+    scratch: &mut LikelihoodScratch,
+    out: &mut [f64],
+) {
+    // Below this the sum is recomputed: terms lost to underflow are < 1e-307 each,
+    // so above it they change the sum by less than 1e-50 relative.
+    const TRUSTED_SUM: f64 = 1e-250;
+    let beta = job.model.rationality;
+    let has_leader = job.ctx.leader.is_some();
+    let n = scratch.u.len();
+    let mut speed_rows = std::mem::take(&mut scratch.speed_rows);
+    let mut leader_rows = std::mem::take(&mut scratch.leader_rows);
+    let mut speed_offsets = std::mem::take(&mut scratch.speed_offsets);
+    let mut leader_offsets = std::mem::take(&mut scratch.leader_offsets);
+    let speed_term = |v: f64, p: &HumanParams| {
+        let dv = v - p.desired_velocity;
+        beta * (-w.speed * dv * dv)
+    };
+    let mut shape = std::mem::take(&mut scratch.shape);
+    // v'(ũ_k) = v + ũ_k·dt is a uniform grid unless the human stops within the step
+    // (ballistic), and then the speed term is a Gaussian on it: no exp per point.
+    let uniform = scratch
+        .u
+        .first()
+        .is_some_and(|&u0| job.ctx.v + u0 * job.ctx.dt >= 0.0);
+    let gaussian = uniform
+        .then(|| GaussianOnGrid::new(beta * w.speed, &scratch.v_next, &mut shape))
+        .flatten();
+    speed_rows.clear();
+    speed_offsets.clear();
+    for i in 0..f.speeds {
+        let p = &job.hypotheses[f.hypothesis(i, 0)];
+        let start = speed_rows.len();
+        speed_rows.resize(start + n, 0.0);
+        let row = &mut speed_rows[start..];
+        let filled = gaussian
+            .as_ref()
+            .and_then(|g| g.fill_row(p.desired_velocity, &scratch.v_next, row));
+        let m = filled.unwrap_or_else(|| {
+            for (a, &v) in row.iter_mut().zip(&scratch.v_next) {
+                *a = speed_term(v, p);
+            }
+            exp_shifted_by_max(row)
+        });
+        speed_offsets.push(speed_term(observed.v_next, p) - m);
+    }
+    scratch.shape = shape;
+    leader_rows.clear();
+    leader_offsets.clear();
+    for j in 0..f.leaders {
+        let p = &job.hypotheses[f.hypothesis(0, j)];
+        features_leader_rewards_on_grid(w, p, scratch, has_leader);
+        let start = leader_rows.len();
+        leader_rows.extend(scratch.rewards.iter().map(|&b| beta * b));
+        let m = exp_shifted_by_max(&mut leader_rows[start..]);
+        leader_offsets.push(beta * observed.leader_reward(w, p) - m);
+    }
+    for i in 0..f.speeds {
+        let a = &speed_rows[i * n..(i + 1) * n];
+        for j in 0..f.leaders {
+            let b = &leader_rows[j * n..(j + 1) * n];
+            let h = f.hypothesis(i, j);
+            let sum = dot_in_lanes(a, b);
+            out[h] = if sum >= TRUSTED_SUM {
+                (speed_offsets[i] + leader_offsets[j]) - sum.ln()
+            } else {
+                let p = &job.hypotheses[h];
+                beta * observed.reward(w, p) - features_log_sum_exp(w, p, scratch, has_leader, beta)
+            };
+        }
+    }
+    scratch.speed_rows = speed_rows;
+    scratch.leader_rows = leader_rows;
+    scratch.speed_offsets = speed_offsets;
+    scratch.leader_offsets = leader_offsets;
+}
+
+/// Replaces `x` by `exp(x_k − m)`, `m = max_k x_k`, and returns `m`.
+#[inline(always)]
+fn exp_shifted_by_max(x: &mut [f64]) -> f64 {
+    let m = scaled_max(x, 1.0, |x| x);
+    for x in x.iter_mut() {
+        *x = exp_nonpositive(*x - m);
+    }
+    m
+}
+
+/// `Σ_k exp(−c·(x_k − μ)²)` over a uniform grid `x_k = x_0 + k·δ` (the `idm`
+/// utility `r = −(ũ − a_φ)²` on U^H, with c = β), with one `exp` per μ instead of
+/// one per point.
+///
+/// With `k*` the grid point nearest μ and `d = x_{k*} − μ`, the term `j` points
+/// above or below `k*`, relative to the one at `k*`, is
+///
+/// ```text
+/// exp(−c·((d ± jδ)² − d²)) = q_±^j · G_j,   q_± = exp(∓2c·d·δ),   G_j = exp(−c·δ²·j²),
+/// ```
+///
+/// so the sum is `exp(−c·d²) · (1 + Σ_{j≥1} q_+^j·G_j + Σ_{j≥1} q_−^j·G_j)`: `G` is
+/// computed once per call and `q^j` by multiplication. Every factor is ≤ 1 on a side that extends past the
+/// peak, and on the other `q^j ≤ exp(c·δ²·j)`, which [`GaussianOnGrid::new`] keeps
+/// far from overflow (else the caller takes the term-by-term path). The grid's own
+/// rounding (`x_k` is not exactly `x_0 + k·δ`) moves a term by ~1e-16·2c·|x_k − μ|
+/// relative, within the rounding of utilities of that size.
+struct GaussianOnGrid<'a> {
+    c: f64,
+    /// δ, with `x_0` and the grid's length.
+    step: f64,
+    shape: &'a [f64],
+}
+
+impl<'a> GaussianOnGrid<'a> {
+    /// `shape` receives `G_j`; `None` when the grid is too coarse for `c` (the
+    /// powers could overflow) or has fewer than two points.
+    fn new(c: f64, x: &[f64], shape: &'a mut Vec<f64>) -> Option<Self> {
+        let n = x.len();
+        if n < 2 {
+            return None;
+        }
+        let step = (x[n - 1] - x[0]) / (n - 1) as f64;
+        let curvature = c * step * step;
+        if !(step > 0.0 && curvature * n as f64 <= 300.0) {
+            return None;
+        }
+        shape.clear();
+        shape.extend((0..n).map(|j| exp_nonpositive(-curvature * (j * j) as f64)));
+        Some(Self {
+            c,
+            step,
+            shape: shape.as_slice(),
+        })
+    }
+
+    /// `(k*, d, q_+)` for μ; `None` for a non-finite μ.
+    #[inline(always)]
+    fn peak(&self, mu: f64, x: &[f64]) -> Option<(usize, f64, f64)> {
+        if !mu.is_finite() {
+            return None;
+        }
+        let last = (x.len() - 1) as f64;
+        let nearest = ((mu - x[0]) / self.step).round().clamp(0.0, last) as usize;
+        let d = x[nearest] - mu;
+        Some((nearest, d, (-2.0 * self.c * d * self.step).exp()))
+    }
+
+    /// `(−c·d², ln Σ_j …)`, so that `ln Σ_k exp(−c·(x_k − μ)²)` is their sum;
+    /// `None` for a non-finite μ.
+    #[inline(always)]
+    fn log_sum_exp(&self, mu: f64, x: &[f64]) -> Option<(f64, f64)> {
+        let (nearest, d, up) = self.peak(mu, x)?;
+        let n = x.len();
+        let above = geometric_dot(up, &self.shape[1..n - nearest]);
+        let below = geometric_dot(1.0 / up, &self.shape[1..=nearest]);
+        Some((self.c * (-d * d), (1.0 + above + below).ln()))
+    }
+}
+
+impl GaussianOnGrid<'_> {
+    /// `row[k] = exp(−c·(x_k − μ)² − m)` with `m = −c·d²` the shift it returns (the
+    /// largest term is 1); `None` for a non-finite μ.
+    fn fill_row(&self, mu: f64, x: &[f64], row: &mut [f64]) -> Option<f64> {
+        let (nearest, d, up) = self.peak(mu, x)?;
+        row[nearest] = 1.0;
+        geometric_fill(up, &self.shape[1..], &mut row[nearest + 1..]);
+        let below = &mut row[..nearest];
+        geometric_fill(1.0 / up, &self.shape[1..], below);
+        below.reverse();
+        Some(self.c * (-d * d))
+    }
+}
+
+/// `out[j−1] = q^j·g_{j−1}` for j = 1…|out|, the powers as in [`geometric_dot`].
+#[inline(always)]
+fn geometric_fill(q: f64, g: &[f64], out: &mut [f64]) {
+    let q2 = q * q;
+    let q4 = q2 * q2;
+    let mut powers = [q, q2, q2 * q, q4];
+    let g = &g[..out.len()];
+    let offset = out.len() - out.len() % LANES;
+    let (body, tail) = out.split_at_mut(offset);
+    for (c, gc) in body.chunks_exact_mut(LANES).zip(g.chunks_exact(LANES)) {
+        for ((o, p), &gj) in c.iter_mut().zip(&mut powers).zip(gc) {
+            *o = *p * gj;
+            *p *= q4;
+        }
+    }
+    for ((o, p), &gj) in tail.iter_mut().zip(powers).zip(&g[offset..]) {
+        *o = p * gj;
+    }
+}
+
+/// `Σ_{j=1}^{|g|} q^j·g_{j−1}`, with the powers in [`LANES`] chains
+/// (`q^{4b+i} = q^i·(q⁴)^b`) so that no long chain of multiplications serialises the
+/// loop; each power is within ~b ulp.
+#[inline(always)]
+fn geometric_dot(q: f64, g: &[f64]) -> f64 {
+    let q2 = q * q;
+    let q4 = q2 * q2;
+    let mut powers = [q, q2, q2 * q, q4];
+    let mut sums = [0.0; LANES];
+    let mut chunks = g.chunks_exact(LANES);
+    for c in &mut chunks {
+        for ((s, p), &gj) in sums.iter_mut().zip(&mut powers).zip(c) {
+            *s += *p * gj;
+            *p *= q4;
+        }
+    }
+    let mut sum = (sums[0] + sums[1]) + (sums[2] + sums[3]);
+    for (p, &gj) in powers.iter().zip(chunks.remainder()) {
+        sum += p * gj;
+    }
+    sum
 }
 
 /// The observed action's own φ-independent values (`features`).
@@ -215,6 +565,15 @@ impl ObservedAction {
     fn reward(&self, w: &FeatureWeights, p: &HumanParams) -> f64 {
         let gap = self.gap_next.map(|g| (g, g.max(0.1)));
         features_reward_parts(w, p, self.accel_cost, self.v_next, gap)
+    }
+
+    /// `b_L(u)`: the utility without its speed term (see [`Factoring`]).
+    #[inline(always)]
+    fn leader_reward(&self, w: &FeatureWeights, p: &HumanParams) -> f64 {
+        match self.gap_next {
+            Some(g) => -self.accel_cost - features_leader_cost(w, p, self.v_next, g, g.max(0.1)),
+            None => -self.accel_cost,
+        }
     }
 }
 
@@ -249,6 +608,39 @@ fn features_rewards_on_grid(
         let rows = rewards.iter_mut().zip(accel_cost.iter()).zip(v_next.iter());
         for ((r, &accel), &v) in rows {
             *r = features_free_reward(w, p, accel, v);
+        }
+    }
+}
+
+/// `b_L(ũ_k) = −w_accel·ũ_k² − [leader]·cost_L(ũ_k)` for every action, the part of
+/// the `features` utility without V (see [`Factoring`]), into `scratch.rewards`.
+#[inline(always)]
+fn features_leader_rewards_on_grid(
+    w: &FeatureWeights,
+    p: &HumanParams,
+    scratch: &mut LikelihoodScratch,
+    has_leader: bool,
+) {
+    let LikelihoodScratch {
+        accel_cost,
+        v_next,
+        gap_next,
+        gap_floor,
+        rewards,
+        ..
+    } = scratch;
+    if has_leader {
+        let rows = rewards
+            .iter_mut()
+            .zip(accel_cost.iter())
+            .zip(v_next.iter())
+            .zip(gap_next.iter().zip(gap_floor.iter()));
+        for (((r, &accel), &v), (&g, &g_floor)) in rows {
+            *r = -accel - features_leader_cost(w, p, v, g, g_floor);
+        }
+    } else {
+        for (r, &accel) in rewards.iter_mut().zip(accel_cost.iter()) {
+            *r = -accel;
         }
     }
 }
@@ -307,6 +699,24 @@ fn sum_in_lanes(t: &[f64]) -> f64 {
     let mut sum = (sums[0] + sums[1]) + (sums[2] + sums[3]);
     for &x in chunks.remainder() {
         sum += x;
+    }
+    sum
+}
+
+/// `Σ_k a_k·b_k` in [`LANES`] interleaved partial sums, then the remainder in order.
+#[inline(always)]
+fn dot_in_lanes(a: &[f64], b: &[f64]) -> f64 {
+    let mut sums = [0.0; LANES];
+    let mut ca = a.chunks_exact(LANES);
+    let mut cb = b.chunks_exact(LANES);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for ((s, &x), &y) in sums.iter_mut().zip(x).zip(y) {
+            *s += x * y;
+        }
+    }
+    let mut sum = (sums[0] + sums[1]) + (sums[2] + sums[3]);
+    for (&x, &y) in ca.remainder().iter().zip(cb.remainder()) {
+        sum += x * y;
     }
     sum
 }
@@ -402,21 +812,32 @@ mod tests {
             .collect()
     }
 
-    fn hypotheses() -> Vec<HumanParams> {
-        (0..40)
+    /// A list that is no grid, and a 6 × 5 grid over V × T_h (factored).
+    fn hypothesis_sets() -> [Vec<HumanParams>; 2] {
+        let list = (0..40)
             .map(|i| HumanParams {
                 desired_velocity: 1.0 + i as f64,
                 time_gap: 0.5 + 0.05 * i as f64,
                 ..HumanParams::default()
             })
-            .collect()
+            .collect();
+        let grid = (0..30)
+            .map(|i| HumanParams {
+                desired_velocity: 5.0 * (i / 5) as f64,
+                time_gap: 0.5 + 0.5 * (i % 5) as f64,
+                ..HumanParams::default()
+            })
+            .collect();
+        [list, grid]
     }
 
     #[test]
     fn every_vector_width_gives_bit_identical_likelihoods() {
         let ctx = context();
-        let hyps = hypotheses();
-        for model in models() {
+        for (model, hyps) in models()
+            .into_iter()
+            .flat_map(|m| hypothesis_sets().map(|h| (m.clone(), h)))
+        {
             let job = Job {
                 model: &model,
                 ctx: &ctx,
@@ -437,6 +858,20 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn grids_over_speed_and_leader_factor_either_way_round() {
+        let [list, grid] = hypothesis_sets();
+        let f = Factoring::of(&grid).expect("V × T_h");
+        assert_eq!((f.speeds, f.leaders, f.speed_major), (6, 5, true));
+        assert_eq!(grid[f.hypothesis(2, 3)], grid[2 * 5 + 3]);
+        // The same grid enumerated T_h × V.
+        let transposed: Vec<HumanParams> = (0..30).map(|h| grid[(h % 6) * 5 + h / 6]).collect();
+        let f = Factoring::of(&transposed).expect("T_h × V");
+        assert_eq!((f.speeds, f.leaders, f.speed_major), (6, 5, false));
+        assert_eq!(transposed[f.hypothesis(2, 3)], grid[2 * 5 + 3]);
+        assert_eq!(Factoring::of(&list), None, "V and T_h change together");
     }
 
     fn bits(v: &[f64]) -> Vec<u64> {
