@@ -23,6 +23,9 @@
 //!   update; nothing was applied, and re-sending the request is safe (the `step`
 //!   rule answers a request that did get through as a retry);
 //! - 503 also from `/readyz` when the session store does not answer;
+//! - 503 with `Retry-After` when the planner holds its limit of queued plans: an
+//!   overloaded planner answers at once rather than letting requests pile up until
+//!   they time out;
 //! - 500: anything else; the body says nothing internal and the cause is logged once.
 
 use axum::http::{header, HeaderValue, StatusCode};
@@ -80,6 +83,9 @@ pub enum ApiError {
     /// The tenant holds `limit` live sessions; one expires in `retry_after` s at most.
     #[error("this tenant holds its limit of {limit} live sessions")]
     TenantSessionLimit { limit: usize, retry_after: u64 },
+    /// The planner holds `limit` plans, running or waiting for its threads.
+    #[error("the planner is busy with its limit of {limit} queued plans; retry later")]
+    PlannerBusy { limit: usize },
     /// A bug or a failure of the machinery; the message is logged, never sent.
     #[error("internal error: {0}")]
     Internal(String),
@@ -132,7 +138,7 @@ impl ApiError {
                     StatusCode::SERVICE_UNAVAILABLE
                 }
             },
-            Self::Unready(_) => StatusCode::SERVICE_UNAVAILABLE,
+            Self::Unready(_) | Self::PlannerBusy { .. } => StatusCode::SERVICE_UNAVAILABLE,
             Self::Unauthorized => StatusCode::UNAUTHORIZED,
             Self::RateLimited { .. } | Self::TenantSessionLimit { .. } => {
                 StatusCode::TOO_MANY_REQUESTS
@@ -170,7 +176,8 @@ impl ApiError {
     fn retry_after(&self) -> Option<u64> {
         match self {
             Self::Store(StoreError::Unavailable(_) | StoreError::Contended { .. })
-            | Self::Unready(_) => Some(u64::from(RETRY_AFTER_SECS)),
+            | Self::Unready(_)
+            | Self::PlannerBusy { .. } => Some(u64::from(RETRY_AFTER_SECS)),
             Self::RateLimited { retry_after } | Self::TenantSessionLimit { retry_after, .. } => {
                 Some(*retry_after)
             }
@@ -215,6 +222,7 @@ impl ApiError {
                 Some(("session-contended", "Session busy"))
             }
             Self::Unready(_) => Some(("not-ready", "Not ready")),
+            Self::PlannerBusy { .. } => Some(("planner-busy", "Planner busy")),
             Self::Unauthorized => Some(("unauthorized", "Unauthorized")),
             Self::RateLimited { .. } => Some(("rate-limited", "Too many requests")),
             Self::TenantSessionLimit { .. } => {
@@ -270,6 +278,7 @@ impl ApiError {
             | Self::UnknownSession(_)
             | Self::Store(_)
             | Self::Unready(_)
+            | Self::PlannerBusy { .. }
             | Self::Unauthorized
             | Self::RateLimited { .. }
             | Self::TenantSessionLimit { .. }

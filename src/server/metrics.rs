@@ -29,6 +29,7 @@ pub struct Metrics {
     belief_updates: AtomicU64,
     plans: AtomicU64,
     plan_micros: AtomicU64,
+    plans_rejected: AtomicU64,
 }
 
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
@@ -74,6 +75,11 @@ impl Metrics {
     pub fn record_plan(&self, micros: u64) {
         self.plans.fetch_add(1, Ordering::Relaxed);
         self.plan_micros.fetch_add(micros, Ordering::Relaxed);
+    }
+
+    /// A plan answered 503 because the planner's queue was full.
+    pub fn record_plan_rejected(&self) {
+        self.plans_rejected.fetch_add(1, Ordering::Relaxed);
     }
 
     /// Every series, in the text exposition format.
@@ -145,6 +151,13 @@ impl Metrics {
             "counter",
             "Planner time spent on plans.",
             seconds,
+        );
+        scalar(
+            &mut out,
+            "coax_plans_rejected_total",
+            "counter",
+            "Plans answered 503 because the planner held its limit of queued plans.",
+            self.plans_rejected.load(Ordering::Relaxed),
         );
         out
     }

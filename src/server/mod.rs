@@ -30,6 +30,7 @@ use axum::extract::{DefaultBodyLimit, MatchedPath, Request};
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::{middleware, Extension, Router};
+use tokio::sync::Semaphore;
 use tower_http::limit::RequestBodyLimitLayer;
 use tower_http::timeout::TimeoutLayer;
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
@@ -66,6 +67,10 @@ pub struct AppState {
     pub access: Arc<Access>,
     /// The per-tenant limit of live sessions, when one is set.
     pub tenant_sessions: Option<Arc<TenantSessions>>,
+    /// One permit per plan admitted (running or queued for the planner's pool).
+    pub plan_slots: Arc<Semaphore>,
+    /// The number of those permits, `--max-queued-plans`.
+    pub plan_limit: usize,
 }
 
 impl AppState {
@@ -90,6 +95,9 @@ impl AppState {
             Arc::new(TenantSessions::new(limit, settings.session_ttl()))
         });
         let limits = settings.limits();
+        let plan_limit = usize::try_from(settings.max_queued_plans)
+            .unwrap_or(usize::MAX)
+            .min(Semaphore::MAX_PERMITS);
         let planner = Planner::new(PlannerConfig::from_limits(
             &limits,
             settings.planner_threads(),
@@ -104,6 +112,8 @@ impl AppState {
             request_timeout: settings.request_timeout(),
             access: Arc::new(access),
             tenant_sessions,
+            plan_slots: Arc::new(Semaphore::new(plan_limit)),
+            plan_limit,
         })
     }
 }

@@ -58,6 +58,11 @@ pub struct ServerSettings {
     /// runs on the async workers.
     #[arg(long, env = "COAX_PLANNER_THREADS", default_value_t = 0)]
     pub planner_threads: usize,
+    /// Plans admitted at once, running or waiting for the planner's threads; more
+    /// are answered 503 with `Retry-After` instead of queueing.
+    #[arg(long, env = "COAX_MAX_QUEUED_PLANS", default_value_t = 64,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_queued_plans: u64,
     /// Where sessions live: `memory` (this process only, lost on exit) or a Redis
     /// URL `redis://[:PASSWORD@]HOST:PORT/DB`, shared by every replica that names it
     /// and kept across restarts.

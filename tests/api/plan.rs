@@ -142,3 +142,32 @@ async fn a_plan_for_an_unknown_session_is_404() {
         .await;
     r.problem(StatusCode::NOT_FOUND);
 }
+
+#[tokio::test]
+async fn a_full_plan_queue_answers_503_with_retry_after_and_frees_its_slots() {
+    let mut settings = crate::helpers::settings();
+    settings.max_queued_plans = 2;
+    let app = TestApp::with(settings, std::time::Duration::from_secs(3600));
+    let id = app.create_session(&config()).await;
+    let url = format!("/v1/sessions/{id}/plan");
+
+    // Two plans admitted and still running or queued: the third is refused at once.
+    let held = std::sync::Arc::clone(&app.state.plan_slots)
+        .try_acquire_many_owned(2)
+        .expect("two free slots");
+    let r = app.post(&url, &probe("dp")).await;
+    let problem = r.problem(StatusCode::SERVICE_UNAVAILABLE);
+    assert_eq!(problem["type"], "urn:coax:problem:planner-busy");
+    assert_eq!(r.header("retry-after"), Some("1"));
+    assert!(problem["detail"].as_str().unwrap().contains('2'));
+    let metrics = app.get("/metrics").await.text();
+    assert!(metrics.contains("coax_plans_rejected_total 1"), "{metrics}");
+
+    // Once they finish, plans are admitted again, and each gives its slot back.
+    drop(held);
+    for _ in 0..3 {
+        let r = app.post(&url, &probe("dp")).await;
+        assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    }
+    assert_eq!(app.state.plan_slots.available_permits(), 2);
+}

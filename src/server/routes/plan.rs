@@ -35,7 +35,8 @@ use crate::wire::{PlanRequest, PlanResponse, Problem};
         (status = 429, description = "The tenant is over its request rate", body = Problem, content_type = "application/problem+json",
             headers(("retry-after" = u64, description = "Seconds to wait before trying again"))),
         (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The request outlived the request timeout", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The planner holds its limit of queued plans (`--max-queued-plans`; retry after `Retry-After` s), or the request outlived the request timeout", body = Problem, content_type = "application/problem+json",
+            headers(("retry-after" = u64, description = "Seconds to wait before trying again (a busy planner)"))),
     )
 )]
 pub async fn plan(
@@ -47,10 +48,21 @@ pub async fn plan(
     let id = parse_id(&id)?;
     let (start, spec) = request.validate(&state.limits)?;
     let record = owned_record(&state, &tenant, id).await?;
+    // Admission: a full queue answers 503 now; queued plans would only wait out
+    // the request timeout while each holds a blocking thread.
+    let slot = Arc::clone(&state.plan_slots)
+        .try_acquire_owned()
+        .map_err(|_| {
+            state.metrics.record_plan_rejected();
+            ApiError::PlannerBusy {
+                limit: state.plan_limit,
+            }
+        })?;
     let planner = Arc::clone(&state.planner);
     // The planner blocks its caller while its rayon pool works; a blocking-pool
     // thread waits for it, so tokio's workers keep serving other requests.
     let plan = tokio::task::spawn_blocking(move || {
+        let _slot = slot;
         let session = &record.session;
         planner.plan(&PlanInput {
             config: session.config(),
