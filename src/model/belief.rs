@@ -188,6 +188,31 @@ pub fn jsd(a: &[f64], b: &[f64]) -> f64 {
 mod tests {
     use super::*;
 
+    /// `b'` of a two-hypothesis update from the log-space formula, done by hand.
+    fn two_hypotheses(b: [f64; 2], l: [f64; 2]) -> [f64; 2] {
+        let r = (b[1].ln() + l[1] - b[0].ln() - l[0]).exp();
+        [1.0 / (1.0 + r), r / (1.0 + r)]
+    }
+
+    #[test]
+    fn the_update_agrees_with_the_log_space_formula_where_linear_space_underflows() {
+        // In the second, b·exp(Δlog p) would be subnormal (2e-313) though the
+        // posterior is 2e-13: a linear-space update would lose digits there.
+        for (b, l) in [
+            ([0.25, 0.75], [-1.5, -3.0]),
+            ([1e-300, 1.0 - 1e-300], [0.0, -720.0]),
+        ] {
+            let mut belief = Belief::from_weights(&b).unwrap();
+            belief.update(&l, 0.0).unwrap();
+            for (&got, want) in belief.probs().iter().zip(two_hypotheses(b, l)) {
+                assert!(
+                    ((got - want) / want).abs() < 1e-12,
+                    "{b:?} {l:?}: {got:e} vs {want:e}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn jsd_of_disjoint_beliefs_is_ln_2() {
         assert!((jsd(&[1.0, 0.0], &[0.0, 1.0]) - std::f64::consts::LN_2).abs() < 1e-15);
