@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Interleaved A/B of a criterion bench between two commits, for a noisy shared VM:
+# the two binaries run alternately, ROUNDS times, so that both see the same drift.
+#
+#   benches/ab.sh BEFORE AFTER [BENCH] [ROUNDS] [-- criterion args]
+#   benches/ab.sh 3cff779 bcfaa3f belief 2 -- --warm-up-time 1 --measurement-time 4
+set -euo pipefail
+before=$1 after=$2 bench=${3:-belief} rounds=${4:-2}
+shift $(( $# < 4 ? $# : 4 )); [ "${1:-}" = "--" ] && shift
+top=$(git rev-parse --show-toplevel)
+work=$(mktemp -d)
+trap 'git -C "$top" worktree remove --force "$work/tree" >/dev/null 2>&1 || true; rm -rf "$work"' EXIT
+for rev in "$before" "$after"; do
+    git -C "$top" worktree add --detach "$work/tree" "$rev" >/dev/null
+    # The shared target directory keeps the dependencies built once.
+    exe=$(cd "$work/tree" && CARGO_TARGET_DIR="$top/target" cargo bench --bench "$bench" --no-run \
+        --message-format json 2>/dev/null | grep '"kind":\["bench"\]' | grep -o '"executable":"[^"]*"' \
+        | tail -n1 | cut -d'"' -f4)
+    cp "$exe" "$work/$rev"
+    git -C "$top" worktree remove --force "$work/tree"
+done
+for round in $(seq 1 "$rounds"); do
+    for rev in "$before" "$after"; do
+        echo "== round $round, $rev, $(date +%H:%M:%S)"
+        "$work/$rev" --bench "$@" 2>&1 | grep -E '^[a-z_]+/|time:' | paste - - | awk '{print $1, $5, $6}'
+    done
+done
