@@ -577,9 +577,7 @@ impl ObservedAction {
     }
 }
 
-/// `r_φ(ũ_k)` of the `features` family for every action, into `scratch.rewards`;
-/// the loop bodies are `features_reward_parts` with the branch on `[leader]` hoisted
-/// out, so that the compiler vectorises them.
+/// `r_φ(ũ_k)` of the `features` family for every action, into `scratch.rewards`.
 #[inline(always)]
 fn features_rewards_on_grid(
     w: &FeatureWeights,
@@ -587,29 +585,9 @@ fn features_rewards_on_grid(
     scratch: &mut LikelihoodScratch,
     has_leader: bool,
 ) {
-    let LikelihoodScratch {
-        accel_cost,
-        v_next,
-        gap_next,
-        gap_floor,
-        rewards,
-        ..
-    } = scratch;
-    if has_leader {
-        let rows = rewards
-            .iter_mut()
-            .zip(accel_cost.iter())
-            .zip(v_next.iter())
-            .zip(gap_next.iter().zip(gap_floor.iter()));
-        for (((r, &accel), &v), (&g, &g_floor)) in rows {
-            *r = features_free_reward(w, p, accel, v) - features_leader_cost(w, p, v, g, g_floor);
-        }
-    } else {
-        let rows = rewards.iter_mut().zip(accel_cost.iter()).zip(v_next.iter());
-        for ((r, &accel), &v) in rows {
-            *r = features_free_reward(w, p, accel, v);
-        }
-    }
+    rewards_less_leader_cost(w, p, scratch, has_leader, |accel, v| {
+        features_free_reward(w, p, accel, v)
+    });
 }
 
 /// `b_L(ũ_k) = −w_accel·ũ_k² − [leader]·cost_L(ũ_k)` for every action, the part of
@@ -621,6 +599,20 @@ fn features_leader_rewards_on_grid(
     scratch: &mut LikelihoodScratch,
     has_leader: bool,
 ) {
+    rewards_less_leader_cost(w, p, scratch, has_leader, |accel, _| -accel);
+}
+
+/// `free(w_accel·ũ_k², v'_k) − [leader]·cost_L(ũ_k)` for every action, into
+/// `scratch.rewards`: `features_reward_parts` with the branch on `[leader]` hoisted
+/// out of the loop, so that the compiler vectorises it.
+#[inline(always)]
+fn rewards_less_leader_cost(
+    w: &FeatureWeights,
+    p: &HumanParams,
+    scratch: &mut LikelihoodScratch,
+    has_leader: bool,
+    free: impl Fn(f64, f64) -> f64,
+) {
     let LikelihoodScratch {
         accel_cost,
         v_next,
@@ -636,11 +628,12 @@ fn features_leader_rewards_on_grid(
             .zip(v_next.iter())
             .zip(gap_next.iter().zip(gap_floor.iter()));
         for (((r, &accel), &v), (&g, &g_floor)) in rows {
-            *r = -accel - features_leader_cost(w, p, v, g, g_floor);
+            *r = free(accel, v) - features_leader_cost(w, p, v, g, g_floor);
         }
     } else {
-        for (r, &accel) in rewards.iter_mut().zip(accel_cost.iter()) {
-            *r = -accel;
+        let rows = rewards.iter_mut().zip(accel_cost.iter()).zip(v_next.iter());
+        for ((r, &accel), &v) in rows {
+            *r = free(accel, v);
         }
     }
 }
