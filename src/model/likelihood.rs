@@ -438,14 +438,15 @@ fn exp_shifted_by_max(x: &mut [f64]) -> f64 {
 /// ```
 ///
 /// so the sum is `exp(−c·d²) · (1 + Σ_{j≥1} q_+^j·G_j + Σ_{j≥1} q_−^j·G_j)`: `G` is
-/// computed once per call and `q^j` by multiplication. Every factor is ≤ 1 on a side that extends past the
-/// peak, and on the other `q^j ≤ exp(c·δ²·j)`, which [`GaussianOnGrid::new`] keeps
-/// far from overflow (else the caller takes the term-by-term path). The grid's own
-/// rounding (`x_k` is not exactly `x_0 + k·δ`) moves a term by ~1e-16·2c·|x_k − μ|
-/// relative, within the rounding of utilities of that size.
+/// computed once per call and `q^j` by multiplication. On a side that extends past
+/// the peak every factor is ≤ 1; on the other `q^j ≤ exp(c·δ²·j)`, which
+/// [`GaussianOnGrid::new`] keeps far from overflow (else the caller takes the
+/// term-by-term path). The grid's own rounding (`x_k` is not exactly `x_0 + k·δ`)
+/// moves a term by ~1e-16·2c·|x_k − μ| relative, within the rounding of utilities of
+/// that size.
 struct GaussianOnGrid<'a> {
     c: f64,
-    /// δ, with `x_0` and the grid's length.
+    /// δ, the grid's spacing.
     step: f64,
     shape: &'a [f64],
 }
@@ -460,6 +461,7 @@ impl<'a> GaussianOnGrid<'a> {
         }
         let step = (x[n - 1] - x[0]) / (n - 1) as f64;
         let curvature = c * step * step;
+        // q^j ≤ exp(c·δ²·j) ≤ e^300 on the growing side: no overflow, even times G_j.
         if !(step > 0.0 && curvature * n as f64 <= 300.0) {
             return None;
         }
