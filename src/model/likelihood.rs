@@ -58,11 +58,12 @@ pub struct LikelihoodScratch {
     gap_floor: Vec<f64>,
     /// `r_φ(ũ_k)` of the hypothesis at hand.
     rewards: Vec<f64>,
-    /// A factored `features` set's rows `A_V` and `B_L`, |U^H| values each, and the
-    /// observed action's `β·a_V(u) − m_V` and `β·b_L(u) − m_L` (see [`Factoring`]).
+    /// A factored `features` set's rows (see [`Factoring`]): one `A_V` at a time, and
+    /// every `B_L` (|U^H| values each) with the observed action's `β·b_L(u) − m_L`;
+    /// `G·B_L` from either end when the speed rows are Gaussian.
     speed_rows: Vec<f64>,
     leader_rows: Vec<f64>,
-    speed_offsets: Vec<f64>,
+    shaped_leader_rows: Vec<f64>,
     leader_offsets: Vec<f64>,
     /// `G_j` of [`GaussianOnGrid`].
     shape: Vec<f64>,
@@ -334,6 +335,11 @@ impl Factoring {
 /// against the log-sum-exp. A hypothesis whose dot product is too small to trust
 /// (the rows' peaks far apart, so that the terms that matter may have underflowed)
 /// is computed term by term instead.
+///
+/// When the speed rows are Gaussians ([`GaussianOnGrid`]) and V lies past either end
+/// of the next speeds (most V of a grid: v' spans ±0.4 m/s), `A_V[k] = q^k·G_k` from
+/// that end, so the sum is `Σ_k q^k·(G_k·B_L[k])` with `G·B_L` formed once per
+/// leader: no speed row is written at all.
 #[inline(always)]
 fn features_factored(
     job: &Job<'_>,
@@ -349,43 +355,16 @@ fn features_factored(
     let beta = job.model.rationality;
     let has_leader = job.ctx.leader.is_some();
     let n = scratch.u.len();
-    let mut speed_rows = std::mem::take(&mut scratch.speed_rows);
+    let mut row = std::mem::take(&mut scratch.speed_rows);
     let mut leader_rows = std::mem::take(&mut scratch.leader_rows);
-    let mut speed_offsets = std::mem::take(&mut scratch.speed_offsets);
+    let mut shaped = std::mem::take(&mut scratch.shaped_leader_rows);
     let mut leader_offsets = std::mem::take(&mut scratch.leader_offsets);
+    let mut shape = std::mem::take(&mut scratch.shape);
     let speed_term = |v: f64, p: &HumanParams| {
         let dv = v - p.desired_velocity;
         beta * (-w.speed * dv * dv)
     };
-    let mut shape = std::mem::take(&mut scratch.shape);
-    // v'(ũ_k) = v + ũ_k·dt is a uniform grid unless the human stops within the step
-    // (ballistic), and then the speed term is a Gaussian on it: no exp per point.
-    let uniform = scratch
-        .u
-        .first()
-        .is_some_and(|&u0| job.ctx.v + u0 * job.ctx.dt >= 0.0);
-    let gaussian = uniform
-        .then(|| GaussianOnGrid::new(beta * w.speed, &scratch.v_next, &mut shape))
-        .flatten();
-    speed_rows.clear();
-    speed_offsets.clear();
-    for i in 0..f.speeds {
-        let p = &job.hypotheses[f.hypothesis(i, 0)];
-        let start = speed_rows.len();
-        speed_rows.resize(start + n, 0.0);
-        let row = &mut speed_rows[start..];
-        let filled = gaussian
-            .as_ref()
-            .and_then(|g| g.fill_row(p.desired_velocity, &scratch.v_next, row));
-        let m = filled.unwrap_or_else(|| {
-            for (a, &v) in row.iter_mut().zip(&scratch.v_next) {
-                *a = speed_term(v, p);
-            }
-            exp_shifted_by_max(row)
-        });
-        speed_offsets.push(speed_term(observed.v_next, p) - m);
-    }
-    scratch.shape = shape;
+
     leader_rows.clear();
     leader_offsets.clear();
     for j in 0..f.leaders {
@@ -396,24 +375,84 @@ fn features_factored(
         let m = exp_shifted_by_max(&mut leader_rows[start..]);
         leader_offsets.push(beta * observed.leader_reward(w, p) - m);
     }
-    for i in 0..f.speeds {
-        let a = &speed_rows[i * n..(i + 1) * n];
-        for j in 0..f.leaders {
-            let b = &leader_rows[j * n..(j + 1) * n];
-            let h = f.hypothesis(i, j);
-            let sum = dot_in_lanes(a, b);
-            out[h] = if sum >= TRUSTED_SUM {
-                (speed_offsets[i] + leader_offsets[j]) - sum.ln()
-            } else {
-                let p = &job.hypotheses[h];
-                beta * observed.reward(w, p) - features_log_sum_exp(w, p, scratch, has_leader, beta)
-            };
+
+    // v'(ũ_k) = v + ũ_k·dt is a uniform grid unless the human stops within the step
+    // (ballistic), and then the speed term is a Gaussian on it: no exp per point.
+    let uniform = scratch
+        .u
+        .first()
+        .is_some_and(|&u0| job.ctx.v + u0 * job.ctx.dt >= 0.0);
+    let gaussian = uniform
+        .then(|| GaussianOnGrid::new(beta * w.speed, &scratch.v_next, &mut shape))
+        .flatten();
+    // Per leader, G_k·B_L[k] from the low end and G_k·B_L[n−1−k] from the high end.
+    shaped.clear();
+    if let Some(g) = &gaussian {
+        for b in leader_rows.chunks_exact(n) {
+            shaped.extend(g.shape.iter().zip(b).map(|(g, b)| g * b));
+            shaped.extend(g.shape.iter().zip(b.iter().rev()).map(|(g, b)| g * b));
         }
     }
-    scratch.speed_rows = speed_rows;
+
+    let mut finish = |h: usize, offset: f64, sum: f64, scratch: &mut LikelihoodScratch| {
+        out[h] = if sum >= TRUSTED_SUM {
+            offset - sum.ln()
+        } else {
+            let p = &job.hypotheses[h];
+            beta * observed.reward(w, p) - features_log_sum_exp(w, p, scratch, has_leader, beta)
+        };
+    };
+    for i in 0..f.speeds {
+        let p = &job.hypotheses[f.hypothesis(i, 0)];
+        let v0 = p.desired_velocity;
+        let peak = gaussian.as_ref().and_then(|g| g.peak(v0, &scratch.v_next));
+        // Peak at an end: (the half of `shaped` that starts there, q toward the other).
+        let from_end = match peak {
+            Some((0, _, up)) => Some((0, up)),
+            Some((k, _, up)) if k == n - 1 => Some((n, 1.0 / up)),
+            _ => None,
+        };
+        if let (Some((half, q)), Some(g), Some((_, d, _))) = (from_end, &gaussian, peak) {
+            let speed_offset = speed_term(observed.v_next, p) - g.c * (-d * d);
+            for j in 0..f.leaders {
+                let gb = &shaped[2 * n * j + half..][..n];
+                let sum = gb[0] + geometric_dot(q, &gb[1..]);
+                finish(
+                    f.hypothesis(i, j),
+                    speed_offset + leader_offsets[j],
+                    sum,
+                    scratch,
+                );
+            }
+            continue;
+        }
+        row.clear();
+        row.resize(n, 0.0);
+        let filled = gaussian
+            .as_ref()
+            .and_then(|g| g.fill_row(v0, &scratch.v_next, &mut row));
+        let m = filled.unwrap_or_else(|| {
+            for (a, &v) in row.iter_mut().zip(&scratch.v_next) {
+                *a = speed_term(v, p);
+            }
+            exp_shifted_by_max(&mut row)
+        });
+        let speed_offset = speed_term(observed.v_next, p) - m;
+        for (j, b) in leader_rows.chunks_exact(n).enumerate() {
+            let sum = dot_in_lanes(&row, b);
+            finish(
+                f.hypothesis(i, j),
+                speed_offset + leader_offsets[j],
+                sum,
+                scratch,
+            );
+        }
+    }
+    scratch.speed_rows = row;
     scratch.leader_rows = leader_rows;
-    scratch.speed_offsets = speed_offsets;
+    scratch.shaped_leader_rows = shaped;
     scratch.leader_offsets = leader_offsets;
+    scratch.shape = shape;
 }
 
 /// Replaces `x` by `exp(x_k − m)`, `m = max_k x_k`, and returns `m`.
