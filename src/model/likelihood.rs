@@ -336,10 +336,10 @@ impl Factoring {
 /// (the rows' peaks far apart, so that the terms that matter may have underflowed)
 /// is computed term by term instead.
 ///
-/// When the speed rows are Gaussians ([`GaussianOnGrid`]) and V lies past either end
-/// of the next speeds (most V of a grid: v' spans ±0.4 m/s), `A_V[k] = q^k·G_k` from
-/// that end, so the sum is `Σ_k q^k·(G_k·B_L[k])` with `G·B_L` formed once per
-/// leader: no speed row is written at all.
+/// When the speed rows are Gaussians ([`GaussianOnGrid`]), serve at most two leaders,
+/// and V lies past either end of the next speeds (most V of a grid: v' spans a few
+/// tenths of a m/s), `A_V[k] = q^k·G_k` from that end, so the sum is
+/// `Σ_k q^k·(G_k·B_L[k])` with `G·B_L` formed once per leader: no speed row is written.
 #[inline(always)]
 fn features_factored(
     job: &Job<'_>,
@@ -386,8 +386,11 @@ fn features_factored(
         .then(|| GaussianOnGrid::new(beta * w.speed, &scratch.v_next, &mut shape))
         .flatten();
     // Per leader, G_k·B_L[k] from the low end and G_k·B_L[n−1−k] from the high end.
+    // A geometric sum costs more than a dot product, so this pays only while a
+    // speed row would serve few leaders (measured: V alone gains, 30 × 30 loses).
+    let one_sided = gaussian.as_ref().filter(|_| f.leaders <= 2);
     shaped.clear();
-    if let Some(g) = &gaussian {
+    if let Some(g) = one_sided {
         for b in leader_rows.chunks_exact(n) {
             shaped.extend(g.shape.iter().zip(b).map(|(g, b)| g * b));
             shaped.extend(g.shape.iter().zip(b.iter().rev()).map(|(g, b)| g * b));
@@ -405,14 +408,14 @@ fn features_factored(
     for i in 0..f.speeds {
         let p = &job.hypotheses[f.hypothesis(i, 0)];
         let v0 = p.desired_velocity;
-        let peak = gaussian.as_ref().and_then(|g| g.peak(v0, &scratch.v_next));
+        let peak = one_sided.and_then(|g| g.peak(v0, &scratch.v_next));
         // Peak at an end: (the half of `shaped` that starts there, q toward the other).
         let from_end = match peak {
             Some((0, _, up)) => Some((0, up)),
             Some((k, _, up)) if k == n - 1 => Some((n, 1.0 / up)),
             _ => None,
         };
-        if let (Some((half, q)), Some(g), Some((_, d, _))) = (from_end, &gaussian, peak) {
+        if let (Some((half, q)), Some(g), Some((_, d, _))) = (from_end, one_sided, peak) {
             let speed_offset = speed_term(observed.v_next, p) - g.c * (-d * d);
             for j in 0..f.leaders {
                 let gb = &shaped[2 * n * j + half..][..n];
