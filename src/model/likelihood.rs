@@ -387,7 +387,7 @@ fn features_factored(
         .flatten();
     // Per leader, G_k·B_L[k] from the low end and G_k·B_L[n−1−k] from the high end.
     // A geometric sum costs more than a dot product, so this pays only while a
-    // speed row would serve few leaders (measured: V alone gains, 30 × 30 loses).
+    // speed row would serve few leaders (measured: V alone gains, 30 × 30 does not).
     let one_sided = gaussian.as_ref().filter(|_| f.leaders <= 2);
     shaped.clear();
     if let Some(g) = one_sided {
