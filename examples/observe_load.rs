@@ -17,19 +17,13 @@ use std::time::{Duration, Instant};
 
 use serde_json::{json, Value};
 
+#[path = "../tests/common/fixtures.rs"]
+#[allow(dead_code)]
+mod fixtures;
+
+/// The tests' observation at `step`, its numbers cycling with period 7.
 fn observation(step: u64) -> String {
-    let k = (step % 7) as f64;
-    json!({
-        "step": step,
-        "state": {"vehicles": [
-            {"id": "robot", "role": "robot", "lane": 0, "x": 30.0 + k, "v": 20.0},
-            {"id": "human", "role": "human", "lane": 0, "x": 0.0, "v": 18.0 + 0.1 * k},
-            {"id": "car", "role": "background", "lane": 1, "x": 10.0, "v": 25.0}
-        ]},
-        "robot_action": -0.5 + 0.1 * k,
-        "human_action": 0.25 - 0.05 * k
-    })
-    .to_string()
+    fixtures::observation(step, step % 7).to_string()
 }
 
 async fn create(client: &reqwest::Client, base: &str) -> String {

@@ -1,5 +1,5 @@
-//! Request bodies shared by the test binaries (`tests/api`, `tests/redis`), which
-//! include this file with `#[path]`.
+//! Request bodies shared by the test binaries (`tests/api`, `tests/redis`) and
+//! `examples/observe_load.rs`, which include this file with `#[path]`.
 
 use serde_json::{json, Value};
 
