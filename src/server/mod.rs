@@ -17,6 +17,7 @@ pub mod memory;
 pub mod metrics;
 pub mod redis_store;
 pub mod routes;
+pub mod serve;
 pub mod settings;
 pub mod store;
 pub mod tenant_sessions;
@@ -288,9 +289,7 @@ impl Application {
             // The live-session count of `/metrics` lags by at most this.
             Backend::Redis(store) => store.spawn_counter(Duration::from_secs(5)),
         };
-        let result = axum::serve(self.listener, self.router)
-            .with_graceful_shutdown(shutdown)
-            .await;
+        let result = serve::serve(self.listener, self.router, shutdown).await;
         background.abort();
         result
     }

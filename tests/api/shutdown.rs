@@ -57,3 +57,43 @@ async fn shutdown_finishes_the_requests_in_flight() {
         "the port is closed after shutdown"
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn shutdown_closes_idle_keep_alive_connections_at_once() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+
+    let mut s = settings();
+    s.bind = "127.0.0.1:0".parse().expect("address");
+    let app = Application::build(&s).await.expect("bind");
+    let addr = app.local_addr().expect("address");
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    let server = tokio::spawn(app.run_until(async {
+        let _ = stopped.await;
+    }));
+
+    // One request, then the connection stays open and idle, as a robot's would.
+    let mut idle = tokio::net::TcpStream::connect(addr).await.expect("connect");
+    idle.write_all(b"GET /healthz HTTP/1.1\r\nHost: coax\r\n\r\n")
+        .await
+        .expect("send");
+    let mut buf = vec![0; 4096];
+    let n = idle.read(&mut buf).await.expect("answer");
+    assert!(
+        buf[..n].starts_with(b"HTTP/1.1 200"),
+        "{:?}",
+        String::from_utf8_lossy(&buf[..n])
+    );
+
+    let started = std::time::Instant::now();
+    stop.send(()).expect("server is running");
+    tokio::time::timeout(Duration::from_secs(5), server)
+        .await
+        .expect("an idle connection does not hold shutdown")
+        .expect("task")
+        .expect("served");
+    assert!(started.elapsed() < Duration::from_secs(5));
+    let closed = tokio::time::timeout(Duration::from_secs(5), idle.read(&mut buf))
+        .await
+        .expect("the server closes the idle connection");
+    assert!(matches!(closed, Ok(0) | Err(_)), "{closed:?}");
+}
