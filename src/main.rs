@@ -9,6 +9,11 @@ use coax::server::settings::{Command, LogFormat};
 use coax::server::{Application, Settings};
 use tracing_subscriber::EnvFilter;
 
+// Measured against glibc's malloc in loadtests/README.md ("The allocator").
+#[cfg(feature = "mimalloc")]
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[tokio::main]
 async fn main() -> ExitCode {
     let settings = Settings::parse();
