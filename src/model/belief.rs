@@ -2,6 +2,10 @@
 //! (SPEC §4).
 
 use super::hypothesis::HypothesisSpace;
+use super::likelihood::{exp_nonpositive, ln_in_place};
+
+/// Where [`exp_nonpositive`]'s range ends (it gives 0 below, libm a subnormal).
+const EXP_FLOOR: f64 = -708.0;
 
 /// A probability vector over Φ, in Φ's row-major order.
 ///
@@ -95,19 +99,36 @@ impl Belief {
             return Err(BeliefError::ImpossibleObservation);
         }
         // From here on the update cannot fail, so the belief's storage may hold log b̃.
+        // The logarithms in one vectorised pass (`ln_in_place`, within 1 ulp of libm's).
+        ln_in_place(&mut self.probs);
         let mut max = f64::NEG_INFINITY;
         for (b, &l) in self.probs.iter_mut().zip(log_lik) {
-            *b = if possible(*b, l) {
-                b.ln() + l
+            // ln b > −∞ ⇔ b > 0; ln of a negative or NaN b is NaN, excluded too.
+            *b = if *b > f64::NEG_INFINITY && l.is_finite() {
+                *b + l
             } else {
                 f64::NEG_INFINITY
             };
             max = max.max(*b);
         }
+        // exp(log b̃ − max) ≤ 1: the vectorisable `exp_nonpositive` unless a term lies
+        // below its range (e^−708), where it gives 0 and libm a subnormal.
+        if self
+            .probs
+            .iter()
+            .all(|&b| b - max >= EXP_FLOOR || b == f64::NEG_INFINITY)
+        {
+            for b in &mut self.probs {
+                *b = exp_nonpositive(*b - max);
+            }
+        } else {
+            for b in &mut self.probs {
+                *b = (*b - max).exp();
+            }
+        }
         let mut sum = 0.0;
-        for b in &mut self.probs {
-            *b = (*b - max).exp();
-            sum += *b;
+        for &b in &self.probs {
+            sum += b;
         }
         let floor = mixing / self.probs.len() as f64;
         for b in &mut self.probs {

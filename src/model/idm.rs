@@ -52,7 +52,15 @@ impl IdmParams {
     /// (a hypothesis grid over `time_gap`, say) compute its `powf` once.
     #[inline]
     pub fn free_term(&self, v: f64) -> f64 {
-        1.0 - (v / self.v0).powf(self.delta)
+        let r = v / self.v0;
+        // Treiber's δ = 4 by two squarings: within 2 ulp of `powf`, and cheaper.
+        let power = if self.delta == 4.0 {
+            let r2 = r * r;
+            r2 * r2
+        } else {
+            r.powf(self.delta)
+        };
+        1.0 - power
     }
 
     /// [`IdmParams::acceleration`] given `free = self.free_term(v)`: the same number.

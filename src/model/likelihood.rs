@@ -24,6 +24,10 @@
 //! - a utility that is a Gaussian on a uniform grid — `idm`'s `−(ũ − a_φ)²`, and the
 //!   `features` speed term `−w_speed·(v' − V)²` on the grid of next speeds — has its
 //!   terms computed as powers of one `exp` (`GaussianOnGrid`);
+//! - the exps and logarithms of one value per hypothesis (the `q` of a Gaussian, the
+//!   log of a sum) are taken in one pass over all hypotheses, with the branch-free
+//!   [`exp_nonpositive`] and [`ln_normal`], so that they vectorise instead of being
+//!   one libm call each;
 //! - `exp` is [`exp_nonpositive`], a branch-free polynomial that the compiler inlines
 //!   and vectorises, within a few ulp of libm's `exp`; its terms are summed in four
 //!   interleaved partial sums. These change the log-sum-exp by a few units in the
@@ -67,6 +71,14 @@ pub struct LikelihoodScratch {
     leader_offsets: Vec<f64>,
     /// `G_j` of [`GaussianOnGrid`].
     shape: Vec<f64>,
+    /// Per speed of a one-sided factored set: the peak's grid index, its `d`, its `q`.
+    peak_at: Vec<usize>,
+    peak_d: Vec<f64>,
+    peak_q: Vec<f64>,
+    /// Per hypothesis: what its log-sum-exp's logarithm is subtracted from.
+    offsets: Vec<f64>,
+    /// Per hypothesis: `idm`'s `a_φ`.
+    targets: Vec<f64>,
 }
 
 impl LikelihoodScratch {
@@ -191,50 +203,122 @@ fn kernel(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
                 }
             }
         }
-        HumanModelKind::Idm => {
-            // a_φ depends on φ alone, and often repeats between neighbours (every
-            // hypothesis that brakes at −b_max): then so does the whole log-sum-exp.
-            let mut last: Option<(f64, (f64, f64))> = None;
-            let gaussian = GaussianOnGrid::new(beta, &scratch.u, &mut scratch.shape);
-            // The free-road term depends on (v0, δ) only: one `powf` per distinct pair
-            // in a row (a grid whose later axis is not `desired_velocity`).
-            let mut free: Option<((u64, u64), f64)> = None;
-            let lead = ctx.leader.map(|l| (l.gap, l.v));
-            for (l, p) in out.iter_mut().zip(job.hypotheses) {
-                let idm = p.idm();
-                let key = (idm.v0.to_bits(), idm.delta.to_bits());
-                let free_term = match free {
-                    Some((k, f)) if k == key => f,
-                    _ => {
-                        let f = idm.free_term(ctx.v);
-                        free = Some((key, f));
-                        f
-                    }
-                };
-                // = idm_target(ctx, p), bit for bit.
-                let a = idm.acceleration_with_free_term(free_term, ctx.v, lead);
-                let (shift, ln_sum) = match last {
-                    Some((a_last, lse)) if a_last.to_bits() == a.to_bits() => lse,
-                    _ => {
-                        let fast = gaussian.as_ref().and_then(|g| g.log_sum_exp(a, &scratch.u));
-                        let lse = match fast {
-                            Some(lse) => lse,
-                            None => {
-                                for (r, &ug) in scratch.rewards.iter_mut().zip(&scratch.u) {
-                                    let d = ug - a;
-                                    *r = -d * d;
-                                }
-                                (log_sum_exp_fast(&mut scratch.rewards, beta), 0.0)
-                            }
-                        };
-                        last = Some((a, lse));
-                        lse
-                    }
-                };
-                *l = (beta * (-(u - a) * (u - a)) - shift) - ln_sum;
+        HumanModelKind::Idm => idm_kernel(job, scratch, out),
+    }
+}
+
+/// The `idm` likelihoods: `log p = β·(−(u − a_φ)²) − ln Σ_k exp(β·(−(ũ_k − a_φ)²))`.
+///
+/// `a_φ` depends on φ alone: one IDM evaluation per hypothesis, its `powf` shared by
+/// neighbours with the same `(v0, δ)`. On a uniform U^H the sum is a Gaussian on a
+/// grid ([`GaussianOnGrid`]), taken in passes over all hypotheses so that its exps
+/// and logarithms vectorise: the peaks, then every `q`, then the geometric sums
+/// (shared by neighbours with the same `a_φ`, all that brake at −b_max), then the
+/// logarithms.
+#[inline(always)]
+fn idm_kernel(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
+    let (ctx, u, beta) = (job.ctx, job.u, job.model.rationality);
+    let lead = ctx.leader.map(|l| (l.gap, l.v));
+    let mut targets = std::mem::take(&mut scratch.targets);
+    targets.clear();
+    // The free-road term depends on (v0, δ) only: one `powf` per distinct pair in a
+    // row (a grid whose later axis is not `desired_velocity`).
+    let mut free: Option<((u64, u64), f64)> = None;
+    for p in job.hypotheses {
+        let idm = p.idm();
+        let key = (idm.v0.to_bits(), idm.delta.to_bits());
+        let free_term = match free {
+            Some((k, f)) if k == key => f,
+            _ => {
+                let f = idm.free_term(ctx.v);
+                free = Some((key, f));
+                f
+            }
+        };
+        // = idm_target(ctx, p), bit for bit.
+        targets.push(idm.acceleration_with_free_term(free_term, ctx.v, lead));
+    }
+    let mut shape = std::mem::take(&mut scratch.shape);
+    match GaussianOnGrid::new(beta, &scratch.u, &mut shape) {
+        Some(g) => idm_gaussian(&g, beta, u, &targets, scratch, out),
+        None => {
+            for (l, &a) in out.iter_mut().zip(&targets) {
+                *l = beta * (-(u - a) * (u - a)) - idm_log_sum_exp(a, beta, scratch);
             }
         }
     }
+    scratch.shape = shape;
+    scratch.targets = targets;
+}
+
+/// `ln Σ_k exp(β·(−(ũ_k − a)²))` term by term.
+#[inline(always)]
+fn idm_log_sum_exp(a: f64, beta: f64, scratch: &mut LikelihoodScratch) -> f64 {
+    for (r, &ug) in scratch.rewards.iter_mut().zip(&scratch.u) {
+        let d = ug - a;
+        *r = -d * d;
+    }
+    log_sum_exp_fast(&mut scratch.rewards, beta)
+}
+
+/// [`idm_kernel`]'s passes over the hypotheses when U^H is a uniform grid `g`.
+#[inline(always)]
+fn idm_gaussian(
+    g: &GaussianOnGrid<'_>,
+    beta: f64,
+    u: f64,
+    targets: &[f64],
+    scratch: &mut LikelihoodScratch,
+    out: &mut [f64],
+) {
+    let n = scratch.u.len();
+    let mut peak_at = std::mem::take(&mut scratch.peak_at);
+    let mut peak_d = std::mem::take(&mut scratch.peak_d);
+    let mut peak_q = std::mem::take(&mut scratch.peak_q);
+    let mut offsets = std::mem::take(&mut scratch.offsets);
+    peak_at.clear();
+    peak_d.clear();
+    peak_q.clear();
+    offsets.clear();
+    for &a in targets {
+        // A non-finite a_φ (k = usize::MAX) is summed term by term below.
+        let (k, d) = g.nearest(a, &scratch.u).unwrap_or((usize::MAX, 0.0));
+        peak_at.push(k);
+        peak_d.push(d);
+        peak_q.push(-2.0 * g.c * d * g.step);
+    }
+    for q in &mut peak_q {
+        *q = exp_signed(*q);
+    }
+    let mut last: Option<(u64, f64)> = None;
+    for (h, &a) in targets.iter().enumerate() {
+        let (k, d, q) = (peak_at[h], peak_d[h], peak_q[h]);
+        offsets.push(beta * (-(u - a) * (u - a)) - g.c * (-d * d));
+        out[h] = match last {
+            Some((bits, sum)) if bits == a.to_bits() => sum,
+            _ if k == usize::MAX => f64::NAN,
+            _ => {
+                let above = geometric_dot(q, &g.shape[1..n - k]);
+                let below = geometric_dot(1.0 / q, &g.shape[1..=k]);
+                let sum = 1.0 + above + below;
+                last = Some((a.to_bits(), sum));
+                sum
+            }
+        };
+    }
+    ln_in_place(out);
+    for (h, (l, &offset)) in out.iter_mut().zip(&offsets).enumerate() {
+        *l = if peak_at[h] == usize::MAX {
+            let a = targets[h];
+            beta * (-(u - a) * (u - a)) - idm_log_sum_exp(a, beta, scratch)
+        } else {
+            offset - *l
+        };
+    }
+    scratch.peak_at = peak_at;
+    scratch.peak_d = peak_d;
+    scratch.peak_q = peak_q;
+    scratch.offsets = offsets;
 }
 
 /// `log Σ_k exp(β·r_φ(ũ_k))` of one `features` hypothesis, term by term.
@@ -287,12 +371,26 @@ impl Factoring {
         };
         let n = h.len();
         let first = h.first()?;
+        // Is `h` blocks of m with `outer` constant within a block and `inner`
+        // repeating the first block's? (Chunks, not `i % m`: no division per element.)
+        fn blocks<O: PartialEq, I: PartialEq>(
+            h: &[HumanParams],
+            m: usize,
+            outer: impl Fn(&HumanParams) -> O,
+            inner: impl Fn(&HumanParams) -> I,
+        ) -> bool {
+            h.len() % m == 0
+                && h.chunks_exact(m).all(|block| {
+                    let o = outer(&block[0]);
+                    block
+                        .iter()
+                        .zip(&h[..m])
+                        .all(|(p, q)| outer(p) == o && inner(p) == inner(q))
+                })
+        }
         // Φ = V × leaders: V constant in blocks of m, the leaders repeating with period m.
         let m = h.iter().take_while(|p| speed(p) == speed(first)).count();
-        if n % m == 0
-            && (0..n)
-                .all(|i| speed(&h[i]) == speed(&h[i - i % m]) && leader(&h[i]) == leader(&h[i % m]))
-        {
+        if blocks(h, m, speed, leader) {
             return Some(Self {
                 speeds: n / m,
                 leaders: m,
@@ -301,10 +399,7 @@ impl Factoring {
         }
         // Φ = leaders × V.
         let m = h.iter().take_while(|p| leader(p) == leader(first)).count();
-        if n % m == 0
-            && (0..n)
-                .all(|i| leader(&h[i]) == leader(&h[i - i % m]) && speed(&h[i]) == speed(&h[i % m]))
-        {
+        if blocks(h, m, leader, speed) {
             return Some(Self {
                 speeds: m,
                 leaders: n / m,
@@ -349,9 +444,9 @@ fn features_factored(
     scratch: &mut LikelihoodScratch,
     out: &mut [f64],
 ) {
-    // Below this the sum is recomputed: terms lost to underflow are < 1e-307 each,
-    // so above it they change the sum by less than 1e-50 relative.
-    const TRUSTED_SUM: f64 = 1e-250;
+    // Below ln 1e-250 the sum is recomputed: terms lost to underflow are < 1e-307
+    // each, so above it they change the sum by less than 1e-50 relative.
+    const LN_TRUSTED_SUM: f64 = -575.6;
     let beta = job.model.rationality;
     let has_leader = job.ctx.leader.is_some();
     let n = scratch.u.len();
@@ -360,6 +455,10 @@ fn features_factored(
     let mut shaped = std::mem::take(&mut scratch.shaped_leader_rows);
     let mut leader_offsets = std::mem::take(&mut scratch.leader_offsets);
     let mut shape = std::mem::take(&mut scratch.shape);
+    let mut offsets = std::mem::take(&mut scratch.offsets);
+    let mut peak_at = std::mem::take(&mut scratch.peak_at);
+    let mut peak_d = std::mem::take(&mut scratch.peak_d);
+    let mut peak_q = std::mem::take(&mut scratch.peak_q);
     let speed_term = |v: f64, p: &HumanParams| {
         let dv = v - p.desired_velocity;
         beta * (-w.speed * dv * dv)
@@ -397,35 +496,52 @@ fn features_factored(
         }
     }
 
-    let mut finish = |h: usize, offset: f64, sum: f64, scratch: &mut LikelihoodScratch| {
-        out[h] = if sum >= TRUSTED_SUM {
-            offset - sum.ln()
-        } else {
-            let p = &job.hypotheses[h];
-            beta * observed.reward(w, p) - features_log_sum_exp(w, p, scratch, has_leader, beta)
-        };
+    // Each speed's peak on the grid of v', and for a peak at an end its ratio q toward
+    // the other end, q = exp(∓2c·d·δ) (see `GaussianOnGrid`): the exps in one
+    // vectorised pass rather than one libm call per speed.
+    peak_at.clear();
+    peak_d.clear();
+    peak_q.clear();
+    if let Some(g) = one_sided {
+        for i in 0..f.speeds {
+            let v0 = job.hypotheses[f.hypothesis(i, 0)].desired_velocity;
+            let (k, d) = g
+                .nearest(v0, &scratch.v_next)
+                .unwrap_or((usize::MAX, f64::NAN));
+            peak_at.push(k);
+            peak_d.push(d);
+            let rate = 2.0 * g.c * d * g.step;
+            peak_q.push(if k == 0 { -rate } else { rate });
+        }
+        for q in &mut peak_q {
+            *q = exp_signed(*q);
+        }
+    }
+
+    // Each hypothesis's sum goes to `out` and its offset to `offsets`; the logarithms
+    // are taken together at the end.
+    offsets.clear();
+    offsets.resize(out.len(), 0.0);
+    let mut finish = |h: usize, offset: f64, sum: f64| {
+        out[h] = sum;
+        offsets[h] = offset;
     };
     for i in 0..f.speeds {
         let p = &job.hypotheses[f.hypothesis(i, 0)];
         let v0 = p.desired_velocity;
-        let peak = one_sided.and_then(|g| g.peak(v0, &scratch.v_next));
         // Peak at an end: (the half of `shaped` that starts there, q toward the other).
-        let from_end = match peak {
-            Some((0, _, up)) => Some((0, up)),
-            Some((k, _, up)) if k == n - 1 => Some((n, 1.0 / up)),
+        let from_end = match peak_at.get(i) {
+            Some(0) => Some(0),
+            Some(&k) if k == n - 1 => Some(n),
             _ => None,
         };
-        if let (Some((half, q)), Some(g), Some((_, d, _))) = (from_end, one_sided, peak) {
+        if let (Some(half), Some(g)) = (from_end, one_sided) {
+            let (d, q) = (peak_d[i], peak_q[i]);
             let speed_offset = speed_term(observed.v_next, p) - g.c * (-d * d);
             for j in 0..f.leaders {
                 let gb = &shaped[2 * n * j + half..][..n];
                 let sum = gb[0] + geometric_dot(q, &gb[1..]);
-                finish(
-                    f.hypothesis(i, j),
-                    speed_offset + leader_offsets[j],
-                    sum,
-                    scratch,
-                );
+                finish(f.hypothesis(i, j), speed_offset + leader_offsets[j], sum);
             }
             continue;
         }
@@ -443,19 +559,39 @@ fn features_factored(
         let speed_offset = speed_term(observed.v_next, p) - m;
         for (j, b) in leader_rows.chunks_exact(n).enumerate() {
             let sum = dot_in_lanes(&row, b);
-            finish(
-                f.hypothesis(i, j),
-                speed_offset + leader_offsets[j],
-                sum,
-                scratch,
-            );
+            finish(f.hypothesis(i, j), speed_offset + leader_offsets[j], sum);
         }
+    }
+    ln_in_place(out);
+    for (h, (l, &offset)) in out.iter_mut().zip(&offsets).enumerate() {
+        *l = if *l >= LN_TRUSTED_SUM {
+            offset - *l
+        } else {
+            let p = &job.hypotheses[h];
+            beta * observed.reward(w, p) - features_log_sum_exp(w, p, scratch, has_leader, beta)
+        };
     }
     scratch.speed_rows = row;
     scratch.leader_rows = leader_rows;
     scratch.shaped_leader_rows = shaped;
     scratch.leader_offsets = leader_offsets;
     scratch.shape = shape;
+    scratch.offsets = offsets;
+    scratch.peak_at = peak_at;
+    scratch.peak_d = peak_d;
+    scratch.peak_q = peak_q;
+}
+
+/// `e^x` for `|x| ≤ 708` through [`exp_nonpositive`], branch-free: `1/e^{−x}` for
+/// positive `x` (one more rounding). NaN gives NaN.
+#[inline(always)]
+fn exp_signed(x: f64) -> f64 {
+    let e = exp_nonpositive(-x.abs());
+    if x > 0.0 {
+        1.0 / e
+    } else {
+        e
+    }
 }
 
 /// Replaces `x` by `exp(x_k − m)`, `m = max_k x_k`, and returns `m`.
@@ -516,27 +652,22 @@ impl<'a> GaussianOnGrid<'a> {
         })
     }
 
-    /// `(k*, d, q_+)` for μ; `None` for a non-finite μ.
+    /// `(k*, d)` for μ; `None` for a non-finite μ.
     #[inline(always)]
-    fn peak(&self, mu: f64, x: &[f64]) -> Option<(usize, f64, f64)> {
+    fn nearest(&self, mu: f64, x: &[f64]) -> Option<(usize, f64)> {
         if !mu.is_finite() {
             return None;
         }
         let last = (x.len() - 1) as f64;
         let nearest = ((mu - x[0]) / self.step).round().clamp(0.0, last) as usize;
-        let d = x[nearest] - mu;
-        Some((nearest, d, (-2.0 * self.c * d * self.step).exp()))
+        Some((nearest, x[nearest] - mu))
     }
 
-    /// `(−c·d², ln Σ_j …)`, so that `ln Σ_k exp(−c·(x_k − μ)²)` is their sum;
-    /// `None` for a non-finite μ.
+    /// `(k*, d, q_+)` for μ; `None` for a non-finite μ.
     #[inline(always)]
-    fn log_sum_exp(&self, mu: f64, x: &[f64]) -> Option<(f64, f64)> {
-        let (nearest, d, up) = self.peak(mu, x)?;
-        let n = x.len();
-        let above = geometric_dot(up, &self.shape[1..n - nearest]);
-        let below = geometric_dot(1.0 / up, &self.shape[1..=nearest]);
-        Some((self.c * (-d * d), (1.0 + above + below).ln()))
+    fn peak(&self, mu: f64, x: &[f64]) -> Option<(usize, f64, f64)> {
+        let (nearest, d) = self.nearest(mu, x)?;
+        Some((nearest, d, (-2.0 * self.c * d * self.step).exp()))
     }
 }
 
@@ -810,6 +941,67 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     }
 }
 
+/// `ln x` for a positive normal `x`, branch-free and table-free so that loops over
+/// it vectorise: musl's (fdlibm's) `log`, within 1 ulp.
+///
+/// Definition: `x = 2^k·(1 + f)` with `1 + f ∈ [√2/2, √2)`, `s = f/(2 + f)`, and
+/// `ln(1 + f) = f − f²/2 + s·(f²/2 + R(s²))` with fdlibm's minimax `R` (error below
+/// 2^−58.45); `ln x = k·ln 2 + ln(1 + f)`, ln 2 split in two for the product.
+///
+/// Requirements: `x` positive and normal (≥ 2^−1022, finite); [`ln_in_place`] sends
+/// everything else to libm.
+#[inline(always)]
+pub fn ln_normal(x: f64) -> f64 {
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    const LG1: f64 = f64::from_bits(0x3fe5_5555_5555_5593);
+    const LG2: f64 = f64::from_bits(0x3fd9_9999_9997_fa04);
+    const LG3: f64 = f64::from_bits(0x3fd2_4924_9422_9359);
+    const LG4: f64 = f64::from_bits(0x3fcc_71c5_1d8e_78af);
+    const LG5: f64 = f64::from_bits(0x3fc7_4664_96cb_03de);
+    const LG6: f64 = f64::from_bits(0x3fc3_9a09_d078_c69f);
+    const LG7: f64 = f64::from_bits(0x3fc2_f112_df3e_5244);
+    // 2^52 as a double: or-ing a small integer into its mantissa and subtracting
+    // it converts the integer exactly (vectorisable, unlike i64 → f64 on AVX2).
+    const TWO52: u64 = 0x4330_0000_0000_0000;
+    let bits = x.to_bits();
+    // Shift the high word so that the exponent field rounds at √2/2 (musl's trick):
+    // its exponent is then k + 1023 and its mantissa that of 1 + f.
+    let high = (bits >> 32) + (0x3ff0_0000 - 0x3fe6_a09e);
+    let biased_k = high >> 20;
+    let m = (((high & 0x000f_ffff) + 0x3fe6_a09e) << 32) | (bits & 0xffff_ffff);
+    let f = f64::from_bits(m) - 1.0;
+    let k = f64::from_bits(TWO52 | biased_k) - (f64::from_bits(TWO52) + 1023.0);
+    let hfsq = 0.5 * f * f;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let w = z * z;
+    let t1 = w * (LG2 + w * (LG4 + w * LG6));
+    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
+    let r = t2 + t1;
+    s * (hfsq + r) + k * LN2_LO - hfsq + f + k * LN2_HI
+}
+
+/// Replaces every `x` by `ln x`: [`ln_normal`] in one vectorisable pass, then libm's
+/// `ln` for the inputs it does not take (zero, subnormal, negative, infinite, NaN).
+#[inline(always)]
+pub fn ln_in_place(x: &mut [f64]) {
+    let normal = |x: f64| (f64::MIN_POSITIVE..=f64::MAX).contains(&x);
+    let mut all_normal = true;
+    for &v in x.iter() {
+        all_normal &= normal(v);
+    }
+    if all_normal {
+        for v in x.iter_mut() {
+            *v = ln_normal(*v);
+        }
+    } else {
+        for v in x.iter_mut() {
+            *v = if normal(*v) { ln_normal(*v) } else { v.ln() };
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::dynamics::{Role, State, Vehicle};
@@ -931,5 +1123,43 @@ mod tests {
         assert_eq!(exp_nonpositive(-709.0), 0.0);
         assert_eq!(exp_nonpositive(f64::NEG_INFINITY), 0.0);
         assert!(exp_nonpositive(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn ln_normal_is_within_one_ulp_of_libm() {
+        let ulp = |x: f64| f64::from_bits(x.to_bits() + 1) - x;
+        let mut x = f64::MIN_POSITIVE;
+        while x < 1e308 {
+            let near = [
+                x,
+                x * 1.000_000_1,
+                x * std::f64::consts::SQRT_2,
+                x * (std::f64::consts::SQRT_2 * (1.0 - 1e-15)),
+                x * std::f64::consts::FRAC_1_SQRT_2,
+            ];
+            for y in near.into_iter().filter(|&y| y >= f64::MIN_POSITIVE) {
+                let (fast, libm) = (ln_normal(y), y.ln());
+                assert!(
+                    (fast - libm).abs() <= ulp(libm.abs()),
+                    "ln({y:e}): {fast:e} vs {libm:e}"
+                );
+            }
+            x *= 1.618;
+        }
+        for y in [1.0, 1.0 + 1e-15, 1.0 - 1e-16, 2.0, 0.5, 1e-250, 7.25] {
+            assert!(
+                (ln_normal(y) - y.ln()).abs() <= ulp(y.ln().abs().max(1e-300)),
+                "{y}"
+            );
+        }
+        assert_eq!(ln_normal(1.0), 0.0);
+        let mut v = vec![2.0, 0.0, 5e-324, -1.0, f64::INFINITY, f64::NAN, 1e-300];
+        ln_in_place(&mut v);
+        assert_eq!(v[0], 2f64.ln());
+        assert_eq!(v[1], f64::NEG_INFINITY);
+        assert_eq!(v[2], 5e-324f64.ln());
+        assert!(v[3].is_nan() && v[5].is_nan());
+        assert_eq!(v[4], f64::INFINITY);
+        assert!((v[6] - 1e-300f64.ln()).abs() <= ulp(690.0));
     }
 }
