@@ -52,10 +52,15 @@ paced() {
     start_server
     load --label paced-1000 --users 1000 --ramp-up 10 --run-time 30
     stop_server
-    # Issue 6's fleet target: the same fleet plus 100 probe plans/s (K = 3, hold 5).
+    # Issue 6's fleet target: the same fleet plus 100 probe plans/s (K = 2, hold 5).
     start_server
     load --label paced-1000-plans-100 --users 1000 --ramp-up 10 --run-time 30 \
         --plans-per-s 100 --probe-share 1
+    stop_server
+    # The same with K = 3: more planning than the machine has beside the fleet.
+    start_server
+    load --label paced-1000-plans-100-k3 --users 1000 --ramp-up 10 --run-time 30 \
+        --plans-per-s 100 --probe-share 1 --plan-horizon 3
     stop_server
 }
 

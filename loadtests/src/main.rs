@@ -57,8 +57,9 @@ struct Args {
     /// Share of plans that are `probe`; the rest are `influence` (human speed → 18 m/s).
     #[arg(long, default_value_t = 0.5)]
     probe_share: f64,
-    /// Stages K of each plan (small, for a fleet).
-    #[arg(long, default_value_t = 3)]
+    /// Stages K of each plan (small, for a fleet: 100 probe plans/s at K = 2 fit
+    /// beside 10 000 obs/s on 2 cores, at K = 3 they do not; loadtests/README.md).
+    #[arg(long, default_value_t = 2)]
     plan_horizon: u64,
     /// Steps each plan stage's action is held.
     #[arg(long, default_value_t = 5)]
@@ -229,8 +230,10 @@ async fn run(args: &Args, host: &str, server_pid: Option<u32>) -> Result<Report,
     let end = std::time::Instant::now();
     let (from, to) = fleet.steady_window().unwrap_or((end, end));
     let steady_s = to.duration_since(from).as_secs_f64();
-    let summarise = |sampler: Option<procfs::Sampler>, pid: Option<u32>| {
+    let mut host_steal_share = None;
+    let mut summarise = |sampler: Option<procfs::Sampler>, pid: Option<u32>| {
         let samples = sampler?.finish();
+        host_steal_share = host_steal_share.or(procfs::steal_share(&samples, from, to));
         procfs::summarise(pid?, &samples, from, to)
     };
     let server = summarise(server_sampler, server_pid);
@@ -260,6 +263,7 @@ async fn run(args: &Args, host: &str, server_pid: Option<u32>) -> Result<Report,
         steady_window_s: steady_s,
         load_average_start,
         load_average_end: procfs::load_average(),
+        host_steal_share,
         endpoints,
         errors,
         passed: errors == 0 && checks.passed(),

@@ -18,6 +18,9 @@ pub struct Sample {
     pub rss: u64,
     /// User + system CPU time, s.
     pub cpu_s: f64,
+    /// The machine's CPU time (all states) and the part of it stolen by the host
+    /// (`/proc/stat`), ticks; `None` where it cannot be read.
+    pub machine: Option<(u64, u64)>,
 }
 
 /// Reads `pid` now; `None` when it is gone or `/proc` is not there.
@@ -43,7 +46,31 @@ pub fn sample(pid: u32) -> Option<Sample> {
         at,
         rss: rss_kb * 1024,
         cpu_s: (utime + stime) / TICKS_PER_S,
+        machine: machine_ticks(),
     })
+}
+
+/// `(total, steal)` of the first line of `/proc/stat` (`cpu user nice system idle
+/// iowait irq softirq steal …`), ticks summed over the CPUs.
+fn machine_ticks() -> Option<(u64, u64)> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let line = stat.lines().next()?.strip_prefix("cpu ")?;
+    let ticks: Vec<u64> = line
+        .split_whitespace()
+        .take(8)
+        .map(|t| t.parse().ok())
+        .collect::<Option<_>>()?;
+    Some((ticks.iter().sum(), *ticks.get(7)?))
+}
+
+/// The share of the machine's CPU time that the host stole (a VM's `st`) over the
+/// window `[from, to]` of `samples`: what the vCPUs lost to neighbours while the
+/// load ran, so that runs on a noisy shared host can be told apart.
+pub fn steal_share(samples: &[Sample], from: Instant, to: Instant) -> Option<f64> {
+    let first = samples.iter().find(|s| s.at >= from)?.machine?;
+    let last = samples.iter().rev().find(|s| s.at <= to)?.machine?;
+    let total = last.0.checked_sub(first.0)?;
+    (total > 0).then(|| last.1.saturating_sub(first.1) as f64 / total as f64)
 }
 
 /// The 1-, 5- and 15-minute load averages.
@@ -154,5 +181,7 @@ mod tests {
         let s = summarise(pid, &[a, b], a.at, b.at).unwrap();
         assert!(s.cpu_cores > 0.0 && s.cpu_cores < 4.0, "{s:?}");
         assert!(load_average().is_some());
+        let steal = steal_share(&[a, b], a.at, b.at).expect("/proc/stat is there");
+        assert!((0.0..=1.0).contains(&steal), "{steal}");
     }
 }

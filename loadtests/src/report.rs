@@ -29,6 +29,8 @@ pub struct Report {
     /// 1-, 5- and 15-minute load averages at the start and at the end.
     pub load_average_start: Option<[f64; 3]>,
     pub load_average_end: Option<[f64; 3]>,
+    /// The share of the machine's CPU time stolen by the host over the steady window.
+    pub host_steal_share: Option<f64>,
     pub endpoints: Vec<EndpointSummary>,
     /// Requests with an unexpected status or no answer, over every endpoint.
     pub errors: u64,
@@ -76,10 +78,12 @@ impl Report {
         );
         let _ = writeln!(
             md,
-            "- steady window {:.1} s; load average {} at start, {} at end",
+            "- steady window {:.1} s; load average {} at start, {} at end; host steal {}",
             self.steady_window_s,
             la(self.load_average_start),
-            la(self.load_average_end)
+            la(self.load_average_end),
+            self.host_steal_share
+                .map_or("?".into(), |s| format!("{:.1} %", 100.0 * s))
         );
         let _ = writeln!(
             md,
