@@ -19,9 +19,15 @@ for rev in "$before" "$after"; do
     cp "$exe" "$work/$rev"
     git -C "$top" worktree remove --force "$work/tree"
 done
+# (total, steal) ticks of /proc/stat's first line: the share of the vCPUs' time the
+# host gave to other guests while a binary ran, printed after it.
+ticks() { awk '/^cpu /{t = 0; for (i = 2; i <= 9; i++) t += $i; print t, $9}' /proc/stat; }
 for round in $(seq 1 "$rounds"); do
     for rev in "$before" "$after"; do
         echo "== round $round, $rev, $(date +%H:%M:%S)"
+        read -r t0 s0 < <(ticks)
         "$work/$rev" --bench "$@" 2>&1 | grep -E '^[a-z_]+/|time:' | paste - - | awk '{print $1, $5, $6}'
+        read -r t1 s1 < <(ticks)
+        echo "   host steal $(( 100 * (s1 - s0) / (t1 - t0 > 0 ? t1 - t0 : 1) )) %"
     done
 done
