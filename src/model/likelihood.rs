@@ -582,8 +582,11 @@ fn features_factored(
     scratch.peak_q = peak_q;
 }
 
-/// `e^x` for `|x| ≤ 708` through [`exp_nonpositive`], branch-free: `1/e^{−x}` for
-/// positive `x` (one more rounding). NaN gives NaN.
+/// `e^x` through [`exp_nonpositive`], branch-free: `1/e^{−x}` for positive `x` (one
+/// more rounding). Past ±708 it gives 0 or +∞ where libm still has subnormals or
+/// finite values; for the ratios `q` of [`GaussianOnGrid`] it serves, those terms are
+/// negligible in their sums (≥ 1 for `idm`; a `features` sum below 1e-250 is
+/// recomputed term by term). NaN gives NaN.
 #[inline(always)]
 fn exp_signed(x: f64) -> f64 {
     let e = exp_nonpositive(-x.abs());
