@@ -9,7 +9,8 @@ use coax::server::settings::{Command, LogFormat};
 use coax::server::{Application, Settings};
 use tracing_subscriber::EnvFilter;
 
-// Measured against glibc's malloc in loadtests/README.md ("The allocator").
+// Measured against glibc's malloc in loadtests/README.md: less server CPU per
+// request, more resident memory per idle connection (both figures there).
 #[cfg(feature = "mimalloc")]
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
