@@ -64,7 +64,7 @@ fn config(model: wire::HumanModelName, joint: bool) -> Arc<SessionConfig> {
         dt: 0.1,
         parameters,
         human: wire::HumanConfig {
-            model,
+            model: coax::wire::HumanModels::One(model),
             ..Default::default()
         },
         robot: Default::default(),

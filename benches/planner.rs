@@ -97,6 +97,7 @@ fn probe() -> PlanSpec {
         hold: 10,
         solver: Solver::Dp,
         safety_weight: 1.0,
+        robot_speed: None,
     }
 }
 

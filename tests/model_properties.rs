@@ -18,9 +18,9 @@
 use std::sync::Arc;
 
 use coax::model::{
-    jsd, Axis, Belief, FeatureWeights, Grid, HumanModel, HumanModelKind, HumanParams,
-    HypothesisSpace, IdmParams, LikelihoodScratch, Observation, Param, ResponseContext, Role,
-    Session, SessionConfig, State, Vehicle,
+    jsd, Axis, Belief, FeatureWeights, Grid, HumanModel, HumanParams, HypothesisSpace, IdmParams,
+    LikelihoodScratch, ModelFamily, Observation, Param, ResponseContext, Role, Session,
+    SessionConfig, SpeedBand, State, Vehicle,
 };
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
@@ -82,37 +82,54 @@ fn state() -> impl Strategy<Value = State> {
         })
 }
 
-fn kind() -> impl Strategy<Value = HumanModelKind> {
-    prop_oneof![
-        (
-            0.0..5.0f64,
-            0.0..5.0f64,
-            0.0..5.0f64,
-            0.0..5.0f64,
-            0.0..5.0f64
+fn feature_weights() -> impl Strategy<Value = FeatureWeights> {
+    (
+        0.0..5.0f64,
+        0.0..5.0f64,
+        0.0..5.0f64,
+        0.0..5.0f64,
+        0.0..5.0f64,
+    )
+        .prop_map(
+            |(speed, accel, headway, safety, following)| FeatureWeights {
+                speed,
+                accel,
+                headway,
+                safety,
+                following,
+            },
         )
-            .prop_map(|(speed, accel, headway, safety, following)| {
-                HumanModelKind::Features(FeatureWeights {
-                    speed,
-                    accel,
-                    headway,
-                    safety,
-                    following,
-                })
-            }),
-        Just(HumanModelKind::Idm),
+}
+
+fn family() -> impl Strategy<Value = ModelFamily> {
+    prop_oneof![Just(ModelFamily::Features), Just(ModelFamily::Idm)]
+}
+
+/// One family or both, either way round (SPEC §3, several models).
+fn families() -> impl Strategy<Value = Vec<ModelFamily>> {
+    prop_oneof![
+        Just(vec![ModelFamily::Features]),
+        Just(vec![ModelFamily::Idm]),
+        Just(vec![ModelFamily::Features, ModelFamily::Idm]),
+        Just(vec![ModelFamily::Idm, ModelFamily::Features]),
     ]
 }
 
-/// Human parameters valid for both families (SPEC §3: v0, a_max, b > 0).
+/// Human parameters valid for both families (SPEC §3: v0, a_max, b > 0), of either.
 fn params() -> impl Strategy<Value = HumanParams> {
     (
+        family(),
         (0.1..40.0f64, 0.0..300.0f64, 0.0..10.0f64, 0.0..4.0f64),
         (0.1..5.0f64, 0.1..5.0f64, 1.0..8.0f64, 0.0..15.0f64),
     )
         .prop_map(
-            |((desired_velocity, desired_headway, min_gap, time_gap), (a_max, b, delta, b_max))| {
+            |(
+                family,
+                (desired_velocity, desired_headway, min_gap, time_gap),
+                (a_max, b, delta, b_max),
+            )| {
                 HumanParams {
+                    family,
                     desired_velocity,
                     desired_headway,
                     min_gap,
@@ -128,7 +145,7 @@ fn params() -> impl Strategy<Value = HumanParams> {
 
 fn model() -> impl Strategy<Value = HumanModel> {
     (
-        kind(),
+        (families(), feature_weights()),
         params(),
         0.05..10.0f64,
         -10.0..0.0f64,
@@ -136,9 +153,13 @@ fn model() -> impl Strategy<Value = HumanModel> {
         1usize..=101,
     )
         .prop_map(
-            |(kind, params, rationality, min, width, count)| HumanModel {
-                kind,
-                params,
+            |((families, weights), params, rationality, min, width, count)| HumanModel {
+                params: HumanParams {
+                    family: families[0],
+                    ..params
+                },
+                families,
+                weights,
                 rationality,
                 actions: Grid::new(min, min + width, count).unwrap(),
             },
@@ -164,7 +185,7 @@ fn session_config() -> impl Strategy<Value = Arc<SessionConfig>> {
                     grid: Grid::new(0.5, 3.0, n2).unwrap(),
                 });
             }
-            let space = HypothesisSpace::new(axes);
+            let space = HypothesisSpace::new(axes, human.families.clone());
             // Reuse the random weights as a prior, cycled to |Φ|, kept positive somewhere.
             let mut w: Vec<f64> = prior.iter().cycle().take(space.len()).copied().collect();
             w[0] += 1e-3;
@@ -173,6 +194,7 @@ fn session_config() -> impl Strategy<Value = Arc<SessionConfig>> {
                 space,
                 human,
                 robot_actions: Grid::new(-3.0, 2.0, 9).unwrap(),
+                robot_speed: SpeedBand::default(),
                 background: IdmParams::default(),
                 prior: Belief::from_weights(&w).unwrap(),
                 mixing,
@@ -244,10 +266,13 @@ proptest! {
         // of one human, so every hypothesis gives the observation the same likelihood.
         let n = config.space.len();
         let mut same = (*config).clone();
-        same.space = HypothesisSpace::new(vec![Axis {
-            param: Param::DesiredVelocity,
-            grid: Grid::new(21.0, 21.0, n).unwrap(),
-        }]);
+        same.space = HypothesisSpace::new(
+            vec![Axis {
+                param: Param::DesiredVelocity,
+                grid: Grid::new(21.0, 21.0, n).unwrap(),
+            }],
+            vec![same.human.families[0]],
+        );
         let same = Arc::new(same);
         let mut log_lik = Vec::new();
         same.log_likelihoods(&same.hypotheses(), &state, robot_action, human_action, &mut log_lik);
@@ -326,7 +351,7 @@ proptest! {
         ][leader];
         let other = Axis { param, grid: Grid::new(min, max, n2).unwrap() };
         let axes = if speed_first { vec![speed, other] } else { vec![other, speed] };
-        let hypotheses = HypothesisSpace::new(axes).all_params(&base);
+        let hypotheses = HypothesisSpace::new(axes, model.families.clone()).all_params(&base);
         fast_likelihoods_equal_the_definition(&model, &hypotheses, &state, robot_action, human_action, dt)?;
     }
 

@@ -58,6 +58,7 @@ fn probe_spec(horizon: usize, hold: usize, solver: Solver, safety_weight: f64) -
         hold,
         solver,
         safety_weight,
+        robot_speed: None,
     }
 }
 
@@ -214,7 +215,7 @@ fn random_instance(seed: u64) -> Instance {
         ..Default::default()
     };
     if idm {
-        human.model = wire::HumanModelName::Idm;
+        human.model = wire::HumanModels::One(wire::HumanModelName::Idm);
     }
     let robot_count = 3 + rng.below(2);
     let config = wire::SessionConfig {
@@ -227,6 +228,7 @@ fn random_instance(seed: u64) -> Instance {
                 max: 2.0,
                 count: robot_count,
             },
+            ..Default::default()
         },
         background: Default::default(),
         belief: wire::BeliefConfig {
@@ -352,6 +354,7 @@ fn dp_reaches_99_percent_of_the_exhaustive_optimum_for_influence() {
             hold: inst.hold,
             solver,
             safety_weight: 0.01,
+            robot_speed: None,
         };
         let (dp, ex) = (spec(Solver::Dp), spec(Solver::Exhaustive));
         let a = p.plan(&inst.input(&dp)).unwrap();

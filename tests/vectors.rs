@@ -1,6 +1,7 @@
-//! SPEC §1–4 worked examples computed by independent code (`tests/data/belief.json`,
-//! a copy of `shared/vectors/`): every belief, estimate, entropy and `jsd_step` must
-//! match to 1e-9.
+//! Worked examples of docs/model.md §1–4 computed by independent code
+//! (`tests/data/belief.json`, and `tests/data/models.json` for beliefs over several
+//! model families): every belief, estimate, model posterior, entropy and `jsd_step`
+//! must match to 1e-9.
 
 use std::sync::Arc;
 
@@ -40,6 +41,11 @@ struct Expected {
 struct ExpectedEstimate {
     map: std::collections::BTreeMap<String, f64>,
     mean: std::collections::BTreeMap<String, f64>,
+    /// `models.json` only.
+    #[serde(default)]
+    models: std::collections::BTreeMap<String, f64>,
+    #[serde(default)]
+    map_model: Option<String>,
 }
 
 fn load<T: for<'de> Deserialize<'de>>(name: &str) -> T {
@@ -59,8 +65,21 @@ fn assert_close(what: &str, got: f64, want: f64) {
 #[test]
 fn beliefs_match_the_independent_vectors_after_every_observation() {
     let vectors: BeliefVectors = load("belief.json");
-    let limits = Limits::default();
     assert_eq!(vectors.sessions.len(), 5);
+    check(&vectors);
+}
+
+#[test]
+fn beliefs_over_several_models_match_the_independent_vectors() {
+    let vectors: BeliefVectors = load("models.json");
+    assert_eq!(vectors.sessions.len(), 2);
+    check(&vectors);
+}
+
+/// Applies every session's observations in order and compares each answer, through
+/// the server's own estimate (`map`, `mean`, `models`, `map_model`).
+fn check(vectors: &BeliefVectors) {
+    let limits = Limits::default();
     for (si, vs) in vectors.sessions.iter().enumerate() {
         let config = vs.config.validate(&limits).expect("vector config is valid");
         let names: Vec<&str> = config.space.axes().iter().map(|a| a.param.name()).collect();
@@ -87,19 +106,31 @@ fn beliefs_match_the_independent_vectors_after_every_observation() {
                 outcome.jsd_step,
                 step.expected.jsd_step,
             );
-            let map = b.map_estimate(&config.space);
-            let mean = b.mean_estimate(&config.space);
-            for (a, name) in names.iter().enumerate() {
+            let estimate = coax::server::routes::sessions::estimate(&session);
+            let want = &step.expected.estimate;
+            for name in &names {
                 assert_close(
                     &format!("{ctx} map {name}"),
-                    map[a],
-                    step.expected.estimate.map[*name],
+                    estimate.map[*name],
+                    want.map[*name],
                 );
                 assert_close(
                     &format!("{ctx} mean {name}"),
-                    mean[a],
-                    step.expected.estimate.mean[*name],
+                    estimate.mean[*name],
+                    want.mean[*name],
                 );
+            }
+            if let Some(map_model) = &want.map_model {
+                let got = serde_json::to_value(estimate.map_model).unwrap();
+                assert_eq!(got, serde_json::json!(map_model), "{ctx} map_model");
+                assert_eq!(estimate.models.len(), want.models.len(), "{ctx} models");
+                for (model, &mass) in &want.models {
+                    assert_close(
+                        &format!("{ctx} models.{model}"),
+                        estimate.models[model],
+                        mass,
+                    );
+                }
             }
         }
     }

@@ -488,6 +488,7 @@ pub fn plan_request(plan: &FleetPlan, state: wire::TrafficState, probe: bool) ->
         information: probe.then_some(Information::Jsd),
         objective: (!probe).then(|| influence(Feature::HumanSpeed)),
         estimate: (!probe).then_some(EstimateKind::Map),
+        robot_speed: None,
     }
 }
 

@@ -5,9 +5,12 @@ use super::dynamics::{ballistic, State};
 use super::grid::Grid;
 use super::idm::IdmParams;
 
-/// The human-model fields of SPEC §6's `human` object.
+/// The human under one hypothesis φ = (family, θ): the model family that scores it
+/// and the fields of SPEC §6's `human` object, the estimated ones set by θ.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HumanParams {
+    /// The model family whose utility scores this hypothesis (SPEC §3, several models).
+    pub family: ModelFamily,
     /// V / IDM v0, m/s.
     pub desired_velocity: f64,
     /// G, m.
@@ -29,6 +32,7 @@ pub struct HumanParams {
 impl Default for HumanParams {
     fn default() -> Self {
         Self {
+            family: ModelFamily::Features,
             desired_velocity: 25.0,
             desired_headway: 30.0,
             min_gap: 2.0,
@@ -66,19 +70,35 @@ pub struct FeatureWeights {
     pub following: f64,
 }
 
-/// The model family of SPEC §3.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum HumanModelKind {
-    Features(FeatureWeights),
+/// A model family of SPEC §3: how a hypothesis scores the human's actions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ModelFamily {
+    /// The weighted utility over the next state, with the session's [`FeatureWeights`].
+    Features,
+    /// An IDM driver with unknown parameters: `r = −(u − a_φ)²`.
     Idm,
 }
 
-/// The human model of a session: family, fixed parameters, rationality β and the
-/// action grid U^H.
+impl ModelFamily {
+    /// The wire name of SPEC §3.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelFamily::Features => "features",
+            ModelFamily::Idm => "idm",
+        }
+    }
+}
+
+/// The human model of a session: the families it considers, fixed parameters,
+/// rationality β and the action grid U^H.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HumanModel {
-    pub kind: HumanModelKind,
-    /// The fields that are not estimated keep these values.
+    /// The listed model families, distinct and non-empty, in Φ's (model-major) order.
+    pub families: Vec<ModelFamily>,
+    /// The `features` family's weights (unused by `idm`).
+    pub weights: FeatureWeights,
+    /// The fields that are not estimated keep these values; `family` is the first
+    /// listed one.
     pub params: HumanParams,
     /// β > 0.
     pub rationality: f64,
@@ -156,13 +176,13 @@ impl HumanModel {
     /// `idm`: `r = −(u − a_φ)²`, a_φ the IDM acceleration of the human in `s`.
     #[inline]
     pub fn reward(&self, ctx: &ResponseContext, p: &HumanParams, u: f64) -> f64 {
-        match &self.kind {
-            HumanModelKind::Features(w) => {
+        match p.family {
+            ModelFamily::Features => {
                 let (x_next, v_next) = ballistic(ctx.x, ctx.v, u, ctx.dt);
                 let gap_next = ctx.leader.map(|l| l.rear_next - x_next);
-                features_reward(w, p, u, v_next, gap_next)
+                features_reward(&self.weights, p, u, v_next, gap_next)
             }
-            HumanModelKind::Idm => {
+            ModelFamily::Idm => {
                 let a = idm_target(ctx, p);
                 -(u - a) * (u - a)
             }
@@ -172,16 +192,16 @@ impl HumanModel {
     /// `r_φ` at every point of U^H, into `out` (length |U^H|).
     pub fn rewards_on_grid(&self, ctx: &ResponseContext, p: &HumanParams, out: &mut [f64]) {
         debug_assert_eq!(out.len(), self.actions.len());
-        match &self.kind {
-            HumanModelKind::Features(w) => {
+        match p.family {
+            ModelFamily::Features => {
                 for (k, r) in out.iter_mut().enumerate() {
                     let u = self.actions.value(k);
                     let (x_next, v_next) = ballistic(ctx.x, ctx.v, u, ctx.dt);
                     let gap_next = ctx.leader.map(|l| l.rear_next - x_next);
-                    *r = features_reward(w, p, u, v_next, gap_next);
+                    *r = features_reward(&self.weights, p, u, v_next, gap_next);
                 }
             }
-            HumanModelKind::Idm => {
+            ModelFamily::Idm => {
                 let a = idm_target(ctx, p);
                 for (k, r) in out.iter_mut().enumerate() {
                     let d = self.actions.value(k) - a;
@@ -251,11 +271,12 @@ fn features_reward(
 /// The `features` utility (SPEC §3) from its φ-independent parts: `accel_cost =
 /// w_accel·u²`, the next speed `v'`, and with a leader `(g', max(g', 0.1))`.
 ///
-/// Split out of [`features_reward`] so that the many-hypothesis fast path
-/// (`likelihood.rs`) computes those parts once per action and still performs exactly
-/// the same floating-point operations per hypothesis: its utilities are bit-identical.
+/// Split out of [`features_reward`] so that the many-hypothesis fast paths (the
+/// likelihood's, and the planner's utility rows) compute those parts once per action
+/// and still perform exactly the same floating-point operations per hypothesis: their
+/// utilities are bit-identical.
 #[inline(always)]
-pub(super) fn features_reward_parts(
+pub(crate) fn features_reward_parts(
     w: &FeatureWeights,
     p: &HumanParams,
     accel_cost: f64,
@@ -348,10 +369,15 @@ mod tests {
         }
     }
 
-    fn model(kind: HumanModelKind) -> HumanModel {
+    /// A one-family model; `weights` for `features` (ignored by `idm`).
+    fn model(family: ModelFamily, weights: FeatureWeights) -> HumanModel {
         HumanModel {
-            kind,
-            params: HumanParams::default(),
+            families: vec![family],
+            weights,
+            params: HumanParams {
+                family,
+                ..HumanParams::default()
+            },
             rationality: 1.0,
             actions: Grid::new(-4.0, 2.0, 25).unwrap(),
         }
@@ -407,7 +433,7 @@ mod tests {
             (weights(0.0, 0.0, 0.0, 0.0, 1.0), -(wanted / g1).powi(2)),
         ];
         for (w, expected) in cases {
-            let m = model(HumanModelKind::Features(w));
+            let m = model(ModelFamily::Features, w);
             let r = m.reward(&c, &p, u);
             assert!((r - expected).abs() < 1e-9, "{w:?}: {r} vs {expected}");
         }
@@ -433,14 +459,14 @@ mod tests {
         ])
         .unwrap();
         let c = ResponseContext::new(&s, 0.0, &IdmParams::default(), 0.1);
-        let m = model(HumanModelKind::Features(weights(1.0, 2.0, 5.0, 5.0, 5.0)));
+        let m = model(ModelFamily::Features, weights(1.0, 2.0, 5.0, 5.0, 5.0));
         let r = m.reward(&c, &HumanParams::default(), -1.0);
         assert!((r - (-(19.9f64 - 25.0).powi(2) - 2.0)).abs() < 1e-12);
     }
 
     #[test]
     fn the_likelihood_is_a_softmax_over_the_action_grid() {
-        let m = model(HumanModelKind::Features(weights(1.0, 1.0, 0.0, 1.0, 1.0)));
+        let m = model(ModelFamily::Features, weights(1.0, 1.0, 0.0, 1.0, 1.0));
         let c = ctx(0.5);
         let p = HumanParams::default();
         let mut scratch = vec![0.0; 25];
@@ -455,9 +481,9 @@ mod tests {
 
     #[test]
     fn the_idm_model_prefers_the_idm_acceleration() {
-        let m = model(HumanModelKind::Idm);
+        let m = model(ModelFamily::Idm, weights(1.0, 1.0, 0.0, 1.0, 1.0));
         let c = ctx(0.0);
-        let p = HumanParams::default();
+        let p = m.params;
         let a = p.idm().acceleration(20.0, Some((25.0, 20.0)));
         let mut scratch = vec![0.0; 25];
         let best = m.best_response(&c, &p, &mut scratch);

@@ -1,7 +1,8 @@
-//! Estimated parameters and the hypothesis set Φ (SPEC §1).
+//! Estimated parameters and the hypothesis set Φ (SPEC §1), over one or several
+//! model families (SPEC §3, several models).
 
 use super::grid::Grid;
-use super::human::{HumanModelKind, HumanParams};
+use super::human::{HumanParams, ModelFamily};
 
 /// A scalar of the human model that a session can estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -47,13 +48,20 @@ impl Param {
     }
 
     /// Whether the model family has this field (SPEC §1's table).
-    pub fn is_estimable_in(self, kind: &HumanModelKind) -> bool {
-        matches!(
-            (self, kind),
-            (Param::DesiredVelocity | Param::TimeGap | Param::MinGap, _)
-                | (Param::DesiredHeadway, HumanModelKind::Features(_))
-                | (Param::AMax | Param::B, HumanModelKind::Idm)
-        )
+    pub fn is_estimable_in(self, family: ModelFamily) -> bool {
+        match family {
+            ModelFamily::Features => !matches!(self, Param::AMax | Param::B),
+            ModelFamily::Idm => self != Param::DesiredHeadway,
+        }
+    }
+
+    /// Whether the family needs this field strictly above 0 (`idm`'s v0, a_max, b,
+    /// which it divides by).
+    pub fn must_be_positive_in(self, family: ModelFamily) -> bool {
+        match family {
+            ModelFamily::Features => false,
+            ModelFamily::Idm => matches!(self, Param::DesiredVelocity | Param::AMax | Param::B),
+        }
     }
 
     /// Reads this field of `p`.
@@ -89,38 +97,79 @@ pub struct Axis {
     pub grid: Grid,
 }
 
-/// The hypothesis set Φ: the Cartesian product of the axes' grids, enumerated
-/// row-major (the first axis varies slowest).
+/// The hypothesis set Φ: for each listed model family, the Cartesian product of the
+/// axes' grids, enumerated row-major (the first axis varies slowest); the families
+/// one after the other (model-major). Hypothesis `h` is family `h / G` at grid point
+/// `h mod G`, G the product of the grid counts.
 ///
-/// Requirements (checked by the wire layer): at least one axis, no parameter twice.
+/// Requirements (checked by the wire layer): at least one axis, no parameter twice,
+/// at least one family, no family twice.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HypothesisSpace {
     axes: Vec<Axis>,
-    len: usize,
+    families: Vec<ModelFamily>,
+    /// G: hypotheses per family.
+    grid_len: usize,
 }
 
 impl HypothesisSpace {
-    /// `axes` must be non-empty, with distinct parameters.
-    pub fn new(axes: Vec<Axis>) -> Self {
-        debug_assert!(!axes.is_empty());
-        let len = axes.iter().map(|a| a.grid.len()).product();
-        Self { axes, len }
+    /// `axes` must be non-empty, with distinct parameters; `families` non-empty and
+    /// distinct.
+    pub fn new(axes: Vec<Axis>, families: Vec<ModelFamily>) -> Self {
+        debug_assert!(!axes.is_empty() && !families.is_empty());
+        let grid_len = axes.iter().map(|a| a.grid.len()).product();
+        Self {
+            axes,
+            families,
+            grid_len,
+        }
     }
 
     pub fn axes(&self) -> &[Axis] {
         &self.axes
     }
 
-    /// |Φ|.
+    /// The listed families, in Φ's order.
+    pub fn families(&self) -> &[ModelFamily] {
+        &self.families
+    }
+
+    /// |Φ| = (number of families) · G.
     pub fn len(&self) -> usize {
-        self.len
+        self.families.len() * self.grid_len
+    }
+
+    /// G: the hypotheses of one family (the product of the grid counts).
+    pub fn grid_len(&self) -> usize {
+        self.grid_len
+    }
+
+    /// The index in [`HypothesisSpace::families`] of hypothesis `h`'s family.
+    pub fn family_index(&self, h: usize) -> usize {
+        h / self.grid_len
+    }
+
+    /// The family of hypothesis `h`.
+    pub fn family(&self, h: usize) -> ModelFamily {
+        self.families[self.family_index(h)]
+    }
+
+    /// The belief's total mass on each family's hypotheses, in
+    /// [`HypothesisSpace::families`]' order: the posterior of each model.
+    pub fn family_masses(&self, probs: &[f64]) -> Vec<f64> {
+        debug_assert_eq!(probs.len(), self.len());
+        probs
+            .chunks(self.grid_len)
+            .map(|block| block.iter().sum())
+            .collect()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.len() == 0
     }
 
-    /// The grid index along `axis` of hypothesis `h` (row-major decoding).
+    /// The grid index along `axis` of hypothesis `h` (row-major decoding; the family
+    /// blocks repeat the grid, and the modulo below drops the family).
     pub fn index_on_axis(&self, h: usize, axis: usize) -> usize {
         let stride: usize = self.axes[axis + 1..].iter().map(|a| a.grid.len()).product();
         (h / stride) % self.axes[axis].grid.len()
@@ -131,9 +180,11 @@ impl HypothesisSpace {
         self.axes[axis].grid.value(self.index_on_axis(h, axis))
     }
 
-    /// The human parameters under hypothesis `h`: `base` with the estimated fields set.
+    /// The human under hypothesis `h`: `base` with its family and the estimated fields
+    /// set.
     pub fn apply(&self, h: usize, base: &HumanParams) -> HumanParams {
         let mut p = *base;
+        p.family = self.family(h);
         for (axis, a) in self.axes.iter().enumerate() {
             a.param.set(&mut p, self.value(h, axis));
         }
@@ -142,7 +193,7 @@ impl HypothesisSpace {
 
     /// The human parameters of every hypothesis, in Φ's order.
     pub fn all_params(&self, base: &HumanParams) -> Vec<HumanParams> {
-        (0..self.len).map(|h| self.apply(h, base)).collect()
+        (0..self.len()).map(|h| self.apply(h, base)).collect()
     }
 }
 
@@ -152,16 +203,19 @@ mod tests {
 
     #[test]
     fn joint_grids_are_enumerated_row_major_with_the_first_axis_slowest() {
-        let space = HypothesisSpace::new(vec![
-            Axis {
-                param: Param::DesiredVelocity,
-                grid: Grid::new(10.0, 30.0, 3).unwrap(),
-            },
-            Axis {
-                param: Param::TimeGap,
-                grid: Grid::new(0.5, 2.5, 3).unwrap(),
-            },
-        ]);
+        let space = HypothesisSpace::new(
+            vec![
+                Axis {
+                    param: Param::DesiredVelocity,
+                    grid: Grid::new(10.0, 30.0, 3).unwrap(),
+                },
+                Axis {
+                    param: Param::TimeGap,
+                    grid: Grid::new(0.5, 2.5, 3).unwrap(),
+                },
+            ],
+            vec![ModelFamily::Features],
+        );
         assert_eq!(space.len(), 9);
         let pairs: Vec<(f64, f64)> = (0..9)
             .map(|h| (space.value(h, 0), space.value(h, 1)))
@@ -172,6 +226,34 @@ mod tests {
         assert_eq!(pairs[8], (30.0, 2.5));
         let p = space.apply(5, &HumanParams::default());
         assert_eq!((p.desired_velocity, p.time_gap), (20.0, 2.5));
+    }
+
+    #[test]
+    fn several_families_repeat_the_grid_model_major() {
+        let space = HypothesisSpace::new(
+            vec![Axis {
+                param: Param::DesiredVelocity,
+                grid: Grid::new(10.0, 30.0, 3).unwrap(),
+            }],
+            vec![ModelFamily::Idm, ModelFamily::Features],
+        );
+        assert_eq!((space.len(), space.grid_len()), (6, 3));
+        let all = space.all_params(&HumanParams::default());
+        let seen: Vec<(ModelFamily, f64)> =
+            all.iter().map(|p| (p.family, p.desired_velocity)).collect();
+        assert_eq!(
+            seen,
+            [
+                (ModelFamily::Idm, 10.0),
+                (ModelFamily::Idm, 20.0),
+                (ModelFamily::Idm, 30.0),
+                (ModelFamily::Features, 10.0),
+                (ModelFamily::Features, 20.0),
+                (ModelFamily::Features, 30.0),
+            ]
+        );
+        let masses = space.family_masses(&[0.1, 0.2, 0.3, 0.0, 0.25, 0.15]);
+        assert!((masses[0] - 0.6).abs() < 1e-15 && (masses[1] - 0.4).abs() < 1e-15);
     }
 
     #[test]

@@ -43,7 +43,7 @@
 use super::dynamics::ballistic;
 use super::human::{features_free_reward, features_leader_cost, features_reward_parts};
 use super::human::{FeatureWeights, ResponseContext};
-use super::human::{HumanModel, HumanModelKind, HumanParams};
+use super::human::{HumanModel, HumanParams, ModelFamily};
 
 /// Reusable memory for [`HumanModel::log_likelihoods_into`]: the φ-independent
 /// per-action values of one `(s, u_R)`, one array per quantity so that the loops over
@@ -82,14 +82,15 @@ pub struct LikelihoodScratch {
 }
 
 impl LikelihoodScratch {
-    /// Fills the per-action values of `model` in context `ctx`.
-    fn prepare(&mut self, model: &HumanModel, ctx: &ResponseContext) {
+    /// Fills the per-action values of `model`'s `family` in context `ctx`.
+    fn prepare(&mut self, model: &HumanModel, family: ModelFamily, ctx: &ResponseContext) {
         let n = model.actions.len();
         self.u.clear();
         self.u.extend(model.actions.values());
         self.rewards.clear();
         self.rewards.resize(n, 0.0);
-        if let HumanModelKind::Features(w) = &model.kind {
+        if family == ModelFamily::Features {
+            let w = &model.weights;
             self.accel_cost.clear();
             self.v_next.clear();
             self.gap_next.clear();
@@ -112,6 +113,9 @@ impl HumanModel {
     /// `out`; equal to [`HumanModel::log_likelihood`] of each hypothesis within a few
     /// ulp (relative error ≤ 1e-12 is tested), computed with the φ-independent work
     /// done once (see the module documentation).
+    ///
+    /// Each maximal run of hypotheses of one family (one block per family in a
+    /// session's model-major Φ) is one kernel call.
     pub fn log_likelihoods_into(
         &self,
         ctx: &ResponseContext,
@@ -120,22 +124,35 @@ impl HumanModel {
         scratch: &mut LikelihoodScratch,
         out: &mut Vec<f64>,
     ) {
-        scratch.prepare(self, ctx);
         out.clear();
         out.resize(hypotheses.len(), 0.0);
-        let job = Job {
-            model: self,
-            ctx,
-            hypotheses,
-            u,
-        };
-        dispatch(&job, scratch, out);
+        let mut start = 0;
+        while start < hypotheses.len() {
+            let family = hypotheses[start].family;
+            let end = start
+                + hypotheses[start..]
+                    .iter()
+                    .position(|p| p.family != family)
+                    .unwrap_or(hypotheses.len() - start);
+            scratch.prepare(self, family, ctx);
+            let job = Job {
+                model: self,
+                family,
+                ctx,
+                hypotheses: &hypotheses[start..end],
+                u,
+            };
+            dispatch(&job, scratch, &mut out[start..end]);
+            start = end;
+        }
     }
 }
 
-/// One call's inputs, handed to the kernel of the widest vector unit the CPU has.
+/// One call's inputs, handed to the kernel of the widest vector unit the CPU has:
+/// hypotheses of one family.
 struct Job<'a> {
     model: &'a HumanModel,
+    family: ModelFamily,
     ctx: &'a ResponseContext,
     hypotheses: &'a [HumanParams],
     u: f64,
@@ -181,8 +198,9 @@ mod x86 {
 fn kernel(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
     let (model, ctx, u) = (job.model, job.ctx, job.u);
     let beta = model.rationality;
-    match &model.kind {
-        HumanModelKind::Features(w) => {
+    match job.family {
+        ModelFamily::Features => {
+            let w = &model.weights;
             let (x_next, v_next) = ballistic(ctx.x, ctx.v, u, ctx.dt);
             let observed = ObservedAction {
                 accel_cost: w.accel * u * u,
@@ -203,7 +221,7 @@ fn kernel(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
                 }
             }
         }
-        HumanModelKind::Idm => idm_kernel(job, scratch, out),
+        ModelFamily::Idm => idm_kernel(job, scratch, out),
     }
 }
 
@@ -1025,29 +1043,27 @@ mod tests {
         ResponseContext::new(&s, 0.5, &IdmParams::default(), 0.1)
     }
 
-    fn models() -> Vec<HumanModel> {
-        let weights = FeatureWeights {
-            speed: 1.0,
-            accel: 1.0,
-            headway: 0.3,
-            safety: 1.0,
-            following: 1.0,
-        };
-        [HumanModelKind::Features(weights), HumanModelKind::Idm]
-            .into_iter()
-            .map(|kind| HumanModel {
-                kind,
-                params: HumanParams::default(),
-                rationality: 1.7,
-                actions: Grid::new(-4.0, 2.0, 25).unwrap(),
-            })
-            .collect()
+    fn model() -> HumanModel {
+        HumanModel {
+            families: vec![ModelFamily::Features, ModelFamily::Idm],
+            weights: FeatureWeights {
+                speed: 1.0,
+                accel: 1.0,
+                headway: 0.3,
+                safety: 1.0,
+                following: 1.0,
+            },
+            params: HumanParams::default(),
+            rationality: 1.7,
+            actions: Grid::new(-4.0, 2.0, 25).unwrap(),
+        }
     }
 
-    /// A list that is no grid, and a 6 × 5 grid over V × T_h (factored).
-    fn hypothesis_sets() -> [Vec<HumanParams>; 2] {
+    /// A list that is no grid, and a 6 × 5 grid over V × T_h (factored), of `family`.
+    fn hypothesis_sets(family: ModelFamily) -> [Vec<HumanParams>; 2] {
         let list = (0..40)
             .map(|i| HumanParams {
+                family,
                 desired_velocity: 1.0 + i as f64,
                 time_gap: 0.5 + 0.05 * i as f64,
                 ..HumanParams::default()
@@ -1055,6 +1071,7 @@ mod tests {
             .collect();
         let grid = (0..30)
             .map(|i| HumanParams {
+                family,
                 desired_velocity: 5.0 * (i / 5) as f64,
                 time_gap: 0.5 + 0.5 * (i % 5) as f64,
                 ..HumanParams::default()
@@ -1066,18 +1083,20 @@ mod tests {
     #[test]
     fn every_vector_width_gives_bit_identical_likelihoods() {
         let ctx = context();
-        for (model, hyps) in models()
+        let model = model();
+        for (family, hyps) in [ModelFamily::Features, ModelFamily::Idm]
             .into_iter()
-            .flat_map(|m| hypothesis_sets().map(|h| (m.clone(), h)))
+            .flat_map(|f| hypothesis_sets(f).map(|h| (f, h)))
         {
             let job = Job {
                 model: &model,
+                family,
                 ctx: &ctx,
                 hypotheses: &hyps,
                 u: 0.31,
             };
             let mut scratch = LikelihoodScratch::default();
-            scratch.prepare(&model, &ctx);
+            scratch.prepare(&model, family, &ctx);
             let mut baseline = vec![0.0; hyps.len()];
             kernel(&job, &mut scratch, &mut baseline);
             #[cfg(target_arch = "x86_64")]
@@ -1094,7 +1113,7 @@ mod tests {
 
     #[test]
     fn grids_over_speed_and_leader_factor_either_way_round() {
-        let [list, grid] = hypothesis_sets();
+        let [list, grid] = hypothesis_sets(ModelFamily::Features);
         let f = Factoring::of(&grid).expect("V × T_h");
         assert_eq!((f.speeds, f.leaders, f.speed_major), (6, 5, true));
         assert_eq!(grid[f.hypothesis(2, 3)], grid[2 * 5 + 3]);
@@ -1104,6 +1123,23 @@ mod tests {
         assert_eq!((f.speeds, f.leaders, f.speed_major), (6, 5, false));
         assert_eq!(transposed[f.hypothesis(2, 3)], grid[2 * 5 + 3]);
         assert_eq!(Factoring::of(&list), None, "V and T_h change together");
+    }
+
+    #[test]
+    fn several_families_are_each_scored_by_their_own_kernel() {
+        let ctx = context();
+        let model = model();
+        let [_, features] = hypothesis_sets(ModelFamily::Features);
+        let [_, idm] = hypothesis_sets(ModelFamily::Idm);
+        let mut scratch = LikelihoodScratch::default();
+        let (mut f, mut i, mut both) = (Vec::new(), Vec::new(), Vec::new());
+        model.log_likelihoods_into(&ctx, &features, 0.31, &mut scratch, &mut f);
+        model.log_likelihoods_into(&ctx, &idm, 0.31, &mut scratch, &mut i);
+        let joined: Vec<HumanParams> = features.iter().chain(&idm).copied().collect();
+        model.log_likelihoods_into(&ctx, &joined, 0.31, &mut scratch, &mut both);
+        f.extend(&i);
+        assert_eq!(bits(&both), bits(&f));
+        assert_ne!(bits(&both[..30]), bits(&both[30..]), "the families differ");
     }
 
     fn bits(v: &[f64]) -> Vec<u64> {

@@ -9,12 +9,14 @@ pub mod hypothesis;
 pub mod idm;
 pub mod likelihood;
 pub mod session;
+pub mod speed_band;
 
 pub use belief::{entropy, jsd, kl, Belief, BeliefError};
 pub use dynamics::{ballistic, transition, transition_into, Role, State, StateError, Vehicle};
 pub use grid::{Grid, GridError};
-pub use human::{FeatureWeights, HumanModel, HumanModelKind, HumanParams, ResponseContext};
+pub use human::{FeatureWeights, HumanModel, HumanParams, ModelFamily, ResponseContext};
 pub use hypothesis::{Axis, HypothesisSpace, Param};
 pub use idm::IdmParams;
 pub use likelihood::LikelihoodScratch;
 pub use session::{Observation, ObservationOutcome, Session, SessionConfig, SessionError};
+pub use speed_band::SpeedBand;

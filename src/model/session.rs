@@ -11,6 +11,7 @@ use super::human::{HumanModel, HumanParams, ResponseContext};
 use super::hypothesis::HypothesisSpace;
 use super::idm::IdmParams;
 use super::likelihood::LikelihoodScratch;
+use super::speed_band::SpeedBand;
 
 /// A validated session configuration.
 #[derive(Debug, Clone, PartialEq)]
@@ -21,6 +22,8 @@ pub struct SessionConfig {
     pub human: HumanModel,
     /// U^R, m/s².
     pub robot_actions: Grid,
+    /// Where plans may take the robot (SPEC §5), unless a plan request sets its own.
+    pub robot_speed: SpeedBand,
     /// IDM parameters of every background vehicle.
     pub background: IdmParams,
     /// The initial belief, normalised.

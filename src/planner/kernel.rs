@@ -4,7 +4,8 @@
 //! The arithmetic is the model's own, operation for operation, so the rows are
 //! bit-for-bit [`HumanModel::rewards_on_grid`]'s (tested below).
 
-use crate::model::{ballistic, HumanModel, HumanModelKind, HumanParams, ResponseContext};
+use crate::model::human::features_reward_parts;
+use crate::model::{ballistic, HumanModel, HumanParams, ModelFamily, ResponseContext};
 
 /// φ-independent per-action terms of one `(s, u_R)`.
 #[derive(Debug, Default)]
@@ -34,10 +35,8 @@ impl ActionTable {
             v.resize(n, 0.0);
         }
         self.has_leader = ctx.leader.is_some();
-        let w_accel = match &human.kind {
-            HumanModelKind::Features(w) => w.accel,
-            HumanModelKind::Idm => 0.0,
-        };
+        // Read by the `features` rows only.
+        let w_accel = human.weights.accel;
         for k in 0..n {
             let u = human.actions.value(k);
             let (x_next, v_next) = ballistic(ctx.x, ctx.v, u, ctx.dt);
@@ -58,26 +57,17 @@ impl ActionTable {
         p: &HumanParams,
         out: &mut [f64],
     ) {
-        match &human.kind {
-            HumanModelKind::Features(w) => {
+        match p.family {
+            ModelFamily::Features => {
+                let w = &human.weights;
                 for (k, out) in out.iter_mut().enumerate() {
-                    let v_next = self.v_next[k];
-                    let dv = v_next - p.desired_velocity;
-                    let mut r = -w.speed * dv * dv - self.accel_cost[k];
-                    if self.has_leader {
-                        let g = self.gap_next[k];
-                        let wanted = p.min_gap + p.time_gap * v_next;
-                        let dg = g - p.desired_headway;
-                        let short = (wanted - g).max(0.0);
-                        let follow = wanted / self.gap_floor[k];
-                        r -= w.headway * dg * dg
-                            + w.safety * short * short
-                            + w.following * follow * follow;
-                    }
-                    *out = r;
+                    let gap = self
+                        .has_leader
+                        .then(|| (self.gap_next[k], self.gap_floor[k]));
+                    *out = features_reward_parts(w, p, self.accel_cost[k], self.v_next[k], gap);
                 }
             }
-            HumanModelKind::Idm => {
+            ModelFamily::Idm => {
                 let a = p
                     .idm()
                     .acceleration(ctx.v, ctx.leader.map(|l| (l.gap, l.v)));
@@ -229,19 +219,21 @@ mod tests {
             safety: 2.0,
             following: 100.0,
         };
-        for kind in [HumanModelKind::Features(w), HumanModelKind::Idm] {
-            let human = HumanModel {
-                kind,
-                params: HumanParams::default(),
-                rationality: 1.0,
-                actions: Grid::new(-4.0, 2.0, 25).unwrap(),
-            };
+        let human = HumanModel {
+            families: vec![ModelFamily::Features, ModelFamily::Idm],
+            weights: w,
+            params: HumanParams::default(),
+            rationality: 1.0,
+            actions: Grid::new(-4.0, 2.0, 25).unwrap(),
+        };
+        for family in [ModelFamily::Features, ModelFamily::Idm] {
             for state in [&s, &lone] {
                 let ctx = ResponseContext::new(state, 0.625, &IdmParams::default(), 0.1);
                 let mut table = ActionTable::default();
                 table.fill(&human, &ctx);
                 for v0 in [0.0f64, 12.4, 23.6, 36.0] {
                     let p = HumanParams {
+                        family,
                         desired_velocity: v0.max(0.5),
                         time_gap: 1.1,
                         ..Default::default()

@@ -347,13 +347,16 @@ impl Planner {
         })
     }
 
-    /// The human parameters φ̂ an influence plan assumes.
+    /// The human φ̂ an influence plan assumes: the MAP hypothesis, or the `mean`
+    /// values acted on by the MAP hypothesis's family (SPEC §5).
     fn estimate_params(input: &PlanInput, estimate: Estimate) -> HumanParams {
         let space = &input.config.space;
+        let map = input.hypotheses[input.belief.map_index()];
         match estimate {
-            Estimate::Map => input.hypotheses[input.belief.map_index()],
+            Estimate::Map => map,
             Estimate::Mean => {
                 let mut p = input.config.human.params;
+                p.family = map.family;
                 for (axis, value) in space.axes().iter().zip(input.belief.mean_estimate(space)) {
                     axis.param.set(&mut p, value);
                 }
@@ -377,8 +380,11 @@ impl Planner {
         };
         let rows_at_start = rows(ws);
         let spec = input.spec;
+        let band = input.speed_band();
         let no_plan = PlanError::NoFeasiblePlan {
             threshold: self.config.feasibility_threshold,
+            band_min: band.min,
+            band_max: band.max,
         };
         let (exact, pruned, safety_weight, information, influence, predicted_params) =
             match &spec.mode {
@@ -502,6 +508,7 @@ impl Planner {
             fast: false,
             influence: &[],
             hold: input.spec.hold,
+            band: input.speed_band(),
         };
         let mut cur = RolloutSet::new();
         cur.reset_root(input.state, &followed.prior, &followed.members);
@@ -592,6 +599,7 @@ fn make_scenario<'a>(
         fast: false,
         influence,
         hold: input.spec.hold,
+        band: input.speed_band(),
     }
 }
 

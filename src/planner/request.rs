@@ -1,6 +1,6 @@
 //! What the planner is asked and what it answers (SPEC §5).
 
-use crate::model::{Belief, HumanParams, SessionConfig, State};
+use crate::model::{Belief, HumanParams, SessionConfig, SpeedBand, State};
 
 /// The information measure of a probe plan.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -18,7 +18,8 @@ pub enum Estimate {
     /// The grid values of the most likely hypothesis.
     #[default]
     Map,
-    /// The belief-weighted mean of each estimated parameter.
+    /// The belief-weighted mean of each estimated parameter (over all of Φ), acted
+    /// on by the family of the most likely hypothesis.
     Mean,
 }
 
@@ -86,6 +87,8 @@ pub struct PlanSpec {
     pub solver: Solver,
     /// λ ≥ 0, the weight of the safety cost.
     pub safety_weight: f64,
+    /// This plan's robot speed band; `None`: the session's.
+    pub robot_speed: Option<SpeedBand>,
 }
 
 /// Everything one plan needs, borrowed from the session and the request. Planning
@@ -100,6 +103,13 @@ pub struct PlanInput<'a> {
     /// The state s to plan from.
     pub state: &'a State,
     pub spec: &'a PlanSpec,
+}
+
+impl PlanInput<'_> {
+    /// The speed band this plan keeps to: the request's, else the session's.
+    pub fn speed_band(&self) -> SpeedBand {
+        self.spec.robot_speed.unwrap_or(self.config.robot_speed)
+    }
 }
 
 /// A plan and its exact objective.
@@ -154,8 +164,18 @@ pub enum PlanError {
     /// `exhaustive` would enumerate more sequences than allowed.
     #[error("exhaustive planning would enumerate |U^R|^K = {sequences} sequences, more than the limit {limit}")]
     TooManySequences { sequences: u64, limit: u64 },
-    /// Every plan the solver examined lets two vehicles overlap under a hypothesis
-    /// of weight above the feasibility threshold.
-    #[error("no feasible plan: every examined plan makes two vehicles overlap under a hypothesis of weight above {threshold}")]
-    NoFeasiblePlan { threshold: f64 },
+    /// Every plan the solver examined leaves the robot speed band (or moves further
+    /// outside it), or lets two vehicles overlap under a hypothesis of weight above
+    /// the feasibility threshold.
+    #[error(
+        "no feasible plan: every examined plan takes the robot out of its speed band \
+         [{band_min}, {band_max}] m/s or makes two vehicles overlap under a hypothesis \
+         of weight above {threshold}"
+    )]
+    NoFeasiblePlan {
+        threshold: f64,
+        band_min: f64,
+        /// +∞ when the band has no upper edge.
+        band_max: f64,
+    },
 }

@@ -20,7 +20,8 @@ use super::request::FeatureTerm;
 use super::safety;
 use crate::model::human::{argmax_first, log_sum_exp_scaled};
 use crate::model::{
-    transition_into, Belief, Grid, HumanParams, ResponseContext, SessionConfig, State,
+    ballistic, transition_into, Belief, Grid, HumanParams, ResponseContext, SessionConfig,
+    SpeedBand, State,
 };
 
 /// What a rollout needs that does not change during one plan.
@@ -40,6 +41,8 @@ pub struct Scenario<'a> {
     /// The influence objective's terms (empty for probe).
     pub influence: &'a [FeatureTerm],
     pub hold: usize,
+    /// Where the plan may take the robot (SPEC §5).
+    pub band: SpeedBand,
 }
 
 impl Scenario<'_> {
@@ -219,6 +222,17 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
     dst.actions.clone_from(&src.actions);
     dst.cell = src.cell;
     dst.score = src.score;
+
+    // The robot's speed depends on the plan alone: one check per step, on the state
+    // every branch shares the robot of.
+    if let Some(first) = src.branches().first() {
+        let robot = first.state.robot();
+        let (_, v_next) = ballistic(robot.x, robot.v, u_r, dt);
+        if !sc.band.allows(robot.v, v_next) {
+            dst.infeasible = true;
+            return;
+        }
+    }
 
     for b in src.branches() {
         let ctx = ResponseContext::new(&b.state, u_r, background, dt);

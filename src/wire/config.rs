@@ -80,7 +80,11 @@ pub struct HumanConfig {
     pub rationality: f64,
     /// The human's action grid U^H, m/s². Default −4…2 in 25 steps of 0.25.
     pub actions: ActionGrid,
-    pub model: HumanModelName,
+    /// The model family, or several distinct ones when the robot does not know which
+    /// describes the human either: Φ then holds every grid point once per family, in
+    /// the order listed, and the estimate's `models` is each family's posterior.
+    #[schema(example = json!(["features", "idm"]))]
+    pub model: HumanModels,
     /// Weights of the `features` utility (ignored by `idm`).
     pub weights: FeatureWeights,
     /// V, or IDM's v0, m/s.
@@ -118,7 +122,7 @@ impl Default for HumanConfig {
                 max: 2.0,
                 count: 25,
             },
-            model: HumanModelName::Features,
+            model: HumanModels::default(),
             weights: FeatureWeights::default(),
             desired_velocity: 25.0,
             desired_headway: 30.0,
@@ -141,6 +145,31 @@ pub enum HumanModelName {
     Features,
     /// An IDM driver with unknown parameters: `r = −(u − a_φ)²`.
     Idm,
+}
+
+/// `human.model`: one family's name, or an array of distinct names (SPEC §3, several
+/// models). A single name is the same as an array of one; it is echoed as given.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(untagged)]
+pub enum HumanModels {
+    One(HumanModelName),
+    Several(Vec<HumanModelName>),
+}
+
+impl Default for HumanModels {
+    fn default() -> Self {
+        HumanModels::One(HumanModelName::Features)
+    }
+}
+
+impl HumanModels {
+    /// The listed names, in order.
+    pub fn names(&self) -> &[HumanModelName] {
+        match self {
+            HumanModels::One(name) => std::slice::from_ref(name),
+            HumanModels::Several(names) => names,
+        }
+    }
 }
 
 /// Weights of the `features` utility's terms (each ≥ 0).
@@ -197,6 +226,9 @@ impl Default for FeatureWeights {
 pub struct RobotConfig {
     /// The robot's action grid U^R, m/s². Default −3…2 in 9 steps of 0.625.
     pub actions: ActionGrid,
+    /// Where plans may take the robot; a plan request's `robot_speed` overrides it
+    /// for one plan. Default: `min` 0, no `max` (unconstrained).
+    pub speed: SpeedBand,
 }
 
 impl Default for RobotConfig {
@@ -207,8 +239,24 @@ impl Default for RobotConfig {
                 max: 2.0,
                 count: 9,
             },
+            speed: SpeedBand::default(),
         }
     }
+}
+
+/// A band of robot speeds, m/s (SPEC §5). A plan is infeasible when some step takes
+/// the robot's speed above `max` (by more than 10⁻⁹) while raising it, or below `min`
+/// while lowering it: a plan may not leave the band nor move further outside it, so
+/// a robot that starts outside can always come back.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields, default)]
+#[schema(example = json!({"min": 15.0, "max": 33.0}))]
+pub struct SpeedBand {
+    /// Lowest speed, m/s (≥ 0).
+    #[schema(default = 0.0)]
+    pub min: f64,
+    /// Highest speed, m/s (≥ `min`); `null` or absent: no upper bound.
+    pub max: Option<f64>,
 }
 
 /// IDM parameters of every background vehicle (SPEC §2; the paper's values).

@@ -92,7 +92,12 @@ pub struct Estimate {
     /// The grid values of the most likely hypothesis (ties: lowest index).
     #[schema(value_type = Object, example = json!({"desired_velocity": 23.59}))]
     pub map: std::collections::BTreeMap<String, f64>,
-    /// The belief-weighted mean of each parameter.
+    /// The belief-weighted mean of each parameter (over all of Φ).
     #[schema(value_type = Object, example = json!({"desired_velocity": 23.1}))]
     pub mean: std::collections::BTreeMap<String, f64>,
+    /// The belief's total mass on each listed model family: its posterior.
+    #[schema(value_type = Object, example = json!({"features": 0.04, "idm": 0.96}))]
+    pub models: std::collections::BTreeMap<String, f64>,
+    /// The family of the most likely hypothesis.
+    pub map_model: super::HumanModelName,
 }

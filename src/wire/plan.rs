@@ -3,7 +3,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::TrafficState;
+use super::{SpeedBand, TrafficState};
 
 /// The body of `POST /v1/sessions/{id}/plan` (SPEC §5). Planning never changes the
 /// session.
@@ -36,6 +36,9 @@ pub struct PlanRequest {
     /// Influence only: which point estimate the human acts by.
     #[serde(default)]
     pub estimate: Option<EstimateKind>,
+    /// This plan's robot speed band; absent: the session's `robot.speed`.
+    #[serde(default)]
+    pub robot_speed: Option<SpeedBand>,
 }
 
 fn default_horizon() -> u64 {

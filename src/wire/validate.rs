@@ -3,11 +3,11 @@
 use std::sync::Arc;
 
 use super::{
-    ActionGrid, HumanModelName, Observation, ParameterName, Prior, SessionConfig, TrafficState,
-    VehicleRole,
+    ActionGrid, HumanModelName, HumanModels, Observation, ParameterName, Prior, SessionConfig,
+    SpeedBand, TrafficState, VehicleRole,
 };
 use crate::limits::Limits;
-use crate::model::{self, Axis, Belief, Grid, HypothesisSpace, Param, Role};
+use crate::model::{self, Axis, Belief, Grid, HypothesisSpace, ModelFamily, Param, Role};
 
 /// Every invalid field of a request, each with a dotted path and a message.
 #[derive(Debug, Clone, Default, PartialEq, Eq, thiserror::Error)]
@@ -126,6 +126,72 @@ impl Checker<'_> {
     }
 }
 
+fn family_of(name: HumanModelName) -> ModelFamily {
+    match name {
+        HumanModelName::Features => ModelFamily::Features,
+        HumanModelName::Idm => ModelFamily::Idm,
+    }
+}
+
+impl From<ModelFamily> for HumanModelName {
+    fn from(f: ModelFamily) -> Self {
+        match f {
+            ModelFamily::Features => HumanModelName::Features,
+            ModelFamily::Idm => HumanModelName::Idm,
+        }
+    }
+}
+
+/// `human.model` → the listed families: at least one, none twice.
+fn families(c: &mut Checker, models: &HumanModels) -> Option<Vec<ModelFamily>> {
+    let names = models.names();
+    if names.is_empty() {
+        c.errors.push("human.model", "list at least one model");
+        return None;
+    }
+    let mut out: Vec<ModelFamily> = Vec::with_capacity(names.len());
+    for (i, &name) in names.iter().enumerate() {
+        let family = family_of(name);
+        if out.contains(&family) {
+            c.errors.push(
+                format!("human.model[{i}]"),
+                format!("`{}` is listed twice", family.name()),
+            );
+            return None;
+        }
+        out.push(family);
+    }
+    Some(out)
+}
+
+/// A speed band at `field` (`robot.speed`, or a plan's `robot_speed`): `min` finite
+/// and ≥ 0, `max` (if any) finite and ≥ `min`.
+pub(super) fn speed_band(
+    errors: &mut ValidationErrors,
+    field: &str,
+    band: &SpeedBand,
+) -> Option<model::SpeedBand> {
+    let mut c = Checker { errors };
+    let ok_min = c.non_negative(&format!("{field}.min"), band.min);
+    let max = match band.max {
+        None => f64::INFINITY,
+        Some(max) => {
+            if !c.finite(&format!("{field}.max"), max) {
+                return None;
+            }
+            if ok_min && max < band.min {
+                c.errors.push(
+                    format!("{field}.max"),
+                    format!("must be ≥ {field}.min ({}), got {max}", band.min),
+                );
+                return None;
+            }
+            max
+        }
+    };
+    ok_min.then_some(model::SpeedBand { min: band.min, max })
+}
+
 fn param_of(name: ParameterName) -> Param {
     match name {
         ParameterName::DesiredVelocity => Param::DesiredVelocity,
@@ -161,17 +227,10 @@ impl SessionConfig {
         ] {
             c.non_negative(&format!("human.weights.{name}"), x);
         }
-        let kind = match h.model {
-            HumanModelName::Features => model::HumanModelKind::Features(model::FeatureWeights {
-                speed: w.speed,
-                accel: w.accel,
-                headway: w.headway,
-                safety: w.safety,
-                following: w.following,
-            }),
-            HumanModelName::Idm => model::HumanModelKind::Idm,
-        };
-        let is_idm = kind == model::HumanModelKind::Idm;
+        let families = families(&mut c, &h.model);
+        let has_idm = families
+            .as_ref()
+            .is_some_and(|f| f.contains(&ModelFamily::Idm));
         for (name, x) in [
             ("desired_velocity", h.desired_velocity),
             ("desired_headway", h.desired_headway),
@@ -184,11 +243,13 @@ impl SessionConfig {
         for (name, x) in [("a_max", h.a_max), ("b", h.b), ("delta", h.delta)] {
             c.positive(&format!("human.{name}"), x);
         }
-        if is_idm {
+        if has_idm {
             c.positive("human.desired_velocity", h.desired_velocity);
         }
 
-        let axes = parameter_axes(&mut c, self, &kind, is_idm, limits);
+        let axes = families
+            .as_ref()
+            .and_then(|f| parameter_axes(&mut c, self, f, limits));
 
         let bg = &self.background;
         for (name, x) in [
@@ -207,12 +268,13 @@ impl SessionConfig {
             c.non_negative(&format!("background.{name}"), x);
         }
         let robot_actions = action_grid(&mut c, "robot.actions", &self.robot.actions, limits);
+        let robot_speed = speed_band(c.errors, "robot.speed", &self.robot.speed);
 
         let mixing = self.belief.mixing;
         if c.non_negative("belief.mixing", mixing) && mixing >= 1.0 {
             c.errors.push("belief.mixing", "must be < 1");
         }
-        let space = axes.map(HypothesisSpace::new);
+        let space = axes.map(|axes| HypothesisSpace::new(axes, families.clone().expect("checked")));
         let prior = space.as_ref().and_then(|space| match &self.belief.prior {
             Prior::Named(_) => Some(Belief::uniform(space.len())),
             Prior::Weights(w) if w.len() != space.len() => {
@@ -232,12 +294,20 @@ impl SessionConfig {
         });
 
         errors.into_result(|| {
+            let families = families.expect("checked");
             Arc::new(model::SessionConfig {
                 dt: self.dt,
                 space: space.expect("checked"),
                 human: model::HumanModel {
-                    kind,
+                    weights: model::FeatureWeights {
+                        speed: w.speed,
+                        accel: w.accel,
+                        headway: w.headway,
+                        safety: w.safety,
+                        following: w.following,
+                    },
                     params: model::HumanParams {
+                        family: families[0],
                         desired_velocity: h.desired_velocity,
                         desired_headway: h.desired_headway,
                         min_gap: h.min_gap,
@@ -249,8 +319,10 @@ impl SessionConfig {
                     },
                     rationality: h.rationality,
                     actions: actions.expect("checked"),
+                    families,
                 },
                 robot_actions: robot_actions.expect("checked"),
+                robot_speed: robot_speed.expect("checked"),
                 background: model::IdmParams {
                     a_max: bg.a_max,
                     b: bg.b,
@@ -271,11 +343,12 @@ fn action_grid(c: &mut Checker, field: &str, g: &ActionGrid, limits: &Limits) ->
     c.grid(field, g.min, g.max, g.count, limits.max_actions)
 }
 
+/// The estimated parameters' axes: each estimable in every listed family, within
+/// each family's restrictions, |Φ| within the limit.
 fn parameter_axes(
     c: &mut Checker,
     config: &SessionConfig,
-    kind: &model::HumanModelKind,
-    is_idm: bool,
+    families: &[ModelFamily],
     limits: &Limits,
 ) -> Option<Vec<Axis>> {
     let params = &config.parameters;
@@ -300,13 +373,13 @@ fn parameter_axes(
     for (i, p) in params.iter().enumerate() {
         let field = format!("parameters[{i}]");
         let param = param_of(p.name);
-        if !param.is_estimable_in(kind) {
+        if let Some(f) = families.iter().find(|&&f| !param.is_estimable_in(f)) {
             c.errors.push(
                 format!("{field}.name"),
                 format!(
                     "`{}` is not a field of the `{}` model",
                     param.name(),
-                    model_name(is_idm)
+                    f.name()
                 ),
             );
             ok = false;
@@ -320,8 +393,7 @@ fn parameter_axes(
         }
         match c.grid(&field, p.min, p.max, p.count, limits.max_hypotheses) {
             Some(grid) => {
-                let needs_positive =
-                    is_idm && matches!(param, Param::DesiredVelocity | Param::AMax | Param::B);
+                let needs_positive = families.iter().any(|&f| param.must_be_positive_in(f));
                 if needs_positive && grid.min() <= 0.0 {
                     c.errors.push(
                         format!("{field}.min"),
@@ -346,7 +418,7 @@ fn parameter_axes(
     }
     let size = axes
         .iter()
-        .try_fold(1usize, |n, a| n.checked_mul(a.grid.len()))
+        .try_fold(families.len(), |n, a| n.checked_mul(a.grid.len()))
         .unwrap_or(usize::MAX);
     if size > limits.max_hypotheses {
         c.errors.push(
@@ -359,14 +431,6 @@ fn parameter_axes(
         return None;
     }
     Some(axes)
-}
-
-fn model_name(is_idm: bool) -> &'static str {
-    if is_idm {
-        "idm"
-    } else {
-        "features"
-    }
 }
 
 impl TrafficState {

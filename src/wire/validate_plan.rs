@@ -146,6 +146,10 @@ impl PlanRequest {
                 }
             }
         };
+        let robot_speed = self
+            .robot_speed
+            .as_ref()
+            .map(|band| super::validate::speed_band(&mut errors, "robot_speed", band));
         if !errors.is_empty() {
             return Err(errors);
         }
@@ -158,6 +162,7 @@ impl PlanRequest {
                 Solver::Exhaustive => planner::Solver::Exhaustive,
             },
             safety_weight: self.safety_weight,
+            robot_speed: robot_speed.map(|b| b.expect("checked")),
         };
         Ok((state.expect("checked"), spec))
     }
@@ -195,6 +200,7 @@ mod tests {
             information: None,
             objective: None,
             estimate: None,
+            robot_speed: None,
         }
     }
 

@@ -6,6 +6,7 @@ mod failures;
 mod helpers;
 mod limits;
 mod malformed;
+mod models;
 mod observations;
 mod openapi;
 mod operations;

@@ -173,3 +173,49 @@ async fn an_unreachable_redis_is_unavailable_quickly_and_service_resumes() {
     }
     assert_eq!(s.get(id).await.expect("kept"), record());
 }
+
+/// A session written before several-model beliefs and the speed band existed: its
+/// stored configuration has `human.model` as a single name and no `robot.speed`.
+#[tokio::test]
+async fn a_session_stored_before_models_and_speed_bands_loads_and_applies_as_before() {
+    let redis = RedisServer::start();
+    let s = store(&redis, Duration::from_secs(60), 10);
+    let id = s.create(record()).await.expect("created");
+    let mut old: serde_json::Value = serde_json::to_value(&*record().config).expect("json");
+    old["robot"]
+        .as_object_mut()
+        .expect("robot")
+        .remove("speed")
+        .expect("the new field is written");
+    assert_eq!(old["human"]["model"], "features");
+    let client = redis::Client::open(redis.url()).expect("client");
+    let mut conn = client
+        .get_multiplexed_async_connection()
+        .await
+        .expect("connection");
+    let () = redis::cmd("HSET")
+        .arg(format!("coax:session:{id}"))
+        .arg("c")
+        .arg(old.to_string())
+        .query_async(&mut conn)
+        .await
+        .expect("HSET");
+    // A fresh store has no cached configuration: it parses the old one.
+    let fresh = store(&redis, Duration::from_secs(60), 10);
+    let loaded = fresh.get(id).await.expect("the old record loads");
+    assert_eq!(loaded.session, record().session);
+    fresh
+        .update(id, |r| r.session.observe(&[model_observation(1, 0)]))
+        .await
+        .expect("store")
+        .expect("applies");
+    let mut expected = record();
+    expected
+        .session
+        .observe(&[model_observation(1, 0)])
+        .expect("applies");
+    assert_eq!(
+        fresh.get(id).await.expect("live").session.belief(),
+        expected.session.belief()
+    );
+}

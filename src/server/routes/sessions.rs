@@ -183,7 +183,8 @@ pub fn session_view(id: SessionId, record: &Record) -> SessionView {
     }
 }
 
-/// The MAP and mean estimates of the session's belief, keyed by parameter name.
+/// The MAP and mean estimates of the session's belief, keyed by parameter name, and
+/// the posterior of each model family (SPEC §4).
 pub fn estimate(session: &Session) -> Estimate {
     let space = &session.config().space;
     let belief = session.belief();
@@ -198,5 +199,12 @@ pub fn estimate(session: &Session) -> Estimate {
     Estimate {
         map: named(belief.map_estimate(space)),
         mean: named(belief.mean_estimate(space)),
+        models: space
+            .families()
+            .iter()
+            .zip(space.family_masses(belief.probs()))
+            .map(|(f, mass)| (f.name().to_string(), mass))
+            .collect(),
+        map_model: space.family(belief.map_index()).into(),
     }
 }

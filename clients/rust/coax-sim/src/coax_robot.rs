@@ -399,6 +399,7 @@ impl CoaxRobot {
             information,
             objective,
             estimate,
+            robot_speed: None,
         }
     }
 

@@ -132,7 +132,7 @@ impl Default for PaperConfig {
         // The robot's model of the scenario-2 human: the paper's IDM values for the
         // fields it does not estimate (v0 = 20 m/s).
         let idm_human = wire::HumanConfig {
-            model: wire::HumanModelName::Idm,
+            model: wire::HumanModels::One(wire::HumanModelName::Idm),
             desired_velocity: s2.human.idm.v0,
             ..wire::HumanConfig::default()
         };
@@ -143,6 +143,7 @@ impl Default for PaperConfig {
                 max: 1.0,
                 count: 9,
             },
+            ..wire::RobotConfig::default()
         };
         let headway = Experiment {
             truth: s2.human.idm.time_gap,
