@@ -6,10 +6,14 @@ import pytest
 from coax_client import (
     ApiError,
     Client,
+    FeatureTarget,
+    HumanConfig,
     Observation,
     ParameterGrid,
     PlanRequest,
+    RobotConfig,
     SessionConfig,
+    SpeedBand,
     TrafficState,
     TransportError,
     VehicleState,
@@ -203,3 +207,100 @@ def test_an_influence_plan_slows_a_robot_told_to_reach_17(client, session):
         "mode": "influence", "state": state().to_dict(), "horizon": 3, "hold": 10,
         "objective": {"robot_speed": {"target": 17.0, "weight": 1.0}}, "estimate": "map"})
     assert plan.action < 0
+
+
+def robot_speeds(plan, v0, hold, dt=0.1):
+    """The robot's speed after every step of ``plan`` (docs/model.md §2.3), from its actions."""
+    speeds, v = [], v0
+    for a in plan.actions:
+        for _ in range(hold):
+            v = max(0.0, v + a * dt)
+            speeds.append(v)
+    return speeds
+
+
+@pytest.fixture
+def two_model_session(client):
+    """15 desired velocities 1…36 m/s under each of `features` and `idm`: |Φ| = 30."""
+    view = client.create_session(SessionConfig(
+        parameters=[ParameterGrid("desired_velocity", 1.0, 36.0, 15)], dt=0.1,
+        human=HumanConfig(model=["features", "idm"])))
+    yield view
+    client.delete_session(view.id)
+
+
+def test_a_two_model_session_reports_each_models_posterior_summing_to_one(client, two_model_session):
+    view = two_model_session
+    assert view.config.human.model == ["features", "idm"]  # echoed as given
+    assert len(view.belief) == 2 * 15  # model-major: features' 15, then idm's 15
+    assert view.estimate.models == pytest.approx({"features": 0.5, "idm": 0.5}, abs=1e-12)
+    for k in range(5):
+        answer = client.observe(view.id, obs(k))
+        models = answer.estimate.models
+        assert set(models) == {"features", "idm"}
+        assert sum(models.values()) == pytest.approx(1.0, abs=1e-12)
+        # Each model's mass is its block of the model-major belief (§1.4, §4.3) ...
+        assert models["features"] == pytest.approx(sum(answer.belief[:15]), abs=1e-12)
+        assert models["idm"] == pytest.approx(sum(answer.belief[15:]), abs=1e-12)
+        # ... and map_model is the family of the most likely hypothesis.
+        h_map = max(range(30), key=lambda h: (answer.belief[h], -h))
+        assert answer.estimate.map_model == ("features", "idm")[h_map // 15]
+    # The observations told the families apart (the posterior left 50/50).
+    assert abs(models["idm"] - 0.5) > 0.05
+    got = client.get_session(view.id).estimate
+    assert got.models == pytest.approx(models, abs=1e-12) and got.map_model == answer.estimate.map_model
+
+
+def test_a_one_model_session_has_all_its_mass_on_that_model(client, session):
+    answer = client.observe(session.id, obs(0))
+    assert answer.estimate.models == pytest.approx({"features": 1.0}, abs=1e-12)
+    assert answer.estimate.map_model == "features"
+
+
+def test_the_session_echoes_the_robot_speed_band_and_its_default(client, velocity_config, session):
+    assert session.config.robot.speed == SpeedBand(min=0.0, max=None)
+    velocity_config.robot = RobotConfig(speed=SpeedBand(min=15.0, max=30.0))
+    view = client.create_session(velocity_config)
+    assert view.config.robot.speed == SpeedBand(min=15.0, max=30.0)
+    client.delete_session(view.id)
+    velocity_config.robot = RobotConfig(speed=SpeedBand(min=15.0, max=10.0))
+    with pytest.raises(ApiError) as e:
+        client.create_session(velocity_config)
+    assert e.value.status == 422 and any(fe.field == "robot.speed.max" for fe in e.value.problem.errors)
+
+
+def test_a_plan_with_robot_speed_keeps_the_robot_in_the_band(client, two_model_session):
+    sid = two_model_session.id
+    client.observe(sid, obs(0))
+    s0 = state()
+    free = _plan_or_skip(client, sid, PlanRequest(mode="probe", state=s0, horizon=3, hold=10))
+    band = SpeedBand(min=19.5, max=20.5)
+    # Without a band this plan leaves it (so the check below has something to catch).
+    assert not all(band.contains(v) for v in robot_speeds(free, 20.0, 10))
+    for mode, extra in (("probe", {}), ("influence", {"objective": {"robot_speed": FeatureTarget(17.0, 1.0)}})):
+        plan = client.plan(sid, PlanRequest(mode=mode, state=s0, horizon=3, hold=10, robot_speed=band, **extra))
+        assert len(plan.predicted) == 3
+        predicted = [p.by_role("robot").v for p in plan.predicted]
+        assert all(band.contains(v) for v in predicted), (mode, predicted)
+        assert all(band.contains(v) for v in robot_speeds(plan, 20.0, 10)), (mode, plan.actions)
+
+
+def test_a_plan_request_band_overrides_the_sessions(client, velocity_config):
+    velocity_config.robot = RobotConfig(speed=SpeedBand(min=19.5, max=20.5))
+    view = client.create_session(velocity_config)
+    client.observe(view.id, obs(0))
+    kept = _plan_or_skip(client, view.id, PlanRequest(mode="probe", state=state(), horizon=3, hold=10))
+    assert all(SpeedBand(19.5, 20.5).contains(v) for v in robot_speeds(kept, 20.0, 10)), kept.actions
+    wide = client.plan(view.id, PlanRequest(mode="probe", state=state(), horizon=3, hold=10,
+                                            robot_speed=SpeedBand(min=0.0)))
+    assert not all(SpeedBand(19.5, 20.5).contains(v) for v in robot_speeds(wide, 20.0, 10)), wide.actions
+    client.delete_session(view.id)
+
+
+def test_a_band_no_plan_can_keep_is_422_no_feasible_plan(client, session):
+    # The default robot grid (−3 … 2 in 9) has no 0: every action leaves a band of one speed.
+    with pytest.raises(ApiError) as e:
+        _plan_or_skip(client, session.id, PlanRequest(mode="probe", state=state(), horizon=2, hold=5,
+                                                      robot_speed=SpeedBand(min=20.0, max=20.0)))
+    assert e.value.status == 422
+    assert e.value.problem.type.endswith("no-feasible-plan"), e.value.problem

@@ -13,11 +13,14 @@ from coax_client import (
     PlanRequest,
     PlanResponse,
     Problem,
+    RobotConfig,
     SessionConfig,
     SessionView,
+    SpeedBand,
     TrafficState,
     VehicleState,
 )
+from coax_client.models import HumanModelName, ObservationResponse
 from coax_client.client import _body_bytes
 
 
@@ -94,3 +97,68 @@ def test_api_error_message_names_status_title_and_fields():
     e = ApiError(422, problem, "POST", "http://x/v1/sessions")
     assert e.status == 422 and e.problem.errors[0].field == "parameters[0].count"
     assert "422" in str(e) and "parameters[0].count" in str(e)
+
+
+def test_human_model_is_sent_as_given_a_name_or_a_list():
+    assert HumanConfig(model="idm").to_dict() == {"model": "idm"}
+    assert HumanConfig(model=["features", HumanModelName.IDM]).to_dict() == {"model": ["features", "idm"]}
+
+
+def test_human_model_decodes_a_name_or_a_list_and_keeps_unknown_names():
+    one = HumanConfig.from_dict({"model": "idm"})
+    assert one.model == "idm" and one.model_names() == ["idm"]
+    several = HumanConfig.from_dict({"model": ["features", "idm", "future_family"]})
+    assert several.model == ["features", "idm", "future_family"]
+    assert several.model[1] is HumanModelName.IDM
+    assert several.model_names() == ["features", "idm", "future_family"]
+    assert HumanConfig().model_names() is None
+    # The round trip gives back the same JSON.
+    assert HumanConfig.from_dict(several.to_dict()).to_dict() == {"model": ["features", "idm", "future_family"]}
+
+
+def test_a_prior_list_still_decodes_as_numbers_and_a_name_as_a_name():
+    config = SessionConfig.from_dict({"parameters": [], "belief": {"prior": [1, 2]}})
+    assert config.belief.prior == [1.0, 2.0]
+    assert SessionConfig.from_dict({"parameters": [], "belief": {"prior": "uniform"}}).belief.prior == "uniform"
+
+
+def test_robot_speed_band_round_trips_and_an_open_top_is_left_out():
+    robot = RobotConfig(speed=SpeedBand(min=15.0, max=33.0))
+    assert robot.to_dict() == {"speed": {"min": 15.0, "max": 33.0}}
+    assert RobotConfig.from_dict(robot.to_dict()) == robot
+    # The server's default, as a session view shows it: max null = no upper bound.
+    default = RobotConfig.from_dict({"actions": {"min": -3, "max": 2, "count": 9}, "speed": {"min": 0, "max": None}})
+    assert default.speed == SpeedBand(min=0.0, max=None)
+    assert default.speed.to_dict() == {"min": 0.0}
+    assert default.speed.contains(1e6) and not default.speed.contains(-0.1)
+    band = SpeedBand(15.0, 20.0)
+    assert band.contains(20.0 + 1e-10) and not band.contains(20.001) and not band.contains(14.99)
+
+
+def test_a_plan_request_sends_robot_speed_only_when_given():
+    req = PlanRequest(mode="probe", state=two_car_state(), robot_speed=SpeedBand(min=18.0, max=22.0))
+    body = json.loads(_body_bytes(req))
+    assert body["robot_speed"] == {"min": 18.0, "max": 22.0}
+    assert "robot_speed" not in json.loads(_body_bytes(PlanRequest(mode="probe", state=two_car_state())))
+
+
+def test_the_estimate_carries_models_and_map_model():
+    answer = ObservationResponse.from_dict({
+        "step": 0, "belief": [0.1, 0.2, 0.3, 0.4], "entropy": 1.2, "jsd_step": 0.1, "applied": 1,
+        "estimate": {"map": {"desired_velocity": 36.0}, "mean": {"desired_velocity": 26.4},
+                     "models": {"features": 0.3, "idm": 0.7}, "map_model": "idm"},
+    })
+    assert answer.estimate.models == {"features": 0.3, "idm": 0.7}
+    assert answer.estimate.map_model is HumanModelName.IDM
+
+
+def test_an_estimate_from_an_older_server_without_models_still_parses():
+    view = SessionView.from_dict({
+        "id": "x", "steps": 0, "belief": [1.0], "entropy": 0.0,
+        "estimate": {"map": {"desired_velocity": 0.0}, "mean": {"desired_velocity": 0.0}},
+        "config": {"parameters": [{"name": "desired_velocity", "min": 0, "max": 0, "count": 1}],
+                   "human": {"model": "features"}, "robot": {"actions": {"min": -3, "max": 2, "count": 9}}},
+    })
+    assert view.estimate.models is None and view.estimate.map_model is None
+    assert view.config.robot.speed is None
+    assert view.estimate.map == {"desired_velocity": 0.0}

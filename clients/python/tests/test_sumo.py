@@ -1,6 +1,7 @@
 """One SUMO smoke run of scenario 1 (≤ 60 s wall): the estimate moves toward the
 SUMO driver's true desired speed and nothing collides."""
 
+import csv
 import json
 
 import httpx
@@ -34,18 +35,6 @@ def test_scenario1_in_sumo_estimates_toward_the_truth_without_collisions(base_ur
     assert summary["max_gap_discrepancy_m"] < 1e-6
     if require_plan():
         assert summary["plan_available"] and summary["plan_calls"] > 0
-
-
-def test_the_command_line_writes_csv_png_and_json_and_exits_zero(base_url, tmp_path):
-    args = ["scenario1", "--server", base_url, "--out", str(tmp_path), "--duration", "8"]
-    if require_plan():
-        args.append("--require-plan")
-    assert main(args) == 0
-    rows = (tmp_path / "scenario1.csv").read_text().splitlines()
-    assert rows[0].startswith("t,step,mode") and len(rows) == 81
-    assert (tmp_path / "scenario1.png").read_bytes()[:4] == b"\x89PNG"
-    summary = json.loads((tmp_path / "scenario1.json").read_text())
-    assert summary["failure"] is None and summary["truth_desired_velocity"] == TRUTH
 
 
 class NoPlanRoute(httpx.BaseTransport):
@@ -83,3 +72,53 @@ def test_a_collision_makes_the_command_exit_non_zero(base_url, tmp_path):
 
 def test_an_unreachable_server_makes_the_command_exit_non_zero(tmp_path):
     assert main(["scenario1", "--server", "http://127.0.0.1:9", "--out", str(tmp_path), "--duration", "1"]) == 1
+
+
+def test_the_command_line_writes_csv_png_and_json_with_the_model_posterior_and_the_band(base_url, tmp_path):
+    # 8 s: 5 s passive, then three probe plans, with both families and a band. Without
+    # the band, the same run's probe plans took the robot down to 14.0 m/s (measured),
+    # so the band is what keeps it in.
+    args = ["scenario1", "--server", base_url, "--out", str(tmp_path), "--duration", "8",
+            "--models", "features,idm", "--robot-speed", "18:22",
+            "--grid-min", "1.25", "--grid-max", "36", "--grid-count", "15"]
+    if require_plan():
+        args.append("--require-plan")
+    assert main(args) == 0
+    assert (tmp_path / "scenario1.csv").read_text().startswith("t,step,mode")
+    with (tmp_path / "scenario1.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 80
+    for row in rows:
+        assert float(row["p_features"]) + float(row["p_idm"]) == pytest.approx(1.0, abs=2e-6)
+        assert row["map_model"] in ("features", "idm")
+    assert {row["p_idm"] for row in rows} != {rows[0]["p_idm"]}  # the posterior moves
+    assert (tmp_path / "scenario1.png").read_bytes()[:4] == b"\x89PNG"
+    summary = json.loads((tmp_path / "scenario1.json").read_text())
+    assert summary["failure"] is None and summary["truth_desired_velocity"] == TRUTH
+    assert summary["models"] == ["features", "idm"]
+    assert sum(summary["final_models"].values()) == pytest.approx(1.0, abs=1e-9)
+    assert summary["final_models"] == pytest.approx({k: float(rows[-1]["p_" + k]) for k in ("features", "idm")},
+                                                    abs=1e-5)
+    assert summary["final_map_model"] == rows[-1]["map_model"]
+    assert summary["robot_speed_band"] == {"min": 18.0, "max": 22.0}
+    speeds = [float(row["robot_v"]) for row in rows]
+    assert summary["robot_speed_min"] == pytest.approx(min(speeds), abs=1e-4)
+    assert summary["robot_speed_max"] == pytest.approx(max(speeds), abs=1e-4)
+    if summary["plan_available"]:
+        assert summary["plan_calls"] == 3 and summary["plan_infeasible"] == 0
+        assert 18.0 - 1e-9 <= summary["robot_speed_min"] and summary["robot_speed_max"] <= 22.0 + 1e-9
+
+
+def test_a_band_no_plan_can_keep_is_counted_and_the_robot_holds_inside_it(base_url):
+    # The robot's grid has no 0 m/s², so no plan keeps a band of one speed: the
+    # probe plan at 5 s is refused (422 no-feasible-plan) and the robot holds 20 m/s.
+    with Client(base_url) as client:
+        run = Scenario1(client, Scenario1Config(duration=6.0, robot_speed=(20.0, 20.0), require_plan=require_plan()))
+        summary = run.run()
+    if summary["plan_available"] is False:
+        pytest.skip("this server has no /plan; set COAX_REQUIRE_PLAN=1 to fail")
+    assert summary["plan_infeasible"] == 1 and summary["plan_calls"] == 0
+    assert summary["robot_speed_min"] == summary["robot_speed_max"] == 20.0
+    assert {r.command for r in run.records if r.mode == "probe"} == {"infeasible"}
+    assert summary["final_models"] == pytest.approx({"features": 1.0}, abs=1e-12)
+    assert summary["final_map_model"] == "features"

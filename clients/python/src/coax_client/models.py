@@ -32,6 +32,7 @@ __all__ = [
     "Health",
     "HumanConfig",
     "HumanModelName",
+    "HumanModels",
     "Information",
     "Observation",
     "ObservationResponse",
@@ -46,6 +47,7 @@ __all__ = [
     "SessionConfig",
     "SessionView",
     "Solver",
+    "SpeedBand",
     "TrafficState",
     "VehicleRole",
     "VehicleState",
@@ -151,7 +153,18 @@ def _decode(tp: Any, value: Any) -> Any:
         kt, vt = typing.get_args(tp) or (Any, Any)
         return {_decode(kt, k): _decode(vt, v) for k, v in value.items()}
     if origin is Union:
-        return value  # e.g. the prior: "uniform" or a list of numbers
+        # e.g. the prior ("uniform" or a list of numbers), human.model (a name or a
+        # list of names): decode by the arm the JSON value's shape selects.
+        args = typing.get_args(tp)
+        if isinstance(value, list):
+            for arm in args:
+                if typing.get_origin(arm) in (list, List):
+                    return _decode(arm, value)
+        elif isinstance(value, str):
+            for arm in args:
+                if isinstance(arm, type) and issubclass(arm, enum.Enum):
+                    return _decode(arm, value)
+        return value
     if isinstance(tp, type):
         if issubclass(tp, _Model):
             return tp.from_dict(value)
@@ -244,13 +257,23 @@ class FeatureWeights(_Model):
     following: Optional[float] = None
 
 
+#: ``human.model``: one family's name, or a list of distinct names (docs/model.md §1.4).
+HumanModels = Union[HumanModelName, str, List[Union[HumanModelName, str]]]
+
+
 @dataclass
 class HumanConfig(_Model):
-    """The human model the robot holds (SPEC §3). ``None``: the server's default."""
+    """The human model the robot holds (SPEC §3). ``None``: the server's default.
+
+    ``model`` is one family (``"features"``, ``"idm"``) or a list of distinct
+    families, e.g. ``["features", "idm"]``: Φ then holds every grid point once per
+    family, model-major (docs/model.md §1.4), and the estimate's ``models`` is each
+    family's posterior mass. The server echoes the form it was given.
+    """
 
     rationality: Optional[float] = None
     actions: Optional[ActionGrid] = None
-    model: Optional[Union[HumanModelName, str]] = None
+    model: Optional[HumanModels] = None
     weights: Optional[FeatureWeights] = None
     desired_velocity: Optional[float] = None
     desired_headway: Optional[float] = None
@@ -262,12 +285,38 @@ class HumanConfig(_Model):
     b_max: Optional[float] = None
     extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
+    def model_names(self) -> Optional[List[str]]:
+        """``model`` as a list of names (a single name is a list of one); ``None``
+        when it is left to the server's default."""
+        if self.model is None:
+            return None
+        names = [self.model] if isinstance(self.model, (str, enum.Enum)) else list(self.model)
+        return [n.value if isinstance(n, enum.Enum) else str(n) for n in names]
+
+
+@dataclass
+class SpeedBand(_Model):
+    """A band of robot speeds, m/s (docs/model.md §5.4): a plan may not take the
+    robot above ``max`` while raising its speed, nor below ``min`` while lowering it.
+    ``None``: the server's default (``min`` 0; ``max`` none, i.e. no upper bound)."""
+
+    min: Optional[float] = None
+    max: Optional[float] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def contains(self, v: float, tol: float = 1e-9) -> bool:
+        """Whether speed ``v`` lies in the band (within ``tol``); a ``None`` edge
+        is the server's default (0 below, none above)."""
+        lo = 0.0 if self.min is None else self.min
+        return v >= lo - tol and (self.max is None or v <= self.max + tol)
+
 
 @dataclass
 class RobotConfig(_Model):
-    """The robot's action grid U^R."""
+    """The robot's action grid U^R and the speed band plans keep it in."""
 
     actions: Optional[ActionGrid] = None
+    speed: Optional[SpeedBand] = None
     extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
 
@@ -351,10 +400,19 @@ class Observation(_Model):
 
 @dataclass
 class Estimate(_Model):
-    """Point estimates: ``map`` (most likely grid point) and ``mean``, by parameter name."""
+    """Point estimates: ``map`` (most likely grid point) and ``mean``, by parameter name;
+    ``models`` (each listed family's posterior mass, summing to 1) and ``map_model``
+    (the family of the MAP hypothesis), docs/model.md §4.3.
+
+    ``models`` and ``map_model`` are ``None`` in answers of servers older than the
+    several-models change, which did not send them.
+    """
 
     map: Dict[str, float]
     mean: Dict[str, float]
+    models: Optional[Dict[str, float]] = None
+    map_model: Optional[Union[HumanModelName, str]] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
 
 @dataclass
@@ -410,6 +468,10 @@ class PlanRequest(_Model):
     information: Optional[Union[Information, str]] = None
     objective: Optional[Dict[str, FeatureTarget]] = None
     estimate: Optional[Union[EstimateKind, str]] = None
+    #: This plan's robot speed band (replaces the session's ``robot.speed`` for this
+    #: plan only). A plan that cannot keep it is refused: 422, problem type
+    #: ``urn:coax:problem:no-feasible-plan``.
+    robot_speed: Optional[SpeedBand] = None
 
 
 @dataclass

@@ -11,9 +11,10 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import sys
 from pathlib import Path
-from typing import List, Optional
+from typing import List, Optional, Tuple
 
 from ..client import Client
 from ..errors import CoaxError
@@ -21,59 +22,120 @@ from .network import IdmType, Layout
 from .scenario1 import Scenario1, Scenario1Config, ScenarioFailed
 
 
+MODEL_FAMILIES = ("features", "idm")
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows a flag's default only when there is one to show: no "(default: None)"
+    or "(default: False)" after options without a default or on/off switches."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        help = action.help or ""
+        if action.default is None or action.default is False or action.default is argparse.SUPPRESS:
+            return help
+        return super()._get_help_string(action)
+
+
+def parse_models(text: str) -> List[str]:
+    """``--models features,idm``: distinct family names, comma-separated."""
+    names = [n.strip() for n in text.split(",")]
+    if not names or any(not n for n in names):
+        raise argparse.ArgumentTypeError(f"expected comma-separated model names, e.g. features,idm; got {text!r}")
+    unknown = [n for n in names if n not in MODEL_FAMILIES]
+    if unknown:
+        raise argparse.ArgumentTypeError(
+            f"unknown model {unknown[0]!r} in {text!r}: choose from {', '.join(MODEL_FAMILIES)}")
+    if len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"a model is listed twice in {text!r}")
+    return names
+
+
+def parse_speed_band(text: str) -> Tuple[float, Optional[float]]:
+    """``--robot-speed MIN:MAX`` (m/s), or ``MIN:`` for no upper bound."""
+    lo, sep, hi = text.partition(":")
+    try:
+        if not sep or not lo.strip():
+            raise ValueError
+        v_min = float(lo)
+        v_max = float(hi) if hi.strip() else None
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected MIN:MAX in m/s (e.g. 15:25, or 15: for no maximum); got {text!r}") from None
+    if not math.isfinite(v_min) or (v_max is not None and not math.isfinite(v_max)):
+        raise argparse.ArgumentTypeError(f"the band's edges must be finite numbers; got {text!r}")
+    if v_min < 0:
+        raise argparse.ArgumentTypeError(f"MIN must be ≥ 0 m/s; got {text!r}")
+    if v_max is not None and v_max < v_min:
+        raise argparse.ArgumentTypeError(f"MAX must be ≥ MIN; got {text!r}")
+    return v_min, v_max
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m coax_client.sumo", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="scenario", required=True)
     s = sub.add_parser("scenario1", help="probe desired velocity, then block a fast human",
-                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                       description="Scenario 1 of SCENARIOS.md in SUMO, with Coax driving the robot.",
+                       formatter_class=_HelpFormatter)
     where = s.add_mutually_exclusive_group(required=True)
     where.add_argument("--server", help="Coax base URL, e.g. http://127.0.0.1:8080")
     where.add_argument("--embedded", action="store_true", help="start the coax binary on a free loopback port")
     s.add_argument("--coax-bin", help="coax binary for --embedded (default: $COAX_BIN, target/{release,debug}/coax)")
     s.add_argument("--out", default="results/sumo", help="output directory")
     s.add_argument("--duration", type=float, default=60.0, help="simulated time, s")
-    s.add_argument("--approach", choices=["active", "passive"], default="active")
+    s.add_argument("--approach", choices=["active", "passive"], default="active",
+                   help="active: alternate passive and probing phases; passive: never probe (the paper's baseline)")
     s.add_argument("--require-plan", action="store_true", help="fail when the server has no /plan instead of holding speed")
     s.add_argument("--traci", action="store_true", help="run SUMO as a TraCI server process instead of in-process libsumo")
     s.add_argument("--seed", type=int, default=1, help="SUMO seed and background gap jitter")
     g = s.add_argument_group("the SUMO human (the truth)")
     g.add_argument("--true-desired-speed", type=float, default=25.0, help="the human's IDM v0 (vType maxSpeed), m/s")
-    g.add_argument("--human-accel", type=float, default=0.73)
-    g.add_argument("--human-decel", type=float, default=1.67)
-    g.add_argument("--human-tau", type=float, default=1.5)
-    g.add_argument("--human-min-gap", type=float, default=2.0)
-    g.add_argument("--human-delta", type=float, default=4.0)
-    g.add_argument("--human-sigma", type=float, default=0.0)
+    g.add_argument("--human-accel", type=float, default=0.73, help="IDM a_max (vType accel), m/s²")
+    g.add_argument("--human-decel", type=float, default=1.67, help="IDM b (vType decel), m/s²")
+    g.add_argument("--human-tau", type=float, default=1.5, help="IDM time gap T (vType tau), s")
+    g.add_argument("--human-min-gap", type=float, default=2.0, help="IDM s0 (vType minGap), m")
+    g.add_argument("--human-delta", type=float, default=4.0, help="IDM acceleration exponent δ")
+    g.add_argument("--human-sigma", type=float, default=0.0, help="SUMO driver imperfection (vType sigma)")
     g.add_argument("--human-lc-speed-gain", type=float, default=5.0, help="LC2013 lcSpeedGain")
     g.add_argument("--human-lc-assertive", type=float, default=3.0, help="LC2013 lcAssertive")
     g.add_argument("--human-lc-keep-right", type=float, default=1.0, help="LC2013 lcKeepRight")
     g.add_argument("--human-v", type=float, default=20.0, help="initial speed, m/s")
     b = s.add_argument_group("background traffic (left lane)")
-    b.add_argument("--background-count", type=int, default=12)
+    b.add_argument("--background-count", type=int, default=12, help="number of background cars")
     b.add_argument("--background-speed", type=float, default=24.0, help="initial speed, m/s")
     b.add_argument("--background-desired-speed", type=float, default=30.0, help="IDM v0, m/s")
-    b.add_argument("--background-sigma", type=float, default=0.0)
-    b.add_argument("--wide-gap", type=float, default=180.0, help="m")
+    b.add_argument("--background-sigma", type=float, default=0.0, help="SUMO driver imperfection (vType sigma)")
+    b.add_argument("--wide-gap", type=float, default=180.0, help="the one wide gap in the background, m")
     r = s.add_argument_group("the robot")
     r.add_argument("--headway", type=float, default=100.0, help="robot ahead of the human, bumper to bumper, m")
-    r.add_argument("--cruise-speed", type=float, default=20.0)
+    r.add_argument("--cruise-speed", type=float, default=20.0,
+                   help="initial speed and the speed held while passive, m/s")
     r.add_argument("--cutoff", type=float, default=23.0, help="influence when MAP desired velocity ≥ this, m/s")
     r.add_argument("--block-speed", type=float, default=17.0, help="influence target robot speed, m/s")
     r.add_argument("--decide-min-s", type=float, default=20.0, help="earliest influence decision, s")
-    r.add_argument("--passive-s", type=float, default=5.0)
-    r.add_argument("--probe-s", type=float, default=5.0)
-    r.add_argument("--horizon", type=int, default=5)
-    r.add_argument("--hold", type=int, default=10)
-    r.add_argument("--safety-weight", type=float, default=1.0)
+    r.add_argument("--passive-s", type=float, default=5.0, help="length of each passive phase, s")
+    r.add_argument("--probe-s", type=float, default=5.0, help="length of each probing phase, s")
+    r.add_argument("--horizon", type=int, default=5, help="plan stages K")
+    r.add_argument("--hold", type=int, default=10, help="steps each stage's action is held for")
+    r.add_argument("--safety-weight", type=float, default=1.0, help="plan safety weight λ")
+    r.add_argument("--robot-speed", type=parse_speed_band, metavar="MIN:MAX",
+                   help="the session's robot.speed band, m/s, which every plan keeps (MIN: for no maximum; "
+                        "the hold-speed targets are clipped into it too); "
+                        "default: the server's (min 0, no maximum)")
     m = s.add_argument_group("the session (Coax's model)")
-    m.add_argument("--rationality", type=float, default=1.0)
-    m.add_argument("--human-model", choices=["features", "idm"], default="features")
+    m.add_argument("--rationality", type=float, default=1.0, help="Boltzmann rationality β")
+    family = m.add_mutually_exclusive_group()
+    family.add_argument("--human-model", choices=MODEL_FAMILIES, default="features",
+                        help="the one human-model family the session holds")
+    family.add_argument("--models", type=parse_models, metavar="NAME[,NAME]",
+                        help="several families, e.g. features,idm: the session's human.model list, whose "
+                             "posterior is reported per step; default: --human-model alone")
     m.add_argument("--mixing", type=float, default=0.0, help="belief mixing ε")
-    m.add_argument("--grid-min", type=float, default=0.0, help="desired-velocity grid, m/s (idm: > 0)")
-    m.add_argument("--grid-max", type=float, default=36.0)
-    m.add_argument("--grid-count", type=int, default=30)
-    s.add_argument("-v", "--verbose", action="store_true")
+    m.add_argument("--grid-min", type=float, default=0.0, help="desired-velocity grid minimum, m/s (idm: > 0)")
+    m.add_argument("--grid-max", type=float, default=36.0, help="desired-velocity grid maximum, m/s")
+    m.add_argument("--grid-count", type=int, default=30, help="desired-velocity grid points")
+    s.add_argument("-v", "--verbose", action="store_true", help="debug logging, including every HTTP request")
+    s.set_defaults(subparser=s)  # for errors found after parsing
     return p
 
 
@@ -100,7 +162,9 @@ def config_from_args(a: argparse.Namespace) -> Scenario1Config:
         decide_min_s=a.decide_min_s,
         rationality=a.rationality,
         human_model=a.human_model,
+        models=a.models,
         mixing=a.mixing,
+        robot_speed=a.robot_speed,
         grid_min=a.grid_min,
         grid_max=a.grid_max,
         grid_count=a.grid_count,
@@ -129,9 +193,11 @@ def run_scenario1(url: str, config: Scenario1Config, out: Path) -> int:
         run.write_summary(out / "scenario1.json", summary)
     brief = {k: summary[k] for k in (
         "approach", "steps", "truth_desired_velocity", "final_map", "final_mean", "final_entropy",
+        "models", "final_models", "final_map_model",
         "decision_t", "human_lane_changes", "human_speed_before_influence", "human_speed_last_10s",
-        "collisions", "plan_available", "plan_calls", "plan_fallback_steps", "plan_latency_ms_mean", "wall_s",
-        "failure")}
+        "robot_speed_band", "robot_speed_min", "robot_speed_max",
+        "collisions", "plan_available", "plan_calls", "plan_fallback_steps", "plan_infeasible",
+        "plan_latency_ms_mean", "wall_s", "failure")}
     print(json.dumps(brief, indent=2, default=str))
     print(f"wrote {out / 'scenario1.csv'}, {out / 'scenario1.json'}, {out / 'scenario1.png'}")
     if summary["plan_available"] is False:
@@ -147,6 +213,10 @@ def run_scenario1(url: str, config: Scenario1Config, out: Path) -> int:
 
 def main(argv: Optional[List[str]] = None) -> int:
     a = _parser().parse_args(argv)
+    families = a.models or [a.human_model]
+    if "idm" in families and a.grid_min <= 0:
+        a.subparser.error(
+            f"--grid-min must be > 0 with the idm model (got {a.grid_min:g}); e.g. --grid-min 1.24 --grid-count 29")
     logging.basicConfig(level=logging.DEBUG if a.verbose else logging.INFO,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     if not a.verbose:

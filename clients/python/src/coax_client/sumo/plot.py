@@ -1,4 +1,6 @@
-"""PNG of a scenario-1 run: the estimate against the SUMO driver's true desired speed."""
+"""PNG of a scenario-1 run: the estimate against the SUMO driver's true desired speed,
+speeds (with the robot speed band, when one is set) and lane, entropy, and, when the
+session holds several model families, each family's posterior mass."""
 
 from __future__ import annotations
 
@@ -27,9 +29,13 @@ def plot_run(records: List[Any], summary: Dict[str, Any], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     t = [r.t for r in records]
-    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(10, 9), sharex=True,
-                                        gridspec_kw={"height_ratios": [3, 2, 1.2]})
-    for ax in (ax1, ax2, ax3):
+    families = list(summary.get("models") or [])
+    several = len(families) > 1  # a panel of each family's posterior mass
+    ratios = [3, 2, 1.2] + ([1.2] if several else [])
+    fig, axes = plt.subplots(len(ratios), 1, figsize=(10, 9 + (2 if several else 0)), sharex=True,
+                             gridspec_kw={"height_ratios": ratios})
+    ax1, ax2, ax3 = axes[:3]
+    for ax in axes:
         for lo, hi in _spans(records, "probe"):
             ax.axvspan(lo, hi, color="tab:orange", alpha=0.12, lw=0)
         for lo, hi in _spans(records, "influence"):
@@ -52,6 +58,11 @@ def plot_run(records: List[Any], summary: Dict[str, Any], path: Path) -> None:
     ax2.plot(t, [r.robot_v for r in records], label="robot speed", color="tab:red")
     for lc in summary.get("human_lane_changes", []):
         ax2.axvline(lc["t"], color="tab:purple", ls="--", lw=1)
+    band = summary.get("robot_speed_band")
+    if band:
+        ax2.axhline(band["min"], color="tab:red", lw=0.8, ls=":", label="robot speed band")
+        if band.get("max") is not None:
+            ax2.axhline(band["max"], color="tab:red", lw=0.8, ls=":")
     ax2.set_ylabel("speed (m/s)")
     ax2.legend(loc="lower left", fontsize=8)
     ax2.grid(alpha=0.3)
@@ -63,8 +74,17 @@ def plot_run(records: List[Any], summary: Dict[str, Any], path: Path) -> None:
 
     ax3.plot(t, [r.entropy for r in records], color="tab:gray")
     ax3.set_ylabel("entropy (nats)")
-    ax3.set_xlabel("t (s)")
     ax3.grid(alpha=0.3)
+
+    if several:
+        ax4 = axes[3]
+        for m in families:
+            ax4.plot(t, [r.models.get(m, float("nan")) for r in records], label=f"P({m})")
+        ax4.set_ylim(-0.05, 1.05)
+        ax4.set_ylabel("model posterior")
+        ax4.legend(loc="center right", fontsize=8)
+        ax4.grid(alpha=0.3)
+    axes[-1].set_xlabel("t (s)")
 
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

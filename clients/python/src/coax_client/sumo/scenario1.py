@@ -29,6 +29,14 @@ While the server has no ``/plan`` (404/405 on the route, the session itself
 answering), the robot falls back to holding its speed (the cruise speed while
 probing, the block speed while influencing) and says so loudly; ``require_plan``
 makes that an error.
+
+The session may hold several human-model families (``models``, e.g.
+``["features", "idm"]``: docs/model.md §1.4); every step records the estimate's
+``models`` (each family's posterior mass) and ``map_model``. ``robot_speed``
+``(min, max)`` is the session's ``robot.speed`` band (docs/model.md §5.4), which
+every plan keeps; the hold-speed controller's targets are clipped into it too. A plan
+request the server refuses as ``no-feasible-plan`` (422) is logged and counted, and
+the robot holds its (clipped) speed for that stage (``command=infeasible``).
 """
 
 from __future__ import annotations
@@ -52,7 +60,9 @@ from ..models import (
     Observation,
     ParameterGrid,
     PlanRequest,
+    RobotConfig,
     SessionConfig,
+    SpeedBand,
     TrafficState,
     VehicleState,
 )
@@ -95,11 +105,20 @@ class Scenario1Config:
     grid_count: int = 30
     rationality: float = 1.0
     human_model: str = "features"
+    # Several families (sent as the list human.model); None: the one human_model.
+    models: Optional[List[str]] = None
     mixing: float = 0.0
+    # The session's robot.speed band (min, max), m/s; max None: no upper bound.
+    # None: the server's default (min 0, no max).
+    robot_speed: Optional[Tuple[float, Optional[float]]] = None
     # Running.
     require_plan: bool = False
     use_traci: bool = False
     snapshot_every_s: float = 10.0
+
+    def model_names(self) -> List[str]:
+        """The families the session holds, in Φ's (model-major) order."""
+        return list(self.models) if self.models else [self.human_model]
 
 
 @dataclass
@@ -123,6 +142,9 @@ class StepRecord:
     entropy: float
     jsd_step: float
     truth: float
+    map_model: str = ""
+    # Each family's posterior mass (the estimate's `models`); CSV columns p_<family>.
+    models: Dict[str, float] = field(default_factory=dict)
 
 
 class ScenarioFailed(RuntimeError):
@@ -154,6 +176,7 @@ class Scenario1:
         self.plan_calls = 0
         self.plan_fallbacks = 0
         self.plan_latency_ms: List[float] = []
+        self.plan_infeasible = 0  # plan requests refused as no-feasible-plan (422)
         self.plan_available: Optional[bool] = None
         self.decision_t: Optional[float] = None
         self.human_lane_changes: List[Tuple[float, int, int]] = []
@@ -166,12 +189,32 @@ class Scenario1:
 
     def session_config(self) -> SessionConfig:
         c = self.config
+        band = None
+        if c.robot_speed is not None:
+            band = RobotConfig(speed=SpeedBand(min=c.robot_speed[0], max=c.robot_speed[1]))
         return SessionConfig(
             dt=c.dt,
             parameters=[self.grid],
-            human=HumanConfig(rationality=c.rationality, model=c.human_model),
+            human=HumanConfig(rationality=c.rationality, model=list(c.models) if c.models else c.human_model),
+            robot=band,
             belief=None if c.mixing == 0 else BeliefConfig(mixing=c.mixing),
         )
+
+    def _models_of(self, estimate) -> Tuple[Dict[str, float], str]:
+        """The estimate's (models, map_model). A server from before several models
+        sends neither; its one-model session has all its mass on that model."""
+        names = self.config.model_names()
+        if estimate.models is not None:
+            models = {str(k): float(v) for k, v in estimate.models.items()}
+        elif len(names) == 1:
+            models = {names[0]: 1.0}
+        else:
+            models = {n: math.nan for n in names}
+        if estimate.map_model is not None:
+            map_model = str(getattr(estimate.map_model, "value", estimate.map_model))
+        else:
+            map_model = names[0] if len(names) == 1 else ""
+        return models, map_model
 
     # -- reading SUMO -----------------------------------------------------
 
@@ -211,13 +254,18 @@ class Scenario1:
 
     def _hold(self, v: float, target: float) -> float:
         c = self.config
+        if c.robot_speed is not None:  # hold a speed inside the band
+            lo, hi = c.robot_speed
+            target = max(lo, target if hi is None else min(hi, target))
         return min(c.robot_a_max, max(c.robot_a_min, c.hold_gain * (target - v)))
 
-    def _plan(self, state: TrafficState, mode: str) -> Optional[float]:
-        """The first action of a plan, or None when the server has no /plan."""
+    def _plan(self, state: TrafficState, mode: str) -> Tuple[Optional[float], str]:
+        """``(first action, "plan")``; ``(None, "fallback")`` when the server has no
+        /plan; ``(None, "infeasible")`` when it found no plan that keeps the robot
+        speed band and avoids overlaps (422 no-feasible-plan)."""
         c = self.config
         if self.plan_available is False:
-            return None
+            return None, "fallback"
         if mode == "probe":
             request = PlanRequest(
                 mode="probe", state=state, horizon=c.horizon, hold=c.hold,
@@ -246,12 +294,17 @@ class Scenario1:
                 )
                 if c.require_plan:
                     raise ScenarioFailed(f"--require-plan: POST /plan answered {e.status}") from e
-                return None
+                return None, "fallback"
+            if e.status == 422 and e.problem.type.endswith("no-feasible-plan"):
+                self.plan_available = True
+                self.plan_infeasible += 1
+                log.warning("%s plan refused, holding speed for this stage: %s", mode, e.problem.detail)
+                return None, "infeasible"
             raise
         self.plan_available = True
         self.plan_calls += 1
         self.plan_latency_ms.append((time.monotonic() - started) * 1000.0)
-        return float(plan.action)
+        return float(plan.action), "plan"
 
     # -- the run ----------------------------------------------------------
 
@@ -313,6 +366,7 @@ class Scenario1:
         cycle = c.passive_s + c.probe_s
         map_v, mean_v = self._estimate_from_view()
         stage_action = 0.0
+        stage_command = "plan"
         stage_left = 0
         mode = "passive"
         human_lane = int(sumo.vehicle.getLaneIndex(HUMAN_ID))
@@ -345,12 +399,13 @@ class Scenario1:
                 a, command = self._hold(robot.v, c.cruise_speed), "hold"
             else:
                 if stage_left == 0:  # a stage boundary: plan (MPC), hold the first action
-                    planned = self._plan(state, mode)
+                    planned, stage_command = self._plan(state, mode)
                     stage_action = math.nan if planned is None else planned
                     stage_left = c.hold
-                command = "fallback" if math.isnan(stage_action) else "plan"
-                if command == "fallback":
-                    self.plan_fallbacks += 1
+                command = stage_command
+                if command != "plan":
+                    if command == "fallback":
+                        self.plan_fallbacks += 1
                     target = c.cruise_speed if mode == "probe" else c.block_speed
                     a = self._hold(robot.v, target)
                 else:
@@ -381,11 +436,12 @@ class Scenario1:
             )
             map_v = float(answer.estimate.map["desired_velocity"])
             mean_v = float(answer.estimate.mean["desired_velocity"])
+            models, map_model = self._models_of(answer.estimate)
             t_after = t + c.dt
             if self._snapshot_due(t_after):
                 self.snapshots.append(
                     {"t": round(t_after, 6), "map": map_v, "mean": mean_v, "entropy": answer.entropy,
-                     "belief": answer.belief}
+                     "models": models, "map_model": map_model, "belief": answer.belief}
                 )
             self.records.append(
                 StepRecord(
@@ -394,7 +450,7 @@ class Scenario1:
                     human_x=human.x, human_v=human.v, human_a=human_a, human_a_sumo=human_a_sumo,
                     human_lane=human.lane, human_leader=leader, human_gap=gap,
                     map=map_v, mean=mean_v, entropy=answer.entropy, jsd_step=answer.jsd_step,
-                    truth=c.human.max_speed,
+                    truth=c.human.max_speed, map_model=map_model, models=models,
                 )
             )
 
@@ -419,6 +475,7 @@ class Scenario1:
             vs = [x.human_v for x in r if lo <= x.t < hi]
             return sum(vs) / len(vs) if vs else None
 
+        robot_v = [x.robot_v for x in r]
         before = mean_speed((self.decision_t or 0) - 10.0, self.decision_t or 0) if self.decision_t else None
         after = mean_speed(c.duration - 10.0, c.duration + 1) if self.decision_t else None
         return {
@@ -430,6 +487,9 @@ class Scenario1:
             "final_map": last.map if last else None,
             "final_mean": last.mean if last else None,
             "final_entropy": last.entropy if last else None,
+            "models": c.model_names(),
+            "final_models": dict(last.models) if last else None,
+            "final_map_model": last.map_model if last else None,
             "initial_abs_error_mean": abs(sum(self.grid.values()) / len(self.grid.values()) - truth),
             "final_abs_error_mean": abs(last.mean - truth) if last else None,
             "final_abs_error_map": abs(last.map - truth) if last else None,
@@ -441,10 +501,16 @@ class Scenario1:
             "plan_available": self.plan_available,
             "plan_calls": self.plan_calls,
             "plan_fallback_steps": self.plan_fallbacks,
+            "plan_infeasible": self.plan_infeasible,
             "plan_latency_ms_mean": (sum(self.plan_latency_ms) / len(self.plan_latency_ms)) if self.plan_latency_ms else None,
             "plan_latency_ms_max": max(self.plan_latency_ms) if self.plan_latency_ms else None,
             "human_cumulative_abs_control": sum(abs(x.human_a) for x in r) * c.dt,
             "robot_cumulative_abs_control": sum(abs(x.robot_a) for x in r) * c.dt,
+            # The session's band (None: the server's default, min 0 and no max) and
+            # the robot's slowest and fastest speed over the states sent to Coax.
+            "robot_speed_band": None if c.robot_speed is None else {"min": c.robot_speed[0], "max": c.robot_speed[1]},
+            "robot_speed_min": min(robot_v) if robot_v else None,
+            "robot_speed_max": max(robot_v) if robot_v else None,
             "max_gap_discrepancy_m": self.max_gap_discrepancy,
             "wall_s": getattr(self, "wall_s", None),
             "snapshots": [{k: v for k, v in s.items() if k != "belief"} for s in self.snapshots],
@@ -453,19 +519,21 @@ class Scenario1:
 
     def write_csv(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        names = list(StepRecord.__dataclass_fields__)
+        names = [n for n in StepRecord.__dataclass_fields__ if n != "models"]
+        families = self.config.model_names()
         with path.open("w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(names)
+            w.writerow(names + [f"p_{m}" for m in families])
             for rec in self.records:
-                w.writerow([_fmt(getattr(rec, n)) for n in names])
+                w.writerow([_fmt(getattr(rec, n)) for n in names]
+                           + [_fmt(rec.models.get(m, math.nan)) for m in families])
 
     def write_summary(self, path: Path, summary: Dict[str, Any]) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         full = dict(summary)
         full["belief_snapshots"] = self.snapshots
         full["grid"] = self.grid.values()
-        path.write_text(json.dumps(full, indent=2, allow_nan=False, default=str))
+        path.write_text(json.dumps(_jsonable(full), indent=2, allow_nan=False, default=str))
 
 
 def _spec_gap(state: TrafficState, me: VehicleState) -> float:
@@ -487,6 +555,8 @@ def _fmt(v: Any) -> Any:
 def _jsonable(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     return obj

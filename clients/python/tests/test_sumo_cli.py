@@ -1,0 +1,112 @@
+"""The SUMO driver's command line without running SUMO: flag parsing, its errors,
+the help text, and the session config the flags produce."""
+
+import pytest
+
+from coax_client.sumo.__main__ import _parser, config_from_args, main, parse_models, parse_speed_band
+from coax_client.sumo.scenario1 import Scenario1, Scenario1Config
+
+BASE = ["scenario1", "--server", "http://127.0.0.1:9"]
+
+
+def parse(*flags):
+    return _parser().parse_args(BASE + list(flags))
+
+
+def session_config(*flags):
+    a = parse(*flags)
+    return Scenario1(client=None, config=config_from_args(a)).session_config().to_dict()
+
+
+def test_by_default_the_session_holds_the_one_human_model_and_the_servers_speed_band():
+    config = session_config()
+    assert config["human"]["model"] == "features"
+    assert "robot" not in config
+    assert session_config("--human-model", "idm", "--grid-min", "1")["human"]["model"] == "idm"
+
+
+def test_models_and_robot_speed_become_the_sessions_human_model_list_and_robot_speed():
+    config = session_config("--models", "features,idm", "--robot-speed", "15:25.5", "--grid-min", "1")
+    assert config["human"]["model"] == ["features", "idm"]
+    assert config["robot"] == {"speed": {"min": 15.0, "max": 25.5}}
+    assert session_config("--robot-speed", "15:")["robot"] == {"speed": {"min": 15.0}}  # no maximum
+    assert session_config("--models", "idm,features", "--grid-min", "1")["human"]["model"] == ["idm", "features"]
+
+
+def test_parse_speed_band_and_models_accept_what_the_help_says():
+    assert parse_speed_band("15:25") == (15.0, 25.0)
+    assert parse_speed_band(" 0 : 0 ") == (0.0, 0.0)
+    assert parse_speed_band("15:") == (15.0, None)
+    assert parse_models("features, idm") == ["features", "idm"]
+    assert parse_models("idm") == ["idm"]
+
+
+@pytest.mark.parametrize("value, message", [
+    ("20", "expected MIN:MAX"),
+    (":20", "expected MIN:MAX"),
+    ("a:b", "expected MIN:MAX"),
+    ("15:25:30", "expected MIN:MAX"),
+    ("nan:20", "finite"),
+    ("-1:20", "MIN must be ≥ 0"),
+    ("25:15", "MAX must be ≥ MIN"),
+])
+def test_a_bad_robot_speed_is_a_usage_error_naming_the_flag(value, message, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(BASE + [f"--robot-speed={value}"])  # "=": argparse would take "-1:20" for a flag
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --robot-speed" in err and message in err, err
+
+
+@pytest.mark.parametrize("value, message", [
+    ("features,foo", "unknown model 'foo'"),
+    ("features,features", "listed twice"),
+    ("features,", "comma-separated"),
+])
+def test_bad_models_are_a_usage_error_naming_the_flag(value, message, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(BASE + ["--models", value, "--grid-min", "1"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --models" in err and message in err, err
+
+
+def test_models_and_human_model_are_exclusive_and_idm_needs_a_positive_grid(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(BASE + ["--models", "features,idm", "--human-model", "idm"])
+    assert e.value.code == 2 and "not allowed with" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        main(BASE + ["--models", "features,idm"])  # the default grid starts at 0
+    assert e.value.code == 2 and "--grid-min must be > 0 with the idm model" in capsys.readouterr().err
+
+
+def test_every_flag_has_help_and_no_help_line_shows_a_none_or_false_default(capsys):
+    sub = parse().subparser
+    for action in sub._actions:
+        assert action.help and action.help.strip(), f"{action.option_strings} has no help"
+    with pytest.raises(SystemExit) as e:
+        main(["scenario1", "--help"])
+    assert e.value.code == 0
+    out = " ".join(capsys.readouterr().out.split())  # undo the help's line wrapping
+    assert "--models NAME[,NAME]" in out and "--robot-speed MIN:MAX" in out
+    assert "(default: None)" not in out and "(default: False)" not in out
+    assert "(default: 60.0)" in out  # real defaults are still shown
+
+
+def test_a_config_without_models_lists_its_one_model():
+    assert Scenario1Config().model_names() == ["features"]
+    assert Scenario1Config(models=["features", "idm"]).model_names() == ["features", "idm"]
+
+
+def test_an_estimate_without_models_from_an_older_server_is_recorded_sensibly():
+    from coax_client import Estimate
+
+    old = Estimate.from_dict({"map": {"desired_velocity": 23.6}, "mean": {"desired_velocity": 23.6}})
+    one = Scenario1(client=None, config=Scenario1Config(human_model="idm"))
+    assert one._models_of(old) == ({"idm": 1.0}, "idm")  # one model holds all the mass
+    several = Scenario1(client=None, config=Scenario1Config(models=["features", "idm"]))
+    models, map_model = several._models_of(old)
+    assert list(models) == ["features", "idm"] and all(v != v for v in models.values())  # NaN: unknown
+    assert map_model == ""
+    new = Estimate.from_dict({"map": {}, "mean": {}, "models": {"features": 0.25, "idm": 0.75}, "map_model": "idm"})
+    assert several._models_of(new) == ({"features": 0.25, "idm": 0.75}, "idm")
