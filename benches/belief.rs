@@ -3,7 +3,9 @@
 //! One belief update is |Φ| likelihoods over |U^H| = 25 human actions followed by
 //! `Belief::update`. Four cases: the `features` and `idm` human models, each with
 //! |Φ| = 30 (`desired_velocity`) and |Φ| = 900 (30 × 30, `desired_velocity` ×
-//! `time_gap`). Targets: ≤ 3 µs for |Φ| = 30 and ≤ 80 µs for |Φ| = 900.
+//! `time_gap`). Targets: ≤ 3 µs for |Φ| = 30 and ≤ 80 µs for |Φ| = 900. A fifth,
+//! `features+idm`, is a belief over both families (docs/model.md §3, several
+//! models): |Φ| = 60 and 1 800, to be set beside the two single-family updates.
 //!
 //! The state is scenario 1's following state: the robot 100 m ahead of the human,
 //! both at 20 m/s in lane 0, three background vehicles in lane 1.
@@ -44,7 +46,7 @@ fn following_state() -> State {
     .expect("one robot, one human")
 }
 
-fn config(model: wire::HumanModelName, joint: bool) -> Arc<SessionConfig> {
+fn config(models: &[wire::HumanModelName], joint: bool) -> Arc<SessionConfig> {
     let grid = |name, min, max| wire::ParameterGrid {
         name,
         min,
@@ -52,9 +54,10 @@ fn config(model: wire::HumanModelName, joint: bool) -> Arc<SessionConfig> {
         count: 30,
     };
     // The authors' velocity grid 0…36 m/s; `idm` needs v0 > 0, so it starts at 1 m/s.
-    let v_min = match model {
-        wire::HumanModelName::Features => 0.0,
-        wire::HumanModelName::Idm => 1.0,
+    let v_min = if models.contains(&wire::HumanModelName::Idm) {
+        1.0
+    } else {
+        0.0
     };
     let mut parameters = vec![grid(wire::ParameterName::DesiredVelocity, v_min, 36.0)];
     if joint {
@@ -64,7 +67,10 @@ fn config(model: wire::HumanModelName, joint: bool) -> Arc<SessionConfig> {
         dt: 0.1,
         parameters,
         human: wire::HumanConfig {
-            model: coax::wire::HumanModels::One(model),
+            model: match models {
+                [one] => wire::HumanModels::One(*one),
+                several => wire::HumanModels::Several(several.to_vec()),
+            },
             ..Default::default()
         },
         robot: Default::default(),
@@ -85,12 +91,14 @@ fn observation(step: u64) -> Observation {
 
 fn bench_belief_update(c: &mut Criterion) {
     let mut group = c.benchmark_group("belief_update");
-    for (name, model) in [
-        ("features", wire::HumanModelName::Features),
-        ("idm", wire::HumanModelName::Idm),
+    use wire::HumanModelName::{Features, Idm};
+    for (name, models) in [
+        ("features", &[Features][..]),
+        ("idm", &[Idm][..]),
+        ("features+idm", &[Features, Idm][..]),
     ] {
         for joint in [false, true] {
-            let cfg = config(model, joint);
+            let cfg = config(models, joint);
             let n = cfg.space.len();
             let id = format!("{name}/phi={n}");
             let hypotheses = cfg.hypotheses();

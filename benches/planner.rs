@@ -2,6 +2,10 @@
 //! 0…36), |U^H| = 25, |U^R| = 9, K = 5, hold = 10, dt = 0.1, scenario 1's following
 //! state. Every iteration checks the answer against the one computed before timing.
 //!
+//! `models/…` set a belief over both families (`features` + `idm`, 30 speeds each,
+//! 1…36 m/s) beside `features` alone on the same grid; `band/…` is the reference
+//! instance with a speed band that is checked at every step and never binds.
+//!
 //! `cargo bench -j1 --bench planner -- --warm-up-time 1 --measurement-time 5`
 
 use std::hint::black_box;
@@ -27,9 +31,13 @@ fn car(role: Role, lane: i64, x: f64, v: f64) -> Vehicle {
 }
 
 fn config(joint: bool) -> Arc<SessionConfig> {
+    config_of(joint, 0.0, wire::HumanModels::default())
+}
+
+fn config_of(joint: bool, v_min: f64, model: wire::HumanModels) -> Arc<SessionConfig> {
     let mut parameters = vec![wire::ParameterGrid {
         name: wire::ParameterName::DesiredVelocity,
-        min: 0.0,
+        min: v_min,
         max: 36.0,
         count: 30,
     }];
@@ -44,7 +52,10 @@ fn config(joint: bool) -> Arc<SessionConfig> {
     wire::SessionConfig {
         dt: 0.1,
         parameters,
-        human: Default::default(),
+        human: wire::HumanConfig {
+            model,
+            ..Default::default()
+        },
         robot: Default::default(),
         background: Default::default(),
         belief: Default::default(),
@@ -244,6 +255,78 @@ fn reference(c: &mut Criterion) {
     );
 }
 
+fn models(c: &mut Criterion) {
+    use wire::HumanModelName::{Features, Idm};
+    let two = planner(2);
+    for (name, model) in [
+        ("features", wire::HumanModels::One(Features)),
+        (
+            "features+idm",
+            wire::HumanModels::Several(vec![Features, Idm]),
+        ),
+    ] {
+        let config = config_of(false, 1.0, model);
+        let (belief, state) = after_passive_observation(&config);
+        let uniform = config.prior.clone();
+        let start = following_state();
+        bench_case(
+            c,
+            &format!("models/{name}/probe_after_passive/2_threads"),
+            &two,
+            &config,
+            &belief,
+            &state,
+            &probe(),
+        );
+        bench_case(
+            c,
+            &format!("models/{name}/probe_uniform_prior/2_threads"),
+            &two,
+            &config,
+            &uniform,
+            &start,
+            &probe(),
+        );
+    }
+}
+
+fn band(c: &mut Criterion) {
+    let config = config(false);
+    let (belief, state) = after_passive_observation(&config);
+    let two = planner(2);
+    let wide = PlanSpec {
+        robot_speed: Some(coax::model::SpeedBand {
+            min: 1.0,
+            max: 60.0,
+        }),
+        ..probe()
+    };
+    let hypotheses = config.hypotheses();
+    let input = |spec| PlanInput {
+        config: &config,
+        hypotheses: &hypotheses,
+        belief: &belief,
+        state: &state,
+        spec,
+    };
+    let free = probe();
+    check(
+        &two.plan(&input(&wide)).unwrap(),
+        &two.plan(&input(&free)).unwrap(),
+    );
+    for (name, spec) in [("none", &free), ("wide", &wide)] {
+        bench_case(
+            c,
+            &format!("band/{name}/probe_after_passive/2_threads"),
+            &two,
+            &config,
+            &belief,
+            &state,
+            spec,
+        );
+    }
+}
+
 fn joint(c: &mut Criterion) {
     let config = config(true);
     let (belief, state) = after_passive_observation(&config);
@@ -261,8 +344,13 @@ fn joint(c: &mut Criterion) {
 
 criterion_group!(benches, reference);
 criterion_group! {
+    name = additions;
+    config = Criterion::default().sample_size(20);
+    targets = models, band
+}
+criterion_group! {
     name = slow;
     config = Criterion::default().sample_size(10);
     targets = joint
 }
-criterion_main!(benches, slow);
+criterion_main!(benches, additions, slow);
