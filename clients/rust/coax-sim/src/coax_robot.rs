@@ -169,10 +169,14 @@ pub struct Decision {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BeliefSample {
     pub t: f64,
+    /// The belief over the parameter's grid: with several model families, the sum
+    /// over the families of each grid point's mass (the marginal of the parameter).
     pub belief: Vec<f64>,
     pub map: f64,
     pub mean: f64,
     pub entropy: f64,
+    /// Each listed model family's posterior mass.
+    pub models: BTreeMap<String, f64>,
 }
 
 /// The Coax-driven robot (module docs).
@@ -203,7 +207,21 @@ pub struct CoaxRobot {
     /// (t, the robot's gap to its leader), s and m, after the decision.
     pub robot_gaps: Vec<(f64, f64)>,
     pub errors: Vec<String>,
+    /// With several model families: the first observation after which one family
+    /// held at least [`CONFIDENT_MASS`] of the belief.
+    pub model_confident: Option<ModelReached>,
     last: Option<BeliefSample>,
+}
+
+/// A family's posterior mass that counts as having told the families apart.
+pub const CONFIDENT_MASS: f64 = 0.9;
+
+/// When one model family first reached [`CONFIDENT_MASS`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelReached {
+    pub model: String,
+    /// s.
+    pub t: f64,
 }
 
 impl CoaxRobot {
@@ -233,6 +251,7 @@ impl CoaxRobot {
             .and_then(|v| v.as_str().map(str::to_string))
             .unwrap_or_default();
         let sample = sample_of(0.0, &view.belief, &view.estimate, view.entropy, &parameter);
+        debug_assert_eq!(sample.belief.len(), p.count as usize);
         Ok(Self {
             client,
             runtime,
@@ -259,6 +278,7 @@ impl CoaxRobot {
             plan_latency_ms: Vec::new(),
             robot_gaps: Vec::new(),
             errors: Vec::new(),
+            model_confident: None,
             last: Some(sample),
         })
     }
@@ -300,6 +320,16 @@ impl CoaxRobot {
                 let s = sample_of(t, &r.belief, &r.estimate, r.entropy, &self.parameter);
                 if s.map != self.map_since.1 {
                     self.map_since = (t, s.map);
+                }
+                if self.model_confident.is_none() && s.models.len() > 1 {
+                    if let Some((model, _)) =
+                        s.models.iter().find(|(_, &mass)| mass >= CONFIDENT_MASS)
+                    {
+                        self.model_confident = Some(ModelReached {
+                            model: model.clone(),
+                            t,
+                        });
+                    }
                 }
                 let every = (SNAPSHOT_EVERY_S / world.dt()).round().max(1.0) as u64;
                 if world.steps() % every == 0 {
@@ -589,12 +619,22 @@ fn sample_of(
     entropy: f64,
     parameter: &str,
 ) -> BeliefSample {
+    // Φ is model-major (one block of grid points per family): fold the blocks.
+    let families = estimate.models.len().max(1);
+    let grid_len = belief.len() / families;
+    let mut marginal = vec![0.0; grid_len];
+    for block in belief.chunks(grid_len.max(1)) {
+        for (m, b) in marginal.iter_mut().zip(block) {
+            *m += b;
+        }
+    }
     BeliefSample {
         t,
-        belief: belief.to_vec(),
+        belief: marginal,
         map: estimate.map.get(parameter).copied().unwrap_or(f64::NAN),
         mean: estimate.mean.get(parameter).copied().unwrap_or(f64::NAN),
         entropy,
+        models: estimate.models.clone(),
     }
 }
 

@@ -8,6 +8,13 @@
 //!   `time_gap` (30 values 0.5…3.4 s, truth 1.5 s, i.e. s0 + T·v = 32 m at 20 m/s).
 //! - `headway_paper`: scenario 2 as the paper states it: the `features` model
 //!   estimating `desired_headway` (30 values 0…350 m) with a strong headway weight.
+//! - `velocity_models`: scenario 1 with a belief over both families,
+//!   `["features", "idm"]` (30 speeds each): the robot does not know which kind of
+//!   driver the human is either, and the summary shows each family's posterior.
+//!
+//! Every session keeps its robot inside a speed band a highway robot may drive
+//! (`robot.speed`: 15–33 m/s in scenario 1, 12–28 m/s in scenario 2), and every
+//! run's summary reports the robot's lowest and highest speed.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -16,7 +23,7 @@ use coax_client::wire;
 use serde::{Deserialize, Serialize};
 
 use crate::coax_robot::{
-    Approach, BeliefSample, Decision, Manoeuvre, PassiveHold, RobotPlan, Schedule,
+    Approach, BeliefSample, Decision, Manoeuvre, ModelReached, PassiveHold, RobotPlan, Schedule,
 };
 use crate::metrics::{class_series, human_outcome, mean_speed_over_last, speed_before};
 use crate::run::Run;
@@ -38,14 +45,30 @@ pub struct Experiment {
     pub unit: String,
 }
 
-/// The three experiments, by name (`velocity`, `headway`, `headway_paper`).
+/// The experiments, by name (`velocity`, `headway`, `headway_paper`,
+/// `velocity_models`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PaperConfig {
     pub velocity: Experiment,
     pub headway: Experiment,
     pub headway_paper: Experiment,
+    pub velocity_models: Experiment,
 }
+
+/// Scenario 1's robot band, m/s: a highway robot neither stops in front of the
+/// human nor runs away from it while probing.
+const SCENARIO1_SPEED: wire::SpeedBand = wire::SpeedBand {
+    min: 15.0,
+    max: Some(33.0),
+};
+
+/// Scenario 2's robot band, m/s: around its 20 m/s, with room to slow to the 15 m/s
+/// of the gap manoeuvre.
+const SCENARIO2_SPEED: wire::SpeedBand = wire::SpeedBand {
+    min: 12.0,
+    max: Some(28.0),
+};
 
 fn grid(name: wire::ParameterName, min: f64, max: f64, count: u64) -> Vec<wire::ParameterGrid> {
     vec![wire::ParameterGrid {
@@ -94,7 +117,10 @@ impl Default for PaperConfig {
             dt,
             parameters,
             human,
-            robot: wire::RobotConfig::default(),
+            robot: wire::RobotConfig {
+                speed: SCENARIO1_SPEED,
+                ..wire::RobotConfig::default()
+            },
             background: wire::BackgroundConfig::default(),
             belief: wire::BeliefConfig::default(),
         };
@@ -143,7 +169,7 @@ impl Default for PaperConfig {
                 max: 1.0,
                 count: 9,
             },
-            ..wire::RobotConfig::default()
+            speed: SCENARIO2_SPEED,
         };
         let headway = Experiment {
             truth: s2.human.idm.time_gap,
@@ -190,10 +216,26 @@ impl Default for PaperConfig {
             world: s2,
             unit: "m".into(),
         };
+        // `idm` needs v0 > 0: the speed grid starts at 1.2 m/s (30 values, 1.2 apart).
+        let velocity_models = Experiment {
+            session: wire::SessionConfig {
+                parameters: grid(wire::ParameterName::DesiredVelocity, 1.2, 36.0, 30),
+                human: wire::HumanConfig {
+                    model: wire::HumanModels::Several(vec![
+                        wire::HumanModelName::Features,
+                        wire::HumanModelName::Idm,
+                    ]),
+                    ..velocity.session.human.clone()
+                },
+                ..velocity.session.clone()
+            },
+            ..velocity.clone()
+        };
         Self {
             velocity,
             headway,
             headway_paper,
+            velocity_models,
         }
     }
 }
@@ -216,11 +258,12 @@ impl PaperConfig {
         Ok(config)
     }
 
-    pub fn experiments(&self) -> [(&'static str, &Experiment); 3] {
+    pub fn experiments(&self) -> [(&'static str, &Experiment); 4] {
         [
             ("velocity", &self.velocity),
             ("headway", &self.headway),
             ("headway_paper", &self.headway_paper),
+            ("velocity_models", &self.velocity_models),
         ]
     }
 }
@@ -235,6 +278,7 @@ pub struct RunRecord {
     /// (t, the robot's gap to its leader) while the robot is in the target lane.
     pub robot_gaps: Vec<(f64, f64)>,
     pub errors: Vec<String>,
+    pub model_confident: Option<ModelReached>,
 }
 
 /// `summary.json`'s entry for one run (issue 4's fields).
@@ -264,7 +308,22 @@ pub struct RunEntry {
     /// Scenario 2: the robot's gap to its leader when the human merged (or the
     /// largest it reached), m.
     pub gap_opened_m: Option<f64>,
+    /// The robot's lowest and highest speed over the run, m/s.
+    pub robot_speed: SpeedRange,
+    /// Each model family's posterior at the end and at the decision.
+    pub models: BTreeMap<String, f64>,
+    pub models_at_decision: Option<BTreeMap<String, f64>>,
+    /// The first time one family held at least
+    /// [`CONFIDENT_MASS`](crate::coax_robot::CONFIDENT_MASS) of the belief
+    /// (several families only).
+    pub model_confident: Option<ModelReached>,
     pub errors: Vec<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SpeedRange {
+    pub min: f64,
+    pub max: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -323,7 +382,8 @@ impl RunEntry {
         let human = human_outcome(series);
         let human_track = series.track_of(HUMAN_ID);
         let influence_start = influence_start(series).or(record.decision.as_ref().map(|d| d.t));
-        let velocity_gain_pct = (name == "velocity")
+        let velocity_gain_pct = name
+            .starts_with("velocity")
             .then(|| {
                 let k = human_track?;
                 let before = speed_before(series, k, influence_start?)?;
@@ -331,9 +391,28 @@ impl RunEntry {
                 Some(100.0 * (after - before) / before)
             })
             .flatten();
-        let gap_opened_m = (name != "velocity")
+        let gap_opened_m = (!name.starts_with("velocity"))
             .then(|| robot_gap_at_merge(record, human.as_ref().and_then(|h| h.merge_time)))
             .flatten();
+        let robot_speeds = series.track_of(crate::scenario::ROBOT_ID).map(|k| {
+            series
+                .samples
+                .iter()
+                .map(move |s| s.v[k])
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(v), hi.max(v))
+                })
+        });
+        let (speed_min, speed_max) = robot_speeds.unwrap_or((f64::NAN, f64::NAN));
+        let models_at = |t: f64| {
+            record
+                .beliefs
+                .iter()
+                .take_while(|b| b.t <= t + 1e-9)
+                .last()
+                .map(|b| b.models.clone())
+        };
+
         Self {
             estimate: last.map_or(f64::NAN, |b| b.map),
             estimate_at_s: last.map_or(0.0, |b| b.t),
@@ -348,6 +427,13 @@ impl RunEntry {
             merge_time_s: human.as_ref().and_then(|h| h.merge_time),
             plan_latency_ms: percentiles(&record.plan_latency_ms),
             gap_opened_m,
+            robot_speed: SpeedRange {
+                min: speed_min,
+                max: speed_max,
+            },
+            models: last.map(|b| b.models.clone()).unwrap_or_default(),
+            models_at_decision: record.decision.as_ref().and_then(|d| models_at(d.t)),
+            model_confident: record.model_confident.clone(),
             errors: record.errors.clone(),
         }
     }

@@ -49,6 +49,7 @@ pub fn run_one(
         plan_latency_ms: std::mem::take(&mut robot.plan_latency_ms),
         robot_gaps: std::mem::take(&mut robot.robot_gaps),
         errors: std::mem::take(&mut robot.errors),
+        model_confident: robot.model_confident.take(),
         run,
     };
     robot.finish()?;
@@ -200,6 +201,32 @@ fn write_plots(dir: &Path, name: &str, e: &Experiment, records: &[RunRecord]) ->
             &curves(|n| n.map),
         )?,
     )?;
+    // Several families: each family's posterior over time, active beside passive.
+    let families: Vec<String> = records
+        .first()
+        .and_then(|r| r.beliefs.first())
+        .map(|b| b.models.keys().cloned().collect())
+        .unwrap_or_default();
+    if families.len() > 1 {
+        let model_curves: Vec<Curve> = records
+            .iter()
+            .flat_map(|r| {
+                families.iter().map(move |f| Curve {
+                    label: format!("{} P({f})", r.approach.name()),
+                    points: r.beliefs.iter().map(|b| (b.t, b.models[f])).collect(),
+                })
+            })
+            .collect();
+        write_text(
+            &dir.join("models.svg"),
+            &estimate_chart(
+                &format!("{name}: posterior of each model family"),
+                "posterior mass",
+                None,
+                &model_curves,
+            )?,
+        )?;
+    }
     write_text(
         &dir.join("entropy.svg"),
         &estimate_chart(
@@ -285,6 +312,34 @@ pub fn summary_markdown(summary: &Summary) -> String {
                 r.collisions,
                 r.plan_latency_ms.p50,
                 r.plan_latency_ms.p99,
+            );
+        }
+    }
+    md.push_str("\n| experiment | approach | robot speed min / max (m/s) | model posterior at the decision | first family at ≥ 0.9 | model posterior at the end |\n");
+    md.push_str("|---|---|---|---|---|---|\n");
+    let masses = |m: &BTreeMap<String, f64>| {
+        m.iter()
+            .map(|(k, v)| format!("{k} {v:.3}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    for (name, runs) in &summary.experiments {
+        for (approach, r) in runs {
+            let _ = writeln!(
+                md,
+                "| {name} | {approach} | {:.2} / {:.2} | {} | {} | {} |",
+                r.robot_speed.min,
+                r.robot_speed.max,
+                r.models_at_decision
+                    .as_ref()
+                    .map_or("–".to_string(), &masses),
+                r.model_confident
+                    .as_ref()
+                    .map_or("–".to_string(), |m| format!(
+                        "{} at {:.1} s",
+                        m.model, m.t
+                    )),
+                masses(&r.models),
             );
         }
     }

@@ -103,3 +103,33 @@ fn scenario_2_paper_variant_runs_and_reports_its_estimates() {
         assert!(r.entropy_at_manoeuvre.is_some());
     }
 }
+
+#[test]
+fn no_run_takes_the_robot_out_of_its_speed_band() {
+    let config = coax_sim::paper::PaperConfig::default();
+    for (name, e) in config.experiments() {
+        let band = e.session.robot.speed;
+        let max = band.max.expect("every paper session has a top speed");
+        for (approach, r) in &summary().experiments[name] {
+            let speed = r.robot_speed;
+            assert!(
+                speed.min >= band.min - 1e-6 && speed.max <= max + 1e-6,
+                "{name} {approach}: {speed:?} outside {band:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn probing_tells_the_idm_human_from_the_features_model_sooner_than_watching() {
+    let (active, passive) = (
+        entry("velocity_models", "active"),
+        entry("velocity_models", "passive"),
+    );
+    let at_decision = active.models_at_decision.as_ref().expect("a decision");
+    assert!(at_decision["idm"] >= 0.9, "{at_decision:?}");
+    let a = active.model_confident.as_ref().expect("active tells them apart");
+    assert_eq!(a.model, "idm");
+    let p_time = passive.model_confident.as_ref().map_or(f64::INFINITY, |p| p.t);
+    assert!(a.t < p_time, "active at {} s, passive at {p_time} s", a.t);
+}
