@@ -4,7 +4,8 @@
 //!
 //! 1. every vehicle's acceleration is computed from `s`: the robot's comes from the
 //!    [`RobotCommand`], every other vehicle's from its own IDM with its leader in `s`
-//!    (a lane that ends is a stopped obstacle of length 0 at `x_end`);
+//!    (a lane that ends is a stopped obstacle of length 0 at `x_end`), the human's
+//!    plus its action noise if one is set ([`World::set_human_noise`]);
 //! 2. every vehicle moves ballistically ([`ballistic`]);
 //! 3. collisions are looked for ([`crate::collision`]); one stops the world;
 //! 4. at the boundary t + dt lane changes happen instantaneously, in this order: the
@@ -334,6 +335,9 @@ pub struct World {
     collision: Option<Collision>,
     /// Scratch: accelerations of the step in progress, m/s².
     accel: Vec<f64>,
+    /// Action noise of the human, one value per step (m/s²): step k adds
+    /// `human_noise[k]` to the human's IDM acceleration. Empty (the default): none.
+    human_noise: Vec<f64>,
 }
 
 impl World {
@@ -404,6 +408,7 @@ impl World {
             last_change: vec![None; n],
             collision: None,
             accel: vec![0.0; n],
+            human_noise: Vec::new(),
         })
     }
 
@@ -453,6 +458,19 @@ impl World {
         self.vehicles
             .iter()
             .find(|v| v.class == VehicleClass::Human)
+    }
+
+    /// Adds action noise to what the human applies: in step k (0-based) its
+    /// acceleration is `max(a_IDM + noise[k], −b_max)`; steps past the end of `noise`
+    /// are noise-free. The observation the robot reports carries the noisy action, as
+    /// a real human's would.
+    pub fn set_human_noise(&mut self, noise: Vec<f64>) {
+        self.human_noise = noise;
+    }
+
+    /// The human's action noise per step, m/s² (empty: none).
+    pub fn human_noise(&self) -> &[f64] {
+        &self.human_noise
     }
 
     /// The collision that stopped the world, if any.
@@ -582,10 +600,15 @@ impl World {
         for i in 0..self.vehicles.len() {
             self.accel[i] = match self.vehicles[i].class {
                 VehicleClass::Robot => command.accel,
-                _ => {
+                class => {
                     let me = &self.vehicles[i];
-                    me.idm
-                        .acceleration(me.v, self.leader_at(i).map(|l| l.lead()))
+                    let a = me
+                        .idm
+                        .acceleration(me.v, self.leader_at(i).map(|l| l.lead()));
+                    match self.human_noise.get(self.steps as usize) {
+                        Some(e) if class == VehicleClass::Human => (a + e).max(-me.idm.b_max),
+                        _ => a,
+                    }
                 }
             };
         }
