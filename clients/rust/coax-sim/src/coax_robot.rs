@@ -78,6 +78,66 @@ pub enum PassiveHold {
     Cruise,
 }
 
+/// A speed band the robot's own gathering actions keep to, m/s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpeedBand {
+    pub min: f64,
+    pub max: f64,
+}
+
+impl SpeedBand {
+    /// The acceleration nearest to `a` (m/s²) that keeps a robot at speed `v` (m/s)
+    /// inside the band after a step of `dt` (s): `a` clamped to
+    /// `[(min − v)/dt, (max − v)/dt]`. A robot inside the band stays inside by
+    /// construction; one outside is brought back at most as hard as `a` would allow
+    /// within [−3, 2] m/s².
+    pub fn clamp(&self, a: f64, v: f64, dt: f64) -> f64 {
+        let (lo, hi) = ((self.min - v) / dt, (self.max - v) / dt);
+        if v > self.max {
+            return hi.max(-3.0).min(a.min(0.0));
+        }
+        if v < self.min {
+            return lo.min(2.0).max(a.max(0.0));
+        }
+        a.clamp(lo, hi)
+    }
+
+    /// Whether `v` (m/s) is in the band (with 1e-9 of slack).
+    pub fn contains(&self, v: f64) -> bool {
+        v >= self.min - 1e-9 && v <= self.max + 1e-9
+    }
+}
+
+/// A local rule for the robot's gathering actions instead of holding speed or
+/// probing with the server (the study's `excite` and `random` policies).
+pub trait GatherRule: Send {
+    /// The acceleration (m/s²) for the step that starts at `t` (s), robot at `v`
+    /// (m/s), before the band's clamp.
+    fn accel(&mut self, t: f64, v: f64, dt: f64) -> f64;
+}
+
+/// How a robot departs from the paper's active or passive robot; the default is the
+/// paper's robot itself.
+#[derive(Default)]
+pub struct Variant {
+    /// Gathering actions from a local rule (the session only observes).
+    pub gather: Option<Box<dyn GatherRule>>,
+    /// Decide at this time, s, whatever the belief says (instead of the schedule's
+    /// convergence rule).
+    pub decide_at_s: Option<f64>,
+    /// Decide from this value of the estimated parameter instead of the belief (the
+    /// oracle: the truth). The manoeuvre's rule is the same.
+    pub decide_from: Option<f64>,
+    /// Run the manoeuvre whatever the estimate says.
+    pub always_influence: bool,
+    /// Clamp the robot's own gathering actions into this band (not the server's
+    /// probe plans: those must keep to the band themselves).
+    pub band: Option<SpeedBand>,
+    /// Keep the belief at these times, s, in [`CoaxRobot::samples`].
+    pub sample_at: Vec<f64>,
+}
+
 /// The manoeuvre that uses the estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
@@ -163,6 +223,12 @@ pub struct Decision {
     pub manoeuvre: bool,
     /// Scenario 2: the gap the robot opens ahead of itself, m.
     pub gap_target_m: Option<f64>,
+    /// The belief it held, in Φ's order (not written to the paper's summary).
+    #[serde(skip)]
+    pub belief: Vec<f64>,
+    /// The server's estimate then (not written to the paper's summary).
+    #[serde(skip)]
+    pub estimate: wire::Estimate,
 }
 
 /// A belief and estimates after one step.
@@ -173,6 +239,9 @@ pub struct BeliefSample {
     pub map: f64,
     pub mean: f64,
     pub entropy: f64,
+    /// The server's whole estimate (the study reads the model posterior from it).
+    #[serde(skip)]
+    pub estimate: wire::Estimate,
 }
 
 /// The Coax-driven robot (module docs).
@@ -203,7 +272,10 @@ pub struct CoaxRobot {
     /// (t, the robot's gap to its leader), s and m, after the decision.
     pub robot_gaps: Vec<(f64, f64)>,
     pub errors: Vec<String>,
+    /// The belief at [`Variant::sample_at`]'s times.
+    pub samples: Vec<BeliefSample>,
     last: Option<BeliefSample>,
+    variant: Variant,
 }
 
 impl CoaxRobot {
@@ -216,6 +288,27 @@ impl CoaxRobot {
         approach: Approach,
         plan: RobotPlan,
         human_min_gap: f64,
+    ) -> Result<Self, coax_client::Error> {
+        Self::start_with(
+            client,
+            runtime,
+            config,
+            approach,
+            plan,
+            human_min_gap,
+            Variant::default(),
+        )
+    }
+
+    /// [`CoaxRobot::start`] with a [`Variant`] of the robot.
+    pub fn start_with(
+        client: Client,
+        runtime: Handle,
+        config: &wire::SessionConfig,
+        approach: Approach,
+        plan: RobotPlan,
+        human_min_gap: f64,
+        variant: Variant,
     ) -> Result<Self, coax_client::Error> {
         let view = runtime.block_on(client.create_session(config))?;
         let p = &config.parameters[0];
@@ -233,6 +326,10 @@ impl CoaxRobot {
             .and_then(|v| v.as_str().map(str::to_string))
             .unwrap_or_default();
         let sample = sample_of(0.0, &view.belief, &view.estimate, view.entropy, &parameter);
+        let mut samples = Vec::new();
+        if variant.sample_at.iter().any(|&s| s.abs() < 1e-9) {
+            samples.push(sample.clone());
+        }
         Ok(Self {
             client,
             runtime,
@@ -259,7 +356,9 @@ impl CoaxRobot {
             plan_latency_ms: Vec::new(),
             robot_gaps: Vec::new(),
             errors: Vec::new(),
+            samples,
             last: Some(sample),
+            variant,
         })
     }
 
@@ -305,6 +404,10 @@ impl CoaxRobot {
                 if world.steps() % every == 0 {
                     self.beliefs.push(s.clone());
                 }
+                let half = 0.5 * world.dt();
+                if self.variant.sample_at.iter().any(|&at| (at - t).abs() < half) {
+                    self.samples.push(s.clone());
+                }
                 self.last = Some(s);
             }
             Err(e) => self.errors.push(format!("t = {t:.1} s: observation: {e}")),
@@ -336,11 +439,17 @@ impl CoaxRobot {
     fn decide(&mut self, t: f64) {
         let last = self.last.clone().expect("a belief exists from the start");
         let (manoeuvre, bound, gap_target) = match self.plan.manoeuvre {
-            Manoeuvre::Block { cutoff, .. } => (last.map >= cutoff, last.map, None),
+            Manoeuvre::Block { cutoff, .. } => {
+                let value = self.variant.decide_from.unwrap_or(last.map);
+                (value >= cutoff, value, None)
+            }
             Manoeuvre::OpenGap {
                 quantile, margin_m, ..
             } => {
-                let bound = quantile_of(&self.grid, &last.belief, quantile);
+                let bound = self
+                    .variant
+                    .decide_from
+                    .unwrap_or_else(|| quantile_of(&self.grid, &last.belief, quantile));
                 // A time gap becomes a headway at the cruise speed: s0 + T·v.
                 let v = self.plan.cruise_speed;
                 let headway = if self.parameter == "time_gap" {
@@ -351,6 +460,7 @@ impl CoaxRobot {
                 (true, bound, Some(headway + margin_m))
             }
         };
+        let manoeuvre = manoeuvre || self.variant.always_influence;
         self.gap_target = gap_target;
         self.decision = Some(Decision {
             t,
@@ -360,6 +470,8 @@ impl CoaxRobot {
             bound,
             manoeuvre,
             gap_target_m: gap_target,
+            belief: last.belief,
+            estimate: last.estimate,
         });
         self.mode = if manoeuvre { Mode::Wait } else { Mode::Cruise };
     }
@@ -481,8 +593,13 @@ impl RobotController for CoaxRobot {
         self.report(t, world);
         let schedule = self.plan.schedule;
         if self.decision.is_none() {
-            let due = t >= schedule.decide_max_s - 1e-9
-                || (t >= schedule.decide_min_s - 1e-9 && self.converged(t));
+            let due = match self.variant.decide_at_s {
+                Some(at) => t >= at - 1e-9,
+                None => {
+                    t >= schedule.decide_max_s - 1e-9
+                        || (t >= schedule.decide_min_s - 1e-9 && self.converged(t))
+                }
+            };
             if due {
                 self.decide(t);
             } else {
@@ -519,23 +636,16 @@ impl RobotController for CoaxRobot {
         let robot_v = world.robot().map_or(0.0, |r| r.v);
         let hold_current =
             self.approach == Approach::Active && schedule.passive_hold == PassiveHold::Current;
-        let accel = match self.mode {
-            Mode::Passive if hold_current => 0.0,
-            Mode::Passive => self.cruise.accel(robot_v),
-            Mode::Wait | Mode::Cruise => self.follow(world),
-            Mode::Probe | Mode::Influence => {
-                if self.steps_left_in_stage == 0 {
-                    let kind = if self.mode == Mode::Probe {
-                        wire::PlanMode::Probe
-                    } else {
-                        wire::PlanMode::Influence
-                    };
-                    self.stage_action = self.replan(t, world, kind);
-                    self.steps_left_in_stage = schedule.hold;
-                }
-                self.steps_left_in_stage -= 1;
-                self.stage_action
+        let gathering = self.decision.is_none();
+        let accel = match self.variant.gather.as_mut() {
+            Some(rule) if gathering && self.mode == Mode::Passive => {
+                rule.accel(t, robot_v, world.dt())
             }
+            _ => self.command(self.mode, hold_current, t, robot_v, world),
+        };
+        let accel = match self.variant.band {
+            Some(band) if gathering => band.clamp(accel, robot_v, world.dt()),
+            _ => accel,
         };
         if self.decision.is_some() {
             if let Some(leader) = world.leader_of(ROBOT_ID) {
@@ -552,6 +662,31 @@ impl RobotController for CoaxRobot {
             map: self.last.as_ref().map(|s| s.map),
             mean: self.last.as_ref().map(|s| s.mean),
             mode: Some(self.mode.name().to_string()),
+        }
+    }
+}
+
+impl CoaxRobot {
+    /// The acceleration of the paper's robot in `mode` at time `t`.
+    fn command(&mut self, mode: Mode, hold_current: bool, t: f64, robot_v: f64, world: &World) -> f64 {
+        let schedule = self.plan.schedule;
+        match mode {
+            Mode::Passive if hold_current => 0.0,
+            Mode::Passive => self.cruise.accel(robot_v),
+            Mode::Wait | Mode::Cruise => self.follow(world),
+            Mode::Probe | Mode::Influence => {
+                if self.steps_left_in_stage == 0 {
+                    let kind = if self.mode == Mode::Probe {
+                        wire::PlanMode::Probe
+                    } else {
+                        wire::PlanMode::Influence
+                    };
+                    self.stage_action = self.replan(t, world, kind);
+                    self.steps_left_in_stage = schedule.hold;
+                }
+                self.steps_left_in_stage -= 1;
+                self.stage_action
+            }
         }
     }
 }
@@ -594,6 +729,7 @@ fn sample_of(
         map: estimate.map.get(parameter).copied().unwrap_or(f64::NAN),
         mean: estimate.mean.get(parameter).copied().unwrap_or(f64::NAN),
         entropy,
+        estimate: estimate.clone(),
     }
 }
 
