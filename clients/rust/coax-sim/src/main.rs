@@ -3,7 +3,7 @@
 //! ```text
 //! coax-sim world scenario1 --controller hold --out out/s1 [--set human.v0=27]...
 //! coax-sim config scenario2 [--set ...]      # print the full config as JSON
-//! coax-sim paper [--server URL] [--out results] [--only velocity] [--set velocity.world.human.idm.v0=27]
+//! coax-sim paper [--server URL] [--out results] [--only velocity] [--set velocity.world.human.v0=27]
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -67,7 +67,7 @@ enum Command {
         /// Run only these experiments: velocity, headway, headway_paper (repeatable).
         #[arg(long)]
         only: Vec<String>,
-        /// Override a field: `--set velocity.world.human.idm.v0=27` (repeatable).
+        /// Override a field: `--set velocity.world.human.v0=27` (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
     },
@@ -155,6 +155,7 @@ fn paper(
     only: &[String],
     sets: &[String],
 ) -> Result<(), Error> {
+    PaperConfig::check_only(only)?;
     let config = PaperConfig::load(config, sets)?;
     // The embedded server and its runtime live until the runs are over.
     let (embedded, runtime);

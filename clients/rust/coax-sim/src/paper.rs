@@ -32,10 +32,33 @@ pub struct Experiment {
     /// The session the robot creates on the server.
     pub session: wire::SessionConfig,
     pub robot: RobotPlan,
-    /// The true value of the estimated parameter (its unit), for scoring only.
-    pub truth: f64,
     /// Unit of the estimated parameter, for labels.
     pub unit: String,
+}
+
+impl Experiment {
+    /// The true value of the estimated parameter (its unit), for scoring only:
+    /// derived from the simulated human, so that a `--set` on the world moves it too.
+    /// `desired_headway` is the IDM human's s0 + T·v at the robot's cruise speed.
+    pub fn truth(&self) -> f64 {
+        truth_of(&self.session, &self.world.human.idm, self.robot.cruise_speed)
+    }
+}
+
+/// The value of the session's (first) estimated parameter for the IDM driver `idm`:
+/// `desired_velocity` = v0, `time_gap` = T, `min_gap` = s0, `a_max`, `b`, and
+/// `desired_headway` = s0 + T·v at speed `v` (m/s).
+pub fn truth_of(session: &wire::SessionConfig, idm: &crate::idm::IdmParams, v: f64) -> f64 {
+    use wire::ParameterName as P;
+    match session.parameters.first().map(|p| p.name) {
+        Some(P::DesiredVelocity) => idm.v0,
+        Some(P::TimeGap) => idm.time_gap,
+        Some(P::MinGap) => idm.min_gap,
+        Some(P::AMax) => idm.a_max,
+        Some(P::B) => idm.b,
+        Some(P::DesiredHeadway) => idm.min_gap + idm.time_gap * v,
+        None => f64::NAN,
+    }
 }
 
 /// The three experiments, by name (`velocity`, `headway`, `headway_paper`).
@@ -110,7 +133,6 @@ impl Default for PaperConfig {
             ..wire::HumanConfig::default()
         };
         let velocity = Experiment {
-            truth: s1.human.idm.v0,
             session: base_session(
                 grid(wire::ParameterName::DesiredVelocity, 0.0, 36.0, 30),
                 velocity_human,
@@ -145,7 +167,6 @@ impl Default for PaperConfig {
             },
         };
         let headway = Experiment {
-            truth: s2.human.idm.time_gap,
             session: wire::SessionConfig {
                 robot: gentle.clone(),
                 ..base_session(grid(wire::ParameterName::TimeGap, 0.5, 3.4, 30), idm_human)
@@ -171,8 +192,6 @@ impl Default for PaperConfig {
             ..wire::HumanConfig::default()
         };
         let headway_paper = Experiment {
-            // The IDM human's desired headway at 20 m/s: s0 + T·v.
-            truth: s2.human.idm.min_gap + s2.human.idm.time_gap * s2.robot.v,
             session: wire::SessionConfig {
                 robot: gentle,
                 ..base_session(
@@ -199,7 +218,7 @@ impl Default for PaperConfig {
 
 impl PaperConfig {
     /// The default experiments, or a JSON file, with `--set` overrides applied
-    /// (`velocity.world.human.idm.v0=27`, `headway.robot.manoeuvre.quantile=0.8`).
+    /// (`velocity.world.human.v0=27`, `headway.robot.manoeuvre.quantile=0.8`).
     pub fn load(file: Option<&Path>, sets: &[String]) -> Result<Self, Box<dyn std::error::Error>> {
         let mut value = match file {
             Some(path) => serde_json::from_str(&std::fs::read_to_string(path)?)?,
@@ -213,6 +232,20 @@ impl PaperConfig {
             e.world.check()?;
         }
         Ok(config)
+    }
+
+    /// The experiments' names, in order.
+    pub const NAMES: [&'static str; 3] = ["velocity", "headway", "headway_paper"];
+
+    /// Checks `--only` names: an unknown one is an error listing the known ones.
+    pub fn check_only(only: &[String]) -> Result<(), String> {
+        match only.iter().find(|o| !Self::NAMES.contains(&o.as_str())) {
+            Some(bad) => Err(format!(
+                "--only {bad:?}: no such experiment (known: {})",
+                Self::NAMES.join(", ")
+            )),
+            None => Ok(()),
+        }
     }
 
     pub fn experiments(&self) -> [(&'static str, &Experiment); 3] {
@@ -336,7 +369,7 @@ impl RunEntry {
         Self {
             estimate: last.map_or(f64::NAN, |b| b.map),
             estimate_at_s: last.map_or(0.0, |b| b.t),
-            truth: experiment.truth,
+            truth: experiment.truth(),
             entropy_at_manoeuvre: record.decision.as_ref().map(|d| d.entropy),
             decision: record.decision.clone(),
             cumulative_control: totals(0.0),

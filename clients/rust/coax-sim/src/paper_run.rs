@@ -74,6 +74,7 @@ pub fn run_paper(
     only: &[String],
     out: &Path,
 ) -> Result<Summary, Error> {
+    PaperConfig::check_only(only)?;
     let started = std::time::Instant::now();
     let bars = MultiProgress::new();
     let style = ProgressStyle::with_template("{prefix:>22} {bar:40} {pos}/{len} steps")
@@ -172,7 +173,7 @@ fn write_plots(dir: &Path, name: &str, e: &Experiment, records: &[RunRecord]) ->
             &format!("{name}: belief every 10 s"),
             &label,
             &grid,
-            Some(e.truth),
+            Some(e.truth()),
             &runs,
         )?,
     )?;
@@ -196,7 +197,7 @@ fn write_plots(dir: &Path, name: &str, e: &Experiment, records: &[RunRecord]) ->
         &estimate_chart(
             &format!("{name}: MAP estimate"),
             &label,
-            Some(e.truth),
+            Some(e.truth()),
             &curves(|n| n.map),
         )?,
     )?;

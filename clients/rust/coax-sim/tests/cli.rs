@@ -1,0 +1,103 @@
+//! The command line as documented: every `--set` example in the READMEs and the
+//! help texts works, the summary's truth follows the simulated human, and unknown
+//! names are errors listing the known ones.
+
+use std::path::Path;
+use std::process::Command;
+
+use coax_sim::paper::PaperConfig;
+use coax_sim::scenario::ScenarioConfig;
+
+fn docs() -> Vec<(String, String)> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    ["README.md", "../../../README.md", "src/main.rs"]
+        .iter()
+        .map(|f| {
+            let text = std::fs::read_to_string(root.join(f)).expect("the doc exists");
+            (f.to_string(), text)
+        })
+        .collect()
+}
+
+/// Every `--set KEY=VALUE` in the docs (placeholders like `key.path=value` skipped).
+fn documented_sets() -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    for (file, text) in docs() {
+        let tokens: Vec<&str> = text
+            .split(|c: char| c.is_whitespace() || c == '`' || c == '[' || c == ']')
+            .filter(|t| !t.is_empty())
+            .collect();
+        for w in tokens.windows(2) {
+            if w[0] == "--set" && w[1].contains('=') && !w[1].starts_with("key.path") {
+                let set = w[1].trim_end_matches([')', ',', '.', ';']).to_string();
+                out.push((file.clone(), set));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn every_documented_set_example_applies() {
+    let sets = documented_sets();
+    assert!(sets.len() >= 4, "too few examples found: {sets:?}");
+    for (file, set) in sets {
+        let first = set.split('.').next().unwrap_or("");
+        let result = if PaperConfig::NAMES.contains(&first) {
+            PaperConfig::load(None, std::slice::from_ref(&set)).map(|_| ())
+        } else {
+            ScenarioConfig::scenario1()
+                .with_overrides(std::slice::from_ref(&set))
+                .map(|_| ())
+                .map_err(Into::into)
+        };
+        assert!(result.is_ok(), "{file}: --set {set}: {:?}", result.err());
+    }
+}
+
+#[test]
+fn the_truth_follows_the_simulated_human() {
+    let c = PaperConfig::load(None, &["velocity.world.human.v0=28".to_string()]).unwrap();
+    assert_eq!(c.velocity.truth(), 28.0);
+    let c = PaperConfig::load(None, &["headway.world.human.time_gap=2".to_string()]).unwrap();
+    assert_eq!(c.headway.truth(), 2.0);
+    // The paper variant's desired headway is s0 + T·v at the cruise speed.
+    let c = PaperConfig::load(None, &["headway_paper.world.human.time_gap=2".to_string()]).unwrap();
+    assert_eq!(c.headway_paper.truth(), 2.0 + 2.0 * 20.0);
+    // The old key is still refused, naming itself.
+    let err = PaperConfig::load(None, &["velocity.world.human.idm.v0=28".to_string()]).unwrap_err();
+    assert!(err.to_string().contains("velocity.world.human.idm"), "{err}");
+}
+
+fn coax_sim(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_coax-sim"))
+        .args(args)
+        .output()
+        .expect("coax-sim runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn an_unknown_only_is_an_error_listing_the_known_experiments() {
+    let dir = std::env::temp_dir().join(format!("coax-sim-only-{}", std::process::id()));
+    let (ok, _, err) = coax_sim(&["paper", "--only", "velosity", "--out", dir.to_str().unwrap()]);
+    assert!(!ok, "exit 0");
+    assert!(
+        err.contains("velosity") && err.contains("velocity, headway, headway_paper"),
+        "{err}"
+    );
+    assert!(!dir.exists(), "it ran something");
+}
+
+#[test]
+fn the_documented_paper_config_example_prints_the_changed_human() {
+    let (ok, out, err) = coax_sim(&["paper-config", "--set", "velocity.world.human.v0=28"]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["velocity"]["world"]["human"]["v0"], 28.0);
+    assert!(v["velocity"].get("truth").is_none(), "the truth is derived, not set");
+}
