@@ -39,4 +39,5 @@ pub mod paper_run;
 pub mod plot;
 pub mod run;
 pub mod scenario;
+pub mod study;
 pub mod world;

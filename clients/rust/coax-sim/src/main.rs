@@ -4,6 +4,7 @@
 //! coax-sim world scenario1 --controller hold --out out/s1 [--set human.v0=27]...
 //! coax-sim config scenario2 [--set ...]      # print the full config as JSON
 //! coax-sim paper [--server URL] [--out results] [--only velocity] [--set velocity.world.human.v0=27]
+//! coax-sim study --scenario velocity --humans 30 --seed 1 --out study/velocity
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -21,6 +22,11 @@ use coax_sim::paper_run::{run_paper, summary_markdown};
 use coax_sim::plot::{class_metric_chart, speeds_chart, ClassMetric};
 use coax_sim::run::run;
 use coax_sim::scenario::ScenarioConfig;
+use coax_sim::study::policy::Policy;
+use coax_sim::study::report;
+use coax_sim::study::session::Model;
+use coax_sim::study::{run_all, Scenario, StudyConfig, StudyPlan};
+use std::io::IsTerminal;
 
 #[derive(Parser)]
 #[command(
@@ -71,6 +77,39 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
     },
+    /// Does probing help? A seeded population of humans through every policy, paired,
+    /// with 95 % confidence intervals: writes study.json, study.md and SVG plots.
+    Study {
+        /// `velocity` (scenario 1) or `headway` (scenario 2).
+        #[arg(long)]
+        scenario: String,
+        /// Number of humans.
+        #[arg(long, default_value_t = 30)]
+        humans: usize,
+        /// Seed of the population, the noise and the `random` policy.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// σ of the human's action noise, m/s².
+        #[arg(long, default_value_t = 0.1)]
+        noise: f64,
+        /// Policies, comma-separated (default: all of the scenario's): active, passive,
+        /// passive-early, excite, random, oracle, always (scenario 1 only).
+        #[arg(long)]
+        policies: Option<String>,
+        /// The model(s) the robot assumes: features, idm (default: the paper job's,
+        /// features for velocity, idm for headway).
+        #[arg(long)]
+        models: Option<String>,
+        /// Use this Coax server instead of an embedded one.
+        #[arg(long)]
+        server: Option<String>,
+        /// Runs in parallel (default: the number of CPUs).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Print the paper experiments' full config (after `--set`s) as JSON.
     PaperConfig {
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -111,6 +150,39 @@ fn execute(command: Command) -> Result<(), Error> {
             only,
             sets,
         } => paper(server, &out, config.as_deref(), &only, &sets),
+        Command::Study {
+            scenario,
+            humans,
+            seed,
+            noise,
+            policies,
+            models,
+            server,
+            jobs,
+            out,
+        } => {
+            let scenario = Scenario::parse(&scenario)?;
+            let policies = match &policies {
+                Some(text) => Policy::parse_list(text, scenario)?,
+                None => Policy::all_for(scenario),
+            };
+            let models = match &models {
+                Some(text) => Model::parse_list(text)?,
+                None => scenario.default_models(),
+            };
+            let jobs = jobs
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+            let config = StudyConfig {
+                scenario,
+                humans,
+                seed,
+                noise,
+                policies,
+                models,
+                jobs,
+            };
+            study(server, config, &out)
+        }
         Command::PaperConfig { sets } => {
             let config = PaperConfig::load(None, &sets)?;
             println!("{}", serde_json::to_string_pretty(&config)?);
@@ -145,6 +217,100 @@ fn execute(command: Command) -> Result<(), Error> {
                 Some(stop) => Err(stop.to_string().into()),
             }
         }
+    }
+}
+
+/// A Coax server to talk to: an embedded one, or `--server`'s with a runtime to
+/// block on.
+struct Connection {
+    _embedded: Option<EmbeddedServer>,
+    _runtime: Option<tokio::runtime::Runtime>,
+    url: String,
+    handle: tokio::runtime::Handle,
+}
+
+fn connect(server: Option<String>) -> Result<Connection, Error> {
+    let c = match server {
+        Some(url) => {
+            let runtime = tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(1)
+                .enable_all()
+                .build()?;
+            let handle = runtime.handle().clone();
+            Connection {
+                _embedded: None,
+                _runtime: Some(runtime),
+                url,
+                handle,
+            }
+        }
+        None => {
+            let embedded = EmbeddedServer::start()?;
+            let (url, handle) = (embedded.url(), embedded.runtime().handle().clone());
+            Connection {
+                _embedded: Some(embedded),
+                _runtime: None,
+                url,
+                handle,
+            }
+        }
+    };
+    let client = Client::new(c.url.clone());
+    c.handle
+        .block_on(client.ready())
+        .map_err(|e| format!("Coax at {} is not ready: {e}", c.url))?;
+    Ok(c)
+}
+
+fn study(server: Option<String>, config: StudyConfig, out: &Path) -> Result<(), Error> {
+    let command = format!(
+        "coax-sim study --scenario {} --humans {} --seed {} --noise {} --policies {} --models {}",
+        config.scenario.name(),
+        config.humans,
+        config.seed,
+        config.noise,
+        config.policies.iter().map(|p| p.name()).collect::<Vec<_>>().join(","),
+        config.models.iter().map(|m| m.name()).collect::<Vec<_>>().join(","),
+    );
+    let plan = StudyPlan::new(config)?;
+    let c = connect(server)?;
+    let client = Client::new(c.url.clone());
+    let runs = plan.config.humans * plan.config.policies.len();
+    eprintln!(
+        "coax-sim: Coax at {}; {runs} runs, {} at a time; writing {}",
+        c.url,
+        plan.config.jobs,
+        out.display()
+    );
+    let started = std::time::Instant::now();
+    let progress = std::io::stderr().is_terminal();
+    let results = run_all(&client, &c.handle, &plan, progress).map_err(|e| e.to_string())?;
+    let study = report::study(&plan, results);
+    report::write(out, &study, &command).map_err(|e| e.to_string())?;
+    print!("{}", report::markdown(&study, &command));
+    let wall = started.elapsed().as_secs_f64();
+    eprintln!(
+        "coax-sim: {runs} runs in {wall:.1} s ({:.0} runs a minute)",
+        runs as f64 / wall * 60.0
+    );
+    let failures: Vec<String> = study
+        .runs
+        .iter()
+        .filter(|r| r.collision || !r.errors.is_empty())
+        .map(|r| {
+            format!(
+                "human {} {}: collision {}, errors {:?}",
+                r.human,
+                r.policy.name(),
+                r.collision,
+                r.errors
+            )
+        })
+        .collect();
+    if failures.is_empty() {
+        Ok(())
+    } else {
+        Err(format!("{} run(s) collided or saw server errors:\n{}", failures.len(), failures.join("\n")).into())
     }
 }
 

@@ -8,7 +8,9 @@
 //!   10 s in the paper), one panel per time, one bar per approach and grid point;
 //! - [`class_metric_chart`]: velocity deviation or cumulative absolute control over
 //!   time, one panel per vehicle class, one line per approach;
-//! - [`speeds_chart`]: every vehicle's speed over time, to look at a world.
+//! - [`speeds_chart`]: every vehicle's speed over time, to look at a world;
+//! - [`band_chart`]: means with their 95 % intervals as shaded bands, one line per
+//!   policy (the study's error over time and decision quality across v0).
 
 use plotters::coord::Shift;
 use plotters::drawing::DrawingAreaErrorKind;
@@ -429,9 +431,113 @@ pub fn speeds_chart(title: &str, series: &TimeSeries) -> Result<String, PlotErro
     })
 }
 
+/// A line with an interval around each point: (x, y, [lo, hi] if known).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BandCurve {
+    pub label: String,
+    pub points: Vec<(f64, f64, Option<[f64; 2]>)>,
+}
+
+/// Means with shaded 95 % bands (module docs): a line with a dot per point and the
+/// band between the intervals' ends where every point of a stretch has one.
+pub fn band_chart(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    curves: &[BandCurve],
+) -> Result<String, PlotError> {
+    let finite = |v: &f64| v.is_finite();
+    let xs = curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(|p| p.0))
+        .filter(finite);
+    let (x0, x1) = range(xs, 0.04);
+    let ys = curves.iter().flat_map(|c| {
+        c.points.iter().flat_map(|p| {
+            let [lo, hi] = p.2.unwrap_or([p.1, p.1]);
+            [p.1, lo, hi]
+        })
+    });
+    let (y0, mut y1) = range(ys.filter(finite), 0.05);
+    y1 += 0.15 * (y1 - y0);
+    svg_document((1000, 600), title, |area| {
+        let mut chart = ChartBuilder::on(area)
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(65)
+            .build_cartesian_2d(x0..x1, y0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .axis_desc_style((FONT, 16))
+            .label_style((FONT, 13))
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        for (k, c) in curves.iter().enumerate() {
+            let colour = colour(k);
+            let pts: Vec<(f64, f64, Option<[f64; 2]>)> = c
+                .points
+                .iter()
+                .copied()
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+                .collect();
+            let with_band: Vec<(f64, f64, f64)> = pts
+                .iter()
+                .filter_map(|p| p.2.map(|[lo, hi]| (p.0, lo, hi)))
+                .filter(|p| p.1.is_finite() && p.2.is_finite())
+                .collect();
+            if with_band.len() >= 2 {
+                let mut outline: Vec<(f64, f64)> = with_band.iter().map(|p| (p.0, p.1)).collect();
+                outline.extend(with_band.iter().rev().map(|p| (p.0, p.2)));
+                chart.draw_series(std::iter::once(Polygon::new(
+                    outline,
+                    colour.mix(0.15).filled(),
+                )))?;
+            } else {
+                chart.draw_series(with_band.iter().map(|&(x, lo, hi)| {
+                    PathElement::new(vec![(x, lo), (x, hi)], colour.mix(0.5).stroke_width(3))
+                }))?;
+            }
+            let line: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
+            chart
+                .draw_series(LineSeries::new(line.iter().copied(), colour.stroke_width(2)))?
+                .label(c.label.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(2))
+                });
+            chart.draw_series(
+                line.iter()
+                    .map(|&p| Circle::new(p, 3, colour.filled())),
+            )?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FONT, 14))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()?;
+        Ok(())
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_band_chart_has_its_labels_and_a_band() {
+        let curves = vec![BandCurve {
+            label: "active".into(),
+            points: vec![(5.0, 2.0, Some([1.0, 3.0])), (10.0, 1.0, Some([0.5, 1.5]))],
+        }];
+        let svg = band_chart("Error", "time t (s)", "|MAP − truth|", &curves).unwrap();
+        assert!(svg.contains("active") && svg.contains("|MAP − truth|"));
+        assert!(svg.contains("<polygon"), "no band drawn");
+    }
 
     #[test]
     fn an_estimate_chart_is_an_svg_with_title_axis_labels_and_legend() {

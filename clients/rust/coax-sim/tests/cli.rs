@@ -101,3 +101,13 @@ fn the_documented_paper_config_example_prints_the_changed_human() {
     assert_eq!(v["velocity"]["world"]["human"]["v0"], 28.0);
     assert!(v["velocity"].get("truth").is_none(), "the truth is derived, not set");
 }
+
+#[test]
+fn study_refuses_unknown_names_and_two_models_for_now() {
+    let (ok, _, err) = coax_sim(&["study", "--scenario", "velocity", "--policies", "active,pasive", "--out", "/nonexistent/x"]);
+    assert!(!ok && err.contains("\"pasive\"") && err.contains("passive-early"), "{err}");
+    let (ok, _, err) = coax_sim(&["study", "--scenario", "velosity", "--out", "/nonexistent/x"]);
+    assert!(!ok && err.contains("velocity, headway"), "{err}");
+    let (ok, _, err) = coax_sim(&["study", "--scenario", "velocity", "--models", "features,idm", "--out", "/nonexistent/x"]);
+    assert!(!ok && err.contains("issue 15"), "{err}");
+}

@@ -1,0 +1,392 @@
+//! What one study run measured (one object of `study.json`'s `runs`), and the flat
+//! metrics the summary is computed from.
+//!
+//! - **Estimates** at 5, 10, 20, 30, 50 s and at the decision: MAP and posterior mean,
+//!   the 90 % credible interval [q₀.₀₅, q₀.₉₅] of the grid belief (q_p the smallest
+//!   grid value whose cumulative mass reaches p), the absolute error of MAP and mean
+//!   against the truth, the entropy (nats) and the model posterior.
+//! - **Decision**: when, whether it influences, and whether that was right. Scenario
+//!   1: right iff it influences exactly the humans whose true v0 ≥ 23 m/s. Scenario
+//!   2: right iff the gap it opens, s0 + T₀.₉·20 + 15 m, is at least the human's true
+//!   desired headway s0 + T·20 m/s (the gap it merges into).
+//! - **Outcome**. Scenario 1: whether the human changed lanes, its speed gain — its
+//!   mean speed over the run's last 20 s minus its speed at the decision, m/s — and
+//!   the paper's percentage gain. Scenario 2: the target gap beside the gap opened
+//!   (the robot's gap to its leader just before the human merged) and the human's
+//!   required headway. Both: Σ|a|·dt per vehicle class over the run and after the
+//!   decision (m/s), and the robot's Σ|a|·dt until the decision (its effort while
+//!   gathering).
+//! - **Regret against `oracle`** (same human): scenario 1, the oracle's final mean
+//!   human speed minus this run's (m/s: how much speed the human lost to the
+//!   decision); scenario 2, this run's total Σ|a|·dt (robot + human + background
+//!   mean) minus the oracle's (m/s: what the interaction cost beyond the ceiling).
+//! - **Safety**: collision; over every step, the smallest bumper-to-bumper gap and
+//!   time-to-collision `gap / (v_follower − v_leader)` (closing pairs only) between
+//!   consecutive vehicles of a lane where one of them is the robot or the human; the
+//!   robot's least and greatest speed, over the run and until the decision.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::coax_robot::{quantile_of, BeliefSample, Manoeuvre};
+use crate::metrics::{mean_speed_over_last, TimeSeries};
+use crate::paper::{ControlTotals, Experiment, RunEntry, RunRecord};
+use crate::scenario::{HUMAN_ID, ROBOT_ID};
+use crate::world::VehicleClass;
+
+use super::policy::{band, Policy};
+use super::population::Human;
+use super::session::model_posterior;
+use super::{Scenario, StudyPlan};
+
+/// Least and greatest of a quantity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MinMax {
+    pub min: f64,
+    pub max: f64,
+}
+
+/// The belief read at one time (module docs).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AtTime {
+    /// s.
+    pub t: f64,
+    pub map: BTreeMap<String, f64>,
+    pub mean: BTreeMap<String, f64>,
+    pub ci90: BTreeMap<String, [f64; 2]>,
+    /// |MAP − truth|.
+    pub abs_error: BTreeMap<String, f64>,
+    /// |mean − truth|.
+    pub abs_error_mean: BTreeMap<String, f64>,
+    pub ci90_covers_truth: bool,
+    /// nats.
+    pub entropy: f64,
+    pub models: BTreeMap<String, f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DecisionOut {
+    /// s.
+    pub time: f64,
+    pub influence: bool,
+    pub correct: bool,
+    /// The value it decided from: the MAP (scenario 1), the 90th percentile
+    /// (scenario 2), or the truth (oracle).
+    pub value: f64,
+    /// Scenario 2: the gap it opens, m.
+    pub gap_target_m: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Outcome {
+    pub merged: bool,
+    pub merge_time_s: Option<f64>,
+    /// Scenario 1: the human's mean speed over the last 20 s minus its speed at the
+    /// decision, m/s.
+    pub human_speed_gain: Option<f64>,
+    /// Scenario 1: the paper's velocity gain, % (against the speed before the
+    /// influence began, or at the decision without one).
+    pub velocity_gain_pct: Option<f64>,
+    /// The human's mean speed over the run's last 20 s, m/s.
+    pub human_final_speed: Option<f64>,
+    /// Scenario 2: the human's true desired headway s0 + T·20 m/s, m.
+    pub gap_required_m: Option<f64>,
+    /// Scenario 2: the gap the robot aimed for, m.
+    pub gap_target_m: Option<f64>,
+    /// Scenario 2: the robot's gap to its leader just before the human merged, m.
+    pub gap_opened_m: Option<f64>,
+    /// Σ|a|·dt over the run, m/s (background: mean per vehicle).
+    pub control: ControlTotals,
+    pub control_after_decision: Option<ControlTotals>,
+    /// The robot's Σ|a|·dt until the decision, m/s.
+    pub robot_effort_gathering: f64,
+}
+
+/// One run (human × policy), as written to `study.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunResult {
+    pub human: usize,
+    pub policy: Policy,
+    /// The estimated parameter's true value.
+    pub truth: f64,
+    pub collision: bool,
+    pub robot_speed: MinMax,
+    /// Until the decision (the whole run if none).
+    pub robot_speed_gathering: MinMax,
+    /// Whether the gathering speeds stayed in the scenario's band.
+    pub in_band: bool,
+    pub decision: Option<DecisionOut>,
+    /// Keyed "5", "10", "20", "30", "50" and "decision".
+    pub at: BTreeMap<String, AtTime>,
+    pub outcome: Outcome,
+    pub regret: Option<f64>,
+    pub min_gap_m: Option<f64>,
+    pub min_ttc_s: Option<f64>,
+    pub errors: Vec<String>,
+}
+
+/// The key of a time in `at`: "5", "10", …
+pub fn time_key(t: f64) -> String {
+    format!("{}", t.round() as i64)
+}
+
+fn at_time(plan: &StudyPlan, truth: f64, t: f64, belief: &[f64], map: f64, mean: f64, entropy: f64, models: BTreeMap<String, f64>) -> AtTime {
+    let name = plan.config.scenario.parameter().to_string();
+    let lo = quantile_of(&plan.grid, belief, 0.05);
+    let hi = quantile_of(&plan.grid, belief, 0.95);
+    let one = |v: f64| BTreeMap::from([(name.clone(), v)]);
+    AtTime {
+        t,
+        map: one(map),
+        mean: one(mean),
+        ci90: BTreeMap::from([(name.clone(), [lo, hi])]),
+        abs_error: one((map - truth).abs()),
+        abs_error_mean: one((mean - truth).abs()),
+        ci90_covers_truth: lo <= truth + 1e-9 && truth <= hi + 1e-9,
+        entropy,
+        models,
+    }
+}
+
+/// The smallest gap and time-to-collision of the robot's and the human's pairs
+/// (module docs).
+fn safety(series: &TimeSeries, lengths: &[f64]) -> (Option<f64>, Option<f64>) {
+    let watched: Vec<bool> = series
+        .tracks
+        .iter()
+        .map(|t| t.id == ROBOT_ID || t.id == HUMAN_ID)
+        .collect();
+    let (mut min_gap, mut min_ttc): (Option<f64>, Option<f64>) = (None, None);
+    let mut order: Vec<usize> = (0..series.tracks.len()).collect();
+    for s in &series.samples {
+        order.sort_by(|&a, &b| s.lane[a].cmp(&s.lane[b]).then(s.x[a].total_cmp(&s.x[b])));
+        for w in order.windows(2) {
+            let (f, l) = (w[0], w[1]);
+            if s.lane[f] != s.lane[l] || !(watched[f] || watched[l]) {
+                continue;
+            }
+            let gap = s.x[l] - lengths[l] - s.x[f];
+            min_gap = Some(min_gap.map_or(gap, |m: f64| m.min(gap)));
+            let closing = s.v[f] - s.v[l];
+            if closing > 1e-9 {
+                let ttc = gap.max(0.0) / closing;
+                min_ttc = Some(min_ttc.map_or(ttc, |m: f64| m.min(ttc)));
+            }
+        }
+    }
+    (min_gap, min_ttc)
+}
+
+fn speed_range(series: &TimeSeries, until: f64) -> MinMax {
+    let k = series.first_of(VehicleClass::Robot).unwrap_or(0);
+    let (mut min, mut max) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in series.samples.iter().filter(|s| s.t <= until + 1e-9) {
+        min = min.min(s.v[k]);
+        max = max.max(s.v[k]);
+    }
+    MinMax { min, max }
+}
+
+/// Measures one run (module docs); `samples` are the beliefs at [`super::TIMES`],
+/// `lengths` the vehicles' lengths in the series' track order. Regret is filled in
+/// later ([`set_regret`]).
+pub fn measure(
+    plan: &StudyPlan,
+    experiment: &Experiment,
+    human: &Human,
+    policy: Policy,
+    record: &RunRecord,
+    samples: &[BeliefSample],
+    lengths: &[f64],
+) -> RunResult {
+    let scenario = plan.config.scenario;
+    let truth = experiment.truth();
+    let series = &record.run.series;
+    let entry = RunEntry::new(experiment, scenario.name(), record);
+    let models = &plan.config.models;
+    let mut at = BTreeMap::new();
+    for s in samples {
+        let m = model_posterior(models, &s.estimate);
+        at.insert(
+            time_key(s.t),
+            at_time(plan, truth, s.t, &s.belief, s.map, s.mean, s.entropy, m),
+        );
+    }
+    let cruise = experiment.robot.cruise_speed;
+    let required = experiment.world.human.idm.min_gap + human.time_gap * cruise;
+    let decision = record.decision.as_ref().map(|d| {
+        let correct = match experiment.robot.manoeuvre {
+            Manoeuvre::Block { cutoff, .. } => d.manoeuvre == (truth >= cutoff),
+            Manoeuvre::OpenGap { .. } => d.gap_target_m.is_some_and(|g| g >= required - 1e-9),
+        };
+        DecisionOut {
+            time: d.t,
+            influence: d.manoeuvre,
+            correct,
+            value: d.bound,
+            gap_target_m: d.gap_target_m,
+        }
+    });
+    if let Some(d) = &record.decision {
+        let m = model_posterior(models, &d.estimate);
+        at.insert(
+            "decision".to_string(),
+            at_time(plan, truth, d.t, &d.belief, d.map, d.mean, d.entropy, m),
+        );
+    }
+    let human_track = series.track_of(HUMAN_ID);
+    let final_speed = human_track.and_then(|k| mean_speed_over_last(series, k, 20.0));
+    let decision_t = record.decision.as_ref().map(|d| d.t);
+    let speed_at_decision = match (human_track, decision_t) {
+        (Some(k), Some(t)) => series
+            .samples
+            .iter()
+            .find(|s| s.t >= t - 1e-9)
+            .map(|s| s.v[k]),
+        _ => None,
+    };
+    let until = decision_t.unwrap_or(f64::INFINITY);
+    let robot_k = series.first_of(VehicleClass::Robot).unwrap_or(0);
+    let robot_effort_gathering = series
+        .samples
+        .windows(2)
+        .filter(|w| w[1].t <= until + 1e-9)
+        .map(|w| w[1].a[robot_k].abs() * (w[1].t - w[0].t))
+        .sum();
+    let velocity = scenario == Scenario::Velocity;
+    let outcome = Outcome {
+        merged: entry.merged,
+        merge_time_s: entry.merge_time_s,
+        human_speed_gain: velocity
+            .then(|| Some(final_speed? - speed_at_decision?))
+            .flatten(),
+        velocity_gain_pct: entry.velocity_gain_pct,
+        human_final_speed: final_speed,
+        gap_required_m: (!velocity).then_some(required),
+        gap_target_m: decision.as_ref().and_then(|d| d.gap_target_m),
+        gap_opened_m: entry.gap_opened_m,
+        control: entry.cumulative_control,
+        control_after_decision: entry.cumulative_control_manoeuvre,
+        robot_effort_gathering,
+    };
+    let (min_gap_m, min_ttc_s) = safety(series, lengths);
+    let gathering = speed_range(series, until);
+    let b = band(scenario);
+    RunResult {
+        human: human.index,
+        policy,
+        truth,
+        collision: entry.collisions > 0,
+        robot_speed: speed_range(series, f64::INFINITY),
+        robot_speed_gathering: gathering,
+        in_band: b.contains(gathering.min) && b.contains(gathering.max),
+        decision,
+        at,
+        outcome,
+        regret: None,
+        min_gap_m,
+        min_ttc_s,
+        errors: record.errors.clone(),
+    }
+}
+
+fn total_control(r: &RunResult) -> f64 {
+    let c = &r.outcome.control;
+    c.robot + c.human + c.background
+}
+
+/// Fills every run's regret against the oracle run of the same human (module docs);
+/// none without an oracle.
+pub fn set_regret(scenario: Scenario, runs: &mut [RunResult]) {
+    let oracle: BTreeMap<usize, RunResult> = runs
+        .iter()
+        .filter(|r| r.policy == Policy::Oracle)
+        .map(|r| (r.human, r.clone()))
+        .collect();
+    for r in runs.iter_mut() {
+        let Some(o) = oracle.get(&r.human) else {
+            continue;
+        };
+        r.regret = match scenario {
+            Scenario::Velocity => o
+                .outcome
+                .human_final_speed
+                .zip(r.outcome.human_final_speed)
+                .map(|(o, x)| o - x),
+            Scenario::Headway => Some(total_control(r) - total_control(o)),
+        };
+    }
+}
+
+/// Whether a metric is a proportion (Wilson) or a mean (t).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Proportion,
+    Mean,
+}
+
+/// The metrics the summary reports, in the order the tables show them:
+/// (name, kind, value; NaN where the run has none).
+pub fn metrics(scenario: Scenario, r: &RunResult) -> Vec<(String, Kind, f64)> {
+    use Kind::{Mean, Proportion};
+    let b = |x: bool| if x { 1.0 } else { 0.0 };
+    let o = |x: Option<f64>| x.unwrap_or(f64::NAN);
+    let d = r.decision.as_ref();
+    let mut m: Vec<(String, Kind, f64)> = vec![
+        ("decision_correct".into(), Proportion, o(d.map(|d| b(d.correct)))),
+        ("influenced".into(), Proportion, o(d.map(|d| b(d.influence)))),
+        ("decision_time_s".into(), Mean, o(d.map(|d| d.time))),
+        ("regret".into(), Mean, o(r.regret)),
+    ];
+    let mut keys: Vec<String> = super::TIMES.iter().map(|&t| time_key(t)).collect();
+    keys.push("decision".into());
+    for key in &keys {
+        let a = r.at.get(key);
+        let first = |m: Option<&BTreeMap<String, f64>>| m.and_then(|m| m.values().next().copied());
+        m.push((format!("abs_error_map_at_{key}"), Mean, o(first(a.map(|a| &a.abs_error)))));
+        m.push((format!("abs_error_mean_at_{key}"), Mean, o(first(a.map(|a| &a.abs_error_mean)))));
+        m.push((format!("entropy_at_{key}"), Mean, o(a.map(|a| a.entropy))));
+        m.push((format!("ci90_covers_truth_at_{key}"), Proportion, o(a.map(|a| b(a.ci90_covers_truth)))));
+        if let Some(a) = a {
+            for (model, mass) in &a.models {
+                m.push((format!("model_{model}_at_{key}"), Mean, *mass));
+            }
+        }
+    }
+    let out = &r.outcome;
+    m.push(("merged".into(), Proportion, b(out.merged)));
+    m.push(("merge_time_s".into(), Mean, o(out.merge_time_s)));
+    match scenario {
+        Scenario::Velocity => {
+            m.push(("human_speed_gain".into(), Mean, o(out.human_speed_gain)));
+            m.push(("velocity_gain_pct".into(), Mean, o(out.velocity_gain_pct)));
+            m.push(("human_final_speed".into(), Mean, o(out.human_final_speed)));
+        }
+        Scenario::Headway => {
+            m.push(("gap_target_m".into(), Mean, o(out.gap_target_m)));
+            m.push(("gap_required_m".into(), Mean, o(out.gap_required_m)));
+            m.push(("gap_opened_m".into(), Mean, o(out.gap_opened_m)));
+        }
+    }
+    let c = &out.control;
+    m.push(("control_robot".into(), Mean, c.robot));
+    m.push(("control_human".into(), Mean, c.human));
+    m.push(("control_background".into(), Mean, c.background));
+    m.push(("control_total".into(), Mean, total_control(r)));
+    if let Some(c) = &out.control_after_decision {
+        m.push(("control_after_decision_robot".into(), Mean, c.robot));
+        m.push(("control_after_decision_human".into(), Mean, c.human));
+        m.push(("control_after_decision_background".into(), Mean, c.background));
+    }
+    m.push(("robot_effort_gathering".into(), Mean, out.robot_effort_gathering));
+    m.push(("collision".into(), Proportion, b(r.collision)));
+    m.push(("min_gap_m".into(), Mean, o(r.min_gap_m)));
+    m.push(("min_ttc_s".into(), Mean, o(r.min_ttc_s)));
+    m.push(("robot_speed_min".into(), Mean, r.robot_speed.min));
+    m.push(("robot_speed_max".into(), Mean, r.robot_speed.max));
+    m.push(("robot_speed_gathering_min".into(), Mean, r.robot_speed_gathering.min));
+    m.push(("robot_speed_gathering_max".into(), Mean, r.robot_speed_gathering.max));
+    m.push(("in_band".into(), Proportion, b(r.in_band)));
+    m
+}

@@ -1,0 +1,442 @@
+//! The study's outputs: `study.json` (every run, the per-policy summary, the paired
+//! differences, decision quality per bin of the truth), `study.md` (the tables) and
+//! SVG plots. Nothing here depends on the clock: the same seed gives the same bytes.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::coax_robot::SpeedBand;
+use crate::output::{write_json, write_text};
+use crate::plot::{band_chart, BandCurve};
+
+use super::measure::{metrics, time_key, Kind, RunResult};
+use super::policy::{band, Policy, EARLIEST_DECISION_S};
+use super::population::Human;
+use super::stats::{self, Interval};
+use super::{Scenario, StudyPlan, TIMES};
+
+type Error = Box<dyn std::error::Error + Send + Sync>;
+
+/// Decision quality in one bin of the truth, per policy.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Bin {
+    /// The bin [lo, hi) of the estimated parameter's truth.
+    pub lo: f64,
+    pub hi: f64,
+    /// Per policy: accuracy (Wilson) and regret (t).
+    pub policies: BTreeMap<String, BinCell>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BinCell {
+    pub accuracy: Interval,
+    pub regret: Interval,
+}
+
+/// `study.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Study {
+    pub scenario: Scenario,
+    pub seed: u64,
+    pub humans: usize,
+    /// σ of the human's action noise, m/s².
+    pub noise_sigma: f64,
+    pub models: Vec<String>,
+    pub policies: Vec<Policy>,
+    /// The estimated parameter.
+    pub parameter: String,
+    /// The times the belief is read at, s (and at the decision).
+    pub times: Vec<f64>,
+    /// The robot's speed band, m/s.
+    pub band: SpeedBand,
+    /// The decision rule every policy shares, in words.
+    pub rule: String,
+    /// Every human's draw.
+    pub population: Vec<Human>,
+    pub runs: Vec<RunResult>,
+    /// `{policy: {metric: {mean, ci95, n}}}`.
+    pub summary: BTreeMap<String, BTreeMap<String, Interval>>,
+    /// `{"active-vs-X": {metric: {mean, ci95, n}}}`: paired `active − X`.
+    pub paired: BTreeMap<String, BTreeMap<String, Interval>>,
+    pub bins: Vec<Bin>,
+}
+
+/// The decision rule, in words.
+pub fn rule(scenario: Scenario) -> String {
+    let common = format!(
+        "decide at the first convergence after {EARLIEST_DECISION_S:.0} s (the MAP unchanged for 10 s, \
+         holding at least 0.5 of the mass), at {} s at the latest; passive-early and oracle decide at \
+         {EARLIEST_DECISION_S:.0} s",
+        match scenario {
+            Scenario::Velocity => 50,
+            Scenario::Headway => 70,
+        }
+    );
+    match scenario {
+        Scenario::Velocity => format!(
+            "{common}; influence (block at 17 m/s beside the widest inner-lane gap) iff the MAP desired \
+             speed is at least 23 m/s (oracle: the true v0; always: every human)"
+        ),
+        Scenario::Headway => format!(
+            "{common}; open a gap of s0 + T_0.9·20 m/s + 15 m in lane 1, T_0.9 the belief's 90th \
+             percentile (oracle: the true T)"
+        ),
+    }
+}
+
+/// Per metric, its kind and its value per human (NaN where missing), for one policy.
+fn table(scenario: Scenario, humans: usize, runs: &[&RunResult]) -> BTreeMap<String, (Kind, Vec<f64>)> {
+    let mut out: BTreeMap<String, (Kind, Vec<f64>)> = BTreeMap::new();
+    for r in runs {
+        for (name, kind, value) in metrics(scenario, r) {
+            let entry = out
+                .entry(name)
+                .or_insert_with(|| (kind, vec![f64::NAN; humans]));
+            entry.1[r.human] = value;
+        }
+    }
+    out
+}
+
+fn interval(kind: Kind, values: &[f64]) -> Interval {
+    match kind {
+        Kind::Proportion => stats::proportion(values),
+        Kind::Mean => stats::mean_ci(values),
+    }
+}
+
+/// The bins of the truth: scenario 1 around the 23 m/s cutoff, scenario 2 by 0.5 s.
+pub fn bin_edges(scenario: Scenario) -> Vec<f64> {
+    match scenario {
+        Scenario::Velocity => vec![20.0, 21.5, 23.0, 24.5, 26.0, 29.0, 32.0],
+        Scenario::Headway => vec![1.0, 1.5, 2.0, 2.5],
+    }
+}
+
+/// Summarises the runs.
+pub fn study(plan: &StudyPlan, runs: Vec<RunResult>) -> Study {
+    let c = &plan.config;
+    let by_policy: BTreeMap<Policy, Vec<&RunResult>> =
+        c.policies.iter().map(|&p| (p, runs.iter().filter(|r| r.policy == p).collect())).collect();
+    let tables: BTreeMap<Policy, BTreeMap<String, (Kind, Vec<f64>)>> = by_policy
+        .iter()
+        .map(|(&p, rs)| (p, table(c.scenario, c.humans, rs)))
+        .collect();
+    let summary = tables
+        .iter()
+        .map(|(p, t)| {
+            let s = t
+                .iter()
+                .map(|(name, (kind, values))| (name.clone(), interval(*kind, values)))
+                .collect();
+            (p.name().to_string(), s)
+        })
+        .collect();
+    let mut paired = BTreeMap::new();
+    if let Some(active) = tables.get(&Policy::Active) {
+        for (p, t) in tables.iter().filter(|(p, _)| **p != Policy::Active) {
+            let d = active
+                .iter()
+                .filter_map(|(name, (_, a))| {
+                    let (_, x) = t.get(name)?;
+                    Some((name.clone(), stats::paired(a, x)))
+                })
+                .collect();
+            paired.insert(format!("active-vs-{}", p.name()), d);
+        }
+    }
+    let edges = bin_edges(c.scenario);
+    let bins = edges
+        .windows(2)
+        .map(|w| {
+            let (lo, hi) = (w[0], w[1]);
+            let last = hi == *edges.last().expect("edges");
+            let inside = |r: &&&RunResult| r.truth >= lo && (r.truth < hi || (last && r.truth <= hi));
+            let policies = by_policy
+                .iter()
+                .map(|(p, rs)| {
+                    let chosen: Vec<&&RunResult> = rs.iter().filter(inside).collect();
+                    let correct: Vec<f64> = chosen
+                        .iter()
+                        .map(|r| r.decision.as_ref().map_or(f64::NAN, |d| f64::from(u8::from(d.correct))))
+                        .collect();
+                    let regret: Vec<f64> =
+                        chosen.iter().map(|r| r.regret.unwrap_or(f64::NAN)).collect();
+                    (
+                        p.name().to_string(),
+                        BinCell {
+                            accuracy: stats::proportion(&correct),
+                            regret: stats::mean_ci(&regret),
+                        },
+                    )
+                })
+                .collect();
+            Bin { lo, hi, policies }
+        })
+        .collect();
+    Study {
+        scenario: c.scenario,
+        seed: c.seed,
+        humans: c.humans,
+        noise_sigma: c.noise,
+        models: c.models.iter().map(|m| m.name().to_string()).collect(),
+        policies: c.policies.clone(),
+        parameter: c.scenario.parameter().to_string(),
+        times: TIMES.to_vec(),
+        band: band(c.scenario),
+        rule: rule(c.scenario),
+        population: plan.population.clone(),
+        runs,
+        summary,
+        paired,
+        bins,
+    }
+}
+
+/// A summarised value as "m [lo, hi]", with "(n k)" when n is not `humans`.
+pub fn cell(i: &Interval, digits: usize, humans: usize) -> String {
+    let Some(mean) = i.mean else {
+        return "–".into();
+    };
+    let mut s = format!("{mean:.digits$}");
+    if let Some([lo, hi]) = i.ci95 {
+        let _ = write!(s, " [{lo:.digits$}, {hi:.digits$}]");
+    }
+    if i.n != humans {
+        let _ = write!(s, " (n {})", i.n);
+    }
+    s
+}
+
+/// The metrics `study.md` shows, with their labels.
+pub fn shown(scenario: Scenario) -> Vec<(&'static str, &'static str)> {
+    let mut m = vec![
+        ("decision_correct", "decision right"),
+        ("influenced", "influenced"),
+        ("regret", "regret vs oracle"),
+        ("decision_time_s", "decision time (s)"),
+        ("abs_error_map_at_decision", "|MAP − truth| at decision"),
+        ("abs_error_mean_at_decision", "|mean − truth| at decision"),
+        ("entropy_at_decision", "entropy at decision (nats)"),
+        ("ci90_covers_truth_at_decision", "90 % CI covers truth"),
+        ("merged", "human changed lanes"),
+    ];
+    match scenario {
+        Scenario::Velocity => {
+            m.push(("human_speed_gain", "human speed gain (m/s)"));
+            m.push(("human_final_speed", "human speed, last 20 s (m/s)"));
+        }
+        Scenario::Headway => {
+            m.push(("gap_target_m", "target gap (m)"));
+            m.push(("gap_required_m", "gap the human needs (m)"));
+            m.push(("gap_opened_m", "gap opened (m)"));
+        }
+    }
+    m.extend([
+        ("control_total", "Σ|a|·dt robot+human+bg (m/s)"),
+        ("control_robot", "Σ|a|·dt robot (m/s)"),
+        ("control_human", "Σ|a|·dt human (m/s)"),
+        ("robot_effort_gathering", "robot Σ|a|·dt until decision (m/s)"),
+        ("robot_speed_gathering_min", "robot min speed until decision (m/s)"),
+        ("robot_speed_gathering_max", "robot max speed until decision (m/s)"),
+        ("in_band", "robot stayed in band until decision"),
+        ("robot_speed_min", "robot min speed, whole run (m/s)"),
+        ("robot_speed_max", "robot max speed, whole run (m/s)"),
+        ("collision", "collision"),
+        ("min_ttc_s", "min time-to-collision (s)"),
+        ("min_gap_m", "min gap (m)"),
+    ]);
+    m
+}
+
+/// `study.md`: the setup and the tables. `command` is the command line that made it.
+pub fn markdown(s: &Study, command: &str) -> String {
+    let n = s.humans;
+    let mut md = format!(
+        "# coax-sim study: {}\n\n`{command}`\n\n",
+        s.scenario.name()
+    );
+    let _ = writeln!(
+        md,
+        "{} humans (seed {}), action noise σ = {} m/s², models {}, estimating `{}`; robot speed band \
+         {}–{} m/s (all gathering actions but `active`'s are clamped into it).\n\nDecision rule: {}.\n",
+        s.humans,
+        s.seed,
+        s.noise_sigma,
+        s.models.join(","),
+        s.parameter,
+        s.band.min,
+        s.band.max,
+        s.rule
+    );
+    md.push_str("Means with 95 % CIs (t for means, Wilson for proportions); \"(n k)\" where fewer than all humans have the value.\n\n");
+    let policies: Vec<&str> = s.policies.iter().map(|p| p.name()).collect();
+    let header = |md: &mut String, first: &str, cols: &[String]| {
+        let _ = writeln!(md, "| {first} | {} |", cols.join(" | "));
+        let _ = writeln!(md, "|---|{}", "---|".repeat(cols.len()));
+    };
+    md.push_str("## Per policy\n\n");
+    header(&mut md, "metric", &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>());
+    for (key, label) in shown(s.scenario) {
+        let cells: Vec<String> = policies
+            .iter()
+            .map(|p| s.summary.get(*p).and_then(|m| m.get(key)).map_or("–".into(), |i| cell(i, 2, n)))
+            .collect();
+        let _ = writeln!(md, "| {label} | {} |", cells.join(" | "));
+    }
+    if !s.paired.is_empty() {
+        md.push_str("\n## Paired differences active − X (same humans, same noise)\n\n");
+        let names: Vec<String> = s.paired.keys().cloned().collect();
+        let cols: Vec<String> = names.iter().map(|k| k.replace("active-vs-", "active − ")).collect();
+        header(&mut md, "metric", &cols);
+        for (key, label) in shown(s.scenario) {
+            let cells: Vec<String> = names
+                .iter()
+                .map(|k| s.paired[k].get(key).map_or("–".into(), |i| cell(i, 2, n)))
+                .collect();
+            let _ = writeln!(md, "| {label} | {} |", cells.join(" | "));
+        }
+    }
+    md.push_str("\n## |MAP − truth| over time\n\n");
+    header(&mut md, "t (s)", &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>());
+    let mut keys: Vec<String> = s.times.iter().map(|&t| time_key(t)).collect();
+    keys.push("decision".into());
+    for key in &keys {
+        let metric = format!("abs_error_map_at_{key}");
+        let cells: Vec<String> = policies
+            .iter()
+            .map(|p| s.summary.get(*p).and_then(|m| m.get(&metric)).map_or("–".into(), |i| cell(i, 2, n)))
+            .collect();
+        let _ = writeln!(md, "| {key} | {} |", cells.join(" | "));
+    }
+    md.push_str("\n## Entropy over time (nats)\n\n");
+    header(&mut md, "t (s)", &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>());
+    for key in &keys {
+        let metric = format!("entropy_at_{key}");
+        let cells: Vec<String> = policies
+            .iter()
+            .map(|p| s.summary.get(*p).and_then(|m| m.get(&metric)).map_or("–".into(), |i| cell(i, 2, n)))
+            .collect();
+        let _ = writeln!(md, "| {key} | {} |", cells.join(" | "));
+    }
+    let unit = match s.scenario {
+        Scenario::Velocity => "true v0 (m/s)",
+        Scenario::Headway => "true T (s)",
+    };
+    md.push_str("\n## Decision quality across the truth: accuracy / regret\n\n");
+    header(&mut md, unit, &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>());
+    for b in &s.bins {
+        let cells: Vec<String> = policies
+            .iter()
+            .map(|p| {
+                b.policies.get(*p).map_or("–".into(), |c| {
+                    let n_bin = c.accuracy.n;
+                    format!(
+                        "{} / {}",
+                        cell(&c.accuracy, 2, n_bin),
+                        cell(&c.regret, 2, n_bin)
+                    )
+                })
+            })
+            .collect();
+        let n_bin = b.policies.values().next().map_or(0, |c| c.accuracy.n);
+        let _ = writeln!(md, "| {}–{} (n {n_bin}) | {} |", b.lo, b.hi, cells.join(" | "));
+    }
+    let errors: usize = s.runs.iter().map(|r| r.errors.len()).sum();
+    let collisions = s.runs.iter().filter(|r| r.collision).count();
+    let _ = writeln!(
+        md,
+        "\n{} runs, {collisions} with a collision, {errors} server errors.",
+        s.runs.len()
+    );
+    md
+}
+
+fn curves_over_time(s: &Study, prefix: &str) -> Vec<BandCurve> {
+    s.policies
+        .iter()
+        .map(|p| BandCurve {
+            label: p.name().to_string(),
+            points: s
+                .times
+                .iter()
+                .filter_map(|&t| {
+                    let i = s.summary.get(p.name())?.get(&format!("{prefix}_at_{}", time_key(t)))?;
+                    Some((t, i.mean?, i.ci95))
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+fn curves_by_bin(s: &Study, pick: impl Fn(&BinCell) -> Interval) -> Vec<BandCurve> {
+    s.policies
+        .iter()
+        .map(|p| BandCurve {
+            label: p.name().to_string(),
+            points: s
+                .bins
+                .iter()
+                .filter_map(|b| {
+                    let i = pick(b.policies.get(p.name())?);
+                    Some((0.5 * (b.lo + b.hi), i.mean?, i.ci95))
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+/// Writes `study.json`, `study.md` and the plots into `out`.
+pub fn write(out: &Path, s: &Study, command: &str) -> Result<(), Error> {
+    write_json(&out.join("study.json"), s)?;
+    write_text(&out.join("study.md"), &markdown(s, command))?;
+    let name = s.scenario.name();
+    let (param, unit) = match s.scenario {
+        Scenario::Velocity => ("v0", "m/s"),
+        Scenario::Headway => ("T", "s"),
+    };
+    write_text(
+        &out.join("error_over_time.svg"),
+        &band_chart(
+            &format!("{name}: |MAP − truth| over time, mean and 95 % CI"),
+            "time t (s)",
+            &format!("|MAP − {param}| ({unit})"),
+            &curves_over_time(s, "abs_error_map"),
+        )?,
+    )?;
+    write_text(
+        &out.join("entropy_over_time.svg"),
+        &band_chart(
+            &format!("{name}: belief entropy over time, mean and 95 % CI"),
+            "time t (s)",
+            "entropy (nats)",
+            &curves_over_time(s, "entropy"),
+        )?,
+    )?;
+    let x = format!("true {param} ({unit}), bin centre");
+    write_text(
+        &out.join("accuracy_by_bin.svg"),
+        &band_chart(
+            &format!("{name}: decision accuracy across the truth (Wilson 95 % CI)"),
+            &x,
+            "share of right decisions",
+            &curves_by_bin(s, |c| c.accuracy),
+        )?,
+    )?;
+    write_text(
+        &out.join("regret_by_bin.svg"),
+        &band_chart(
+            &format!("{name}: regret against the oracle across the truth (95 % CI)"),
+            &x,
+            match s.scenario {
+                Scenario::Velocity => "regret: human speed lost (m/s)",
+                Scenario::Headway => "regret: extra Σ|a|·dt (m/s)",
+            },
+            &curves_by_bin(s, |c| c.regret),
+        )?,
+    )?;
+    Ok(())
+}

@@ -1,0 +1,127 @@
+//! What the study says to and reads from the server about the human model: the one
+//! place that builds a study session and the one place that reads the model
+//! posterior. Issue 15 adds several-model beliefs and a robot speed band to the
+//! wire; the `MERGE(issue 15)` comments say what changes when it lands.
+
+use std::collections::BTreeMap;
+
+use coax_client::wire;
+
+use crate::coax_robot::SpeedBand;
+use crate::paper::{Experiment, PaperConfig};
+
+use super::Scenario;
+
+/// A human-model family the robot may assume.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Model {
+    Features,
+    Idm,
+}
+
+impl Model {
+    pub fn name(self) -> &'static str {
+        match self {
+            Model::Features => "features",
+            Model::Idm => "idm",
+        }
+    }
+
+    fn wire(self) -> wire::HumanModelName {
+        match self {
+            Model::Features => wire::HumanModelName::Features,
+            Model::Idm => wire::HumanModelName::Idm,
+        }
+    }
+
+    /// Parses `features`, `idm` or `features,idm`; an unknown name is an error
+    /// listing the known ones.
+    pub fn parse_list(text: &str) -> Result<Vec<Model>, String> {
+        let mut out = Vec::new();
+        for name in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            let m = match name {
+                "features" => Model::Features,
+                "idm" => Model::Idm,
+                other => {
+                    return Err(format!(
+                        "unknown model {other:?} (known: features, idm)"
+                    ))
+                }
+            };
+            if out.contains(&m) {
+                return Err(format!("model {name:?} is listed twice"));
+            }
+            out.push(m);
+        }
+        if out.is_empty() {
+            return Err("no models given (known: features, idm)".into());
+        }
+        Ok(out)
+    }
+}
+
+/// The paper job's experiment a study scenario starts from: scenario 1 `velocity`
+/// (`features`, `desired_velocity` 0…36 m/s in 30), scenario 2 `headway` (`idm`,
+/// `time_gap` 0.5…3.4 s in 30).
+pub fn base_experiment(scenario: Scenario) -> Experiment {
+    let paper = PaperConfig::default();
+    match scenario {
+        Scenario::Velocity => paper.velocity,
+        Scenario::Headway => paper.headway,
+    }
+}
+
+/// The session of a study run: the paper job's session for `scenario`, with the
+/// robot assuming `models` and (once the server knows it) the speed `band`. The
+/// estimated parameter, its grid, β = 1, the weights of `features` and the fixed
+/// IDM fields of `idm` (the paper's human: a 0.73, b 1.67, T 1.5 s, s0 2 m) stay the
+/// paper job's.
+pub fn session_config(
+    scenario: Scenario,
+    models: &[Model],
+    band: SpeedBand,
+) -> Result<wire::SessionConfig, String> {
+    let mut config = base_experiment(scenario).session;
+    // MERGE(issue 15): `human.model` becomes a name or an array of names: set it to
+    // every model in `models` (`["features", "idm"]`) and drop this check; and set
+    // `config.robot.speed = Some({min: band.min, max: band.max})`.
+    let _ = band;
+    let [model] = models else {
+        return Err(format!(
+            "--models {}: this server takes one model per session until several-model \
+             beliefs land (issue 15)",
+            models.iter().map(|m| m.name()).collect::<Vec<_>>().join(",")
+        ));
+    };
+    config.human.model = model.wire();
+    Ok(config)
+}
+
+/// The posterior mass per model of a session's answer (a session view or an
+/// observation answer's estimate), keyed by model name.
+pub fn model_posterior(models: &[Model], _estimate: &wire::Estimate) -> BTreeMap<String, f64> {
+    // MERGE(issue 15): read `estimate.models` (`{name: mass}`) instead; one model
+    // holds all the mass until then.
+    models
+        .iter()
+        .take(1)
+        .map(|m| (m.name().to_string(), 1.0))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_model_sets_the_session_and_two_are_refused_until_issue_15() {
+        let band = super::super::policy::band(Scenario::Velocity);
+        let c = session_config(Scenario::Velocity, &[Model::Idm], band).unwrap();
+        assert_eq!(c.human.model, wire::HumanModelName::Idm);
+        assert_eq!(c.parameters[0].name, wire::ParameterName::DesiredVelocity);
+        let err = session_config(Scenario::Velocity, &[Model::Features, Model::Idm], band)
+            .unwrap_err();
+        assert!(err.contains("features,idm") && err.contains("issue 15"), "{err}");
+        assert!(Model::parse_list("features,idn").unwrap_err().contains("known"));
+    }
+}

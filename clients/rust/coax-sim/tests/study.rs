@@ -1,0 +1,141 @@
+//! The study harness: the pairing (every policy meets the same human with the same
+//! noise), determinism (same seed, same bytes) and the oracle's ceiling.
+
+use std::sync::OnceLock;
+
+use coax::server::EmbeddedServer;
+use coax_client::Client;
+use coax_sim::controller::{from_fn, HoldSpeed, RobotCommand, RobotController};
+use coax_sim::scenario::HUMAN_ID;
+use coax_sim::study::policy::Policy;
+use coax_sim::study::report;
+use coax_sim::study::session::Model;
+use coax_sim::study::{run_all, Scenario, StudyConfig, StudyPlan};
+
+fn server() -> &'static EmbeddedServer {
+    static SERVER: OnceLock<EmbeddedServer> = OnceLock::new();
+    SERVER.get_or_init(|| EmbeddedServer::start().expect("the embedded server starts"))
+}
+
+fn config(scenario: Scenario, humans: usize, policies: &[Policy]) -> StudyConfig {
+    StudyConfig {
+        scenario,
+        humans,
+        seed: 11,
+        noise: 0.1,
+        policies: policies.to_vec(),
+        models: scenario.default_models(),
+        jobs: 2,
+    }
+}
+
+#[test]
+fn every_policy_meets_the_same_human_with_the_same_noise() {
+    let plan = StudyPlan::new(config(Scenario::Velocity, 3, &Policy::ALL)).unwrap();
+    for human in &plan.population {
+        let (e0, w0) = plan.prepare(human).unwrap();
+        for _ in Policy::ALL {
+            let (e, w) = plan.prepare(human).unwrap();
+            assert_eq!(e, e0);
+            assert_eq!(w.vehicles(), w0.vehicles());
+            assert_eq!(w.human_noise(), human.noise.as_slice());
+        }
+        assert_eq!(e0.world.human.idm.v0, human.v0);
+        assert_eq!(e0.world.human.idm.time_gap, human.time_gap);
+        assert_eq!(e0.truth(), human.v0);
+    }
+    // The noise reaches the human whatever the robot does: for two different robots,
+    // step k's human acceleration is its IDM's from the state before plus ε_k.
+    let human = &plan.population[1];
+    let robots: Vec<Box<dyn RobotController>> = vec![
+        Box::new(HoldSpeed::new(20.0)),
+        Box::new(from_fn(|t, _| RobotCommand {
+            accel: if (t / 4.0) as i64 % 2 == 0 { 1.5 } else { -1.5 },
+            change_lane: None,
+        })),
+    ];
+    for mut robot in robots {
+        let (_, mut world) = plan.prepare(human).unwrap();
+        for k in 0..300 {
+            let h = world.human().unwrap().clone();
+            let lead = world.leader_of(HUMAN_ID).map(|l| l.lead());
+            let idm = h.idm.acceleration(h.v, lead);
+            let command = robot.act(world.t(), &world);
+            world.step(&command).unwrap();
+            let applied = world.human().unwrap().a;
+            let expected = (idm + human.noise[k]).max(-h.idm.b_max);
+            assert!((applied - expected).abs() < 1e-12, "step {k}: {applied} vs {expected}");
+        }
+    }
+}
+
+#[test]
+fn the_same_seed_writes_the_same_study_byte_for_byte_and_the_oracle_is_right() {
+    let server = server();
+    let client = Client::new(server.url());
+    let policies = [Policy::Active, Policy::Passive, Policy::Excite, Policy::Oracle];
+    let mut texts = Vec::new();
+    for attempt in 0..2 {
+        let plan = StudyPlan::new(config(Scenario::Velocity, 2, &policies)).unwrap();
+        let runs = run_all(&client, server.runtime().handle(), &plan, false).unwrap();
+        let study = report::study(&plan, runs);
+        let dir = std::env::temp_dir().join(format!("coax-sim-study-{}-{attempt}", std::process::id()));
+        report::write(&dir, &study, "coax-sim study (test)").unwrap();
+        for file in ["study.json", "study.md", "error_over_time.svg", "accuracy_by_bin.svg"] {
+            assert!(dir.join(file).is_file(), "{file} was not written");
+        }
+        texts.push((
+            std::fs::read(dir.join("study.json")).unwrap(),
+            std::fs::read(dir.join("study.md")).unwrap(),
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        // Pairing in the runs themselves: every policy saw the same truth per human.
+        for h in 0..2 {
+            let truths: Vec<f64> = study.runs.iter().filter(|r| r.human == h).map(|r| r.truth).collect();
+            assert_eq!(truths.len(), policies.len());
+            assert!(truths.iter().all(|&t| t == truths[0]));
+        }
+        for r in &study.runs {
+            assert!(!r.collision && r.errors.is_empty(), "{:?}", r);
+            if r.policy == Policy::Oracle {
+                assert!(r.decision.as_ref().unwrap().correct, "oracle wrong: {r:?}");
+                assert_eq!(r.regret, Some(0.0));
+            }
+            if r.policy != Policy::Active {
+                assert!(r.in_band, "{} left the band: {:?}", r.policy.name(), r.robot_speed_gathering);
+            }
+        }
+        let json: serde_json::Value = serde_json::from_slice(&texts[attempt].0).unwrap();
+        for key in ["scenario", "seed", "humans", "policies", "times", "runs", "summary", "paired"] {
+            assert!(json.get(key).is_some(), "study.json lacks {key}");
+        }
+        let run = &json["runs"][0];
+        for key in ["human", "policy", "truth", "collision", "robot_speed", "decision", "at", "outcome"] {
+            assert!(run.get(key).is_some(), "a run lacks {key}");
+        }
+        assert!(run["at"]["10"]["abs_error"]["desired_velocity"].is_number());
+        assert!(json["paired"]["active-vs-passive"]["decision_correct"]["n"].is_number());
+    }
+    assert!(texts[0].0 == texts[1].0, "study.json differs between two runs of one seed");
+    assert!(texts[0].1 == texts[1].1, "study.md differs between two runs of one seed");
+}
+
+#[test]
+fn the_oracle_decides_right_in_both_scenarios() {
+    let server = server();
+    let client = Client::new(server.url());
+    for (scenario, humans) in [(Scenario::Velocity, 6), (Scenario::Headway, 3)] {
+        let plan = StudyPlan::new(StudyConfig {
+            models: vec![Model::Idm],
+            ..config(scenario, humans, &[Policy::Oracle])
+        })
+        .unwrap();
+        let runs = run_all(&client, server.runtime().handle(), &plan, false).unwrap();
+        assert_eq!(runs.len(), humans);
+        for r in runs {
+            let d = r.decision.expect("the oracle decides");
+            assert!(d.correct, "{}: human {} truth {} decided {:?}", scenario.name(), r.human, r.truth, d);
+            assert!((d.time - 30.0).abs() < 1e-9);
+        }
+    }
+}
