@@ -252,6 +252,11 @@ pub fn shown(scenario: Scenario) -> Vec<(&'static str, &'static str)> {
     m
 }
 
+/// A table cell's text with its `|` escaped, so that `|MAP − truth|` stays in one cell.
+fn escape(text: &str) -> String {
+    text.replace('|', "\\|")
+}
+
 /// `study.md`: the setup and the tables. `command` is the command line that made it.
 pub fn markdown(s: &Study, command: &str) -> String {
     let n = s.humans;
@@ -285,7 +290,7 @@ pub fn markdown(s: &Study, command: &str) -> String {
             .iter()
             .map(|p| s.summary.get(*p).and_then(|m| m.get(key)).map_or("–".into(), |i| cell(i, 2, n)))
             .collect();
-        let _ = writeln!(md, "| {label} | {} |", cells.join(" | "));
+        let _ = writeln!(md, "| {} | {} |", escape(label), cells.join(" | "));
     }
     if !s.paired.is_empty() {
         md.push_str("\n## Paired differences active − X (same humans, same noise)\n\n");
@@ -297,7 +302,7 @@ pub fn markdown(s: &Study, command: &str) -> String {
                 .iter()
                 .map(|k| s.paired[k].get(key).map_or("–".into(), |i| cell(i, 2, n)))
                 .collect();
-            let _ = writeln!(md, "| {label} | {} |", cells.join(" | "));
+            let _ = writeln!(md, "| {} | {} |", escape(label), cells.join(" | "));
         }
     }
     md.push_str("\n## |MAP − truth| over time\n\n");

@@ -73,15 +73,23 @@ pub fn base_experiment(scenario: Scenario) -> Experiment {
 
 /// The session of a study run: the paper job's session for `scenario`, with the
 /// robot assuming `models` and (once the server knows it) the speed `band`. The
-/// estimated parameter, its grid, β = 1, the weights of `features` and the fixed
-/// IDM fields of `idm` (the paper's human: a 0.73, b 1.67, T 1.5 s, s0 2 m) stay the
-/// paper job's.
+/// estimated parameter, β = 1, the weights of `features` and the fixed IDM fields
+/// of `idm` (the paper's human: a 0.73, b 1.67, T 1.5 s, s0 2 m) stay the paper
+/// job's. So does the grid, except that scenario 1's drops its point v0 = 0, which
+/// the `idm` model cannot hold: 29 values 36/29·k m/s, k = 1…29 (1.24…36), for every
+/// model, so that `features`, `idm` and later both share one grid.
 pub fn session_config(
     scenario: Scenario,
     models: &[Model],
     band: SpeedBand,
 ) -> Result<wire::SessionConfig, String> {
     let mut config = base_experiment(scenario).session;
+    if scenario == Scenario::Velocity {
+        let p = &mut config.parameters[0];
+        let step = (p.max - p.min) / (p.count - 1) as f64;
+        p.min += step;
+        p.count -= 1;
+    }
     // MERGE(issue 15): `human.model` becomes a name or an array of names: set it to
     // every model in `models` (`["features", "idm"]`) and drop this check; and set
     // `config.robot.speed = Some({min: band.min, max: band.max})`.
@@ -119,6 +127,9 @@ mod tests {
         let c = session_config(Scenario::Velocity, &[Model::Idm], band).unwrap();
         assert_eq!(c.human.model, wire::HumanModelName::Idm);
         assert_eq!(c.parameters[0].name, wire::ParameterName::DesiredVelocity);
+        let p = &c.parameters[0];
+        assert_eq!((p.count, p.max), (29, 36.0));
+        assert!((p.min - 36.0 / 29.0).abs() < 1e-12);
         let err = session_config(Scenario::Velocity, &[Model::Features, Model::Idm], band)
             .unwrap_err();
         assert!(err.contains("features,idm") && err.contains("issue 15"), "{err}");

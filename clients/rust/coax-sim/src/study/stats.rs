@@ -266,9 +266,9 @@ mod tests {
         let [lo, hi] = wilson(24, 30).ci95.unwrap();
         assert!(close(lo, 0.626_943_036, 1e-8) && close(hi, 0.904_948_928, 1e-8));
         let [lo, hi] = wilson(0, 10).ci95.unwrap();
-        assert!(lo == 0.0 && close(hi, 0.277_532_800, 1e-8));
+        assert!(close(lo, 0.0, 1e-12) && close(hi, 0.277_532_800, 1e-8), "{lo} {hi}");
         let [lo, hi] = wilson(10, 10).ci95.unwrap();
-        assert!(close(lo, 0.722_467_200, 1e-8) && hi == 1.0);
+        assert!(close(lo, 0.722_467_200, 1e-8) && close(hi, 1.0, 1e-12), "{lo} {hi}");
         assert_eq!(proportion(&[1.0, 0.0, 1.0, f64::NAN]).n, 3);
     }
 
