@@ -276,6 +276,12 @@ pub struct RunEntry {
     pub estimate: f64,
     /// When that estimate was read, s.
     pub estimate_at_s: f64,
+    /// The MAP at the time the paper reports its estimate (50 s in scenario 1, 70 s
+    /// in scenario 2), to compare with the paper's figure; `None` if the run ended
+    /// before it.
+    pub estimate_at_paper_time: Option<f64>,
+    /// That time, s.
+    pub paper_time_s: f64,
     pub truth: f64,
     /// The estimate the manoeuvre was sized from, and when.
     pub decision: Option<Decision>,
@@ -369,6 +375,12 @@ impl RunEntry {
         Self {
             estimate: last.map_or(f64::NAN, |b| b.map),
             estimate_at_s: last.map_or(0.0, |b| b.t),
+            estimate_at_paper_time: record
+                .beliefs
+                .iter()
+                .find(|b| (b.t - paper_time_s(name)).abs() < 1e-6)
+                .map(|b| b.map),
+            paper_time_s: paper_time_s(name),
             truth: experiment.truth(),
             entropy_at_manoeuvre: record.decision.as_ref().map(|d| d.entropy),
             decision: record.decision.clone(),
@@ -382,6 +394,16 @@ impl RunEntry {
             gap_opened_m,
             errors: record.errors.clone(),
         }
+    }
+}
+
+/// When the paper reports experiment `name`'s estimate: 50 s in scenario 1
+/// (`velocity`), 70 s in scenario 2.
+pub fn paper_time_s(name: &str) -> f64 {
+    if name == "velocity" {
+        50.0
+    } else {
+        70.0
     }
 }
 

@@ -250,8 +250,8 @@ pub fn summary_markdown(summary: &Summary) -> String {
     ]
     .into_iter()
     .collect();
-    md.push_str("| experiment | approach | estimate | truth | paper's estimate | entropy at manoeuvre (nats) | control robot / human / background (m/s) | of which after the decision | merged | velocity gain % | gap opened (m) | collisions | plan p50 / p99 (ms) |\n");
-    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("| experiment | approach | MAP at the paper's time | paper's estimate | final MAP | truth | entropy at manoeuvre (nats) | control robot / human / background (m/s) | of which after the decision | merged | velocity gain % | target gap (m) | gap opened (m) | collisions | plan p50 / p99 (ms) |\n");
+    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (name, runs) in &summary.experiments {
         for (approach, r) in runs {
             let paper =
@@ -265,13 +265,22 @@ pub fn summary_markdown(summary: &Summary) -> String {
                     },
                 );
             let c = &r.cumulative_control;
+            // A run that never planned has no latency (passive runs before the
+            // manoeuvre): "–", not 0.
+            let latency = if r.plan_latency_ms.count == 0 {
+                "–".to_string()
+            } else {
+                format!("{:.1} / {:.1}", r.plan_latency_ms.p50, r.plan_latency_ms.p99)
+            };
             let _ = writeln!(
                 md,
-                "| {name} | {approach} | {} (at {:.0} s) | {} | {} | {} | {:.2} / {:.2} / {:.2} | {} | {} | {} | {} | {} | {:.1} / {:.1} |",
+                "| {name} | {approach} | {} (at {:.0} s) | {} | {} (at {:.0} s) | {} | {} | {:.2} / {:.2} / {:.2} | {} | {} | {} | {} | {} | {} | {} |",
+                fmt(r.estimate_at_paper_time, 2),
+                r.paper_time_s,
+                fmt(paper, 2),
                 fmt(Some(r.estimate), 2),
                 r.estimate_at_s,
                 fmt(Some(r.truth), 2),
-                fmt(paper, 2),
                 fmt(r.entropy_at_manoeuvre, 2),
                 c.robot,
                 c.human,
@@ -282,27 +291,31 @@ pub fn summary_markdown(summary: &Summary) -> String {
                 )),
                 if r.merged { "yes" } else { "no" },
                 fmt(r.velocity_gain_pct, 1),
+                fmt(r.decision.as_ref().and_then(|d| d.gap_target_m), 1),
                 fmt(r.gap_opened_m, 1),
                 r.collisions,
-                r.plan_latency_ms.p50,
-                r.plan_latency_ms.p99,
+                latency,
             );
         }
     }
     md.push_str("\nThe paper: scenario 1 — active 23.56 m/s, passive 19.86 m/s at 50 s, +20.04 % human velocity, ≈15.68 m/s background control; scenario 2 — active 48.27 m, passive 108.62 m at 70 s, control reduced by 40.36 % (robot), 14.33 % (human), 37.66 % (background).\n");
     for (name, runs) in &summary.experiments {
         if let (Some(a), Some(p)) = (runs.get("active"), runs.get("passive")) {
-            // Reduction of the active run's control against the passive one's, %;
-            // none where the passive run spent (almost) nothing.
-            let red = |x: f64, y: f64| (y > 1e-6).then(|| 100.0 * (y - x) / y);
+            // Change of the active run's control against the passive one's, %, signed
+            // so that an increase reads as one (+) and a reduction as one (−); none
+            // where the passive run spent (almost) nothing.
+            let change = |x: f64, y: f64| {
+                (y > 1e-6).then(|| format!("{:+.1} %", 100.0 * (x - y) / y))
+            };
+            let pct = |x: f64, y: f64| change(x, y).unwrap_or_else(|| "–".to_string());
             let line = |what: &str,
                         x: &crate::paper::ControlTotals,
                         y: &crate::paper::ControlTotals| {
                 format!(
-                    "\n{name}: active vs passive reduction of cumulative control {what} — robot {} %, human {} %, background {} %.\n",
-                    fmt(red(x.robot, y.robot), 1),
-                    fmt(red(x.human, y.human), 1),
-                    fmt(red(x.background, y.background), 1),
+                    "\n{name}: cumulative control {what}, active against passive (+ = active spends more) — robot {}, human {}, background {}.\n",
+                    pct(x.robot, y.robot),
+                    pct(x.human, y.human),
+                    pct(x.background, y.background),
                 )
             };
             md.push_str(&line(
