@@ -405,7 +405,12 @@ impl CoaxRobot {
                     self.beliefs.push(s.clone());
                 }
                 let half = 0.5 * world.dt();
-                if self.variant.sample_at.iter().any(|&at| (at - t).abs() < half) {
+                if self
+                    .variant
+                    .sample_at
+                    .iter()
+                    .any(|&at| (at - t).abs() < half)
+                {
                     self.samples.push(s.clone());
                 }
                 self.last = Some(s);
@@ -668,7 +673,14 @@ impl RobotController for CoaxRobot {
 
 impl CoaxRobot {
     /// The acceleration of the paper's robot in `mode` at time `t`.
-    fn command(&mut self, mode: Mode, hold_current: bool, t: f64, robot_v: f64, world: &World) -> f64 {
+    fn command(
+        &mut self,
+        mode: Mode,
+        hold_current: bool,
+        t: f64,
+        robot_v: f64,
+        world: &World,
+    ) -> f64 {
         let schedule = self.plan.schedule;
         match mode {
             Mode::Passive if hold_current => 0.0,

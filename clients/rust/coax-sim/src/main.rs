@@ -170,8 +170,8 @@ fn execute(command: Command) -> Result<(), Error> {
                 Some(text) => Model::parse_list(text)?,
                 None => scenario.default_models(),
             };
-            let jobs = jobs
-                .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+            let jobs =
+                jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
             let config = StudyConfig {
                 scenario,
                 humans,
@@ -263,7 +263,8 @@ fn connect(server: Option<String>) -> Result<Connection, Error> {
 }
 
 fn study(server: Option<String>, config: StudyConfig, out: &Path) -> Result<(), Error> {
-    let command = format!(
+    let command =
+        format!(
         "coax-sim study --scenario {} --humans {} --seed {} --noise {} --policies {} --models {}",
         config.scenario.name(),
         config.humans,
@@ -310,7 +311,12 @@ fn study(server: Option<String>, config: StudyConfig, out: &Path) -> Result<(), 
     if failures.is_empty() {
         Ok(())
     } else {
-        Err(format!("{} run(s) collided or saw server errors:\n{}", failures.len(), failures.join("\n")).into())
+        Err(format!(
+            "{} run(s) collided or saw server errors:\n{}",
+            failures.len(),
+            failures.join("\n")
+        )
+        .into())
     }
 }
 

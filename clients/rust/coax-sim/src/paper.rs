@@ -41,7 +41,11 @@ impl Experiment {
     /// derived from the simulated human, so that a `--set` on the world moves it too.
     /// `desired_headway` is the IDM human's s0 + T·v at the robot's cruise speed.
     pub fn truth(&self) -> f64 {
-        truth_of(&self.session, &self.world.human.idm, self.robot.cruise_speed)
+        truth_of(
+            &self.session,
+            &self.world.human.idm,
+            self.robot.cruise_speed,
+        )
     }
 }
 

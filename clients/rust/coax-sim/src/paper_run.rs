@@ -270,7 +270,10 @@ pub fn summary_markdown(summary: &Summary) -> String {
             let latency = if r.plan_latency_ms.count == 0 {
                 "–".to_string()
             } else {
-                format!("{:.1} / {:.1}", r.plan_latency_ms.p50, r.plan_latency_ms.p99)
+                format!(
+                    "{:.1} / {:.1}",
+                    r.plan_latency_ms.p50, r.plan_latency_ms.p99
+                )
             };
             let _ = writeln!(
                 md,
@@ -304,9 +307,8 @@ pub fn summary_markdown(summary: &Summary) -> String {
             // Change of the active run's control against the passive one's, %, signed
             // so that an increase reads as one (+) and a reduction as one (−); none
             // where the passive run spent (almost) nothing.
-            let change = |x: f64, y: f64| {
-                (y > 1e-6).then(|| format!("{:+.1} %", 100.0 * (x - y) / y))
-            };
+            let change =
+                |x: f64, y: f64| (y > 1e-6).then(|| format!("{:+.1} %", 100.0 * (x - y) / y));
             let pct = |x: f64, y: f64| change(x, y).unwrap_or_else(|| "–".to_string());
             let line = |what: &str,
                         x: &crate::paper::ControlTotals,

@@ -503,15 +503,15 @@ pub fn band_chart(
             }
             let line: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
             chart
-                .draw_series(LineSeries::new(line.iter().copied(), colour.stroke_width(2)))?
+                .draw_series(LineSeries::new(
+                    line.iter().copied(),
+                    colour.stroke_width(2),
+                ))?
                 .label(c.label.as_str())
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(2))
                 });
-            chart.draw_series(
-                line.iter()
-                    .map(|&p| Circle::new(p, 3, colour.filled())),
-            )?;
+            chart.draw_series(line.iter().map(|&p| Circle::new(p, 3, colour.filled())))?;
         }
         chart
             .configure_series_labels()

@@ -66,7 +66,10 @@ fn the_truth_follows_the_simulated_human() {
     assert_eq!(c.headway_paper.truth(), 2.0 + 2.0 * 20.0);
     // The old key is still refused, naming itself.
     let err = PaperConfig::load(None, &["velocity.world.human.idm.v0=28".to_string()]).unwrap_err();
-    assert!(err.to_string().contains("velocity.world.human.idm"), "{err}");
+    assert!(
+        err.to_string().contains("velocity.world.human.idm"),
+        "{err}"
+    );
 }
 
 fn coax_sim(args: &[&str]) -> (bool, String, String) {
@@ -84,7 +87,13 @@ fn coax_sim(args: &[&str]) -> (bool, String, String) {
 #[test]
 fn an_unknown_only_is_an_error_listing_the_known_experiments() {
     let dir = std::env::temp_dir().join(format!("coax-sim-only-{}", std::process::id()));
-    let (ok, _, err) = coax_sim(&["paper", "--only", "velosity", "--out", dir.to_str().unwrap()]);
+    let (ok, _, err) = coax_sim(&[
+        "paper",
+        "--only",
+        "velosity",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
     assert!(!ok, "exit 0");
     assert!(
         err.contains("velosity") && err.contains("velocity, headway, headway_paper"),
@@ -99,15 +108,37 @@ fn the_documented_paper_config_example_prints_the_changed_human() {
     assert!(ok, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["velocity"]["world"]["human"]["v0"], 28.0);
-    assert!(v["velocity"].get("truth").is_none(), "the truth is derived, not set");
+    assert!(
+        v["velocity"].get("truth").is_none(),
+        "the truth is derived, not set"
+    );
 }
 
 #[test]
 fn study_refuses_unknown_names_and_two_models_for_now() {
-    let (ok, _, err) = coax_sim(&["study", "--scenario", "velocity", "--policies", "active,pasive", "--out", "/nonexistent/x"]);
-    assert!(!ok && err.contains("\"pasive\"") && err.contains("passive-early"), "{err}");
+    let (ok, _, err) = coax_sim(&[
+        "study",
+        "--scenario",
+        "velocity",
+        "--policies",
+        "active,pasive",
+        "--out",
+        "/nonexistent/x",
+    ]);
+    assert!(
+        !ok && err.contains("\"pasive\"") && err.contains("passive-early"),
+        "{err}"
+    );
     let (ok, _, err) = coax_sim(&["study", "--scenario", "velosity", "--out", "/nonexistent/x"]);
     assert!(!ok && err.contains("velocity, headway"), "{err}");
-    let (ok, _, err) = coax_sim(&["study", "--scenario", "velocity", "--models", "features,idm", "--out", "/nonexistent/x"]);
+    let (ok, _, err) = coax_sim(&[
+        "study",
+        "--scenario",
+        "velocity",
+        "--models",
+        "features,idm",
+        "--out",
+        "/nonexistent/x",
+    ]);
     assert!(!ok && err.contains("issue 15"), "{err}");
 }

@@ -64,7 +64,10 @@ fn every_policy_meets_the_same_human_with_the_same_noise() {
             world.step(&command).unwrap();
             let applied = world.human().unwrap().a;
             let expected = (idm + human.noise[k]).max(-h.idm.b_max);
-            assert!((applied - expected).abs() < 1e-12, "step {k}: {applied} vs {expected}");
+            assert!(
+                (applied - expected).abs() < 1e-12,
+                "step {k}: {applied} vs {expected}"
+            );
         }
     }
 }
@@ -73,15 +76,26 @@ fn every_policy_meets_the_same_human_with_the_same_noise() {
 fn the_same_seed_writes_the_same_study_byte_for_byte_and_the_oracle_is_right() {
     let server = server();
     let client = Client::new(server.url());
-    let policies = [Policy::Active, Policy::Passive, Policy::Excite, Policy::Oracle];
+    let policies = [
+        Policy::Active,
+        Policy::Passive,
+        Policy::Excite,
+        Policy::Oracle,
+    ];
     let mut texts = Vec::new();
     for attempt in 0..2 {
         let plan = StudyPlan::new(config(Scenario::Velocity, 2, &policies)).unwrap();
         let runs = run_all(&client, server.runtime().handle(), &plan, false).unwrap();
         let study = report::study(&plan, runs);
-        let dir = std::env::temp_dir().join(format!("coax-sim-study-{}-{attempt}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("coax-sim-study-{}-{attempt}", std::process::id()));
         report::write(&dir, &study, "coax-sim study (test)").unwrap();
-        for file in ["study.json", "study.md", "error_over_time.svg", "accuracy_by_bin.svg"] {
+        for file in [
+            "study.json",
+            "study.md",
+            "error_over_time.svg",
+            "accuracy_by_bin.svg",
+        ] {
             assert!(dir.join(file).is_file(), "{file} was not written");
         }
         texts.push((
@@ -91,7 +105,12 @@ fn the_same_seed_writes_the_same_study_byte_for_byte_and_the_oracle_is_right() {
         let _ = std::fs::remove_dir_all(&dir);
         // Pairing in the runs themselves: every policy saw the same truth per human.
         for h in 0..2 {
-            let truths: Vec<f64> = study.runs.iter().filter(|r| r.human == h).map(|r| r.truth).collect();
+            let truths: Vec<f64> = study
+                .runs
+                .iter()
+                .filter(|r| r.human == h)
+                .map(|r| r.truth)
+                .collect();
             assert_eq!(truths.len(), policies.len());
             assert!(truths.iter().all(|&t| t == truths[0]));
         }
@@ -102,22 +121,44 @@ fn the_same_seed_writes_the_same_study_byte_for_byte_and_the_oracle_is_right() {
                 assert_eq!(r.regret, Some(0.0));
             }
             if r.policy != Policy::Active {
-                assert!(r.in_band, "{} left the band: {:?}", r.policy.name(), r.robot_speed_gathering);
+                assert!(
+                    r.in_band,
+                    "{} left the band: {:?}",
+                    r.policy.name(),
+                    r.robot_speed_gathering
+                );
             }
         }
         let json: serde_json::Value = serde_json::from_slice(&texts[attempt].0).unwrap();
-        for key in ["scenario", "seed", "humans", "policies", "times", "runs", "summary", "paired"] {
+        for key in [
+            "scenario", "seed", "humans", "policies", "times", "runs", "summary", "paired",
+        ] {
             assert!(json.get(key).is_some(), "study.json lacks {key}");
         }
         let run = &json["runs"][0];
-        for key in ["human", "policy", "truth", "collision", "robot_speed", "decision", "at", "outcome"] {
+        for key in [
+            "human",
+            "policy",
+            "truth",
+            "collision",
+            "robot_speed",
+            "decision",
+            "at",
+            "outcome",
+        ] {
             assert!(run.get(key).is_some(), "a run lacks {key}");
         }
         assert!(run["at"]["10"]["abs_error"]["desired_velocity"].is_number());
         assert!(json["paired"]["active-vs-passive"]["decision_correct"]["n"].is_number());
     }
-    assert!(texts[0].0 == texts[1].0, "study.json differs between two runs of one seed");
-    assert!(texts[0].1 == texts[1].1, "study.md differs between two runs of one seed");
+    assert!(
+        texts[0].0 == texts[1].0,
+        "study.json differs between two runs of one seed"
+    );
+    assert!(
+        texts[0].1 == texts[1].1,
+        "study.md differs between two runs of one seed"
+    );
 }
 
 #[test]
@@ -134,7 +175,14 @@ fn the_oracle_decides_right_in_both_scenarios() {
         assert_eq!(runs.len(), humans);
         for r in runs {
             let d = r.decision.expect("the oracle decides");
-            assert!(d.correct, "{}: human {} truth {} decided {:?}", scenario.name(), r.human, r.truth, d);
+            assert!(
+                d.correct,
+                "{}: human {} truth {} decided {:?}",
+                scenario.name(),
+                r.human,
+                r.truth,
+                d
+            );
             assert!((d.time - 30.0).abs() < 1e-9);
         }
     }

@@ -131,7 +131,13 @@ pub fn time_key(t: f64) -> String {
     format!("{}", t.round() as i64)
 }
 
-fn at_time(plan: &StudyPlan, truth: f64, t: f64, belief: &[f64], map: f64, mean: f64, entropy: f64, models: BTreeMap<String, f64>) -> AtTime {
+fn at_time(
+    plan: &StudyPlan,
+    truth: f64,
+    s: &BeliefSample,
+    models: BTreeMap<String, f64>,
+) -> AtTime {
+    let (t, belief, map, mean, entropy) = (s.t, &s.belief, s.map, s.mean, s.entropy);
     let name = plan.config.scenario.parameter().to_string();
     let lo = quantile_of(&plan.grid, belief, 0.05);
     let hi = quantile_of(&plan.grid, belief, 0.95);
@@ -208,10 +214,7 @@ pub fn measure(
     let mut at = BTreeMap::new();
     for s in samples {
         let m = model_posterior(models, &s.estimate);
-        at.insert(
-            time_key(s.t),
-            at_time(plan, truth, s.t, &s.belief, s.map, s.mean, s.entropy, m),
-        );
+        at.insert(time_key(s.t), at_time(plan, truth, s, m));
     }
     let cruise = experiment.robot.cruise_speed;
     let required = experiment.world.human.idm.min_gap + human.time_gap * cruise;
@@ -230,10 +233,15 @@ pub fn measure(
     });
     if let Some(d) = &record.decision {
         let m = model_posterior(models, &d.estimate);
-        at.insert(
-            "decision".to_string(),
-            at_time(plan, truth, d.t, &d.belief, d.map, d.mean, d.entropy, m),
-        );
+        let s = BeliefSample {
+            t: d.t,
+            belief: d.belief.clone(),
+            map: d.map,
+            mean: d.mean,
+            entropy: d.entropy,
+            estimate: d.estimate.clone(),
+        };
+        at.insert("decision".to_string(), at_time(plan, truth, &s, m));
     }
     let human_track = series.track_of(HUMAN_ID);
     let final_speed = human_track.and_then(|k| mean_speed_over_last(series, k, 20.0));
@@ -334,8 +342,16 @@ pub fn metrics(scenario: Scenario, r: &RunResult) -> Vec<(String, Kind, f64)> {
     let o = |x: Option<f64>| x.unwrap_or(f64::NAN);
     let d = r.decision.as_ref();
     let mut m: Vec<(String, Kind, f64)> = vec![
-        ("decision_correct".into(), Proportion, o(d.map(|d| b(d.correct)))),
-        ("influenced".into(), Proportion, o(d.map(|d| b(d.influence)))),
+        (
+            "decision_correct".into(),
+            Proportion,
+            o(d.map(|d| b(d.correct))),
+        ),
+        (
+            "influenced".into(),
+            Proportion,
+            o(d.map(|d| b(d.influence))),
+        ),
         ("decision_time_s".into(), Mean, o(d.map(|d| d.time))),
         ("regret".into(), Mean, o(r.regret)),
     ];
@@ -344,10 +360,22 @@ pub fn metrics(scenario: Scenario, r: &RunResult) -> Vec<(String, Kind, f64)> {
     for key in &keys {
         let a = r.at.get(key);
         let first = |m: Option<&BTreeMap<String, f64>>| m.and_then(|m| m.values().next().copied());
-        m.push((format!("abs_error_map_at_{key}"), Mean, o(first(a.map(|a| &a.abs_error)))));
-        m.push((format!("abs_error_mean_at_{key}"), Mean, o(first(a.map(|a| &a.abs_error_mean)))));
+        m.push((
+            format!("abs_error_map_at_{key}"),
+            Mean,
+            o(first(a.map(|a| &a.abs_error))),
+        ));
+        m.push((
+            format!("abs_error_mean_at_{key}"),
+            Mean,
+            o(first(a.map(|a| &a.abs_error_mean))),
+        ));
         m.push((format!("entropy_at_{key}"), Mean, o(a.map(|a| a.entropy))));
-        m.push((format!("ci90_covers_truth_at_{key}"), Proportion, o(a.map(|a| b(a.ci90_covers_truth)))));
+        m.push((
+            format!("ci90_covers_truth_at_{key}"),
+            Proportion,
+            o(a.map(|a| b(a.ci90_covers_truth))),
+        ));
         if let Some(a) = a {
             for (model, mass) in &a.models {
                 m.push((format!("model_{model}_at_{key}"), Mean, *mass));
@@ -377,16 +405,32 @@ pub fn metrics(scenario: Scenario, r: &RunResult) -> Vec<(String, Kind, f64)> {
     if let Some(c) = &out.control_after_decision {
         m.push(("control_after_decision_robot".into(), Mean, c.robot));
         m.push(("control_after_decision_human".into(), Mean, c.human));
-        m.push(("control_after_decision_background".into(), Mean, c.background));
+        m.push((
+            "control_after_decision_background".into(),
+            Mean,
+            c.background,
+        ));
     }
-    m.push(("robot_effort_gathering".into(), Mean, out.robot_effort_gathering));
+    m.push((
+        "robot_effort_gathering".into(),
+        Mean,
+        out.robot_effort_gathering,
+    ));
     m.push(("collision".into(), Proportion, b(r.collision)));
     m.push(("min_gap_m".into(), Mean, o(r.min_gap_m)));
     m.push(("min_ttc_s".into(), Mean, o(r.min_ttc_s)));
     m.push(("robot_speed_min".into(), Mean, r.robot_speed.min));
     m.push(("robot_speed_max".into(), Mean, r.robot_speed.max));
-    m.push(("robot_speed_gathering_min".into(), Mean, r.robot_speed_gathering.min));
-    m.push(("robot_speed_gathering_max".into(), Mean, r.robot_speed_gathering.max));
+    m.push((
+        "robot_speed_gathering_min".into(),
+        Mean,
+        r.robot_speed_gathering.min,
+    ));
+    m.push((
+        "robot_speed_gathering_max".into(),
+        Mean,
+        r.robot_speed_gathering.max,
+    ));
     m.push(("in_band".into(), Proportion, b(r.in_band)));
     m
 }

@@ -130,8 +130,16 @@ impl StudyPlan {
         if !(config.noise.is_finite() && config.noise >= 0.0) {
             return Err(format!("--noise {}: must be ≥ 0", config.noise));
         }
-        if let Some(p) = config.policies.iter().find(|p| !p.applies_to(config.scenario)) {
-            return Err(format!("policy {} does not apply to {}", p.name(), config.scenario.name()));
+        if let Some(p) = config
+            .policies
+            .iter()
+            .find(|p| !p.applies_to(config.scenario))
+        {
+            return Err(format!(
+                "policy {} does not apply to {}",
+                p.name(),
+                config.scenario.name()
+            ));
         }
         let band = policy::band(config.scenario);
         let session = session::session_config(config.scenario, &config.models, band)?;
@@ -264,11 +272,13 @@ pub fn run_all(
                     break;
                 };
                 let human = &plan.population[h];
-                let result = run_one(client, runtime, plan, human, policy).map_err(|e| {
-                    format!("human {h} {}: {e}", policy.name())
-                });
+                let result = run_one(client, runtime, plan, human, policy)
+                    .map_err(|e| format!("human {h} {}: {e}", policy.name()));
                 bar.inc(1);
-                results.lock().expect("no worker panicked").push((k, result));
+                results
+                    .lock()
+                    .expect("no worker panicked")
+                    .push((k, result));
             });
         }
     });

@@ -222,6 +222,7 @@ pub fn action_values(grid: &coax_client::wire::ActionGrid) -> Vec<f64> {
 /// `truth` is the human's true value of the estimated parameter (the oracle decides
 /// from it), `robot_actions` the session's robot action grid, `hold` the steps per
 /// stage; `sample_at` the times the study reads the belief at.
+#[allow(clippy::too_many_arguments)] // each is one fact about the run; a struct would only rename them
 pub fn variant(
     policy: Policy,
     scenario: Scenario,
@@ -243,13 +244,7 @@ pub fn variant(
         Scenario::Headway => 1.0,
     };
     match policy {
-        Policy::Active => (
-            Approach::Active,
-            Variant {
-                band: None,
-                ..base
-            },
-        ),
+        Policy::Active => (Approach::Active, Variant { band: None, ..base }),
         Policy::Passive => (Approach::Passive, base),
         Policy::PassiveEarly => (
             Approach::Passive,
@@ -305,7 +300,10 @@ mod tests {
     #[test]
     fn an_unknown_policy_is_an_error_listing_the_known_ones() {
         let err = Policy::parse_list("active,pasive", Scenario::Velocity).unwrap_err();
-        assert!(err.contains("\"pasive\"") && err.contains("passive-early"), "{err}");
+        assert!(
+            err.contains("\"pasive\"") && err.contains("passive-early"),
+            "{err}"
+        );
         let err = Policy::parse_list("always", Scenario::Headway).unwrap_err();
         assert!(!err.contains("always,") && err.contains("oracle"), "{err}");
         assert_eq!(

@@ -88,7 +88,11 @@ pub fn rule(scenario: Scenario) -> String {
 }
 
 /// Per metric, its kind and its value per human (NaN where missing), for one policy.
-fn table(scenario: Scenario, humans: usize, runs: &[&RunResult]) -> BTreeMap<String, (Kind, Vec<f64>)> {
+fn table(
+    scenario: Scenario,
+    humans: usize,
+    runs: &[&RunResult],
+) -> BTreeMap<String, (Kind, Vec<f64>)> {
     let mut out: BTreeMap<String, (Kind, Vec<f64>)> = BTreeMap::new();
     for r in runs {
         for (name, kind, value) in metrics(scenario, r) {
@@ -119,8 +123,11 @@ pub fn bin_edges(scenario: Scenario) -> Vec<f64> {
 /// Summarises the runs.
 pub fn study(plan: &StudyPlan, runs: Vec<RunResult>) -> Study {
     let c = &plan.config;
-    let by_policy: BTreeMap<Policy, Vec<&RunResult>> =
-        c.policies.iter().map(|&p| (p, runs.iter().filter(|r| r.policy == p).collect())).collect();
+    let by_policy: BTreeMap<Policy, Vec<&RunResult>> = c
+        .policies
+        .iter()
+        .map(|&p| (p, runs.iter().filter(|r| r.policy == p).collect()))
+        .collect();
     let tables: BTreeMap<Policy, BTreeMap<String, (Kind, Vec<f64>)>> = by_policy
         .iter()
         .map(|(&p, rs)| (p, table(c.scenario, c.humans, rs)))
@@ -154,17 +161,24 @@ pub fn study(plan: &StudyPlan, runs: Vec<RunResult>) -> Study {
         .map(|w| {
             let (lo, hi) = (w[0], w[1]);
             let last = hi == *edges.last().expect("edges");
-            let inside = |r: &&&RunResult| r.truth >= lo && (r.truth < hi || (last && r.truth <= hi));
+            let inside =
+                |r: &&&RunResult| r.truth >= lo && (r.truth < hi || (last && r.truth <= hi));
             let policies = by_policy
                 .iter()
                 .map(|(p, rs)| {
                     let chosen: Vec<&&RunResult> = rs.iter().filter(inside).collect();
                     let correct: Vec<f64> = chosen
                         .iter()
-                        .map(|r| r.decision.as_ref().map_or(f64::NAN, |d| f64::from(u8::from(d.correct))))
+                        .map(|r| {
+                            r.decision
+                                .as_ref()
+                                .map_or(f64::NAN, |d| f64::from(u8::from(d.correct)))
+                        })
                         .collect();
-                    let regret: Vec<f64> =
-                        chosen.iter().map(|r| r.regret.unwrap_or(f64::NAN)).collect();
+                    let regret: Vec<f64> = chosen
+                        .iter()
+                        .map(|r| r.regret.unwrap_or(f64::NAN))
+                        .collect();
                     (
                         p.name().to_string(),
                         BinCell {
@@ -239,9 +253,18 @@ pub fn shown(scenario: Scenario) -> Vec<(&'static str, &'static str)> {
         ("control_total", "Σ|a|·dt robot+human+bg (m/s)"),
         ("control_robot", "Σ|a|·dt robot (m/s)"),
         ("control_human", "Σ|a|·dt human (m/s)"),
-        ("robot_effort_gathering", "robot Σ|a|·dt until decision (m/s)"),
-        ("robot_speed_gathering_min", "robot min speed until decision (m/s)"),
-        ("robot_speed_gathering_max", "robot max speed until decision (m/s)"),
+        (
+            "robot_effort_gathering",
+            "robot Σ|a|·dt until decision (m/s)",
+        ),
+        (
+            "robot_speed_gathering_min",
+            "robot min speed until decision (m/s)",
+        ),
+        (
+            "robot_speed_gathering_max",
+            "robot max speed until decision (m/s)",
+        ),
         ("in_band", "robot stayed in band until decision"),
         ("robot_speed_min", "robot min speed, whole run (m/s)"),
         ("robot_speed_max", "robot max speed, whole run (m/s)"),
@@ -260,10 +283,7 @@ fn escape(text: &str) -> String {
 /// `study.md`: the setup and the tables. `command` is the command line that made it.
 pub fn markdown(s: &Study, command: &str) -> String {
     let n = s.humans;
-    let mut md = format!(
-        "# coax-sim study: {}\n\n`{command}`\n\n",
-        s.scenario.name()
-    );
+    let mut md = format!("# coax-sim study: {}\n\n`{command}`\n\n", s.scenario.name());
     let _ = writeln!(
         md,
         "{} humans (seed {}), action noise σ = {} m/s², models {}, estimating `{}`; robot speed band \
@@ -284,18 +304,30 @@ pub fn markdown(s: &Study, command: &str) -> String {
         let _ = writeln!(md, "|---|{}", "---|".repeat(cols.len()));
     };
     md.push_str("## Per policy\n\n");
-    header(&mut md, "metric", &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>());
+    header(
+        &mut md,
+        "metric",
+        &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>(),
+    );
     for (key, label) in shown(s.scenario) {
         let cells: Vec<String> = policies
             .iter()
-            .map(|p| s.summary.get(*p).and_then(|m| m.get(key)).map_or("–".into(), |i| cell(i, 2, n)))
+            .map(|p| {
+                s.summary
+                    .get(*p)
+                    .and_then(|m| m.get(key))
+                    .map_or("–".into(), |i| cell(i, 2, n))
+            })
             .collect();
         let _ = writeln!(md, "| {} | {} |", escape(label), cells.join(" | "));
     }
     if !s.paired.is_empty() {
         md.push_str("\n## Paired differences active − X (same humans, same noise)\n\n");
         let names: Vec<String> = s.paired.keys().cloned().collect();
-        let cols: Vec<String> = names.iter().map(|k| k.replace("active-vs-", "active − ")).collect();
+        let cols: Vec<String> = names
+            .iter()
+            .map(|k| k.replace("active-vs-", "active − "))
+            .collect();
         header(&mut md, "metric", &cols);
         for (key, label) in shown(s.scenario) {
             let cells: Vec<String> = names
@@ -306,24 +338,42 @@ pub fn markdown(s: &Study, command: &str) -> String {
         }
     }
     md.push_str("\n## |MAP − truth| over time\n\n");
-    header(&mut md, "t (s)", &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>());
+    header(
+        &mut md,
+        "t (s)",
+        &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>(),
+    );
     let mut keys: Vec<String> = s.times.iter().map(|&t| time_key(t)).collect();
     keys.push("decision".into());
     for key in &keys {
         let metric = format!("abs_error_map_at_{key}");
         let cells: Vec<String> = policies
             .iter()
-            .map(|p| s.summary.get(*p).and_then(|m| m.get(&metric)).map_or("–".into(), |i| cell(i, 2, n)))
+            .map(|p| {
+                s.summary
+                    .get(*p)
+                    .and_then(|m| m.get(&metric))
+                    .map_or("–".into(), |i| cell(i, 2, n))
+            })
             .collect();
         let _ = writeln!(md, "| {key} | {} |", cells.join(" | "));
     }
     md.push_str("\n## Entropy over time (nats)\n\n");
-    header(&mut md, "t (s)", &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>());
+    header(
+        &mut md,
+        "t (s)",
+        &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>(),
+    );
     for key in &keys {
         let metric = format!("entropy_at_{key}");
         let cells: Vec<String> = policies
             .iter()
-            .map(|p| s.summary.get(*p).and_then(|m| m.get(&metric)).map_or("–".into(), |i| cell(i, 2, n)))
+            .map(|p| {
+                s.summary
+                    .get(*p)
+                    .and_then(|m| m.get(&metric))
+                    .map_or("–".into(), |i| cell(i, 2, n))
+            })
             .collect();
         let _ = writeln!(md, "| {key} | {} |", cells.join(" | "));
     }
@@ -332,7 +382,11 @@ pub fn markdown(s: &Study, command: &str) -> String {
         Scenario::Headway => "true T (s)",
     };
     md.push_str("\n## Decision quality across the truth: accuracy / regret\n\n");
-    header(&mut md, unit, &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>());
+    header(
+        &mut md,
+        unit,
+        &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>(),
+    );
     for b in &s.bins {
         let cells: Vec<String> = policies
             .iter()
@@ -348,7 +402,13 @@ pub fn markdown(s: &Study, command: &str) -> String {
             })
             .collect();
         let n_bin = b.policies.values().next().map_or(0, |c| c.accuracy.n);
-        let _ = writeln!(md, "| {}–{} (n {n_bin}) | {} |", b.lo, b.hi, cells.join(" | "));
+        let _ = writeln!(
+            md,
+            "| {}–{} (n {n_bin}) | {} |",
+            b.lo,
+            b.hi,
+            cells.join(" | ")
+        );
     }
     let errors: usize = s.runs.iter().map(|r| r.errors.len()).sum();
     let collisions = s.runs.iter().filter(|r| r.collision).count();
@@ -369,7 +429,10 @@ fn curves_over_time(s: &Study, prefix: &str) -> Vec<BandCurve> {
                 .times
                 .iter()
                 .filter_map(|&t| {
-                    let i = s.summary.get(p.name())?.get(&format!("{prefix}_at_{}", time_key(t)))?;
+                    let i = s
+                        .summary
+                        .get(p.name())?
+                        .get(&format!("{prefix}_at_{}", time_key(t)))?;
                     Some((t, i.mean?, i.ci95))
                 })
                 .collect(),

@@ -42,11 +42,7 @@ impl Model {
             let m = match name {
                 "features" => Model::Features,
                 "idm" => Model::Idm,
-                other => {
-                    return Err(format!(
-                        "unknown model {other:?} (known: features, idm)"
-                    ))
-                }
+                other => return Err(format!("unknown model {other:?} (known: features, idm)")),
             };
             if out.contains(&m) {
                 return Err(format!("model {name:?} is listed twice"));
@@ -98,7 +94,11 @@ pub fn session_config(
         return Err(format!(
             "--models {}: this server takes one model per session until several-model \
              beliefs land (issue 15)",
-            models.iter().map(|m| m.name()).collect::<Vec<_>>().join(",")
+            models
+                .iter()
+                .map(|m| m.name())
+                .collect::<Vec<_>>()
+                .join(",")
         ));
     };
     config.human.model = model.wire();
@@ -130,9 +130,14 @@ mod tests {
         let p = &c.parameters[0];
         assert_eq!((p.count, p.max), (29, 36.0));
         assert!((p.min - 36.0 / 29.0).abs() < 1e-12);
-        let err = session_config(Scenario::Velocity, &[Model::Features, Model::Idm], band)
-            .unwrap_err();
-        assert!(err.contains("features,idm") && err.contains("issue 15"), "{err}");
-        assert!(Model::parse_list("features,idn").unwrap_err().contains("known"));
+        let err =
+            session_config(Scenario::Velocity, &[Model::Features, Model::Idm], band).unwrap_err();
+        assert!(
+            err.contains("features,idm") && err.contains("issue 15"),
+            "{err}"
+        );
+        assert!(Model::parse_list("features,idn")
+            .unwrap_err()
+            .contains("known"));
     }
 }

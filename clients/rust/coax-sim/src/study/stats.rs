@@ -250,7 +250,10 @@ mod tests {
         let i = mean_ci(&[1.0, 2.0, 3.0, 4.0, 5.0]);
         assert_eq!(i.mean, Some(3.0));
         let [lo, hi] = i.ci95.unwrap();
-        assert!(close(lo, 1.036_757, 1e-6) && close(hi, 4.963_243, 1e-6), "{lo} {hi}");
+        assert!(
+            close(lo, 1.036_757, 1e-6) && close(hi, 4.963_243, 1e-6),
+            "{lo} {hi}"
+        );
         assert_eq!(i.n, 5);
         assert_eq!(mean_ci(&[2.0]).ci95, None);
         assert_eq!(mean_ci(&[f64::NAN]).n, 0);
@@ -262,13 +265,22 @@ mod tests {
     fn wilson_intervals_match_hand_computation() {
         let i = wilson(27, 30);
         let [lo, hi] = i.ci95.unwrap();
-        assert!(close(lo, 0.743_789_174, 1e-8) && close(hi, 0.965_400_111, 1e-8), "{lo} {hi}");
+        assert!(
+            close(lo, 0.743_789_174, 1e-8) && close(hi, 0.965_400_111, 1e-8),
+            "{lo} {hi}"
+        );
         let [lo, hi] = wilson(24, 30).ci95.unwrap();
         assert!(close(lo, 0.626_943_036, 1e-8) && close(hi, 0.904_948_928, 1e-8));
         let [lo, hi] = wilson(0, 10).ci95.unwrap();
-        assert!(close(lo, 0.0, 1e-12) && close(hi, 0.277_532_800, 1e-8), "{lo} {hi}");
+        assert!(
+            close(lo, 0.0, 1e-12) && close(hi, 0.277_532_800, 1e-8),
+            "{lo} {hi}"
+        );
         let [lo, hi] = wilson(10, 10).ci95.unwrap();
-        assert!(close(lo, 0.722_467_200, 1e-8) && close(hi, 1.0, 1e-12), "{lo} {hi}");
+        assert!(
+            close(lo, 0.722_467_200, 1e-8) && close(hi, 1.0, 1e-12),
+            "{lo} {hi}"
+        );
         assert_eq!(proportion(&[1.0, 0.0, 1.0, f64::NAN]).n, 3);
     }
 
