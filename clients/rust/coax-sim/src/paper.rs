@@ -39,10 +39,37 @@ pub struct Experiment {
     /// The session the robot creates on the server.
     pub session: wire::SessionConfig,
     pub robot: RobotPlan,
-    /// The true value of the estimated parameter (its unit), for scoring only.
-    pub truth: f64,
     /// Unit of the estimated parameter, for labels.
     pub unit: String,
+}
+
+impl Experiment {
+    /// The true value of the estimated parameter (its unit), for scoring only:
+    /// derived from the simulated human, so that a `--set` on the world moves it too.
+    /// `desired_headway` is the IDM human's s0 + T·v at the robot's cruise speed.
+    pub fn truth(&self) -> f64 {
+        truth_of(
+            &self.session,
+            &self.world.human.idm,
+            self.robot.cruise_speed,
+        )
+    }
+}
+
+/// The value of the session's (first) estimated parameter for the IDM driver `idm`:
+/// `desired_velocity` = v0, `time_gap` = T, `min_gap` = s0, `a_max`, `b`, and
+/// `desired_headway` = s0 + T·v at speed `v` (m/s).
+pub fn truth_of(session: &wire::SessionConfig, idm: &crate::idm::IdmParams, v: f64) -> f64 {
+    use wire::ParameterName as P;
+    match session.parameters.first().map(|p| p.name) {
+        Some(P::DesiredVelocity) => idm.v0,
+        Some(P::TimeGap) => idm.time_gap,
+        Some(P::MinGap) => idm.min_gap,
+        Some(P::AMax) => idm.a_max,
+        Some(P::B) => idm.b,
+        Some(P::DesiredHeadway) => idm.min_gap + idm.time_gap * v,
+        None => f64::NAN,
+    }
 }
 
 /// The experiments, by name (`velocity`, `headway`, `headway_paper`,
@@ -136,7 +163,6 @@ impl Default for PaperConfig {
             ..wire::HumanConfig::default()
         };
         let velocity = Experiment {
-            truth: s1.human.idm.v0,
             session: base_session(
                 grid(wire::ParameterName::DesiredVelocity, 0.0, 36.0, 30),
                 velocity_human,
@@ -172,7 +198,6 @@ impl Default for PaperConfig {
             speed: SCENARIO2_SPEED,
         };
         let headway = Experiment {
-            truth: s2.human.idm.time_gap,
             session: wire::SessionConfig {
                 robot: gentle.clone(),
                 ..base_session(grid(wire::ParameterName::TimeGap, 0.5, 3.4, 30), idm_human)
@@ -198,8 +223,6 @@ impl Default for PaperConfig {
             ..wire::HumanConfig::default()
         };
         let headway_paper = Experiment {
-            // The IDM human's desired headway at 20 m/s: s0 + T·v.
-            truth: s2.human.idm.min_gap + s2.human.idm.time_gap * s2.robot.v,
             session: wire::SessionConfig {
                 robot: gentle,
                 ..base_session(
@@ -242,7 +265,7 @@ impl Default for PaperConfig {
 
 impl PaperConfig {
     /// The default experiments, or a JSON file, with `--set` overrides applied
-    /// (`velocity.world.human.idm.v0=27`, `headway.robot.manoeuvre.quantile=0.8`).
+    /// (`velocity.world.human.v0=27`, `headway.robot.manoeuvre.quantile=0.8`).
     pub fn load(file: Option<&Path>, sets: &[String]) -> Result<Self, Box<dyn std::error::Error>> {
         let mut value = match file {
             Some(path) => serde_json::from_str(&std::fs::read_to_string(path)?)?,
@@ -256,6 +279,21 @@ impl PaperConfig {
             e.world.check()?;
         }
         Ok(config)
+    }
+
+    /// The experiments' names, in order.
+    pub const NAMES: [&'static str; 4] =
+        ["velocity", "headway", "headway_paper", "velocity_models"];
+
+    /// Checks `--only` names: an unknown one is an error listing the known ones.
+    pub fn check_only(only: &[String]) -> Result<(), String> {
+        match only.iter().find(|o| !Self::NAMES.contains(&o.as_str())) {
+            Some(bad) => Err(format!(
+                "--only {bad:?}: no such experiment (known: {})",
+                Self::NAMES.join(", ")
+            )),
+            None => Ok(()),
+        }
     }
 
     pub fn experiments(&self) -> [(&'static str, &Experiment); 4] {
@@ -288,6 +326,12 @@ pub struct RunEntry {
     pub estimate: f64,
     /// When that estimate was read, s.
     pub estimate_at_s: f64,
+    /// The MAP at the time the paper reports its estimate (50 s in scenario 1, 70 s
+    /// in scenario 2), to compare with the paper's figure; `None` if the run ended
+    /// before it.
+    pub estimate_at_paper_time: Option<f64>,
+    /// That time, s.
+    pub paper_time_s: f64,
     pub truth: f64,
     /// The estimate the manoeuvre was sized from, and when.
     pub decision: Option<Decision>,
@@ -416,7 +460,13 @@ impl RunEntry {
         Self {
             estimate: last.map_or(f64::NAN, |b| b.map),
             estimate_at_s: last.map_or(0.0, |b| b.t),
-            truth: experiment.truth,
+            estimate_at_paper_time: record
+                .beliefs
+                .iter()
+                .find(|b| (b.t - paper_time_s(name)).abs() < 1e-6)
+                .map(|b| b.map),
+            paper_time_s: paper_time_s(name),
+            truth: experiment.truth(),
             entropy_at_manoeuvre: record.decision.as_ref().map(|d| d.entropy),
             decision: record.decision.clone(),
             cumulative_control: totals(0.0),
@@ -436,6 +486,16 @@ impl RunEntry {
             model_confident: record.model_confident.clone(),
             errors: record.errors.clone(),
         }
+    }
+}
+
+/// When the paper reports experiment `name`'s estimate: 50 s in scenario 1
+/// (`velocity`), 70 s in scenario 2.
+pub fn paper_time_s(name: &str) -> f64 {
+    if name == "velocity" {
+        50.0
+    } else {
+        70.0
     }
 }
 

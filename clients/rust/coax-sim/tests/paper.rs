@@ -128,8 +128,14 @@ fn probing_tells_the_idm_human_from_the_features_model_sooner_than_watching() {
     );
     let at_decision = active.models_at_decision.as_ref().expect("a decision");
     assert!(at_decision["idm"] >= 0.9, "{at_decision:?}");
-    let a = active.model_confident.as_ref().expect("active tells them apart");
+    let a = active
+        .model_confident
+        .as_ref()
+        .expect("active tells them apart");
     assert_eq!(a.model, "idm");
-    let p_time = passive.model_confident.as_ref().map_or(f64::INFINITY, |p| p.t);
+    let p_time = passive
+        .model_confident
+        .as_ref()
+        .map_or(f64::INFINITY, |p| p.t);
     assert!(a.t < p_time, "active at {} s, passive at {p_time} s", a.t);
 }
