@@ -1,210 +1,298 @@
-//! Prometheus metrics in the text exposition format (version 0.0.4), kept by hand:
-//! a few series do not justify a metrics framework.
+//! Prometheus metrics in the text exposition format (version 0.0.4), kept with
+//! `prometheus-client` (the Prometheus project's Rust client).
+//!
+//! Why that crate rather than the hand-written registry it replaces, or
+//! `metrics` + `metrics-exporter-prometheus`:
+//! - its label sets are types: every label here is an enum or a `&'static str`
+//!   chosen from a fixed list, so no label can take its value from a request
+//!   (a request with a 20 KB method name once made a series of its own, and 400 of
+//!   them grew the process by 300 MiB);
+//! - each server has its own [`Registry`], where `metrics` installs one global
+//!   recorder per process (the tests run many servers in one process);
+//! - a request updates its series' atomics under a shared read lock; only the
+//!   first request of a new label set takes the write lock, and there are at most
+//!   `methods × routes × statuses` of those.
 //!
 //! Series:
 //! - `coax_http_requests_total{method, route, status}`: counter;
 //! - `coax_http_request_duration_seconds{method, route, status}`: histogram, s;
 //! - `coax_sessions_live`: gauge, sessions held by the store;
-//! - `coax_belief_updates_total`: counter, observations applied to beliefs.
+//! - `coax_belief_updates_total`: counter, observations applied to beliefs;
+//! - `coax_plans_total`, `coax_plan_compute_seconds_total`, `coax_plans_rejected_total`.
+//!
+//! Labels, each from a closed set: `method` one of the nine methods of RFC 9110
+//! or `other`; `route` one of [`ROUTES`] (the route templates, never the raw path),
+//! `other` for a matched route not in the list and `unmatched` for none; `status`
+//! the status code the server answered, which the server chooses.
 
-use std::collections::BTreeMap;
 use std::fmt::Write;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::AtomicU64;
 use std::sync::Arc;
 use std::time::Instant;
 
 use axum::extract::{MatchedPath, Request, State};
+use axum::http::Method;
 use axum::middleware::Next;
 use axum::response::Response;
-use parking_lot::Mutex;
+use prometheus_client::encoding::{EncodeLabelSet, EncodeLabelValue, LabelValueEncoder};
+use prometheus_client::metrics::counter::Counter;
+use prometheus_client::metrics::family::Family;
+use prometheus_client::metrics::gauge::Gauge;
+use prometheus_client::metrics::histogram::Histogram;
+use prometheus_client::registry::Registry;
 
 /// Upper bounds of the latency histogram's buckets, s.
 const BUCKETS: [f64; 14] = [
     0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0,
 ];
 
-#[derive(Debug, Default)]
-pub struct Metrics {
-    requests: Mutex<BTreeMap<RequestKey, Latencies>>,
-    belief_updates: AtomicU64,
-    plans: AtomicU64,
-    plan_micros: AtomicU64,
-    plans_rejected: AtomicU64,
+/// The route templates a `route` label may name: the route table's, and the
+/// documentation's.
+pub const ROUTES: [&str; 11] = [
+    "/v1/sessions",
+    "/v1/sessions/{id}",
+    "/v1/sessions/{id}/observations",
+    "/v1/sessions/{id}/plan",
+    "/healthz",
+    "/readyz",
+    "/metrics",
+    "/openapi.json",
+    "/docs",
+    "/docs/",
+    "/docs/{*rest}",
+];
+
+/// The `method` label.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum MethodLabel {
+    Get,
+    Head,
+    Post,
+    Put,
+    Delete,
+    Connect,
+    Options,
+    Trace,
+    Patch,
+    Other,
 }
 
-#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
-struct RequestKey {
-    method: String,
-    route: String,
+impl MethodLabel {
+    fn of(method: &Method) -> Self {
+        match *method {
+            Method::GET => Self::Get,
+            Method::HEAD => Self::Head,
+            Method::POST => Self::Post,
+            Method::PUT => Self::Put,
+            Method::DELETE => Self::Delete,
+            Method::CONNECT => Self::Connect,
+            Method::OPTIONS => Self::Options,
+            Method::TRACE => Self::Trace,
+            Method::PATCH => Self::Patch,
+            _ => Self::Other,
+        }
+    }
+
+    fn as_str(self) -> &'static str {
+        match self {
+            Self::Get => "GET",
+            Self::Head => "HEAD",
+            Self::Post => "POST",
+            Self::Put => "PUT",
+            Self::Delete => "DELETE",
+            Self::Connect => "CONNECT",
+            Self::Options => "OPTIONS",
+            Self::Trace => "TRACE",
+            Self::Patch => "PATCH",
+            Self::Other => "other",
+        }
+    }
+}
+
+impl EncodeLabelValue for MethodLabel {
+    fn encode(&self, encoder: &mut LabelValueEncoder) -> Result<(), std::fmt::Error> {
+        encoder.write_str(self.as_str())
+    }
+}
+
+/// The `route` label of a request matched to `matched` (`None`: no route).
+fn route_label(matched: Option<&str>) -> &'static str {
+    match matched {
+        None => "unmatched",
+        Some(path) => ROUTES
+            .iter()
+            .find(|r| **r == path)
+            .copied()
+            .unwrap_or("other"),
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash, EncodeLabelSet)]
+struct RequestLabels {
+    method: MethodLabel,
+    route: &'static str,
     status: u16,
 }
 
-#[derive(Debug, Default)]
-struct Latencies {
-    /// Non-cumulative counts per bucket of [`BUCKETS`], then one for +Inf.
-    buckets: [u64; BUCKETS.len() + 1],
-    count: u64,
-    sum: f64,
+type LatencyFamily = Family<RequestLabels, Histogram, fn() -> Histogram>;
+
+fn latency_histogram() -> Histogram {
+    Histogram::new(BUCKETS)
+}
+
+/// The server's series; one per [`AppState`](super::AppState).
+#[derive(Debug)]
+pub struct Metrics {
+    registry: Registry,
+    requests: Family<RequestLabels, Counter>,
+    latencies: LatencyFamily,
+    sessions_live: Gauge,
+    belief_updates: Counter,
+    plans: Counter,
+    plan_seconds: Counter<f64, AtomicU64>,
+    plans_rejected: Counter,
+}
+
+impl Default for Metrics {
+    fn default() -> Self {
+        let mut registry = Registry::default();
+        let requests = Family::<RequestLabels, Counter>::default();
+        registry.register(
+            "coax_http_requests",
+            "HTTP requests answered",
+            requests.clone(),
+        );
+        let latencies: LatencyFamily = Family::new_with_constructor(latency_histogram);
+        registry.register(
+            "coax_http_request_duration_seconds",
+            "HTTP request latency",
+            latencies.clone(),
+        );
+        let sessions_live = Gauge::default();
+        registry.register(
+            "coax_sessions_live",
+            "Sessions held by the store",
+            sessions_live.clone(),
+        );
+        let belief_updates = Counter::default();
+        registry.register(
+            "coax_belief_updates",
+            "Observations applied to beliefs",
+            belief_updates.clone(),
+        );
+        let plans = Counter::default();
+        registry.register("coax_plans", "Plans computed", plans.clone());
+        let plan_seconds = Counter::<f64, AtomicU64>::default();
+        registry.register(
+            "coax_plan_compute_seconds",
+            "Planner time spent on plans",
+            plan_seconds.clone(),
+        );
+        let plans_rejected = Counter::default();
+        registry.register(
+            "coax_plans_rejected",
+            "Plans answered 503 because the planner held its limit of queued plans",
+            plans_rejected.clone(),
+        );
+        Self {
+            registry,
+            requests,
+            latencies,
+            sessions_live,
+            belief_updates,
+            plans,
+            plan_seconds,
+            plans_rejected,
+        }
+    }
 }
 
 impl Metrics {
-    /// Records one finished request; `route` is the matched route template.
-    pub fn record_request(&self, method: &str, route: &str, status: u16, seconds: f64) {
-        let key = RequestKey {
-            method: method.to_string(),
-            route: route.to_string(),
+    /// Records one finished request; `route` is the matched route template, if any.
+    pub fn record_request(&self, method: &Method, route: Option<&str>, status: u16, seconds: f64) {
+        let labels = RequestLabels {
+            method: MethodLabel::of(method),
+            route: route_label(route),
             status,
         };
-        let mut requests = self.requests.lock();
-        let l = requests.entry(key).or_default();
-        let bucket = BUCKETS
-            .iter()
-            .position(|&le| seconds <= le)
-            .unwrap_or(BUCKETS.len());
-        l.buckets[bucket] += 1;
-        l.count += 1;
-        l.sum += seconds;
+        self.requests.get_or_create(&labels).inc();
+        self.latencies.get_or_create(&labels).observe(seconds);
     }
 
     /// Counts `n` observations applied to a belief.
     pub fn record_belief_updates(&self, n: u64) {
-        self.belief_updates.fetch_add(n, Ordering::Relaxed);
+        self.belief_updates.inc_by(n);
     }
 
     /// Counts one plan computed in `micros` µs of planner time.
     pub fn record_plan(&self, micros: u64) {
-        self.plans.fetch_add(1, Ordering::Relaxed);
-        self.plan_micros.fetch_add(micros, Ordering::Relaxed);
+        self.plans.inc();
+        self.plan_seconds.inc_by(micros as f64 * 1e-6);
     }
 
     /// A plan answered 503 because the planner's queue was full.
     pub fn record_plan_rejected(&self) {
-        self.plans_rejected.fetch_add(1, Ordering::Relaxed);
+        self.plans_rejected.inc();
     }
 
     /// Every series, in the text exposition format.
     pub fn render(&self, live_sessions: usize) -> String {
+        self.sessions_live
+            .set(i64::try_from(live_sessions).unwrap_or(i64::MAX));
         let mut out = String::new();
-        let requests = self.requests.lock();
-        out.push_str("# HELP coax_http_requests_total HTTP requests answered.\n");
-        out.push_str("# TYPE coax_http_requests_total counter\n");
-        for (k, l) in requests.iter() {
-            let _ = writeln!(
-                out,
-                "coax_http_requests_total{{{}}} {}",
-                k.labels(),
-                l.count
-            );
+        if let Err(e) =
+            prometheus_client::encoding::prometheus_text::encode(&mut out, &self.registry)
+        {
+            tracing::error!(error = %e, "cannot render the metrics");
+            let _ = writeln!(out, "# the metrics could not be rendered");
         }
-        out.push_str("# HELP coax_http_request_duration_seconds HTTP request latency.\n");
-        out.push_str("# TYPE coax_http_request_duration_seconds histogram\n");
-        for (k, l) in requests.iter() {
-            let labels = k.labels();
-            let mut cumulative = 0;
-            for (i, n) in l.buckets.iter().enumerate() {
-                cumulative += n;
-                let le = BUCKETS.get(i).map_or("+Inf".to_string(), |b| b.to_string());
-                let _ = writeln!(
-                    out,
-                    "coax_http_request_duration_seconds_bucket{{{labels},le=\"{le}\"}} {cumulative}"
-                );
-            }
-            let _ = writeln!(
-                out,
-                "coax_http_request_duration_seconds_sum{{{labels}}} {}",
-                l.sum
-            );
-            let _ = writeln!(
-                out,
-                "coax_http_request_duration_seconds_count{{{labels}}} {}",
-                l.count
-            );
-        }
-        drop(requests);
-        scalar(
-            &mut out,
-            "coax_sessions_live",
-            "gauge",
-            "Sessions held by the store.",
-            live_sessions,
-        );
-        let updates = self.belief_updates.load(Ordering::Relaxed);
-        scalar(
-            &mut out,
-            "coax_belief_updates_total",
-            "counter",
-            "Observations applied to beliefs.",
-            updates,
-        );
-        let plans = self.plans.load(Ordering::Relaxed);
-        scalar(
-            &mut out,
-            "coax_plans_total",
-            "counter",
-            "Plans computed.",
-            plans,
-        );
-        let seconds = self.plan_micros.load(Ordering::Relaxed) as f64 * 1e-6;
-        scalar(
-            &mut out,
-            "coax_plan_compute_seconds_total",
-            "counter",
-            "Planner time spent on plans.",
-            seconds,
-        );
-        scalar(
-            &mut out,
-            "coax_plans_rejected_total",
-            "counter",
-            "Plans answered 503 because the planner held its limit of queued plans.",
-            self.plans_rejected.load(Ordering::Relaxed),
-        );
         out
     }
 }
 
-/// One unlabelled series in the text exposition format: its HELP and TYPE lines, then
-/// its value.
-fn scalar(out: &mut String, name: &str, kind: &str, help: &str, value: impl std::fmt::Display) {
-    let _ = writeln!(
-        out,
-        "# HELP {name} {help}\n# TYPE {name} {kind}\n{name} {value}"
-    );
-}
+/// The content type of [`Metrics::render`]'s text.
+pub const CONTENT_TYPE: &str = prometheus_client::encoding::prometheus_text::CONTENT_TYPE;
 
-impl RequestKey {
-    fn labels(&self) -> String {
-        format!(
-            "method=\"{}\",route=\"{}\",status=\"{}\"",
-            self.method,
-            escape(&self.route),
-            self.status
-        )
-    }
-}
-
-fn escape(label: &str) -> String {
-    label
-        .replace('\\', "\\\\")
-        .replace('"', "\\\"")
-        .replace('\n', "\\n")
-}
-
-/// Middleware: counts and times every request by its route template (not its raw
-/// path, so that session ids do not explode the label set).
+/// Middleware: counts and times every request by its method, route template and
+/// status, each from a closed set (see the module's documentation).
 pub async fn track(State(metrics): State<Arc<Metrics>>, req: Request, next: Next) -> Response {
     let start = Instant::now();
-    let method = req.method().to_string();
-    let route = req
-        .extensions()
-        .get::<MatchedPath>()
-        .map_or_else(|| "unmatched".to_string(), |p| p.as_str().to_string());
+    let method = req.method().clone();
+    let route = req.extensions().get::<MatchedPath>().cloned();
     let response = next.run(req).await;
     metrics.record_request(
         &method,
-        &route,
+        route.as_ref().map(MatchedPath::as_str),
         response.status().as_u16(),
         start.elapsed().as_secs_f64(),
     );
     response
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn labels_come_from_closed_sets() {
+        let metrics = Metrics::default();
+        for n in 0..50 {
+            let method = Method::from_bytes(format!("M{n}{}", "X".repeat(1000)).as_bytes())
+                .expect("a token");
+            metrics.record_request(&method, Some(&format!("/raw/{n}")), 404, 0.001);
+            metrics.record_request(&method, None, 405, 0.001);
+        }
+        let text = metrics.render(0);
+        let series = text
+            .lines()
+            .filter(|l| l.starts_with("coax_http_requests_total{"))
+            .count();
+        assert_eq!(series, 2, "{text}");
+        assert!(text.len() < 10_000, "{} bytes", text.len());
+        assert!(text
+            .contains(r#"coax_http_requests_total{method="other",route="other",status="404"} 50"#));
+        assert!(text.contains(
+            r#"coax_http_requests_total{method="other",route="unmatched",status="405"} 50"#
+        ));
+    }
 }

@@ -54,3 +54,55 @@ async fn the_docs_page_is_served_without_network() {
     assert_eq!(r.status, StatusCode::OK);
     assert!(r.text().contains("swagger"), "{}", r.text());
 }
+
+#[tokio::test]
+async fn metrics_labels_come_from_closed_sets_whatever_the_requests() {
+    use axum::body::Body;
+    use axum::http::Method;
+
+    let app = TestApp::new();
+    // Distinct 20 KB methods on routes and paths that do not exist, with no key:
+    // each used to become a series of its own, never freed.
+    for n in 0..200 {
+        let method =
+            Method::from_bytes(format!("X{n}{}", "M".repeat(20_000)).as_bytes()).expect("a token");
+        let path = format!("/no/such/{n}/{}", "p".repeat(1000));
+        let r = app
+            .request(method.clone(), &path, None, Body::empty())
+            .await;
+        assert_eq!(r.status, StatusCode::NOT_FOUND);
+        let r = app
+            .request(method, "/v1/sessions", None, Body::empty())
+            .await;
+        assert_eq!(r.status, StatusCode::METHOD_NOT_ALLOWED);
+    }
+    let text = app.get("/metrics").await.text();
+    assert!(text.len() < 20_000, "/metrics is {} bytes", text.len());
+    assert!(!text.contains("MMMM") && !text.contains("/no/such"));
+    // The two label sets above; `/metrics` itself is counted once answered.
+    let series = text
+        .lines()
+        .filter(|l| l.starts_with("coax_http_requests_total{"))
+        .count();
+    assert_eq!(series, 2, "{text}");
+    for line in [
+        r#"coax_http_requests_total{method="other",route="unmatched",status="404"} 200"#,
+        r#"coax_http_requests_total{method="other",route="/v1/sessions",status="405"} 200"#,
+    ] {
+        assert!(
+            text.lines().any(|l| l == line),
+            "missing `{line}` in\n{text}"
+        );
+    }
+}
+
+#[test]
+fn every_documented_route_is_a_metrics_route_label() {
+    let api = coax::server::openapi();
+    for path in api.paths.paths.keys() {
+        assert!(
+            coax::server::metrics::ROUTES.contains(&path.as_str()),
+            "{path} is missing from metrics::ROUTES"
+        );
+    }
+}
