@@ -214,6 +214,7 @@ pub struct Application {
     listener: tokio::net::TcpListener,
     router: Router,
     store: Backend,
+    connections: serve::ConnectionSettings,
 }
 
 /// The store of an [`Application`], for its background task.
@@ -259,11 +260,20 @@ impl Application {
             ),
             Some(keys) => tracing::info!(tenants = keys.tenants(), "API keys required on /v1"),
         }
+        let mut connections = settings.connections();
+        let fd_limit = serve::raise_fd_limit();
+        connections.max_connections = serve::connection_cap(connections.max_connections, fd_limit);
+        tracing::info!(
+            open_files = fd_limit,
+            max_connections = connections.max_connections,
+            "connection limit"
+        );
         let listener = tokio::net::TcpListener::bind(settings.bind).await?;
         Ok(Self {
             listener,
             router: app(state),
             store,
+            connections,
         })
     }
 
@@ -289,7 +299,7 @@ impl Application {
             // The live-session count of `/metrics` lags by at most this.
             Backend::Redis(store) => store.spawn_counter(Duration::from_secs(5)),
         };
-        let result = serve::serve(self.listener, self.router, shutdown).await;
+        let result = serve::serve(self.listener, self.router, self.connections, shutdown).await;
         background.abort();
         result
     }

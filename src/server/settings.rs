@@ -73,6 +73,21 @@ pub struct ServerSettings {
     #[arg(long, env = "COAX_STORE_TIMEOUT_MS", default_value_t = 1000,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub store_timeout_ms: u64,
+    /// Most connections open at once; lowered at start-up to stay below the
+    /// open-files limit (whose soft value is raised to the hard one). Past it new
+    /// connections wait in the listen backlog.
+    #[arg(long, env = "COAX_MAX_CONNECTIONS", default_value_t = 16_384,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_connections: u64,
+    /// Longest a request head may take to arrive, s, from the connection's accept
+    /// or the request's first byte; slower connections are closed.
+    #[arg(long, env = "COAX_HEADER_READ_TIMEOUT_SECS", default_value_t = 10,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub header_read_timeout_secs: u64,
+    /// Longest a keep-alive connection may wait for its next request, s.
+    #[arg(long, env = "COAX_IDLE_TIMEOUT_SECS", default_value_t = 120,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub idle_timeout_secs: u64,
     #[command(flatten)]
     pub limits: LimitSettings,
     /// API keys, `/metrics` key and per-tenant limits (docs/security.md).
@@ -214,6 +229,15 @@ impl ServerSettings {
 
     pub fn request_timeout(&self) -> Duration {
         Duration::from_secs(self.request_timeout_secs)
+    }
+
+    /// The connection bounds, before the cap is fitted to the open-files limit.
+    pub fn connections(&self) -> super::serve::ConnectionSettings {
+        super::serve::ConnectionSettings {
+            max_connections: usize::try_from(self.max_connections).unwrap_or(usize::MAX),
+            header_read_timeout: Duration::from_secs(self.header_read_timeout_secs),
+            idle_timeout: Duration::from_secs(self.idle_timeout_secs),
+        }
     }
 
     pub fn store_timeout(&self) -> Duration {

@@ -7,15 +7,15 @@ use serde_json::Value;
 
 use crate::helpers::{config, observation};
 
-const COAX: &str = env!("CARGO_BIN_EXE_coax");
+pub(crate) const COAX: &str = env!("CARGO_BIN_EXE_coax");
 
 /// A port that was free a moment ago.
-fn free_port() -> u16 {
+pub(crate) fn free_port() -> u16 {
     let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
     listener.local_addr().expect("addr").port()
 }
 
-struct Server(Child);
+pub(crate) struct Server(pub(crate) Child);
 
 impl Drop for Server {
     fn drop(&mut self) {
