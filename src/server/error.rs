@@ -86,6 +86,9 @@ pub enum ApiError {
     /// The planner holds `limit` plans, running or waiting for its threads.
     #[error("the planner is busy with its limit of {limit} queued plans; retry later")]
     PlannerBusy { limit: usize },
+    /// The request outlived the request timeout; nothing was changed.
+    #[error("the request took longer than the server's limit of {} s", limit.as_secs_f64())]
+    Timeout { limit: std::time::Duration },
     /// A bug or a failure of the machinery; the message is logged, never sent.
     #[error("internal error: {0}")]
     Internal(String),
@@ -138,7 +141,9 @@ impl ApiError {
                     StatusCode::SERVICE_UNAVAILABLE
                 }
             },
-            Self::Unready(_) | Self::PlannerBusy { .. } => StatusCode::SERVICE_UNAVAILABLE,
+            Self::Unready(_) | Self::PlannerBusy { .. } | Self::Timeout { .. } => {
+                StatusCode::SERVICE_UNAVAILABLE
+            }
             Self::Unauthorized => StatusCode::UNAUTHORIZED,
             Self::RateLimited { .. } | Self::TenantSessionLimit { .. } => {
                 StatusCode::TOO_MANY_REQUESTS
@@ -191,6 +196,7 @@ impl ApiError {
             | Self::Plan(_)
             | Self::Store(StoreError::NotFound(_) | StoreError::Full { .. })
             | Self::Store(StoreError::Backend(_))
+            | Self::Timeout { .. }
             | Self::Internal(_) => None,
         }
     }
@@ -237,6 +243,7 @@ impl ApiError {
             Self::UnsupportedMediaType
             | Self::PayloadTooLarge { .. }
             | Self::Store(StoreError::Backend(_))
+            | Self::Timeout { .. }
             | Self::Internal(_) => None,
         }
     }
@@ -282,6 +289,7 @@ impl ApiError {
             | Self::Unauthorized
             | Self::RateLimited { .. }
             | Self::TenantSessionLimit { .. }
+            | Self::Timeout { .. }
             | Self::Internal(_) => Vec::new(),
         }
     }

@@ -9,6 +9,7 @@
 //! - [`healthcheck`]: `coax healthcheck`, the container's probe.
 
 pub mod access;
+pub mod deadline;
 pub mod embedded;
 pub mod error;
 pub mod extract;
@@ -64,6 +65,10 @@ pub struct AppState {
     pub max_body_bytes: usize,
     /// Longest a request may take.
     pub request_timeout: Duration,
+    /// How much longer than `request_timeout` the router's backstop timeout waits:
+    /// a change that claimed its commit before the deadline is answered with its
+    /// result ([`deadline`]); two store calls and a second.
+    pub commit_grace: Duration,
     /// API keys, the `/metrics` key and the request rate limit.
     pub access: Arc<Access>,
     /// The per-tenant limit of live sessions, when one is set.
@@ -111,6 +116,7 @@ impl AppState {
             planner: Arc::new(planner),
             max_body_bytes: settings.max_body_bytes,
             request_timeout: settings.request_timeout(),
+            commit_grace: 2 * settings.store_timeout() + Duration::from_secs(1),
             access: Arc::new(access),
             tenant_sessions,
             plan_slots: Arc::new(Semaphore::new(plan_limit)),
@@ -125,6 +131,7 @@ impl AppState {
 pub fn app(state: AppState) -> Router {
     let limit = state.max_body_bytes;
     let timeout = state.request_timeout;
+    let backstop = timeout + state.commit_grace;
     let metrics = Arc::clone(&state.metrics);
     let access = Arc::clone(&state.access);
     let (router, api) = routes::router(state);
@@ -143,8 +150,11 @@ pub fn app(state: AppState) -> Router {
         .layer(RequestBodyLimitLayer::new(limit))
         .layer(TimeoutLayer::with_status_code(
             StatusCode::SERVICE_UNAVAILABLE,
-            timeout,
+            backstop,
         ))
+        .layer(middleware::from_fn(move |req: Request, next: middleware::Next| {
+            deadline::stamp(timeout, req, next)
+        }))
         .layer(middleware::map_response(move |r: Response| async move {
             problem_for_bare_error(r, limit, timeout)
         }))

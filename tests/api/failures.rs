@@ -131,7 +131,7 @@ async fn readyz_is_503_when_the_store_does_not_answer() {
 }
 
 #[tokio::test]
-async fn a_request_past_the_timeout_is_503_and_a_retry_is_safe() {
+async fn a_request_past_the_timeout_is_503_applies_nothing_and_a_retry_is_safe() {
     let mut test = TestApp::new();
     // |Φ|·|U^H| = 200·25 is past the inline-update threshold, so the update runs on
     // the blocking pool and the request can outlive its timeout.
@@ -148,9 +148,111 @@ async fn a_request_past_the_timeout_is_503_and_a_retry_is_safe() {
         .await
         .problem(StatusCode::SERVICE_UNAVAILABLE);
     assert_eq!(p["type"], "about:blank");
-    // The update may have finished after the answer: re-sending it is a safe retry.
+    // Answered 503: the update never commits, not even later.
     test.router = fast;
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    assert_eq!(test.session(&id).await["steps"], 0);
     let r = test.observe(&id, &body).await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    assert_eq!(r.json()["applied"], 200);
     assert_eq!(test.session(&id).await["steps"], 200);
+}
+
+/// A store whose every change is in flight for `lag` before it is applied, like a
+/// write already sent to a remote store: dropping the caller does not undo it.
+struct Laggy {
+    inner: Arc<coax::server::MemoryStore>,
+    lag: Duration,
+}
+
+impl Laggy {
+    fn in_flight<T: Send + 'static>(
+        &self,
+        op: impl std::future::Future<Output = Result<T, StoreError>> + Send + 'static,
+    ) -> StoreFuture<'_, T> {
+        let lag = self.lag;
+        let flight = tokio::spawn(async move {
+            tokio::time::sleep(lag).await;
+            op.await
+        });
+        Box::pin(async move { flight.await.expect("in flight") })
+    }
+}
+
+impl SessionStore for Laggy {
+    fn create(&self, record: Record) -> StoreFuture<'_, SessionId> {
+        let inner = Arc::clone(&self.inner);
+        self.in_flight(async move { inner.create(record).await })
+    }
+    fn get(&self, id: SessionId) -> StoreFuture<'_, Record> {
+        self.inner.get(id)
+    }
+    fn delete(&self, id: SessionId) -> StoreFuture<'_, ()> {
+        let inner = Arc::clone(&self.inner);
+        self.in_flight(async move { inner.delete(id).await })
+    }
+    fn update_with(&self, id: SessionId, update: Update) -> StoreFuture<'_, ()> {
+        let inner = Arc::clone(&self.inner);
+        self.in_flight(async move { inner.update_with(id, update).await })
+    }
+    fn ping(&self) -> StoreFuture<'_, ()> {
+        self.inner.ping()
+    }
+    fn live_sessions(&self) -> usize {
+        self.inner.live_sessions()
+    }
+}
+
+/// Either the change is answered 2xx and applied, or answered 503 and not, never
+/// both: creates, observations and deletes against a store slower than the timeout.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_change_answered_503_at_the_timeout_is_never_applied() {
+    let inner = Arc::new(coax::server::MemoryStore::new(
+        Duration::from_secs(3600),
+        100,
+    ));
+    let laggy = Arc::new(Laggy {
+        inner: Arc::clone(&inner),
+        lag: Duration::from_millis(400),
+    });
+    let mut state = AppState::new(laggy as Arc<dyn SessionStore>, &settings());
+    state.request_timeout = Duration::from_millis(100);
+    let mut test = TestApp::new();
+    test.router = app(state.clone());
+    test.state = state;
+
+    // Create: claimed at once, so it is answered with its result after the lag.
+    let r = test.post("/v1/sessions", &config()).await;
+    tokio::time::sleep(Duration::from_millis(800)).await;
+    let live = inner.live_sessions();
+    match r.status {
+        StatusCode::CREATED => assert_eq!(live, 1),
+        StatusCode::SERVICE_UNAVAILABLE => assert_eq!(live, 0),
+        other => panic!("{other}: {}", r.text()),
+    }
+    assert_eq!(r.status, StatusCode::CREATED, "{}", r.text());
+    let id = r.json()["id"].as_str().expect("id").to_string();
+
+    // Observe: the update runs after the deadline, so it is 503 and never applied.
+    let r = test.observe(&id, &observation(1, 0)).await;
+    r.problem(StatusCode::SERVICE_UNAVAILABLE);
+    tokio::time::sleep(Duration::from_millis(800)).await;
+    let sid: SessionId = id.parse().expect("uuid");
+    assert_eq!(
+        inner.get(sid).await.expect("live").session.observations(),
+        0
+    );
+
+    // Delete: claimed at once, answered with its result.
+    let r = test
+        .request(
+            axum::http::Method::DELETE,
+            &format!("/v1/sessions/{id}"),
+            None,
+            axum::body::Body::empty(),
+        )
+        .await;
+    tokio::time::sleep(Duration::from_millis(800)).await;
+    assert_eq!(r.status, StatusCode::NO_CONTENT, "{}", r.text());
+    assert_eq!(inner.live_sessions(), 0);
 }

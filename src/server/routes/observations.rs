@@ -1,5 +1,7 @@
 //! `POST /v1/sessions/{id}/observations`.
 
+use std::sync::Arc;
+
 use axum::extract::{Path, State};
 use axum::{Extension, Json};
 use serde::de::IgnoredAny;
@@ -8,6 +10,7 @@ use serde::Deserialize;
 use super::sessions::{check_owner, estimate, parse_id};
 use crate::limits::Limits;
 use crate::model;
+use crate::server::deadline::{commit_by, Deadline};
 use crate::server::error::ApiError;
 use crate::server::extract::{decode, JsonBytes};
 use crate::server::{AppState, Tenant};
@@ -44,27 +47,36 @@ use crate::wire::{self, ObservationRequest, ObservationResponse, Problem};
 pub async fn observe(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
+    deadline: Deadline,
     Path(id): Path<String>,
     JsonBytes(body): JsonBytes,
 ) -> Result<Json<ObservationResponse>, ApiError> {
     let id = parse_id(&id)?;
     let (batch, is_batch) = parse_observations(&body, &state.limits)?;
     let owner = tenant.clone();
-    let answer = state
-        .store
-        .update(id, move |record| {
-            check_owner(record, &owner, id)?;
-            let outcome =
-                record
-                    .session
-                    .observe(&batch)
-                    .map_err(|error| ApiError::Observation {
-                        error,
-                        batch: is_batch,
-                    })?;
-            Ok::<_, ApiError>(response(&record.session, outcome))
-        })
-        .await;
+    let store = Arc::clone(&state.store);
+    // The update commits only if it claims the gate before the deadline.
+    let answer = commit_by(deadline, move |gate| async move {
+        let answer = store
+            .update(id, move |record| {
+                check_owner(record, &owner, id)?;
+                let outcome =
+                    record
+                        .session
+                        .observe(&batch)
+                        .map_err(|error| ApiError::Observation {
+                            error,
+                            batch: is_batch,
+                        })?;
+                if !gate.try_commit() {
+                    return Err(deadline.error());
+                }
+                Ok::<_, ApiError>(response(&record.session, outcome))
+            })
+            .await;
+        Ok(answer)
+    })
+    .await?;
     if let Some(counts) = &state.tenant_sessions {
         match &answer {
             Ok(Ok(_)) => counts.touch(&tenant, id),

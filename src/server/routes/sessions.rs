@@ -8,6 +8,7 @@ use axum::response::{IntoResponse, Response};
 use axum::{Extension, Json};
 
 use crate::model::Session;
+use crate::server::deadline::{commit_by, Deadline};
 use crate::server::error::ApiError;
 use crate::server::extract::ApiJson;
 use crate::server::store::{Record, SessionId, StoreError};
@@ -41,6 +42,7 @@ use crate::wire::{Estimate, Problem, SessionConfig, SessionView};
 pub async fn create_session(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
+    deadline: Deadline,
     ApiJson(config): ApiJson<SessionConfig>,
 ) -> Result<Response, ApiError> {
     let model = config.validate(&state.limits)?;
@@ -54,7 +56,14 @@ pub async fn create_session(
         Some(counts) => Some((counts, counts.admit(&tenant)?)),
         None => None,
     };
-    let id = state.store.create(record).await?;
+    let store = std::sync::Arc::clone(&state.store);
+    let id = commit_by(deadline, move |gate| async move {
+        if !gate.try_commit() {
+            return Err(deadline.error());
+        }
+        Ok(store.create(record).await?)
+    })
+    .await?;
     if let Some((counts, admission)) = admission {
         counts.created(admission, id);
     }
@@ -119,12 +128,20 @@ pub async fn get_session(
 pub async fn delete_session(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
+    deadline: Deadline,
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
     let id = parse_id(&id)?;
     // The owner never changes, so checking it first leaves no race that matters.
     owned_record(&state, &tenant, id).await?;
-    state.store.delete(id).await?;
+    let store = std::sync::Arc::clone(&state.store);
+    commit_by(deadline, move |gate| async move {
+        if !gate.try_commit() {
+            return Err(deadline.error());
+        }
+        Ok(store.delete(id).await?)
+    })
+    .await?;
     if let Some(counts) = &state.tenant_sessions {
         counts.forget(&tenant, id);
     }
