@@ -30,12 +30,54 @@ pub struct PlanRequest {
     /// Probe only: the information measure.
     #[serde(default)]
     pub information: Option<Information>,
-    /// Influence only: `{feature: {target, weight}}`.
-    #[serde(default)]
+    /// Influence only: `{feature: {target, weight}}`, each feature at most once.
+    #[serde(default, deserialize_with = "unique_features")]
     pub objective: Option<BTreeMap<Feature, FeatureTarget>>,
     /// Influence only: which point estimate the human acts by.
     #[serde(default)]
     pub estimate: Option<EstimateKind>,
+}
+
+/// An objective map that refuses a feature given twice, as the derived structs
+/// refuse a duplicate field, rather than keeping the last value.
+fn unique_features<'de, D>(de: D) -> Result<Option<BTreeMap<Feature, FeatureTarget>>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    struct Unique(BTreeMap<Feature, FeatureTarget>);
+
+    impl<'de> Deserialize<'de> for Unique {
+        fn deserialize<D: serde::Deserializer<'de>>(de: D) -> Result<Self, D::Error> {
+            struct Visit;
+            impl<'de> serde::de::Visitor<'de> for Visit {
+                type Value = Unique;
+
+                fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                    f.write_str("a map from features to {target, weight}")
+                }
+
+                fn visit_map<A: serde::de::MapAccess<'de>>(
+                    self,
+                    mut map: A,
+                ) -> Result<Unique, A::Error> {
+                    let mut out = BTreeMap::new();
+                    while let Some(feature) = map.next_key::<Feature>()? {
+                        if out.contains_key(&feature) {
+                            return Err(serde::de::Error::custom(format_args!(
+                                "duplicate field `{}`",
+                                feature.name()
+                            )));
+                        }
+                        out.insert(feature, map.next_value()?);
+                    }
+                    Ok(Unique(out))
+                }
+            }
+            de.deserialize_map(Visit)
+        }
+    }
+
+    Ok(Option::<Unique>::deserialize(de)?.map(|u| u.0))
 }
 
 fn default_horizon() -> u64 {

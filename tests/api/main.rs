@@ -4,6 +4,7 @@ mod bad_input;
 mod connections;
 mod end_to_end;
 mod failures;
+mod hardening;
 mod helpers;
 mod limits;
 mod malformed;

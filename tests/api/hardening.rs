@@ -1,0 +1,38 @@
+//! Issue 13's input defects, each refused with a problem document naming the
+//! field and changing nothing: duplicate objective features (item 9), unbounded
+//! error lists and echoes (item 8), the retry fingerprint (item 10), and the smaller
+//! ones (item 11).
+
+use axum::http::StatusCode;
+use serde_json::json;
+
+use crate::helpers::{config, TestApp};
+use crate::plan::state;
+
+#[tokio::test]
+async fn a_feature_given_twice_in_an_objective_is_422_not_the_last_value() {
+    let app = TestApp::new();
+    let id = app.create_session(&config()).await;
+    let body = format!(
+        r#"{{"mode": "influence", "state": {}, "horizon": 2, "hold": 2,
+            "objective": {{"robot_speed": {{"target": 30, "weight": 1}},
+                           "robot_speed": {{"target": 10, "weight": 1}}}}}}"#,
+        state()
+    );
+    let r = app.post_raw(&format!("/v1/sessions/{id}/plan"), body).await;
+    let p = r.problem(StatusCode::UNPROCESSABLE_ENTITY);
+    let fields = r.fields();
+    assert!(
+        fields.len() == 1 && fields[0].starts_with("objective"),
+        "{p}"
+    );
+    assert!(
+        p.to_string().contains("duplicate field `robot_speed`"),
+        "{p}"
+    );
+    // Once each is fine.
+    let once = json!({"mode": "influence", "state": state(), "horizon": 2, "hold": 2,
+        "objective": {"robot_speed": {"target": 30, "weight": 1}}});
+    let r = app.post(&format!("/v1/sessions/{id}/plan"), &once).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+}
