@@ -232,12 +232,27 @@ impl Session {
     ///
     /// On any error the session is unchanged. `batch` must not be empty.
     pub fn observe(&mut self, batch: &[Observation]) -> Result<ObservationOutcome, SessionError> {
+        self.observe_tagged(batch, None)
+    }
+
+    /// [`Session::observe`], with `tag`, a digest of what the request holds beyond
+    /// the numbers an [`Observation`] keeps (the server's: the vehicles' ids), made
+    /// part of the retry fingerprint: the last request re-sent with other ids is a
+    /// conflict, not a retry.
+    pub fn observe_tagged(
+        &mut self,
+        batch: &[Observation],
+        tag: Option<u64>,
+    ) -> Result<ObservationOutcome, SessionError> {
         debug_assert!(!batch.is_empty());
         let first = &batch[0];
         let last_step = batch[batch.len() - 1].step;
         let mut digest = Fnv1a::default();
         for o in batch {
             o.feed(&mut digest);
+        }
+        if let Some(tag) = tag {
+            digest.write(tag);
         }
         if let Some(last) = self.last {
             if last_step == last.step && digest.0 == last.fingerprint {

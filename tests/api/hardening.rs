@@ -6,7 +6,7 @@
 use axum::http::StatusCode;
 use serde_json::json;
 
-use crate::helpers::{config, TestApp};
+use crate::helpers::{config, observation, TestApp};
 use crate::plan::state;
 
 #[tokio::test]
@@ -35,4 +35,30 @@ async fn a_feature_given_twice_in_an_objective_is_422_not_the_last_value() {
         "objective": {"robot_speed": {"target": 30, "weight": 1}}});
     let r = app.post(&format!("/v1/sessions/{id}/plan"), &once).await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+}
+
+#[tokio::test]
+async fn the_last_step_re_sent_with_other_vehicle_ids_is_a_conflict_not_a_retry() {
+    let app = TestApp::new();
+    let id = app.create_session(&config()).await;
+    let first = observation(1, 0);
+    let r = app.observe(&id, &first).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    let retry = app.observe(&id, &first).await;
+    assert_eq!(retry.status, StatusCode::OK);
+    assert_eq!(retry.json()["applied"], 0);
+
+    let mut renamed = first.clone();
+    renamed["state"]["vehicles"][2]["id"] = json!("another-car");
+    let r = app.observe(&id, &renamed).await;
+    let p = r.problem(StatusCode::CONFLICT);
+    assert_eq!(p["type"], "urn:coax:problem:step-conflict");
+    assert_eq!(r.fields(), ["step"]);
+    // The same for a batch whose last observation's ids differ.
+    let batch = json!({"observations": [observation(2, 1), observation(3, 2)]});
+    assert_eq!(app.observe(&id, &batch).await.status, StatusCode::OK);
+    let mut other = batch.clone();
+    other["observations"][0]["state"]["vehicles"][0]["id"] = json!("robot-2");
+    app.observe(&id, &other).await.problem(StatusCode::CONFLICT);
+    assert_eq!(app.session(&id).await["steps"], 3);
 }

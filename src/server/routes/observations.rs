@@ -52,7 +52,7 @@ pub async fn observe(
     JsonBytes(body): JsonBytes,
 ) -> Result<Json<ObservationResponse>, ApiError> {
     let id = parse_id(&id)?;
-    let (batch, is_batch) = parse_observations(&body, &state.limits)?;
+    let (batch, is_batch, ids) = parse_observations(&body, &state.limits)?;
     let owner = tenant.clone();
     let store = Arc::clone(&state.store);
     // The update commits only if it claims the gate before the deadline.
@@ -63,7 +63,7 @@ pub async fn observe(
                 let outcome =
                     record
                         .session
-                        .observe(&batch)
+                        .observe_tagged(&batch, Some(ids))
                         .map_err(|error| ApiError::Observation {
                             error,
                             batch: is_batch,
@@ -97,22 +97,41 @@ struct BatchProbe {
     observations: Option<IgnoredAny>,
 }
 
-/// The validated observations of a body and whether it was a batch.
+/// The validated observations of a body, whether it was a batch, and the digest of
+/// its vehicle ids (see [`ids_digest`]).
 fn parse_observations(
     body: &[u8],
     limits: &Limits,
-) -> Result<(Vec<model::Observation>, bool), ApiError> {
+) -> Result<(Vec<model::Observation>, bool, u64), ApiError> {
     let is_batch = serde_json::from_slice::<BatchProbe>(body)
         .map(|p| p.observations.is_some())
         .unwrap_or(false);
     if is_batch {
         let batch: wire::ObservationBatch = decode(body)?;
         let observations = wire::validate::validate_batch(&batch.observations, limits)?;
-        Ok((observations, true))
+        Ok((observations, true, ids_digest(&batch.observations)))
     } else {
         let single: wire::Observation = decode(body)?;
-        Ok((vec![single.validate("", limits)?], false))
+        let ids = ids_digest(std::slice::from_ref(&single));
+        Ok((vec![single.validate("", limits)?], false, ids))
     }
+}
+
+/// A digest of every vehicle id of `batch`, in order: the part of a request that the
+/// model's observations do not keep, so that the retry fingerprint covers the whole
+/// request. SHA-256, so that every replica and version computes the same.
+fn ids_digest(batch: &[wire::Observation]) -> u64 {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    for o in batch {
+        h.update((o.state.vehicles.len() as u64).to_le_bytes());
+        for v in &o.state.vehicles {
+            h.update((v.id.len() as u64).to_le_bytes());
+            h.update(v.id.as_bytes());
+        }
+    }
+    let out = h.finalize();
+    u64::from_le_bytes(out[..8].try_into().expect("8 bytes"))
 }
 
 fn response(session: &model::Session, outcome: model::ObservationOutcome) -> ObservationResponse {
