@@ -159,21 +159,44 @@ impl ApiError {
         if status == StatusCode::INTERNAL_SERVER_ERROR {
             return problem(status, "An internal error occurred.".into(), Vec::new());
         }
+        let (errors, more) = bounded(self.field_errors());
         let detail = match self {
             Self::Store(StoreError::Unavailable(_)) => {
                 "the session store cannot be reached; retry later (re-sending an observation is safe)".into()
             }
-            _ => self.to_string(),
+            // Built from the listed, clipped errors: never the whole list.
+            Self::Invalid(_) => {
+                let shown: Vec<String> = errors
+                    .iter()
+                    .take(3)
+                    .map(|e| format!("{}: {}", e.field, e.message))
+                    .collect();
+                let mut detail = format!("invalid request: {}", shown.join("; "));
+                let unshown = errors.len().saturating_sub(3) + more;
+                if unshown > 0 {
+                    detail.push_str(&format!("; and {unshown} more"));
+                }
+                detail
+            }
+            _ => clip(&self.to_string(), MAX_DETAIL_BYTES),
+        };
+        let detail = if more > 0 {
+            format!(
+                "{detail} ({} errors; the first {MAX_LISTED_ERRORS} are listed, and {more} more)",
+                MAX_LISTED_ERRORS + more
+            )
+        } else {
+            detail
         };
         let Some((slug, title)) = self.class() else {
-            return problem(status, detail, self.field_errors());
+            return problem(status, detail, errors);
         };
         Problem {
             kind: format!("urn:coax:problem:{slug}"),
             title: title.into(),
             status: status.as_u16(),
             detail,
-            errors: self.field_errors(),
+            errors,
         }
     }
 
@@ -293,6 +316,44 @@ impl ApiError {
             | Self::Internal(_) => Vec::new(),
         }
     }
+}
+
+/// Most field errors a problem document lists; `detail` counts the rest.
+pub const MAX_LISTED_ERRORS: usize = 100;
+
+/// Longest `field` or `message` of a listed error, bytes: longer ones are cut and end
+/// in `…`, so that a huge name in a request is not echoed back.
+pub const MAX_ECHO_BYTES: usize = 256;
+
+/// Longest `detail`, bytes, cut likewise.
+pub const MAX_DETAIL_BYTES: usize = 1024;
+
+/// At most [`MAX_LISTED_ERRORS`] of `errors`, each clipped to [`MAX_ECHO_BYTES`],
+/// and how many were left out.
+fn bounded(mut errors: Vec<FieldError>) -> (Vec<FieldError>, usize) {
+    let more = errors.len().saturating_sub(MAX_LISTED_ERRORS);
+    errors.truncate(MAX_LISTED_ERRORS);
+    for e in &mut errors {
+        if e.field.len() > MAX_ECHO_BYTES {
+            e.field = clip(&e.field, MAX_ECHO_BYTES);
+        }
+        if e.message.len() > MAX_ECHO_BYTES {
+            e.message = clip(&e.message, MAX_ECHO_BYTES);
+        }
+    }
+    (errors, more)
+}
+
+/// `text`, cut to at most `max` bytes on a character boundary, ending in `…` if cut.
+pub fn clip(text: &str, max: usize) -> String {
+    if text.len() <= max {
+        return text.to_string();
+    }
+    let mut end = max.saturating_sub('…'.len_utf8());
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}…", &text[..end])
 }
 
 /// A problem document for a bare HTTP status (`about:blank`, RFC 9457 §4.2.1).

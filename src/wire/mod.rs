@@ -9,6 +9,7 @@ mod config;
 mod observation;
 mod plan;
 mod problem;
+pub mod ranges;
 mod session;
 pub mod validate;
 pub mod validate_plan;

@@ -398,6 +398,7 @@ impl TrafficState {
         let mut vehicles = Vec::with_capacity(self.vehicles.len());
         for (i, v) in self.vehicles.iter().enumerate() {
             let f = format!("{field}.vehicles[{i}]");
+            super::ranges::check_id(&format!("{f}.id"), &v.id, c.errors);
             c.finite(&format!("{f}.x"), v.x);
             c.non_negative(&format!("{f}.v"), v.v);
             c.non_negative(&format!("{f}.length"), v.length);
