@@ -141,7 +141,9 @@ impl ApiKeys {
             let (tenant, key) = line
                 .split_once(':')
                 .ok_or_else(|| format!("line {line_no}: expected `tenant:key`"))?;
-            let tenant = tenant.trim();
+            // `tenant: key` (a space after the colon) means the key `key`: a key is
+            // never taken with surrounding whitespace, which no client would send.
+            let (tenant, key) = (tenant.trim(), key.trim());
             if tenant.is_empty() || key.is_empty() {
                 return Err(format!("line {line_no}: empty tenant or key"));
             }
@@ -243,6 +245,7 @@ impl Access {
 
     /// The tenant of a `/v1` request with these headers, or why it is refused.
     fn authenticate(&self, headers: &axum::http::HeaderMap) -> Result<Tenant, ApiError> {
+        refuse_repeated_authorization(headers)?;
         let Some(keys) = &self.keys else {
             return Ok(Tenant::open());
         };
@@ -252,7 +255,8 @@ impl Access {
             .ok_or(ApiError::Unauthorized)
     }
 
-    /// Whether a `/metrics` request with these headers may be answered.
+    /// Whether a `/metrics` request with these headers may be answered (a request
+    /// with two `Authorization` headers is refused before this).
     fn may_read_metrics(&self, headers: &axum::http::HeaderMap) -> bool {
         match &self.metrics_key {
             None => true,
@@ -281,6 +285,23 @@ pub fn retry_after_secs(wait: Duration) -> u64 {
     (wait.as_secs() + u64::from(wait.subsec_nanos() > 0)).max(1)
 }
 
+/// A request with more than one `Authorization` header is refused (400): which one
+/// counts would otherwise be up to each proxy on the way.
+fn refuse_repeated_authorization(headers: &axum::http::HeaderMap) -> Result<(), ApiError> {
+    if headers
+        .get_all(header::AUTHORIZATION)
+        .iter()
+        .nth(1)
+        .is_some()
+    {
+        return Err(ApiError::BadHeader {
+            name: "authorization",
+            message: "a request may carry one `Authorization` header".into(),
+        });
+    }
+    Ok(())
+}
+
 /// The token of an `Authorization: Bearer TOKEN` header.
 fn bearer(headers: &axum::http::HeaderMap) -> Option<&str> {
     let value = headers.get(header::AUTHORIZATION)?.to_str().ok()?;
@@ -302,8 +323,13 @@ pub async fn guard(State(access): State<Arc<Access>>, mut req: Request, next: Ne
             return e.into_response();
         }
         req.extensions_mut().insert(tenant);
-    } else if path == "/metrics" && !access.may_read_metrics(req.headers()) {
-        return ApiError::Unauthorized.into_response();
+    } else if path == "/metrics" {
+        if let Err(e) = refuse_repeated_authorization(req.headers()) {
+            return e.into_response();
+        }
+        if !access.may_read_metrics(req.headers()) {
+            return ApiError::Unauthorized.into_response();
+        }
     }
     next.run(req).await
 }
@@ -327,6 +353,14 @@ mod tests {
         assert_eq!(keys.tenant_of("s3cret-c"), None);
         assert_eq!(keys.tenant_of(&format!("sha256:{hashed}")), None);
         assert_eq!(keys.tenants(), 2);
+    }
+
+    #[test]
+    fn a_space_after_the_colon_is_not_part_of_the_key() {
+        let keys = ApiKeys::parse("tenant-a: s3cret-a \n").expect("valid");
+        assert_eq!(keys.tenant_of("s3cret-a"), Some(&Tenant::new("tenant-a")));
+        assert_eq!(keys.tenant_of(" s3cret-a "), None);
+        assert!(ApiKeys::parse("tenant-a:   \n").is_err());
     }
 
     #[test]

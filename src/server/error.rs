@@ -86,6 +86,9 @@ pub enum ApiError {
     /// The planner holds `limit` plans, running or waiting for its threads.
     #[error("the planner is busy with its limit of {limit} queued plans; retry later")]
     PlannerBusy { limit: usize },
+    /// A request header is malformed or repeated (400); `name` is lower-case.
+    #[error("header `{name}`: {message}")]
+    BadHeader { name: &'static str, message: String },
     /// The request outlived the request timeout; nothing was changed.
     #[error("the request took longer than the server's limit of {} s", limit.as_secs_f64())]
     Timeout { limit: std::time::Duration },
@@ -115,7 +118,7 @@ impl From<StoreError> for ApiError {
 impl ApiError {
     pub fn status(&self) -> StatusCode {
         match self {
-            Self::MalformedJson { .. } => StatusCode::BAD_REQUEST,
+            Self::MalformedJson { .. } | Self::BadHeader { .. } => StatusCode::BAD_REQUEST,
             Self::Invalid(_) => StatusCode::UNPROCESSABLE_ENTITY,
             Self::UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             Self::PayloadTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
@@ -211,6 +214,7 @@ impl ApiError {
             }
             Self::Unauthorized => None,
             Self::MalformedJson { .. }
+            | Self::BadHeader { .. }
             | Self::Invalid(_)
             | Self::UnsupportedMediaType
             | Self::PayloadTooLarge { .. }
@@ -229,6 +233,7 @@ impl ApiError {
     fn class(&self) -> Option<(&'static str, &'static str)> {
         match self {
             Self::MalformedJson { .. } => Some(("malformed-json", "Malformed JSON")),
+            Self::BadHeader { .. } => Some(("bad-header", "Bad request header")),
             Self::Invalid(_) => Some(("invalid-request", "Invalid request")),
             Self::Observation { error, .. } => match error {
                 SessionError::StaleStep { .. } | SessionError::ConflictingRetry { .. } => {
@@ -279,6 +284,7 @@ impl ApiError {
                 .map(|f| one(f, message.clone()))
                 .unwrap_or_default(),
             Self::Invalid(errors) => errors.0.clone(),
+            Self::BadHeader { name, message } => one(format!("header:{name}"), message.clone()),
             Self::Observation { error, batch } => {
                 let at = |index: usize, name: &str| match (batch, name) {
                     (true, "") => format!("observations[{index}]"),

@@ -152,15 +152,16 @@ pub fn app(state: AppState) -> Router {
             StatusCode::SERVICE_UNAVAILABLE,
             backstop,
         ))
-        .layer(middleware::from_fn(move |req: Request, next: middleware::Next| {
-            deadline::stamp(timeout, req, next)
-        }))
+        .layer(middleware::from_fn(
+            move |req: Request, next: middleware::Next| deadline::stamp(timeout, req, next),
+        ))
         .layer(middleware::map_response(move |r: Response| async move {
             problem_for_bare_error(r, limit, timeout)
         }))
         // Before the body is read: an unauthenticated or rate-limited request costs
         // no more than its headers.
         .layer(middleware::from_fn_with_state(access, access::guard))
+        .layer(middleware::from_fn(bounded_head))
         // One line per request at DEBUG (`RUST_LOG=info,coax::server=debug,tower_http=debug`):
         // at INFO a fleet's 10 Hz observations would flood the log and cost a write each.
         // Refusals that matter to an operator (5xx) are logged by `ApiError` at WARN/ERROR.
@@ -189,6 +190,45 @@ pub fn app(state: AppState) -> Router {
 pub fn openapi() -> utoipa::openapi::OpenApi {
     let store = Arc::new(MemoryStore::new(Duration::from_secs(1), 1));
     routes::router(AppState::new(store, &ServerSettings::defaults())).1
+}
+
+/// Longest request target (path and query) answered other than 414, bytes.
+pub const MAX_URI_BYTES: usize = 8 * 1024;
+/// Most request headers, and their largest total size (names and values), bytes,
+/// answered other than 431.
+pub const MAX_HEADERS: usize = 100;
+pub const MAX_HEADER_BYTES: usize = 32 * 1024;
+
+/// Middleware: 414 and 431 as problem documents for a request target or headers
+/// over [`MAX_URI_BYTES`], [`MAX_HEADERS`] or [`MAX_HEADER_BYTES`]. hyper's own
+/// limits lie further out (a 65 534-byte target, [`serve::HYPER_MAX_HEADERS`]
+/// headers, a head of ~400 KB) and are answered by hyper itself, without a body.
+async fn bounded_head(req: Request, next: middleware::Next) -> Response {
+    let uri = req.uri().path_and_query().map_or(0, |p| p.as_str().len());
+    if uri > MAX_URI_BYTES {
+        return error::problem_response(&error::problem(
+            StatusCode::URI_TOO_LONG,
+            format!("the request target is {uri} bytes, over the limit of {MAX_URI_BYTES}"),
+            Vec::new(),
+        ));
+    }
+    let headers = req.headers();
+    let bytes: usize = headers
+        .iter()
+        .map(|(name, value)| name.as_str().len() + value.len())
+        .sum();
+    if headers.len() > MAX_HEADERS || bytes > MAX_HEADER_BYTES {
+        return error::problem_response(&error::problem(
+            StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
+            format!(
+                "{} headers of {bytes} bytes; the limits are {MAX_HEADERS} headers and \
+                 {MAX_HEADER_BYTES} bytes",
+                headers.len()
+            ),
+            Vec::new(),
+        ));
+    }
+    next.run(req).await
 }
 
 /// Gives an error response that is not a problem document (raised by the router or

@@ -349,6 +349,14 @@ impl RedisStore {
 /// Transient failures (the connection, a timeout, Redis busy loading or failing
 /// over) are [`StoreError::Unavailable`]; anything else is a [`StoreError::Backend`].
 fn classify(e: &RedisError) -> StoreError {
+    // A stored value that does not convert (a corrupt version field, say) stays
+    // corrupt whatever the retry: a 500, logged, rather than a retryable 503.
+    if matches!(
+        e.kind(),
+        redis::ErrorKind::Parse | redis::ErrorKind::UnexpectedReturnType
+    ) {
+        return StoreError::Backend(e.to_string());
+    }
     let transient = e.is_io_error()
         || e.is_timeout()
         || e.is_connection_dropped()

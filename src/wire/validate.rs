@@ -452,7 +452,9 @@ impl Observation {
             }
         };
         let state = self.state.check_into(&prefix("state"), limits, errors);
-        let mut ok = state.is_some();
+        let before = errors.0.len();
+        super::ranges::check_step(&prefix("step"), self.step, errors);
+        let mut ok = state.is_some() && errors.0.len() == before;
         for (name, a) in [
             ("robot_action", self.robot_action),
             ("human_action", self.human_action),

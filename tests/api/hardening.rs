@@ -125,3 +125,101 @@ async fn a_vehicle_id_over_64_bytes_is_422_naming_it() {
     assert_eq!(r.fields(), ["state.vehicles[0].id"]);
     assert!(r.body.len() < 4096);
 }
+
+#[tokio::test]
+async fn a_long_target_is_414_and_large_headers_are_431_both_problem_documents() {
+    use axum::body::Body;
+    use axum::http::Method;
+
+    let app = TestApp::new();
+    let long = format!("/v1/sessions/{}", "a".repeat(9000));
+    let r = app.get(&long).await;
+    r.problem(StatusCode::URI_TOO_LONG);
+    let big = "b".repeat(40_000);
+    let r = app
+        .request_with(
+            Method::GET,
+            "/healthz",
+            &[("x-big", big.as_str())],
+            Body::empty(),
+        )
+        .await;
+    r.problem(StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE);
+    let names: Vec<String> = (0..150).map(|i| format!("x-h{i}")).collect();
+    let many: Vec<(&str, &str)> = names.iter().map(|n| (n.as_str(), "1")).collect();
+    let r = app
+        .request_with(Method::GET, "/healthz", &many, Body::empty())
+        .await;
+    r.problem(StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE);
+}
+
+#[tokio::test]
+async fn two_authorization_headers_are_400() {
+    use axum::body::Body;
+    use axum::http::Method;
+
+    let keys = crate::helpers::keys_file("a:key-a\nb:key-b\n");
+    let mut s = crate::helpers::settings();
+    s.access.api_keys_file = Some(keys);
+    let app = TestApp::with(s, std::time::Duration::from_secs(3600));
+    let r = app
+        .request_with(
+            Method::GET,
+            "/v1/sessions/00000000-0000-4000-8000-000000000000",
+            &[
+                ("authorization", "Bearer key-a"),
+                ("authorization", "Bearer key-b"),
+            ],
+            Body::empty(),
+        )
+        .await;
+    let p = r.problem(StatusCode::BAD_REQUEST);
+    assert_eq!(p["type"], "urn:coax:problem:bad-header");
+    assert_eq!(r.fields(), ["header:authorization"]);
+}
+
+#[tokio::test]
+async fn a_key_file_line_with_a_space_after_the_colon_is_usable() {
+    use axum::http::Method;
+
+    let keys = crate::helpers::keys_file("a: key-a\n");
+    let mut s = crate::helpers::settings();
+    s.access.api_keys_file = Some(keys);
+    let app = TestApp::with(s, std::time::Duration::from_secs(3600));
+    let r = app
+        .request_as("key-a", Method::POST, "/v1/sessions", Some(&config()))
+        .await;
+    assert_eq!(r.status, StatusCode::CREATED, "{}", r.text());
+}
+
+#[tokio::test]
+async fn only_the_canonical_uuid_spelling_names_a_session() {
+    let app = TestApp::new();
+    let id = app.create_session(&config()).await;
+    assert_eq!(
+        app.get(&format!("/v1/sessions/{id}")).await.status,
+        StatusCode::OK
+    );
+    let simple = id.replace('-', "");
+    for other in [
+        id.to_uppercase(),
+        format!("%7B{id}%7D"),
+        format!("urn:uuid:{id}"),
+        simple,
+    ] {
+        let r = app.get(&format!("/v1/sessions/{other}")).await;
+        r.problem(StatusCode::NOT_FOUND);
+    }
+}
+
+#[tokio::test]
+async fn a_step_above_2_pow_53_is_422() {
+    let app = TestApp::new();
+    let id = app.create_session(&config()).await;
+    let r = app.observe(&id, &observation((1 << 53) + 1, 0)).await;
+    r.problem(StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(r.fields(), ["step"]);
+    assert_eq!(app.session(&id).await["steps"], 0);
+    let r = app.observe(&id, &observation(1 << 53, 0)).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+}

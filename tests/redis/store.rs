@@ -173,3 +173,29 @@ async fn an_unreachable_redis_is_unavailable_quickly_and_service_resumes() {
     }
     assert_eq!(s.get(id).await.expect("kept"), record());
 }
+
+#[tokio::test]
+async fn a_corrupt_version_field_is_a_backend_failure_not_a_retryable_outage() {
+    let redis = RedisServer::start();
+    let s = store(&redis, Duration::from_secs(60), 10);
+    let id = s.create(record()).await.expect("created");
+    let client = redis::Client::open(redis.url()).expect("url");
+    let mut conn = client
+        .get_multiplexed_async_connection()
+        .await
+        .expect("connect");
+    let _: i64 = redis::cmd("HSET")
+        .arg(format!("coax:session:{id}"))
+        .arg("v")
+        .arg("not-a-number")
+        .query_async(&mut conn)
+        .await
+        .expect("corrupt the version");
+    // A 500 (logged), not a 503 that tells the client to retry something that
+    // stays corrupt.
+    assert!(
+        matches!(s.get(id).await, Err(StoreError::Backend(_))),
+        "{:?}",
+        s.get(id).await
+    );
+}

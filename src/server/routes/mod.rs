@@ -19,11 +19,14 @@ use super::AppState;
         description = "Active probing and influencing of human drivers: sessions hold a \
 belief over the human's parameters (SPEC §1–4) and update it from observations.\n\n\
 Errors are RFC 9457 problem documents (`application/problem+json`): 400 for a body \
-that is not JSON; 404 for an unknown, deleted or expired session; 409 for a stale or \
+that is not JSON or a request with two `Authorization` headers; 404 for an unknown, \
+deleted or expired session (ids are UUIDs in their canonical spelling, hyphenated and \
+lower-case; other spellings name no session); 414 for a request target over 8 KiB and \
+431 for more than 100 headers or 32 KiB of them; 409 for a stale or \
 conflicting `step`; 413 for a body over the size limit; 415 for a content type other \
 than JSON; 422 for well-formed JSON with invalid values (wrong type, unknown or missing \
 field, number out of range such as `1e999`, failed validation), each field named in \
-`errors[].field` as a dotted path; 503 when the server holds its limit of live \
+`errors[].field` as a dotted path (at most 100 listed; `detail` counts the rest); 503 when the server holds its limit of live \
 sessions, a request outlives the request timeout, or the session store cannot be \
 reached or is contended (then with `Retry-After`; re-sending an observation is safe); \
 500 otherwise.\n\n\

@@ -181,9 +181,17 @@ pub fn check_owner(record: &Record, tenant: &Tenant, id: SessionId) -> Result<()
     }
 }
 
-/// The session id of a path; one that is not a UUID names no session (404).
+/// The session id of a path; one that is not a UUID in its canonical spelling
+/// (hyphenated, lower-case, as every answer gives it) names no session (404): the
+/// braced, `urn:uuid:`, unhyphenated and upper-case spellings do not reach it.
 pub fn parse_id(id: &str) -> Result<SessionId, ApiError> {
-    SessionId::parse_str(id).map_err(|_| ApiError::UnknownSession(id.to_string()))
+    let unknown = || ApiError::UnknownSession(crate::server::error::clip(id, 64));
+    let parsed = SessionId::parse_str(id).map_err(|_| unknown())?;
+    let mut canonical = uuid::Uuid::encode_buffer();
+    if &*parsed.hyphenated().encode_lower(&mut canonical) != id {
+        return Err(unknown());
+    }
+    Ok(parsed)
 }
 
 pub fn session_view(id: SessionId, record: &Record) -> SessionView {
