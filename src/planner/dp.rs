@@ -72,6 +72,10 @@ pub fn search(
                     let mut guard = threads[t].lock().expect("scratch lock");
                     let th = &mut *guard;
                     for (i, child) in chunk.iter_mut().enumerate() {
+                        if th.step.stopped() {
+                            child.infeasible = true;
+                            continue;
+                        }
                         let task = c * grain + i;
                         let parent = &parents[task / n_actions];
                         expand(

@@ -89,6 +89,9 @@ fn descend(
 ) {
     let (child, rest) = stack.split_first_mut().expect("stack holds the horizon");
     for a in 0..sc.robot_actions().len() {
+        if step.stopped() {
+            return;
+        }
         expand(sc, a, parent, child, tmp, step);
         out.nodes += 1;
         if child.infeasible {

@@ -1,7 +1,8 @@
 //! The [`Planner`]: a dedicated, named rayon pool, reusable scratch memory and the
 //! entry point [`Planner::plan`].
 
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -324,11 +325,31 @@ impl Planner {
     /// Plans from `input` (SPEC §5). The returned `value`/`info_gain` are the exact
     /// objective of the returned actions; infeasible plans are never returned.
     pub fn plan(&self, input: &PlanInput) -> Result<Plan, PlanError> {
+        self.plan_cancellable(input, &Arc::new(AtomicBool::new(false)))
+    }
+
+    /// [`Planner::plan`], abandoned with [`PlanError::Cancelled`] soon after `stop`
+    /// is set: every rollout step checks it, so the plan's threads are free again
+    /// within one step of the rollouts (|Φ|²·|U^H| utilities at most).
+    pub fn plan_cancellable(
+        &self,
+        input: &PlanInput,
+        stop: &Arc<AtomicBool>,
+    ) -> Result<Plan, PlanError> {
         let started = Instant::now();
         self.check_size(input)?;
         let mut ws = self.take_workspace();
+        for t in &ws.threads {
+            t.lock().expect("scratch lock").step.stop = Some(Arc::clone(stop));
+        }
         let result = self.plan_in(input, &mut ws);
+        for t in &ws.threads {
+            t.lock().expect("scratch lock").step.stop = None;
+        }
         self.return_workspace(ws);
+        if stop.load(Ordering::Relaxed) {
+            return Err(PlanError::Cancelled);
+        }
         let (actions, terms, nodes, followed_for_prediction, search_micros, rows) = result?;
         let grid = &input.config.robot_actions;
         let predicted = self.predict(input, &followed_for_prediction, &actions);

@@ -136,6 +136,10 @@ pub struct Plan {
 /// well-formed but too big, or has no answer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlanError {
+    /// The plan was abandoned ([`super::Planner::plan_cancellable`]): its request
+    /// timed out, its client went away, or the server is stopping.
+    #[error("planning was stopped before it finished")]
+    Cancelled,
     /// The worst-case work of the request exceeds the configured budget.
     #[error(
         "planning work {work:.3e} exceeds the budget {budget:.3e} \

@@ -188,9 +188,19 @@ pub struct StepScratch {
     table: ActionTable,
     /// Utility rows computed so far (a machine-independent measure of work).
     pub rows_computed: u64,
+    /// Set when the plan this thread works for is abandoned ([`Self::stopped`]).
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl StepScratch {
+    /// Whether the plan was abandoned: the searches and [`expand`] stop at once,
+    /// leaving what they were computing infeasible.
+    pub fn stopped(&self) -> bool {
+        self.stop
+            .as_ref()
+            .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+    }
+
     fn ensure(&mut self, hypotheses: usize, actions: usize) {
         self.rows.resize(hypotheses * actions, 0.0);
         self.lse.resize(hypotheses, 0.0);
@@ -330,6 +340,9 @@ pub fn expand(
     let u_r = sc.robot_actions().value(action);
     step(sc, u_r, parent, child, ws);
     for _ in 1..sc.hold {
+        if ws.stopped() {
+            child.infeasible = true;
+        }
         if child.infeasible {
             break;
         }

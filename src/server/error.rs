@@ -89,6 +89,9 @@ pub enum ApiError {
     /// A request header is malformed or repeated (400); `name` is lower-case.
     #[error("header `{name}`: {message}")]
     BadHeader { name: &'static str, message: String },
+    /// The server is stopping (SIGTERM) and abandoned the request's work.
+    #[error("the server is shutting down; retry on another replica or later")]
+    ShuttingDown,
     /// The request outlived the request timeout; nothing was changed.
     #[error("the request took longer than the server's limit of {} s", limit.as_secs_f64())]
     Timeout { limit: std::time::Duration },
@@ -135,6 +138,7 @@ impl ApiError {
                 PlanError::OverBudget { .. }
                 | PlanError::TooManySequences { .. }
                 | PlanError::NoFeasiblePlan { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+                PlanError::Cancelled => StatusCode::SERVICE_UNAVAILABLE,
             },
             Self::Store(error) => match error {
                 StoreError::NotFound(_) => StatusCode::NOT_FOUND,
@@ -144,9 +148,10 @@ impl ApiError {
                     StatusCode::SERVICE_UNAVAILABLE
                 }
             },
-            Self::Unready(_) | Self::PlannerBusy { .. } | Self::Timeout { .. } => {
-                StatusCode::SERVICE_UNAVAILABLE
-            }
+            Self::Unready(_)
+            | Self::PlannerBusy { .. }
+            | Self::Timeout { .. }
+            | Self::ShuttingDown => StatusCode::SERVICE_UNAVAILABLE,
             Self::Unauthorized => StatusCode::UNAUTHORIZED,
             Self::RateLimited { .. } | Self::TenantSessionLimit { .. } => {
                 StatusCode::TOO_MANY_REQUESTS
@@ -208,7 +213,8 @@ impl ApiError {
         match self {
             Self::Store(StoreError::Unavailable(_) | StoreError::Contended { .. })
             | Self::Unready(_)
-            | Self::PlannerBusy { .. } => Some(u64::from(RETRY_AFTER_SECS)),
+            | Self::PlannerBusy { .. }
+            | Self::ShuttingDown => Some(u64::from(RETRY_AFTER_SECS)),
             Self::RateLimited { retry_after } | Self::TenantSessionLimit { retry_after, .. } => {
                 Some(*retry_after)
             }
@@ -257,6 +263,7 @@ impl ApiError {
             }
             Self::Unready(_) => Some(("not-ready", "Not ready")),
             Self::PlannerBusy { .. } => Some(("planner-busy", "Planner busy")),
+            Self::ShuttingDown => Some(("shutting-down", "Shutting down")),
             Self::Unauthorized => Some(("unauthorized", "Unauthorized")),
             Self::RateLimited { .. } => Some(("rate-limited", "Too many requests")),
             Self::TenantSessionLimit { .. } => {
@@ -267,6 +274,7 @@ impl ApiError {
                     Some(("plan-too-large", "Plan request too large"))
                 }
                 PlanError::NoFeasiblePlan { .. } => Some(("no-feasible-plan", "No feasible plan")),
+                PlanError::Cancelled => None,
             },
             Self::UnsupportedMediaType
             | Self::PayloadTooLarge { .. }
@@ -301,11 +309,12 @@ impl ApiError {
                 one(field, error.to_string())
             }
             // The field a client changes to make the request acceptable.
+            Self::Plan(PlanError::Cancelled) => Vec::new(),
             Self::Plan(error) => {
                 let field = match error {
                     PlanError::OverBudget { .. } => "horizon",
                     PlanError::TooManySequences { .. } => "solver",
-                    PlanError::NoFeasiblePlan { .. } => "state",
+                    PlanError::NoFeasiblePlan { .. } | PlanError::Cancelled => "state",
                 };
                 one(field.to_string(), error.to_string())
             }
@@ -319,6 +328,7 @@ impl ApiError {
             | Self::RateLimited { .. }
             | Self::TenantSessionLimit { .. }
             | Self::Timeout { .. }
+            | Self::ShuttingDown
             | Self::Internal(_) => Vec::new(),
         }
     }

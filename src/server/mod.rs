@@ -77,6 +77,9 @@ pub struct AppState {
     pub plan_slots: Arc<Semaphore>,
     /// The number of those permits, `--max-queued-plans`.
     pub plan_limit: usize,
+    /// `true` once the server stops: running plans are abandoned (503), so that
+    /// SIGTERM ends the process within seconds.
+    pub stopping: Arc<tokio::sync::watch::Sender<bool>>,
 }
 
 impl AppState {
@@ -121,6 +124,7 @@ impl AppState {
             tenant_sessions,
             plan_slots: Arc::new(Semaphore::new(plan_limit)),
             plan_limit,
+            stopping: Arc::new(tokio::sync::watch::Sender::new(false)),
         })
     }
 }
@@ -265,6 +269,7 @@ pub struct Application {
     router: Router,
     store: Backend,
     connections: serve::ConnectionSettings,
+    stopping: Arc<tokio::sync::watch::Sender<bool>>,
 }
 
 /// The store of an [`Application`], for its background task.
@@ -319,7 +324,9 @@ impl Application {
             "connection limit"
         );
         let listener = tokio::net::TcpListener::bind(settings.bind).await?;
+        let stopping = Arc::clone(&state.stopping);
         Ok(Self {
+            stopping,
             listener,
             router: app(state),
             store,
@@ -348,6 +355,13 @@ impl Application {
             }
             // The live-session count of `/metrics` lags by at most this.
             Backend::Redis(store) => store.spawn_counter(Duration::from_secs(5)),
+        };
+        let stopping = self.stopping;
+        let shutdown = async move {
+            shutdown.await;
+            // Abandon the plans in flight: graceful shutdown then waits only for
+            // requests that end quickly.
+            stopping.send_replace(true);
         };
         let result = serve::serve(self.listener, self.router, self.connections, shutdown).await;
         background.abort();

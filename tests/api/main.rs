@@ -1,6 +1,7 @@
 //! Integration tests of the HTTP API (SPEC §6), all in one test binary.
 
 mod bad_input;
+mod cancel;
 mod connections;
 mod end_to_end;
 mod failures;

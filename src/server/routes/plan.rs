@@ -1,12 +1,14 @@
 //! `POST /v1/sessions/{id}/plan`.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use axum::extract::{Path, State};
 use axum::{Extension, Json};
 
 use super::sessions::{owned_record, parse_id};
-use crate::planner::PlanInput;
+use crate::planner::{PlanError, PlanInput};
+use crate::server::deadline::Deadline;
 use crate::server::error::ApiError;
 use crate::server::extract::ApiJson;
 use crate::server::{AppState, Tenant};
@@ -42,6 +44,7 @@ use crate::wire::{PlanRequest, PlanResponse, Problem};
 pub async fn plan(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
+    deadline: Deadline,
     Path(id): Path<String>,
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<Json<PlanResponse>, ApiError> {
@@ -59,21 +62,53 @@ pub async fn plan(
             }
         })?;
     let planner = Arc::clone(&state.planner);
+    // Set at the deadline, at shutdown, or when this handler is dropped (the client
+    // went away): the planner then stops within a rollout step and frees the slot.
+    let stop = Arc::new(AtomicBool::new(false));
+    let _stop_when_dropped = StopWhenDropped(Arc::clone(&stop));
+    let flag = Arc::clone(&stop);
     // The planner blocks its caller while its rayon pool works; a blocking-pool
     // thread waits for it, so tokio's workers keep serving other requests.
-    let plan = tokio::task::spawn_blocking(move || {
+    let task = tokio::task::spawn_blocking(move || {
         let _slot = slot;
         let session = &record.session;
-        planner.plan(&PlanInput {
-            config: session.config(),
-            hypotheses: session.hypotheses(),
-            belief: session.belief(),
-            state: &start,
-            spec: &spec,
-        })
-    })
-    .await
-    .map_err(|e| ApiError::Internal(format!("the planner task failed: {e}")))??;
+        planner.plan_cancellable(
+            &PlanInput {
+                config: session.config(),
+                hypotheses: session.hypotheses(),
+                belief: session.belief(),
+                state: &start,
+                spec: &spec,
+            },
+            &flag,
+        )
+    });
+    let mut stopping = state.stopping.subscribe();
+    let joined = tokio::select! {
+        joined = task => joined,
+        () = tokio::time::sleep_until(deadline.at) => {
+            stop.store(true, Ordering::Relaxed);
+            return Err(deadline.error());
+        }
+        _ = stopping.wait_for(|stopping| *stopping) => {
+            stop.store(true, Ordering::Relaxed);
+            return Err(ApiError::ShuttingDown);
+        }
+    };
+    let plan =
+        match joined.map_err(|e| ApiError::Internal(format!("the planner task failed: {e}")))? {
+            Err(PlanError::Cancelled) => return Err(deadline.error()),
+            other => other?,
+        };
     state.metrics.record_plan(plan.micros);
     Ok(Json(PlanResponse::from_plan(&plan, &request.state)))
+}
+
+/// Sets its flag when dropped.
+struct StopWhenDropped(Arc<AtomicBool>);
+
+impl Drop for StopWhenDropped {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
 }
