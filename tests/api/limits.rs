@@ -126,3 +126,31 @@ fn the_defaults_leave_rate_and_per_tenant_limits_off() {
     assert_eq!(s.access.rate_limit_per_sec, None);
     assert_eq!(s.access.max_sessions_per_tenant, None);
 }
+
+#[tokio::test]
+async fn sessions_kept_alive_by_refused_observations_still_count_against_the_tenant() {
+    let mut s = settings();
+    s.access.max_sessions_per_tenant = Some(2);
+    s.session_ttl_secs = 1;
+    let app = TestApp::with(s, Duration::from_secs(1));
+    let mut ids = Vec::new();
+    for _ in 0..2 {
+        let id = app.create_session(&config()).await;
+        let r = app.observe(&id, &crate::helpers::observation(5, 0)).await;
+        assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+        ids.push(id);
+    }
+    // Only stale steps (409) for longer than the TTL: the store keeps both alive.
+    for _ in 0..8 {
+        tokio::time::sleep(Duration::from_millis(200)).await;
+        for id in &ids {
+            let r = app.observe(id, &crate::helpers::observation(1, 0)).await;
+            r.problem(StatusCode::CONFLICT);
+        }
+    }
+    app.post("/v1/sessions", &config())
+        .await
+        .problem(StatusCode::TOO_MANY_REQUESTS);
+    use coax::server::SessionStore;
+    assert_eq!(app.store.live_sessions(), 2, "both are still live");
+}

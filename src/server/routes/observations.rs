@@ -79,7 +79,9 @@ pub async fn observe(
     .await?;
     if let Some(counts) = &state.tenant_sessions {
         match &answer {
-            Ok(Ok(_)) => counts.touch(&tenant, id),
+            // The store renewed the session whatever the answer (a 409 or 422
+            // included), so the tenant's count renews it too.
+            Ok(_) => counts.touch(&tenant, id),
             Err(crate::server::StoreError::NotFound(_)) => counts.forget(&tenant, id),
             _ => {}
         }
