@@ -83,6 +83,18 @@ pub enum ApiError {
     /// The tenant holds `limit` live sessions; one expires in `retry_after` s at most.
     #[error("this tenant holds its limit of {limit} live sessions")]
     TenantSessionLimit { limit: usize, retry_after: u64 },
+    /// The tenant's live sessions hold `held` hypotheses; `requested` more would pass
+    /// its `limit`. One of its sessions expires in `retry_after` s at most.
+    #[error("this tenant's sessions hold {held} hypotheses; {requested} more would pass its limit of {limit}")]
+    TenantHypothesisLimit {
+        limit: usize,
+        held: usize,
+        requested: usize,
+        retry_after: u64,
+    },
+    /// All live sessions together hold the server's limit of hypotheses.
+    #[error("the server's sessions hold its limit of {limit} hypotheses; retry later")]
+    HypothesisLimit { limit: usize },
     /// The planner holds `limit` plans, running or waiting for its threads.
     #[error("the planner is busy with its limit of {limit} queued plans; retry later")]
     PlannerBusy { limit: usize },
@@ -153,9 +165,10 @@ impl ApiError {
             | Self::Timeout { .. }
             | Self::ShuttingDown => StatusCode::SERVICE_UNAVAILABLE,
             Self::Unauthorized => StatusCode::UNAUTHORIZED,
-            Self::RateLimited { .. } | Self::TenantSessionLimit { .. } => {
-                StatusCode::TOO_MANY_REQUESTS
-            }
+            Self::RateLimited { .. }
+            | Self::TenantSessionLimit { .. }
+            | Self::TenantHypothesisLimit { .. } => StatusCode::TOO_MANY_REQUESTS,
+            Self::HypothesisLimit { .. } => StatusCode::SERVICE_UNAVAILABLE,
             Self::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -214,10 +227,11 @@ impl ApiError {
             Self::Store(StoreError::Unavailable(_) | StoreError::Contended { .. })
             | Self::Unready(_)
             | Self::PlannerBusy { .. }
-            | Self::ShuttingDown => Some(u64::from(RETRY_AFTER_SECS)),
-            Self::RateLimited { retry_after } | Self::TenantSessionLimit { retry_after, .. } => {
-                Some(*retry_after)
-            }
+            | Self::ShuttingDown
+            | Self::HypothesisLimit { .. } => Some(u64::from(RETRY_AFTER_SECS)),
+            Self::RateLimited { retry_after }
+            | Self::TenantSessionLimit { retry_after, .. }
+            | Self::TenantHypothesisLimit { retry_after, .. } => Some(*retry_after),
             Self::Unauthorized => None,
             Self::MalformedJson { .. }
             | Self::BadHeader { .. }
@@ -268,6 +282,12 @@ impl ApiError {
             Self::RateLimited { .. } => Some(("rate-limited", "Too many requests")),
             Self::TenantSessionLimit { .. } => {
                 Some(("tenant-session-limit", "Tenant session limit reached"))
+            }
+            Self::TenantHypothesisLimit { .. } => {
+                Some(("tenant-hypothesis-limit", "Tenant hypothesis limit reached"))
+            }
+            Self::HypothesisLimit { .. } => {
+                Some(("hypothesis-limit", "Server hypothesis limit reached"))
             }
             Self::Plan(error) => match error {
                 PlanError::OverBudget { .. } | PlanError::TooManySequences { .. } => {
@@ -330,6 +350,10 @@ impl ApiError {
             | Self::Timeout { .. }
             | Self::ShuttingDown
             | Self::Internal(_) => Vec::new(),
+            // The field whose size is refused.
+            Self::TenantHypothesisLimit { .. } | Self::HypothesisLimit { .. } => {
+                one("parameters".into(), self.to_string())
+            }
         }
     }
 }

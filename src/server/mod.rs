@@ -71,7 +71,7 @@ pub struct AppState {
     pub commit_grace: Duration,
     /// API keys, the `/metrics` key and the request rate limit.
     pub access: Arc<Access>,
-    /// The per-tenant limit of live sessions, when one is set.
+    /// What each tenant holds: live sessions and hypotheses, under their limits.
     pub tenant_sessions: Option<Arc<TenantSessions>>,
     /// One permit per plan admitted (running or queued for the planner's pool).
     pub plan_slots: Arc<Semaphore>,
@@ -99,10 +99,19 @@ impl AppState {
         settings: &ServerSettings,
     ) -> Result<Self, String> {
         let access = Access::from_settings(&settings.access)?;
-        let tenant_sessions = settings.access.max_sessions_per_tenant.map(|limit| {
-            let limit = usize::try_from(limit).unwrap_or(usize::MAX);
-            Arc::new(TenantSessions::new(limit, settings.session_ttl()))
-        });
+        let size = |n: u64| usize::try_from(n).unwrap_or(usize::MAX);
+        let quotas = tenant_sessions::Quotas {
+            sessions_per_tenant: settings
+                .access
+                .max_sessions_per_tenant
+                .map_or(usize::MAX, size),
+            hypotheses_per_tenant: size(settings.max_tenant_hypotheses),
+            hypotheses: size(settings.max_total_hypotheses),
+        };
+        let tenant_sessions = Some(Arc::new(TenantSessions::new(
+            quotas,
+            settings.session_ttl(),
+        )));
         let limits = settings.limits();
         let plan_limit = usize::try_from(settings.max_queued_plans)
             .unwrap_or(usize::MAX)

@@ -47,6 +47,17 @@ pub struct ServerSettings {
     /// Most live sessions; creating one more is answered 503.
     #[arg(long, env = "COAX_MAX_SESSIONS", default_value_t = 10_000)]
     pub max_sessions: usize,
+    /// Most hypotheses (the sum of |Φ|) held by all live sessions: the beliefs'
+    /// memory budget, ~110 bytes each (4 194 304: ~450 MiB). Past it, creating a
+    /// session is answered 503 with `Retry-After`.
+    #[arg(long, env = "COAX_MAX_TOTAL_HYPOTHESES", default_value_t = 4_194_304,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_total_hypotheses: u64,
+    /// Most hypotheses held by one tenant's live sessions (without API keys, by
+    /// all clients together); past it, creating a session is answered 429.
+    #[arg(long, env = "COAX_MAX_TENANT_HYPOTHESES", default_value_t = 2_097_152,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_tenant_hypotheses: u64,
     /// Largest request body, bytes; larger ones are answered 413.
     #[arg(long, env = "COAX_MAX_BODY_BYTES", default_value_t = 1024 * 1024)]
     pub max_body_bytes: usize,

@@ -154,3 +154,62 @@ async fn sessions_kept_alive_by_refused_observations_still_count_against_the_ten
     use coax::server::SessionStore;
     assert_eq!(app.store.live_sessions(), 2, "both are still live");
 }
+
+/// A session of `count` hypotheses.
+fn of(count: u64) -> serde_json::Value {
+    serde_json::json!({"parameters": [{"name": "desired_velocity", "min": 10, "max": 30, "count": count}]})
+}
+
+#[tokio::test]
+async fn hypotheses_held_are_bounded_per_tenant_429_and_in_all_503() {
+    let mut s = settings();
+    s.access.api_keys_file = Some(keys());
+    s.max_tenant_hypotheses = 60;
+    s.max_total_hypotheses = 100;
+    let app = TestApp::with(s, Duration::from_secs(3600));
+    let create = |key: &'static str, count: u64| {
+        let app = &app;
+        async move {
+            app.request_as(key, Method::POST, "/v1/sessions", Some(&of(count)))
+                .await
+        }
+    };
+    let first = create(KEY_A, 50).await;
+    assert_eq!(first.status, StatusCode::CREATED, "{}", first.text());
+    let first = first.json()["id"].as_str().expect("id").to_string();
+    let r = create(KEY_A, 20).await;
+    let p = r.problem(StatusCode::TOO_MANY_REQUESTS);
+    assert_eq!(p["type"], "urn:coax:problem:tenant-hypothesis-limit");
+    assert!(r.header("retry-after").is_some());
+    assert_eq!(create(KEY_A, 10).await.status, StatusCode::CREATED);
+    assert_eq!(create(KEY_B, 40).await.status, StatusCode::CREATED);
+    // 100 held in all: one more is past the server's limit, whoever asks.
+    let r = create(KEY_B, 1).await;
+    let p = r.problem(StatusCode::SERVICE_UNAVAILABLE);
+    assert_eq!(p["type"], "urn:coax:problem:hypothesis-limit");
+    assert_eq!(r.header("retry-after"), Some("1"));
+    use coax::server::SessionStore;
+    assert_eq!(
+        app.store.live_sessions(),
+        3,
+        "refused creations changed nothing"
+    );
+    // Deleting frees the hypotheses.
+    let deleted = app
+        .request_as(
+            KEY_A,
+            Method::DELETE,
+            &format!("/v1/sessions/{first}"),
+            None,
+        )
+        .await;
+    assert_eq!(deleted.status, StatusCode::NO_CONTENT);
+    assert_eq!(create(KEY_B, 20).await.status, StatusCode::CREATED);
+}
+
+#[test]
+fn the_hypothesis_budget_defaults_fit_a_small_container() {
+    let s = coax::server::ServerSettings::defaults();
+    assert_eq!(s.max_total_hypotheses, 4_194_304);
+    assert_eq!(s.max_tenant_hypotheses, 2_097_152);
+}

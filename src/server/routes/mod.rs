@@ -40,7 +40,9 @@ and a `COAX_*` variable: the request body (`--max-body-bytes`, default 1 MiB, 41
 the time of one request (`--request-timeout-secs`, default 30 s, 503), the planner's \
 work budget (`--max-plan-work`, 422), live sessions in all (`--max-sessions`, default \
 10 000, 503) and per tenant (`--max-sessions-per-tenant`, default unlimited, 429 with \
-`Retry-After`), and `/v1` requests per tenant (`--rate-limit-per-sec`, with \
+`Retry-After`), hypotheses held by live sessions in all (`--max-total-hypotheses`, \
+default 4 194 304, 503) and per tenant (`--max-tenant-hypotheses`, default 2 097 152, \
+429), and `/v1` requests per tenant (`--rate-limit-per-sec`, with \
 `--rate-limit-burst` defaulting to one second's worth; default off; 429 with \
 `Retry-After`). Duplicate keys in a JSON object are refused (422, naming the key)."
     ),

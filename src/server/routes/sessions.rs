@@ -30,11 +30,11 @@ use crate::wire::{Estimate, Problem, SessionConfig, SessionView};
         (status = 413, description = "The body is over the size limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The content type is not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid configuration; `errors` names each field", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The server holds its limit of live sessions, or the session store cannot be reached (then with `Retry-After`)", body = Problem, content_type = "application/problem+json",
+        (status = 503, description = "The server holds its limit of live sessions or of hypotheses (`--max-total-hypotheses`), or the session store cannot be reached (then with `Retry-After`)", body = Problem, content_type = "application/problem+json",
             headers(("retry-after" = u32, description = "Seconds after which a retry may succeed"))),
         (status = 401, description = "API keys are configured and the request has no valid `Authorization: Bearer` key", body = Problem, content_type = "application/problem+json",
             headers(("www-authenticate" = String, description = "`Bearer`"))),
-        (status = 429, description = "The tenant is over its request rate, or (creating a session) holds its limit of live sessions", body = Problem, content_type = "application/problem+json",
+        (status = 429, description = "The tenant is over its request rate, or (creating a session) holds its limit of live sessions or of hypotheses (`--max-tenant-hypotheses`)", body = Problem, content_type = "application/problem+json",
             headers(("retry-after" = u64, description = "Seconds to wait before trying again"))),
         (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
     )
@@ -53,7 +53,10 @@ pub async fn create_session(
     };
     let view_of = record.clone();
     let admission = match &state.tenant_sessions {
-        Some(counts) => Some((counts, counts.admit(&tenant)?)),
+        Some(counts) => Some((
+            counts,
+            counts.admit(&tenant, view_of.session.hypotheses().len())?,
+        )),
         None => None,
     };
     let store = std::sync::Arc::clone(&state.store);
