@@ -24,7 +24,7 @@ services:
     image: redis:7-bookworm
     # Append-only file, fsync every second: a Redis restart loses at most ~1 s of
     # updates (`appendfsync always` for none, at some cost in latency).
-    command: ["redis-server", "--appendonly", "yes", "--appendfsync", "everysec", "--save", ""]
+    command: ["redis-server", "--appendonly", "yes", "--appendfsync", "everysec", "--save", "", "--maxmemory-policy", "noeviction"]
     volumes:
       - redis-data:/data
     healthcheck:

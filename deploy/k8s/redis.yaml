@@ -29,7 +29,7 @@ spec:
       containers:
         - name: redis
           image: redis:7-bookworm
-          args: ["--appendonly", "yes", "--appendfsync", "everysec", "--save", ""]
+          args: ["--appendonly", "yes", "--appendfsync", "everysec", "--save", "", "--maxmemory-policy", "noeviction"]
           ports:
             - {name: redis, containerPort: 6379}
           readinessProbe:

@@ -72,7 +72,7 @@ pub enum ApiError {
     #[error(transparent)]
     Store(StoreError),
     /// The session store does not answer (`/readyz`); the cause is logged only.
-    #[error("the session store is not reachable")]
+    #[error("the session store is not reachable or not usable (see the log)")]
     Unready(StoreError),
     /// No valid API key (keys are configured); the key is never part of the message.
     #[error("a valid API key is required: `Authorization: Bearer KEY`")]

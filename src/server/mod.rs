@@ -312,6 +312,14 @@ impl Application {
                 )
                 .map_err(io::Error::other)?;
                 let store = Arc::new(store);
+                // Refuse to start on an evicting Redis; one that cannot be reached
+                // yet is checked by `/readyz` when it can.
+                let policy =
+                    tokio::time::timeout(settings.store_timeout(), store.check_eviction_policy())
+                        .await;
+                if let Ok(Err(StoreError::Backend(e))) = policy {
+                    return Err(io::Error::new(io::ErrorKind::InvalidInput, e));
+                }
                 let shared = Arc::clone(&store) as Arc<dyn SessionStore>;
                 (Backend::Redis(store), shared)
             }

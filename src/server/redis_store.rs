@@ -64,7 +64,9 @@ fn session_key(id: SessionId) -> String {
 /// -2 when the id is taken.
 static CREATE: LazyLock<Script> = LazyLock::new(|| {
     Script::new(
-        r"
+        // A flagged script (Redis 7): refused whole, before it runs, while Redis
+        // is out of memory, so that a create never half-writes.
+        r"#!lua
 local t = redis.call('TIME')
 local now = tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
 redis.call('ZREMRANGEBYSCORE', KEYS[2], '-inf', now)
@@ -83,7 +85,8 @@ return live + 1
 /// `1` to include the configuration. Returns nil, or `[version, config or nil, state]`.
 static LOAD: LazyLock<Script> = LazyLock::new(|| {
     Script::new(
-        r"
+        // Reads, and renews expiries, which takes no memory: allowed out of memory.
+        r"#!lua flags=allow-oom
 local r
 if ARGV[3] == '1' then
   r = redis.call('HMGET', KEYS[1], 'v', 'c', 's')
@@ -105,7 +108,8 @@ return r
 /// ARGV: expected version, state, ttl ms, id. Returns 1 written, 0 conflict, -1 gone.
 static COMPARE_AND_SET: LazyLock<Script> = LazyLock::new(|| {
     Script::new(
-        r"
+        // Refused whole while Redis is out of memory, like `CREATE`.
+        r"#!lua
 local v = redis.call('HGET', KEYS[1], 'v')
 if not v then return -1 end
 if v ~= ARGV[1] then return 0 end
@@ -123,7 +127,8 @@ return 1
 /// Deletes a session. KEYS: session, index. ARGV: id. Returns 1 deleted, 0 absent.
 static DELETE: LazyLock<Script> = LazyLock::new(|| {
     Script::new(
-        r"
+        // Frees memory: allowed out of memory.
+        r"#!lua flags=allow-oom
 local n = redis.call('DEL', KEYS[1])
 redis.call('ZREM', KEYS[2], ARGV[1])
 return n
@@ -134,7 +139,8 @@ return n
 /// Prunes expired members of the index and counts the rest. KEYS: index.
 static COUNT: LazyLock<Script> = LazyLock::new(|| {
     Script::new(
-        r"
+        // Prunes: allowed out of memory.
+        r"#!lua flags=allow-oom
 local t = redis.call('TIME')
 local now = tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
 redis.call('ZREMRANGEBYSCORE', KEYS[1], '-inf', now)
@@ -210,6 +216,36 @@ impl RedisStore {
             timeout,
             live: AtomicUsize::new(0),
         })
+    }
+
+    /// Refuses a Redis that may evict keys: only `maxmemory-policy noeviction` keeps
+    /// every acknowledged session (an evicting Redis drops sessions silently and
+    /// leaves their index entries holding places of the session limit). A Redis that
+    /// does not allow `CONFIG GET` (a managed one) cannot be checked: a warning.
+    pub async fn check_eviction_policy(&self) -> Result<(), StoreError> {
+        let answer: Result<Vec<String>, StoreError> = self
+            .call(
+                redis::cmd("CONFIG")
+                    .arg("GET")
+                    .arg("maxmemory-policy")
+                    .query_async(&mut self.conn()),
+            )
+            .await;
+        match answer {
+            Ok(pair) => match pair.get(1).map(String::as_str) {
+                Some("noeviction") => Ok(()),
+                Some(policy) => Err(StoreError::Backend(format!(
+                    "Redis has maxmemory-policy {policy}; Coax needs noeviction \
+                     (docs/redis.md): an evicting Redis drops sessions silently"
+                ))),
+                None => Ok(()),
+            },
+            Err(StoreError::Unavailable(e)) => Err(StoreError::Unavailable(e)),
+            Err(e) => {
+                tracing::warn!(error = %e, "cannot read Redis' maxmemory-policy; it must be noeviction");
+                Ok(())
+            }
+        }
     }
 
     /// Recounts live sessions every `period` until the store is dropped.
@@ -349,6 +385,11 @@ impl RedisStore {
 /// Transient failures (the connection, a timeout, Redis busy loading or failing
 /// over) are [`StoreError::Unavailable`]; anything else is a [`StoreError::Backend`].
 fn classify(e: &RedisError) -> StoreError {
+    // Out of memory (`maxmemory` with `noeviction`): nothing was written, and a
+    // retry may succeed once sessions expire or are deleted.
+    if e.code() == Some("OOM") {
+        return StoreError::Unavailable(format!("Redis is out of memory: {e}"));
+    }
     // A stored value that does not convert (a corrupt version field, say) stays
     // corrupt whatever the retry: a 500, logged, rather than a retryable 503.
     if matches!(
@@ -553,7 +594,7 @@ impl SessionStore for RedisStore {
             let _: String = self
                 .call(redis::cmd("PING").query_async(&mut self.conn()))
                 .await?;
-            Ok(())
+            self.check_eviction_policy().await
         })
     }
 

@@ -199,3 +199,88 @@ async fn a_corrupt_version_field_is_a_backend_failure_not_a_retryable_outage() {
         s.get(id).await
     );
 }
+
+async fn config_set(redis: &RedisServer, name: &str, value: &str) {
+    let client = redis::Client::open(redis.url()).expect("url");
+    let mut conn = client
+        .get_multiplexed_async_connection()
+        .await
+        .expect("connect");
+    let _: String = redis::cmd("CONFIG")
+        .arg("SET")
+        .arg(name)
+        .arg(value)
+        .query_async(&mut conn)
+        .await
+        .expect("CONFIG SET");
+}
+
+async fn keys(redis: &RedisServer) -> (usize, usize) {
+    let client = redis::Client::open(redis.url()).expect("url");
+    let mut conn = client
+        .get_multiplexed_async_connection()
+        .await
+        .expect("connect");
+    let sessions: Vec<String> = redis::cmd("KEYS")
+        .arg("coax:session:*")
+        .query_async(&mut conn)
+        .await
+        .expect("KEYS");
+    let indexed: usize = redis::cmd("ZCARD")
+        .arg("coax:sessions")
+        .query_async(&mut conn)
+        .await
+        .expect("ZCARD");
+    (sessions.len(), indexed)
+}
+
+#[tokio::test]
+async fn a_redis_out_of_memory_is_unavailable_and_half_writes_nothing() {
+    let redis = RedisServer::start();
+    let s = store(&redis, Duration::from_secs(60), 100_000);
+    let id = s.create(record()).await.expect("created");
+    config_set(&redis, "maxmemory-policy", "noeviction").await;
+    // Just above what Redis uses now: the next few writes fill it.
+    config_set(&redis, "maxmemory", "1").await;
+    let refused = s.create(record()).await;
+    assert!(
+        matches!(refused, Err(StoreError::Unavailable(_))),
+        "{refused:?}"
+    );
+    let observed = s
+        .update(id, |r| {
+            r.session.observe(&[model_observation(1, 0)]).map(|_| ())
+        })
+        .await;
+    assert!(
+        matches!(observed, Err(StoreError::Unavailable(_))),
+        "{observed:?}"
+    );
+    // Nothing half-written: every indexed session exists and none has changed.
+    assert_eq!(keys(&redis).await, (1, 1));
+    assert_eq!(s.get(id).await.expect("readable").session.observations(), 0);
+    // Deleting still works (it frees memory), and service resumes with room.
+    config_set(&redis, "maxmemory", "0").await;
+    s.create(record()).await.expect("room again");
+    assert_eq!(keys(&redis).await, (2, 2));
+}
+
+#[tokio::test]
+async fn an_evicting_redis_fails_readiness_and_start_up() {
+    let redis = RedisServer::start();
+    config_set(&redis, "maxmemory-policy", "allkeys-lru").await;
+    let s = store(&redis, Duration::from_secs(60), 100);
+    let e = s.ping().await.expect_err("an evicting Redis is not ready");
+    assert!(e.to_string().contains("noeviction"), "{e}");
+    let mut settings = coax::server::ServerSettings::defaults();
+    settings.bind = "127.0.0.1:0".parse().expect("addr");
+    settings.store = redis.url().parse().expect("url");
+    let refused = coax::server::Application::build(&settings).await;
+    let e = refused.err().expect("start-up is refused");
+    assert!(
+        e.to_string().contains("maxmemory-policy allkeys-lru"),
+        "{e}"
+    );
+    config_set(&redis, "maxmemory-policy", "noeviction").await;
+    s.ping().await.expect("ready");
+}
