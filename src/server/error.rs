@@ -72,7 +72,7 @@ pub enum ApiError {
     #[error(transparent)]
     Store(StoreError),
     /// The session store does not answer (`/readyz`); the cause is logged only.
-    #[error("the session store is not reachable")]
+    #[error("the session store is not reachable or not usable (see the log)")]
     Unready(StoreError),
     /// No valid API key (keys are configured); the key is never part of the message.
     #[error("a valid API key is required: `Authorization: Bearer KEY`")]
@@ -83,9 +83,30 @@ pub enum ApiError {
     /// The tenant holds `limit` live sessions; one expires in `retry_after` s at most.
     #[error("this tenant holds its limit of {limit} live sessions")]
     TenantSessionLimit { limit: usize, retry_after: u64 },
+    /// The tenant's live sessions hold `held` hypotheses; `requested` more would pass
+    /// its `limit`. One of its sessions expires in `retry_after` s at most.
+    #[error("this tenant's sessions hold {held} hypotheses; {requested} more would pass its limit of {limit}")]
+    TenantHypothesisLimit {
+        limit: usize,
+        held: usize,
+        requested: usize,
+        retry_after: u64,
+    },
+    /// All live sessions together hold the server's limit of hypotheses.
+    #[error("the server's sessions hold its limit of {limit} hypotheses; retry later")]
+    HypothesisLimit { limit: usize },
     /// The planner holds `limit` plans, running or waiting for its threads.
     #[error("the planner is busy with its limit of {limit} queued plans; retry later")]
     PlannerBusy { limit: usize },
+    /// A request header is malformed or repeated (400); `name` is lower-case.
+    #[error("header `{name}`: {message}")]
+    BadHeader { name: &'static str, message: String },
+    /// The server is stopping (SIGTERM) and abandoned the request's work.
+    #[error("the server is shutting down; retry on another replica or later")]
+    ShuttingDown,
+    /// The request outlived the request timeout; nothing was changed.
+    #[error("the request took longer than the server's limit of {} s", limit.as_secs_f64())]
+    Timeout { limit: std::time::Duration },
     /// A bug or a failure of the machinery; the message is logged, never sent.
     #[error("internal error: {0}")]
     Internal(String),
@@ -112,7 +133,7 @@ impl From<StoreError> for ApiError {
 impl ApiError {
     pub fn status(&self) -> StatusCode {
         match self {
-            Self::MalformedJson { .. } => StatusCode::BAD_REQUEST,
+            Self::MalformedJson { .. } | Self::BadHeader { .. } => StatusCode::BAD_REQUEST,
             Self::Invalid(_) => StatusCode::UNPROCESSABLE_ENTITY,
             Self::UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             Self::PayloadTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
@@ -129,6 +150,7 @@ impl ApiError {
                 PlanError::OverBudget { .. }
                 | PlanError::TooManySequences { .. }
                 | PlanError::NoFeasiblePlan { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+                PlanError::Cancelled => StatusCode::SERVICE_UNAVAILABLE,
             },
             Self::Store(error) => match error {
                 StoreError::NotFound(_) => StatusCode::NOT_FOUND,
@@ -138,11 +160,15 @@ impl ApiError {
                     StatusCode::SERVICE_UNAVAILABLE
                 }
             },
-            Self::Unready(_) | Self::PlannerBusy { .. } => StatusCode::SERVICE_UNAVAILABLE,
+            Self::Unready(_)
+            | Self::PlannerBusy { .. }
+            | Self::Timeout { .. }
+            | Self::ShuttingDown => StatusCode::SERVICE_UNAVAILABLE,
             Self::Unauthorized => StatusCode::UNAUTHORIZED,
-            Self::RateLimited { .. } | Self::TenantSessionLimit { .. } => {
-                StatusCode::TOO_MANY_REQUESTS
-            }
+            Self::RateLimited { .. }
+            | Self::TenantSessionLimit { .. }
+            | Self::TenantHypothesisLimit { .. } => StatusCode::TOO_MANY_REQUESTS,
+            Self::HypothesisLimit { .. } => StatusCode::SERVICE_UNAVAILABLE,
             Self::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -154,21 +180,44 @@ impl ApiError {
         if status == StatusCode::INTERNAL_SERVER_ERROR {
             return problem(status, "An internal error occurred.".into(), Vec::new());
         }
+        let (errors, more) = bounded(self.field_errors());
         let detail = match self {
             Self::Store(StoreError::Unavailable(_)) => {
                 "the session store cannot be reached; retry later (re-sending an observation is safe)".into()
             }
-            _ => self.to_string(),
+            // Built from the listed, clipped errors: never the whole list.
+            Self::Invalid(_) => {
+                let shown: Vec<String> = errors
+                    .iter()
+                    .take(3)
+                    .map(|e| format!("{}: {}", e.field, e.message))
+                    .collect();
+                let mut detail = format!("invalid request: {}", shown.join("; "));
+                let unshown = errors.len().saturating_sub(3) + more;
+                if unshown > 0 {
+                    detail.push_str(&format!("; and {unshown} more"));
+                }
+                detail
+            }
+            _ => clip(&self.to_string(), MAX_DETAIL_BYTES),
+        };
+        let detail = if more > 0 {
+            format!(
+                "{detail} ({} errors; the first {MAX_LISTED_ERRORS} are listed, and {more} more)",
+                MAX_LISTED_ERRORS + more
+            )
+        } else {
+            detail
         };
         let Some((slug, title)) = self.class() else {
-            return problem(status, detail, self.field_errors());
+            return problem(status, detail, errors);
         };
         Problem {
             kind: format!("urn:coax:problem:{slug}"),
             title: title.into(),
             status: status.as_u16(),
             detail,
-            errors: self.field_errors(),
+            errors,
         }
     }
 
@@ -177,12 +226,15 @@ impl ApiError {
         match self {
             Self::Store(StoreError::Unavailable(_) | StoreError::Contended { .. })
             | Self::Unready(_)
-            | Self::PlannerBusy { .. } => Some(u64::from(RETRY_AFTER_SECS)),
-            Self::RateLimited { retry_after } | Self::TenantSessionLimit { retry_after, .. } => {
-                Some(*retry_after)
-            }
+            | Self::PlannerBusy { .. }
+            | Self::ShuttingDown
+            | Self::HypothesisLimit { .. } => Some(u64::from(RETRY_AFTER_SECS)),
+            Self::RateLimited { retry_after }
+            | Self::TenantSessionLimit { retry_after, .. }
+            | Self::TenantHypothesisLimit { retry_after, .. } => Some(*retry_after),
             Self::Unauthorized => None,
             Self::MalformedJson { .. }
+            | Self::BadHeader { .. }
             | Self::Invalid(_)
             | Self::UnsupportedMediaType
             | Self::PayloadTooLarge { .. }
@@ -191,6 +243,7 @@ impl ApiError {
             | Self::Plan(_)
             | Self::Store(StoreError::NotFound(_) | StoreError::Full { .. })
             | Self::Store(StoreError::Backend(_))
+            | Self::Timeout { .. }
             | Self::Internal(_) => None,
         }
     }
@@ -200,6 +253,7 @@ impl ApiError {
     fn class(&self) -> Option<(&'static str, &'static str)> {
         match self {
             Self::MalformedJson { .. } => Some(("malformed-json", "Malformed JSON")),
+            Self::BadHeader { .. } => Some(("bad-header", "Bad request header")),
             Self::Invalid(_) => Some(("invalid-request", "Invalid request")),
             Self::Observation { error, .. } => match error {
                 SessionError::StaleStep { .. } | SessionError::ConflictingRetry { .. } => {
@@ -223,20 +277,29 @@ impl ApiError {
             }
             Self::Unready(_) => Some(("not-ready", "Not ready")),
             Self::PlannerBusy { .. } => Some(("planner-busy", "Planner busy")),
+            Self::ShuttingDown => Some(("shutting-down", "Shutting down")),
             Self::Unauthorized => Some(("unauthorized", "Unauthorized")),
             Self::RateLimited { .. } => Some(("rate-limited", "Too many requests")),
             Self::TenantSessionLimit { .. } => {
                 Some(("tenant-session-limit", "Tenant session limit reached"))
+            }
+            Self::TenantHypothesisLimit { .. } => {
+                Some(("tenant-hypothesis-limit", "Tenant hypothesis limit reached"))
+            }
+            Self::HypothesisLimit { .. } => {
+                Some(("hypothesis-limit", "Server hypothesis limit reached"))
             }
             Self::Plan(error) => match error {
                 PlanError::OverBudget { .. } | PlanError::TooManySequences { .. } => {
                     Some(("plan-too-large", "Plan request too large"))
                 }
                 PlanError::NoFeasiblePlan { .. } => Some(("no-feasible-plan", "No feasible plan")),
+                PlanError::Cancelled => None,
             },
             Self::UnsupportedMediaType
             | Self::PayloadTooLarge { .. }
             | Self::Store(StoreError::Backend(_))
+            | Self::Timeout { .. }
             | Self::Internal(_) => None,
         }
     }
@@ -249,6 +312,7 @@ impl ApiError {
                 .map(|f| one(f, message.clone()))
                 .unwrap_or_default(),
             Self::Invalid(errors) => errors.0.clone(),
+            Self::BadHeader { name, message } => one(format!("header:{name}"), message.clone()),
             Self::Observation { error, batch } => {
                 let at = |index: usize, name: &str| match (batch, name) {
                     (true, "") => format!("observations[{index}]"),
@@ -265,11 +329,12 @@ impl ApiError {
                 one(field, error.to_string())
             }
             // The field a client changes to make the request acceptable.
+            Self::Plan(PlanError::Cancelled) => Vec::new(),
             Self::Plan(error) => {
                 let field = match error {
                     PlanError::OverBudget { .. } => "horizon",
                     PlanError::TooManySequences { .. } => "solver",
-                    PlanError::NoFeasiblePlan { .. } => "state",
+                    PlanError::NoFeasiblePlan { .. } | PlanError::Cancelled => "state",
                 };
                 one(field.to_string(), error.to_string())
             }
@@ -282,9 +347,53 @@ impl ApiError {
             | Self::Unauthorized
             | Self::RateLimited { .. }
             | Self::TenantSessionLimit { .. }
+            | Self::Timeout { .. }
+            | Self::ShuttingDown
             | Self::Internal(_) => Vec::new(),
+            // The field whose size is refused.
+            Self::TenantHypothesisLimit { .. } | Self::HypothesisLimit { .. } => {
+                one("parameters".into(), self.to_string())
+            }
         }
     }
+}
+
+/// Most field errors a problem document lists; `detail` counts the rest.
+pub const MAX_LISTED_ERRORS: usize = 100;
+
+/// Longest `field` or `message` of a listed error, bytes: longer ones are cut and end
+/// in `…`, so that a huge name in a request is not echoed back.
+pub const MAX_ECHO_BYTES: usize = 256;
+
+/// Longest `detail`, bytes, cut likewise.
+pub const MAX_DETAIL_BYTES: usize = 1024;
+
+/// At most [`MAX_LISTED_ERRORS`] of `errors`, each clipped to [`MAX_ECHO_BYTES`],
+/// and how many were left out.
+fn bounded(mut errors: Vec<FieldError>) -> (Vec<FieldError>, usize) {
+    let more = errors.len().saturating_sub(MAX_LISTED_ERRORS);
+    errors.truncate(MAX_LISTED_ERRORS);
+    for e in &mut errors {
+        if e.field.len() > MAX_ECHO_BYTES {
+            e.field = clip(&e.field, MAX_ECHO_BYTES);
+        }
+        if e.message.len() > MAX_ECHO_BYTES {
+            e.message = clip(&e.message, MAX_ECHO_BYTES);
+        }
+    }
+    (errors, more)
+}
+
+/// `text`, cut to at most `max` bytes on a character boundary, ending in `…` if cut.
+pub fn clip(text: &str, max: usize) -> String {
+    if text.len() <= max {
+        return text.to_string();
+    }
+    let mut end = max.saturating_sub('…'.len_utf8());
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}…", &text[..end])
 }
 
 /// A problem document for a bare HTTP status (`about:blank`, RFC 9457 §4.2.1).

@@ -9,6 +9,7 @@
 //! - [`healthcheck`]: `coax healthcheck`, the container's probe.
 
 pub mod access;
+pub mod deadline;
 pub mod embedded;
 pub mod error;
 pub mod extract;
@@ -64,14 +65,21 @@ pub struct AppState {
     pub max_body_bytes: usize,
     /// Longest a request may take.
     pub request_timeout: Duration,
+    /// How much longer than `request_timeout` the router's backstop timeout waits:
+    /// a change that claimed its commit before the deadline is answered with its
+    /// result ([`deadline`]); two store calls and a second.
+    pub commit_grace: Duration,
     /// API keys, the `/metrics` key and the request rate limit.
     pub access: Arc<Access>,
-    /// The per-tenant limit of live sessions, when one is set.
+    /// What each tenant holds: live sessions and hypotheses, under their limits.
     pub tenant_sessions: Option<Arc<TenantSessions>>,
     /// One permit per plan admitted (running or queued for the planner's pool).
     pub plan_slots: Arc<Semaphore>,
     /// The number of those permits, `--max-queued-plans`.
     pub plan_limit: usize,
+    /// `true` once the server stops: running plans are abandoned (503), so that
+    /// SIGTERM ends the process within seconds.
+    pub stopping: Arc<tokio::sync::watch::Sender<bool>>,
 }
 
 impl AppState {
@@ -91,10 +99,19 @@ impl AppState {
         settings: &ServerSettings,
     ) -> Result<Self, String> {
         let access = Access::from_settings(&settings.access)?;
-        let tenant_sessions = settings.access.max_sessions_per_tenant.map(|limit| {
-            let limit = usize::try_from(limit).unwrap_or(usize::MAX);
-            Arc::new(TenantSessions::new(limit, settings.session_ttl()))
-        });
+        let size = |n: u64| usize::try_from(n).unwrap_or(usize::MAX);
+        let quotas = tenant_sessions::Quotas {
+            sessions_per_tenant: settings
+                .access
+                .max_sessions_per_tenant
+                .map_or(usize::MAX, size),
+            hypotheses_per_tenant: size(settings.max_tenant_hypotheses),
+            hypotheses: size(settings.max_total_hypotheses),
+        };
+        let tenant_sessions = Some(Arc::new(TenantSessions::new(
+            quotas,
+            settings.session_ttl(),
+        )));
         let limits = settings.limits();
         let plan_limit = usize::try_from(settings.max_queued_plans)
             .unwrap_or(usize::MAX)
@@ -111,10 +128,12 @@ impl AppState {
             planner: Arc::new(planner),
             max_body_bytes: settings.max_body_bytes,
             request_timeout: settings.request_timeout(),
+            commit_grace: 2 * settings.store_timeout() + Duration::from_secs(1),
             access: Arc::new(access),
             tenant_sessions,
             plan_slots: Arc::new(Semaphore::new(plan_limit)),
             plan_limit,
+            stopping: Arc::new(tokio::sync::watch::Sender::new(false)),
         })
     }
 }
@@ -125,6 +144,7 @@ impl AppState {
 pub fn app(state: AppState) -> Router {
     let limit = state.max_body_bytes;
     let timeout = state.request_timeout;
+    let backstop = timeout + state.commit_grace;
     let metrics = Arc::clone(&state.metrics);
     let access = Arc::clone(&state.access);
     let (router, api) = routes::router(state);
@@ -143,7 +163,10 @@ pub fn app(state: AppState) -> Router {
         .layer(RequestBodyLimitLayer::new(limit))
         .layer(TimeoutLayer::with_status_code(
             StatusCode::SERVICE_UNAVAILABLE,
-            timeout,
+            backstop,
+        ))
+        .layer(middleware::from_fn(
+            move |req: Request, next: middleware::Next| deadline::stamp(timeout, req, next),
         ))
         .layer(middleware::map_response(move |r: Response| async move {
             problem_for_bare_error(r, limit, timeout)
@@ -151,6 +174,7 @@ pub fn app(state: AppState) -> Router {
         // Before the body is read: an unauthenticated or rate-limited request costs
         // no more than its headers.
         .layer(middleware::from_fn_with_state(access, access::guard))
+        .layer(middleware::from_fn(bounded_head))
         // One line per request at DEBUG (`RUST_LOG=info,coax::server=debug,tower_http=debug`):
         // at INFO a fleet's 10 Hz observations would flood the log and cost a write each.
         // Refusals that matter to an operator (5xx) are logged by `ApiError` at WARN/ERROR.
@@ -179,6 +203,45 @@ pub fn app(state: AppState) -> Router {
 pub fn openapi() -> utoipa::openapi::OpenApi {
     let store = Arc::new(MemoryStore::new(Duration::from_secs(1), 1));
     routes::router(AppState::new(store, &ServerSettings::defaults())).1
+}
+
+/// Longest request target (path and query) answered other than 414, bytes.
+pub const MAX_URI_BYTES: usize = 8 * 1024;
+/// Most request headers, and their largest total size (names and values), bytes,
+/// answered other than 431.
+pub const MAX_HEADERS: usize = 100;
+pub const MAX_HEADER_BYTES: usize = 32 * 1024;
+
+/// Middleware: 414 and 431 as problem documents for a request target or headers
+/// over [`MAX_URI_BYTES`], [`MAX_HEADERS`] or [`MAX_HEADER_BYTES`]. hyper's own
+/// limits lie further out (a 65 534-byte target, [`serve::HYPER_MAX_HEADERS`]
+/// headers, a head of ~400 KB) and are answered by hyper itself, without a body.
+async fn bounded_head(req: Request, next: middleware::Next) -> Response {
+    let uri = req.uri().path_and_query().map_or(0, |p| p.as_str().len());
+    if uri > MAX_URI_BYTES {
+        return error::problem_response(&error::problem(
+            StatusCode::URI_TOO_LONG,
+            format!("the request target is {uri} bytes, over the limit of {MAX_URI_BYTES}"),
+            Vec::new(),
+        ));
+    }
+    let headers = req.headers();
+    let bytes: usize = headers
+        .iter()
+        .map(|(name, value)| name.as_str().len() + value.len())
+        .sum();
+    if headers.len() > MAX_HEADERS || bytes > MAX_HEADER_BYTES {
+        return error::problem_response(&error::problem(
+            StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
+            format!(
+                "{} headers of {bytes} bytes; the limits are {MAX_HEADERS} headers and \
+                 {MAX_HEADER_BYTES} bytes",
+                headers.len()
+            ),
+            Vec::new(),
+        ));
+    }
+    next.run(req).await
 }
 
 /// Gives an error response that is not a problem document (raised by the router or
@@ -214,6 +277,8 @@ pub struct Application {
     listener: tokio::net::TcpListener,
     router: Router,
     store: Backend,
+    connections: serve::ConnectionSettings,
+    stopping: Arc<tokio::sync::watch::Sender<bool>>,
 }
 
 /// The store of an [`Application`], for its background task.
@@ -247,6 +312,14 @@ impl Application {
                 )
                 .map_err(io::Error::other)?;
                 let store = Arc::new(store);
+                // Refuse to start on an evicting Redis; one that cannot be reached
+                // yet is checked by `/readyz` when it can.
+                let policy =
+                    tokio::time::timeout(settings.store_timeout(), store.check_eviction_policy())
+                        .await;
+                if let Ok(Err(StoreError::Backend(e))) = policy {
+                    return Err(io::Error::new(io::ErrorKind::InvalidInput, e));
+                }
                 let shared = Arc::clone(&store) as Arc<dyn SessionStore>;
                 (Backend::Redis(store), shared)
             }
@@ -259,11 +332,22 @@ impl Application {
             ),
             Some(keys) => tracing::info!(tenants = keys.tenants(), "API keys required on /v1"),
         }
+        let mut connections = settings.connections();
+        let fd_limit = serve::raise_fd_limit();
+        connections.max_connections = serve::connection_cap(connections.max_connections, fd_limit);
+        tracing::info!(
+            open_files = fd_limit,
+            max_connections = connections.max_connections,
+            "connection limit"
+        );
         let listener = tokio::net::TcpListener::bind(settings.bind).await?;
+        let stopping = Arc::clone(&state.stopping);
         Ok(Self {
+            stopping,
             listener,
             router: app(state),
             store,
+            connections,
         })
     }
 
@@ -289,7 +373,14 @@ impl Application {
             // The live-session count of `/metrics` lags by at most this.
             Backend::Redis(store) => store.spawn_counter(Duration::from_secs(5)),
         };
-        let result = serve::serve(self.listener, self.router, shutdown).await;
+        let stopping = self.stopping;
+        let shutdown = async move {
+            shutdown.await;
+            // Abandon the plans in flight: graceful shutdown then waits only for
+            // requests that end quickly.
+            stopping.send_replace(true);
+        };
+        let result = serve::serve(self.listener, self.router, self.connections, shutdown).await;
         background.abort();
         result
     }

@@ -47,6 +47,17 @@ pub struct ServerSettings {
     /// Most live sessions; creating one more is answered 503.
     #[arg(long, env = "COAX_MAX_SESSIONS", default_value_t = 10_000)]
     pub max_sessions: usize,
+    /// Most hypotheses (the sum of |Φ|) held by all live sessions: the beliefs'
+    /// memory budget, ~110 bytes each (4 194 304: ~450 MiB). Past it, creating a
+    /// session is answered 503 with `Retry-After`.
+    #[arg(long, env = "COAX_MAX_TOTAL_HYPOTHESES", default_value_t = 4_194_304,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_total_hypotheses: u64,
+    /// Most hypotheses held by one tenant's live sessions (without API keys, by
+    /// all clients together); past it, creating a session is answered 429.
+    #[arg(long, env = "COAX_MAX_TENANT_HYPOTHESES", default_value_t = 2_097_152,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_tenant_hypotheses: u64,
     /// Largest request body, bytes; larger ones are answered 413.
     #[arg(long, env = "COAX_MAX_BODY_BYTES", default_value_t = 1024 * 1024)]
     pub max_body_bytes: usize,
@@ -73,6 +84,21 @@ pub struct ServerSettings {
     #[arg(long, env = "COAX_STORE_TIMEOUT_MS", default_value_t = 1000,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub store_timeout_ms: u64,
+    /// Most connections open at once; lowered at start-up to stay below the
+    /// open-files limit (whose soft value is raised to the hard one). Past it new
+    /// connections wait in the listen backlog.
+    #[arg(long, env = "COAX_MAX_CONNECTIONS", default_value_t = 16_384,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_connections: u64,
+    /// Longest a request head may take to arrive, s, from the connection's accept
+    /// or the request's first byte; slower connections are closed.
+    #[arg(long, env = "COAX_HEADER_READ_TIMEOUT_SECS", default_value_t = 10,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub header_read_timeout_secs: u64,
+    /// Longest a keep-alive connection may wait for its next request, s.
+    #[arg(long, env = "COAX_IDLE_TIMEOUT_SECS", default_value_t = 120,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub idle_timeout_secs: u64,
     #[command(flatten)]
     pub limits: LimitSettings,
     /// API keys, `/metrics` key and per-tenant limits (docs/security.md).
@@ -214,6 +240,15 @@ impl ServerSettings {
 
     pub fn request_timeout(&self) -> Duration {
         Duration::from_secs(self.request_timeout_secs)
+    }
+
+    /// The connection bounds, before the cap is fitted to the open-files limit.
+    pub fn connections(&self) -> super::serve::ConnectionSettings {
+        super::serve::ConnectionSettings {
+            max_connections: usize::try_from(self.max_connections).unwrap_or(usize::MAX),
+            header_read_timeout: Duration::from_secs(self.header_read_timeout_secs),
+            idle_timeout: Duration::from_secs(self.idle_timeout_secs),
+        }
     }
 
     pub fn store_timeout(&self) -> Duration {

@@ -462,6 +462,7 @@ impl TrafficState {
         let mut vehicles = Vec::with_capacity(self.vehicles.len());
         for (i, v) in self.vehicles.iter().enumerate() {
             let f = format!("{field}.vehicles[{i}]");
+            super::ranges::check_id(&format!("{f}.id"), &v.id, c.errors);
             c.finite(&format!("{f}.x"), v.x);
             c.non_negative(&format!("{f}.v"), v.v);
             c.non_negative(&format!("{f}.length"), v.length);
@@ -515,7 +516,9 @@ impl Observation {
             }
         };
         let state = self.state.check_into(&prefix("state"), limits, errors);
-        let mut ok = state.is_some();
+        let before = errors.0.len();
+        super::ranges::check_step(&prefix("step"), self.step, errors);
+        let mut ok = state.is_some() && errors.0.len() == before;
         for (name, a) in [
             ("robot_action", self.robot_action),
             ("human_action", self.human_action),

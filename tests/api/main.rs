@@ -1,8 +1,11 @@
 //! Integration tests of the HTTP API (SPEC §6), all in one test binary.
 
 mod bad_input;
+mod cancel;
+mod connections;
 mod end_to_end;
 mod failures;
+mod hardening;
 mod helpers;
 mod limits;
 mod malformed;

@@ -1,5 +1,7 @@
 //! `POST /v1/sessions/{id}/observations`.
 
+use std::sync::Arc;
+
 use axum::extract::{Path, State};
 use axum::{Extension, Json};
 use serde::de::IgnoredAny;
@@ -8,6 +10,7 @@ use serde::Deserialize;
 use super::sessions::{check_owner, estimate, parse_id};
 use crate::limits::Limits;
 use crate::model;
+use crate::server::deadline::{commit_by, Deadline};
 use crate::server::error::ApiError;
 use crate::server::extract::{decode, JsonBytes};
 use crate::server::{AppState, Tenant};
@@ -44,30 +47,41 @@ use crate::wire::{self, ObservationRequest, ObservationResponse, Problem};
 pub async fn observe(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
+    deadline: Deadline,
     Path(id): Path<String>,
     JsonBytes(body): JsonBytes,
 ) -> Result<Json<ObservationResponse>, ApiError> {
     let id = parse_id(&id)?;
-    let (batch, is_batch) = parse_observations(&body, &state.limits)?;
+    let (batch, is_batch, ids) = parse_observations(&body, &state.limits)?;
     let owner = tenant.clone();
-    let answer = state
-        .store
-        .update(id, move |record| {
-            check_owner(record, &owner, id)?;
-            let outcome =
-                record
-                    .session
-                    .observe(&batch)
-                    .map_err(|error| ApiError::Observation {
-                        error,
-                        batch: is_batch,
-                    })?;
-            Ok::<_, ApiError>(response(&record.session, outcome))
-        })
-        .await;
+    let store = Arc::clone(&state.store);
+    // The update commits only if it claims the gate before the deadline.
+    let answer = commit_by(deadline, move |gate| async move {
+        let answer = store
+            .update(id, move |record| {
+                check_owner(record, &owner, id)?;
+                let outcome =
+                    record
+                        .session
+                        .observe_tagged(&batch, Some(ids))
+                        .map_err(|error| ApiError::Observation {
+                            error,
+                            batch: is_batch,
+                        })?;
+                if !gate.try_commit() {
+                    return Err(deadline.error());
+                }
+                Ok::<_, ApiError>(response(&record.session, outcome))
+            })
+            .await;
+        Ok(answer)
+    })
+    .await?;
     if let Some(counts) = &state.tenant_sessions {
         match &answer {
-            Ok(Ok(_)) => counts.touch(&tenant, id),
+            // The store renewed the session whatever the answer (a 409 or 422
+            // included), so the tenant's count renews it too.
+            Ok(_) => counts.touch(&tenant, id),
             Err(crate::server::StoreError::NotFound(_)) => counts.forget(&tenant, id),
             _ => {}
         }
@@ -85,22 +99,41 @@ struct BatchProbe {
     observations: Option<IgnoredAny>,
 }
 
-/// The validated observations of a body and whether it was a batch.
+/// The validated observations of a body, whether it was a batch, and the digest of
+/// its vehicle ids (see [`ids_digest`]).
 fn parse_observations(
     body: &[u8],
     limits: &Limits,
-) -> Result<(Vec<model::Observation>, bool), ApiError> {
+) -> Result<(Vec<model::Observation>, bool, u64), ApiError> {
     let is_batch = serde_json::from_slice::<BatchProbe>(body)
         .map(|p| p.observations.is_some())
         .unwrap_or(false);
     if is_batch {
         let batch: wire::ObservationBatch = decode(body)?;
         let observations = wire::validate::validate_batch(&batch.observations, limits)?;
-        Ok((observations, true))
+        Ok((observations, true, ids_digest(&batch.observations)))
     } else {
         let single: wire::Observation = decode(body)?;
-        Ok((vec![single.validate("", limits)?], false))
+        let ids = ids_digest(std::slice::from_ref(&single));
+        Ok((vec![single.validate("", limits)?], false, ids))
     }
+}
+
+/// A digest of every vehicle id of `batch`, in order: the part of a request that the
+/// model's observations do not keep, so that the retry fingerprint covers the whole
+/// request. SHA-256, so that every replica and version computes the same.
+fn ids_digest(batch: &[wire::Observation]) -> u64 {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    for o in batch {
+        h.update((o.state.vehicles.len() as u64).to_le_bytes());
+        for v in &o.state.vehicles {
+            h.update((v.id.len() as u64).to_le_bytes());
+            h.update(v.id.as_bytes());
+        }
+    }
+    let out = h.finalize();
+    u64::from_le_bytes(out[..8].try_into().expect("8 bytes"))
 }
 
 fn response(session: &model::Session, outcome: model::ObservationOutcome) -> ObservationResponse {

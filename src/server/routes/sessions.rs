@@ -8,6 +8,7 @@ use axum::response::{IntoResponse, Response};
 use axum::{Extension, Json};
 
 use crate::model::Session;
+use crate::server::deadline::{commit_by, Deadline};
 use crate::server::error::ApiError;
 use crate::server::extract::ApiJson;
 use crate::server::store::{Record, SessionId, StoreError};
@@ -29,11 +30,11 @@ use crate::wire::{Estimate, Problem, SessionConfig, SessionView};
         (status = 413, description = "The body is over the size limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The content type is not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid configuration; `errors` names each field", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The server holds its limit of live sessions, or the session store cannot be reached (then with `Retry-After`)", body = Problem, content_type = "application/problem+json",
+        (status = 503, description = "The server holds its limit of live sessions or of hypotheses (`--max-total-hypotheses`), or the session store cannot be reached (then with `Retry-After`)", body = Problem, content_type = "application/problem+json",
             headers(("retry-after" = u32, description = "Seconds after which a retry may succeed"))),
         (status = 401, description = "API keys are configured and the request has no valid `Authorization: Bearer` key", body = Problem, content_type = "application/problem+json",
             headers(("www-authenticate" = String, description = "`Bearer`"))),
-        (status = 429, description = "The tenant is over its request rate, or (creating a session) holds its limit of live sessions", body = Problem, content_type = "application/problem+json",
+        (status = 429, description = "The tenant is over its request rate, or (creating a session) holds its limit of live sessions or of hypotheses (`--max-tenant-hypotheses`)", body = Problem, content_type = "application/problem+json",
             headers(("retry-after" = u64, description = "Seconds to wait before trying again"))),
         (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
     )
@@ -41,6 +42,7 @@ use crate::wire::{Estimate, Problem, SessionConfig, SessionView};
 pub async fn create_session(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
+    deadline: Deadline,
     ApiJson(config): ApiJson<SessionConfig>,
 ) -> Result<Response, ApiError> {
     let model = config.validate(&state.limits)?;
@@ -51,10 +53,20 @@ pub async fn create_session(
     };
     let view_of = record.clone();
     let admission = match &state.tenant_sessions {
-        Some(counts) => Some((counts, counts.admit(&tenant)?)),
+        Some(counts) => Some((
+            counts,
+            counts.admit(&tenant, view_of.session.hypotheses().len())?,
+        )),
         None => None,
     };
-    let id = state.store.create(record).await?;
+    let store = std::sync::Arc::clone(&state.store);
+    let id = commit_by(deadline, move |gate| async move {
+        if !gate.try_commit() {
+            return Err(deadline.error());
+        }
+        Ok(store.create(record).await?)
+    })
+    .await?;
     if let Some((counts, admission)) = admission {
         counts.created(admission, id);
     }
@@ -119,12 +131,20 @@ pub async fn get_session(
 pub async fn delete_session(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
+    deadline: Deadline,
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
     let id = parse_id(&id)?;
     // The owner never changes, so checking it first leaves no race that matters.
     owned_record(&state, &tenant, id).await?;
-    state.store.delete(id).await?;
+    let store = std::sync::Arc::clone(&state.store);
+    commit_by(deadline, move |gate| async move {
+        if !gate.try_commit() {
+            return Err(deadline.error());
+        }
+        Ok(store.delete(id).await?)
+    })
+    .await?;
     if let Some(counts) = &state.tenant_sessions {
         counts.forget(&tenant, id);
     }
@@ -164,9 +184,17 @@ pub fn check_owner(record: &Record, tenant: &Tenant, id: SessionId) -> Result<()
     }
 }
 
-/// The session id of a path; one that is not a UUID names no session (404).
+/// The session id of a path; one that is not a UUID in its canonical spelling
+/// (hyphenated, lower-case, as every answer gives it) names no session (404): the
+/// braced, `urn:uuid:`, unhyphenated and upper-case spellings do not reach it.
 pub fn parse_id(id: &str) -> Result<SessionId, ApiError> {
-    SessionId::parse_str(id).map_err(|_| ApiError::UnknownSession(id.to_string()))
+    let unknown = || ApiError::UnknownSession(crate::server::error::clip(id, 64));
+    let parsed = SessionId::parse_str(id).map_err(|_| unknown())?;
+    let mut canonical = uuid::Uuid::encode_buffer();
+    if &*parsed.hyphenated().encode_lower(&mut canonical) != id {
+        return Err(unknown());
+    }
+    Ok(parsed)
 }
 
 pub fn session_view(id: SessionId, record: &Record) -> SessionView {
