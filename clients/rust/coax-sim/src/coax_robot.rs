@@ -554,7 +554,7 @@ impl CoaxRobot {
         o
     }
 
-    /// The first action of a fresh plan, or holding speed if planning failed.
+    /// The first action of a fresh plan, or [`Self::follow`]'s if planning failed.
     fn replan(&mut self, t: f64, world: &World, mode: wire::PlanMode) -> f64 {
         let request = self.plan_request(world, mode);
         let started = Instant::now();
@@ -566,8 +566,11 @@ impl CoaxRobot {
         match answer {
             Ok(plan) => plan.action,
             Err(e) => {
+                // No plan (e.g. none is feasible): drive as the IDM driver of
+                // `follow`, which brakes for the vehicle ahead, rather than merely
+                // holding speed into it.
                 self.errors.push(format!("t = {t:.1} s: plan: {e}"));
-                world.robot().map_or(0.0, |r| self.cruise.accel(r.v))
+                self.follow(world)
             }
         }
     }

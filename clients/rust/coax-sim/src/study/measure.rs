@@ -111,6 +111,8 @@ pub struct RunResult {
     /// The estimated parameter's true value.
     pub truth: f64,
     pub collision: bool,
+    /// What collided, when and where (the world's description), if anything did.
+    pub collision_detail: Option<String>,
     pub robot_speed: MinMax,
     /// Until the decision (the whole run if none).
     pub robot_speed_gathering: MinMax,
@@ -286,6 +288,7 @@ pub fn measure(
         policy,
         truth,
         collision: entry.collisions > 0,
+        collision_detail: record.run.collision().map(|c| c.to_string()),
         robot_speed: speed_range(series, f64::INFINITY),
         robot_speed_gathering: gathering,
         in_band: b.contains(gathering.min) && b.contains(gathering.max),
