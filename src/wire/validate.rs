@@ -59,7 +59,7 @@ struct Checker<'a> {
 impl Checker<'_> {
     fn finite(&mut self, field: &str, x: f64) -> bool {
         if x.is_finite() {
-            true
+            super::ranges::check_range(field, x, super::ranges::physical_range(field), self.errors)
         } else {
             self.errors.push(field, "must be a finite number");
             false
@@ -317,6 +317,14 @@ fn parameter_axes(
                 format!("`{}` is estimated twice", param.name()),
             );
             ok = false;
+        }
+        let range = super::ranges::parameter_range(param_of(p.name).name());
+        for (end, x) in [("min", p.min), ("max", p.max)] {
+            if x.is_finite()
+                && !super::ranges::check_range(&format!("{field}.{end}"), x, range, c.errors)
+            {
+                ok = false;
+            }
         }
         match c.grid(&field, p.min, p.max, p.count, limits.max_hypotheses) {
             Some(grid) => {

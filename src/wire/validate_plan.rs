@@ -77,6 +77,8 @@ impl PlanRequest {
                 "safety_weight",
                 format!("must be ≥ 0, got {}", self.safety_weight),
             );
+        } else if let Some(m) = super::ranges::out_of_range("safety_weight", self.safety_weight) {
+            push("safety_weight", m);
         }
         let mode = match self.mode {
             PlanMode::Probe => {
@@ -118,8 +120,11 @@ impl PlanRequest {
                     Some(o) => {
                         for (feature, t) in o {
                             let field = format!("objective.{}", feature.name());
+                            let target = format!("{field}.target");
                             if !t.target.is_finite() {
-                                push(&format!("{field}.target"), "must be a finite number".into());
+                                push(&target, "must be a finite number".into());
+                            } else if let Some(m) = super::ranges::out_of_range(&target, t.target) {
+                                push(&target, m);
                             }
                             if !t.weight.is_finite() {
                                 push(&format!("{field}.weight"), "must be a finite number".into());
@@ -128,6 +133,10 @@ impl PlanRequest {
                                     &format!("{field}.weight"),
                                     format!("must be ≥ 0, got {}", t.weight),
                                 );
+                            } else if let Some(m) =
+                                super::ranges::out_of_range(&format!("{field}.weight"), t.weight)
+                            {
+                                push(&format!("{field}.weight"), m);
                             }
                             terms.push(FeatureTerm {
                                 feature: feature_of(*feature),

@@ -223,3 +223,51 @@ async fn a_step_above_2_pow_53_is_422() {
     let r = app.observe(&id, &observation(1 << 53, 0)).await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text());
 }
+
+#[tokio::test]
+async fn numbers_outside_their_physical_range_are_422_naming_the_field() {
+    let app = TestApp::new();
+    let param = |min: f64, max: f64| json!([{"name": "desired_velocity", "min": min, "max": max, "count": 5}]);
+    for (config, field) in [
+        (
+            json!({"parameters": param(10.0, 30.0), "robot": {"actions": {"min": -1e308, "max": 1e308, "count": 9}}}),
+            "robot.actions.min",
+        ),
+        (json!({"parameters": param(0.0, 1e308)}), "parameters[0].max"),
+        (
+            json!({"parameters": param(10.0, 30.0), "human": {"rationality": 1e308}}),
+            "human.rationality",
+        ),
+        (
+            json!({"parameters": param(10.0, 30.0), "human": {"weights": {"speed": 1e308}}}),
+            "human.weights.speed",
+        ),
+        (
+            json!({"parameters": param(10.0, 30.0), "background": {"delta": 1e6}}),
+            "background.delta",
+        ),
+    ] {
+        let r = app.post("/v1/sessions", &config).await;
+        r.problem(StatusCode::UNPROCESSABLE_ENTITY);
+        assert!(r.fields().contains(&field.to_string()), "{field}: {}", r.text());
+    }
+    assert_eq!(app.store.live_sessions(), 0);
+
+    let id = app.create_session(&config()).await;
+    for (target, weight, field) in [
+        (1e308, 1.0, "objective.robot_speed.target"),
+        (30.0, 1e308, "objective.robot_speed.weight"),
+    ] {
+        let body = json!({"mode": "influence", "state": state(), "horizon": 2, "hold": 2,
+            "objective": {"robot_speed": {"target": target, "weight": weight}}});
+        let r = app.post(&format!("/v1/sessions/{id}/plan"), &body).await;
+        r.problem(StatusCode::UNPROCESSABLE_ENTITY);
+        assert_eq!(r.fields(), [field], "{}", r.text());
+    }
+    let mut o = observation(1, 0);
+    o["state"]["vehicles"][0]["x"] = json!(1e300);
+    let r = app.observe(&id, &o).await;
+    r.problem(StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(r.fields(), ["state.vehicles[0].x"]);
+    assert_eq!(app.session(&id).await["steps"], 0);
+}

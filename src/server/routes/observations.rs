@@ -68,10 +68,24 @@ pub async fn observe(
                             error,
                             batch: is_batch,
                         })?;
+                let answer = response(&record.session, outcome);
+                if !is_finite(&answer) {
+                    // Never committed, never answered with a `null`.
+                    return Err(ApiError::Invalid(
+                        crate::wire::validate::ValidationErrors::single(
+                            if is_batch {
+                                "observations"
+                            } else {
+                                "human_action"
+                            },
+                            "the belief after this observation is not finite",
+                        ),
+                    ));
+                }
                 if !gate.try_commit() {
                     return Err(deadline.error());
                 }
-                Ok::<_, ApiError>(response(&record.session, outcome))
+                Ok::<_, ApiError>(answer)
             })
             .await;
         Ok(answer)
@@ -134,6 +148,19 @@ fn ids_digest(batch: &[wire::Observation]) -> u64 {
     }
     let out = h.finalize();
     u64::from_le_bytes(out[..8].try_into().expect("8 bytes"))
+}
+
+/// Whether every number of `answer` is finite.
+fn is_finite(answer: &ObservationResponse) -> bool {
+    answer.entropy.is_finite()
+        && answer.jsd_step.is_finite()
+        && answer.belief.iter().all(|p| p.is_finite())
+        && answer
+            .estimate
+            .map
+            .values()
+            .chain(answer.estimate.mean.values())
+            .all(|x| x.is_finite())
 }
 
 fn response(session: &model::Session, outcome: model::ObservationOutcome) -> ObservationResponse {

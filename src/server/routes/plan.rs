@@ -100,6 +100,25 @@ pub async fn plan(
             Err(PlanError::Cancelled) => return Err(deadline.error()),
             other => other?,
         };
+    // The ranges of the request keep every derived number finite; should one not
+    // be, the answer is a 422, never a `null` where a number belongs.
+    let finite = plan.value.is_finite()
+        && plan.safety_cost.is_finite()
+        && plan.info_gain.is_none_or(f64::is_finite)
+        && plan.actions.iter().all(|a| a.is_finite())
+        && plan
+            .predicted
+            .iter()
+            .flat_map(|s| s.vehicles())
+            .all(|v| v.x.is_finite() && v.v.is_finite());
+    if !finite {
+        return Err(ApiError::Invalid(
+            crate::wire::validate::ValidationErrors::single(
+                "state",
+                "the plan of this request has values that are not finite numbers",
+            ),
+        ));
+    }
     state.metrics.record_plan(plan.micros);
     Ok(Json(PlanResponse::from_plan(&plan, &request.state)))
 }
