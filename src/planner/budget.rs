@@ -21,12 +21,31 @@ pub fn expansions(solver: Solver, robot_actions: usize, horizon: usize, per_cell
     }
 }
 
-/// The worst-case work `W = h²·|U^H|·hold·E`: every step of every expansion evaluates
-/// |U^H| utilities and exps for each of `h` tracked hypotheses in each of up to `h`
-/// rollout branches. `h = |Φ|` for probe and `1` for influence (one rollout, no belief).
-pub fn work(hypotheses: usize, human_actions: usize, hold: usize, expansions: f64) -> f64 {
+/// Work of one rollout step beside its utilities, in the same unit (one utility
+/// and exp): the step's own bookkeeping, measured (docs/planner.md, "Work budget").
+pub const STEP_OVERHEAD: f64 = 4e4;
+
+/// Work of one vehicle pair in one branch's step (each vehicle finds its leader and
+/// follows it by IDM), in the same unit; measured likewise.
+pub const PER_VEHICLE_PAIR: f64 = 15.0;
+
+/// The worst-case work `W = hold·E·(c₀ + h²·|U^H| + c_v·h·V²)`: every step of every
+/// expansion evaluates |U^H| utilities and exps for each of `h` tracked hypotheses
+/// in each of up to `h` rollout branches, steps the `V` vehicles of each branch
+/// (each finding its leader among the others), and pays a fixed `c₀`
+/// ([`STEP_OVERHEAD`], [`PER_VEHICLE_PAIR`]). `h = |Φ|` for probe and `1` for
+/// influence (one rollout, no belief).
+pub fn work(
+    hypotheses: usize,
+    human_actions: usize,
+    hold: usize,
+    expansions: f64,
+    vehicles: usize,
+) -> f64 {
     let h = hypotheses as f64;
-    h * h * human_actions as f64 * hold as f64 * expansions
+    let v = vehicles as f64;
+    let per_step = STEP_OVERHEAD + h * h * human_actions as f64 + PER_VEHICLE_PAIR * h * v * v;
+    hold as f64 * expansions * per_step
 }
 
 /// Refuses a request whose work exceeds `budget`.
@@ -40,9 +59,10 @@ pub fn check(
     hold: usize,
     per_cell: usize,
     budget: f64,
+    vehicles: usize,
 ) -> Result<(), PlanError> {
     let e = expansions(solver, robot_actions, horizon, per_cell);
-    let w = work(hypotheses, human_actions, hold, e);
+    let w = work(hypotheses, human_actions, hold, e, vehicles);
     if w > budget {
         return Err(PlanError::OverBudget {
             work: w,
@@ -52,6 +72,7 @@ pub fn check(
             robot_actions,
             horizon,
             hold,
+            vehicles,
         });
     }
     Ok(())
@@ -76,8 +97,17 @@ mod tests {
     }
 
     #[test]
+    fn vehicles_count_in_the_work() {
+        let e = expansions(Solver::Dp, 9, 3, 1);
+        let two = work(5, 25, 10, e, 2);
+        let many = work(5, 25, 10, e, 64);
+        // Measured: 64 vehicles took 17× as long as 2 (docs/planner.md).
+        assert!(many / two > 8.0, "{}", many / two);
+    }
+
+    #[test]
     fn the_joint_reference_case_fits_the_default_budget() {
-        let w = work(900, 25, 10, expansions(Solver::Dp, 9, 5, 1));
+        let w = work(900, 25, 10, expansions(Solver::Dp, 9, 5, 1), 3);
         assert!(w < crate::limits::Limits::default().max_plan_work, "{w:e}");
     }
 }

@@ -300,16 +300,8 @@ impl Planner {
             Mode::Probe { .. } => input.hypotheses.len(),
             Mode::Influence { .. } => 1,
         };
-        budget::check(
-            spec.solver,
-            hypotheses,
-            cfg.human.actions.len(),
-            cfg.robot_actions.len(),
-            spec.horizon,
-            spec.hold,
-            self.config.per_cell,
-            self.config.work_budget,
-        )?;
+        // The more specific refusal first: an enumeration past its limit would
+        // also be over the work budget.
         if spec.solver == Solver::Exhaustive {
             let sequences = budget::sequences(cfg.robot_actions.len(), spec.horizon);
             if sequences > self.config.max_sequences {
@@ -319,6 +311,17 @@ impl Planner {
                 });
             }
         }
+        budget::check(
+            spec.solver,
+            hypotheses,
+            cfg.human.actions.len(),
+            cfg.robot_actions.len(),
+            spec.horizon,
+            spec.hold,
+            self.config.per_cell,
+            self.config.work_budget,
+            input.state.vehicles().len(),
+        )?;
         Ok(())
     }
 

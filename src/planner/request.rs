@@ -144,7 +144,7 @@ pub enum PlanError {
     #[error(
         "planning work {work:.3e} exceeds the budget {budget:.3e} \
          (|Φ| = {hypotheses}, |U^H| = {human_actions}, |U^R| = {robot_actions}, \
-         K = {horizon}, hold = {hold})"
+         K = {horizon}, hold = {hold}, vehicles = {vehicles})"
     )]
     OverBudget {
         work: f64,
@@ -154,6 +154,7 @@ pub enum PlanError {
         robot_actions: usize,
         horizon: usize,
         hold: usize,
+        vehicles: usize,
     },
     /// `exhaustive` would enumerate more sequences than allowed.
     #[error("exhaustive planning would enumerate |U^R|^K = {sequences} sequences, more than the limit {limit}")]

@@ -233,7 +233,10 @@ async fn numbers_outside_their_physical_range_are_422_naming_the_field() {
             json!({"parameters": param(10.0, 30.0), "robot": {"actions": {"min": -1e308, "max": 1e308, "count": 9}}}),
             "robot.actions.min",
         ),
-        (json!({"parameters": param(0.0, 1e308)}), "parameters[0].max"),
+        (
+            json!({"parameters": param(0.0, 1e308)}),
+            "parameters[0].max",
+        ),
         (
             json!({"parameters": param(10.0, 30.0), "human": {"rationality": 1e308}}),
             "human.rationality",
@@ -249,7 +252,11 @@ async fn numbers_outside_their_physical_range_are_422_naming_the_field() {
     ] {
         let r = app.post("/v1/sessions", &config).await;
         r.problem(StatusCode::UNPROCESSABLE_ENTITY);
-        assert!(r.fields().contains(&field.to_string()), "{field}: {}", r.text());
+        assert!(
+            r.fields().contains(&field.to_string()),
+            "{field}: {}",
+            r.text()
+        );
     }
     assert_eq!(app.store.live_sessions(), 0);
 

@@ -213,3 +213,38 @@ fn the_hypothesis_budget_defaults_fit_a_small_container() {
     assert_eq!(s.max_total_hypotheses, 4_194_304);
     assert_eq!(s.max_tenant_hypotheses, 2_097_152);
 }
+
+#[tokio::test]
+async fn the_work_budget_counts_the_vehicles() {
+    let mut s = settings();
+    s.limits.max_plan_work = 1e8;
+    let app = TestApp::with(s, Duration::from_secs(3600));
+    let id = app.create_session(&config()).await;
+    let plan = |vehicles: usize| {
+        let mut v = vec![
+            serde_json::json!({"id": "robot", "role": "robot", "lane": 0, "x": 60.0, "v": 20.0}),
+            serde_json::json!({"id": "human", "role": "human", "lane": 0, "x": 0.0, "v": 20.0}),
+        ];
+        for i in 0..vehicles - 2 {
+            v.push(
+                serde_json::json!({"id": format!("c{i}"), "role": "background",
+                "lane": 1 + i % 2, "x": -200.0 + 40.0 * (i / 2) as f64, "v": 22.0}),
+            );
+        }
+        serde_json::json!({"mode": "probe", "state": {"vehicles": v}, "horizon": 3, "hold": 5})
+    };
+    // |Φ| = 5, K = 3, hold 5: W = 5.0·10⁷ with 3 vehicles, 4.2·10⁸ with 64.
+    let r = app.post(&format!("/v1/sessions/{id}/plan"), &plan(3)).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    let r = app
+        .post(&format!("/v1/sessions/{id}/plan"), &plan(64))
+        .await;
+    let p = r.problem(StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(p["type"], "urn:coax:problem:plan-too-large");
+    assert!(
+        p["detail"]
+            .as_str()
+            .is_some_and(|d| d.contains("vehicles = 64")),
+        "{p}"
+    );
+}
