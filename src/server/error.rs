@@ -126,7 +126,12 @@ impl From<PlanError> for ApiError {
 
 impl From<StoreError> for ApiError {
     fn from(e: StoreError) -> Self {
-        Self::Store(e)
+        match e {
+            StoreError::TenantFull { limit, retry_after } => {
+                Self::TenantSessionLimit { limit, retry_after }
+            }
+            e => Self::Store(e),
+        }
     }
 }
 
@@ -155,6 +160,7 @@ impl ApiError {
             Self::Store(error) => match error {
                 StoreError::NotFound(_) => StatusCode::NOT_FOUND,
                 StoreError::Full { .. } => StatusCode::SERVICE_UNAVAILABLE,
+                StoreError::TenantFull { .. } => StatusCode::TOO_MANY_REQUESTS,
                 StoreError::Backend(_) => StatusCode::INTERNAL_SERVER_ERROR,
                 StoreError::Unavailable(_) | StoreError::Contended { .. } => {
                     StatusCode::SERVICE_UNAVAILABLE
@@ -241,7 +247,9 @@ impl ApiError {
             | Self::UnknownSession(_)
             | Self::Observation { .. }
             | Self::Plan(_)
-            | Self::Store(StoreError::NotFound(_) | StoreError::Full { .. })
+            | Self::Store(
+                StoreError::NotFound(_) | StoreError::Full { .. } | StoreError::TenantFull { .. },
+            )
             | Self::Store(StoreError::Backend(_))
             | Self::Timeout { .. }
             | Self::Internal(_) => None,
@@ -268,6 +276,9 @@ impl ApiError {
             }
             Self::Store(StoreError::Full { .. }) => {
                 Some(("session-limit", "Session limit reached"))
+            }
+            Self::Store(StoreError::TenantFull { .. }) => {
+                Some(("tenant-session-limit", "Tenant session limit reached"))
             }
             Self::Store(StoreError::Unavailable(_)) => {
                 Some(("store-unavailable", "Session store unavailable"))

@@ -101,10 +101,14 @@ impl AppState {
         let access = Access::from_settings(&settings.access)?;
         let size = |n: u64| usize::try_from(n).unwrap_or(usize::MAX);
         let quotas = tenant_sessions::Quotas {
-            sessions_per_tenant: settings
-                .access
-                .max_sessions_per_tenant
-                .map_or(usize::MAX, size),
+            sessions_per_tenant: if store.counts_tenant_sessions() {
+                usize::MAX
+            } else {
+                settings
+                    .access
+                    .max_sessions_per_tenant
+                    .map_or(usize::MAX, size)
+            },
             hypotheses_per_tenant: size(settings.max_tenant_hypotheses),
             hypotheses: size(settings.max_total_hypotheses),
         };
@@ -310,7 +314,13 @@ impl Application {
                     settings.max_sessions,
                     settings.store_timeout(),
                 )
-                .map_err(io::Error::other)?;
+                .map_err(io::Error::other)?
+                .with_tenant_limit(
+                    settings
+                        .access
+                        .max_sessions_per_tenant
+                        .map(|n| usize::try_from(n).unwrap_or(usize::MAX)),
+                );
                 let store = Arc::new(store);
                 // Refuse to start on an evicting Redis; one that cannot be reached
                 // yet is checked by `/readyz` when it can.

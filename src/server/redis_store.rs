@@ -59,9 +59,15 @@ fn session_key(id: SessionId) -> String {
     format!("coax:session:{id}")
 }
 
-/// Creates a session unless the limit is reached. KEYS: session, index. ARGV:
-/// config, state, ttl ms, limit, id. Returns the live count after, -1 when full,
-/// -2 when the id is taken.
+/// The prefix of `coax:tenant:{tenant}`, a sorted set like the index: the tenant's
+/// live sessions → expiry (ms), for the per-tenant limit across replicas.
+const TENANT_PREFIX: &str = "coax:tenant:";
+
+/// Creates a session unless a limit is reached. KEYS: session, index, the tenant's
+/// index. ARGV: config, state, ttl ms, limit, id, tenant limit (0: none), tenant.
+/// Returns `{live count after, 0}`, `{-1, 0}` when full, `{-2, 0}` when the id is
+/// taken, `{-3, ms until the tenant's oldest session expires}` when the tenant is
+/// at its limit.
 static CREATE: LazyLock<Script> = LazyLock::new(|| {
     Script::new(
         // A flagged script (Redis 7): refused whole, before it runs, while Redis
@@ -71,18 +77,26 @@ local t = redis.call('TIME')
 local now = tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
 redis.call('ZREMRANGEBYSCORE', KEYS[2], '-inf', now)
 local live = redis.call('ZCARD', KEYS[2])
-if live >= tonumber(ARGV[4]) then return -1 end
-if redis.call('EXISTS', KEYS[1]) == 1 then return -2 end
-redis.call('HSET', KEYS[1], 'v', 1, 'c', ARGV[1], 's', ARGV[2])
+if live >= tonumber(ARGV[4]) then return {-1, 0} end
+redis.call('ZREMRANGEBYSCORE', KEYS[3], '-inf', now)
+local tenant_limit = tonumber(ARGV[6])
+if tenant_limit > 0 and redis.call('ZCARD', KEYS[3]) >= tenant_limit then
+  local oldest = redis.call('ZRANGE', KEYS[3], 0, 0, 'WITHSCORES')
+  return {-3, math.max(0, tonumber(oldest[2]) - now)}
+end
+if redis.call('EXISTS', KEYS[1]) == 1 then return {-2, 0} end
+redis.call('HSET', KEYS[1], 'v', 1, 'c', ARGV[1], 's', ARGV[2], 't', ARGV[7])
 redis.call('PEXPIRE', KEYS[1], ARGV[3])
 redis.call('ZADD', KEYS[2], now + tonumber(ARGV[3]), ARGV[5])
-return live + 1
+redis.call('ZADD', KEYS[3], now + tonumber(ARGV[3]), ARGV[5])
+return {live + 1, 0}
 ",
     )
 });
 
-/// Reads a session and renews its expiry. KEYS: session, index. ARGV: ttl ms, id,
-/// `1` to include the configuration. Returns nil, or `[version, config or nil, state]`.
+/// Reads a session and renews its expiry (in the index and its tenant's). KEYS:
+/// session, index. ARGV: ttl ms, id, `1` to include the configuration, the tenant
+/// index prefix. Returns nil, or `[version, config or nil, state]`.
 static LOAD: LazyLock<Script> = LazyLock::new(|| {
     Script::new(
         // Reads, and renews expiries, which takes no memory: allowed out of memory.
@@ -99,13 +113,18 @@ redis.call('PEXPIRE', KEYS[1], ARGV[1])
 local t = redis.call('TIME')
 local now = tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
 redis.call('ZADD', KEYS[2], 'XX', now + tonumber(ARGV[1]), ARGV[2])
+local tenant = redis.call('HGET', KEYS[1], 't')
+if tenant then
+  redis.call('ZADD', ARGV[4] .. tenant, 'XX', now + tonumber(ARGV[1]), ARGV[2])
+end
 return r
 ",
     )
 });
 
 /// Writes the state if the version is still the one read. KEYS: session, index.
-/// ARGV: expected version, state, ttl ms, id. Returns 1 written, 0 conflict, -1 gone.
+/// ARGV: expected version, state, ttl ms, id, the tenant index prefix. Returns 1
+/// written, 0 conflict, -1 gone.
 static COMPARE_AND_SET: LazyLock<Script> = LazyLock::new(|| {
     Script::new(
         // Refused whole while Redis is out of memory, like `CREATE`.
@@ -119,16 +138,23 @@ redis.call('PEXPIRE', KEYS[1], ARGV[3])
 local t = redis.call('TIME')
 local now = tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
 redis.call('ZADD', KEYS[2], 'XX', now + tonumber(ARGV[3]), ARGV[4])
+local tenant = redis.call('HGET', KEYS[1], 't')
+if tenant then
+  redis.call('ZADD', ARGV[5] .. tenant, 'XX', now + tonumber(ARGV[3]), ARGV[4])
+end
 return 1
 ",
     )
 });
 
-/// Deletes a session. KEYS: session, index. ARGV: id. Returns 1 deleted, 0 absent.
+/// Deletes a session. KEYS: session, index. ARGV: id, the tenant index prefix.
+/// Returns 1 deleted, 0 absent.
 static DELETE: LazyLock<Script> = LazyLock::new(|| {
     Script::new(
         // Frees memory: allowed out of memory.
         r"#!lua flags=allow-oom
+local tenant = redis.call('HGET', KEYS[1], 't')
+if tenant then redis.call('ZREM', ARGV[2] .. tenant, ARGV[1]) end
 local n = redis.call('DEL', KEYS[1])
 redis.call('ZREM', KEYS[2], ARGV[1])
 return n
@@ -167,6 +193,8 @@ pub struct RedisStore {
     limits: Limits,
     ttl: Duration,
     max_sessions: usize,
+    /// The per-tenant limit, counted in Redis (`coax:tenant:{tenant}`).
+    max_sessions_per_tenant: Option<usize>,
     /// Bound on every Redis call.
     timeout: Duration,
     /// Live sessions as last counted ([`RedisStore::refresh_count`]).
@@ -213,9 +241,17 @@ impl RedisStore {
             limits,
             ttl,
             max_sessions,
+            max_sessions_per_tenant: None,
             timeout,
             live: AtomicUsize::new(0),
         })
+    }
+
+    /// This store with a limit of live sessions per tenant, counted in Redis, so
+    /// that it holds across the replicas (`None`: no limit).
+    pub fn with_tenant_limit(mut self, limit: Option<usize>) -> Self {
+        self.max_sessions_per_tenant = limit;
+        self
     }
 
     /// Refuses a Redis that may evict keys: only `maxmemory-policy noeviction` keeps
@@ -303,7 +339,8 @@ impl RedisStore {
             .key(INDEX_KEY)
             .arg(self.ttl_ms())
             .arg(id.to_string())
-            .arg(if cached.is_some() { "0" } else { "1" });
+            .arg(if cached.is_some() { "0" } else { "1" })
+            .arg(TENANT_PREFIX);
         let found: Option<(u64, Option<Vec<u8>>, Vec<u8>)> =
             self.call(invocation.invoke_async(&mut self.conn())).await?;
         let (version, config, state) = found.ok_or(StoreError::NotFound(id))?;
@@ -372,7 +409,8 @@ impl RedisStore {
             .arg(version)
             .arg(state)
             .arg(self.ttl_ms())
-            .arg(id.to_string());
+            .arg(id.to_string())
+            .arg(TENANT_PREFIX);
         let outcome: i64 = self.call(invocation.invoke_async(&mut self.conn())).await?;
         match outcome {
             1 => Ok(true),
@@ -521,12 +559,16 @@ impl SessionStore for RedisStore {
                 let mut invocation = CREATE.key(session_key(id));
                 invocation
                     .key(INDEX_KEY)
+                    .key(format!("{TENANT_PREFIX}{}", record.tenant))
                     .arg(&config)
                     .arg(&state)
                     .arg(self.ttl_ms())
                     .arg(self.max_sessions)
-                    .arg(id.to_string());
-                let outcome: i64 = self.call(invocation.invoke_async(&mut self.conn())).await?;
+                    .arg(id.to_string())
+                    .arg(self.max_sessions_per_tenant.unwrap_or(0))
+                    .arg(&record.tenant);
+                let (outcome, wait_ms): (i64, u64) =
+                    self.call(invocation.invoke_async(&mut self.conn())).await?;
                 match outcome {
                     -1 => {
                         return Err(StoreError::Full {
@@ -534,6 +576,14 @@ impl SessionStore for RedisStore {
                         })
                     }
                     -2 => continue,
+                    -3 => {
+                        return Err(StoreError::TenantFull {
+                            limit: self.max_sessions_per_tenant.unwrap_or(0),
+                            retry_after: super::access::retry_after_secs(Duration::from_millis(
+                                wait_ms,
+                            )),
+                        })
+                    }
                     live => {
                         self.live.store(live.max(0) as usize, Ordering::Relaxed);
                         return Ok(id);
@@ -550,7 +600,10 @@ impl SessionStore for RedisStore {
     fn delete(&self, id: SessionId) -> StoreFuture<'_, ()> {
         Box::pin(async move {
             let mut invocation = DELETE.key(session_key(id));
-            invocation.key(INDEX_KEY).arg(id.to_string());
+            invocation
+                .key(INDEX_KEY)
+                .arg(id.to_string())
+                .arg(TENANT_PREFIX);
             let deleted: i64 = self.call(invocation.invoke_async(&mut self.conn())).await?;
             self.configs.lock().remove(&id);
             if deleted == 0 {
@@ -596,6 +649,10 @@ impl SessionStore for RedisStore {
                 .await?;
             self.check_eviction_policy().await
         })
+    }
+
+    fn counts_tenant_sessions(&self) -> bool {
+        self.max_sessions_per_tenant.is_some()
     }
 
     fn live_sessions(&self) -> usize {

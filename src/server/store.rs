@@ -40,6 +40,11 @@ pub enum StoreError {
     /// The store holds as many live sessions as it may.
     #[error("the server holds its limit of {limit} live sessions")]
     Full { limit: usize },
+    /// The tenant holds as many live sessions as it may (a store that counts them
+    /// itself, [`SessionStore::counts_tenant_sessions`]); one expires in
+    /// `retry_after` s at most.
+    #[error("this tenant holds its limit of {limit} live sessions")]
+    TenantFull { limit: usize, retry_after: u64 },
     /// The store failed in a way a retry will not mend (a bug, a corrupt record);
     /// the message is for the log only.
     #[error("session store failure: {0}")]
@@ -183,6 +188,12 @@ pub trait SessionStore: Send + Sync + 'static {
 
     /// Whether the store can serve requests (`/readyz`).
     fn ping(&self) -> StoreFuture<'_, ()>;
+
+    /// Whether the store enforces the per-tenant session limit itself, for every
+    /// replica that shares it (then the server does not count them in-process).
+    fn counts_tenant_sessions(&self) -> bool {
+        false
+    }
 
     /// How many sessions are live. Synchronous, for `/metrics`: a networked store
     /// answers from a count it refreshes in the background, so the figure may lag

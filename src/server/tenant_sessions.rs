@@ -5,7 +5,9 @@
 //! The counts are kept beside the store, in this process: each session's last access
 //! through this server and its |Φ|, expired after the store's TTL like the session
 //! itself. With several replicas over one shared store each replica counts only the
-//! sessions it created (docs/security.md).
+//! sessions it created (docs/security.md); a store that keeps the per-tenant
+//! session count itself (Redis, [`super::SessionStore::counts_tenant_sessions`])
+//! enforces that limit instead, exactly across replicas.
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};

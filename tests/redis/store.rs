@@ -284,3 +284,46 @@ async fn an_evicting_redis_fails_readiness_and_start_up() {
     config_set(&redis, "maxmemory-policy", "noeviction").await;
     s.ping().await.expect("ready");
 }
+
+#[tokio::test]
+async fn the_per_tenant_limit_is_counted_in_redis_across_replicas() {
+    let redis = RedisServer::start();
+    let replica = |_: ()| {
+        Arc::new(
+            RedisStore::new(
+                &redis.url(),
+                Limits::default(),
+                Duration::from_secs(60),
+                100,
+                Duration::from_millis(500),
+            )
+            .expect("store")
+            .with_tenant_limit(Some(2)),
+        ) as Arc<dyn SessionStore>
+    };
+    let (a, b) = (replica(()), replica(()));
+    assert!(a.counts_tenant_sessions());
+    let first = a.create(record()).await.expect("1");
+    b.create(record())
+        .await
+        .expect("2, through the other replica");
+    let refused = a.create(record()).await;
+    assert!(
+        matches!(refused, Err(StoreError::TenantFull { limit: 2, retry_after }) if (1..=60).contains(&retry_after)),
+        "{refused:?}"
+    );
+    // Another tenant has its own count.
+    let mut other = record();
+    other.tenant = "team-b".into();
+    a.create(other).await.expect("team-b");
+    // A delete through B frees the place at once, for A too.
+    b.delete(first).await.expect("deleted");
+    a.create(record()).await.expect("a place was freed");
+    // And the refusal is the API's 429 with Retry-After.
+    let api: coax::server::ApiError = StoreError::TenantFull {
+        limit: 2,
+        retry_after: 7,
+    }
+    .into();
+    assert_eq!(api.status(), axum::http::StatusCode::TOO_MANY_REQUESTS);
+}
