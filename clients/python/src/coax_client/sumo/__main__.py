@@ -4,6 +4,10 @@ Runs SCENARIOS.md's scenario 1 in SUMO with Coax driving the robot, writes
 ``<out>/scenario1.csv`` (one row per step), ``<out>/scenario1.json`` (summary and
 belief snapshots) and ``<out>/scenario1.png``, and exits non-zero on a collision, a
 server error, or (with ``--require-plan``) a server without ``/plan``.
+
+With ``--humans N`` it runs a paired population study instead (``population.py``):
+N drawn SUMO humans, each under the active and the passive policy, summarised with
+95 % intervals in ``<out>/population.json`` and ``<out>/population.md``.
 """
 
 from __future__ import annotations
@@ -70,6 +74,16 @@ def parse_speed_band(text: str) -> Tuple[float, Optional[float]]:
     return v_min, v_max
 
 
+def positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 1; got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 1; got {text!r}")
+    return n
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m coax_client.sumo", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -87,7 +101,16 @@ def _parser() -> argparse.ArgumentParser:
                    help="active: alternate passive and probing phases; passive: never probe (the paper's baseline)")
     s.add_argument("--require-plan", action="store_true", help="fail when the server has no /plan instead of holding speed")
     s.add_argument("--traci", action="store_true", help="run SUMO as a TraCI server process instead of in-process libsumo")
-    s.add_argument("--seed", type=int, default=1, help="SUMO seed and background gap jitter")
+    s.add_argument("--seed", type=int, default=1,
+                   help="SUMO seed and background gap jitter; with --humans also the population's draws")
+    pop = s.add_argument_group("population study (instead of one run)")
+    pop.add_argument("--humans", type=positive_int, metavar="N",
+                     help="run N SUMO humans with drawn v0, tau, accel, decel (which replace --true-desired-speed, "
+                          "--human-tau, --human-accel, --human-decel), each under both policies, active and "
+                          "passive (replacing --approach); writes population.json and population.md")
+    pop.add_argument("--jobs", type=positive_int, default=1,
+                     help="with --humans: runs at once, each in its own worker process (libsumo is one "
+                          "simulation per process)")
     g = s.add_argument_group("the SUMO human (the truth)")
     g.add_argument("--true-desired-speed", type=float, default=25.0, help="the human's IDM v0 (vType maxSpeed), m/s")
     g.add_argument("--human-accel", type=float, default=0.73, help="IDM a_max (vType accel), m/s²")
@@ -211,7 +234,47 @@ def run_scenario1(url: str, config: Scenario1Config, out: Path) -> int:
     return 0
 
 
+def _command_words(argv: List[str]) -> List[str]:
+    """The command line as the outputs record it: the server URL, the coax binary and
+    the output directory replaced by placeholders, so that the same study gives the
+    same bytes wherever it ran."""
+    placeholders = {"--server": "URL", "--coax-bin": "COAX", "--out": "OUT"}
+    words: List[str] = []
+    skip = False
+    for word in argv:
+        if skip:
+            skip = False
+            continue
+        flag, eq, _ = word.partition("=")
+        if flag in placeholders:
+            words.append(f"{flag} {placeholders[flag]}")
+            skip = not eq
+            continue
+        words.append(word)
+    return words
+
+
+def run_population(url: str, config: Scenario1Config, a: argparse.Namespace, out: Path, command: str) -> int:
+    """``--humans N``: the paired study; the exit code is 1 if any run failed or collided."""
+    from .population import study
+
+    log = logging.getLogger("coax_client.sumo")
+    doc = study(config, seed=a.seed, humans=a.humans, url=url, jobs=a.jobs, out=out, command=command)
+    print((out / "population.md").read_text())
+    print(f"wrote {out / 'population.json'}, {out / 'population.md'} ({doc['timing']['wall_s']:.0f} s)")
+    failed = [r for r in doc["runs"] if r["failure"]]
+    collided = [r for r in doc["runs"] if r["collisions"]]
+    if any(r["plan_available"] is False for r in doc["runs"]):
+        log.warning("!! some runs used the hold-speed FALLBACK: the server had no /plan")
+    for r in failed:
+        log.error("human %d %s failed: %s", r["human"], r["policy"], r["failure"])
+    for r in collided:
+        log.error("human %d %s: %d collision(s)", r["human"], r["policy"], len(r["collisions"]))
+    return 1 if failed or collided else 0
+
+
 def main(argv: Optional[List[str]] = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     a = _parser().parse_args(argv)
     families = a.models or [a.human_model]
     if "idm" in families and a.grid_min <= 0:
@@ -223,12 +286,20 @@ def main(argv: Optional[List[str]] = None) -> int:
         logging.getLogger("httpx").setLevel(logging.WARNING)
     config = config_from_args(a)
     out = Path(a.out)
+    if a.humans is not None:
+        command = "python -m coax_client.sumo " + " ".join(_command_words(argv))
+
+        def go(url: str) -> int:
+            return run_population(url, config, a, out, command)
+    else:
+        def go(url: str) -> int:
+            return run_scenario1(url, config, out)
     if a.embedded:
         from ..server import CoaxServer
 
         with CoaxServer(a.coax_bin) as server:
-            return run_scenario1(server.url, config, out)
-    return run_scenario1(a.server, config, out)
+            return go(server.url)
+    return go(a.server)
 
 
 if __name__ == "__main__":
