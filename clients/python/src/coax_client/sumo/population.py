@@ -318,9 +318,13 @@ def cell(i: stats.Interval, humans: int, digits: int = 2) -> str:
     """``mean [lo, hi]``, with ``(n k)`` when fewer than all humans have the value."""
     if i.mean is None:
         return "–"
-    s = f"{i.mean:.{digits}f}"
+    def num(x: float) -> str:
+        text = f"{x:.{digits}f}"
+        return text[1:] if text.startswith("-") and float(text) == 0 else text  # no "-0.00"
+
+    s = num(i.mean)
     if i.ci95 is not None:
-        s += f" [{i.ci95[0]:.{digits}f}, {i.ci95[1]:.{digits}f}]"
+        s += f" [{num(i.ci95[0])}, {num(i.ci95[1])}]"
     if i.n != humans:
         s += f" (n {i.n})"
     return s
