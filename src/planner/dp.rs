@@ -14,19 +14,65 @@
 //! the final belief), so this is a heuristic DP: the kept partial plan of a cell is
 //! the one whose rollouts so far score best.
 
-use std::sync::Mutex;
-
 use rayon::prelude::*;
 
+use super::config::PlannerConfig;
+use super::followed::Followed;
 use super::objective::Objective;
-use super::pool::ThreadScratch;
+use super::problem::Problem;
 use super::rollout::{expand, RolloutSet, Scenario};
+use super::scratch::{ThreadScratches, Workspace};
+use super::search::{Found, Search};
 
-/// The search's result: the best final candidates (action indices), best first, and
-/// the number of stage expansions.
-pub struct Outcome {
-    pub candidates: Vec<Vec<u16>>,
-    pub nodes: u64,
+/// The `dp` solver. A probe search follows the pruned hypotheses
+/// ([`Followed::pruned`]) with the fast exp; an influence search, the one exact
+/// rollout.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Dp;
+
+impl Search for Dp {
+    fn search(&self, problem: &Problem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found {
+        let config = problem.config;
+        let pruned = problem
+            .is_probe()
+            .then(|| Followed::pruned(&problem.input, config));
+        let followed = pruned.as_ref().unwrap_or(&problem.exact);
+        if ws.nodes.is_empty() {
+            ws.nodes.push(RolloutSet::new());
+        }
+        ws.nodes[0].reset_root(problem.input.state, &followed.prior, &followed.members);
+        search(
+            pool,
+            &ws.threads,
+            &mut ws.nodes,
+            &mut ws.children,
+            &Scenario {
+                fast: pruned.is_some(),
+                ..problem.scenario(followed)
+            },
+            &problem.objective(followed),
+            Settings {
+                horizon: problem.input.spec.horizon,
+                per_cell: config.per_cell,
+                max_cells: config.max_cells,
+                candidates: config.candidates,
+                grain: config.grain,
+            },
+        )
+    }
+
+    /// `E = Σ_{k=0}^{K−1} |U^R|·min(w·((|U^R| − 1)·k + 1), |U^R|^k)`: the cells of the
+    /// speed lattice at stage k (times `w` = `per_cell` partial plans kept per cell),
+    /// each extended by every action, ignoring the beam (`max_cells`).
+    fn expansions(&self, robot_actions: usize, horizon: usize, config: &PlannerConfig) -> f64 {
+        let n = robot_actions as f64;
+        (0..horizon)
+            .map(|k| {
+                let cells = (config.per_cell as f64) * ((n - 1.0) * k as f64 + 1.0);
+                n * cells.min(n.powi(k as i32))
+            })
+            .sum()
+    }
 }
 
 /// Settings of the search.
@@ -43,16 +89,16 @@ pub struct Settings {
 }
 
 /// Runs the search from `nodes[0]` (the root). `nodes` and `children` are reused
-/// pools of sets; `threads[i]` is the scratch of the pool's thread i.
+/// pools of sets; `threads` holds the scratch of each of the pool's threads.
 pub fn search(
     pool: &rayon::ThreadPool,
-    threads: &[Mutex<ThreadScratch>],
+    threads: &ThreadScratches,
     nodes: &mut Vec<RolloutSet>,
     children: &mut Vec<RolloutSet>,
     sc: &Scenario,
     objective: &Objective,
     settings: Settings,
-) -> Outcome {
+) -> Found {
     let n_actions = sc.robot_actions().len();
     let mut live = 1;
     let mut expanded = 0u64;
@@ -68,8 +114,7 @@ pub fn search(
                 .par_chunks_mut(grain)
                 .enumerate()
                 .for_each(|(c, chunk)| {
-                    let t = rayon::current_thread_index().unwrap_or(0);
-                    let mut guard = threads[t].lock().expect("scratch lock");
+                    let mut guard = threads.current();
                     let th = &mut *guard;
                     for (i, child) in chunk.iter_mut().enumerate() {
                         if th.step.stopped() {
@@ -109,7 +154,7 @@ pub fn search(
                 .take(settings.candidates.max(1))
                 .map(|&i| children[i].actions.clone())
                 .collect();
-            return Outcome {
+            return Found {
                 candidates,
                 nodes: expanded,
             };
@@ -167,14 +212,29 @@ pub fn search(
         }
         live = kept.len();
         if live == 0 {
-            return Outcome {
+            return Found {
                 candidates: Vec::new(),
                 nodes: expanded,
             };
         }
     }
-    Outcome {
+    Found {
         candidates: Vec::new(),
         nodes: expanded,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_reference_lattice_has_765_expansions() {
+        let config = PlannerConfig {
+            per_cell: 1,
+            ..PlannerConfig::default()
+        };
+        // 9·(1 + 9 + 17 + 25 + 33).
+        assert_eq!(Dp.expansions(9, 5, &config), 765.0);
     }
 }

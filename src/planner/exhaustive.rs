@@ -3,13 +3,56 @@
 //! An infeasible prefix prunes its subtree (every extension overlaps too). Ties go
 //! to the lexicographically smallest sequence of action indices.
 
-use std::sync::Mutex;
-
 use rayon::prelude::*;
 
+use super::budget;
+use super::config::PlannerConfig;
 use super::objective::Objective;
-use super::pool::ThreadScratch;
+use super::problem::Problem;
+use super::request::{PlanError, PlanInput};
 use super::rollout::{expand, RolloutSet, Scenario, StepScratch};
+use super::scratch::{ThreadScratches, Workspace};
+use super::search::{Found, Search};
+
+/// The `exhaustive` solver, on the exact rollouts: its one candidate is the optimum.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Exhaustive;
+
+impl Search for Exhaustive {
+    fn search(&self, problem: &Problem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found {
+        let exact = &problem.exact;
+        let out = search(
+            pool,
+            &ws.threads,
+            &ws.exact_root,
+            &problem.scenario(exact),
+            &problem.objective(exact),
+            problem.input.spec.horizon,
+        );
+        Found {
+            candidates: out.best.into_iter().map(|(_, s)| s).collect(),
+            nodes: out.nodes,
+        }
+    }
+
+    /// `E = Σ_{k=1}^{K} |U^R|^k`, every prefix.
+    fn expansions(&self, robot_actions: usize, horizon: usize, _config: &PlannerConfig) -> f64 {
+        let n = robot_actions as f64;
+        (1..=horizon).map(|k| n.powi(k as i32)).sum()
+    }
+
+    /// Refuses more than `config.max_sequences` sequences `|U^R|^K`.
+    fn refuse(&self, input: &PlanInput, config: &PlannerConfig) -> Result<(), PlanError> {
+        let sequences = budget::sequences(input.config.robot_actions.len(), input.spec.horizon);
+        if sequences > config.max_sequences {
+            return Err(PlanError::TooManySequences {
+                sequences,
+                limit: config.max_sequences,
+            });
+        }
+        Ok(())
+    }
+}
 
 /// The best sequence with its value (None: every sequence infeasible) and the
 /// number of stage expansions.
@@ -18,9 +61,11 @@ pub struct Outcome {
     pub nodes: u64,
 }
 
+/// Enumerates every sequence of `horizon` actions from `root` (the exact root, reset
+/// by the caller); `threads` holds the scratch of each of the pool's threads.
 pub fn search(
     pool: &rayon::ThreadPool,
-    threads: &[Mutex<ThreadScratch>],
+    threads: &ThreadScratches,
     root: &RolloutSet,
     sc: &Scenario,
     objective: &Objective,
@@ -31,8 +76,7 @@ pub fn search(
         (0..n_actions)
             .into_par_iter()
             .map(|a0| {
-                let t = rayon::current_thread_index().unwrap_or(0);
-                let mut guard = threads[t].lock().expect("scratch lock");
+                let mut guard = threads.current();
                 let th = &mut *guard;
                 if th.stack.len() < horizon {
                     th.stack.resize_with(horizon, RolloutSet::new);
@@ -105,5 +149,16 @@ fn descend(
         } else {
             descend(sc, objective, child, rest, tmp, step, out);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_prefix_is_an_expansion() {
+        // 3 + 9.
+        assert_eq!(Exhaustive.expansions(3, 2, &PlannerConfig::default()), 12.0);
     }
 }

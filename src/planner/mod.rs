@@ -1,29 +1,48 @@
-//! The planner of SPEC §5: probe (the paper's eq. 7) and influence (eq. 10) plans
-//! over `K` stages of `hold` steps, solved by a parallel dynamic program ([`dp`]) or
-//! by enumeration ([`exhaustive`]). No HTTP here: the server calls [`Planner::plan`]
-//! from a blocking task.
+//! The planner of `docs/model.md` §5: probe (the paper's eq. 7) and influence
+//! (eq. 10) plans over `K` stages of `hold` steps, solved by a parallel dynamic
+//! program ([`dp`]) or by enumeration ([`exhaustive`]). No HTTP here: the server
+//! calls [`Planner::plan`] from a blocking task.
 //!
 //! - [`request`]: the validated request ([`PlanSpec`]) and what the planner returns.
-//! - [`rollout`]: the shared rollout engine (one step for many φ* at once).
-//! - [`probe`], [`influence`], [`safety`]: the objective's terms.
-//! - [`dp`], [`exhaustive`]: the two solvers; [`pool`]: the dedicated rayon pool and
-//!   per-thread scratch; [`budget`]: the work budget.
+//! - [`config`]: the planner's knobs ([`PlannerConfig`]).
+//! - [`pool`]: the [`Planner`], its dedicated rayon pool and pooled workspaces;
+//!   [`run`]: one plan, search then exact re-evaluation; [`scratch`]: the reusable
+//!   buffers; [`budget`]: the work budget.
+//! - [`problem`]: what one plan works on; [`followed`]: the hypotheses it follows,
+//!   exact or pruned.
+//! - [`search`]: the solver seam ([`search::Search`]); [`dp`], [`exhaustive`]: the
+//!   two solvers; [`registry`]: which one a request's [`Solver`] names.
+//! - [`rollout`]: the shared rollout engine (one step for many φ* at once);
+//!   [`kernel`]: its utility rows.
+//! - [`objective`], [`probe`], [`influence`], [`safety`]: the objective's terms;
+//!   [`evaluate`]: the exact objective of a given plan; [`predict`]: its states.
 //!
 //! See `docs/planner.md` for the definitions, pruning rules and measurements.
 
 pub mod budget;
+pub mod config;
 pub mod dp;
+pub mod evaluate;
 pub mod exhaustive;
+pub mod followed;
 pub mod influence;
 pub mod kernel;
 pub mod objective;
 pub mod pool;
+pub mod predict;
 pub mod probe;
+pub mod problem;
+pub mod registry;
 pub mod request;
 pub mod rollout;
+pub mod run;
 pub mod safety;
+pub mod scratch;
+pub mod search;
 
-pub use pool::{Planner, PlannerConfig};
+pub use config::PlannerConfig;
+pub use evaluate::Evaluation;
+pub use pool::{Planner, PlannerBuildError};
 pub use request::{
     Estimate, FeatureTerm, InfluenceFeature, Information, Mode, Plan, PlanError, PlanInput,
     PlanSpec, Solver,

@@ -1,0 +1,116 @@
+//! [`Problem`]: what one plan (or one evaluation) works on, read from its
+//! [`PlanInput`]: the exact rollouts to follow and how their result is scored.
+
+use super::config::PlannerConfig;
+use super::followed::Followed;
+use super::objective::Objective;
+use super::request::{Estimate, FeatureTerm, Information, Mode, PlanError, PlanInput};
+use super::rollout::Scenario;
+use crate::model::HumanParams;
+
+/// One plan's problem. Solvers may follow other hypotheses in their search (`dp`
+/// prunes them) through [`Problem::scenario`] and [`Problem::objective`]; the plan
+/// returned is always scored on [`Problem::exact`].
+pub struct Problem<'a> {
+    pub input: PlanInput<'a>,
+    pub config: &'a PlannerConfig,
+    /// The exact rollouts: every φ* for probe ([`Followed::exact`]), the one under
+    /// φ̂ for influence.
+    pub exact: Followed,
+    /// Probe only: the information measure.
+    information: Option<Information>,
+    /// Influence only: the objective's terms.
+    influence: &'a [FeatureTerm],
+    /// The human the returned `predicted` states assume: the MAP hypothesis for
+    /// probe, φ̂ for influence.
+    pub predicted: HumanParams,
+}
+
+impl<'a> Problem<'a> {
+    pub fn new(input: &PlanInput<'a>, config: &'a PlannerConfig) -> Self {
+        let (exact, information, influence, predicted) = match &input.spec.mode {
+            Mode::Probe { information } => (
+                Followed::exact(input, config.feasibility_threshold),
+                Some(*information),
+                &[][..],
+                input.hypotheses[input.belief.map_index()],
+            ),
+            Mode::Influence {
+                objective,
+                estimate,
+            } => {
+                let p = estimate_params(input, *estimate);
+                (Followed::single(p), None, &objective[..], p)
+            }
+        };
+        Self {
+            input: *input,
+            config,
+            exact,
+            information,
+            influence,
+            predicted,
+        }
+    }
+
+    /// Whether this is a probe plan (beliefs are tracked and scored).
+    pub fn is_probe(&self) -> bool {
+        self.information.is_some()
+    }
+
+    /// The rollouts of `followed` for this plan (exact likelihoods: `fast` off).
+    pub fn scenario<'s>(&'s self, followed: &'s Followed) -> Scenario<'s> {
+        Scenario {
+            config: self.input.config,
+            params: &followed.params,
+            tracked: followed.tracked,
+            track_belief: self.is_probe(),
+            fast: false,
+            influence: self.influence,
+            hold: self.input.spec.hold,
+            band: self.input.speed_band(),
+        }
+    }
+
+    /// This plan's objective on the rollouts of `followed`.
+    pub fn objective<'s>(&self, followed: &'s Followed) -> Objective<'s> {
+        let safety_weight = self.input.spec.safety_weight;
+        match self.information {
+            Some(information) => Objective::Probe {
+                prior: &followed.prior,
+                prior_entropy: crate::model::entropy(&followed.prior),
+                information,
+                safety_weight,
+            },
+            None => Objective::Influence { safety_weight },
+        }
+    }
+
+    /// The refusal when no examined plan is feasible.
+    pub fn no_plan(&self) -> PlanError {
+        let band = self.input.speed_band();
+        PlanError::NoFeasiblePlan {
+            threshold: self.config.feasibility_threshold,
+            band_min: band.min,
+            band_max: band.max,
+        }
+    }
+}
+
+/// The human φ̂ an influence plan assumes: the MAP hypothesis, or the `mean`
+/// values acted on by the MAP hypothesis's family (`docs/model.md` §5).
+fn estimate_params(input: &PlanInput, estimate: Estimate) -> HumanParams {
+    let space = &input.config.space;
+    let map = input.hypotheses[input.belief.map_index()];
+    match estimate {
+        Estimate::Map => map,
+        Estimate::Mean => {
+            let mut p = input.config.human.params;
+            p.family = map.family;
+            for (axis, value) in space.axes().iter().zip(input.belief.mean_estimate(space)) {
+                axis.param.set(&mut p, value);
+            }
+            p
+        }
+    }
+}
