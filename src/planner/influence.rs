@@ -1,4 +1,4 @@
-//! The influence objective of SPEC §5 (the paper's eq. 10).
+//! The influence objective of `docs/model.md` §5 (the paper's eq. 10).
 
 use super::request::{FeatureTerm, InfluenceFeature};
 use crate::model::State;

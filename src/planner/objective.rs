@@ -1,4 +1,4 @@
-//! The objective a plan maximises (SPEC §5), evaluated on a set of rollouts.
+//! The objective a plan maximises (`docs/model.md` §5), evaluated on a set of rollouts.
 
 use super::probe;
 use super::request::Information;

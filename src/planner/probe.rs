@@ -1,4 +1,4 @@
-//! The probe objective of SPEC §5 (the paper's eq. 7) over a set of rollouts.
+//! The probe objective of `docs/model.md` §5 (the paper's eq. 7) over a set of rollouts.
 
 use super::request::Information;
 use super::rollout::RolloutSet;

@@ -1,4 +1,4 @@
-//! What the planner is asked and what it answers (SPEC §5).
+//! What the planner is asked and what it answers (`docs/model.md` §5).
 
 use crate::model::{Belief, HumanParams, SessionConfig, SpeedBand, State};
 
@@ -12,7 +12,7 @@ pub enum Information {
     Entropy,
 }
 
-/// Which point estimate φ̂ the human acts by in an influence plan (SPEC §4).
+/// Which point estimate φ̂ the human acts by in an influence plan (`docs/model.md` §4).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum Estimate {
     /// The grid values of the most likely hypothesis.
@@ -33,7 +33,7 @@ pub enum Solver {
     Exhaustive,
 }
 
-/// An influence feature of SPEC §5, read from a state `s_n`.
+/// An influence feature of `docs/model.md` §5, read from a state `s_n`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum InfluenceFeature {
     /// Robot speed, m/s.

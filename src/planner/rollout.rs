@@ -1,9 +1,10 @@
-//! The rollout engine: SPEC §5's per-hypothesis rollouts, stepped for many φ* at once.
+//! The rollout engine: the per-hypothesis rollouts of `docs/model.md` §5, stepped for
+//! many φ* at once.
 //!
 //! For each φ* the rollout is: the human acts `u_H = Q(s_n, u_R, φ*)`, the belief is
-//! updated with `(s_n, u_R, u_H)` (SPEC §4), then `s_{n+1} = T(s_n, u_R, u_H)`. The
-//! state and belief of that rollout depend on φ* only through the human's actions so
-//! far, so the φ* whose responses have coincided share one [`Branch`]; a branch splits
+//! updated with `(s_n, u_R, u_H)` (`docs/model.md` §4), then
+//! `s_{n+1} = T(s_n, u_R, u_H)`. The state and belief of that rollout depend on φ*
+//! only through the human's actions so far, so the φ* whose responses have coincided share one [`Branch`]; a branch splits
 //! when its members respond differently. The results are bit-for-bit those of one
 //! rollout per φ*, at the cost of one per distinct response history.
 //!
@@ -41,7 +42,7 @@ pub struct Scenario<'a> {
     /// The influence objective's terms (empty for probe).
     pub influence: &'a [FeatureTerm],
     pub hold: usize,
-    /// Where the plan may take the robot (SPEC §5).
+    /// Where the plan may take the robot (`docs/model.md` §5).
     pub band: SpeedBand,
 }
 
@@ -213,9 +214,9 @@ impl StepScratch {
 }
 
 /// Advances every branch of `src` by one step of robot action `u_r` (m/s²) into `dst`
-/// (SPEC §5's rollout step), accumulating safety cost and influence reward and
-/// flagging infeasibility. `dst`'s previous content is discarded. Stops early once
-/// `dst` is infeasible.
+/// (the rollout step of `docs/model.md` §5), accumulating safety cost and influence
+/// reward and flagging infeasibility. `dst`'s previous content is discarded. Stops
+/// early once `dst` is infeasible.
 pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws: &mut StepScratch) {
     let human = &sc.config.human;
     let beta = human.rationality;

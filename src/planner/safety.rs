@@ -1,7 +1,7 @@
-//! The safety cost and the feasibility rule of SPEC §5.
+//! The safety cost and the feasibility rule of `docs/model.md` §5.
 //!
-//! Both look at the *watched pairs* of a state: every vehicle and its leader (SPEC §2)
-//! where the robot or the human is one of the two. Pairs of background vehicles are
+//! Both look at the *watched pairs* of a state: every vehicle and its leader
+//! (`docs/model.md` §2) where the robot or the human is one of the two. Pairs of background vehicles are
 //! left out: the robot cannot be blamed for them, and an overlap there (already in the
 //! start state, say) must not make every plan infeasible.
 
