@@ -124,7 +124,7 @@ impl AppState {
             &limits,
             settings.planner_threads(),
         ))
-        .expect("the planner's thread pool starts");
+        .map_err(|e| e.to_string())?;
         Ok(Self {
             store,
             limits,
