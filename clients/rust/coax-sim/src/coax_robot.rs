@@ -20,10 +20,12 @@ use coax_client::{wire, Client};
 use serde::{Deserialize, Serialize};
 use tokio::runtime::Handle;
 
-use crate::controller::{HoldSpeed, RobotCommand, RobotController};
+use crate::command::RobotCommand;
+use crate::controller::{HoldSpeed, RobotController};
 use crate::metrics::Notes;
 use crate::scenario::{HUMAN_ID, ROBOT_ID};
-use crate::world::{Vehicle, VehicleClass, World};
+use crate::vehicle::{Vehicle, VehicleClass};
+use crate::world::World;
 
 /// Belief snapshots are kept this often, s (the paper's figures: every 10 s).
 pub const SNAPSHOT_EVERY_S: f64 = 10.0;

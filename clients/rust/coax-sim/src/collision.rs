@@ -9,7 +9,8 @@
 
 use std::fmt;
 
-use crate::world::{Road, Vehicle, VehicleId};
+use crate::road::Road;
+use crate::vehicle::{Vehicle, VehicleId};
 
 /// What a vehicle ran into.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -138,45 +139,9 @@ fn past_lane_end(road: &Road, me: &Vehicle, t: f64, step: u64) -> Option<Collisi
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::controller::RobotCommand;
-    use crate::lane_change::LaneChangeConfig;
-    use crate::world::tests::{car, straight};
-    use crate::world::{LaneEnd, StepError, VehicleClass, World};
-
-    #[test]
-    fn a_robot_driving_into_its_stopped_leader_is_a_reported_collision() {
-        let vehicles = vec![
-            car(0, VehicleClass::Robot, 0, 0.0, 20.0),
-            car(1, VehicleClass::Background, 0, 30.0, 0.0),
-        ];
-        let mut world =
-            World::new(straight(1), vehicles, 0.1, LaneChangeConfig::default()).unwrap();
-        let full_speed = RobotCommand {
-            accel: 0.0,
-            change_lane: None,
-        };
-        let mut crash = None;
-        for _ in 0..100 {
-            match world.step(&full_speed) {
-                Ok(_) => {}
-                Err(StepError::Collision(c)) => {
-                    crash = Some(c);
-                    break;
-                }
-                Err(e) => panic!("{e}"),
-            }
-        }
-        let crash = crash.expect("the robot must hit the stopped car");
-        assert_eq!(crash.vehicle, 0);
-        assert_eq!(crash.obstacle, Obstacle::Vehicle(1));
-        assert!(crash.gap < 0.0);
-        // Gap 25 m at 20 m/s: the overlap starts in the step ending at t = 1.3 s.
-        assert!((crash.t - 1.3).abs() < 1e-9, "t = {}", crash.t);
-        assert!(crash.to_string().contains("vehicle 0 ran into vehicle 1"));
-        // The world stays stopped and keeps saying why.
-        assert!(matches!(world.step(&full_speed), Err(StepError::Stopped(c)) if c == crash));
-        assert_eq!(world.collision(), Some(&crash));
-    }
+    use crate::road::tests::straight;
+    use crate::vehicle::tests::car;
+    use crate::vehicle::VehicleClass;
 
     #[test]
     fn jumping_over_a_leader_within_one_step_is_still_a_collision() {
@@ -189,33 +154,6 @@ mod tests {
         assert_eq!(find_overlap(&straight(1), &after, 0.1, 1), None);
         let c = find_in_step(&straight(1), &before, &after, 0.1, 1).unwrap();
         assert_eq!((c.vehicle, c.obstacle), (0, Obstacle::Vehicle(1)));
-    }
-
-    #[test]
-    fn running_past_the_end_of_a_lane_is_a_collision_with_the_lane_end() {
-        let road = crate::world::Road {
-            lanes: 2,
-            lane_end: Some(LaneEnd {
-                lane: 0,
-                x_end: 50.0,
-                sight_distance: 500.0,
-            }),
-        };
-        let vehicles = vec![car(0, VehicleClass::Robot, 0, 40.0, 20.0)];
-        let mut world = World::new(road, vehicles, 0.1, LaneChangeConfig::default()).unwrap();
-        let err = (0..20)
-            .find_map(|_| world.step(&RobotCommand::default()).err())
-            .unwrap();
-        let StepError::Collision(c) = err else {
-            panic!("{err}")
-        };
-        assert_eq!(
-            c.obstacle,
-            Obstacle::LaneEnd {
-                lane: 0,
-                x_end: 50.0
-            }
-        );
     }
 
     #[test]

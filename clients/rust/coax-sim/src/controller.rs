@@ -1,22 +1,14 @@
 //! What drives the robot: a [`RobotController`] looks at the world before each step
-//! and returns a [`RobotCommand`].
+//! and returns a [`RobotCommand`] (its own module, so that the world, which takes
+//! commands, does not depend on the controllers that make them).
 //!
 //! A server-backed controller (Coax) implements the same trait: it reads the state
 //! from [`World::vehicles`], asks the server, and may report what it believes through
 //! [`RobotController::notes`] so the recorder writes it next to the trajectory.
 
+use crate::command::RobotCommand;
 use crate::metrics::Notes;
 use crate::world::World;
-
-/// The robot's action for one step.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct RobotCommand {
-    /// Acceleration over the step, m/s² (must be finite).
-    pub accel: f64,
-    /// Lane to move to at the end of the step; it happens only if safe
-    /// ([`World::request_lane_change`] with the config's `robot_min_gap`).
-    pub change_lane: Option<i32>,
-}
 
 /// Drives the robot, one step at a time.
 pub trait RobotController {

@@ -39,11 +39,53 @@
 //! apply.
 
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
 
 use crate::idm::Lead;
-use crate::world::{
-    follower_among, leader_among, LaneChangeKind, LaneChangeRefused, Road, Vehicle, VehicleClass,
-};
+use crate::road::{follower_among, leader_among, Road};
+use crate::vehicle::{Vehicle, VehicleClass, VehicleId};
+
+/// Why a lane change was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Error)]
+pub enum LaneChangeRefused {
+    #[error("no vehicle with id {0}")]
+    NoSuchVehicle(VehicleId),
+    #[error("lane {0} does not exist")]
+    NoSuchLane(i32),
+    #[error("lane {to} is not next to lane {from}")]
+    NotAdjacent { from: i32, to: i32 },
+    #[error("lane {0} has ended here")]
+    LaneEnded(i32),
+    #[error("the target lane overlaps another vehicle")]
+    Overlap,
+    #[error("gap ahead {gap:.2} m < {min:.2} m")]
+    GapAhead { gap: f64, min: f64 },
+    #[error("gap behind {gap:.2} m < {min:.2} m")]
+    GapBehind { gap: f64, min: f64 },
+}
+
+/// Why a lane change happened.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LaneChangeKind {
+    /// Requested from outside (the robot).
+    Commanded,
+    /// The driver's own choice (MOBIL or the scripted rule).
+    Discretionary,
+    /// Leaving a lane that ends.
+    Forced,
+}
+
+/// A lane change that happened at time `t` (s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LaneChange {
+    pub t: f64,
+    pub id: VehicleId,
+    pub class: VehicleClass,
+    pub from: i32,
+    pub to: i32,
+    pub kind: LaneChangeKind,
+}
 
 /// Which discretionary model the human uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -398,8 +440,9 @@ pub fn forced_merge(
 mod tests {
     use super::*;
     use crate::idm::IdmParams;
-    use crate::world::tests::{car, straight};
-    use crate::world::{LaneEnd, Vehicle};
+    use crate::road::tests::straight;
+    use crate::road::LaneEnd;
+    use crate::vehicle::tests::car;
 
     fn human(lane: i32, x: f64, v: f64) -> Vehicle {
         car(0, VehicleClass::Human, lane, x, v)

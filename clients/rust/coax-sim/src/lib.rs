@@ -1,8 +1,8 @@
 //! `coax-sim`: the ground-truth traffic world that Coax's robot drives in.
 //!
-//! The world simulates every vehicle (SPEC §2 dynamics, Treiber's IDM for the human
-//! and the background traffic, MOBIL or the authors' rule for the human's lane
-//! changes), takes the robot's acceleration and lane changes from a
+//! The world simulates every vehicle (`docs/model.md` §2 dynamics, Treiber's IDM for
+//! the human and the background traffic, MOBIL or the authors' rule for the human's
+//! lane changes), takes the robot's acceleration and lane changes from a
 //! [`controller::RobotController`], and records what happened for the paper's figures.
 //! The server never sees the world's own parameters.
 //!
@@ -28,6 +28,7 @@
 
 pub mod coax_robot;
 pub mod collision;
+pub mod command;
 pub mod controller;
 pub mod idm;
 pub mod lane_change;
@@ -37,7 +38,9 @@ pub mod overrides;
 pub mod paper;
 pub mod paper_run;
 pub mod plot;
+pub mod road;
 pub mod run;
 pub mod scenario;
 pub mod study;
+pub mod vehicle;
 pub mod world;

@@ -16,7 +16,8 @@
 
 use serde::Serialize;
 
-use crate::world::{VehicleClass, VehicleId, World};
+use crate::vehicle::{VehicleClass, VehicleId};
+use crate::world::World;
 
 /// Free columns a controller fills for every step (empty when it has nothing to say).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]

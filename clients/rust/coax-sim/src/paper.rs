@@ -28,7 +28,7 @@ use crate::coax_robot::{
 use crate::metrics::{class_series, human_outcome, mean_speed_over_last, speed_before};
 use crate::run::Run;
 use crate::scenario::{ScenarioConfig, HUMAN_ID};
-use crate::world::VehicleClass;
+use crate::vehicle::VehicleClass;
 
 /// One experiment: the world, the session the robot opens, and the robot's plan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -18,7 +18,7 @@ use plotters::prelude::*;
 use thiserror::Error;
 
 use crate::metrics::{ClassSeries, TimeSeries};
-use crate::world::VehicleClass;
+use crate::vehicle::VehicleClass;
 
 /// A figure could not be drawn.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]

@@ -11,8 +11,9 @@
 
 use crate::collision::Collision;
 use crate::controller::RobotController;
+use crate::lane_change::{LaneChange, LaneChangeRefused};
 use crate::metrics::TimeSeries;
-use crate::world::{LaneChange, LaneChangeRefused, StepError, StepReport, World};
+use crate::world::{StepError, StepReport, World};
 
 /// What a run produced.
 #[derive(Debug, Clone)]

@@ -49,7 +49,9 @@ use thiserror::Error;
 use crate::idm::IdmParams;
 use crate::lane_change::LaneChangeConfig;
 use crate::overrides::{self, OverrideError};
-use crate::world::{LaneEnd, Road, Vehicle, VehicleClass, VehicleId, World, WorldError};
+use crate::road::{LaneEnd, Road};
+use crate::vehicle::{Vehicle, VehicleClass, VehicleId};
+use crate::world::{World, WorldError};
 
 /// Id of the robot in a scenario world.
 pub const ROBOT_ID: VehicleId = 0;

@@ -1,4 +1,5 @@
-//! The road, its vehicles and one step of the ground-truth dynamics (SPEC §2).
+//! The ground-truth world: a road ([`crate::road`]) with its vehicles
+//! ([`crate::vehicle`]), stepped by the dynamics of `docs/model.md` §2.
 //!
 //! A step of length `dt` from the state `s` at time t:
 //!
@@ -17,152 +18,13 @@
 //! accelerations come from: an observation `(s, u_R, u_H)` for the server is the
 //! state before [`World::step`], the robot's `a` and the human's `a` after it.
 
-use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::collision::{self, Collision};
-use crate::controller::RobotCommand;
-use crate::idm::{IdmParams, Lead};
-use crate::lane_change::{self, LaneChangeConfig};
-
-/// A vehicle's identifier, unique within a world.
-pub type VehicleId = u32;
-
-/// What a vehicle is in the world.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum VehicleClass {
-    /// The autonomous vehicle: its acceleration and lane changes come from outside.
-    Robot,
-    /// The human driver being probed: IDM plus a lane-change model.
-    Human,
-    /// Other traffic: IDM, keeps its lane unless that lane ends.
-    Background,
-}
-
-impl VehicleClass {
-    /// Lower-case name, as in CSV headers and JSON.
-    pub fn name(self) -> &'static str {
-        match self {
-            VehicleClass::Robot => "robot",
-            VehicleClass::Human => "human",
-            VehicleClass::Background => "background",
-        }
-    }
-}
-
-/// One vehicle as a mass point on a lane.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Vehicle {
-    pub id: VehicleId,
-    pub class: VehicleClass,
-    /// Lane index: 0 is the outer (right) lane, higher numbers are further in.
-    pub lane: i32,
-    /// Front-bumper position along the road, m.
-    pub x: f64,
-    /// Speed, m/s, ≥ 0.
-    pub v: f64,
-    /// Acceleration applied in the last step, m/s² (0 before the first step).
-    pub a: f64,
-    /// Length, m (default 5).
-    pub length: f64,
-    /// The driver's IDM. For the robot it is only a proxy used when other drivers
-    /// judge how hard the robot would have to brake behind them (MOBIL's safety test).
-    pub idm: IdmParams,
-}
-
-/// Default vehicle length, m.
-pub const DEFAULT_LENGTH: f64 = 5.0;
-
-/// One lane that ends at `x_end`; vehicles in it see a stopped obstacle of length 0
-/// there once it is within `sight_distance`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct LaneEnd {
-    /// The lane that ends.
-    pub lane: i32,
-    /// Where it ends, m along the road: a front bumper past it is a collision.
-    pub x_end: f64,
-    /// How far ahead a driver sees the end, m. IDM's braking term
-    /// `v·Δv/(2√(a_max·b))` makes a stopped obstacle felt from ~10 s ahead; a finite
-    /// sight distance keeps the lane end from perturbing a human being probed far
-    /// upstream of it.
-    pub sight_distance: f64,
-}
-
-/// A straight multi-lane road, optionally with one lane that ends.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Road {
-    /// Number of lanes: lanes are 0..lanes.
-    pub lanes: i32,
-    /// The lane that ends, if any.
-    pub lane_end: Option<LaneEnd>,
-}
-
-impl Road {
-    /// Whether `lane` exists.
-    pub fn has_lane(&self, lane: i32) -> bool {
-        (0..self.lanes).contains(&lane)
-    }
-
-    /// The end of `lane`, if it ends.
-    pub fn end_of(&self, lane: i32) -> Option<&LaneEnd> {
-        self.lane_end.as_ref().filter(|end| end.lane == lane)
-    }
-}
-
-/// What a vehicle follows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Ahead {
-    /// Another vehicle.
-    Vehicle(VehicleId),
-    /// The end of the vehicle's lane (stopped, length 0).
-    LaneEnd,
-}
-
-/// A vehicle's leader: what it follows, the bumper-to-bumper gap (m) and its speed (m/s).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Leader {
-    pub ahead: Ahead,
-    /// g = x_leader − length_leader − x (for a lane end, x_end − x), m.
-    pub gap: f64,
-    /// The leader's speed, m/s (0 for a lane end).
-    pub v: f64,
-}
-
-impl Leader {
-    /// The IDM's view of this leader.
-    pub fn lead(&self) -> Lead {
-        Lead {
-            gap: self.gap,
-            v: self.v,
-        }
-    }
-}
-
-/// A free stretch between two consecutive vehicles of one lane.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LaneGap {
-    /// The vehicle in front of the gap.
-    pub front: VehicleId,
-    /// The vehicle behind the gap.
-    pub rear: VehicleId,
-    /// Rear bumper of the front vehicle, m.
-    pub x_front: f64,
-    /// Front bumper of the rear vehicle, m.
-    pub x_rear: f64,
-}
-
-impl LaneGap {
-    /// Length of the free stretch, m.
-    pub fn length(&self) -> f64 {
-        self.x_front - self.x_rear
-    }
-
-    /// Middle of the free stretch, m.
-    pub fn middle(&self) -> f64 {
-        0.5 * (self.x_front + self.x_rear)
-    }
-}
+use crate::command::RobotCommand;
+use crate::lane_change::{self, LaneChange, LaneChangeConfig, LaneChangeKind, LaneChangeRefused};
+use crate::road::{follower_among, leader_among, LaneGap, Leader, Road};
+use crate::vehicle::{ballistic, Vehicle, VehicleClass, VehicleId};
 
 /// Why a world could not be built.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -196,48 +58,6 @@ pub enum StepError {
     NonFiniteAcceleration(f64),
 }
 
-/// Why a lane change was refused.
-#[derive(Debug, Clone, Copy, PartialEq, Error)]
-pub enum LaneChangeRefused {
-    #[error("no vehicle with id {0}")]
-    NoSuchVehicle(VehicleId),
-    #[error("lane {0} does not exist")]
-    NoSuchLane(i32),
-    #[error("lane {to} is not next to lane {from}")]
-    NotAdjacent { from: i32, to: i32 },
-    #[error("lane {0} has ended here")]
-    LaneEnded(i32),
-    #[error("the target lane overlaps another vehicle")]
-    Overlap,
-    #[error("gap ahead {gap:.2} m < {min:.2} m")]
-    GapAhead { gap: f64, min: f64 },
-    #[error("gap behind {gap:.2} m < {min:.2} m")]
-    GapBehind { gap: f64, min: f64 },
-}
-
-/// Why a lane change happened.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum LaneChangeKind {
-    /// Requested from outside (the robot).
-    Commanded,
-    /// The driver's own choice (MOBIL or the scripted rule).
-    Discretionary,
-    /// Leaving a lane that ends.
-    Forced,
-}
-
-/// A lane change that happened at time `t` (s).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct LaneChange {
-    pub t: f64,
-    pub id: VehicleId,
-    pub class: VehicleClass,
-    pub from: i32,
-    pub to: i32,
-    pub kind: LaneChangeKind,
-}
-
 /// What one step did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepReport {
@@ -251,75 +71,6 @@ pub struct StepReport {
     pub lane_changes: Vec<LaneChange>,
     /// The outcome of the robot's requested lane change, if it asked for one.
     pub robot_lane_change: Option<Result<(), LaneChangeRefused>>,
-}
-
-/// Ballistic update over `dt` (s) with constant acceleration `a` (m/s²), exact for
-/// constant `a` and never reversing:
-///
-/// ```text
-/// v + a·dt ≥ 0:  v' = v + a·dt,  x' = x + v·dt + ½·a·dt²
-/// otherwise the vehicle stops inside the step:  v' = 0,  x' = x + v²/(2·|a|)
-/// ```
-///
-/// Returns `(x', v')`.
-pub fn ballistic(x: f64, v: f64, a: f64, dt: f64) -> (f64, f64) {
-    if v + a * dt >= 0.0 {
-        (x + v * dt + 0.5 * a * dt * dt, v + a * dt)
-    } else {
-        (x + v * v / (2.0 * a.abs()), 0.0)
-    }
-}
-
-/// The leader of a driver at position `x` (m) in `lane`, among the vehicles `j` for
-/// which `member(j)` holds (the vehicles taken to be in `lane`, the driver itself
-/// excluded): the one with the smallest `x_j > x`, ties to the first listed, or the
-/// lane's end when it is in sight and nearer (ties to the vehicle).
-pub fn leader_among(
-    road: &Road,
-    vehicles: &[Vehicle],
-    lane: i32,
-    x: f64,
-    member: impl Fn(usize) -> bool,
-) -> Option<Leader> {
-    let mut best: Option<usize> = None;
-    for (j, other) in vehicles.iter().enumerate() {
-        if member(j) && other.x > x && best.is_none_or(|b| other.x < vehicles[b].x) {
-            best = Some(j);
-        }
-    }
-    let by_vehicle = best.map(|j| Leader {
-        ahead: Ahead::Vehicle(vehicles[j].id),
-        gap: vehicles[j].x - vehicles[j].length - x,
-        v: vehicles[j].v,
-    });
-    let by_end = road
-        .end_of(lane)
-        .filter(|end| end.x_end - x <= end.sight_distance)
-        .map(|end| Leader {
-            ahead: Ahead::LaneEnd,
-            gap: end.x_end - x,
-            v: 0.0,
-        });
-    match (by_vehicle, by_end) {
-        (Some(l), Some(e)) => Some(if e.gap < l.gap { e } else { l }),
-        (l, e) => l.or(e),
-    }
-}
-
-/// The follower of a driver at position `x` (m) among the vehicles `j` with
-/// `member(j)`: the one with the largest `x_j < x`, ties to the first listed.
-pub fn follower_among(
-    vehicles: &[Vehicle],
-    x: f64,
-    member: impl Fn(usize) -> bool,
-) -> Option<usize> {
-    let mut best: Option<usize> = None;
-    for (j, other) in vehicles.iter().enumerate() {
-        if member(j) && other.x < x && best.is_none_or(|b| other.x > vehicles[b].x) {
-            best = Some(j);
-        }
-    }
-    best
 }
 
 /// The ground-truth traffic world.
@@ -482,7 +233,7 @@ impl World {
         self.vehicles.iter().position(|v| v.id == id)
     }
 
-    /// The leader of vehicle `id` now (SPEC §2; a lane end in sight counts).
+    /// The leader of vehicle `id` now (`docs/model.md` §2.2; a lane end in sight counts).
     pub fn leader_of(&self, id: VehicleId) -> Option<Leader> {
         let i = self.index_of(id)?;
         self.leader_at(i)
@@ -664,91 +415,21 @@ impl World {
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
+mod tests {
     use super::*;
+    use crate::collision::Obstacle;
     use crate::controller::{HoldSpeed, RobotController};
-
-    pub(crate) fn car(id: VehicleId, class: VehicleClass, lane: i32, x: f64, v: f64) -> Vehicle {
-        Vehicle {
-            id,
-            class,
-            lane,
-            x,
-            v,
-            a: 0.0,
-            length: DEFAULT_LENGTH,
-            idm: IdmParams::default(),
-        }
-    }
-
-    pub(crate) fn straight(lanes: i32) -> Road {
-        Road {
-            lanes,
-            lane_end: None,
-        }
-    }
+    use crate::idm::{IdmParams, Lead};
+    use crate::road::tests::straight;
+    use crate::road::LaneEnd;
+    use crate::vehicle::tests::car;
+    use crate::vehicle::DEFAULT_LENGTH;
 
     fn no_lane_changes() -> LaneChangeConfig {
         LaneChangeConfig {
             model: lane_change::LaneChangeModelKind::None,
             ..LaneChangeConfig::default()
         }
-    }
-
-    #[test]
-    fn a_ballistic_step_is_exact_for_constant_acceleration() {
-        let (x, v) = ballistic(10.0, 20.0, 1.5, 0.1);
-        assert!((v - 20.15).abs() < 1e-12);
-        assert!((x - (10.0 + 2.0 + 0.5 * 1.5 * 0.01)).abs() < 1e-12);
-    }
-
-    #[test]
-    fn a_vehicle_braking_past_zero_stops_inside_the_step() {
-        // v = 0.5 m/s, a = −9 m/s²: v + a·dt = −0.4 < 0, so it stops after
-        // v/|a| = 0.056 s, having moved v²/(2|a|) = 0.25/18 m, and never reverses.
-        let (x, v) = ballistic(100.0, 0.5, -9.0, 0.1);
-        assert_eq!(v, 0.0);
-        assert!((x - (100.0 + 0.25 / 18.0)).abs() < 1e-12);
-        // Exactly reaching zero at the end of the step takes the first branch.
-        let (x, v) = ballistic(0.0, 0.9, -9.0, 0.1);
-        assert!(v.abs() < 1e-12);
-        assert!((x - 0.045).abs() < 1e-12);
-    }
-
-    #[test]
-    fn the_leader_is_the_nearest_vehicle_ahead_in_the_same_lane_ties_to_the_first_listed() {
-        let vehicles = vec![
-            car(0, VehicleClass::Human, 0, 0.0, 20.0),
-            car(1, VehicleClass::Background, 0, 50.0, 20.0),
-            car(2, VehicleClass::Background, 0, 50.0, 18.0),
-            car(3, VehicleClass::Background, 1, 10.0, 20.0),
-            car(4, VehicleClass::Background, 0, 80.0, 20.0),
-        ];
-        let road = straight(2);
-        let l = leader_among(&road, &vehicles, 0, 0.0, |j| {
-            j != 0 && vehicles[j].lane == 0
-        });
-        let l = l.unwrap();
-        assert_eq!(l.ahead, Ahead::Vehicle(1));
-        assert_eq!(l.gap, 45.0);
-    }
-
-    #[test]
-    fn a_lane_end_in_sight_is_a_stopped_leader_of_length_zero() {
-        let road = Road {
-            lanes: 2,
-            lane_end: Some(LaneEnd {
-                lane: 0,
-                x_end: 300.0,
-                sight_distance: 200.0,
-            }),
-        };
-        let vehicles = vec![car(0, VehicleClass::Human, 0, 0.0, 20.0)];
-        let member = |j: usize| j != 0;
-        assert_eq!(leader_among(&road, &vehicles, 0, 0.0, member), None);
-        let l = leader_among(&road, &vehicles, 0, 150.0, member).unwrap();
-        assert_eq!((l.ahead, l.gap, l.v), (Ahead::LaneEnd, 150.0, 0.0));
-        assert_eq!(leader_among(&road, &vehicles, 1, 150.0, member), None);
     }
 
     #[test]
@@ -856,5 +537,67 @@ pub(crate) mod tests {
             world.step(&cmd).unwrap();
         }
         assert!((world.robot().unwrap().v - 20.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn a_robot_driving_into_its_stopped_leader_is_a_reported_collision() {
+        let vehicles = vec![
+            car(0, VehicleClass::Robot, 0, 0.0, 20.0),
+            car(1, VehicleClass::Background, 0, 30.0, 0.0),
+        ];
+        let mut world =
+            World::new(straight(1), vehicles, 0.1, LaneChangeConfig::default()).unwrap();
+        let full_speed = RobotCommand {
+            accel: 0.0,
+            change_lane: None,
+        };
+        let mut crash = None;
+        for _ in 0..100 {
+            match world.step(&full_speed) {
+                Ok(_) => {}
+                Err(StepError::Collision(c)) => {
+                    crash = Some(c);
+                    break;
+                }
+                Err(e) => panic!("{e}"),
+            }
+        }
+        let crash = crash.expect("the robot must hit the stopped car");
+        assert_eq!(crash.vehicle, 0);
+        assert_eq!(crash.obstacle, Obstacle::Vehicle(1));
+        assert!(crash.gap < 0.0);
+        // Gap 25 m at 20 m/s: the overlap starts in the step ending at t = 1.3 s.
+        assert!((crash.t - 1.3).abs() < 1e-9, "t = {}", crash.t);
+        assert!(crash.to_string().contains("vehicle 0 ran into vehicle 1"));
+        // The world stays stopped and keeps saying why.
+        assert!(matches!(world.step(&full_speed), Err(StepError::Stopped(c)) if c == crash));
+        assert_eq!(world.collision(), Some(&crash));
+    }
+
+    #[test]
+    fn running_past_the_end_of_a_lane_is_a_collision_with_the_lane_end() {
+        let road = Road {
+            lanes: 2,
+            lane_end: Some(LaneEnd {
+                lane: 0,
+                x_end: 50.0,
+                sight_distance: 500.0,
+            }),
+        };
+        let vehicles = vec![car(0, VehicleClass::Robot, 0, 40.0, 20.0)];
+        let mut world = World::new(road, vehicles, 0.1, LaneChangeConfig::default()).unwrap();
+        let err = (0..20)
+            .find_map(|_| world.step(&RobotCommand::default()).err())
+            .unwrap();
+        let StepError::Collision(c) = err else {
+            panic!("{err}")
+        };
+        assert_eq!(
+            c.obstacle,
+            Obstacle::LaneEnd {
+                lane: 0,
+                x_end: 50.0
+            }
+        );
     }
 }

@@ -1,10 +1,12 @@
 //! The scenarios behave as the paper's story needs, with simple scripted robots.
 
-use coax_sim::controller::{from_fn, HoldSpeed, RobotCommand};
+use coax_sim::command::RobotCommand;
+use coax_sim::controller::{from_fn, HoldSpeed};
+use coax_sim::lane_change::LaneChangeKind;
 use coax_sim::metrics::human_outcome;
 use coax_sim::run::run;
 use coax_sim::scenario::{ScenarioConfig, FIRST_BACKGROUND_ID, HUMAN_ID};
-use coax_sim::world::{LaneChangeKind, VehicleClass};
+use coax_sim::vehicle::VehicleClass;
 
 fn towards(target: f64, v: f64) -> f64 {
     (target - v).clamp(-3.0, 2.0)
@@ -47,7 +49,7 @@ fn in_scenario1_a_robot_slowing_to_17_m_s_at_50_s_pushes_the_human_into_the_wide
         (0, 1, LaneChangeKind::Discretionary)
     );
     let leader = world.leader_of(HUMAN_ID).unwrap();
-    assert_eq!(leader.ahead, coax_sim::world::Ahead::Vehicle(widest.front));
+    assert_eq!(leader.ahead, coax_sim::road::Ahead::Vehicle(widest.front));
     assert_eq!(world.follower_of(HUMAN_ID).unwrap().id, widest.rear);
     // And it is faster in the inner lane than just before.
     let human = human_outcome(&result.series).unwrap();

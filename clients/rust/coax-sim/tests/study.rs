@@ -5,7 +5,8 @@ use std::sync::OnceLock;
 
 use coax::server::EmbeddedServer;
 use coax_client::Client;
-use coax_sim::controller::{from_fn, HoldSpeed, RobotCommand, RobotController};
+use coax_sim::command::RobotCommand;
+use coax_sim::controller::{from_fn, HoldSpeed, RobotController};
 use coax_sim::scenario::HUMAN_ID;
 use coax_sim::study::policy::Policy;
 use coax_sim::study::report;

@@ -33,7 +33,7 @@ use crate::coax_robot::{quantile_of, BeliefSample, Manoeuvre};
 use crate::metrics::{mean_speed_over_last, TimeSeries};
 use crate::paper::{ControlTotals, Experiment, RunEntry, RunRecord};
 use crate::scenario::{HUMAN_ID, ROBOT_ID};
-use crate::world::VehicleClass;
+use crate::vehicle::VehicleClass;
 
 use super::policy::{band, Policy};
 use super::population::Human;
