@@ -609,8 +609,12 @@ impl CoaxRobot {
     }
 
     /// Between plans after the decision the robot drives as an IDM driver toward
-    /// the cruise speed (SPEC §2's IDM), so that it never runs into a vehicle that
-    /// has just merged in front of it.
+    /// the cruise speed, so that it never runs into a vehicle that has just merged
+    /// in front of it. This is how the robot drives, so it uses the robot's IDM
+    /// (`coax::model`, `docs/model.md` §2.4), not the world's [`crate::idm`]: only
+    /// the world must stay independent of the robot's model. (For δ = 4 the two
+    /// agree to a couple of ulp, not bit for bit: switching would move the paper
+    /// runs' trajectories in their last digits.)
     fn follow(&self, world: &World) -> f64 {
         let Some(robot) = world.robot() else {
             return 0.0;

@@ -1,4 +1,10 @@
-//! Treiber's Intelligent Driver Model, the ground-truth car-following law (SPEC §2).
+//! Treiber's Intelligent Driver Model, the ground-truth car-following law
+//! (`docs/model.md` §2.4).
+//!
+//! This is the world's IDM, kept apart from the robot's (`coax::model::idm`) on
+//! purpose: the simulated drivers are the truth the robot's model is measured
+//! against, so a change to the model must not move the world with it. The two are
+//! meant to compute the same law; a test below holds them together.
 //!
 //! Reference: M. Treiber, A. Hennecke, D. Helbing, "Congested traffic states in
 //! empirical observations and microscopic simulations", Phys. Rev. E 62 (2000);
@@ -29,7 +35,7 @@ pub struct IdmParams {
 }
 
 impl Default for IdmParams {
-    /// The paper's human (scenario 1) and SPEC §2's background defaults.
+    /// The paper's human (scenario 1) and the background defaults of `docs/model.md` §2.4.
     fn default() -> Self {
         Self {
             a_max: 0.73,
@@ -199,5 +205,82 @@ mod tests {
         let bad = IdmParams { b: 0.0, ..PAPER };
         assert_eq!(bad.check(), Err("b"));
         assert_eq!(PAPER.check(), Ok(()));
+    }
+
+    /// The robot's model IDM with the same parameters.
+    fn model(p: &IdmParams) -> coax::model::IdmParams {
+        coax::model::IdmParams {
+            a_max: p.a_max,
+            b: p.b,
+            v0: p.v0,
+            time_gap: p.time_gap,
+            min_gap: p.min_gap,
+            delta: p.delta,
+            b_max: p.b_max,
+        }
+    }
+
+    /// Every combination of a few values of each parameter, all valid.
+    fn parameter_grid() -> Vec<IdmParams> {
+        let vary = |grid: Vec<IdmParams>, set: fn(&mut IdmParams, f64), values: &[f64]| {
+            grid.iter()
+                .flat_map(|p| {
+                    values.iter().map(move |&x| {
+                        let mut q = *p;
+                        set(&mut q, x);
+                        q
+                    })
+                })
+                .collect::<Vec<_>>()
+        };
+        let grid = vec![PAPER];
+        let grid = vary(grid, |p, x| p.a_max = x, &[0.3, 0.73, 1.5]);
+        let grid = vary(grid, |p, x| p.b = x, &[0.8, 1.67, 3.0]);
+        let grid = vary(grid, |p, x| p.v0 = x, &[8.0, 25.0, 33.0]);
+        let grid = vary(grid, |p, x| p.time_gap = x, &[0.0, 1.5, 2.4]);
+        let grid = vary(grid, |p, x| p.min_gap = x, &[0.0, 2.0, 4.5]);
+        let grid = vary(grid, |p, x| p.delta = x, &[1.0, 2.5, 4.0, 6.0]);
+        vary(grid, |p, x| p.b_max = x, &[0.0, 4.0, 9.0])
+    }
+
+    #[test]
+    fn the_world_idm_and_the_robots_model_idm_agree_on_a_grid_of_states_and_parameters() {
+        // The one difference is the free term for δ = 4, which the model computes by
+        // two squarings instead of `powf` (a couple of ulp); for every other δ the
+        // arithmetic is the same, bit for bit.
+        let speeds = [0.0, 0.4, 5.0, 12.0, 19.9, 25.0, 31.0, 45.0];
+        let gaps = [-1.0, 0.0, 0.05, 0.5, 2.0, 7.5, 20.0, 45.0, 120.0, 1e4];
+        let closing = [-12.0, -2.0, 0.0, 0.5, 4.0, 15.0]; // v − v_lead, m/s
+        let grid = parameter_grid();
+        assert_eq!(grid.len(), 3usize.pow(6) * 4);
+        let mut compared = 0;
+        for world in grid {
+            assert_eq!(world.check(), Ok(()));
+            let model = model(&world);
+            for v in speeds {
+                let leads = gaps.iter().flat_map(|&gap| {
+                    closing
+                        .iter()
+                        .map(move |&dv| (gap, v - dv))
+                        .filter(|&(_, v_lead)| v_lead >= 0.0)
+                });
+                for lead in std::iter::once(None).chain(leads.map(Some)) {
+                    let ours = world.acceleration(v, lead.map(|(gap, v)| Lead { gap, v }));
+                    let theirs = model.acceleration(v, lead);
+                    let at = (world, v, lead);
+                    if world.delta == 4.0 {
+                        assert!((ours - theirs).abs() <= 1e-12, "{at:?}: {ours} vs {theirs}");
+                    } else {
+                        assert_eq!(
+                            ours.to_bits(),
+                            theirs.to_bits(),
+                            "{at:?}: {ours} vs {theirs}"
+                        );
+                    }
+                    compared += 1;
+                }
+            }
+        }
+        assert!(compared > 100_000, "{compared} comparisons");
     }
 }
