@@ -1,11 +1,13 @@
 //! A tiny car-following world per robot: a lead car, the robot behind it, and the
-//! human behind the robot, all in one lane, each driven by Treiber's IDM (SPEC §2).
+//! human behind the robot, all in one lane, each driven by the world's IDM
+//! (`coax_sim::idm`, `docs/model.md` §2.4) with [`driver`]'s parameters.
 //! The robot adds a slow sinusoidal perturbation (so its human has something to
 //! react to) or applies the action of its last plan.
 
 use coax_client::wire::{Observation, TrafficState, VehicleRole, VehicleState};
+use coax_sim::idm::{IdmParams, Lead};
 
-/// Step length, s: the session's `dt` and SPEC §6's 10 Hz.
+/// Step length, s: the session's `dt` (its default, `docs/model.md`).
 pub const DT: f64 = 0.1;
 /// Every car's length, m (the wire's default).
 const LENGTH: f64 = 5.0;
@@ -15,27 +17,19 @@ pub const ROBOT_ACTIONS: (f64, f64) = (-3.0, 2.0);
 /// accelerations are kept inside it.
 const HUMAN_ACTIONS: (f64, f64) = (-4.0, 2.0);
 
-/// IDM acceleration (m/s²) at speed `v` (m/s) with desired speed `v0` behind a leader
-/// `gap` m ahead driving at `v_lead`, with a = 1 m/s², b = 1.67 m/s², T = 1.5 s,
-/// s0 = 2 m, δ = 4:
-///
-/// ```text
-/// s* = s0 + max(0, v·T + v·(v − v_lead)/(2·√(a·b)))
-/// a_IDM = a·[1 − (v/v0)^δ − (s*/gap)²]
-/// ```
-fn idm(v: f64, v0: f64, lead: Option<(f64, f64)>) -> f64 {
-    const A: f64 = 1.0;
-    const B: f64 = 1.67;
-    const T: f64 = 1.5;
-    const S0: f64 = 2.0;
-    let free = 1.0 - (v / v0).powi(4);
-    match lead {
-        None => A * free,
-        Some((gap, _)) if gap <= 0.1 => -B * 4.0,
-        Some((gap, v_lead)) => {
-            let s_star = S0 + (v * T + v * (v - v_lead) / (2.0 * (A * B).sqrt())).max(0.0);
-            A * (free - (s_star / gap).powi(2))
-        }
+/// Every driver's IDM with desired speed `v0` (m/s): a = 1 m/s², b = 1.67 m/s²,
+/// T = 1.5 s, s0 = 2 m, δ = 4, b_max = 4·b = 6.68 m/s². That b_max lies below the
+/// floors of both action grids, so the IDM's braking clamp never changes an action
+/// that the grids' clamp lets through.
+fn driver(v0: f64) -> IdmParams {
+    IdmParams {
+        a_max: 1.0,
+        b: 1.67,
+        v0,
+        time_gap: 1.5,
+        min_gap: 2.0,
+        delta: 4.0,
+        b_max: 4.0 * 1.67,
     }
 }
 
@@ -55,8 +49,11 @@ impl Car {
         self.v = v;
     }
 
-    fn gap_to(&self, lead: &Car) -> (f64, f64) {
-        (lead.x - LENGTH - self.x, lead.v)
+    fn gap_to(&self, lead: &Car) -> Lead {
+        Lead {
+            gap: lead.x - LENGTH - self.x,
+            v: lead.v,
+        }
     }
 }
 
@@ -116,11 +113,8 @@ impl World {
 
     /// The robot's own action: follow the lead, plus a ±0.6 m/s² wave of period 8 s.
     pub fn robot_default_action(&self) -> f64 {
-        let follow = idm(
-            self.robot.v,
-            self.robot_v0,
-            Some(self.robot.gap_to(&self.lead)),
-        );
+        let follow =
+            driver(self.robot_v0).acceleration(self.robot.v, Some(self.robot.gap_to(&self.lead)));
         let wave = 0.6 * (std::f64::consts::TAU * self.t / 8.0 + self.phase).sin();
         (follow + wave).clamp(ROBOT_ACTIONS.0, ROBOT_ACTIONS.1)
     }
@@ -130,13 +124,10 @@ impl World {
     pub fn advance(&mut self, step: u64, robot_action: f64) -> Observation {
         let robot_action = robot_action.clamp(ROBOT_ACTIONS.0, ROBOT_ACTIONS.1);
         let state = self.state();
-        let lead_action = idm(self.lead.v, self.lead_v0, None);
-        let human_action = idm(
-            self.human.v,
-            self.human_v0,
-            Some(self.human.gap_to(&self.robot)),
-        )
-        .clamp(HUMAN_ACTIONS.0, HUMAN_ACTIONS.1);
+        let lead_action = driver(self.lead_v0).acceleration(self.lead.v, None);
+        let human_action = driver(self.human_v0)
+            .acceleration(self.human.v, Some(self.human.gap_to(&self.robot)))
+            .clamp(HUMAN_ACTIONS.0, HUMAN_ACTIONS.1);
         self.lead.advance(lead_action);
         self.robot.advance(robot_action);
         self.human.advance(human_action);
@@ -163,8 +154,8 @@ mod tests {
                 let obs = world.advance(step, u);
                 assert!((-4.0..=2.0).contains(&obs.human_action));
                 assert!((-3.0..=2.0).contains(&obs.robot_action));
-                let (gap_robot, _) = world.robot.gap_to(&world.lead);
-                let (gap_human, _) = world.human.gap_to(&world.robot);
+                let gap_robot = world.robot.gap_to(&world.lead).gap;
+                let gap_human = world.human.gap_to(&world.robot).gap;
                 assert!(gap_robot > 0.0 && gap_human > 0.0, "crash at {step}");
             }
         }
@@ -174,7 +165,7 @@ mod tests {
     fn at_equilibrium_behind_an_equal_speed_leader_the_idm_does_not_accelerate() {
         let (v, v0): (f64, f64) = (20.0, 25.0);
         let s_e = (2.0 + 1.5 * v) / (1.0 - (v / v0).powi(4)).sqrt();
-        assert!(idm(v, v0, Some((s_e, v))).abs() < 1e-12);
-        assert!((idm(v0, v0, None)).abs() < 1e-12);
+        assert!(driver(v0).acceleration(v, Some(Lead { gap: s_e, v })).abs() < 1e-12);
+        assert!(driver(v0).acceleration(v0, None).abs() < 1e-12);
     }
 }
