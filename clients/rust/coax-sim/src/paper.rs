@@ -490,9 +490,9 @@ impl RunEntry {
 }
 
 /// When the paper reports experiment `name`'s estimate: 50 s in scenario 1
-/// (`velocity`), 70 s in scenario 2.
+/// (`velocity`, `velocity_models`), 70 s in scenario 2.
 pub fn paper_time_s(name: &str) -> f64 {
-    if name == "velocity" {
+    if name.starts_with("velocity") {
         50.0
     } else {
         70.0

@@ -287,7 +287,7 @@ pub fn markdown(s: &Study, command: &str) -> String {
     let _ = writeln!(
         md,
         "{} humans (seed {}), action noise σ = {} m/s², models {}, estimating `{}`; robot speed band \
-         {}–{} m/s (all gathering actions but `active`'s are clamped into it).\n\nDecision rule: {}.\n",
+         {}–{} m/s (`active`'s plans are kept in it by the server, every other gathering action is clamped into it).\n\nDecision rule: {}.\n",
         s.humans,
         s.seed,
         s.noise_sigma,
