@@ -5,6 +5,7 @@ use std::time::Duration;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
+use super::store::{StoreSettings, StoreSpec};
 use crate::limits::Limits;
 
 /// Coax: a belief-tracking, planning REST service for robot–human driving pairs.
@@ -106,55 +107,6 @@ pub struct ServerSettings {
     pub access: super::access::AccessSettings,
 }
 
-/// Which [`SessionStore`](super::SessionStore) to use.
-#[derive(Clone, PartialEq, Eq)]
-pub enum StoreSpec {
-    /// [`MemoryStore`](super::MemoryStore).
-    Memory,
-    /// [`RedisStore`](super::RedisStore) at this URL.
-    Redis(String),
-}
-
-impl std::str::FromStr for StoreSpec {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        if s == "memory" {
-            return Ok(Self::Memory);
-        }
-        let is_redis = ["redis://", "rediss://", "redis+unix://", "unix://"]
-            .iter()
-            .any(|scheme| s.starts_with(scheme));
-        if !is_redis {
-            return Err("expected `memory` or a URL redis://HOST:PORT/DB".into());
-        }
-        redis::Client::open(s).map_err(|e| format!("not a Redis URL: {e}"))?;
-        Ok(Self::Redis(s.to_string()))
-    }
-}
-
-impl std::fmt::Debug for StoreSpec {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        std::fmt::Display::fmt(self, f)
-    }
-}
-
-/// The spec with any password left out, for logs.
-impl std::fmt::Display for StoreSpec {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::Memory => f.write_str("memory"),
-            Self::Redis(url) => match url.split_once('@') {
-                Some((scheme_and_auth, host)) => {
-                    let scheme = scheme_and_auth.split("://").next().unwrap_or("redis");
-                    write!(f, "{scheme}://***@{host}")
-                }
-                None => f.write_str(url),
-            },
-        }
-    }
-}
-
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum LogFormat {
     /// Human-readable lines.
@@ -253,5 +205,20 @@ impl ServerSettings {
 
     pub fn store_timeout(&self) -> Duration {
         Duration::from_millis(self.store_timeout_ms)
+    }
+
+    /// What opening the session store needs.
+    pub fn store_settings(&self) -> StoreSettings {
+        StoreSettings {
+            spec: self.store.clone(),
+            limits: self.limits(),
+            ttl: self.session_ttl(),
+            max_sessions: self.max_sessions,
+            max_sessions_per_tenant: self
+                .access
+                .max_sessions_per_tenant
+                .map(|n| usize::try_from(n).unwrap_or(usize::MAX)),
+            timeout: self.store_timeout(),
+        }
     }
 }

@@ -14,9 +14,10 @@ use std::time::{Duration, Instant};
 
 use parking_lot::Mutex;
 
-use super::access::{retry_after_secs, Tenant};
 use super::error::ApiError;
+use super::retry_after::retry_after_secs;
 use super::store::SessionId;
+use super::tenant::Tenant;
 
 /// The limits a [`TenantSessions`] enforces.
 #[derive(Debug, Clone, Copy)]

@@ -6,7 +6,7 @@ use std::time::Duration;
 use axum::http::StatusCode;
 use coax::limits::Limits;
 use coax::model::Session;
-use coax::server::{Record, SessionStore, StoredRecord};
+use coax::server::{Record, SessionStore, StoredRecord, Tenant};
 use coax::wire;
 
 use crate::helpers::{config, observation, settings, TestApp};
@@ -21,7 +21,7 @@ fn record() -> Record {
     Record {
         config: std::sync::Arc::new(config),
         session: Session::new(model),
-        tenant: "tenant-a".into(),
+        tenant: Tenant::new("tenant-a"),
     }
 }
 
@@ -157,5 +157,8 @@ async fn a_record_keeps_its_tenant_and_one_stored_without_a_tenant_is_the_open_o
     assert_eq!(value["tenant"], "tenant-a");
     value.as_object_mut().expect("object").remove("tenant");
     let stored: StoredRecord = serde_json::from_value(value).expect("deserialise");
-    assert_eq!(stored.restore(&limits).expect("restore").tenant, "");
+    assert_eq!(
+        stored.restore(&limits).expect("restore").tenant,
+        Tenant::open()
+    );
 }

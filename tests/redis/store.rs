@@ -4,8 +4,8 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use coax::limits::Limits;
-use coax::server::redis_store::{decode, encode_state};
-use coax::server::{Record, RedisStore, SessionStore, StoreError, StoredRecord};
+use coax::server::store::redis::codec::{decode, encode_state};
+use coax::server::{Record, RedisStore, SessionStore, StoreError, StoredRecord, Tenant};
 use coax::wire;
 
 use crate::helpers::{config, model_session, observation, RedisServer};
@@ -28,7 +28,7 @@ fn record() -> Record {
     Record {
         config: std::sync::Arc::new(config),
         // Not the open tenant, so that every round trip also carries the owner.
-        tenant: "team-a".to_string(),
+        tenant: Tenant::new("team-a"),
         session: model_session(&crate::helpers::config()),
     }
 }
@@ -45,7 +45,7 @@ fn the_stored_state_keeps_every_bit_of_the_belief() {
     r.session.observe(&batch).expect("applied");
     let stored = StoredRecord::from(&r);
     let config = serde_json::to_vec(&stored.config).expect("json");
-    let back = decode(&config, &encode_state(&stored)).expect("decode");
+    let back = decode(&config, &encode_state(&stored.state)).expect("decode");
     assert_eq!(back, stored);
     let restored = back.restore(&Limits::default()).expect("restore");
     assert_eq!(restored, r);
@@ -55,7 +55,7 @@ fn the_stored_state_keeps_every_bit_of_the_belief() {
 fn a_corrupt_state_is_refused_not_misread() {
     let stored = StoredRecord::from(&record());
     let config = serde_json::to_vec(&stored.config).expect("json");
-    let mut state = encode_state(&stored);
+    let mut state = encode_state(&stored.state);
     state.pop();
     assert!(matches!(
         decode(&config, &state),
@@ -360,7 +360,7 @@ async fn the_per_tenant_limit_is_counted_in_redis_across_replicas() {
     );
     // Another tenant has its own count.
     let mut other = record();
-    other.tenant = "team-b".into();
+    other.tenant = Tenant::new("team-b");
     a.create(other).await.expect("team-b");
     // A delete through B frees the place at once, for A too.
     b.delete(first).await.expect("deleted");

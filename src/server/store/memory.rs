@@ -2,17 +2,17 @@
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, Weak};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use parking_lot::RwLock;
 
-use super::store::{Record, SessionId, SessionStore, StoreError, StoreFuture, Update};
+use super::{upkeep, Record, SessionId, SessionStore, StoreError, StoreFuture, Update, UpdateSite};
 
 /// Sessions in a hash map behind a read–write lock that is never held across an
 /// `await`; each session has its own async mutex, so concurrent observations to one
-/// session queue up (none is lost) while other sessions proceed. Updates run on
-/// tokio's blocking pool: a large batch is CPU work that must not stall the reactor.
+/// session queue up (none is lost) while other sessions proceed. Updates run where
+/// [`UpdateSite`] says: a large batch is CPU work that must not stall the reactor.
 ///
 /// A session idle for longer than `ttl` is gone: every access checks it, and
 /// [`MemoryStore::spawn_sweeper`] frees the memory of sessions nobody asks for.
@@ -45,19 +45,8 @@ impl MemoryStore {
 
     /// Removes expired sessions every `period` until the store is dropped.
     pub fn spawn_sweeper(self: &Arc<Self>, period: Duration) -> tokio::task::JoinHandle<()> {
-        let store: Weak<Self> = Arc::downgrade(self);
-        tokio::spawn(async move {
-            let mut ticks = tokio::time::interval(period);
-            ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
-            loop {
-                ticks.tick().await;
-                match store.upgrade() {
-                    Some(store) => {
-                        store.sweep();
-                    }
-                    None => return,
-                }
-            }
+        upkeep::every(self, period, |store| async move {
+            store.sweep();
         })
     }
 
@@ -169,13 +158,9 @@ impl SessionStore for MemoryStore {
                     *record = draft;
                 }
             };
-            if record.updates_inline() {
-                apply(&mut record);
-            } else {
-                tokio::task::spawn_blocking(move || apply(&mut record))
-                    .await
-                    .map_err(|e| StoreError::Backend(format!("session update panicked: {e}")))?;
-            }
+            UpdateSite::of(&record)
+                .run(move || apply(&mut record))
+                .await?;
             slot.touched.fetch_max(self.now(), Ordering::Relaxed);
             Ok(())
         })
@@ -192,5 +177,18 @@ impl SessionStore for MemoryStore {
             .values()
             .filter(|slot| !self.is_expired(slot, now))
             .count()
+    }
+
+    /// A quarter of the TTL, within [0.1 s, 1 min]: an expired session's memory is
+    /// freed at most that late.
+    fn upkeep_period(&self) -> Option<Duration> {
+        Some((self.ttl / 4).clamp(Duration::from_millis(100), Duration::from_secs(60)))
+    }
+
+    fn upkeep(&self) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            self.sweep();
+            Ok(())
+        })
     }
 }

@@ -6,16 +6,20 @@
 //! - `coax:session:{id}`, a hash: `v` the record's version (an integer, 1 at
 //!   creation, +1 per write), `c` the wire configuration as JSON (written once, and
 //!   read and validated once per process: it never changes), `s` the state (belief,
-//!   observation count, [`LastApplied`]) in the binary form of [`encode_state`]. The
-//!   key expires after the TTL; every access renews it.
+//!   observation count, [`LastApplied`], owner) in the binary form of [`codec`]; `t`
+//!   the owning tenant. The key expires after the TTL; every access renews it.
 //! - `coax:sessions`, a sorted set: session id → the key's expiry time (ms, Redis'
 //!   clock). It counts live sessions for the session limit and `/metrics` without
 //!   `SCAN`; expired members are pruned on every create and every count refresh.
+//! - `coax:tenant:{tenant}`, a sorted set like the index: the tenant's live sessions
+//!   → expiry, for the per-tenant limit across replicas.
+//!
+//! [`scripts`] holds the Lua that changes these keys, one atomic script a step.
 //!
 //! # Updates
 //!
 //! [`SessionStore::update_with`] is optimistic: read `v` and the record, run the
-//! update locally (on the blocking pool), then write with a Lua compare-and-set that
+//! update locally (where [`UpdateSite`] says), then write with a Lua compare-and-set that
 //! succeeds only if `v` is still what was read. On a conflict it retries, after a
 //! random (jittered, exponentially growing) pause, up to [`MAX_ATTEMPTS`] times.
 //! The write is one script, so it is atomic: a replica that dies before it wrote
@@ -31,24 +35,29 @@
 //! manager reconnects by itself, so service resumes when Redis is back. A call that
 //! timed out may still have been applied by Redis: the client's retry of the same
 //! request is then answered by the `step` rule as a replay.
+//!
+//! [`LastApplied`]: crate::model::session::LastApplied
+
+pub mod codec;
+pub mod scripts;
 
 use std::collections::HashMap;
 use std::hash::{BuildHasher, Hasher};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, LazyLock, Weak};
+use std::sync::Arc;
 use std::time::Duration;
 
-use redis::aio::{ConnectionManager, ConnectionManagerConfig};
-use redis::{RedisError, RetryMethod, Script};
+use ::redis::aio::{ConnectionManager, ConnectionManagerConfig};
+use ::redis::{RedisError, RetryMethod};
 
-use super::store::{
-    Record, SessionId, SessionStore, StoreError, StoreFuture, StoredLastApplied, StoredRecord,
-    Update,
+use self::codec::{decode_state, encode_state};
+use self::scripts::{COMPARE_AND_SET, COUNT, CREATE, DELETE, LOAD};
+use super::{
+    OpenError, Record, SessionId, SessionStore, StoreError, StoreFuture, StoreSettings,
+    StoredState, Update, UpdateSite, ValidConfig,
 };
 use crate::limits::Limits;
-use crate::model::session::LastApplied;
-use crate::model::{self, Belief, Session};
-use crate::wire;
+use crate::server::retry_after::retry_after_secs;
 
 /// Tries of one update before it is refused as [`StoreError::Contended`].
 pub const MAX_ATTEMPTS: u32 = 32;
@@ -59,137 +68,19 @@ fn session_key(id: SessionId) -> String {
     format!("coax:session:{id}")
 }
 
-/// The prefix of `coax:tenant:{tenant}`, a sorted set like the index: the tenant's
-/// live sessions → expiry (ms), for the per-tenant limit across replicas.
+/// The prefix of `coax:tenant:{tenant}` (see the module documentation).
 const TENANT_PREFIX: &str = "coax:tenant:";
-
-/// Creates a session unless a limit is reached. KEYS: session, index, the tenant's
-/// index. ARGV: config, state, ttl ms, limit, id, tenant limit (0: none), tenant.
-/// Returns `{live count after, 0}`, `{-1, 0}` when full, `{-2, 0}` when the id is
-/// taken, `{-3, ms until the tenant's oldest session expires}` when the tenant is
-/// at its limit.
-static CREATE: LazyLock<Script> = LazyLock::new(|| {
-    Script::new(
-        // A flagged script (Redis 7): refused whole, before it runs, while Redis
-        // is out of memory, so that a create never half-writes.
-        r"#!lua
-local t = redis.call('TIME')
-local now = tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
-redis.call('ZREMRANGEBYSCORE', KEYS[2], '-inf', now)
-local live = redis.call('ZCARD', KEYS[2])
-if live >= tonumber(ARGV[4]) then return {-1, 0} end
-redis.call('ZREMRANGEBYSCORE', KEYS[3], '-inf', now)
-local tenant_limit = tonumber(ARGV[6])
-if tenant_limit > 0 and redis.call('ZCARD', KEYS[3]) >= tenant_limit then
-  local oldest = redis.call('ZRANGE', KEYS[3], 0, 0, 'WITHSCORES')
-  return {-3, math.max(0, tonumber(oldest[2]) - now)}
-end
-if redis.call('EXISTS', KEYS[1]) == 1 then return {-2, 0} end
-redis.call('HSET', KEYS[1], 'v', 1, 'c', ARGV[1], 's', ARGV[2], 't', ARGV[7])
-redis.call('PEXPIRE', KEYS[1], ARGV[3])
-redis.call('ZADD', KEYS[2], now + tonumber(ARGV[3]), ARGV[5])
-redis.call('ZADD', KEYS[3], now + tonumber(ARGV[3]), ARGV[5])
-return {live + 1, 0}
-",
-    )
-});
-
-/// Reads a session and renews its expiry (in the index and its tenant's). KEYS:
-/// session, index. ARGV: ttl ms, id, `1` to include the configuration, the tenant
-/// index prefix. Returns nil, or `[version, config or nil, state]`.
-static LOAD: LazyLock<Script> = LazyLock::new(|| {
-    Script::new(
-        // Reads, and renews expiries, which takes no memory: allowed out of memory.
-        r"#!lua flags=allow-oom
-local r
-if ARGV[3] == '1' then
-  r = redis.call('HMGET', KEYS[1], 'v', 'c', 's')
-else
-  local vs = redis.call('HMGET', KEYS[1], 'v', 's')
-  r = {vs[1], false, vs[2]}
-end
-if not r[1] then return false end
-redis.call('PEXPIRE', KEYS[1], ARGV[1])
-local t = redis.call('TIME')
-local now = tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
-redis.call('ZADD', KEYS[2], 'XX', now + tonumber(ARGV[1]), ARGV[2])
-local tenant = redis.call('HGET', KEYS[1], 't')
-if tenant then
-  redis.call('ZADD', ARGV[4] .. tenant, 'XX', now + tonumber(ARGV[1]), ARGV[2])
-end
-return r
-",
-    )
-});
-
-/// Writes the state if the version is still the one read. KEYS: session, index.
-/// ARGV: expected version, state, ttl ms, id, the tenant index prefix. Returns 1
-/// written, 0 conflict, -1 gone.
-static COMPARE_AND_SET: LazyLock<Script> = LazyLock::new(|| {
-    Script::new(
-        // Refused whole while Redis is out of memory, like `CREATE`.
-        r"#!lua
-local v = redis.call('HGET', KEYS[1], 'v')
-if not v then return -1 end
-if v ~= ARGV[1] then return 0 end
-redis.call('HINCRBY', KEYS[1], 'v', 1)
-redis.call('HSET', KEYS[1], 's', ARGV[2])
-redis.call('PEXPIRE', KEYS[1], ARGV[3])
-local t = redis.call('TIME')
-local now = tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
-redis.call('ZADD', KEYS[2], 'XX', now + tonumber(ARGV[3]), ARGV[4])
-local tenant = redis.call('HGET', KEYS[1], 't')
-if tenant then
-  redis.call('ZADD', ARGV[5] .. tenant, 'XX', now + tonumber(ARGV[3]), ARGV[4])
-end
-return 1
-",
-    )
-});
-
-/// Deletes a session. KEYS: session, index. ARGV: id, the tenant index prefix.
-/// Returns 1 deleted, 0 absent.
-static DELETE: LazyLock<Script> = LazyLock::new(|| {
-    Script::new(
-        // Frees memory: allowed out of memory.
-        r"#!lua flags=allow-oom
-local tenant = redis.call('HGET', KEYS[1], 't')
-if tenant then redis.call('ZREM', ARGV[2] .. tenant, ARGV[1]) end
-local n = redis.call('DEL', KEYS[1])
-redis.call('ZREM', KEYS[2], ARGV[1])
-return n
-",
-    )
-});
-
-/// Prunes expired members of the index and counts the rest. KEYS: index.
-static COUNT: LazyLock<Script> = LazyLock::new(|| {
-    Script::new(
-        // Prunes: allowed out of memory.
-        r"#!lua flags=allow-oom
-local t = redis.call('TIME')
-local now = tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
-redis.call('ZREMRANGEBYSCORE', KEYS[1], '-inf', now)
-return redis.call('ZCARD', KEYS[1])
-",
-    )
-});
 
 /// Most configurations [`RedisStore`] keeps parsed; past it the cache starts over.
 const CONFIG_CACHE_ENTRIES: usize = 65_536;
 
-/// A session's configuration, parsed and validated: it never changes after the
-/// session is created (and ids are never reused), so each process does this once
-/// per session and then reads only the version and the state from Redis.
-struct Config {
-    wire: Arc<wire::SessionConfig>,
-    model: Arc<model::SessionConfig>,
-}
-
 /// Sessions in Redis (see the module documentation).
 pub struct RedisStore {
     connection: ConnectionManager,
-    configs: parking_lot::Mutex<HashMap<SessionId, Arc<Config>>>,
+    /// Each session's configuration, parsed and validated: it never changes after
+    /// the session is created (and ids are never reused), so each process does this
+    /// once per session and then reads only the version and the state from Redis.
+    configs: parking_lot::Mutex<HashMap<SessionId, Arc<ValidConfig>>>,
     limits: Limits,
     ttl: Duration,
     max_sessions: usize,
@@ -223,7 +114,7 @@ impl RedisStore {
         max_sessions: usize,
         timeout: Duration,
     ) -> Result<Self, StoreError> {
-        let client = redis::Client::open(url)
+        let client = ::redis::Client::open(url)
             .map_err(|e| StoreError::Backend(format!("invalid Redis URL: {e}")))?;
         let config = ConnectionManagerConfig::new()
             .set_connection_timeout(Some(timeout))
@@ -247,6 +138,25 @@ impl RedisStore {
         })
     }
 
+    /// The store of `settings` at `url`, refused when Redis is known to evict keys
+    /// ([`RedisStore::check_eviction_policy`]); one that cannot be reached yet is
+    /// checked by `/readyz` when it can.
+    pub async fn open(url: &str, settings: &StoreSettings) -> Result<Self, OpenError> {
+        let store = Self::new(
+            url,
+            settings.limits,
+            settings.ttl,
+            settings.max_sessions,
+            settings.timeout,
+        )?
+        .with_tenant_limit(settings.max_sessions_per_tenant);
+        let policy = tokio::time::timeout(settings.timeout, store.check_eviction_policy()).await;
+        if let Ok(Err(StoreError::Backend(e))) = policy {
+            return Err(OpenError::Unsafe(e));
+        }
+        Ok(store)
+    }
+
     /// This store with a limit of live sessions per tenant, counted in Redis, so
     /// that it holds across the replicas (`None`: no limit).
     pub fn with_tenant_limit(mut self, limit: Option<usize>) -> Self {
@@ -261,7 +171,7 @@ impl RedisStore {
     pub async fn check_eviction_policy(&self) -> Result<(), StoreError> {
         let answer: Result<Vec<String>, StoreError> = self
             .call(
-                redis::cmd("CONFIG")
+                ::redis::cmd("CONFIG")
                     .arg("GET")
                     .arg("maxmemory-policy")
                     .query_async(&mut self.conn()),
@@ -282,22 +192,6 @@ impl RedisStore {
                 Ok(())
             }
         }
-    }
-
-    /// Recounts live sessions every `period` until the store is dropped.
-    pub fn spawn_counter(self: &Arc<Self>, period: Duration) -> tokio::task::JoinHandle<()> {
-        let store: Weak<Self> = Arc::downgrade(self);
-        tokio::spawn(async move {
-            let mut ticks = tokio::time::interval(period);
-            ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
-            loop {
-                ticks.tick().await;
-                let Some(store) = store.upgrade() else { return };
-                if let Err(e) = store.refresh_count().await {
-                    tracing::debug!(error = %e, "cannot count live sessions");
-                }
-            }
-        })
     }
 
     /// Counts live sessions now (and prunes the index); returns the count.
@@ -348,44 +242,12 @@ impl RedisStore {
             Some(config) => config,
             None => self.parse_config(id, &config.unwrap_or_default())?,
         };
-        let (belief, observations, last, tenant) = decode_state(&state)?;
-        if belief.len() != config.model.space.len() {
-            return Err(StoreError::Backend(format!(
-                "stored belief has {} entries, |Φ| = {}",
-                belief.len(),
-                config.model.space.len()
-            )));
-        }
-        let last = last.map(|l| LastApplied {
-            step: l.step,
-            fingerprint: l.fingerprint,
-            jsd_step: l.jsd_step,
-        });
-        let session = Session::restore(
-            Arc::clone(&config.model),
-            Belief::from_probs_unchecked(belief),
-            observations,
-            last,
-        );
-        let record = Record {
-            config: Arc::clone(&config.wire),
-            tenant,
-            session,
-        };
-        Ok((version, record))
+        Ok((version, decode_state(&state)?.restore(&config)?))
     }
 
     /// Parses and validates a stored configuration, and keeps it.
-    fn parse_config(&self, id: SessionId, json: &[u8]) -> Result<Arc<Config>, StoreError> {
-        let wire: wire::SessionConfig = serde_json::from_slice(json)
-            .map_err(|e| StoreError::Backend(format!("corrupt stored config: {e}")))?;
-        let model = wire
-            .validate(&self.limits)
-            .map_err(|e| StoreError::Backend(format!("stored config is invalid: {e}")))?;
-        let config = Arc::new(Config {
-            wire: Arc::new(wire),
-            model,
-        });
+    fn parse_config(&self, id: SessionId, json: &[u8]) -> Result<Arc<ValidConfig>, StoreError> {
+        let config = Arc::new(ValidConfig::from_json(json, &self.limits)?);
         let mut configs = self.configs.lock();
         if configs.len() >= CONFIG_CACHE_ENTRIES {
             configs.clear();
@@ -402,7 +264,7 @@ impl RedisStore {
         version: u64,
         record: &Record,
     ) -> Result<bool, StoreError> {
-        let state = encode_state(&StoredRecord::from(record));
+        let state = encode_state(&StoredState::from(record));
         let mut invocation = COMPARE_AND_SET.key(session_key(id));
         invocation
             .key(INDEX_KEY)
@@ -432,7 +294,7 @@ fn classify(e: &RedisError) -> StoreError {
     // corrupt whatever the retry: a 500, logged, rather than a retryable 503.
     if matches!(
         e.kind(),
-        redis::ErrorKind::Parse | redis::ErrorKind::UnexpectedReturnType
+        ::redis::ErrorKind::Parse | ::redis::ErrorKind::UnexpectedReturnType
     ) {
         return StoreError::Backend(e.to_string());
     }
@@ -458,102 +320,12 @@ fn backoff(attempt: u32) -> Duration {
     Duration::from_micros(random % (cap_us + 1))
 }
 
-/// Format 1 had no tenant; format 2 adds it (format 1 reads as the open tenant).
-const STATE_FORMAT: u8 = 2;
-
-/// The state of a record in a compact binary form that keeps every f64 bit for bit:
-/// format byte (2), the owning tenant (u16 length + UTF-8), observations (u64), a flag
-/// byte for [`StoredLastApplied`] and, if set, its step (u64), fingerprint (u64) and
-/// `jsd_step` (f64), then the belief as f64 — all little-endian.
-pub fn encode_state(record: &StoredRecord) -> Vec<u8> {
-    let tenant = record.tenant.as_bytes();
-    let tenant = &tenant[..tenant.len().min(usize::from(u16::MAX))];
-    let mut out = Vec::with_capacity(36 + tenant.len() + 8 * record.belief.len());
-    out.push(STATE_FORMAT);
-    out.extend_from_slice(&(tenant.len() as u16).to_le_bytes());
-    out.extend_from_slice(tenant);
-    out.extend_from_slice(&record.observations.to_le_bytes());
-    match record.last {
-        None => out.push(0),
-        Some(last) => {
-            out.push(1);
-            out.extend_from_slice(&last.step.to_le_bytes());
-            out.extend_from_slice(&last.fingerprint.to_le_bytes());
-            out.extend_from_slice(&last.jsd_step.to_bits().to_le_bytes());
-        }
-    }
-    for p in &record.belief {
-        out.extend_from_slice(&p.to_bits().to_le_bytes());
-    }
-    out
-}
-
-/// The stored record of a configuration (JSON) and a state ([`encode_state`]).
-pub fn decode(config: &[u8], state: &[u8]) -> Result<StoredRecord, StoreError> {
-    let config: wire::SessionConfig = serde_json::from_slice(config)
-        .map_err(|e| StoreError::Backend(format!("corrupt stored config: {e}")))?;
-    let (belief, observations, last, tenant) = decode_state(state)?;
-    Ok(StoredRecord {
-        config,
-        tenant,
-        belief,
-        observations,
-        last,
-    })
-}
-
-/// Belief, observation count, last applied request and tenant of a state
-/// ([`encode_state`]).
-type State = (Vec<f64>, u64, Option<StoredLastApplied>, String);
-
-fn decode_state(state: &[u8]) -> Result<State, StoreError> {
-    let corrupt = |what: &str| StoreError::Backend(format!("corrupt stored session: {what}"));
-    let mut rest = state;
-    let mut take = |n: usize| -> Result<&[u8], StoreError> {
-        if rest.len() < n {
-            return Err(corrupt("state is truncated"));
-        }
-        let (head, tail) = rest.split_at(n);
-        rest = tail;
-        Ok(head)
-    };
-    let word = |bytes: &[u8]| u64::from_le_bytes(bytes.try_into().expect("8 bytes"));
-    let tenant = match take(1)? {
-        [1] => String::new(),
-        [STATE_FORMAT] => {
-            let len = u16::from_le_bytes(take(2)?.try_into().expect("2 bytes"));
-            String::from_utf8(take(usize::from(len))?.to_vec())
-                .map_err(|_| corrupt("tenant is not UTF-8"))?
-        }
-        _ => return Err(corrupt("unknown state format")),
-    };
-    let observations = word(take(8)?);
-    let last = match take(1)? {
-        [0] => None,
-        [1] => Some(StoredLastApplied {
-            step: word(take(8)?),
-            fingerprint: word(take(8)?),
-            jsd_step: f64::from_bits(word(take(8)?)),
-        }),
-        _ => return Err(corrupt("bad flag")),
-    };
-    if rest.len() % 8 != 0 {
-        return Err(corrupt("belief is not a whole number of f64"));
-    }
-    let belief = rest
-        .chunks_exact(8)
-        .map(|b| f64::from_bits(word(b)))
-        .collect();
-    Ok((belief, observations, last, tenant))
-}
-
 impl SessionStore for RedisStore {
     fn create(&self, record: Record) -> StoreFuture<'_, SessionId> {
         Box::pin(async move {
-            let stored = StoredRecord::from(&record);
-            let config = serde_json::to_vec(&stored.config)
+            let config = serde_json::to_vec(&*record.config)
                 .map_err(|e| StoreError::Backend(format!("cannot serialise config: {e}")))?;
-            let state = encode_state(&stored);
+            let state = encode_state(&StoredState::from(&record));
             loop {
                 let id = uuid::Uuid::new_v4();
                 let mut invocation = CREATE.key(session_key(id));
@@ -566,7 +338,7 @@ impl SessionStore for RedisStore {
                     .arg(self.max_sessions)
                     .arg(id.to_string())
                     .arg(self.max_sessions_per_tenant.unwrap_or(0))
-                    .arg(&record.tenant);
+                    .arg(record.tenant.as_str());
                 let (outcome, wait_ms): (i64, u64) =
                     self.call(invocation.invoke_async(&mut self.conn())).await?;
                 match outcome {
@@ -579,9 +351,7 @@ impl SessionStore for RedisStore {
                     -3 => {
                         return Err(StoreError::TenantFull {
                             limit: self.max_sessions_per_tenant.unwrap_or(0),
-                            retry_after: super::access::retry_after_secs(Duration::from_millis(
-                                wait_ms,
-                            )),
+                            retry_after: retry_after_secs(Duration::from_millis(wait_ms)),
                         })
                     }
                     live => {
@@ -621,14 +391,15 @@ impl SessionStore for RedisStore {
         Box::pin(async move {
             let mut update = update;
             for attempt in 1..=MAX_ATTEMPTS {
-                let (version, record) = self.load(id).await?;
-                let (returned, record, commit) = tokio::task::spawn_blocking(move || {
-                    let mut record = record;
-                    let commit = update(&mut record);
-                    (update, record, commit)
-                })
-                .await
-                .map_err(|e| StoreError::Backend(format!("session update panicked: {e}")))?;
+                let (version, mut record) = self.load(id).await?;
+                // The loaded record is this try's own draft: a failed update leaves
+                // nothing to undo.
+                let (returned, record, commit) = UpdateSite::of(&record)
+                    .run(move || {
+                        let commit = update(&mut record);
+                        (update, record, commit)
+                    })
+                    .await?;
                 update = returned;
                 if !commit || self.compare_and_set(id, version, &record).await? {
                     return Ok(());
@@ -645,7 +416,7 @@ impl SessionStore for RedisStore {
     fn ping(&self) -> StoreFuture<'_, ()> {
         Box::pin(async move {
             let _: String = self
-                .call(redis::cmd("PING").query_async(&mut self.conn()))
+                .call(::redis::cmd("PING").query_async(&mut self.conn()))
                 .await?;
             self.check_eviction_policy().await
         })
@@ -657,5 +428,17 @@ impl SessionStore for RedisStore {
 
     fn live_sessions(&self) -> usize {
         self.live.load(Ordering::Relaxed)
+    }
+
+    /// The live-session count of `/metrics` lags by at most this.
+    fn upkeep_period(&self) -> Option<Duration> {
+        Some(Duration::from_secs(5))
+    }
+
+    fn upkeep(&self) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            self.refresh_count().await?;
+            Ok(())
+        })
     }
 }

@@ -1,0 +1,137 @@
+//! The binary form of a [`StoredState`] in Redis (the `s` field of a session's hash),
+//! which keeps every f64 bit for bit.
+//!
+//! Format 2: format byte (2), the owning tenant (u16 length + UTF-8), observations
+//! (u64), a flag byte for [`StoredLastApplied`] and, if set, its step (u64),
+//! fingerprint (u64) and `jsd_step` (f64), then the belief as f64 — all
+//! little-endian. Format 1, written before tenants existed, is format 2 without the
+//! tenant: it reads as the open tenant's.
+
+use crate::server::store::{StoreError, StoredLastApplied, StoredRecord, StoredState};
+use crate::server::tenant::Tenant;
+use crate::wire;
+
+/// The format [`encode_state`] writes.
+const STATE_FORMAT: u8 = 2;
+/// The format without a tenant, still read.
+const STATE_FORMAT_UNTENANTED: u8 = 1;
+
+/// `state` in its binary form (see the module documentation).
+pub fn encode_state(state: &StoredState) -> Vec<u8> {
+    let tenant = state.tenant.as_str().as_bytes();
+    let tenant = &tenant[..tenant.len().min(usize::from(u16::MAX))];
+    let mut out = Vec::with_capacity(36 + tenant.len() + 8 * state.belief.len());
+    out.push(STATE_FORMAT);
+    out.extend_from_slice(&(tenant.len() as u16).to_le_bytes());
+    out.extend_from_slice(tenant);
+    out.extend_from_slice(&state.observations.to_le_bytes());
+    match state.last {
+        None => out.push(0),
+        Some(last) => {
+            out.push(1);
+            out.extend_from_slice(&last.step.to_le_bytes());
+            out.extend_from_slice(&last.fingerprint.to_le_bytes());
+            out.extend_from_slice(&last.jsd_step.to_bits().to_le_bytes());
+        }
+    }
+    for p in &state.belief {
+        out.extend_from_slice(&p.to_bits().to_le_bytes());
+    }
+    out
+}
+
+/// The state of its binary form ([`encode_state`], or format 1); refused (as a
+/// backend failure) when it is truncated or malformed.
+pub fn decode_state(state: &[u8]) -> Result<StoredState, StoreError> {
+    let corrupt = |what: &str| StoreError::Backend(format!("corrupt stored session: {what}"));
+    let mut rest = state;
+    let mut take = |n: usize| -> Result<&[u8], StoreError> {
+        if rest.len() < n {
+            return Err(corrupt("state is truncated"));
+        }
+        let (head, tail) = rest.split_at(n);
+        rest = tail;
+        Ok(head)
+    };
+    let word = |bytes: &[u8]| u64::from_le_bytes(bytes.try_into().expect("8 bytes"));
+    let tenant = match take(1)? {
+        [STATE_FORMAT_UNTENANTED] => Tenant::open(),
+        [STATE_FORMAT] => {
+            let len = u16::from_le_bytes(take(2)?.try_into().expect("2 bytes"));
+            let name = std::str::from_utf8(take(usize::from(len))?)
+                .map_err(|_| corrupt("tenant is not UTF-8"))?;
+            Tenant::new(name)
+        }
+        _ => return Err(corrupt("unknown state format")),
+    };
+    let observations = word(take(8)?);
+    let last = match take(1)? {
+        [0] => None,
+        [1] => Some(StoredLastApplied {
+            step: word(take(8)?),
+            fingerprint: word(take(8)?),
+            jsd_step: f64::from_bits(word(take(8)?)),
+        }),
+        _ => return Err(corrupt("bad flag")),
+    };
+    if rest.len() % 8 != 0 {
+        return Err(corrupt("belief is not a whole number of f64"));
+    }
+    let belief = rest
+        .chunks_exact(8)
+        .map(|b| f64::from_bits(word(b)))
+        .collect();
+    Ok(StoredState {
+        belief,
+        observations,
+        last,
+        tenant,
+    })
+}
+
+/// The stored record of a configuration (JSON, the `c` field) and a state
+/// ([`encode_state`]).
+pub fn decode(config: &[u8], state: &[u8]) -> Result<StoredRecord, StoreError> {
+    let config: wire::SessionConfig = serde_json::from_slice(config)
+        .map_err(|e| StoreError::Backend(format!("corrupt stored config: {e}")))?;
+    Ok(StoredRecord {
+        config,
+        state: decode_state(state)?,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state(tenant: Tenant) -> StoredState {
+        StoredState {
+            belief: vec![0.25, 0.75, f64::MIN_POSITIVE, 1.0 / 3.0],
+            observations: 7,
+            last: Some(StoredLastApplied {
+                step: 7,
+                fingerprint: 0xdead_beef,
+                jsd_step: 1e-300,
+            }),
+            tenant,
+        }
+    }
+
+    #[test]
+    fn a_state_round_trips_bit_for_bit() {
+        for tenant in [Tenant::open(), Tenant::new("team-a")] {
+            let s = state(tenant);
+            assert_eq!(decode_state(&encode_state(&s)).expect("decodes"), s);
+        }
+    }
+
+    #[test]
+    fn a_state_of_format_1_reads_as_the_open_tenants() {
+        let s = state(Tenant::open());
+        let mut old = encode_state(&s);
+        // Format 2 with an empty tenant is format 1 with the two length bytes.
+        old.drain(0..3);
+        old.insert(0, STATE_FORMAT_UNTENANTED);
+        assert_eq!(decode_state(&old).expect("decodes"), s);
+    }
+}

@@ -1,0 +1,62 @@
+//! [`StoreSpec`]: which store holds the sessions (`--store`), one variant per backend.
+
+use std::fmt;
+use std::str::FromStr;
+
+/// Which [`SessionStore`](super::SessionStore) to use.
+#[derive(Clone, PartialEq, Eq)]
+pub enum StoreSpec {
+    /// [`MemoryStore`](super::MemoryStore).
+    Memory,
+    /// [`RedisStore`](super::RedisStore) at this URL.
+    Redis(String),
+}
+
+/// Why a `--store` value names no store.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum StoreSpecError {
+    #[error("expected `memory` or a URL redis://HOST:PORT/DB")]
+    Unknown,
+    #[error("not a Redis URL: {0}")]
+    BadRedisUrl(String),
+}
+
+impl FromStr for StoreSpec {
+    type Err = StoreSpecError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s == "memory" {
+            return Ok(Self::Memory);
+        }
+        let is_redis = ["redis://", "rediss://", "redis+unix://", "unix://"]
+            .iter()
+            .any(|scheme| s.starts_with(scheme));
+        if !is_redis {
+            return Err(StoreSpecError::Unknown);
+        }
+        ::redis::Client::open(s).map_err(|e| StoreSpecError::BadRedisUrl(e.to_string()))?;
+        Ok(Self::Redis(s.to_string()))
+    }
+}
+
+impl fmt::Debug for StoreSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Display::fmt(self, f)
+    }
+}
+
+/// The spec with any password left out, for logs.
+impl fmt::Display for StoreSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Memory => f.write_str("memory"),
+            Self::Redis(url) => match url.split_once('@') {
+                Some((scheme_and_auth, host)) => {
+                    let scheme = scheme_and_auth.split("://").next().unwrap_or("redis");
+                    write!(f, "{scheme}://***@{host}")
+                }
+                None => f.write_str(url),
+            },
+        }
+    }
+}
