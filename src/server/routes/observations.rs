@@ -7,12 +7,13 @@ use axum::{Extension, Json};
 use serde::de::IgnoredAny;
 use serde::Deserialize;
 
-use super::sessions::{check_owner, estimate, parse_id};
+use super::sessions::{estimate, parse_id};
 use crate::limits::Limits;
 use crate::model;
 use crate::server::deadline::{commit_by, Deadline};
 use crate::server::error::ApiError;
 use crate::server::extract::{decode, JsonBytes};
+use crate::server::owned_sessions::check_owner;
 use crate::server::{AppState, Tenant};
 use crate::wire::{self, ObservationRequest, ObservationResponse, Problem};
 
@@ -91,15 +92,8 @@ pub async fn observe(
         Ok(answer)
     })
     .await?;
-    if let Some(counts) = &state.tenant_sessions {
-        match &answer {
-            // The store renewed the session whatever the answer (a 409 or 422
-            // included), so the tenant's count renews it too.
-            Ok(_) => counts.touch(&tenant, id),
-            Err(crate::server::StoreError::NotFound(_)) => counts.forget(&tenant, id),
-            _ => {}
-        }
-    }
+    // The store renewed the session whatever the answer (a 409 or 422 included).
+    state.sessions_of(&tenant).note(id, &answer);
     let response = answer??;
     state.metrics.record_belief_updates(response.applied);
     Ok(Json(response))

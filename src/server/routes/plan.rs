@@ -6,7 +6,7 @@ use std::sync::Arc;
 use axum::extract::{Path, State};
 use axum::{Extension, Json};
 
-use super::sessions::{owned_record, parse_id};
+use super::sessions::parse_id;
 use crate::planner::{PlanError, PlanInput};
 use crate::server::deadline::Deadline;
 use crate::server::error::ApiError;
@@ -50,7 +50,7 @@ pub async fn plan(
 ) -> Result<Json<PlanResponse>, ApiError> {
     let id = parse_id(&id)?;
     let (start, spec) = request.validate(&state.limits)?;
-    let record = owned_record(&state, &tenant, id).await?;
+    let record = state.sessions_of(&tenant).get(id).await?;
     // Admission: a full queue answers 503 now; queued plans would only wait out
     // the request timeout while each holds a blocking thread.
     let slot = Arc::clone(&state.plan_slots)

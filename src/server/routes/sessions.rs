@@ -11,7 +11,7 @@ use crate::model::Session;
 use crate::server::deadline::{commit_by, Deadline};
 use crate::server::error::ApiError;
 use crate::server::extract::ApiJson;
-use crate::server::store::{Record, SessionId, StoreError};
+use crate::server::store::{Record, SessionId};
 use crate::server::{AppState, Tenant};
 use crate::wire::{Estimate, Problem, SessionConfig, SessionView};
 
@@ -49,16 +49,11 @@ pub async fn create_session(
     let record = Record {
         config: std::sync::Arc::new(config),
         session: Session::new(model),
-        tenant: tenant.to_string(),
+        tenant: tenant.clone(),
     };
     let view_of = record.clone();
-    let admission = match &state.tenant_sessions {
-        Some(counts) => Some((
-            counts,
-            counts.admit(&tenant, view_of.session.hypotheses().len())?,
-        )),
-        None => None,
-    };
+    let sessions = state.sessions_of(&tenant);
+    let admission = sessions.admit(view_of.session.hypotheses().len())?;
     let store = std::sync::Arc::clone(&state.store);
     let id = commit_by(deadline, move |gate| async move {
         if !gate.try_commit() {
@@ -67,9 +62,7 @@ pub async fn create_session(
         Ok(store.create(record).await?)
     })
     .await?;
-    if let Some((counts, admission)) = admission {
-        counts.created(admission, id);
-    }
+    sessions.created(admission, id);
     let view = session_view(id, &view_of);
     let location = format!("/v1/sessions/{id}");
     Ok((
@@ -105,7 +98,7 @@ pub async fn get_session(
     Path(id): Path<String>,
 ) -> Result<Json<SessionView>, ApiError> {
     let id = parse_id(&id)?;
-    let record = owned_record(&state, &tenant, id).await?;
+    let record = state.sessions_of(&tenant).get(id).await?;
     Ok(Json(session_view(id, &record)))
 }
 
@@ -135,8 +128,9 @@ pub async fn delete_session(
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
     let id = parse_id(&id)?;
+    let sessions = state.sessions_of(&tenant);
     // The owner never changes, so checking it first leaves no race that matters.
-    owned_record(&state, &tenant, id).await?;
+    sessions.get(id).await?;
     let store = std::sync::Arc::clone(&state.store);
     commit_by(deadline, move |gate| async move {
         if !gate.try_commit() {
@@ -145,43 +139,8 @@ pub async fn delete_session(
         Ok(store.delete(id).await?)
     })
     .await?;
-    if let Some(counts) = &state.tenant_sessions {
-        counts.forget(&tenant, id);
-    }
+    sessions.deleted(id);
     Ok(StatusCode::NO_CONTENT)
-}
-
-/// The record of session `id` when `tenant` owns it. Another tenant's session is
-/// answered exactly as one that does not exist (404 `session-not-found`), so that
-/// a tenant cannot learn whether an id is in use.
-pub async fn owned_record(
-    state: &AppState,
-    tenant: &Tenant,
-    id: SessionId,
-) -> Result<Record, ApiError> {
-    let record = match state.store.get(id).await {
-        Ok(record) => record,
-        Err(e) => {
-            if let (StoreError::NotFound(_), Some(counts)) = (&e, &state.tenant_sessions) {
-                counts.forget(tenant, id);
-            }
-            return Err(e.into());
-        }
-    };
-    check_owner(&record, tenant, id)?;
-    if let Some(counts) = &state.tenant_sessions {
-        counts.touch(tenant, id);
-    }
-    Ok(record)
-}
-
-/// [`StoreError::NotFound`] unless `tenant` owns `record`.
-pub fn check_owner(record: &Record, tenant: &Tenant, id: SessionId) -> Result<(), ApiError> {
-    if record.tenant == tenant.as_str() {
-        Ok(())
-    } else {
-        Err(ApiError::Store(StoreError::NotFound(id)))
-    }
 }
 
 /// The session id of a path; one that is not a UUID in its canonical spelling
