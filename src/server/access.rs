@@ -15,7 +15,6 @@ use std::fmt;
 use std::num::NonZeroU32;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::Duration;
 
 use axum::extract::{Request, State};
 use axum::http::header;
@@ -28,6 +27,8 @@ use sha2::{Digest, Sha256};
 use subtle::ConstantTimeEq;
 
 use super::error::ApiError;
+use super::retry_after::retry_after_secs;
+use super::tenant::Tenant;
 
 /// The flags of access control, each also an environment variable. Its `Debug`
 /// hides the metrics key.
@@ -73,29 +74,30 @@ impl fmt::Debug for AccessSettings {
     }
 }
 
-/// The tenant a request acts for; sessions belong to the tenant that created them.
-#[derive(Debug, Clone, PartialEq, Eq, Hash)]
-pub struct Tenant(Arc<str>);
-
-impl Tenant {
-    /// The one tenant of a server without keys.
-    pub fn open() -> Self {
-        Self(Arc::from(""))
-    }
-
-    pub fn new(name: &str) -> Self {
-        Self(Arc::from(name))
-    }
-
-    pub fn as_str(&self) -> &str {
-        &self.0
-    }
+/// Why an API keys file cannot be used. The messages name the file and the line,
+/// never a key.
+#[derive(Debug, thiserror::Error)]
+pub enum KeysFileError {
+    #[error("cannot read the API keys file {}: {source}", path.display())]
+    Unreadable {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{}: {error}", path.display())]
+    Invalid { path: PathBuf, error: KeysError },
 }
 
-impl fmt::Display for Tenant {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
+/// What is wrong with the text of an API keys file ([`ApiKeys::parse`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum KeysError {
+    #[error("line {line}: expected `tenant:key`")]
+    NoColon { line: usize },
+    #[error("line {line}: empty tenant or key")]
+    Empty { line: usize },
+    #[error("line {line}: `sha256:` must be followed by 64 hex digits")]
+    BadDigest { line: usize },
+    #[error("the API keys file has no keys")]
+    NoKeys,
 }
 
 /// A SHA-256 digest of a key.
@@ -121,16 +123,21 @@ impl fmt::Debug for ApiKeys {
 
 impl ApiKeys {
     /// Reads a keys file (see [`ApiKeys::parse`]).
-    pub fn load(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read the API keys file {}: {e}", path.display()))?;
-        Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+    pub fn load(path: &Path) -> Result<Self, KeysFileError> {
+        let text = std::fs::read_to_string(path).map_err(|source| KeysFileError::Unreadable {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::parse(&text).map_err(|error| KeysFileError::Invalid {
+            path: path.to_path_buf(),
+            error,
+        })
     }
 
     /// Keys from `text`: one `tenant:key` or `tenant:sha256:<64 hex digits>` a line;
     /// blank lines and lines starting with `#` are skipped. A tenant is non-empty
     /// and has no `:`; a key is non-empty. Errors name the line, never the key.
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, KeysError> {
         let mut entries = Vec::new();
         for (n, line) in text.lines().enumerate() {
             let line = line.trim();
@@ -140,23 +147,23 @@ impl ApiKeys {
             let line_no = n + 1;
             let (tenant, key) = line
                 .split_once(':')
-                .ok_or_else(|| format!("line {line_no}: expected `tenant:key`"))?;
+                .ok_or(KeysError::NoColon { line: line_no })?;
             // `tenant: key` (a space after the colon) means the key `key`: a key is
             // never taken with surrounding whitespace, which no client would send.
             let (tenant, key) = (tenant.trim(), key.trim());
             if tenant.is_empty() || key.is_empty() {
-                return Err(format!("line {line_no}: empty tenant or key"));
+                return Err(KeysError::Empty { line: line_no });
             }
             let digest = match key.strip_prefix("sha256:") {
-                Some(hex) => parse_hex_digest(hex.trim()).ok_or_else(|| {
-                    format!("line {line_no}: `sha256:` must be followed by 64 hex digits")
-                })?,
+                Some(hex) => {
+                    parse_hex_digest(hex.trim()).ok_or(KeysError::BadDigest { line: line_no })?
+                }
                 None => digest(key),
             };
             entries.push((Tenant::new(tenant), digest));
         }
         if entries.is_empty() {
-            return Err("the API keys file has no keys".into());
+            return Err(KeysError::NoKeys);
         }
         Ok(Self { entries })
     }
@@ -213,7 +220,7 @@ impl fmt::Debug for Access {
 
 impl Access {
     /// Access control from `settings`; reads the keys file.
-    pub fn from_settings(settings: &AccessSettings) -> Result<Self, String> {
+    pub fn from_settings(settings: &AccessSettings) -> Result<Self, KeysFileError> {
         let keys = settings
             .api_keys_file
             .as_deref()
@@ -278,11 +285,6 @@ impl Access {
             }
         })
     }
-}
-
-/// Whole seconds a client should wait for `wait` to pass (at least 1).
-pub fn retry_after_secs(wait: Duration) -> u64 {
-    (wait.as_secs() + u64::from(wait.subsec_nanos() > 0)).max(1)
 }
 
 /// A request with more than one `Authorization` header is refused (400): which one
@@ -366,16 +368,8 @@ mod tests {
     #[test]
     fn a_bad_keys_file_is_refused_without_echoing_the_key() {
         for text in ["", "# only\n", "no-colon-secret", ":key", "t:sha256:abc"] {
-            let e = ApiKeys::parse(text).expect_err(text);
+            let e = ApiKeys::parse(text).expect_err(text).to_string();
             assert!(!e.contains("secret"), "{e}");
         }
-    }
-
-    #[test]
-    fn retry_after_rounds_up_to_whole_seconds() {
-        assert_eq!(retry_after_secs(Duration::ZERO), 1);
-        assert_eq!(retry_after_secs(Duration::from_millis(10)), 1);
-        assert_eq!(retry_after_secs(Duration::from_secs(2)), 2);
-        assert_eq!(retry_after_secs(Duration::from_millis(2001)), 3);
     }
 }

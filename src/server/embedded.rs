@@ -26,7 +26,9 @@ impl EmbeddedServer {
             .enable_all()
             .build()?;
         let settings = Settings::parse_from(["coax", "--bind", "127.0.0.1:0"]).server;
-        let app = runtime.block_on(Application::build(&settings))?;
+        let app = runtime
+            .block_on(Application::build(&settings))
+            .map_err(std::io::Error::other)?;
         let addr = app.local_addr()?;
         let (stop, stopped) = oneshot::channel::<()>();
         runtime.spawn(app.run_until(async {

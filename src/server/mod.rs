@@ -3,9 +3,12 @@
 //! - [`routes`]: the one route table, from which the router and the OpenAPI
 //!   document are both built, and one module per resource;
 //! - [`extract`]: the JSON extractor; [`error`]: the problem-document error type;
-//! - [`store`]: the [`SessionStore`] trait; [`memory`]: its in-process implementation;
-//!   [`redis_store`]: the one in Redis, shared by replicas;
+//! - [`store`]: the [`SessionStore`] trait and its backends (in-process, Redis);
+//! - [`tenant`]: who owns a session; [`access`]: API keys and rate limits;
+//!   [`tenant_sessions`]: what each tenant holds; [`owned_sessions`]: the store as
+//!   one tenant sees it;
 //! - [`metrics`]: Prometheus series; [`settings`]: flags and environment;
+//!   [`setup_error`]: why the server cannot start;
 //! - [`healthcheck`]: `coax healthcheck`, the container's probe.
 
 pub mod access;
@@ -14,13 +17,15 @@ pub mod embedded;
 pub mod error;
 pub mod extract;
 pub mod healthcheck;
-pub mod memory;
 pub mod metrics;
-pub mod redis_store;
+pub mod owned_sessions;
+pub mod retry_after;
 pub mod routes;
 pub mod serve;
 pub mod settings;
+pub mod setup_error;
 pub mod store;
+pub mod tenant;
 pub mod tenant_sessions;
 
 use std::io;
@@ -39,18 +44,21 @@ use tower_http::trace::{DefaultOnResponse, TraceLayer};
 use tracing::Level;
 use utoipa_swagger_ui::SwaggerUi;
 
-pub use access::{Access, AccessSettings, ApiKeys, Tenant};
+pub use access::{Access, AccessSettings, ApiKeys};
 pub use embedded::EmbeddedServer;
 pub use error::ApiError;
-pub use memory::MemoryStore;
 pub use metrics::Metrics;
-pub use redis_store::RedisStore;
-pub use settings::{ServerSettings, Settings, StoreSpec};
-pub use store::{Record, SessionId, SessionStore, StoreError, StoredRecord};
+pub use settings::{ServerSettings, Settings};
+pub use setup_error::SetupError;
+pub use store::{
+    MemoryStore, Record, RedisStore, SessionId, SessionStore, StoreError, StoreSpec, StoredRecord,
+};
+pub use tenant::Tenant;
 
 use crate::limits::Limits;
 use crate::planner::{Planner, PlannerConfig};
 use extract::BodyLimit;
+use owned_sessions::OwnedSessions;
 use tenant_sessions::TenantSessions;
 
 /// What every handler shares.
@@ -72,7 +80,7 @@ pub struct AppState {
     /// API keys, the `/metrics` key and the request rate limit.
     pub access: Arc<Access>,
     /// What each tenant holds: live sessions and hypotheses, under their limits.
-    pub tenant_sessions: Option<Arc<TenantSessions>>,
+    pub tenant_sessions: Arc<TenantSessions>,
     /// One permit per plan admitted (running or queued for the planner's pool).
     pub plan_slots: Arc<Semaphore>,
     /// The number of those permits, `--max-queued-plans`.
@@ -86,18 +94,18 @@ impl AppState {
     /// The state of a server with `settings` over `store`.
     ///
     /// # Panics
-    /// When the API keys file cannot be read or is invalid; [`AppState::try_new`]
-    /// returns that as an error.
+    /// When the API keys file cannot be read or is invalid, or the planner's pool
+    /// does not start; [`AppState::try_new`] returns that as an error.
     pub fn new(store: Arc<dyn SessionStore>, settings: &ServerSettings) -> Self {
         Self::try_new(store, settings).unwrap_or_else(|e| panic!("{e}"))
     }
 
     /// The state of a server with `settings` over `store`, or why the settings
-    /// cannot be used (the API keys file).
+    /// cannot be used (the API keys file, the planner's pool).
     pub fn try_new(
         store: Arc<dyn SessionStore>,
         settings: &ServerSettings,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, SetupError> {
         let access = Access::from_settings(&settings.access)?;
         let size = |n: u64| usize::try_from(n).unwrap_or(usize::MAX);
         let quotas = tenant_sessions::Quotas {
@@ -112,10 +120,7 @@ impl AppState {
             hypotheses_per_tenant: size(settings.max_tenant_hypotheses),
             hypotheses: size(settings.max_total_hypotheses),
         };
-        let tenant_sessions = Some(Arc::new(TenantSessions::new(
-            quotas,
-            settings.session_ttl(),
-        )));
+        let tenant_sessions = Arc::new(TenantSessions::new(quotas, settings.session_ttl()));
         let limits = settings.limits();
         let plan_limit = usize::try_from(settings.max_queued_plans)
             .unwrap_or(usize::MAX)
@@ -124,7 +129,7 @@ impl AppState {
             &limits,
             settings.planner_threads(),
         ))
-        .expect("the planner's thread pool starts");
+        .map_err(|e| SetupError::Planner(e.to_string()))?;
         Ok(Self {
             store,
             limits,
@@ -139,6 +144,11 @@ impl AppState {
             plan_limit,
             stopping: Arc::new(tokio::sync::watch::Sender::new(false)),
         })
+    }
+
+    /// The sessions of `tenant`, its counts kept in step with every store answer.
+    pub fn sessions_of<'a>(&'a self, tenant: &'a Tenant) -> OwnedSessions<'a> {
+        OwnedSessions::new(&self.store, &self.tenant_sessions, tenant)
     }
 }
 
@@ -203,10 +213,10 @@ pub fn app(state: AppState) -> Router {
         .layer(middleware::from_fn_with_state(metrics, metrics::track))
 }
 
-/// The OpenAPI document of [`app`], as served at `/openapi.json`.
+/// The OpenAPI document of [`app`], as served at `/openapi.json`, built from the
+/// route table alone.
 pub fn openapi() -> utoipa::openapi::OpenApi {
-    let store = Arc::new(MemoryStore::new(Duration::from_secs(1), 1));
-    routes::router(AppState::new(store, &ServerSettings::defaults())).1
+    routes::openapi()
 }
 
 /// Longest request target (path and query) answered other than 414, bytes.
@@ -280,62 +290,17 @@ fn problem_for_bare_error(response: Response, limit: usize, timeout: Duration) -
 pub struct Application {
     listener: tokio::net::TcpListener,
     router: Router,
-    store: Backend,
+    store: Arc<dyn SessionStore>,
     connections: serve::ConnectionSettings,
     stopping: Arc<tokio::sync::watch::Sender<bool>>,
 }
 
-/// The store of an [`Application`], for its background task.
-enum Backend {
-    Memory {
-        store: Arc<MemoryStore>,
-        ttl: Duration,
-    },
-    Redis(Arc<RedisStore>),
-}
-
 impl Application {
     /// Binds `settings.bind` (port 0: a free port) and builds the service over the
-    /// store `settings.store` names. A Redis store does not connect yet: the server
-    /// starts while Redis is down, and `/readyz` tells when it is reachable.
-    pub async fn build(settings: &ServerSettings) -> io::Result<Self> {
-        let ttl = settings.session_ttl();
-        let (store, shared): (Backend, Arc<dyn SessionStore>) = match &settings.store {
-            StoreSpec::Memory => {
-                let store = Arc::new(MemoryStore::new(ttl, settings.max_sessions));
-                let shared = Arc::clone(&store) as Arc<dyn SessionStore>;
-                (Backend::Memory { store, ttl }, shared)
-            }
-            StoreSpec::Redis(url) => {
-                let store = RedisStore::new(
-                    url,
-                    settings.limits(),
-                    ttl,
-                    settings.max_sessions,
-                    settings.store_timeout(),
-                )
-                .map_err(io::Error::other)?
-                .with_tenant_limit(
-                    settings
-                        .access
-                        .max_sessions_per_tenant
-                        .map(|n| usize::try_from(n).unwrap_or(usize::MAX)),
-                );
-                let store = Arc::new(store);
-                // Refuse to start on an evicting Redis; one that cannot be reached
-                // yet is checked by `/readyz` when it can.
-                let policy =
-                    tokio::time::timeout(settings.store_timeout(), store.check_eviction_policy())
-                        .await;
-                if let Ok(Err(StoreError::Backend(e))) = policy {
-                    return Err(io::Error::new(io::ErrorKind::InvalidInput, e));
-                }
-                let shared = Arc::clone(&store) as Arc<dyn SessionStore>;
-                (Backend::Redis(store), shared)
-            }
-        };
-        let state = AppState::try_new(shared, settings)
-            .map_err(|e| io::Error::new(io::ErrorKind::InvalidInput, e))?;
+    /// store `settings.store` names ([`store::open`]).
+    pub async fn build(settings: &ServerSettings) -> Result<Self, SetupError> {
+        let store = store::open(&settings.store_settings()).await?;
+        let state = AppState::try_new(Arc::clone(&store), settings)?;
         match state.access.keys() {
             None => tracing::warn!(
                 "no API keys configured (--api-keys): /v1 is open to anyone who can reach it"
@@ -375,14 +340,7 @@ impl Application {
         self,
         shutdown: impl std::future::Future<Output = ()> + Send + 'static,
     ) -> io::Result<()> {
-        let background = match &self.store {
-            Backend::Memory { store, ttl } => {
-                let every = (*ttl / 4).clamp(Duration::from_millis(100), Duration::from_secs(60));
-                store.spawn_sweeper(every)
-            }
-            // The live-session count of `/metrics` lags by at most this.
-            Backend::Redis(store) => store.spawn_counter(Duration::from_secs(5)),
-        };
+        let upkeep = store::upkeep::spawn(&self.store);
         let stopping = self.stopping;
         let shutdown = async move {
             shutdown.await;
@@ -391,7 +349,9 @@ impl Application {
             stopping.send_replace(true);
         };
         let result = serve::serve(self.listener, self.router, self.connections, shutdown).await;
-        background.abort();
+        if let Some(upkeep) = upkeep {
+            upkeep.abort();
+        }
         result
     }
 
