@@ -73,9 +73,9 @@ impl utoipa::Modify for BearerScheme {
     }
 }
 
-/// The routes of SPEC §6 and their OpenAPI document.
-pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
-    let router = OpenApiRouter::with_openapi(ApiDoc::openapi())
+/// The route table: every route with its handler and its OpenAPI operation.
+fn table() -> OpenApiRouter<AppState> {
+    OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(sessions::create_session))
         .routes(routes!(sessions::get_session, sessions::delete_session))
         .routes(routes!(observations::observe))
@@ -83,10 +83,21 @@ pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
         .routes(routes!(health::healthz))
         .routes(routes!(health::readyz))
         .routes(routes!(health::metrics))
-        .with_state(state);
-    let (router, mut api) = router.split_for_parts();
+}
+
+/// The routes over `state`, and their OpenAPI document.
+pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
+    let (router, mut api) = table().split_for_parts();
     link_created_session(&mut api);
-    (router, api)
+    (router.with_state(state), api)
+}
+
+/// The OpenAPI document of [`router`], from the route table alone: no state is
+/// built (no planner pool, no settings read).
+pub fn openapi() -> utoipa::openapi::OpenApi {
+    let (_, mut api) = table().split_for_parts();
+    link_created_session(&mut api);
+    api
 }
 
 /// OpenAPI links from the `id` of `POST /v1/sessions`'s answer to the operations on
