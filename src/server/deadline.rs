@@ -1,6 +1,6 @@
 //! The request timeout of the requests that change a session (create, observe,
 //! delete): either the change commits and the answer says so, or the answer is the
-//! timeout's 503 and nothing commits, never both (issue 13, item 4).
+//! timeout's 503 and nothing commits, never both.
 //!
 //! The change runs in a task of its own, which the timeout does not cancel, and
 //! claims a [`CommitGate`] right before the change becomes visible. At the
