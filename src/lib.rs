@@ -1,12 +1,14 @@
 //! Coax: active probing and influencing of human drivers (Wang, Lyu, Dolan).
 //!
 //! - [`model`]: the mathematics of SPEC §1–4, free of any I/O.
+//! - [`numerics`]: the vector math (fast `exp`, `ln`, log-sum-exp) under the model and the planner.
 //! - [`planner`]: the probe and influence planners of SPEC §5 (dp, exhaustive).
 //! - [`wire`]: the JSON shapes of SPEC §6 and their validation into the model.
 //! - `server` (feature `server`, default): the HTTP service.
 
 pub mod limits;
 pub mod model;
+pub mod numerics;
 pub mod planner;
 #[cfg(feature = "server")]
 pub mod server;

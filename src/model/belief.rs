@@ -2,10 +2,7 @@
 //! (SPEC §4).
 
 use super::hypothesis::HypothesisSpace;
-use super::likelihood::{exp_nonpositive, ln_in_place};
-
-/// Where [`exp_nonpositive`]'s range ends (it gives 0 below, libm a subnormal).
-const EXP_FLOOR: f64 = -708.0;
+use crate::numerics::{exp_taylor_3e16, ln_in_place, EXP_TAYLOR_FLOOR};
 
 /// A probability vector over Φ, in Φ's row-major order.
 ///
@@ -111,15 +108,15 @@ impl Belief {
             };
             max = max.max(*b);
         }
-        // exp(log b̃ − max) ≤ 1: the vectorisable `exp_nonpositive` unless a term lies
+        // exp(log b̃ − max) ≤ 1: the vectorisable `exp_taylor_3e16` unless a term lies
         // below its range (e^−708), where it gives 0 and libm a subnormal.
         if self
             .probs
             .iter()
-            .all(|&b| b - max >= EXP_FLOOR || b == f64::NEG_INFINITY)
+            .all(|&b| b - max >= EXP_TAYLOR_FLOOR || b == f64::NEG_INFINITY)
         {
             for b in &mut self.probs {
-                *b = exp_nonpositive(*b - max);
+                *b = exp_taylor_3e16(*b - max);
             }
         } else {
             for b in &mut self.probs {

@@ -4,6 +4,8 @@
 use super::dynamics::{ballistic, State};
 use super::grid::Grid;
 use super::idm::IdmParams;
+use super::utility::{features_reward, idm_reward, idm_target};
+use crate::numerics::log_sum_exp_reference;
 
 /// The human under one hypothesis φ = (family, θ): the model family that scores it
 /// and the fields of SPEC §6's `human` object, the estimated ones set by θ.
@@ -165,15 +167,9 @@ impl ResponseContext {
 
 impl HumanModel {
     /// The utility `r_φ(s, u_R, u)` of SPEC §3 for the human parameters `p` of one
-    /// hypothesis.
-    ///
-    /// `features`:
-    /// ```text
-    /// r = − w_speed·(v' − V)² − w_accel·u²
-    ///     − [leader]( w_headway·(g' − G)² + w_safety·max(0, s0_h + T_h·v' − g')²
-    ///                 + w_following·((s0_h + T_h·v') / max(g', 0.1))² )
-    /// ```
-    /// `idm`: `r = −(u − a_φ)²`, a_φ the IDM acceleration of the human in `s`.
+    /// hypothesis: `features` ([`features_reward`], the formula is there) on the
+    /// human's next speed and gap, or `idm`'s `r = −(u − a_φ)²`, a_φ the IDM
+    /// acceleration of the human in `s`.
     #[inline]
     pub fn reward(&self, ctx: &ResponseContext, p: &HumanParams, u: f64) -> f64 {
         match p.family {
@@ -182,10 +178,7 @@ impl HumanModel {
                 let gap_next = ctx.leader.map(|l| l.rear_next - x_next);
                 features_reward(&self.weights, p, u, v_next, gap_next)
             }
-            ModelFamily::Idm => {
-                let a = idm_target(ctx, p);
-                -(u - a) * (u - a)
-            }
+            ModelFamily::Idm => idm_reward(u, idm_target(ctx, p)),
         }
     }
 
@@ -204,8 +197,7 @@ impl HumanModel {
             ModelFamily::Idm => {
                 let a = idm_target(ctx, p);
                 for (k, r) in out.iter_mut().enumerate() {
-                    let d = self.actions.value(k) - a;
-                    *r = -d * d;
+                    *r = idm_reward(self.actions.value(k), a);
                 }
             }
         }
@@ -223,7 +215,7 @@ impl HumanModel {
     ) -> f64 {
         self.rewards_on_grid(ctx, p, scratch);
         let beta = self.rationality;
-        beta * self.reward(ctx, p, u) - log_sum_exp_scaled(scratch, beta)
+        beta * self.reward(ctx, p, u) - log_sum_exp_reference(scratch, beta)
     }
 
     /// `Q(s, u_R, φ) = argmax_{ũ ∈ U^H} r_φ(ũ)`, ties to the lowest index; returns the
@@ -248,92 +240,6 @@ impl HumanModel {
         self.actions
             .value(self.best_response_index(ctx, p, scratch))
     }
-}
-
-/// The `features` utility from the human's next speed and gap (SPEC §3).
-#[inline]
-fn features_reward(
-    w: &FeatureWeights,
-    p: &HumanParams,
-    u: f64,
-    v_next: f64,
-    gap_next: Option<f64>,
-) -> f64 {
-    features_reward_parts(
-        w,
-        p,
-        w.accel * u * u,
-        v_next,
-        gap_next.map(|g| (g, g.max(0.1))),
-    )
-}
-
-/// The `features` utility (SPEC §3) from its φ-independent parts: `accel_cost =
-/// w_accel·u²`, the next speed `v'`, and with a leader `(g', max(g', 0.1))`.
-///
-/// Split out of [`features_reward`] so that the many-hypothesis fast paths (the
-/// likelihood's, and the planner's utility rows) compute those parts once per action
-/// and still perform exactly the same floating-point operations per hypothesis: their
-/// utilities are bit-identical.
-#[inline(always)]
-pub(crate) fn features_reward_parts(
-    w: &FeatureWeights,
-    p: &HumanParams,
-    accel_cost: f64,
-    v_next: f64,
-    gap_next: Option<(f64, f64)>,
-) -> f64 {
-    let mut r = features_free_reward(w, p, accel_cost, v_next);
-    if let Some((g, g_floor)) = gap_next {
-        r -= features_leader_cost(w, p, v_next, g, g_floor);
-    }
-    r
-}
-
-/// The terms of the `features` utility that do not need a leader:
-/// `− w_speed·(v' − V)² − w_accel·u²`, with `accel_cost = w_accel·u²`.
-#[inline(always)]
-pub(super) fn features_free_reward(
-    w: &FeatureWeights,
-    p: &HumanParams,
-    accel_cost: f64,
-    v_next: f64,
-) -> f64 {
-    let dv = v_next - p.desired_velocity;
-    -w.speed * dv * dv - accel_cost
-}
-
-/// The leader terms of the `features` utility, as a cost:
-/// `w_headway·(g' − G)² + w_safety·max(0, s0_h + T_h·v' − g')² + w_following·((s0_h + T_h·v') / g_floor)²`
-/// with `g_floor = max(g', 0.1)`.
-#[inline(always)]
-pub(super) fn features_leader_cost(
-    w: &FeatureWeights,
-    p: &HumanParams,
-    v_next: f64,
-    g: f64,
-    g_floor: f64,
-) -> f64 {
-    let wanted = p.min_gap + p.time_gap * v_next;
-    let dg = g - p.desired_headway;
-    let short = (wanted - g).max(0.0);
-    let follow = wanted / g_floor;
-    w.headway * dg * dg + w.safety * short * short + w.following * follow * follow
-}
-
-/// a_φ of the `idm` family: the IDM acceleration of the human in `s` under `p`.
-#[inline]
-fn idm_target(ctx: &ResponseContext, p: &HumanParams) -> f64 {
-    p.idm()
-        .acceleration(ctx.v, ctx.leader.map(|l| (l.gap, l.v)))
-}
-
-/// `log Σ_k exp(β·r_k)`, computed as `m + log Σ exp(β·r_k − m)` with `m = max β·r_k`.
-#[inline]
-pub fn log_sum_exp_scaled(r: &[f64], beta: f64) -> f64 {
-    let m = r.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(beta * x));
-    let sum: f64 = r.iter().map(|&x| (beta * x - m).exp()).sum();
-    m + sum.ln()
 }
 
 /// The index of the first maximum.

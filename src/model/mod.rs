@@ -1,6 +1,7 @@
 //! The mathematics of SPEC §1–4: grids and hypotheses, vehicles and their dynamics,
 //! Treiber's IDM, the human model and beliefs. Nothing here knows about HTTP.
 
+pub mod action_table;
 pub mod belief;
 pub mod dynamics;
 pub mod grid;
@@ -10,7 +11,9 @@ pub mod idm;
 pub mod likelihood;
 pub mod session;
 pub mod speed_band;
+pub mod utility;
 
+pub use action_table::ActionTable;
 pub use belief::{entropy, jsd, kl, Belief, BeliefError};
 pub use dynamics::{ballistic, transition, transition_into, Role, State, StateError, Vehicle};
 pub use grid::{Grid, GridError};

@@ -18,11 +18,12 @@ use super::influence;
 use super::kernel::{log_sum_exp_scaled_fast, ActionTable};
 use super::request::FeatureTerm;
 use super::safety;
-use crate::model::human::{argmax_first, log_sum_exp_scaled};
+use crate::model::human::argmax_first;
 use crate::model::{
     ballistic, transition_into, Belief, Grid, HumanParams, ResponseContext, SessionConfig,
     SpeedBand, State,
 };
+use crate::numerics::log_sum_exp_reference;
 
 /// What a rollout needs that does not change during one plan.
 #[derive(Debug, Clone, Copy)]
@@ -36,7 +37,7 @@ pub struct Scenario<'a> {
     /// Whether beliefs are updated (probe) or only states stepped (influence).
     pub track_belief: bool,
     /// Search only: normalise likelihoods with an approximate exp (relative error
-    /// < 1e-11). Exact evaluations use the model's `log_sum_exp_scaled`.
+    /// < 1e-11). Exact evaluations use `numerics::log_sum_exp_reference`.
     pub fast: bool,
     /// The influence objective's terms (empty for probe).
     pub influence: &'a [FeatureTerm],
@@ -264,7 +265,7 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
                     ws.lse[j] = if sc.fast {
                         log_sum_exp_scaled_fast(row, beta)
                     } else {
-                        log_sum_exp_scaled(row, beta)
+                        log_sum_exp_reference(row, beta)
                     };
                     ws.has_row[j] = true;
                 }
