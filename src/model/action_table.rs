@@ -2,15 +2,15 @@
 //! them: the human's next speed and gap and the action cost are computed once per
 //! state, then each hypothesis costs a few flops per action. Shared by the
 //! likelihood's kernels and the planner's rollouts; the arithmetic is
-//! [`super::utility`]'s, operation for operation, so the rows are bit-for-bit
+//! [`super::human`]'s, operation for operation, so the rows are bit-for-bit
 //! [`HumanModel::rewards_on_grid`]'s (tested below).
 
 use super::dynamics::ballistic;
-use super::human::{FeatureWeights, HumanModel, HumanParams, ModelFamily, ResponseContext};
-use super::utility::{
+use super::human::{
     features_accel_cost, features_free_reward, features_leader_cost, gap_floor, idm_reward,
     idm_target,
 };
+use super::human::{FeatureWeights, HumanModel, HumanParams, ModelFamily, ResponseContext};
 
 /// φ-independent per-action values of one `(s, u_R)`, one array per quantity so that
 /// the loops over actions read contiguous memory and vectorise.
@@ -106,7 +106,7 @@ impl ActionTable {
     }
 
     /// `free(w_accel·ũ_k², v'_k) − [leader]·cost_L(ũ_k)` for every action, into `out`:
-    /// [`super::utility::features_reward_parts`] with the branch on `[leader]` hoisted
+    /// `features_reward_parts` with the branch on `[leader]` hoisted
     /// out of the loop, so that the compiler vectorises it.
     #[inline(always)]
     fn rewards_less_leader_cost(

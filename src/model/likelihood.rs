@@ -41,10 +41,10 @@
 
 use super::action_table::ActionTable;
 use super::dynamics::ballistic;
-use super::human::{FeatureWeights, HumanModel, HumanParams, ModelFamily, ResponseContext};
-use super::utility::{
+use super::human::{
     features_accel_cost, features_leader_cost, features_reward_parts, gap_floor, idm_reward,
 };
+use super::human::{FeatureWeights, HumanModel, HumanParams, ModelFamily, ResponseContext};
 use crate::numerics::{
     dot_in_lanes, exp_shifted_by_max, exp_signed, exp_taylor_3e16, geometric_dot, ln_in_place,
     log_sum_exp_in_place, GaussianOnGrid, VectorKernel, VectorWidth,

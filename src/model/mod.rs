@@ -11,7 +11,6 @@ pub mod idm;
 pub mod likelihood;
 pub mod session;
 pub mod speed_band;
-pub mod utility;
 
 pub use action_table::ActionTable;
 pub use belief::{entropy, jsd, kl, Belief, BeliefError};
