@@ -34,7 +34,7 @@ use axum::response::{IntoResponse, Response};
 use super::store::StoreError;
 use crate::model::SessionError;
 use crate::planner::PlanError;
-use crate::wire::validate::ValidationErrors;
+use crate::wire::ValidationErrors;
 use crate::wire::{FieldError, Problem};
 
 /// The media type of every error body.

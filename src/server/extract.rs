@@ -7,7 +7,7 @@ use axum::http::{header, HeaderMap, StatusCode};
 use serde::de::DeserializeOwned;
 
 use super::error::ApiError;
-use crate::wire::validate::ValidationErrors;
+use crate::wire::ValidationErrors;
 
 /// A JSON request body of type `T`.
 ///

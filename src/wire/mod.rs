@@ -13,9 +13,11 @@ pub mod ranges;
 mod session;
 pub mod validate;
 pub mod validate_plan;
+mod validation_errors;
 
 pub use config::*;
 pub use observation::*;
 pub use plan::*;
 pub use problem::*;
 pub use session::*;
+pub use validation_errors::ValidationErrors;

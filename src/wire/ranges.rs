@@ -7,8 +7,8 @@
 //! an action grid of ±1e308, a parameter grid up to 1e308 or an objective weight of
 //! 1e308 is refused with 422 naming the field, rather than answered with `null`s.
 
-use super::validate::ValidationErrors;
 use super::FieldError;
+use super::ValidationErrors;
 
 /// Longest vehicle id, bytes: ids are echoed in every predicted state of a plan.
 pub const MAX_ID_BYTES: usize = 64;

@@ -2,53 +2,13 @@
 
 use std::sync::Arc;
 
+use super::ValidationErrors;
 use super::{
     ActionGrid, HumanModelName, HumanModels, Observation, ParameterName, Prior, SessionConfig,
     SpeedBand, TrafficState, VehicleRole,
 };
 use crate::limits::Limits;
 use crate::model::{self, Axis, Belief, Grid, HypothesisSpace, ModelFamily, Param, Role};
-
-/// Every invalid field of a request, each with a dotted path and a message.
-#[derive(Debug, Clone, Default, PartialEq, Eq, thiserror::Error)]
-#[error("{}", self.summary())]
-pub struct ValidationErrors(pub Vec<super::FieldError>);
-
-impl ValidationErrors {
-    fn push(&mut self, field: impl Into<String>, message: impl Into<String>) {
-        self.0.push(super::FieldError {
-            field: field.into(),
-            message: message.into(),
-        });
-    }
-
-    /// One error for `field`.
-    pub fn single(field: impl Into<String>, message: impl Into<String>) -> Self {
-        let mut e = Self::default();
-        e.push(field, message);
-        e
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.0.is_empty()
-    }
-
-    fn summary(&self) -> String {
-        self.0
-            .iter()
-            .map(|e| format!("{}: {}", e.field, e.message))
-            .collect::<Vec<_>>()
-            .join("; ")
-    }
-
-    fn into_result<T>(self, value: impl FnOnce() -> T) -> Result<T, Self> {
-        if self.is_empty() {
-            Ok(value())
-        } else {
-            Err(self)
-        }
-    }
-}
 
 /// Checks for one number; each records an error under `field` and returns whether
 /// the value passed, so that dependent checks can be skipped.

@@ -1,6 +1,6 @@
 //! `PlanRequest` → the planner's validated [`PlanSpec`] and start state (SPEC §5, §6).
 
-use super::validate::ValidationErrors;
+use super::ValidationErrors;
 use super::{EstimateKind, Feature, Information, PlanMode, PlanRequest, Solver};
 use crate::limits::Limits;
 use crate::model;

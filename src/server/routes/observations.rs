@@ -72,16 +72,14 @@ pub async fn observe(
                 let answer = response(&record.session, outcome);
                 if !is_finite(&answer) {
                     // Never committed, never answered with a `null`.
-                    return Err(ApiError::Invalid(
-                        crate::wire::validate::ValidationErrors::single(
-                            if is_batch {
-                                "observations"
-                            } else {
-                                "human_action"
-                            },
-                            "the belief after this observation is not finite",
-                        ),
-                    ));
+                    return Err(ApiError::Invalid(crate::wire::ValidationErrors::single(
+                        if is_batch {
+                            "observations"
+                        } else {
+                            "human_action"
+                        },
+                        "the belief after this observation is not finite",
+                    )));
                 }
                 if !gate.try_commit() {
                     return Err(deadline.error());

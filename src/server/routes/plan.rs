@@ -112,12 +112,10 @@ pub async fn plan(
             .flat_map(|s| s.vehicles())
             .all(|v| v.x.is_finite() && v.v.is_finite());
     if !finite {
-        return Err(ApiError::Invalid(
-            crate::wire::validate::ValidationErrors::single(
-                "state",
-                "the plan of this request has values that are not finite numbers",
-            ),
-        ));
+        return Err(ApiError::Invalid(crate::wire::ValidationErrors::single(
+            "state",
+            "the plan of this request has values that are not finite numbers",
+        )));
     }
     state.metrics.record_plan(plan.micros);
     Ok(Json(PlanResponse::from_plan(&plan, &request.state)))
