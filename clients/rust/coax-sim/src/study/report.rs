@@ -337,45 +337,66 @@ pub fn markdown(s: &Study, command: &str) -> String {
             let _ = writeln!(md, "| {} | {} |", escape(label), cells.join(" | "));
         }
     }
-    md.push_str("\n## |MAP − truth| over time\n\n");
-    header(
-        &mut md,
-        "t (s)",
-        &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>(),
-    );
     let mut keys: Vec<String> = s.times.iter().map(|&t| time_key(t)).collect();
     keys.push("decision".into());
-    for key in &keys {
-        let metric = format!("abs_error_map_at_{key}");
-        let cells: Vec<String> = policies
-            .iter()
-            .map(|p| {
-                s.summary
-                    .get(*p)
-                    .and_then(|m| m.get(&metric))
-                    .map_or("–".into(), |i| cell(i, 2, n))
-            })
-            .collect();
-        let _ = writeln!(md, "| {key} | {} |", cells.join(" | "));
-    }
-    md.push_str("\n## Entropy over time (nats)\n\n");
-    header(
-        &mut md,
-        "t (s)",
-        &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>(),
-    );
-    for key in &keys {
-        let metric = format!("entropy_at_{key}");
-        let cells: Vec<String> = policies
-            .iter()
-            .map(|p| {
-                s.summary
-                    .get(*p)
-                    .and_then(|m| m.get(&metric))
-                    .map_or("–".into(), |i| cell(i, 2, n))
-            })
-            .collect();
-        let _ = writeln!(md, "| {key} | {} |", cells.join(" | "));
+    let over_time = |md: &mut String, title: &str, metric: &str| {
+        let _ = write!(md, "\n## {title}\n\n");
+        header(
+            md,
+            "t (s)",
+            &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>(),
+        );
+        for key in &keys {
+            let metric = format!("{metric}_at_{key}");
+            let cells: Vec<String> = policies
+                .iter()
+                .map(|p| {
+                    s.summary
+                        .get(*p)
+                        .and_then(|m| m.get(&metric))
+                        .map_or("–".into(), |i| cell(i, 2, n))
+                })
+                .collect();
+            let _ = writeln!(md, "| {key} | {} |", cells.join(" | "));
+        }
+    };
+    over_time(&mut md, "|MAP − truth| over time", "abs_error_map");
+    over_time(&mut md, "Entropy over time (nats)", "entropy");
+    // With several models, the posterior mass of each over time: how soon each
+    // policy tells which kind of driver it is.
+    if s.models.len() > 1 {
+        for model in &s.models {
+            over_time(
+                &mut md,
+                &format!("Mass on `{model}` over time"),
+                &format!("model_{model}"),
+            );
+        }
+        if !s.paired.is_empty() {
+            let model = &s.models[s.models.len() - 1];
+            let _ = write!(
+                md,
+                "\n## Paired differences of the mass on `{model}`, active − X\n\n"
+            );
+            let names: Vec<String> = s.paired.keys().cloned().collect();
+            let cols: Vec<String> = names
+                .iter()
+                .map(|k| k.replace("active-vs-", "active − "))
+                .collect();
+            header(&mut md, "t (s)", &cols);
+            for key in &keys {
+                let metric = format!("model_{model}_at_{key}");
+                let cells: Vec<String> = names
+                    .iter()
+                    .map(|k| {
+                        s.paired[k]
+                            .get(&metric)
+                            .map_or("–".into(), |i| cell(i, 2, n))
+                    })
+                    .collect();
+                let _ = writeln!(md, "| {key} | {} |", cells.join(" | "));
+            }
+        }
     }
     let unit = match s.scenario {
         Scenario::Velocity => "true v0 (m/s)",
