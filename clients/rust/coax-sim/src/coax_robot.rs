@@ -628,6 +628,28 @@ impl CoaxRobot {
             .min(self.cruise.accel(robot.v).max(0.0))
     }
 
+    /// Whether the robot may change into `lane` now: MOBIL's safety criterion applied
+    /// to itself, i.e. driving as [`Self::follow`] behind its new leader it need not
+    /// brake harder than the world's `safe_braking`. The world only checks that the
+    /// gaps are not below the minimum, which a robot much faster than the target
+    /// lane's traffic (after a random or excited gathering phase) can meet and still
+    /// run into its new leader.
+    fn may_change_into(&self, world: &World, lane: i32) -> bool {
+        let Some(robot) = world.robot() else {
+            return false;
+        };
+        let vehicles = world.vehicles();
+        let lead = crate::road::leader_among(world.road(), vehicles, lane, robot.x, |j| {
+            vehicles[j].lane == lane && vehicles[j].id != ROBOT_ID
+        });
+        let idm = coax::model::IdmParams {
+            v0: self.plan.cruise_speed,
+            ..coax::model::IdmParams::default()
+        };
+        idm.acceleration(robot.v, lead.map(|l| (l.gap, l.v)))
+            >= -world.lane_changing().mobil.safe_braking
+    }
+
     fn human_changed_lane(world: &World, lane: i32) -> bool {
         world.human().is_some_and(|h| h.lane == lane)
     }
@@ -668,7 +690,9 @@ impl RobotController for CoaxRobot {
                     }
                 }
                 Manoeuvre::OpenGap { target_lane, .. } => {
-                    if world.robot().is_some_and(|r| r.lane != target_lane) {
+                    if world.robot().is_some_and(|r| r.lane != target_lane)
+                        && self.may_change_into(world, target_lane)
+                    {
                         change_lane = Some(target_lane);
                     }
                     if Self::human_changed_lane(world, target_lane) {
