@@ -188,3 +188,32 @@ fn the_oracle_decides_right_in_both_scenarios() {
         }
     }
 }
+
+/// Scenario 2, seed 1, human 17 under `random`: random gathering leaves the robot at
+/// 27.5 m/s when it decides, and the world's commanded-change test (gaps only) let it
+/// change lanes behind a 20 m/s car and run into it. The robot now changes only when
+/// it need not brake harder than `safe_braking` behind its new leader.
+#[test]
+fn a_robot_left_fast_by_its_gathering_does_not_change_lanes_into_a_slower_car() {
+    let server = server();
+    let client = Client::new(server.url());
+    let plan = StudyPlan::new(StudyConfig {
+        seed: 1,
+        models: vec![Model::Features],
+        ..config(Scenario::Headway, 18, &[Policy::Random])
+    })
+    .unwrap();
+    let run = coax_sim::study::run_one(
+        &client,
+        server.runtime().handle(),
+        &plan,
+        &plan.population[17],
+        Policy::Random,
+    )
+    .unwrap();
+    assert!(
+        !run.collision,
+        "collided: {:?}, errors {:?}",
+        run.collision_detail, run.errors
+    );
+}
