@@ -70,7 +70,9 @@ enum Command {
         /// A JSON file with the experiments (`coax-sim paper-config` prints the default).
         #[arg(long)]
         config: Option<PathBuf>,
-        /// Run only these experiments: velocity, headway, headway_paper (repeatable).
+        /// Run only these experiments: velocity, headway, headway_paper,
+        /// velocity_models (repeatable); headway and headway_paper bring their
+        /// equal-start runs (headway_equal_start, headway_paper_equal_start).
         #[arg(long)]
         only: Vec<String>,
         /// Override a field: `--set velocity.world.human.v0=27` (repeatable).

@@ -11,6 +11,10 @@
 //! - `velocity_models`: scenario 1 with a belief over both families,
 //!   `["features", "idm"]` (30 speeds each): the robot does not know which kind of
 //!   driver the human is either, and the summary shows each family's posterior.
+//! - `headway_equal_start`, `headway_paper_equal_start`: run with their parent
+//!   (scenario-2) experiment, after its active and passive runs ([`EqualStart`]):
+//!   each approach's manoeuvre again, from one common start, sized from the estimate
+//!   that approach had at its own decision.
 //!
 //! Every session keeps its robot inside a speed band a highway robot may drive
 //! (`robot.speed`: 15–33 m/s in scenario 1, 12–28 m/s in scenario 2), and every
@@ -41,7 +45,38 @@ pub struct Experiment {
     pub robot: RobotPlan,
     /// Unit of the estimated parameter, for labels.
     pub unit: String,
+    /// Run each approach's manoeuvre again from a common start (`null`: not).
+    #[serde(default)]
+    pub equal_start: Option<EqualStart>,
 }
+
+/// The equal-start variant of an experiment (issue "Does probing help?"): after the
+/// active and the passive run, each approach's manoeuvre is run again from one
+/// common start, so that the effect of the estimate on the manoeuvre is measured
+/// apart from where probing left the human.
+///
+/// Both equal-start runs gather exactly as the passive robot does (hold the cruise
+/// speed; the session still observes), so up to `decide_at_s` they are the same run
+/// and meet the same world; then each decides from the *value the approach's own run
+/// decided from* ([`Decision::bound`]: for the gap the belief's quantile, for the
+/// block the MAP), through [`Variant::decide_from`](crate::coax_robot::Variant), so
+/// that its target is the one that approach computed at its own decision, and runs
+/// the same manoeuvre. The runs are filed as `<experiment>_equal_start`, approach
+/// `active` or `passive` meaning whose estimate sized the manoeuvre.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EqualStart {
+    /// The common decision time, s. The paper job uses the schedule's
+    /// `decide_min_s` (30 s), the earliest moment either approach may decide: a time
+    /// fixed before either run, so the start depends on neither run's outcome (the
+    /// passive run's own decision time would move with how fast its belief settled),
+    /// and one by which the human behind the passive robot follows it almost
+    /// steadily.
+    pub decide_at_s: f64,
+}
+
+/// The suffix naming an experiment's equal-start runs (`headway_equal_start`).
+pub const EQUAL_START_SUFFIX: &str = "_equal_start";
 
 impl Experiment {
     /// The true value of the estimated parameter (its unit), for scoring only:
@@ -120,6 +155,13 @@ fn schedule(decide_max_s: f64, passive_hold: PassiveHold) -> Schedule {
     }
 }
 
+/// Scenario 2's equal-start variant: decide at the schedule's earliest decision.
+fn equal_start(schedule: &Schedule) -> Option<EqualStart> {
+    Some(EqualStart {
+        decide_at_s: schedule.decide_min_s,
+    })
+}
+
 fn open_gap() -> Manoeuvre {
     Manoeuvre::OpenGap {
         target_lane: 1,
@@ -180,6 +222,7 @@ impl Default for PaperConfig {
             },
             world: s1,
             unit: "m/s".into(),
+            equal_start: None,
         };
         // The robot's model of the scenario-2 human: the paper's IDM values for the
         // fields it does not estimate (v0 = 20 m/s).
@@ -210,6 +253,7 @@ impl Default for PaperConfig {
             },
             world: s2.clone(),
             unit: "s".into(),
+            equal_start: equal_start(&schedule(70.0, PassiveHold::Cruise)),
         };
         let features_headway = wire::HumanConfig {
             desired_velocity: s2.human.idm.v0,
@@ -238,6 +282,7 @@ impl Default for PaperConfig {
             },
             world: s2,
             unit: "m".into(),
+            equal_start: equal_start(&schedule(70.0, PassiveHold::Cruise)),
         };
         // `idm` needs v0 > 0: the speed grid starts at 1.2 m/s (30 values, 1.2 apart).
         let velocity_models = Experiment {
@@ -286,14 +331,39 @@ impl PaperConfig {
         ["velocity", "headway", "headway_paper", "velocity_models"];
 
     /// Checks `--only` names: an unknown one is an error listing the known ones.
+    /// Equal-start runs come with their parent experiment (they need its two
+    /// decisions), so `--only headway` runs `headway_equal_start` too, and
+    /// `--only headway_equal_start` is an error saying so.
     pub fn check_only(only: &[String]) -> Result<(), String> {
+        let known = Self::NAMES.join(", ");
         match only.iter().find(|o| !Self::NAMES.contains(&o.as_str())) {
-            Some(bad) => Err(format!(
-                "--only {bad:?}: no such experiment (known: {})",
-                Self::NAMES.join(", ")
-            )),
+            Some(bad) => match Self::parent_of(bad) {
+                Some(parent) if parent != bad => Err(format!(
+                    "--only {bad:?}: equal-start runs come with their parent experiment \
+                     (where its `equal_start` is set), use --only {parent} (known: {known})"
+                )),
+                _ => Err(format!(
+                    "--only {bad:?}: no such experiment (known: {known})"
+                )),
+            },
             None => Ok(()),
         }
+    }
+
+    /// The experiment a summary entry's name belongs to: `name` itself, or the
+    /// parent of an equal-start name (`headway_equal_start` → `headway`).
+    pub fn parent_of(name: &str) -> Option<&'static str> {
+        let base = name.strip_suffix(EQUAL_START_SUFFIX).unwrap_or(name);
+        Self::NAMES.into_iter().find(|n| *n == base)
+    }
+
+    /// The experiment named `name`, or the parent of an equal-start name.
+    pub fn experiment(&self, name: &str) -> Option<&Experiment> {
+        let parent = Self::parent_of(name)?;
+        self.experiments()
+            .into_iter()
+            .find(|(n, _)| *n == parent)
+            .map(|(_, e)| e)
     }
 
     pub fn experiments(&self) -> [(&'static str, &Experiment); 4] {
@@ -308,6 +378,9 @@ impl PaperConfig {
 
 /// One run's record: the world's run and what the robot knew.
 pub struct RunRecord {
+    /// The approach the run is filed under: the robot's, or for an equal-start run
+    /// the one whose estimate sized the manoeuvre (the robot itself gathers as the
+    /// passive one).
     pub approach: Approach,
     pub run: Run,
     pub beliefs: Vec<BeliefSample>,
@@ -333,8 +406,17 @@ pub struct RunEntry {
     /// That time, s.
     pub paper_time_s: f64,
     pub truth: f64,
-    /// The estimate the manoeuvre was sized from, and when.
+    /// The estimate the manoeuvre was sized from, and when. In an equal-start run
+    /// its `bound` and `gap_target_m` are the approach's own run's, its `t`, `map`,
+    /// `mean` and `entropy` those of the passive-gathering session at the common
+    /// decision time.
     pub decision: Option<Decision>,
+    /// Equal-start runs: when the approach whose estimate sized the manoeuvre
+    /// decided in its own run, s.
+    pub sized_at_s: Option<f64>,
+    /// Where robot and human were when the robot decided: where the manoeuvre
+    /// started from.
+    pub at_decision: Option<StateAtDecision>,
     /// Σ|a|·dt over the whole run, m/s; background averaged over background vehicles.
     pub cumulative_control: ControlTotals,
     /// The same from the decision on: what the manoeuvre cost, probing excluded.
@@ -362,6 +444,21 @@ pub struct RunEntry {
     /// (several families only).
     pub model_confident: Option<ModelReached>,
     pub errors: Vec<String>,
+}
+
+/// Robot and human at the decision.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StateAtDecision {
+    pub robot: VehicleAt,
+    pub human: VehicleAt,
+}
+
+/// One vehicle's position (m), speed (m/s) and lane.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct VehicleAt {
+    pub x: f64,
+    pub v: f64,
+    pub lane: i32,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -448,6 +545,18 @@ impl RunEntry {
                 })
         });
         let (speed_min, speed_max) = robot_speeds.unwrap_or((f64::NAN, f64::NAN));
+        let at_decision = record.decision.as_ref().and_then(|d| {
+            let s = series.samples.iter().find(|s| s.t >= d.t - 1e-9)?;
+            let at = |k: usize| VehicleAt {
+                x: s.x[k],
+                v: s.v[k],
+                lane: s.lane[k],
+            };
+            Some(StateAtDecision {
+                robot: at(series.track_of(crate::scenario::ROBOT_ID)?),
+                human: at(human_track?),
+            })
+        });
         let models_at = |t: f64| {
             record
                 .beliefs
@@ -469,6 +578,8 @@ impl RunEntry {
             truth: experiment.truth(),
             entropy_at_manoeuvre: record.decision.as_ref().map(|d| d.entropy),
             decision: record.decision.clone(),
+            sized_at_s: None,
+            at_decision,
             cumulative_control: totals(0.0),
             cumulative_control_manoeuvre: record.decision.as_ref().map(|d| totals(d.t)),
             collisions: usize::from(record.run.collision().is_some()),

@@ -103,6 +103,57 @@ fn an_unknown_only_is_an_error_listing_the_known_experiments() {
 }
 
 #[test]
+fn an_equal_start_only_says_it_comes_with_its_parent() {
+    let dir = std::env::temp_dir().join(format!("coax-sim-only-eq-{}", std::process::id()));
+    let (ok, _, err) = coax_sim(&[
+        "paper",
+        "--only",
+        "headway_equal_start",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(!ok, "exit 0");
+    assert!(
+        err.contains("headway_equal_start")
+            && err.contains("use --only headway ")
+            && err.contains("velocity, headway, headway_paper"),
+        "{err}"
+    );
+    assert!(!dir.exists(), "it ran something");
+    // A name that only looks like one is unknown.
+    let err = PaperConfig::check_only(&["velosity_equal_start".to_string()]).unwrap_err();
+    assert!(err.contains("no such experiment"), "{err}");
+}
+
+#[test]
+fn paper_config_round_trips_with_the_equal_start_variant() {
+    let (ok, out, err) = coax_sim(&["paper-config"]);
+    assert!(ok, "{err}");
+    let file = std::env::temp_dir().join(format!("coax-sim-config-{}.json", std::process::id()));
+    std::fs::write(&file, &out).unwrap();
+    let loaded = PaperConfig::load(Some(&file), &[]);
+    let _ = std::fs::remove_file(&file);
+    let loaded = loaded.expect("paper-config's output loads");
+    assert_eq!(loaded, PaperConfig::default());
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["headway"]["equal_start"]["decide_at_s"], 30.0);
+    assert!(v["velocity"]["equal_start"].is_null());
+    // It can be switched off, moved, and switched on for another experiment.
+    let c = PaperConfig::load(
+        None,
+        &[
+            "headway.equal_start=null".to_string(),
+            "headway_paper.equal_start.decide_at_s=40".to_string(),
+            r#"velocity.equal_start={"decide_at_s": 30}"#.to_string(),
+        ],
+    )
+    .unwrap();
+    assert!(c.headway.equal_start.is_none());
+    assert_eq!(c.headway_paper.equal_start.unwrap().decide_at_s, 40.0);
+    assert_eq!(c.velocity.equal_start.unwrap().decide_at_s, 30.0);
+}
+
+#[test]
 fn the_documented_paper_config_example_prints_the_changed_human() {
     let (ok, out, err) = coax_sim(&["paper-config", "--set", "velocity.world.human.v0=28"]);
     assert!(ok, "{err}");
