@@ -10,10 +10,12 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use serde::Serialize;
 use tokio::runtime::Handle;
 
-use crate::coax_robot::{Approach, CoaxRobot};
+use crate::coax_robot::{Approach, CoaxRobot, Variant};
 use crate::metrics::class_series;
 use crate::output::{metrics_csv, trajectory_csv, write_json, write_text};
-use crate::paper::{paper_reference, Experiment, PaperConfig, RunEntry, RunRecord};
+use crate::paper::{
+    paper_reference, Experiment, PaperConfig, RunEntry, RunRecord, EQUAL_START_SUFFIX,
+};
 use crate::plot::{
     belief_snapshots, class_metric_chart, estimate_chart, BeliefRun, ClassMetric, Curve,
 };
@@ -29,14 +31,34 @@ pub fn run_one(
     approach: Approach,
     progress: &ProgressBar,
 ) -> Result<RunRecord, Error> {
+    run_one_with(
+        client,
+        runtime,
+        experiment,
+        approach,
+        Variant::default(),
+        progress,
+    )
+}
+
+/// [`run_one`] with a [`Variant`] of the robot.
+pub fn run_one_with(
+    client: &Client,
+    runtime: &Handle,
+    experiment: &Experiment,
+    approach: Approach,
+    variant: Variant,
+    progress: &ProgressBar,
+) -> Result<RunRecord, Error> {
     let mut world = experiment.world.build()?;
-    let mut robot = CoaxRobot::start(
+    let mut robot = CoaxRobot::start_with(
         client.clone(),
         runtime.clone(),
         &experiment.session,
         approach,
         experiment.robot.clone(),
         experiment.world.human.idm.min_gap,
+        variant,
     )?;
     let steps = experiment.world.steps();
     progress.set_length(steps);
@@ -56,6 +78,67 @@ pub fn run_one(
     Ok(record)
 }
 
+/// An equal-start run of `experiment` ([`crate::paper::EqualStart`]): the passive
+/// robot's gathering, then a decision at `decide_at_s` from `bound`, the value
+/// `source`'s own run decided from, and the same manoeuvre. Filed under `source`.
+fn equal_start_run(
+    client: &Client,
+    runtime: &Handle,
+    experiment: &Experiment,
+    source: Approach,
+    decide_at_s: f64,
+    bound: f64,
+    progress: &ProgressBar,
+) -> Result<RunRecord, Error> {
+    let variant = Variant {
+        decide_at_s: Some(decide_at_s),
+        decide_from: Some(bound),
+        ..Variant::default()
+    };
+    let mut record = run_one_with(
+        client,
+        runtime,
+        experiment,
+        Approach::Passive,
+        variant,
+        progress,
+    )?;
+    record.approach = source;
+    Ok(record)
+}
+
+/// One equal-start run to do: `source`'s decision (`bound`, taken at `sized_at_s`)
+/// replayed at `decide_at_s` from the passive start.
+struct EqualJob<'a> {
+    name: String,
+    experiment: &'a Experiment,
+    source: Approach,
+    decide_at_s: f64,
+    bound: f64,
+    sized_at_s: f64,
+    bar: ProgressBar,
+}
+
+/// Runs `jobs` in parallel, one thread each.
+fn run_parallel<J: Sync>(
+    jobs: &[J],
+    run: impl Fn(&J) -> Result<RunRecord, Error> + Sync,
+) -> Vec<Result<RunRecord, Error>> {
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = jobs
+            .iter()
+            .map(|job| {
+                let run = &run;
+                scope.spawn(move || run(job))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|_| Err("a run panicked".into())))
+            .collect()
+    })
+}
+
 /// `summary.json`: per experiment, per approach.
 #[derive(Debug, Serialize)]
 pub struct Summary {
@@ -67,7 +150,9 @@ pub struct Summary {
 }
 
 /// Runs every experiment named in `only` (all when empty) with both approaches, in
-/// parallel, and writes the outputs under `out`.
+/// parallel, then the equal-start runs of those that have them (after their
+/// parent's two runs, whose decisions they need), and writes the outputs under
+/// `out`.
 pub fn run_paper(
     client: &Client,
     runtime: &Handle,
@@ -96,19 +181,10 @@ pub fn run_paper(
             })
         })
         .collect();
-    let results: Vec<Result<RunRecord, Error>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = jobs
-            .iter()
-            .map(|(_, e, a, bar)| scope.spawn(move || run_one(client, runtime, e, *a, bar)))
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap_or_else(|_| Err("a run panicked".into())))
-            .collect()
-    });
+    let results = run_parallel(&jobs, |(_, e, a, bar)| run_one(client, runtime, e, *a, bar));
 
     let mut experiments: BTreeMap<String, BTreeMap<String, RunEntry>> = BTreeMap::new();
-    let mut records: BTreeMap<&str, Vec<RunRecord>> = BTreeMap::new();
+    let mut records: BTreeMap<String, Vec<RunRecord>> = BTreeMap::new();
     for ((name, e, a, _), result) in jobs.iter().zip(results) {
         let record = result.map_err(|err| format!("{name} {}: {err}", a.name()))?;
         let dir = out.join(name).join(a.name());
@@ -117,10 +193,68 @@ pub fn run_paper(
             .entry(name.to_string())
             .or_default()
             .insert(a.name().to_string(), RunEntry::new(e, name, &record));
-        records.entry(name).or_default().push(record);
+        records.entry(name.to_string()).or_default().push(record);
     }
-    for (name, e) in &chosen {
-        write_plots(&out.join(name), name, e, &records[name])?;
+
+    // The equal-start runs: each approach's decision, from the passive start.
+    let mut equal_jobs: Vec<EqualJob> = Vec::new();
+    for &(parent, e) in &chosen {
+        let Some(equal) = e.equal_start else {
+            continue;
+        };
+        let name = format!("{parent}{EQUAL_START_SUFFIX}");
+        for (approach, decision) in records[parent]
+            .iter()
+            .map(|r| (r.approach, r.decision.as_ref()))
+        {
+            let Some(d) = decision else {
+                eprintln!(
+                    "coax-sim: {name} {}: skipped, its run never decided",
+                    approach.name()
+                );
+                continue;
+            };
+            let bar = bars.add(ProgressBar::new(e.world.steps()));
+            bar.set_style(style.clone());
+            bar.set_prefix(format!("{name} {}", approach.name()));
+            equal_jobs.push(EqualJob {
+                name: name.clone(),
+                experiment: e,
+                source: approach,
+                decide_at_s: equal.decide_at_s,
+                bound: d.bound,
+                sized_at_s: d.t,
+                bar,
+            });
+        }
+    }
+    let results = run_parallel(&equal_jobs, |j| {
+        equal_start_run(
+            client,
+            runtime,
+            j.experiment,
+            j.source,
+            j.decide_at_s,
+            j.bound,
+            &j.bar,
+        )
+    });
+    for (j, result) in equal_jobs.iter().zip(results) {
+        let record = result.map_err(|err| format!("{} {}: {err}", j.name, j.source.name()))?;
+        write_run(&out.join(&j.name).join(j.source.name()), &record)?;
+        let mut entry = RunEntry::new(j.experiment, &j.name, &record);
+        entry.sized_at_s = Some(j.sized_at_s);
+        experiments
+            .entry(j.name.clone())
+            .or_default()
+            .insert(j.source.name().to_string(), entry);
+        records.entry(j.name.clone()).or_default().push(record);
+    }
+    for (name, runs) in &records {
+        let e = config
+            .experiment(name)
+            .ok_or_else(|| format!("{name}: no such experiment"))?;
+        write_plots(&out.join(name), name, e, runs)?;
     }
     let summary = Summary {
         experiments,
@@ -279,7 +413,11 @@ pub fn summary_markdown(summary: &Summary) -> String {
     .collect();
     md.push_str("| experiment | approach | MAP at the paper's time | paper's estimate | final MAP | truth | entropy at manoeuvre (nats) | control robot / human / background (m/s) | of which after the decision | merged | velocity gain % | target gap (m) | gap opened (m) | collisions | plan p50 / p99 (ms) |\n");
     md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-    for (name, runs) in &summary.experiments {
+    // Equal-start runs have a table of their own: their belief columns would be the
+    // passive-gathering session's, not the approach's.
+    let is_equal = |name: &str| name.ends_with(crate::paper::EQUAL_START_SUFFIX);
+    let originals = || summary.experiments.iter().filter(|(n, _)| !is_equal(n));
+    for (name, runs) in originals() {
         for (approach, r) in runs {
             let paper =
                 paper_estimates.get(name.as_str()).map(
@@ -336,7 +474,7 @@ pub fn summary_markdown(summary: &Summary) -> String {
             .collect::<Vec<_>>()
             .join(", ")
     };
-    for (name, runs) in &summary.experiments {
+    for (name, runs) in originals() {
         for (approach, r) in runs {
             let _ = writeln!(
                 md,
@@ -354,6 +492,47 @@ pub fn summary_markdown(summary: &Summary) -> String {
                     )),
                 masses(&r.models),
             );
+        }
+    }
+    let equal: Vec<_> = summary
+        .experiments
+        .iter()
+        .filter(|(n, _)| is_equal(n))
+        .collect();
+    if !equal.is_empty() {
+        md.push_str("\nEqual start: both robots gather as the passive one (hold the cruise speed) and decide at the same time, from the same world; each sizes its gap from the value the approach's own run decided from (`active`, `passive`: whose estimate).\n\n");
+        md.push_str("| experiment | approach | its decision (s) | decided at (s) | bound | target gap (m) | human − robot x (m) / human v (m/s) at the decision | gap opened (m) | control after the decision robot / human / background (m/s) | merged (s) | collisions | robot speed min / max (m/s) |\n");
+        md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+        for (name, runs) in equal {
+            for (approach, r) in runs {
+                let d = r.decision.as_ref();
+                let _ = writeln!(
+                    md,
+                    "| {name} | {approach} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} / {:.2} |",
+                    fmt(r.sized_at_s, 1),
+                    fmt(d.map(|d| d.t), 1),
+                    fmt(d.map(|d| d.bound), 2),
+                    fmt(d.and_then(|d| d.gap_target_m), 1),
+                    r.at_decision.map_or("–".to_string(), |s| format!(
+                        "{:.2} / {:.2}",
+                        s.human.x - s.robot.x,
+                        s.human.v
+                    )),
+                    fmt(r.gap_opened_m, 1),
+                    r.cumulative_control_manoeuvre.map_or("–".to_string(), |m| format!(
+                        "{:.2} / {:.2} / {:.2}",
+                        m.robot, m.human, m.background
+                    )),
+                    if r.merged {
+                        fmt(r.merge_time_s, 1)
+                    } else {
+                        "no".to_string()
+                    },
+                    r.collisions,
+                    r.robot_speed.min,
+                    r.robot_speed.max,
+                );
+            }
         }
     }
     md.push_str("\nThe paper: scenario 1 — active 23.56 m/s, passive 19.86 m/s at 50 s, +20.04 % human velocity, ≈15.68 m/s background control; scenario 2 — active 48.27 m, passive 108.62 m at 70 s, control reduced by 40.36 % (robot), 14.33 % (human), 37.66 % (background).\n");

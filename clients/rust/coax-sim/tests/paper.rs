@@ -22,6 +22,9 @@ fn summary() -> &'static Summary {
             "summary.json",
             "summary.md",
             "velocity/belief_snapshots.svg",
+            "headway_equal_start/active/trajectory.csv",
+            "headway_paper_equal_start/passive/beliefs.csv",
+            "headway_equal_start/belief_snapshots.svg",
         ] {
             assert!(out.join(file).is_file(), "{file} was not written");
         }
@@ -107,10 +110,20 @@ fn scenario_2_paper_variant_runs_and_reports_its_estimates() {
 #[test]
 fn no_run_takes_the_robot_out_of_its_speed_band() {
     let config = coax_sim::paper::PaperConfig::default();
-    for (name, e) in config.experiments() {
+    // Every run in the summary, the equal-start ones included (with their parent's
+    // band).
+    let names: Vec<&String> = summary().experiments.keys().collect();
+    for expected in ["headway_equal_start", "headway_paper_equal_start"] {
+        assert!(
+            names.iter().any(|n| *n == expected),
+            "{expected} missing: {names:?}"
+        );
+    }
+    for (name, runs) in &summary().experiments {
+        let e = config.experiment(name).expect("a known experiment");
         let band = e.session.robot.speed;
         let max = band.max.expect("every paper session has a top speed");
-        for (approach, r) in &summary().experiments[name] {
+        for (approach, r) in runs {
             let speed = r.robot_speed;
             assert!(
                 speed.min >= band.min - 1e-6 && speed.max <= max + 1e-6,
@@ -138,4 +151,47 @@ fn probing_tells_the_idm_human_from_the_features_model_sooner_than_watching() {
         .as_ref()
         .map_or(f64::INFINITY, |p| p.t);
     assert!(a.t < p_time, "active at {} s, passive at {p_time} s", a.t);
+}
+
+#[test]
+fn equal_start_runs_start_from_one_world_state_and_keep_each_approachs_target() {
+    let config = PaperConfig::default();
+    for parent in ["headway", "headway_paper"] {
+        let name = format!("{parent}_equal_start");
+        let at = config
+            .experiment(parent)
+            .and_then(|e| e.equal_start)
+            .expect("scenario 2 has an equal-start variant")
+            .decide_at_s;
+        let runs = &summary().experiments[&name];
+        assert_eq!(runs.len(), 2, "{name}: {:?}", runs.keys());
+        let (active, passive) = (&runs["active"], &runs["passive"]);
+        let (da, dp) = (
+            active.decision.as_ref().expect("a decision"),
+            passive.decision.as_ref().expect("a decision"),
+        );
+        // One common start: the same time, the same robot and human.
+        assert_eq!(da.t, at, "{name} active decided at {}", da.t);
+        assert_eq!(dp.t, at, "{name} passive decided at {}", dp.t);
+        let (sa, sp) = (
+            active.at_decision.expect("a state at the decision"),
+            passive.at_decision.expect("a state at the decision"),
+        );
+        assert_eq!(sa, sp, "{name}: different starts");
+        assert_eq!(sa.human.lane, 0, "{name}: the human has not merged yet");
+        // Each run's target is the one its approach computed in its own run.
+        for (approach, r) in [("active", active), ("passive", passive)] {
+            let own = entry(parent, approach);
+            let own_d = own.decision.as_ref().expect("the original run decided");
+            let d = r.decision.as_ref().unwrap();
+            assert_eq!(d.bound, own_d.bound, "{name} {approach}: bound");
+            assert!(d.gap_target_m.is_some(), "{name} {approach}: no target");
+            assert_eq!(
+                d.gap_target_m, own_d.gap_target_m,
+                "{name} {approach}: target"
+            );
+            assert_eq!(r.sized_at_s, Some(own_d.t), "{name} {approach}: sized at");
+            assert!(r.gap_opened_m.is_some(), "{name} {approach}: no gap opened");
+        }
+    }
 }
