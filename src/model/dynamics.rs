@@ -23,6 +23,11 @@ pub struct Vehicle {
     pub length: f64,
 }
 
+impl Vehicle {
+    /// A vehicle's length when the client gives none, m.
+    pub const DEFAULT_LENGTH: f64 = 5.0;
+}
+
 /// A traffic state with exactly one robot and one human.
 ///
 /// Invariants (established by [`State::new`]): exactly one vehicle of role robot and

@@ -36,15 +36,27 @@ impl Grid {
         Ok(Self { min, max, count })
     }
 
-    pub fn min(&self) -> f64 {
+    /// A grid written in the source, such as a default: [`Grid::new`]'s checks, made
+    /// when the constant is evaluated (an invalid one does not compile).
+    pub const fn constant(min: f64, max: f64, count: usize) -> Self {
+        assert!(count >= 1, "count must be at least 1");
+        assert!(
+            min.is_finite() && max.is_finite(),
+            "min and max must be finite"
+        );
+        assert!(min <= max, "min must not exceed max");
+        Self { min, max, count }
+    }
+
+    pub const fn min(&self) -> f64 {
         self.min
     }
 
-    pub fn max(&self) -> f64 {
+    pub const fn max(&self) -> f64 {
         self.max
     }
 
-    pub fn len(&self) -> usize {
+    pub const fn len(&self) -> usize {
         self.count
     }
 

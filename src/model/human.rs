@@ -31,22 +31,28 @@ pub struct HumanParams {
 }
 
 impl Default for HumanParams {
+    /// [`HumanParams::DEFAULT`].
     fn default() -> Self {
-        Self {
-            family: ModelFamily::Features,
-            desired_velocity: 25.0,
-            desired_headway: 30.0,
-            min_gap: 2.0,
-            time_gap: 1.5,
-            a_max: 0.73,
-            b: 1.67,
-            delta: 4.0,
-            b_max: 9.0,
-        }
+        Self::DEFAULT
     }
 }
 
 impl HumanParams {
+    /// The human's defaults (`docs/model.md` §3.4): the paper's IDM driver
+    /// ([`IdmParams::PAPER`]) for the shared fields, a desired headway G of 30 m, and
+    /// the `features` family.
+    pub const DEFAULT: Self = Self {
+        family: ModelFamily::Features,
+        desired_velocity: IdmParams::PAPER.v0,
+        desired_headway: 30.0,
+        min_gap: IdmParams::PAPER.min_gap,
+        time_gap: IdmParams::PAPER.time_gap,
+        a_max: IdmParams::PAPER.a_max,
+        b: IdmParams::PAPER.b,
+        delta: IdmParams::PAPER.delta,
+        b_max: IdmParams::PAPER.b_max,
+    };
+
     /// These parameters as an IDM driver: v0 = V, T = T_h, s0 = s0_h.
     pub fn idm(&self) -> IdmParams {
         IdmParams {
@@ -69,6 +75,38 @@ pub struct FeatureWeights {
     pub headway: f64,
     pub safety: f64,
     pub following: f64,
+}
+
+impl FeatureWeights {
+    /// The default weights: speed 1, accel 1, headway 0, safety 1, following 100.
+    ///
+    /// Calibrated on scenario 1's following state (`docs/planner.md`): the human 45 m
+    /// behind the robot, both at 20 m/s, belief after 5 s of passive observation of an
+    /// IDM human with v0 = 25 (it peaks at 22.3–23.6 m/s under these weights). With
+    /// speed = accel = 1 the greedy response is `u ≈ 0.1·(V − v)`, so V shows in the
+    /// human's action; `following` is what makes that depend on the robot
+    /// (`docs/model.md` §3.1). At `following` = 1 (or 20) its pull at 40–60 m is too
+    /// weak, and braking, which pushes every hypothesis against the action grid's edge
+    /// differently, is the most informative plan; at 100 the follower's response is
+    /// dominated by the gap when the robot stays close, so the probe plan is to
+    /// accelerate away (5 s at +2 m/s²: info_gain 0.078 nats against 0.060 braking at
+    /// −3 and 0.054 holding speed); past ~150 holding speed is as informative again.
+    /// `safety` 1 only acts when the gap is below `s0_h + T_h·v'`; `headway` is off
+    /// unless the desired headway is estimated.
+    pub const DEFAULT: Self = Self {
+        speed: 1.0,
+        accel: 1.0,
+        headway: 0.0,
+        safety: 1.0,
+        following: 100.0,
+    };
+}
+
+impl Default for FeatureWeights {
+    /// [`FeatureWeights::DEFAULT`].
+    fn default() -> Self {
+        Self::DEFAULT
+    }
 }
 
 /// A model family of SPEC §3: how a hypothesis scores the human's actions.
@@ -165,6 +203,11 @@ impl ResponseContext {
 }
 
 impl HumanModel {
+    /// The default Boltzmann rationality β.
+    pub const DEFAULT_RATIONALITY: f64 = 1.0;
+    /// The default action grid U^H: −4…2 m/s² in 25 steps of 0.25.
+    pub const DEFAULT_ACTIONS: Grid = Grid::constant(-4.0, 2.0, 25);
+
     /// The utility `r_φ(s, u_R, u)` of SPEC §3 for the human parameters `p` of one
     /// hypothesis: `features` (`features_reward`, the formula is there) on the
     /// human's next speed and gap, or `idm`'s `r = −(u − a_φ)²`, a_φ the IDM

@@ -21,21 +21,25 @@ pub struct IdmParams {
 }
 
 impl Default for IdmParams {
-    /// The paper's values (SPEC §2 defaults).
+    /// [`IdmParams::PAPER`].
     fn default() -> Self {
-        Self {
-            a_max: 0.73,
-            b: 1.67,
-            v0: 25.0,
-            time_gap: 1.5,
-            min_gap: 2.0,
-            delta: 4.0,
-            b_max: 9.0,
-        }
+        Self::PAPER
     }
 }
 
 impl IdmParams {
+    /// The paper's IDM driver: the default of every background vehicle and of the
+    /// human's IDM fields (`docs/model.md` §2.4).
+    pub const PAPER: Self = Self {
+        a_max: 0.73,
+        b: 1.67,
+        v0: 25.0,
+        time_gap: 1.5,
+        min_gap: 2.0,
+        delta: 4.0,
+        b_max: 9.0,
+    };
+
     /// The IDM acceleration (m/s²) at speed `v` with `lead = (gap, v_lead)`:
     ///
     /// ```text

@@ -33,6 +33,13 @@ pub struct SessionConfig {
 }
 
 impl SessionConfig {
+    /// The default step length, s.
+    pub const DEFAULT_DT: f64 = 0.1;
+    /// The default robot action grid U^R: −3…2 m/s² in 9 steps of 0.625.
+    pub const DEFAULT_ROBOT_ACTIONS: Grid = Grid::constant(-3.0, 2.0, 9);
+    /// The default mixing rate ε: 0, the paper's exact recursion.
+    pub const DEFAULT_MIXING: f64 = 0.0;
+
     /// The human parameters of every hypothesis, in Φ's order.
     pub fn hypotheses(&self) -> Vec<HumanParams> {
         self.space.all_params(&self.human.params)

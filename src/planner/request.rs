@@ -91,6 +91,15 @@ pub struct PlanSpec {
     pub robot_speed: Option<SpeedBand>,
 }
 
+impl PlanSpec {
+    /// The default number of stages K.
+    pub const DEFAULT_HORIZON: usize = 5;
+    /// The default steps of `dt` each stage's action is held for.
+    pub const DEFAULT_HOLD: usize = 10;
+    /// The default weight λ of the safety cost.
+    pub const DEFAULT_SAFETY_WEIGHT: f64 = 1.0;
+}
+
 /// Everything one plan needs, borrowed from the session and the request. Planning
 /// changes nothing of it.
 #[derive(Debug, Clone, Copy)]

@@ -1,5 +1,11 @@
+//! The session configuration on the wire. Each default is the model's constant
+//! (`crate::model`), stated there once; the OpenAPI `default`s are taken from these
+//! types' `Default` impls (utoipa does so for a `#[serde(default)]` struct's fields).
+
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
+
+use crate::model;
 
 /// A session's configuration (SPEC §6). Every field but `parameters` has a default;
 /// `GET /v1/sessions/{id}` returns the effective configuration with all of them filled.
@@ -8,7 +14,7 @@ use utoipa::ToSchema;
 pub struct SessionConfig {
     /// Step length of the robot's observations and of planning, s.
     #[serde(default = "default_dt")]
-    #[schema(default = 0.1, example = 0.1)]
+    #[schema(default = default_dt, example = 0.1)]
     pub dt: f64,
     /// The estimated parameters (one or two); Φ is their grids' Cartesian product,
     /// row-major, the first parameter varying slowest.
@@ -25,7 +31,7 @@ pub struct SessionConfig {
 }
 
 fn default_dt() -> f64 {
-    0.1
+    model::SessionConfig::DEFAULT_DT
 }
 
 /// An estimated parameter's grid: values `min + k·(max − min)/(count − 1)`.
@@ -76,7 +82,6 @@ pub struct ActionGrid {
 #[serde(deny_unknown_fields, default)]
 pub struct HumanConfig {
     /// Boltzmann rationality β > 0.
-    #[schema(default = 1.0)]
     pub rationality: f64,
     /// The human's action grid U^H, m/s². Default −4…2 in 25 steps of 0.25.
     pub actions: ActionGrid,
@@ -88,50 +93,49 @@ pub struct HumanConfig {
     /// Weights of the `features` utility (ignored by `idm`).
     pub weights: FeatureWeights,
     /// V, or IDM's v0, m/s.
-    #[schema(default = 25.0)]
     pub desired_velocity: f64,
     /// G, m.
-    #[schema(default = 30.0)]
     pub desired_headway: f64,
     /// s0_h, or IDM's s0, m.
-    #[schema(default = 2.0)]
     pub min_gap: f64,
     /// T_h, or IDM's T, s.
-    #[schema(default = 1.5)]
     pub time_gap: f64,
     /// IDM maximum acceleration, m/s².
-    #[schema(default = 0.73)]
     pub a_max: f64,
     /// IDM comfortable deceleration, m/s².
-    #[schema(default = 1.67)]
     pub b: f64,
     /// IDM acceleration exponent δ.
-    #[schema(default = 4.0)]
     pub delta: f64,
     /// IDM hardest braking, m/s².
-    #[schema(default = 9.0)]
     pub b_max: f64,
 }
 
 impl Default for HumanConfig {
     fn default() -> Self {
+        let p = model::HumanParams::DEFAULT;
         Self {
-            rationality: 1.0,
-            actions: ActionGrid {
-                min: -4.0,
-                max: 2.0,
-                count: 25,
-            },
+            rationality: model::HumanModel::DEFAULT_RATIONALITY,
+            actions: model::HumanModel::DEFAULT_ACTIONS.into(),
             model: HumanModels::default(),
             weights: FeatureWeights::default(),
-            desired_velocity: 25.0,
-            desired_headway: 30.0,
-            min_gap: 2.0,
-            time_gap: 1.5,
-            a_max: 0.73,
-            b: 1.67,
-            delta: 4.0,
-            b_max: 9.0,
+            desired_velocity: p.desired_velocity,
+            desired_headway: p.desired_headway,
+            min_gap: p.min_gap,
+            time_gap: p.time_gap,
+            a_max: p.a_max,
+            b: p.b,
+            delta: p.delta,
+            b_max: p.b_max,
+        }
+    }
+}
+
+impl From<model::Grid> for ActionGrid {
+    fn from(g: model::Grid) -> Self {
+        Self {
+            min: g.min(),
+            max: g.max(),
+            count: g.len() as u64,
         }
     }
 }
@@ -177,45 +181,27 @@ impl HumanModels {
 #[serde(deny_unknown_fields, default)]
 pub struct FeatureWeights {
     /// On `(v' − V)²`, per (m/s)².
-    #[schema(default = 1.0)]
     pub speed: f64,
     /// On `u²`, per (m/s²)².
-    #[schema(default = 1.0)]
     pub accel: f64,
     /// On `(g' − G)²`, per m².
-    #[schema(default = 0.0)]
     pub headway: f64,
     /// On `max(0, s0_h + T_h·v' − g')²`, per m².
-    #[schema(default = 1.0)]
     pub safety: f64,
     /// On `((s0_h + T_h·v') / max(g', 0.1))²`, dimensionless.
-    #[schema(default = 100.0)]
     pub following: f64,
 }
 
 impl Default for FeatureWeights {
-    /// speed 1, accel 1, headway 0, safety 1, following 100.
-    ///
-    /// Calibrated on scenario 1's following state (`docs/planner.md`): the human 45 m
-    /// behind the robot, both at 20 m/s, belief after 5 s of passive observation of an
-    /// IDM human with v0 = 25 (it peaks at 22.3–23.6 m/s under these weights). With
-    /// speed = accel = 1 the greedy response is `u ≈ 0.1·(V − v)`, so V shows in the
-    /// human's action; `following` is what makes that depend on the robot (SPEC §3). At
-    /// `following` = 1 (or 20) its pull at 40–60 m is too weak, and braking, which
-    /// pushes every hypothesis against the action grid's edge differently, is the most
-    /// informative plan; at 100 the follower's response is dominated by the gap when
-    /// the robot stays close, so the probe plan is to accelerate away (5 s at +2 m/s²:
-    /// info_gain 0.078 nats against 0.060 braking at −3 and 0.054 holding speed);
-    /// past ~150 holding speed is as informative again. `safety` 1 only acts when the
-    /// gap is below `s0_h + T_h·v'`; `headway` is off unless the desired headway is
-    /// estimated.
+    /// [`model::FeatureWeights::DEFAULT`], where the calibration is described.
     fn default() -> Self {
+        let w = model::FeatureWeights::DEFAULT;
         Self {
-            speed: 1.0,
-            accel: 1.0,
-            headway: 0.0,
-            safety: 1.0,
-            following: 100.0,
+            speed: w.speed,
+            accel: w.accel,
+            headway: w.headway,
+            safety: w.safety,
+            following: w.following,
         }
     }
 }
@@ -234,11 +220,7 @@ pub struct RobotConfig {
 impl Default for RobotConfig {
     fn default() -> Self {
         Self {
-            actions: ActionGrid {
-                min: -3.0,
-                max: 2.0,
-                count: 9,
-            },
+            actions: model::SessionConfig::DEFAULT_ROBOT_ACTIONS.into(),
             speed: SpeedBand::default(),
         }
     }
@@ -248,15 +230,25 @@ impl Default for RobotConfig {
 /// the robot's speed above `max` (by more than 10⁻⁹) while raising it, or below `min`
 /// while lowering it: a plan may not leave the band nor move further outside it, so
 /// a robot that starts outside can always come back.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields, default)]
 #[schema(example = json!({"min": 15.0, "max": 33.0}))]
 pub struct SpeedBand {
     /// Lowest speed, m/s (≥ 0).
-    #[schema(default = 0.0)]
     pub min: f64,
     /// Highest speed, m/s (≥ `min`); `null` or absent: no upper bound.
     pub max: Option<f64>,
+}
+
+impl Default for SpeedBand {
+    /// [`model::SpeedBand::UNBOUNDED`]: `min` 0, no `max`.
+    fn default() -> Self {
+        let band = model::SpeedBand::UNBOUNDED;
+        Self {
+            min: band.min,
+            max: band.max.is_finite().then_some(band.max),
+        }
+    }
 }
 
 /// IDM parameters of every background vehicle (SPEC §2; the paper's values).
@@ -264,37 +256,32 @@ pub struct SpeedBand {
 #[serde(deny_unknown_fields, default)]
 pub struct BackgroundConfig {
     /// m/s².
-    #[schema(default = 0.73)]
     pub a_max: f64,
     /// m/s².
-    #[schema(default = 1.67)]
     pub b: f64,
     /// Desired speed, m/s.
-    #[schema(default = 25.0)]
     pub v0: f64,
     /// s.
-    #[schema(default = 1.5)]
     pub time_gap: f64,
     /// m.
-    #[schema(default = 2.0)]
     pub min_gap: f64,
-    #[schema(default = 4.0)]
     pub delta: f64,
     /// m/s².
-    #[schema(default = 9.0)]
     pub b_max: f64,
 }
 
 impl Default for BackgroundConfig {
+    /// [`model::IdmParams::PAPER`].
     fn default() -> Self {
+        let p = model::IdmParams::PAPER;
         Self {
-            a_max: 0.73,
-            b: 1.67,
-            v0: 25.0,
-            time_gap: 1.5,
-            min_gap: 2.0,
-            delta: 4.0,
-            b_max: 9.0,
+            a_max: p.a_max,
+            b: p.b,
+            v0: p.v0,
+            time_gap: p.time_gap,
+            min_gap: p.min_gap,
+            delta: p.delta,
+            b_max: p.b_max,
         }
     }
 }
@@ -306,7 +293,6 @@ pub struct BeliefConfig {
     pub prior: Prior,
     /// ε ∈ [0, 1): after each update `b ← (1 − ε)·b + ε/|Φ|`. 0 is the paper's exact
     /// recursion; ε > 0 keeps every hypothesis alive and tracks a drifting human.
-    #[schema(default = 0.0)]
     pub mixing: f64,
 }
 
@@ -314,7 +300,7 @@ impl Default for BeliefConfig {
     fn default() -> Self {
         Self {
             prior: Prior::Named(PriorName::Uniform),
-            mixing: 0.0,
+            mixing: model::SessionConfig::DEFAULT_MIXING,
         }
     }
 }

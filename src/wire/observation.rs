@@ -24,12 +24,12 @@ pub struct VehicleState {
     pub v: f64,
     /// Length, m.
     #[serde(default = "default_length")]
-    #[schema(default = 5.0)]
+    #[schema(default = default_length)]
     pub length: f64,
 }
 
 fn default_length() -> f64 {
-    5.0
+    crate::model::Vehicle::DEFAULT_LENGTH
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]

@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::{SpeedBand, TrafficState};
+use crate::planner::PlanSpec;
 
 /// The body of `POST /v1/sessions/{id}/plan` (SPEC §5). Planning never changes the
 /// session.
@@ -15,17 +16,17 @@ pub struct PlanRequest {
     pub state: TrafficState,
     /// Number of stages K.
     #[serde(default = "default_horizon")]
-    #[schema(default = 5)]
+    #[schema(default = default_horizon)]
     pub horizon: u64,
     /// Steps of the session's `dt` each stage's action is held for.
     #[serde(default = "default_hold")]
-    #[schema(default = 10)]
+    #[schema(default = default_hold)]
     pub hold: u64,
     #[serde(default)]
     pub solver: Solver,
     /// λ, the weight of the safety cost.
     #[serde(default = "default_safety_weight")]
-    #[schema(default = 1.0)]
+    #[schema(default = default_safety_weight)]
     pub safety_weight: f64,
     /// Probe only: the information measure.
     #[serde(default)]
@@ -84,15 +85,15 @@ where
 }
 
 fn default_horizon() -> u64 {
-    5
+    PlanSpec::DEFAULT_HORIZON as u64
 }
 
 fn default_hold() -> u64 {
-    10
+    PlanSpec::DEFAULT_HOLD as u64
 }
 
 fn default_safety_weight() -> f64 {
-    1.0
+    PlanSpec::DEFAULT_SAFETY_WEIGHT
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
