@@ -4,18 +4,25 @@
 //! The robot adds a slow sinusoidal perturbation (so its human has something to
 //! react to) or applies the action of its last plan.
 
+use coax::model::{HumanModel, SessionConfig, Vehicle};
 use coax_client::wire::{Observation, TrafficState, VehicleRole, VehicleState};
 use coax_sim::idm::{IdmParams, Lead};
 
-/// Step length, s: the session's `dt` (its default, `docs/model.md`).
-pub const DT: f64 = 0.1;
+/// Step length, s: the session's `dt` (its default).
+pub const DT: f64 = SessionConfig::DEFAULT_DT;
 /// Every car's length, m (the wire's default).
-const LENGTH: f64 = 5.0;
+const LENGTH: f64 = Vehicle::DEFAULT_LENGTH;
 /// The robot's action grid U^R (the server's default), m/s².
-pub const ROBOT_ACTIONS: (f64, f64) = (-3.0, 2.0);
+pub const ROBOT_ACTIONS: (f64, f64) = (
+    SessionConfig::DEFAULT_ROBOT_ACTIONS.min(),
+    SessionConfig::DEFAULT_ROBOT_ACTIONS.max(),
+);
 /// The human's action grid U^H (the server's default), m/s²: observed human
 /// accelerations are kept inside it.
-const HUMAN_ACTIONS: (f64, f64) = (-4.0, 2.0);
+const HUMAN_ACTIONS: (f64, f64) = (
+    HumanModel::DEFAULT_ACTIONS.min(),
+    HumanModel::DEFAULT_ACTIONS.max(),
+);
 
 /// Every driver's IDM with desired speed `v0` (m/s): a = 1 m/s², b = 1.67 m/s²,
 /// T = 1.5 s, s0 = 2 m, δ = 4, b_max = 4·b = 6.68 m/s². That b_max lies below the

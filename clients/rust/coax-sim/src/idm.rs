@@ -35,17 +35,9 @@ pub struct IdmParams {
 }
 
 impl Default for IdmParams {
-    /// The paper's human (scenario 1) and the background defaults of `docs/model.md` §2.4.
+    /// [`IdmParams::PAPER`].
     fn default() -> Self {
-        Self {
-            a_max: 0.73,
-            b: 1.67,
-            v0: 25.0,
-            time_gap: 1.5,
-            min_gap: 2.0,
-            delta: 4.0,
-            b_max: 9.0,
-        }
+        Self::PAPER
     }
 }
 
@@ -60,6 +52,20 @@ pub struct Lead {
 }
 
 impl IdmParams {
+    /// The paper's driver (scenario 1's human, and the background of `docs/model.md`
+    /// §2.4). Stated here and not taken from `coax::model::IdmParams::PAPER`: the
+    /// world's truth must not move when the robot's model defaults do; a test below
+    /// checks that the two still hold the same values.
+    pub const PAPER: Self = Self {
+        a_max: 0.73,
+        b: 1.67,
+        v0: 25.0,
+        time_gap: 1.5,
+        min_gap: 2.0,
+        delta: 4.0,
+        b_max: 9.0,
+    };
+
     /// Refuses non-physical parameters; `Err` names the offending field.
     pub fn check(&self) -> Result<(), &'static str> {
         let finite = [
@@ -147,15 +153,7 @@ impl IdmParams {
 mod tests {
     use super::*;
 
-    const PAPER: IdmParams = IdmParams {
-        a_max: 0.73,
-        b: 1.67,
-        v0: 25.0,
-        time_gap: 1.5,
-        min_gap: 2.0,
-        delta: 4.0,
-        b_max: 9.0,
-    };
+    const PAPER: IdmParams = IdmParams::PAPER;
 
     #[test]
     fn on_a_free_road_the_idm_accelerates_by_the_free_term_only() {
@@ -218,6 +216,11 @@ mod tests {
             delta: p.delta,
             b_max: p.b_max,
         }
+    }
+
+    #[test]
+    fn the_worlds_paper_driver_is_the_models_default() {
+        assert_eq!(model(&PAPER), coax::model::IdmParams::PAPER);
     }
 
     /// Every combination of a few values of each parameter, all valid.

@@ -179,7 +179,7 @@ fn invalid(field: &str, message: impl Into<String>) -> ScenarioError {
     }
 }
 
-/// The paper's human: a_max 0.73, b 1.67, T 1.5 s, s0 2 m, δ 4, with desired speed v0.
+/// The paper's human ([`IdmParams::PAPER`]) with desired speed `v0`.
 pub fn paper_human(v0: f64) -> IdmParams {
     IdmParams {
         v0,

@@ -71,7 +71,7 @@ pub fn base_experiment(scenario: Scenario) -> Experiment {
 /// robot assuming `models` and keeping to the speed `band` (the server refuses plans
 /// that leave it). The
 /// estimated parameter, β = 1, the weights of `features` and the fixed IDM fields
-/// of `idm` (the paper's human: a 0.73, b 1.67, T 1.5 s, s0 2 m) stay the paper
+/// of `idm` (the paper's human, `coax::model::IdmParams::PAPER`) stay the paper
 /// job's. So does the grid, except that scenario 1's drops its point v0 = 0, which
 /// the `idm` model cannot hold: 29 values 36/29·k m/s, k = 1…29 (1.24…36), for every
 /// model, so that `features`, `idm` and later both share one grid.
