@@ -59,3 +59,102 @@ async fn the_document_is_openapi_3_1_with_every_route_of_spec_section_6() {
         }
     }
 }
+
+/// Every `default` the document states is the value the server fills in: for a type
+/// with a `Default` impl, that value's field (serialised with serde_json); for
+/// `SessionConfig`, `PlanRequest` and `VehicleState`, whose required fields have no
+/// default, the field of a minimal body deserialised and serialised again. A schema
+/// that gains a `default` must be listed here, and a `Default` type must document
+/// every one of its fields' defaults.
+#[test]
+fn every_default_in_the_document_is_the_one_the_server_fills_in() {
+    use coax::wire;
+
+    fn filled<T: serde::de::DeserializeOwned + serde::Serialize>(body: Value) -> Value {
+        let value: T = serde_json::from_value(body).expect("minimal body");
+        serde_json::to_value(value).expect("serialise")
+    }
+    fn default_of<T: Default + serde::Serialize>() -> Value {
+        serde_json::to_value(T::default()).expect("serialise")
+    }
+
+    // (schema, the filled-in value, whether it is a `Default` type)
+    let filled_in: Vec<(&str, Value, bool)> = vec![
+        ("HumanConfig", default_of::<wire::HumanConfig>(), true),
+        ("FeatureWeights", default_of::<wire::FeatureWeights>(), true),
+        ("RobotConfig", default_of::<wire::RobotConfig>(), true),
+        ("SpeedBand", default_of::<wire::SpeedBand>(), true),
+        (
+            "BackgroundConfig",
+            default_of::<wire::BackgroundConfig>(),
+            true,
+        ),
+        ("BeliefConfig", default_of::<wire::BeliefConfig>(), true),
+        (
+            "SessionConfig",
+            filled::<wire::SessionConfig>(serde_json::json!({
+                "parameters": [{"name": "desired_velocity", "min": 20, "max": 30, "count": 3}]
+            })),
+            false,
+        ),
+        (
+            "PlanRequest",
+            filled::<wire::PlanRequest>(serde_json::json!({
+                "mode": "probe",
+                "state": {"vehicles": []}
+            })),
+            false,
+        ),
+        (
+            "VehicleState",
+            filled::<wire::VehicleState>(serde_json::json!({
+                "id": "h", "role": "human", "lane": 0, "x": 0.0, "v": 0.0
+            })),
+            false,
+        ),
+    ];
+
+    let doc = serde_json::to_value(coax::server::openapi()).expect("document is JSON");
+    let schemas = doc["components"]["schemas"].as_object().expect("schemas");
+    let mut checked = 0;
+    for (name, schema) in schemas {
+        let Some(properties) = schema["properties"].as_object() else {
+            continue;
+        };
+        let with_default: Vec<_> = properties
+            .iter()
+            .filter(|(_, p)| p.get("default").is_some())
+            .collect();
+        let entry = filled_in.iter().find(|(n, _, _)| n == name);
+        let Some((_, value, is_default_type)) = entry else {
+            assert!(
+                with_default.is_empty(),
+                "schema {name} states defaults but this test does not know its Rust default"
+            );
+            continue;
+        };
+        if *is_default_type {
+            for field in properties.keys() {
+                assert!(
+                    properties[field].get("default").is_some(),
+                    "{name}.{field} has a Rust default the document does not state"
+                );
+            }
+        }
+        assert!(!with_default.is_empty(), "{name} states no default");
+        for (field, property) in with_default {
+            assert_eq!(
+                property["default"], value[field],
+                "{name}.{field}: the document's default is not the server's"
+            );
+            checked += 1;
+        }
+    }
+    for (name, _, _) in &filled_in {
+        assert!(
+            schemas.contains_key(*name),
+            "no schema {name} in the document"
+        );
+    }
+    assert!(checked >= 35, "only {checked} defaults checked");
+}
