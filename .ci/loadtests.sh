@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Smoke load test (issue 6): the release `coax` server as its own process on a free
+# Smoke load test: the release `coax` server as its own process on a free
 # loopback port, and a few dozen simulated robots for a few seconds against it.
 # Fails on any request error, wrong acknowledgement or lost/doubled update.
 #

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The Python client's CI (issue 7): a fresh venv, `pip install clients/python[test]`
+# The Python client's CI: a fresh venv, `pip install clients/python[test]`
 # from PyPI, the coax release binary (built here if it is missing), then pytest
 # against real Coax servers that the tests start on loopback ports.
 #

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Fuzzes the served API with schemathesis (issue 8): a fresh venv with schemathesis
+# Fuzzes the served API with schemathesis: a fresh venv with schemathesis
 # from PyPI, the coax debug binary (built with -j1 unless COAX_BIN is given) on a free
 # loopback port with an API key, then `schemathesis run` against /openapi.json with
 # a fixed seed and a bounded number of examples per operation. Fails on any 5xx or

@@ -1,4 +1,5 @@
-//! Belief-update benchmarks (issue 2's speed targets, SPEC §3–4).
+//! Belief-update benchmarks (`docs/model.md` §3–4), with the speed targets of
+//! `docs/benchmarks.md`.
 //!
 //! One belief update is |Φ| likelihoods over |U^H| = 25 human actions followed by
 //! `Belief::update`. Four cases: the `features` and `idm` human models, each with

@@ -52,7 +52,7 @@ paced() {
     start_server
     load --label paced-1000 --users 1000 --ramp-up 10 --run-time 30
     stop_server
-    # Issue 6's fleet target: the same fleet plus 100 probe plans/s (K = 2, hold 5).
+    # The fleet target: the same fleet plus 100 probe plans/s (K = 2, hold 5).
     start_server
     load --label paced-1000-plans-100 --users 1000 --ramp-up 10 --run-time 30 \
         --plans-per-s 100 --probe-share 1

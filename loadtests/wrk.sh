@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 2's HTTP comparison: the observation endpoint against GET /healthz, both
+# An HTTP comparison: the observation endpoint against GET /healthz, both
 # measured with wrk over HTTP/1.1 keep-alive against one fresh release server, in the
 # same run (one connection per wrk thread, each thread on its own session).
 #   cargo build --release -p coax && loadtests/wrk.sh [CONNECTIONS] [SECONDS]

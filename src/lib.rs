@@ -1,9 +1,9 @@
 //! Coax: active probing and influencing of human drivers (Wang, Lyu, Dolan).
 //!
-//! - [`model`]: the mathematics of SPEC §1–4, free of any I/O.
+//! - [`model`]: the mathematics of `docs/model.md` §1–4, free of any I/O.
 //! - [`numerics`]: the vector math (fast `exp`, `ln`, log-sum-exp) under the model and the planner.
-//! - [`planner`]: the probe and influence planners of SPEC §5 (dp, exhaustive).
-//! - [`wire`]: the JSON shapes of SPEC §6 and their validation into the model.
+//! - [`planner`]: the probe and influence planners of `docs/model.md` §5 (dp, exhaustive).
+//! - [`wire`]: the JSON shapes of `docs/model.md` §6 and their validation into the model.
 //! - `server` (feature `server`, default): the HTTP service.
 
 pub mod limits;

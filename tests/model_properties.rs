@@ -1,5 +1,5 @@
-//! Properties of SPEC §3–4 that must hold for every input within the limits
-//! (issue 2), checked on random inputs with `proptest`:
+//! Properties of `docs/model.md` §3–4 that must hold for every input within the limits,
+//! checked on random inputs with `proptest`:
 //! - JSD is symmetric, zero on equal beliefs and at most ln 2;
 //! - a belief stays a probability vector (finite, ≥ 0, summing to 1 within 1e-12)
 //!   under any finite observation within the limits and any mixing ε ∈ [0, 1);
@@ -105,7 +105,7 @@ fn family() -> impl Strategy<Value = ModelFamily> {
     prop_oneof![Just(ModelFamily::Features), Just(ModelFamily::Idm)]
 }
 
-/// One family or both, either way round (SPEC §3, several models).
+/// One family or both, either way round (`docs/model.md` §3.5).
 fn families() -> impl Strategy<Value = Vec<ModelFamily>> {
     prop_oneof![
         Just(vec![ModelFamily::Features]),
@@ -115,7 +115,8 @@ fn families() -> impl Strategy<Value = Vec<ModelFamily>> {
     ]
 }
 
-/// Human parameters valid for both families (SPEC §3: v0, a_max, b > 0), of either.
+/// Human parameters valid for both families (`docs/model.md` §3: v0, a_max, b > 0), of
+/// either.
 fn params() -> impl Strategy<Value = HumanParams> {
     (
         family(),

@@ -1,5 +1,5 @@
-//! The planner of SPEC §5 against the independent probe vectors, a naive reference
-//! implementation, enumeration and random sequences.
+//! The planner of `docs/model.md` §5 against the independent probe vectors, a naive
+//! reference implementation, enumeration and random sequences.
 
 use std::sync::Arc;
 
@@ -382,7 +382,7 @@ fn dp_reaches_99_percent_of_the_exhaustive_optimum_for_influence() {
     );
 }
 
-/// SPEC §5's probe objective computed the naive way: one rollout per φ*, the
+/// `docs/model.md` §5.1's probe objective computed the naive way: one rollout per φ*, the
 /// model's `best_response`, `SessionConfig::log_likelihoods`, `Belief::update` and
 /// `transition`. Returns (info_gain, safety_cost, feasible).
 fn reference_probe(inst: &Instance, actions: &[f64], hold: usize) -> (f64, f64, bool) {

@@ -1,6 +1,6 @@
-//! SPEC §5's robot speed band: the independent vectors (`tests/data/speed_band.json`,
-//! which plans of small instances the band allows, and the best feasible probe),
-//! and the band's promises on both solvers and both modes.
+//! `docs/model.md` §5.4's robot speed band: the independent vectors
+//! (`tests/data/speed_band.json`, which plans of small instances the band allows, and the
+//! best feasible probe), and the band's promises on both solvers and both modes.
 
 use std::sync::Arc;
 

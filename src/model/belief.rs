@@ -1,5 +1,5 @@
 //! Beliefs over Φ: the Bayesian update with mixing, divergences and estimates
-//! (SPEC §4).
+//! (`docs/model.md` §4).
 
 use super::hypothesis::HypothesisSpace;
 use crate::numerics::{exp_taylor_3e16, ln_in_place, EXP_TAYLOR_FLOOR};
@@ -69,7 +69,7 @@ impl Belief {
         self.probs.is_empty()
     }
 
-    /// The update of SPEC §4 with `log_lik[φ] = log p(u_H | s, u_R, φ)`:
+    /// The update of `docs/model.md` §4.1 with `log_lik[φ] = log p(u_H | s, u_R, φ)`:
     ///
     /// ```text
     /// log b̃(φ) = log b(φ) + log p(u_H | s, u_R, φ)

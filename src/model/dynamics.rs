@@ -1,4 +1,4 @@
-//! Vehicles, leaders and the transition `s' = T(s, u_R, u_H)` (SPEC §2).
+//! Vehicles, leaders and the transition `s' = T(s, u_R, u_H)` (`docs/model.md` §2).
 
 use super::idm::IdmParams;
 
@@ -120,7 +120,7 @@ fn indices_of(vehicles: &[Vehicle], role: Role) -> Vec<usize> {
 }
 
 /// One ballistic step of length `dt` (s) with constant acceleration `a` (m/s²),
-/// exact for constant `a` (SPEC §2):
+/// exact for constant `a` (`docs/model.md` §2.3):
 /// - `v + a·dt ≥ 0`: `v' = v + a·dt`, `x' = x + v·dt + ½·a·dt²`;
 /// - otherwise the vehicle stops inside the step: `v' = 0`, `x' = x + v²/(2·|a|)`.
 ///
@@ -136,7 +136,7 @@ pub fn ballistic(x: f64, v: f64, a: f64, dt: f64) -> (f64, f64) {
 }
 
 /// The IDM acceleration of every vehicle in `s` with `idm`, as background vehicles
-/// use it (SPEC §2); the entries of the robot and the human are unused.
+/// use it (`docs/model.md` §2.4); the entries of the robot and the human are unused.
 pub fn background_accelerations(s: &State, idm: &IdmParams, out: &mut Vec<f64>) {
     out.clear();
     out.extend((0..s.vehicles.len()).map(|i| {
@@ -148,16 +148,16 @@ pub fn background_accelerations(s: &State, idm: &IdmParams, out: &mut Vec<f64>) 
     }));
 }
 
-/// The IDM acceleration of vehicle `i` in state `s` (SPEC §2).
+/// The IDM acceleration of vehicle `i` in state `s` (`docs/model.md` §2.4).
 pub fn idm_acceleration_in(s: &State, i: usize, idm: &IdmParams) -> f64 {
     let v = s.vehicles[i].v;
     let lead = s.leader(i).map(|j| (s.gap_to(i, j), s.vehicles[j].v));
     idm.acceleration(v, lead)
 }
 
-/// The transition `s' = T(s, u_R, u_H)` of SPEC §2: the robot steps with `u_r`, the
-/// human with `u_h`, each background vehicle with its IDM acceleration computed from
-/// `s` (leaders are taken before the step).
+/// The transition `s' = T(s, u_R, u_H)` of `docs/model.md` §2.5: the robot steps with
+/// `u_r`, the human with `u_h`, each background vehicle with its IDM acceleration computed
+/// from `s` (leaders are taken before the step).
 pub fn transition(s: &State, u_r: f64, u_h: f64, background: &IdmParams, dt: f64) -> State {
     let mut next = s.clone();
     let mut scratch = Vec::new();

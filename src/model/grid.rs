@@ -1,4 +1,4 @@
-//! Uniform grids of scalar values (SPEC §1).
+//! Uniform grids of scalar values (`docs/model.md` §1.2).
 
 /// A uniform grid `min + k·(max − min)/(count − 1)`, `k = 0..count−1`.
 ///

@@ -1,16 +1,16 @@
 //! The human model the robot holds: utilities, likelihood and predicted response
-//! (SPEC §3).
+//! (`docs/model.md` §3).
 
 use super::dynamics::{ballistic, State};
 use super::grid::Grid;
 use super::idm::IdmParams;
 use crate::numerics::log_sum_exp_reference;
 
-/// The human under one hypothesis φ = (family, θ): the model family that scores it
-/// and the fields of SPEC §6's `human` object, the estimated ones set by θ.
+/// The human under one hypothesis φ = (family, θ): the model family that scores it and the
+/// fields of the `human` object (`docs/model.md` §3.4), the estimated ones set by θ.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HumanParams {
-    /// The model family whose utility scores this hypothesis (SPEC §3, several models).
+    /// The model family whose utility scores this hypothesis (`docs/model.md` §3.5).
     pub family: ModelFamily,
     /// V / IDM v0, m/s.
     pub desired_velocity: f64,
@@ -109,7 +109,7 @@ impl Default for FeatureWeights {
     }
 }
 
-/// A model family of SPEC §3: how a hypothesis scores the human's actions.
+/// A model family (`docs/model.md` §3): how a hypothesis scores the human's actions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ModelFamily {
     /// The weighted utility over the next state, with the session's [`FeatureWeights`].
@@ -119,7 +119,7 @@ pub enum ModelFamily {
 }
 
 impl ModelFamily {
-    /// The wire name of SPEC §3.
+    /// The wire name (`docs/model.md` §3).
     pub fn name(self) -> &'static str {
         match self {
             ModelFamily::Features => "features",
@@ -148,8 +148,8 @@ pub struct HumanModel {
 /// What the human's utility needs of `(s, u_R)`, independent of φ and of the human's
 /// action: the human's own kinematics and its leader's position after the step.
 ///
-/// The leader is taken from `s` (SPEC §2); it moves by its own action (the robot's
-/// `u_R`, or a background vehicle's IDM acceleration from `s`), which the human's
+/// The leader is taken from `s` (`docs/model.md` §2.2); it moves by its own action (the
+/// robot's `u_R`, or a background vehicle's IDM acceleration from `s`), which the human's
 /// action cannot change.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ResponseContext {
@@ -208,10 +208,10 @@ impl HumanModel {
     /// The default action grid U^H: −4…2 m/s² in 25 steps of 0.25.
     pub const DEFAULT_ACTIONS: Grid = Grid::constant(-4.0, 2.0, 25);
 
-    /// The utility `r_φ(s, u_R, u)` of SPEC §3 for the human parameters `p` of one
-    /// hypothesis: `features` (`features_reward`, the formula is there) on the
-    /// human's next speed and gap, or `idm`'s `r = −(u − a_φ)²`, a_φ the IDM
-    /// acceleration of the human in `s`.
+    /// The utility `r_φ(s, u_R, u)` of `docs/model.md` §3 for the human parameters `p` of
+    /// one hypothesis: `features` (`features_reward`, the formula is there) on the human's
+    /// next speed and gap, or `idm`'s `r = −(u − a_φ)²`, a_φ the IDM acceleration of the
+    /// human in `s`.
     #[inline]
     pub fn reward(&self, ctx: &ResponseContext, p: &HumanParams, u: f64) -> f64 {
         match p.family {
@@ -245,8 +245,8 @@ impl HumanModel {
         }
     }
 
-    /// `log p(u | s, u_R, φ) = β·r_φ(u) − log Σ_{ũ ∈ U^H} exp(β·r_φ(ũ))` (SPEC §3),
-    /// with the log-sum-exp shifted by its maximum so that it never overflows.
+    /// `log p(u | s, u_R, φ) = β·r_φ(u) − log Σ_{ũ ∈ U^H} exp(β·r_φ(ũ))` (`docs/model.md`
+    /// §3.3), with the log-sum-exp shifted by its maximum so that it never overflows.
     /// `scratch` has length |U^H|.
     pub fn log_likelihood(
         &self,

@@ -1,5 +1,5 @@
-//! Estimated parameters and the hypothesis set Φ (SPEC §1), over one or several
-//! model families (SPEC §3, several models).
+//! Estimated parameters and the hypothesis set Φ (`docs/model.md` §1), over one or several
+//! model families (`docs/model.md` §1.4).
 
 use super::grid::Grid;
 use super::human::{HumanParams, ModelFamily};
@@ -31,7 +31,7 @@ impl Param {
         Param::B,
     ];
 
-    /// The wire name of SPEC §1.
+    /// The wire name (`docs/model.md` §1.1).
     pub fn name(self) -> &'static str {
         match self {
             Param::DesiredVelocity => "desired_velocity",
@@ -47,7 +47,7 @@ impl Param {
         Param::ALL.into_iter().find(|p| p.name() == name)
     }
 
-    /// Whether the model family has this field (SPEC §1's table).
+    /// Whether the model family has this field (the table of `docs/model.md` §1.1).
     pub fn is_estimable_in(self, family: ModelFamily) -> bool {
         match family {
             ModelFamily::Features => !matches!(self, Param::AMax | Param::B),

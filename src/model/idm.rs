@@ -1,4 +1,4 @@
-//! Treiber's Intelligent Driver Model (SPEC §2).
+//! Treiber's Intelligent Driver Model (`docs/model.md` §2.4).
 
 /// IDM parameters. Requirements: `a_max > 0`, `b > 0`, `v0 > 0`, `delta > 0`,
 /// `b_max ≥ 0`, `time_gap ≥ 0`, `min_gap ≥ 0`.

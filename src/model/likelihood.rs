@@ -1,11 +1,11 @@
 //! The likelihood of one observed human action under every hypothesis at once: the
-//! fast path of SPEC §3's
+//! fast path of `docs/model.md` §3.3's
 //!
 //! ```text
 //! log p(u | s, u_R, φ) = β·r_φ(s, u_R, u) − log Σ_{ũ ∈ U^H} exp(β·r_φ(s, u_R, ũ))
 //! ```
 //!
-//! for all φ ∈ Φ, as one belief update (SPEC §4) needs it.
+//! for all φ ∈ Φ, as one belief update (`docs/model.md` §4) needs it.
 //!
 //! [`HumanModel::log_likelihood`] is the definition, one hypothesis at a time; this
 //! file computes the same numbers for a whole hypothesis set faster:
@@ -87,10 +87,10 @@ impl LikelihoodScratch {
 }
 
 impl HumanModel {
-    /// `log p(u | s, u_R, φ)` (SPEC §3) for every φ of `hypotheses`, in order, into
-    /// `out`; equal to [`HumanModel::log_likelihood`] of each hypothesis within a few
-    /// ulp (relative error ≤ 1e-12 is tested), computed with the φ-independent work
-    /// done once (see the module documentation).
+    /// `log p(u | s, u_R, φ)` (`docs/model.md` §3.3) for every φ of `hypotheses`, in order,
+    /// into `out`; equal to [`HumanModel::log_likelihood`] of each hypothesis within a few
+    /// ulp (relative error ≤ 1e-12 is tested), computed with the φ-independent work done
+    /// once (see the module documentation).
     ///
     /// Each maximal run of hypotheses of one family (one block per family in a
     /// session's model-major Φ) is one kernel call, at the widest vector width the
@@ -319,7 +319,7 @@ fn features_log_sum_exp(
 ///
 /// Why: the `features` utility is a sum `r = a_V(ũ) + b_L(ũ)` of a speed term
 /// `a_V = −w_speed·(v' − V)²` and a term `b_L = −w_accel·ũ² − [leader]·cost_L(ũ)` that
-/// does not involve V (SPEC §3), so `exp(β·r) = exp(β·a_V)·exp(β·b_L)` and
+/// does not involve V (`docs/model.md` §3.1), so `exp(β·r) = exp(β·a_V)·exp(β·b_L)` and
 ///
 /// ```text
 /// Σ_k exp(β·r_φ(ũ_k)) = e^{m_V + m_L} · Σ_k A_V[k]·B_L[k],
@@ -337,9 +337,9 @@ struct Factoring {
 }
 
 impl Factoring {
-    /// The factoring of `h`, if it is a row-major product of its speeds and leaders
-    /// (every grid of SPEC §1 over V and the leader parameters is); a set that is
-    /// not — any list of hypotheses is allowed here — takes the term-by-term path.
+    /// The factoring of `h`, if it is a row-major product of its speeds and leaders (every
+    /// grid of `docs/model.md` §1 over V and the leader parameters is); a set that is not —
+    /// any list of hypotheses is allowed here — takes the term-by-term path.
     fn of(h: &[HumanParams]) -> Option<Self> {
         let speed = |p: &HumanParams| p.desired_velocity.to_bits();
         let leader = |p: &HumanParams| {

@@ -1,5 +1,5 @@
-//! The mathematics of SPEC §1–4: grids and hypotheses, vehicles and their dynamics,
-//! Treiber's IDM, the human model and beliefs. Nothing here knows about HTTP.
+//! The mathematics of `docs/model.md` §1–4: grids and hypotheses, vehicles and their
+//! dynamics, Treiber's IDM, the human model and beliefs. Nothing here knows about HTTP.
 
 pub mod action_table;
 pub mod belief;

@@ -1,5 +1,5 @@
 //! A session: one robot–human pair's configuration and belief, and the `step` rule
-//! for applying observations (SPEC §4, §6). No HTTP, no storage.
+//! for applying observations (`docs/model.md` §4, §6). No HTTP, no storage.
 
 use std::cell::RefCell;
 use std::sync::Arc;
@@ -22,7 +22,8 @@ pub struct SessionConfig {
     pub human: HumanModel,
     /// U^R, m/s².
     pub robot_actions: Grid,
-    /// Where plans may take the robot (SPEC §5), unless a plan request sets its own.
+    /// Where plans may take the robot (`docs/model.md` §5.4), unless a plan request sets
+    /// its own.
     pub robot_speed: SpeedBand,
     /// IDM parameters of every background vehicle.
     pub background: IdmParams,
@@ -45,7 +46,7 @@ impl SessionConfig {
         self.space.all_params(&self.human.params)
     }
 
-    /// `log p(u_H | s, u_R, φ)` for every φ into `out` (SPEC §3).
+    /// `log p(u_H | s, u_R, φ)` for every φ into `out` (`docs/model.md` §3.3).
     ///
     /// Uses a per-thread [`LikelihoodScratch`], so that it allocates nothing but
     /// `out`'s growth; [`SessionConfig::log_likelihoods_with`] takes an explicit one.
@@ -234,7 +235,7 @@ impl Session {
         self.last
     }
 
-    /// Applies `batch` in order, all or nothing (SPEC §4, §6's `step` rule):
+    /// Applies `batch` in order, all or nothing (`docs/model.md` §4, and §6's `step` rule):
     /// - steps must increase strictly, within the batch and after the last applied one;
     /// - a request equal to the last applied one (same last step, same observations)
     ///   is a retry: it returns the stored answer and applies nothing;

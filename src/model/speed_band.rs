@@ -1,4 +1,4 @@
-//! The robot speed band of SPEC §5: where a plan may take the robot.
+//! The robot speed band of `docs/model.md` §5.4: where a plan may take the robot.
 
 /// A band `[min, max]` of robot speeds, m/s (`max` may be +∞: no upper bound).
 ///

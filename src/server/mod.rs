@@ -1,4 +1,5 @@
-//! The HTTP service (SPEC §6): a thin adapter from JSON over HTTP to [`crate::model`].
+//! The HTTP service (`docs/model.md` §6): a thin adapter from JSON over HTTP to
+//! [`crate::model`].
 //!
 //! - [`routes`]: the one route table, from which the router and the OpenAPI
 //!   document are both built, and one module per resource;

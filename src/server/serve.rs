@@ -3,7 +3,7 @@
 //!
 //! Why not `axum::serve`: it serves each connection with hyper-util's protocol-sniffing
 //! `auto` builder, whose per-connection task also carries HTTP/2's state. Coax
-//! speaks HTTP/1.1 only (SPEC §6), and a fleet may hold one idle keep-alive
+//! speaks HTTP/1.1 only, and a fleet may hold one idle keep-alive
 //! connection per robot, so the smaller task is worth its thirty lines: measured with
 //! `loadtests/memory-split.py` (docs in `loadtests/README.md`).
 //!

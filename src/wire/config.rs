@@ -7,8 +7,9 @@ use utoipa::ToSchema;
 
 use crate::model;
 
-/// A session's configuration (SPEC §6). Every field but `parameters` has a default;
-/// `GET /v1/sessions/{id}` returns the effective configuration with all of them filled.
+/// A session's configuration (`docs/model.md` §6). Every field but `parameters` has a
+/// default; `GET /v1/sessions/{id}` returns the effective configuration with all of them
+/// filled.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SessionConfig {
@@ -47,7 +48,7 @@ pub struct ParameterGrid {
     pub count: u64,
 }
 
-/// An estimable field of the human model (SPEC §1).
+/// An estimable field of the human model (`docs/model.md` §1.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ParameterName {
@@ -77,7 +78,7 @@ pub struct ActionGrid {
     pub count: u64,
 }
 
-/// The human model the robot holds (SPEC §3).
+/// The human model the robot holds (`docs/model.md` §3.4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct HumanConfig {
@@ -140,7 +141,7 @@ impl From<model::Grid> for ActionGrid {
     }
 }
 
-/// The human-model family (SPEC §3).
+/// The human-model family (`docs/model.md` §3).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum HumanModelName {
@@ -151,8 +152,8 @@ pub enum HumanModelName {
     Idm,
 }
 
-/// `human.model`: one family's name, or an array of distinct names (SPEC §3, several
-/// models). A single name is the same as an array of one; it is echoed as given.
+/// `human.model`: one family's name, or an array of distinct names (`docs/model.md` §3.5).
+/// A single name is the same as an array of one; it is echoed as given.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(untagged)]
 pub enum HumanModels {
@@ -226,10 +227,10 @@ impl Default for RobotConfig {
     }
 }
 
-/// A band of robot speeds, m/s (SPEC §5). A plan is infeasible when some step takes
-/// the robot's speed above `max` (by more than 10⁻⁹) while raising it, or below `min`
-/// while lowering it: a plan may not leave the band nor move further outside it, so
-/// a robot that starts outside can always come back.
+/// A band of robot speeds, m/s (`docs/model.md` §5.4). A plan is infeasible when some step
+/// takes the robot's speed above `max` (by more than 10⁻⁹) while raising it, or below `min`
+/// while lowering it: a plan may not leave the band nor move further outside it, so a robot
+/// that starts outside can always come back.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields, default)]
 #[schema(example = json!({"min": 15.0, "max": 33.0}))]
@@ -251,7 +252,7 @@ impl Default for SpeedBand {
     }
 }
 
-/// IDM parameters of every background vehicle (SPEC §2; the paper's values).
+/// IDM parameters of every background vehicle (`docs/model.md` §2.4; the paper's values).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct BackgroundConfig {
@@ -286,7 +287,7 @@ impl Default for BackgroundConfig {
     }
 }
 
-/// The initial belief and the mixing rate ε (SPEC §4).
+/// The initial belief and the mixing rate ε (`docs/model.md` §4.1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct BeliefConfig {

@@ -1,4 +1,4 @@
-//! The JSON shapes of SPEC §6, shared by the server and its clients.
+//! The JSON shapes of `docs/model.md` §6, shared by the server and its clients.
 //!
 //! These types only describe the wire; [`validate`] turns them into the model's
 //! validated types (parse, don't validate), naming the offending field on failure.

@@ -9,7 +9,7 @@ pub struct TrafficState {
     pub vehicles: Vec<VehicleState>,
 }
 
-/// One vehicle (SPEC §2).
+/// One vehicle (`docs/model.md` §2.1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleState {

@@ -6,8 +6,8 @@ use utoipa::ToSchema;
 use super::{SpeedBand, TrafficState};
 use crate::planner::PlanSpec;
 
-/// The body of `POST /v1/sessions/{id}/plan` (SPEC §5). Planning never changes the
-/// session.
+/// The body of `POST /v1/sessions/{id}/plan` (`docs/model.md` §5). Planning never changes
+/// the session.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PlanRequest {
@@ -133,7 +133,7 @@ pub enum EstimateKind {
     Mean,
 }
 
-/// An influence feature (SPEC §5).
+/// An influence feature (`docs/model.md` §5.5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Feature {

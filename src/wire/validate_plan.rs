@@ -1,4 +1,5 @@
-//! `PlanRequest` → the planner's validated [`PlanSpec`] and start state (SPEC §5, §6).
+//! `PlanRequest` → the planner's validated [`PlanSpec`] and start state (`docs/model.md`
+//! §5, §6).
 
 use super::ValidationErrors;
 use super::{EstimateKind, Feature, Information, PlanMode, PlanRequest, Solver};

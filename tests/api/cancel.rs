@@ -1,4 +1,4 @@
-//! Plans that outlive their request (issue 13, item 2): a plan answered 503 at the
+//! Plans that outlive their request: a plan answered 503 at the
 //! request timeout stops and frees its queue slot at once, and SIGTERM ends the
 //! server within seconds while plans run.
 

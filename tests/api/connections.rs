@@ -1,6 +1,6 @@
-//! The real `coax` binary against connections that never finish their request
-//! (issue 13, item 3): the header-read timeout, the idle keep-alive timeout, the
-//! connection cap and the open-files limit. Loopback only, bounded in count and time.
+//! The real `coax` binary against connections that never finish their request: the
+//! header-read timeout, the idle keep-alive timeout, the connection cap and the
+//! open-files limit. Loopback only, bounded in count and time.
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};

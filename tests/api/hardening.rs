@@ -1,7 +1,6 @@
-//! Issue 13's input defects, each refused with a problem document naming the
-//! field and changing nothing: duplicate objective features (item 9), unbounded
-//! error lists and echoes (item 8), the retry fingerprint (item 10), and the smaller
-//! ones (item 11).
+//! Input defects, each refused with a problem document naming the field and changing
+//! nothing: duplicate objective features, unbounded error lists and echoes, the retry
+//! fingerprint, and smaller ones.
 
 use axum::http::StatusCode;
 use coax::server::SessionStore;

@@ -1,4 +1,4 @@
-//! Integration tests of the HTTP API (SPEC §6), all in one test binary.
+//! Integration tests of the HTTP API (`docs/model.md` §6), all in one test binary.
 
 mod bad_input;
 mod cancel;

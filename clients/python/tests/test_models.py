@@ -83,7 +83,7 @@ def test_plan_response_parses_predicted_states():
     assert plan.stats.solver == "dp"
 
 
-def test_parameter_grid_values_follow_spec_section_1():
+def test_parameter_grid_values_are_evenly_spaced_from_min_to_max():
     g = ParameterGrid("desired_velocity", 0.0, 36.0, 30)
     v = g.values()
     assert len(v) == 30 and v[0] == 0.0 and v[-1] == pytest.approx(36.0)

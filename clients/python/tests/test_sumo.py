@@ -31,7 +31,7 @@ def test_scenario1_in_sumo_estimates_toward_the_truth_without_collisions(base_ur
     assert abs(summary["final_mean"] - TRUTH) < abs(prior_mean - TRUTH)
     assert abs(summary["final_map"] - TRUTH) < abs(run.grid.values()[0] - TRUTH) - 10  # the prior MAP is 0
     assert summary["wall_s"] < 60
-    # SUMO's getLeader gap plus minGap is SPEC §2's gap of the state Coax was sent.
+    # SUMO's getLeader gap plus minGap is docs/model.md §2.2's gap of the state Coax was sent.
     assert summary["max_gap_discrepancy_m"] < 1e-6
     if require_plan():
         assert summary["plan_available"] and summary["plan_calls"] > 0

@@ -17,7 +17,7 @@ use super::AppState;
     info(
         title = "Coax",
         description = "Active probing and influencing of human drivers: sessions hold a \
-belief over the human's parameters (SPEC §1–4) and update it from observations.\n\n\
+belief over the human's parameters (docs/model.md §1–4) and update it from observations.\n\n\
 Errors are RFC 9457 problem documents (`application/problem+json`): 400 for a body \
 that is not JSON or a request with two `Authorization` headers; 404 for an unknown, \
 deleted or expired session (ids are UUIDs in their canonical spelling, hyphenated and \

@@ -14,7 +14,7 @@ use crate::server::extract::ApiJson;
 use crate::server::{AppState, Tenant};
 use crate::wire::{PlanRequest, PlanResponse, Problem};
 
-/// Plans the robot's next actions from the session's current belief (SPEC §5):
+/// Plans the robot's next actions from the session's current belief (`docs/model.md` §5):
 /// `probe` maximises the expected information about the human minus λ·safety cost,
 /// `influence` the feature objective under the session's estimate. Planning runs
 /// on the planner's own thread pool and never changes the session.

@@ -171,7 +171,7 @@ pub fn session_view(id: SessionId, record: &Record) -> SessionView {
 }
 
 /// The MAP and mean estimates of the session's belief, keyed by parameter name, and
-/// the posterior of each model family (SPEC §4).
+/// the posterior of each model family (`docs/model.md` §4.3).
 pub fn estimate(session: &Session) -> Estimate {
     let space = &session.config().space;
     let belief = session.belief();

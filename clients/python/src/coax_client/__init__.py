@@ -1,5 +1,5 @@
 """Python client of Coax, the belief-tracking and planning service for active
-probing of human drivers (SPEC §6), and a SUMO driver (``coax_client.sumo``).
+probing of human drivers (docs/model.md §6), and a SUMO driver (``coax_client.sumo``).
 
 Quick start::
 

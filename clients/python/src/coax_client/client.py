@@ -1,4 +1,4 @@
-"""Synchronous and asynchronous clients of the Coax v1 HTTP API (SPEC §6).
+"""Synchronous and asynchronous clients of the Coax v1 HTTP API (docs/model.md §6).
 
 Both clients have the same methods; the async one's are coroutines::
 

@@ -1,4 +1,4 @@
-"""Typed wire models of the Coax v1 API (``openapi/openapi.json``, SPEC §6).
+"""Typed wire models of the Coax v1 API (``openapi/openapi.json``, docs/model.md §6).
 
 Every model is a plain :mod:`dataclasses` dataclass with
 
@@ -7,7 +7,7 @@ Every model is a plain :mod:`dataclasses` dataclass with
 * ``from_dict(obj)`` -- parse a JSON object the server returned; unknown keys are
   ignored (a newer server may add fields) and kept in ``extra``.
 
-Units follow the SPEC: metres, seconds, m/s, m/s², nats.
+Units follow docs/model.md: metres, seconds, m/s, m/s², nats.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ class _StrEnum(str, enum.Enum):
 
 
 class ParameterName(_StrEnum):
-    """An estimable field of the human model (SPEC §1)."""
+    """An estimable field of the human model (docs/model.md §1.1)."""
 
     DESIRED_VELOCITY = "desired_velocity"
     DESIRED_HEADWAY = "desired_headway"
@@ -71,7 +71,7 @@ class ParameterName(_StrEnum):
 
 
 class HumanModelName(_StrEnum):
-    """The human model family the robot holds (SPEC §3)."""
+    """The human model family the robot holds (docs/model.md §3)."""
 
     FEATURES = "features"
     IDM = "idm"
@@ -106,7 +106,7 @@ class EstimateKind(_StrEnum):
 
 
 class Feature(_StrEnum):
-    """Influence features (SPEC §5)."""
+    """Influence features (docs/model.md §5.5)."""
 
     ROBOT_SPEED = "robot_speed"
     HUMAN_SPEED = "human_speed"
@@ -248,7 +248,7 @@ class ActionGrid(_Model):
 
 @dataclass
 class FeatureWeights(_Model):
-    """Weights of the ``features`` utility (SPEC §3). ``None``: the server's default."""
+    """Weights of the ``features`` utility (docs/model.md §3.1). ``None``: the server's default."""
 
     speed: Optional[float] = None
     accel: Optional[float] = None
@@ -263,7 +263,7 @@ HumanModels = Union[HumanModelName, str, List[Union[HumanModelName, str]]]
 
 @dataclass
 class HumanConfig(_Model):
-    """The human model the robot holds (SPEC §3). ``None``: the server's default.
+    """The human model the robot holds (docs/model.md §3). ``None``: the server's default.
 
     ``model`` is one family (``"features"``, ``"idm"``) or a list of distinct
     families, e.g. ``["features", "idm"]``: Φ then holds every grid point once per
@@ -322,7 +322,7 @@ class RobotConfig(_Model):
 
 @dataclass
 class BackgroundConfig(_Model):
-    """IDM parameters the server uses for background vehicles (SPEC §2)."""
+    """IDM parameters the server uses for background vehicles (docs/model.md §2.4)."""
 
     a_max: Optional[float] = None
     b: Optional[float] = None
@@ -457,7 +457,7 @@ class FeatureTarget(_Model):
 
 @dataclass
 class PlanRequest(_Model):
-    """Body of ``POST /v1/sessions/{id}/plan`` (SPEC §5–6)."""
+    """Body of ``POST /v1/sessions/{id}/plan`` (docs/model.md §5–6)."""
 
     mode: Union[PlanMode, str]
     state: TrafficState

@@ -1,4 +1,4 @@
-//! A typed async client for the Coax v1 API (SPEC §6).
+//! A typed async client for the Coax v1 API (`docs/model.md` §6).
 //!
 //! The request and response types are the server's own ([`coax::wire`]), so the two
 //! cannot drift apart. Observations are retried on transport errors and 5xx answers:

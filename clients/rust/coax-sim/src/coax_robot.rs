@@ -1,5 +1,5 @@
 //! The robot that Coax drives: it reports every step to the server and follows the
-//! plans the server returns (SCENARIOS.md, issue 4's robot loop).
+//! plans the server returns.
 //!
 //! Each step the controller sends the observation of the step before it — the state
 //! `s` the accelerations came from, the robot's `u_R` and the human's `u_H` (read

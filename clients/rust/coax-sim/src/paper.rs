@@ -1,7 +1,7 @@
 //! The paper's two case studies against a Coax server: each experiment run with the
 //! active and the passive robot, then summarised beside the paper's numbers.
 //!
-//! Experiments (SCENARIOS.md):
+//! Experiments (the worlds are [`crate::scenario`]'s):
 //! - `velocity`: scenario 1, the `features` model estimating `desired_velocity`
 //!   (30 values 0…36 m/s); the robot blocks a fast human so it changes lanes.
 //! - `headway`: scenario 2, well-posed variant: the `idm` model estimating
@@ -34,7 +34,7 @@ use crate::vehicle::VehicleClass;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Experiment {
-    /// The world (SCENARIOS.md).
+    /// The world ([`crate::scenario`]).
     pub world: ScenarioConfig,
     /// The session the robot creates on the server.
     pub session: wire::SessionConfig,
@@ -154,7 +154,7 @@ impl Default for PaperConfig {
         // The `following` weight sets how far above its own speed a human that keeps
         // a gap is read to want to drive: 50 (the server's default is 100, tuned
         // for the probe objective alone) lets the passive robot's estimate sink
-        // toward its own speed as SCENARIOS.md describes, and probing still pays.
+        // toward its own speed, and probing still pays.
         let velocity_human = wire::HumanConfig {
             weights: wire::FeatureWeights {
                 following: 50.0,
@@ -319,7 +319,7 @@ pub struct RunRecord {
     pub model_confident: Option<ModelReached>,
 }
 
-/// `summary.json`'s entry for one run (issue 4's fields).
+/// `summary.json`'s entry for one run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunEntry {
     /// Final MAP estimate, in the parameter's unit.
@@ -527,7 +527,7 @@ fn robot_gap_at_merge(record: &RunRecord, merge_time: Option<f64>) -> Option<f64
     }
 }
 
-/// The paper's figures for the summary table (SCENARIOS.md).
+/// The paper's figures for the summary table.
 pub fn paper_reference() -> BTreeMap<&'static str, serde_json::Value> {
     use serde_json::json;
     BTreeMap::from([

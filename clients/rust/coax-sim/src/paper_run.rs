@@ -60,7 +60,7 @@ pub fn run_one(
 #[derive(Debug, Serialize)]
 pub struct Summary {
     pub experiments: BTreeMap<String, BTreeMap<String, RunEntry>>,
-    /// The paper's figures (SCENARIOS.md), for comparison.
+    /// The paper's figures ([`crate::paper::paper_reference`]), for comparison.
     pub paper: BTreeMap<&'static str, serde_json::Value>,
     /// Wall-clock time of the whole run, s.
     pub wall_s: f64,

@@ -1,5 +1,5 @@
 //! The paper's case studies end to end, against an embedded Coax server over HTTP:
-//! what SCENARIOS.md and issue 4 expect of a faithful implementation.
+//! the runs complete, and the active robot shows the paper's effects.
 
 use std::sync::OnceLock;
 

@@ -1,1 +1,1 @@
-"""Coax driving SUMO: scenario 1 of SCENARIOS.md (``python -m coax_client.sumo``)."""
+"""Coax driving SUMO: the paper's scenario 1 (``python -m coax_client.sumo``)."""

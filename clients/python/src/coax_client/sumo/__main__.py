@@ -1,6 +1,6 @@
 """``python -m coax_client.sumo scenario1 --server URL`` (or ``--embedded``).
 
-Runs SCENARIOS.md's scenario 1 in SUMO with Coax driving the robot, writes
+Runs the paper's scenario 1 in SUMO with Coax driving the robot, writes
 ``<out>/scenario1.csv`` (one row per step), ``<out>/scenario1.json`` (summary and
 belief snapshots) and ``<out>/scenario1.png``, and exits non-zero on a collision, a
 server error, or (with ``--require-plan``) a server without ``/plan``.
@@ -89,7 +89,7 @@ def _parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="scenario", required=True)
     s = sub.add_parser("scenario1", help="probe desired velocity, then block a fast human",
-                       description="Scenario 1 of SCENARIOS.md in SUMO, with Coax driving the robot.",
+                       description="The paper's scenario 1 in SUMO, with Coax driving the robot.",
                        formatter_class=_HelpFormatter)
     where = s.add_mutually_exclusive_group(required=True)
     where.add_argument("--server", help="Coax base URL, e.g. http://127.0.0.1:8080")

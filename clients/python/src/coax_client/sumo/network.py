@@ -36,7 +36,7 @@ def sumo_binary(name: str) -> str:
 
 @dataclass
 class IdmType:
-    """A SUMO vType with ``carFollowModel="IDM"`` (SCENARIOS.md's IDM drivers)."""
+    """A SUMO vType with ``carFollowModel="IDM"`` (the scenario's IDM drivers)."""
 
     accel: float = 0.73
     decel: float = 1.67
@@ -64,7 +64,8 @@ class IdmType:
 
 @dataclass
 class Layout:
-    """Where everyone starts (SCENARIOS.md scenario 1; the Rust coax-sim's layout).
+    """Where everyone starts (scenario 1 as the Rust coax-sim lays it out,
+    ``clients/rust/coax-sim/src/scenario.rs``).
 
     The human starts at ``human_x`` in lane 0 at ``human_v``; the robot ``headway`` m
     ahead of it (bumper to bumper) at ``robot_v``. ``background_count`` vehicles in

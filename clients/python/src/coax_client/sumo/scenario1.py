@@ -1,10 +1,10 @@
-"""Scenario 1 of SCENARIOS.md in SUMO, with Coax driving the robot.
+"""The paper's scenario 1 (as coax-sim lays it out) in SUMO, with Coax driving the robot.
 
 The world is SUMO's: the human and the background vehicles are SUMO IDM drivers
 (``carFollowModel="IDM"``), the human changes lanes by SUMO's LC2013 model, the
 background keeps its lane (TraCI ``setLaneChangeMode(bg, 0)``, so the left lane's
 traffic does not drift into the robot's lane by LC2013's keep-right rule). SUMO
-integrates ballistically (``--step-method.ballistic``), which is SPEC §2's update.
+integrates ballistically (``--step-method.ballistic``), which is docs/model.md §2.3's update.
 
 The robot is driven through TraCI: ``setSpeedMode(robot, 0)`` (no safe-speed,
 acceleration or deceleration checks: the robot drives exactly what Coax plans) and
@@ -181,7 +181,7 @@ class Scenario1:
         self.decision_t: Optional[float] = None
         self.human_lane_changes: List[Tuple[float, int, int]] = []
         self.session_id: Optional[str] = None
-        # |SUMO getLeader gap + minGap − SPEC §2 gap from the state sent|, m.
+        # |SUMO getLeader gap + minGap − docs/model.md §2.2 gap from the state sent|, m.
         self.max_gap_discrepancy = 0.0
         self.grid = ParameterGrid("desired_velocity", config.grid_min, config.grid_max, config.grid_count)
 
@@ -326,7 +326,7 @@ class Scenario1:
             "--step-length", str(c.dt),
             "--step-method.ballistic", "true",
             "--collision.action", "warn",
-            # A collision is a physical overlap (SPEC §5), not a gap below minGap.
+            # A collision is a physical overlap (docs/model.md §5.3), not a gap below minGap.
             "--collision.mingap-factor", "0",
             "--time-to-teleport", "-1",
             "--no-step-log", "true",
@@ -537,8 +537,8 @@ class Scenario1:
 
 
 def _spec_gap(state: TrafficState, me: VehicleState) -> float:
-    """SPEC §2's gap of ``me`` in ``state``: to the nearest vehicle ahead in its lane,
-    ``x_j − x_i − length_j``; NaN without a leader."""
+    """The gap of ``me`` in ``state`` (docs/model.md §2.2): to the nearest vehicle ahead
+    in its lane, ``x_j − x_i − length_j``; NaN without a leader."""
     ahead = [v for v in state.vehicles if v.id != me.id and v.lane == me.lane and v.x > me.x]
     if not ahead:
         return math.nan

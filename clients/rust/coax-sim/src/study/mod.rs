@@ -1,5 +1,5 @@
 //! `coax-sim study`: does probing help? A seeded population of humans through every
-//! policy, paired, summarised with confidence intervals (issue 16).
+//! policy, paired, summarised with confidence intervals.
 //!
 //! ```text
 //! for human i in 0..N (drawn from (seed, i), population.rs):

@@ -1,7 +1,6 @@
 //! What the study says to and reads from the server about the human model: the one
 //! place that builds a study session and the one place that reads the model
-//! posterior. Issue 15 adds several-model beliefs and a robot speed band to the
-//! wire.
+//! posterior, including the wire's several-model beliefs and robot speed band.
 
 use std::collections::BTreeMap;
 
