@@ -31,23 +31,48 @@ async fn the_served_openapi_document_equals_the_committed_one() {
     );
 }
 
+/// Every operation of the route table, and nothing else: a route added to the table
+/// without being listed here fails this test, so it cannot go unchecked.
+const OPERATIONS: [(&str, &str); 8] = [
+    ("/v1/sessions", "post"),
+    ("/v1/sessions/{id}", "get"),
+    ("/v1/sessions/{id}", "delete"),
+    ("/v1/sessions/{id}/observations", "post"),
+    ("/v1/sessions/{id}/plan", "post"),
+    ("/healthz", "get"),
+    ("/readyz", "get"),
+    ("/metrics", "get"),
+];
+
 #[tokio::test]
-async fn the_document_is_openapi_3_1_with_every_route_of_spec_section_6() {
+async fn the_document_is_openapi_3_1_with_every_route_and_problem_bodies_for_errors() {
     let doc = TestApp::new().get("/openapi.json").await.json();
     assert!(doc["openapi"]
         .as_str()
         .is_some_and(|v| v.starts_with("3.1")));
-    for (path, method) in [
-        ("/v1/sessions", "post"),
-        ("/v1/sessions/{id}", "get"),
-        ("/v1/sessions/{id}", "delete"),
-        ("/v1/sessions/{id}/observations", "post"),
-        ("/healthz", "get"),
-        ("/readyz", "get"),
-        ("/metrics", "get"),
-    ] {
+    const METHODS: [&str; 8] = [
+        "get", "put", "post", "delete", "options", "head", "patch", "trace",
+    ];
+    let mut documented: Vec<(String, String)> = Vec::new();
+    for (path, item) in doc["paths"].as_object().expect("paths") {
+        for method in item.as_object().expect("path item").keys() {
+            if METHODS.contains(&method.as_str()) {
+                documented.push((path.clone(), method.clone()));
+            }
+        }
+    }
+    let mut expected: Vec<(String, String)> = OPERATIONS
+        .iter()
+        .map(|(p, m)| (p.to_string(), m.to_string()))
+        .collect();
+    documented.sort();
+    expected.sort();
+    assert_eq!(
+        documented, expected,
+        "the documented operations are not the list"
+    );
+    for (path, method) in OPERATIONS {
         let op = &doc["paths"][path][method];
-        assert!(op.is_object(), "{method} {path} is missing");
         let responses = op["responses"].as_object().expect("responses");
         for (status, response) in responses {
             if status.starts_with('4') || status.starts_with('5') {

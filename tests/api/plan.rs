@@ -159,7 +159,12 @@ async fn a_full_plan_queue_answers_503_with_retry_after_and_frees_its_slots() {
     let problem = r.problem(StatusCode::SERVICE_UNAVAILABLE);
     assert_eq!(problem["type"], "urn:coax:problem:planner-busy");
     assert_eq!(r.header("retry-after"), Some("1"));
-    assert!(problem["detail"].as_str().unwrap().contains('2'));
+    assert_eq!(problem["title"], "Planner busy");
+    // The limit the client ran into, and that retrying later is the remedy.
+    assert_eq!(
+        problem["detail"],
+        "the planner is busy with its limit of 2 queued plans; retry later"
+    );
     let metrics = app.get("/metrics").await.text();
     assert!(metrics.contains("coax_plans_rejected_total 1"), "{metrics}");
 
