@@ -5,6 +5,9 @@
 //! - [`planner`]: the probe and influence planners of `docs/model.md` §5 (dp, exhaustive).
 //! - [`wire`]: the JSON shapes of `docs/model.md` §6 and their validation into the model.
 //! - `server` (feature `server`, default): the HTTP service.
+//!
+//! `docs/architecture.md` describes the layout, the direction of imports and where a
+//! new model, solver, store or endpoint goes.
 
 pub mod limits;
 pub mod model;
