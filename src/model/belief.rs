@@ -172,15 +172,6 @@ pub fn entropy(b: &[f64]) -> f64 {
         .sum::<f64>()
 }
 
-/// `KL(a‖m) = Σ_{a > 0} a·ln(a/m)`, nats.
-pub fn kl(a: &[f64], m: &[f64]) -> f64 {
-    a.iter()
-        .zip(m)
-        .filter(|(&p, _)| p > 0.0)
-        .map(|(&p, &q)| p * (p / q).ln())
-        .sum()
-}
-
 /// `JSD(a, b) = ½·KL(a‖m) + ½·KL(b‖m)`, `m = (a + b)/2`, nats; in `[0, ln 2]`.
 ///
 /// Summed in one pass without materialising `m`, with `p/m` written `2p/(p + q)`:

@@ -22,15 +22,6 @@ pub enum Param {
 }
 
 impl Param {
-    pub const ALL: [Param; 6] = [
-        Param::DesiredVelocity,
-        Param::DesiredHeadway,
-        Param::TimeGap,
-        Param::MinGap,
-        Param::AMax,
-        Param::B,
-    ];
-
     /// The wire name (`docs/model.md` §1.1).
     pub fn name(self) -> &'static str {
         match self {
@@ -41,10 +32,6 @@ impl Param {
             Param::AMax => "a_max",
             Param::B => "b",
         }
-    }
-
-    pub fn from_name(name: &str) -> Option<Param> {
-        Param::ALL.into_iter().find(|p| p.name() == name)
     }
 
     /// Whether the model family has this field (the table of `docs/model.md` §1.1).
@@ -254,13 +241,5 @@ mod tests {
         );
         let masses = space.family_masses(&[0.1, 0.2, 0.3, 0.0, 0.25, 0.15]);
         assert!((masses[0] - 0.6).abs() < 1e-15 && (masses[1] - 0.4).abs() < 1e-15);
-    }
-
-    #[test]
-    fn parameter_names_round_trip() {
-        for p in Param::ALL {
-            assert_eq!(Param::from_name(p.name()), Some(p));
-        }
-        assert_eq!(Param::from_name("speed"), None);
     }
 }

@@ -13,7 +13,7 @@ pub mod session;
 pub mod speed_band;
 
 pub use action_table::ActionTable;
-pub use belief::{entropy, jsd, kl, Belief, BeliefError};
+pub use belief::{entropy, jsd, Belief, BeliefError};
 pub use dynamics::{ballistic, transition, transition_into, Role, State, StateError, Vehicle};
 pub use grid::{Grid, GridError};
 pub use human::{FeatureWeights, HumanModel, HumanParams, ModelFamily, ResponseContext};

@@ -149,15 +149,6 @@ impl RolloutSet {
         &self.branches[..self.len]
     }
 
-    /// The branch followed by hypothesis `hyp`, if it is a member.
-    pub fn branch_of(&self, hyp: usize) -> Option<&Branch> {
-        self.branches().iter().find(|b| {
-            self.members[b.start..b.end]
-                .iter()
-                .any(|m| m.hyp as usize == hyp)
-        })
-    }
-
     fn next_slot(&mut self, template: &State) -> &mut Branch {
         if self.len == self.branches.len() {
             self.branches.push(Branch {

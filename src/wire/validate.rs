@@ -188,9 +188,11 @@ impl SessionConfig {
             c.non_negative(&format!("human.weights.{name}"), x);
         }
         let families = families(&mut c, &h.model);
-        let has_idm = families
-            .as_ref()
-            .is_some_and(|f| f.contains(&ModelFamily::Idm));
+        // A family that divides by v0 (`idm`) needs it above 0 even when it is fixed.
+        let needs_positive_velocity = families.as_ref().is_some_and(|f| {
+            f.iter()
+                .any(|&family| Param::DesiredVelocity.must_be_positive_in(family))
+        });
         for (name, x) in [
             ("desired_velocity", h.desired_velocity),
             ("desired_headway", h.desired_headway),
@@ -203,7 +205,7 @@ impl SessionConfig {
         for (name, x) in [("a_max", h.a_max), ("b", h.b), ("delta", h.delta)] {
             c.positive(&format!("human.{name}"), x);
         }
-        if has_idm {
+        if needs_positive_velocity {
             c.positive("human.desired_velocity", h.desired_velocity);
         }
 
@@ -361,15 +363,19 @@ fn parameter_axes(
         }
         match c.grid(&field, p.min, p.max, p.count, limits.max_hypotheses) {
             Some(grid) => {
-                let needs_positive = families.iter().any(|&f| param.must_be_positive_in(f));
-                if needs_positive && grid.min() <= 0.0 {
+                let needs_positive = families.iter().find(|&&f| param.must_be_positive_in(f));
+                if let Some(family) = needs_positive.filter(|_| grid.min() <= 0.0) {
                     c.errors.push(
                         format!("{field}.min"),
-                        format!("`{}` must stay above 0 in the idm model", param.name()),
+                        format!(
+                            "`{}` must stay above 0 in the {} model",
+                            param.name(),
+                            family.name()
+                        ),
                     );
                     ok = false;
                 }
-                if !needs_positive && grid.min() < 0.0 {
+                if needs_positive.is_none() && grid.min() < 0.0 {
                     c.errors.push(
                         format!("{field}.min"),
                         format!("`{}` must be ≥ 0", param.name()),
