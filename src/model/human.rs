@@ -1,16 +1,16 @@
 //! The human model the robot holds: utilities, likelihood and predicted response
-//! (SPEC §3).
+//! (`docs/model.md` §3).
 
 use super::dynamics::{ballistic, State};
 use super::grid::Grid;
 use super::idm::IdmParams;
 use crate::numerics::log_sum_exp_reference;
 
-/// The human under one hypothesis φ = (family, θ): the model family that scores it
-/// and the fields of SPEC §6's `human` object, the estimated ones set by θ.
+/// The human under one hypothesis φ = (family, θ): the model family that scores it and the
+/// fields of the `human` object (`docs/model.md` §3.4), the estimated ones set by θ.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HumanParams {
-    /// The model family whose utility scores this hypothesis (SPEC §3, several models).
+    /// The model family whose utility scores this hypothesis (`docs/model.md` §3.5).
     pub family: ModelFamily,
     /// V / IDM v0, m/s.
     pub desired_velocity: f64,
@@ -31,22 +31,28 @@ pub struct HumanParams {
 }
 
 impl Default for HumanParams {
+    /// [`HumanParams::DEFAULT`].
     fn default() -> Self {
-        Self {
-            family: ModelFamily::Features,
-            desired_velocity: 25.0,
-            desired_headway: 30.0,
-            min_gap: 2.0,
-            time_gap: 1.5,
-            a_max: 0.73,
-            b: 1.67,
-            delta: 4.0,
-            b_max: 9.0,
-        }
+        Self::DEFAULT
     }
 }
 
 impl HumanParams {
+    /// The human's defaults (`docs/model.md` §3.4): the paper's IDM driver
+    /// ([`IdmParams::PAPER`]) for the shared fields, a desired headway G of 30 m, and
+    /// the `features` family.
+    pub const DEFAULT: Self = Self {
+        family: ModelFamily::Features,
+        desired_velocity: IdmParams::PAPER.v0,
+        desired_headway: 30.0,
+        min_gap: IdmParams::PAPER.min_gap,
+        time_gap: IdmParams::PAPER.time_gap,
+        a_max: IdmParams::PAPER.a_max,
+        b: IdmParams::PAPER.b,
+        delta: IdmParams::PAPER.delta,
+        b_max: IdmParams::PAPER.b_max,
+    };
+
     /// These parameters as an IDM driver: v0 = V, T = T_h, s0 = s0_h.
     pub fn idm(&self) -> IdmParams {
         IdmParams {
@@ -71,7 +77,39 @@ pub struct FeatureWeights {
     pub following: f64,
 }
 
-/// A model family of SPEC §3: how a hypothesis scores the human's actions.
+impl FeatureWeights {
+    /// The default weights: speed 1, accel 1, headway 0, safety 1, following 100.
+    ///
+    /// Calibrated on scenario 1's following state (`docs/planner.md`): the human 45 m
+    /// behind the robot, both at 20 m/s, belief after 5 s of passive observation of an
+    /// IDM human with v0 = 25 (it peaks at 22.3–23.6 m/s under these weights). With
+    /// speed = accel = 1 the greedy response is `u ≈ 0.1·(V − v)`, so V shows in the
+    /// human's action; `following` is what makes that depend on the robot
+    /// (`docs/model.md` §3.1). At `following` = 1 (or 20) its pull at 40–60 m is too
+    /// weak, and braking, which pushes every hypothesis against the action grid's edge
+    /// differently, is the most informative plan; at 100 the follower's response is
+    /// dominated by the gap when the robot stays close, so the probe plan is to
+    /// accelerate away (5 s at +2 m/s²: info_gain 0.078 nats against 0.060 braking at
+    /// −3 and 0.054 holding speed); past ~150 holding speed is as informative again.
+    /// `safety` 1 only acts when the gap is below `s0_h + T_h·v'`; `headway` is off
+    /// unless the desired headway is estimated.
+    pub const DEFAULT: Self = Self {
+        speed: 1.0,
+        accel: 1.0,
+        headway: 0.0,
+        safety: 1.0,
+        following: 100.0,
+    };
+}
+
+impl Default for FeatureWeights {
+    /// [`FeatureWeights::DEFAULT`].
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// A model family (`docs/model.md` §3): how a hypothesis scores the human's actions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ModelFamily {
     /// The weighted utility over the next state, with the session's [`FeatureWeights`].
@@ -81,7 +119,7 @@ pub enum ModelFamily {
 }
 
 impl ModelFamily {
-    /// The wire name of SPEC §3.
+    /// The wire name (`docs/model.md` §3).
     pub fn name(self) -> &'static str {
         match self {
             ModelFamily::Features => "features",
@@ -110,8 +148,8 @@ pub struct HumanModel {
 /// What the human's utility needs of `(s, u_R)`, independent of φ and of the human's
 /// action: the human's own kinematics and its leader's position after the step.
 ///
-/// The leader is taken from `s` (SPEC §2); it moves by its own action (the robot's
-/// `u_R`, or a background vehicle's IDM acceleration from `s`), which the human's
+/// The leader is taken from `s` (`docs/model.md` §2.2); it moves by its own action (the
+/// robot's `u_R`, or a background vehicle's IDM acceleration from `s`), which the human's
 /// action cannot change.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ResponseContext {
@@ -165,10 +203,15 @@ impl ResponseContext {
 }
 
 impl HumanModel {
-    /// The utility `r_φ(s, u_R, u)` of SPEC §3 for the human parameters `p` of one
-    /// hypothesis: `features` (`features_reward`, the formula is there) on the
-    /// human's next speed and gap, or `idm`'s `r = −(u − a_φ)²`, a_φ the IDM
-    /// acceleration of the human in `s`.
+    /// The default Boltzmann rationality β.
+    pub const DEFAULT_RATIONALITY: f64 = 1.0;
+    /// The default action grid U^H: −4…2 m/s² in 25 steps of 0.25.
+    pub const DEFAULT_ACTIONS: Grid = Grid::constant(-4.0, 2.0, 25);
+
+    /// The utility `r_φ(s, u_R, u)` of `docs/model.md` §3 for the human parameters `p` of
+    /// one hypothesis: `features` (`features_reward`, the formula is there) on the human's
+    /// next speed and gap, or `idm`'s `r = −(u − a_φ)²`, a_φ the IDM acceleration of the
+    /// human in `s`.
     #[inline]
     pub fn reward(&self, ctx: &ResponseContext, p: &HumanParams, u: f64) -> f64 {
         match p.family {
@@ -202,8 +245,8 @@ impl HumanModel {
         }
     }
 
-    /// `log p(u | s, u_R, φ) = β·r_φ(u) − log Σ_{ũ ∈ U^H} exp(β·r_φ(ũ))` (SPEC §3),
-    /// with the log-sum-exp shifted by its maximum so that it never overflows.
+    /// `log p(u | s, u_R, φ) = β·r_φ(u) − log Σ_{ũ ∈ U^H} exp(β·r_φ(ũ))` (`docs/model.md`
+    /// §3.3), with the log-sum-exp shifted by its maximum so that it never overflows.
     /// `scratch` has length |U^H|.
     pub fn log_likelihood(
         &self,

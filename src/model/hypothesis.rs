@@ -1,5 +1,5 @@
-//! Estimated parameters and the hypothesis set Φ (SPEC §1), over one or several
-//! model families (SPEC §3, several models).
+//! Estimated parameters and the hypothesis set Φ (`docs/model.md` §1), over one or several
+//! model families (`docs/model.md` §1.4).
 
 use super::grid::Grid;
 use super::human::{HumanParams, ModelFamily};
@@ -22,16 +22,7 @@ pub enum Param {
 }
 
 impl Param {
-    pub const ALL: [Param; 6] = [
-        Param::DesiredVelocity,
-        Param::DesiredHeadway,
-        Param::TimeGap,
-        Param::MinGap,
-        Param::AMax,
-        Param::B,
-    ];
-
-    /// The wire name of SPEC §1.
+    /// The wire name (`docs/model.md` §1.1).
     pub fn name(self) -> &'static str {
         match self {
             Param::DesiredVelocity => "desired_velocity",
@@ -43,11 +34,7 @@ impl Param {
         }
     }
 
-    pub fn from_name(name: &str) -> Option<Param> {
-        Param::ALL.into_iter().find(|p| p.name() == name)
-    }
-
-    /// Whether the model family has this field (SPEC §1's table).
+    /// Whether the model family has this field (the table of `docs/model.md` §1.1).
     pub fn is_estimable_in(self, family: ModelFamily) -> bool {
         match family {
             ModelFamily::Features => !matches!(self, Param::AMax | Param::B),
@@ -254,13 +241,5 @@ mod tests {
         );
         let masses = space.family_masses(&[0.1, 0.2, 0.3, 0.0, 0.25, 0.15]);
         assert!((masses[0] - 0.6).abs() < 1e-15 && (masses[1] - 0.4).abs() < 1e-15);
-    }
-
-    #[test]
-    fn parameter_names_round_trip() {
-        for p in Param::ALL {
-            assert_eq!(Param::from_name(p.name()), Some(p));
-        }
-        assert_eq!(Param::from_name("speed"), None);
     }
 }

@@ -1,5 +1,5 @@
-//! The mathematics of SPEC §1–4: grids and hypotheses, vehicles and their dynamics,
-//! Treiber's IDM, the human model and beliefs. Nothing here knows about HTTP.
+//! The mathematics of `docs/model.md` §1–4: grids and hypotheses, vehicles and their
+//! dynamics, Treiber's IDM, the human model and beliefs. Nothing here knows about HTTP.
 
 pub mod action_table;
 pub mod belief;
@@ -13,7 +13,7 @@ pub mod session;
 pub mod speed_band;
 
 pub use action_table::ActionTable;
-pub use belief::{entropy, jsd, kl, Belief, BeliefError};
+pub use belief::{entropy, jsd, Belief, BeliefError};
 pub use dynamics::{ballistic, transition, transition_into, Role, State, StateError, Vehicle};
 pub use grid::{Grid, GridError};
 pub use human::{FeatureWeights, HumanModel, HumanParams, ModelFamily, ResponseContext};

@@ -9,7 +9,7 @@ pub struct TrafficState {
     pub vehicles: Vec<VehicleState>,
 }
 
-/// One vehicle (SPEC §2).
+/// One vehicle (`docs/model.md` §2.1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleState {
@@ -24,12 +24,12 @@ pub struct VehicleState {
     pub v: f64,
     /// Length, m.
     #[serde(default = "default_length")]
-    #[schema(default = 5.0)]
+    #[schema(default = default_length)]
     pub length: f64,
 }
 
 fn default_length() -> f64 {
-    5.0
+    crate::model::Vehicle::DEFAULT_LENGTH
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
