@@ -1,4 +1,7 @@
-//! Treiber's Intelligent Driver Model (`docs/model.md` §2.4).
+//! Treiber's Intelligent Driver Model (`docs/model.md` §2.4), as the robot models the
+//! human and drives itself. The simulator keeps its own copy (coax-sim's `idm.rs`)
+//! on purpose: its world is the ground truth and must not move when this model
+//! does; a test there holds the two together on a grid of states.
 
 /// IDM parameters. Requirements: `a_max > 0`, `b > 0`, `v0 > 0`, `delta > 0`,
 /// `b_max ≥ 0`, `time_gap ≥ 0`, `min_gap ≥ 0`.
