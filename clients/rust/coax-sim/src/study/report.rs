@@ -321,22 +321,40 @@ pub fn markdown(s: &Study, command: &str) -> String {
             .collect();
         let _ = writeln!(md, "| {} | {} |", escape(label), cells.join(" | "));
     }
-    if !s.paired.is_empty() {
-        md.push_str("\n## Paired differences active − X (same humans, same noise)\n\n");
-        let names: Vec<String> = s.paired.keys().cloned().collect();
+    // One row per (metric, label): the paired differences active − X of every X.
+    let paired = |md: &mut String, title: &str, first: &str, rows: &[(String, String)]| {
+        if s.paired.is_empty() {
+            return;
+        }
+        let _ = write!(md, "\n## {title}\n\n");
+        let names: Vec<&String> = s.paired.keys().collect();
         let cols: Vec<String> = names
             .iter()
             .map(|k| k.replace("active-vs-", "active − "))
             .collect();
-        header(&mut md, "metric", &cols);
-        for (key, label) in shown(s.scenario) {
+        header(md, first, &cols);
+        for (metric, label) in rows {
             let cells: Vec<String> = names
                 .iter()
-                .map(|k| s.paired[k].get(key).map_or("–".into(), |i| cell(i, 2, n)))
+                .map(|k| {
+                    s.paired[*k]
+                        .get(metric.as_str())
+                        .map_or("–".into(), |i| cell(i, 2, n))
+                })
                 .collect();
-            let _ = writeln!(md, "| {} | {} |", escape(label), cells.join(" | "));
+            let _ = writeln!(md, "| {label} | {} |", cells.join(" | "));
         }
-    }
+    };
+    let rows: Vec<(String, String)> = shown(s.scenario)
+        .into_iter()
+        .map(|(key, label)| (key.to_string(), escape(label)))
+        .collect();
+    paired(
+        &mut md,
+        "Paired differences active − X (same humans, same noise)",
+        "metric",
+        &rows,
+    );
     let mut keys: Vec<String> = s.times.iter().map(|&t| time_key(t)).collect();
     keys.push("decision".into());
     let over_time = |md: &mut String, title: &str, metric: &str| {
@@ -372,31 +390,17 @@ pub fn markdown(s: &Study, command: &str) -> String {
                 &format!("model_{model}"),
             );
         }
-        if !s.paired.is_empty() {
-            let model = &s.models[s.models.len() - 1];
-            let _ = write!(
-                md,
-                "\n## Paired differences of the mass on `{model}`, active − X\n\n"
-            );
-            let names: Vec<String> = s.paired.keys().cloned().collect();
-            let cols: Vec<String> = names
-                .iter()
-                .map(|k| k.replace("active-vs-", "active − "))
-                .collect();
-            header(&mut md, "t (s)", &cols);
-            for key in &keys {
-                let metric = format!("model_{model}_at_{key}");
-                let cells: Vec<String> = names
-                    .iter()
-                    .map(|k| {
-                        s.paired[k]
-                            .get(&metric)
-                            .map_or("–".into(), |i| cell(i, 2, n))
-                    })
-                    .collect();
-                let _ = writeln!(md, "| {key} | {} |", cells.join(" | "));
-            }
-        }
+        let model = &s.models[s.models.len() - 1];
+        let rows: Vec<(String, String)> = keys
+            .iter()
+            .map(|key| (format!("model_{model}_at_{key}"), key.clone()))
+            .collect();
+        paired(
+            &mut md,
+            &format!("Paired differences of the mass on `{model}`, active − X"),
+            "t (s)",
+            &rows,
+        );
     }
     let unit = match s.scenario {
         Scenario::Velocity => "true v0 (m/s)",
