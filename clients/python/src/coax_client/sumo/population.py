@@ -58,7 +58,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 from ..client import Client
 from ..errors import CoaxError
 from . import stats
-from .scenario1 import Scenario1, Scenario1Config, ScenarioFailed
+from .scenario1 import Scenario1, Scenario1Config, ScenarioFailed, jsonable
 
 log = logging.getLogger("coax_client.sumo")
 
@@ -388,18 +388,6 @@ def markdown(study: Dict[str, Any], summary, paired) -> str:
     return "\n".join(lines)
 
 
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, stats.Interval):
-        return _jsonable(obj.to_dict())
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
 def study(base: Scenario1Config, seed: int, humans: int, url: str, jobs: int, out: Path,
           command: str) -> Dict[str, Any]:
     """Draws, runs, summarises and writes ``population.json`` and ``population.md``
@@ -431,7 +419,7 @@ def study(base: Scenario1Config, seed: int, humans: int, url: str, jobs: int, ou
         "config": config,
         "timing": {"jobs": jobs, "wall_s": time.monotonic() - started, "runs": timings},
     }
-    doc = _jsonable(doc)
+    doc = jsonable(doc)
     out.mkdir(parents=True, exist_ok=True)
     (out / "population.json").write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
     (out / "population.md").write_text(markdown(doc, summary, paired))

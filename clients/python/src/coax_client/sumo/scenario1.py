@@ -514,7 +514,7 @@ class Scenario1:
             "max_gap_discrepancy_m": self.max_gap_discrepancy,
             "wall_s": getattr(self, "wall_s", None),
             "snapshots": [{k: v for k, v in s.items() if k != "belief"} for s in self.snapshots],
-            "config": _jsonable(asdict(c)),
+            "config": jsonable(asdict(c)),
         }
 
     def write_csv(self, path: Path) -> None:
@@ -533,7 +533,7 @@ class Scenario1:
         full = dict(summary)
         full["belief_snapshots"] = self.snapshots
         full["grid"] = self.grid.values()
-        path.write_text(json.dumps(_jsonable(full), indent=2, allow_nan=False, default=str))
+        path.write_text(json.dumps(jsonable(full), indent=2, allow_nan=False, default=str))
 
 
 def _spec_gap(state: TrafficState, me: VehicleState) -> float:
@@ -552,11 +552,15 @@ def _fmt(v: Any) -> Any:
     return v
 
 
-def _jsonable(obj: Any) -> Any:
+def jsonable(obj: Any) -> Any:
+    """``obj`` as plain JSON values: containers walked, non-finite floats as None, and
+    anything with a ``to_dict`` (the population study's intervals) by that."""
+    if hasattr(obj, "to_dict"):
+        return jsonable(obj.to_dict())
     if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
+        return {k: jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
+        return [jsonable(v) for v in obj]
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     return obj
