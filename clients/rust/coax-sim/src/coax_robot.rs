@@ -619,13 +619,18 @@ impl CoaxRobot {
         let Some(robot) = world.robot() else {
             return 0.0;
         };
-        let idm = coax::model::IdmParams {
-            v0: self.plan.cruise_speed,
-            ..coax::model::IdmParams::default()
-        };
+        let idm = self.follow_idm();
         let lead = world.leader_of(ROBOT_ID).map(|l| (l.gap, l.v));
         idm.acceleration(robot.v, lead)
             .min(self.cruise.accel(robot.v).max(0.0))
+    }
+
+    /// The IDM the robot drives by between plans: the model's, toward the cruise speed.
+    fn follow_idm(&self) -> coax::model::IdmParams {
+        coax::model::IdmParams {
+            v0: self.plan.cruise_speed,
+            ..coax::model::IdmParams::default()
+        }
     }
 
     /// Whether the robot may change into `lane` now: MOBIL's safety criterion applied
@@ -642,10 +647,7 @@ impl CoaxRobot {
         let lead = crate::road::leader_among(world.road(), vehicles, lane, robot.x, |j| {
             vehicles[j].lane == lane && vehicles[j].id != ROBOT_ID
         });
-        let idm = coax::model::IdmParams {
-            v0: self.plan.cruise_speed,
-            ..coax::model::IdmParams::default()
-        };
+        let idm = self.follow_idm();
         idm.acceleration(robot.v, lead.map(|l| (l.gap, l.v)))
             >= -world.lane_changing().mobil.safe_braking
     }
