@@ -50,7 +50,7 @@ pub struct Experiment {
     pub equal_start: Option<EqualStart>,
 }
 
-/// The equal-start variant of an experiment (issue "Does probing help?"): after the
+/// The equal-start variant of an experiment: after the
 /// active and the passive run, each approach's manoeuvre is run again from one
 /// common start, so that the effect of the estimate on the manoeuvre is measured
 /// apart from where probing left the human.
