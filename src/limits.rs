@@ -23,9 +23,10 @@ pub struct Limits {
     pub max_hold: usize,
     /// Most sequences |U^R|^K the `exhaustive` solver enumerates.
     pub max_plan_sequences: u64,
-    /// Largest planning work `W` (likelihood evaluations in the worst case, see
-    /// `docs/planner.md`): `|Φ|²·|U^H|·hold·E`, E the stage expansions of the solver.
-    /// The default admits the joint 30×30 reference case (W ≈ 1.55·10¹¹).
+    /// Largest worst-case planning work `W` (`planner::budget::work`, in utilities;
+    /// docs/planner.md, "Work budget"). At the 1.7–8.1 ns of CPU per unit measured,
+    /// the default is 68–324 s of one thread: past the request timeout on two threads
+    /// even at the cheapest rate. It admits the joint 30×30 case (W ≈ 2.5·10⁹).
     pub max_plan_work: f64,
 }
 
@@ -41,7 +42,7 @@ impl Default for Limits {
             max_horizon: 20,
             max_hold: 100,
             max_plan_sequences: 200_000,
-            max_plan_work: 2e11,
+            max_plan_work: 4e10,
         }
     }
 }

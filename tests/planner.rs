@@ -569,6 +569,78 @@ fn requests_over_the_work_budget_or_the_sequence_limit_are_refused() {
     assert!(e.to_string().contains("sequences"));
 }
 
+/// The work the planner counted (utility rows, branch steps), in the budget's units.
+fn counted_work(plan: &coax::planner::Plan, human_actions: usize, vehicles: usize) -> f64 {
+    use coax::planner::budget::{PER_BRANCH, PER_VEHICLE_PAIR};
+    let v = vehicles as f64;
+    (plan.search_rows + plan.exact_rows) as f64 * human_actions as f64
+        + plan.branch_steps as f64 * (PER_VEHICLE_PAIR * v * v + PER_BRANCH)
+}
+
+#[test]
+fn the_work_estimate_is_never_below_the_work_the_planner_counts() {
+    let p = planner(1);
+    for seed in 0..12 {
+        let inst = random_instance(seed);
+        for solver in [Solver::Dp, Solver::Exhaustive] {
+            let spec = probe_spec(inst.horizon, inst.hold, solver, 1.0);
+            let input = inst.input(&spec);
+            let plan = p.plan(&input).expect("a plan");
+            let counted = counted_work(
+                &plan,
+                inst.config.human.actions.len(),
+                inst.state.vehicles().len(),
+            );
+            let estimate = p.estimate(&input);
+            assert!(
+                counted <= estimate && estimate <= 20.0 * counted,
+                "seed {seed} {solver:?}: counted {counted:e}, estimate {estimate:e}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_joint_30_by_30_grid_with_a_uniform_belief_fits_the_default_work_budget() {
+    let grid = |name, min, max| wire::ParameterGrid {
+        name,
+        min,
+        max,
+        count: 30,
+    };
+    let config = wire::SessionConfig {
+        dt: 0.1,
+        parameters: vec![
+            grid(wire::ParameterName::DesiredVelocity, 0.0, 36.0),
+            grid(wire::ParameterName::TimeGap, 0.5, 3.4),
+        ],
+        human: Default::default(),
+        robot: Default::default(),
+        background: Default::default(),
+        belief: Default::default(),
+    }
+    .validate(&Limits::default())
+    .expect("valid");
+    let hypotheses = config.hypotheses();
+    let belief = Belief::uniform(hypotheses.len());
+    let state = State::new(vec![
+        car(Role::Robot, 0, 150.0, 20.0),
+        car(Role::Human, 0, 100.0, 20.0),
+        car(Role::Background, 1, 130.0, 22.0),
+    ])
+    .unwrap();
+    let spec = probe_spec(5, 10, Solver::Dp, 1.0);
+    let input = PlanInput {
+        config: &config,
+        hypotheses: &hypotheses,
+        belief: &belief,
+        state: &state,
+        spec: &spec,
+    };
+    let w = planner(1).estimate(&input);
+    assert!(w < Limits::default().max_plan_work, "{w:e}");
+}
+
 /// Scenario 1's following state: the human 45 m behind the robot in the outer lane,
 /// both at 20 m/s, inner-lane background traffic; the belief after 5 s of passive
 /// observation (the robot holds 20 m/s) of an IDM human with v0 = 25, applied through

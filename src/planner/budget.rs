@@ -1,17 +1,63 @@
-//! The work budget: a worst-case count of likelihood evaluations, checked before
-//! planning so that a request too big to answer in time is refused, naming its sizes.
+//! The work budget: a worst-case count of a plan's work, checked before planning so
+//! that a request too big to answer in time is refused, naming its sizes
+//! (docs/planner.md, "Work budget").
 
+use super::followed::Followed;
 use super::request::{Mode, PlanError, PlanInput};
 
-/// Work of one rollout step beside its utilities, in the same unit (one utility
-/// and exp): the step's own bookkeeping, measured (docs/planner.md, "Work budget").
-pub const STEP_OVERHEAD: f64 = 4e4;
+/// Work of one branch stepping one vehicle past another (each vehicle finds its
+/// leader among the others), in units of one utility (and its exp): fitted to the
+/// planner's counters and CPU time with `examples/plan_cost.rs`, like the next.
+pub const PER_VEHICLE_PAIR: f64 = 0.8;
 
-/// Work of one vehicle pair in one branch's step (each vehicle finds its leader and
-/// follows it by IDM), in the same unit; measured likewise.
-pub const PER_VEHICLE_PAIR: f64 = 15.0;
+/// Work of one branch's step beside its utilities and vehicles (the human's
+/// response context and action table, the grouping of its members), same unit.
+pub const PER_BRANCH: f64 = 100.0;
 
-/// The sizes of a request that its work grows with.
+/// One phase of a plan: `steps` rollout steps of one set of followed hypotheses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Phase {
+    pub steps: f64,
+    /// Members of positive weight: at most this many branches update a belief.
+    pub updating: usize,
+    /// Hypotheses of the beliefs' support with positive mass: the rows one belief
+    /// update computes (0 when no belief is tracked).
+    pub tracked: usize,
+    /// `M`, the followed φ*: at most this many branches, each member one row.
+    pub members: usize,
+}
+
+impl Phase {
+    /// `steps` steps following `followed`, tracking its belief or not.
+    pub fn of(followed: &Followed, tracks_belief: bool, steps: f64) -> Self {
+        let (updating, tracked) = if tracks_belief {
+            (
+                followed.members.iter().filter(|m| m.weight > 0.0).count(),
+                followed.prior.iter().filter(|&&p| p > 0.0).count(),
+            )
+        } else {
+            (0, 0)
+        };
+        Self {
+            steps,
+            updating,
+            tracked,
+            members: followed.members.len(),
+        }
+    }
+
+    /// The worst case of one step, every member its own branch:
+    /// `|U^H|·(min(U, M)·T + M) + (c_v·V² + c_b)·M`.
+    fn per_step(&self, human_actions: usize, vehicles: usize) -> f64 {
+        let m = self.members as f64;
+        let updating = self.updating.min(self.members) as f64;
+        let v = vehicles as f64;
+        let rows = updating * self.tracked as f64 + m;
+        human_actions as f64 * rows + (PER_VEHICLE_PAIR * v * v + PER_BRANCH) * m
+    }
+}
+
+/// The sizes of a request that its work grows with, for the refusal's message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Sizes {
     /// `h`: |Φ| for probe, 1 for influence (one rollout, no belief).
@@ -45,27 +91,22 @@ impl Sizes {
     }
 }
 
-/// The worst-case work `W = hold·E·(c₀ + h²·|U^H| + c_v·h·V²)`: every step of every
-/// expansion (`E` of them, the solver's [`super::search::Search::expansions`])
-/// evaluates |U^H| utilities and exps for each of `h` tracked hypotheses in each of
-/// up to `h` rollout branches, steps the `V` vehicles of each branch (each finding
-/// its leader among the others), and pays a fixed `c₀` ([`STEP_OVERHEAD`],
-/// [`PER_VEHICLE_PAIR`]). `h = |Φ|` for probe and `1` for influence.
-pub fn work(
-    hypotheses: usize,
-    human_actions: usize,
-    hold: usize,
-    expansions: f64,
-    vehicles: usize,
-) -> f64 {
-    let h = hypotheses as f64;
-    let v = vehicles as f64;
-    let per_step = STEP_OVERHEAD + h * h * human_actions as f64 + PER_VEHICLE_PAIR * h * v * v;
-    hold as f64 * expansions * per_step
+/// The worst-case work `W = Σ_phases steps·(|U^H|·(min(U, M)·T + M) + (c_v·V² +
+/// c_b)·M)` of the search's phase and the exact re-evaluation's: each step
+/// of each branch computes one utility row (|U^H| utilities) per member, and a
+/// branch that carries belief mass one row (with its exps) per tracked hypothesis;
+/// it steps its `V` vehicles (each finding its leader among the others); at worst
+/// every member is its own branch. The constants are [`PER_VEHICLE_PAIR`] and
+/// [`PER_BRANCH`].
+pub fn work(phases: &[Phase], human_actions: usize, vehicles: usize) -> f64 {
+    phases
+        .iter()
+        .map(|p| p.steps * p.per_step(human_actions, vehicles))
+        .sum()
 }
 
-/// Refuses a request of `sizes` whose work with `expansions` exceeds `budget`.
-pub fn check(sizes: Sizes, expansions: f64, budget: f64) -> Result<(), PlanError> {
+/// Refuses a request of `sizes` whose work `w` exceeds `budget`.
+pub fn check(sizes: Sizes, w: f64, budget: f64) -> Result<(), PlanError> {
     let Sizes {
         hypotheses,
         human_actions,
@@ -74,7 +115,6 @@ pub fn check(sizes: Sizes, expansions: f64, budget: f64) -> Result<(), PlanError
         hold,
         vehicles,
     } = sizes;
-    let w = work(hypotheses, human_actions, hold, expansions, vehicles);
     if w > budget {
         return Err(PlanError::OverBudget {
             work: w,
@@ -99,32 +139,35 @@ pub fn sequences(robot_actions: usize, horizon: usize) -> u64 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::config::PlannerConfig;
-    use super::super::dp::Dp;
-    use super::super::search::Search;
     use super::*;
 
-    /// `dp`'s expansions with one partial plan per cell.
-    fn dp_expansions(robot_actions: usize, horizon: usize) -> f64 {
-        let config = PlannerConfig {
-            per_cell: 1,
-            ..PlannerConfig::default()
-        };
-        Dp.expansions(robot_actions, horizon, &config)
+    fn phase(steps: f64, members: usize) -> Phase {
+        Phase {
+            steps,
+            updating: members.min(8),
+            tracked: members.min(12),
+            members,
+        }
     }
 
     #[test]
     fn vehicles_count_in_the_work() {
-        let e = dp_expansions(9, 3);
-        let two = work(5, 25, 10, e, 2);
-        let many = work(5, 25, 10, e, 64);
-        // Measured: 64 vehicles took 17× as long as 2 (docs/planner.md).
-        assert!(many / two > 8.0, "{}", many / two);
+        let p = [phase(1980.0, 5)];
+        let two = work(&p, 25, 2);
+        let many = work(&p, 25, 64);
+        // Measured (docs/planner.md): 64 vehicles took 13× the CPU time of 2.
+        assert!((5.0..15.0).contains(&(many / two)), "{}", many / two);
     }
 
     #[test]
-    fn the_joint_reference_case_fits_the_default_budget() {
-        let w = work(900, 25, 10, dp_expansions(9, 5), 3);
-        assert!(w < crate::limits::Limits::default().max_plan_work, "{w:e}");
+    fn each_member_counts_once_per_step_and_each_tracked_row_once_per_updating_branch() {
+        let p = Phase {
+            steps: 1.0,
+            updating: 3,
+            tracked: 10,
+            members: 4,
+        };
+        let w = work(&[p], 2, 0);
+        assert_eq!(w, 2.0 * (3.0 * 10.0 + 4.0) + PER_BRANCH * 4.0);
     }
 }

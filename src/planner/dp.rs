@@ -16,13 +16,14 @@
 
 use rayon::prelude::*;
 
+use super::budget::Phase;
 use super::config::PlannerConfig;
 use super::followed::Followed;
 use super::objective::Objective;
 use super::problem::Problem;
 use super::rollout::{expand, RolloutSet, Scenario};
 use super::scratch::{ThreadScratches, Workspace};
-use super::search::{Found, Search};
+use super::search::{Found, Search, SearchWork};
 
 /// The `dp` solver. A probe search follows the pruned hypotheses
 /// ([`Followed::pruned`]) with the fast exp; an influence search, the one exact
@@ -61,18 +62,39 @@ impl Search for Dp {
         )
     }
 
-    /// `E = Σ_{k=0}^{K−1} |U^R|·min(w·((|U^R| − 1)·k + 1), |U^R|^k)`: the cells of the
-    /// speed lattice at stage k (times `w` = `per_cell` partial plans kept per cell),
-    /// each extended by every action, ignoring the beam (`max_cells`).
-    fn expansions(&self, robot_actions: usize, horizon: usize, config: &PlannerConfig) -> f64 {
-        let n = robot_actions as f64;
-        (0..horizon)
-            .map(|k| {
-                let cells = (config.per_cell as f64) * ((n - 1.0) * k as f64 + 1.0);
-                n * cells.min(n.powi(k as i32))
-            })
-            .sum()
+    /// `hold·E` steps following the hypotheses the search follows (pruned for a
+    /// probe, the one rollout for influence); `candidates` re-evaluated.
+    fn work(&self, problem: &Problem) -> SearchWork {
+        let config = problem.config;
+        let input = &problem.input;
+        let e = expansions(input.config.robot_actions.len(), input.spec.horizon, config);
+        let steps = (input.spec.hold as f64) * e;
+        let search = if problem.is_probe() {
+            Phase::of(&Followed::pruned(input, config), true, steps)
+        } else {
+            Phase::of(&problem.exact, false, steps)
+        };
+        SearchWork {
+            search,
+            candidates: config.candidates.max(1),
+        }
     }
+}
+
+/// `E = Σ_{k=0}^{K−1} |U^R|·min(w·((|U^R| − 1)·k + 1), w·c, |U^R|^k)`: the partial
+/// plans kept at stage k — the cells of the speed lattice, at most `c` =
+/// `max_cells` of them (the beam), times `w` = `per_cell` per cell — each extended
+/// by every action.
+pub fn expansions(robot_actions: usize, horizon: usize, config: &PlannerConfig) -> f64 {
+    let n = robot_actions as f64;
+    let w = config.per_cell.max(1) as f64;
+    let beam = config.max_cells.max(2) as f64;
+    (0..horizon)
+        .map(|k| {
+            let cells = ((n - 1.0) * k as f64 + 1.0).min(beam);
+            n * (w * cells).min(n.powi(k as i32))
+        })
+        .sum()
 }
 
 /// Settings of the search.
@@ -229,12 +251,13 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_reference_lattice_has_765_expansions() {
+    fn the_reference_lattice_has_414_expansions_within_the_beam() {
         let config = PlannerConfig {
             per_cell: 1,
+            max_cells: 12,
             ..PlannerConfig::default()
         };
-        // 9·(1 + 9 + 17 + 25 + 33).
-        assert_eq!(Dp.expansions(9, 5, &config), 765.0);
+        // 9·(1 + 9 + 12 + 12 + 12): stages 2–4 have 17, 25, 33 cells, the beam keeps 12.
+        assert_eq!(expansions(9, 5, &config), 414.0);
     }
 }

@@ -5,14 +5,14 @@
 
 use rayon::prelude::*;
 
-use super::budget;
+use super::budget::{self, Phase};
 use super::config::PlannerConfig;
 use super::objective::Objective;
 use super::problem::Problem;
 use super::request::{PlanError, PlanInput};
 use super::rollout::{expand, RolloutSet, Scenario, StepScratch};
 use super::scratch::{ThreadScratches, Workspace};
-use super::search::{Found, Search};
+use super::search::{Found, Search, SearchWork};
 
 /// The `exhaustive` solver, on the exact rollouts: its one candidate is the optimum.
 #[derive(Debug, Clone, Copy, Default)]
@@ -35,10 +35,19 @@ impl Search for Exhaustive {
         }
     }
 
-    /// `E = Σ_{k=1}^{K} |U^R|^k`, every prefix.
-    fn expansions(&self, robot_actions: usize, horizon: usize, _config: &PlannerConfig) -> f64 {
-        let n = robot_actions as f64;
-        (1..=horizon).map(|k| n.powi(k as i32)).sum()
+    /// `hold·E` steps of the exact rollouts, `E = Σ_{k=1}^{K} |U^R|^k` (every
+    /// prefix); its one candidate re-evaluated.
+    fn work(&self, problem: &Problem) -> SearchWork {
+        let input = &problem.input;
+        let e = expansions(input.config.robot_actions.len(), input.spec.horizon);
+        SearchWork {
+            search: Phase::of(
+                &problem.exact,
+                problem.is_probe(),
+                input.spec.hold as f64 * e,
+            ),
+            candidates: 1,
+        }
     }
 
     /// Refuses more than `config.max_sequences` sequences `|U^R|^K`.
@@ -52,6 +61,12 @@ impl Search for Exhaustive {
         }
         Ok(())
     }
+}
+
+/// `Σ_{k=1}^{K} |U^R|^k`: every prefix of every sequence.
+pub fn expansions(robot_actions: usize, horizon: usize) -> f64 {
+    let n = robot_actions as f64;
+    (1..=horizon).map(|k| n.powi(k as i32)).sum()
 }
 
 /// The best sequence with its value (None: every sequence infeasible) and the
@@ -159,6 +174,6 @@ mod tests {
     #[test]
     fn every_prefix_is_an_expansion() {
         // 3 + 9.
-        assert_eq!(Exhaustive.expansions(3, 2, &PlannerConfig::default()), 12.0);
+        assert_eq!(expansions(3, 2), 12.0);
     }
 }

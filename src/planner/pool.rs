@@ -11,7 +11,7 @@ use super::evaluate::{evaluate, Evaluation};
 use super::predict::predict;
 use super::problem::Problem;
 use super::request::{Plan, PlanError, PlanInput};
-use super::run::{check_size, run};
+use super::run::{check_size, estimate, run};
 use super::scratch::Workspace;
 
 /// Why a [`Planner`] could not be built.
@@ -93,6 +93,12 @@ impl Planner {
         Lease { planner: self, ws }
     }
 
+    /// The work budget's estimate of planning `input` (docs/planner.md, "Work
+    /// budget"); a request over [`PlannerConfig::work_budget`] is refused.
+    pub fn estimate(&self, input: &PlanInput) -> f64 {
+        estimate(input, &self.config)
+    }
+
     /// Plans from `input` (`docs/model.md` §5). The returned `value`/`info_gain` are
     /// the exact objective of the returned actions; infeasible plans are never
     /// returned.
@@ -135,6 +141,7 @@ impl Planner {
             search_micros: found.search_micros,
             search_rows: found.search_rows,
             exact_rows: found.exact_rows,
+            branch_steps: found.branch_steps,
         })
     }
 

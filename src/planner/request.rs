@@ -149,6 +149,8 @@ pub struct Plan {
     /// its hypothesis is tracked).
     pub search_rows: u64,
     pub exact_rows: u64,
+    /// Rollout branches stepped (each steps every vehicle), search and re-evaluation.
+    pub branch_steps: u64,
 }
 
 /// Why no plan is returned. Each variant is a client error (4xx): the request is

@@ -184,6 +184,9 @@ pub struct StepScratch {
     table: ActionTable,
     /// Utility rows computed so far (a machine-independent measure of work).
     pub rows_computed: u64,
+    /// Branch steps taken so far (each steps its `V` vehicles: the `V²` term of the
+    /// work budget).
+    pub branch_steps: u64,
     /// Set when the plan this thread works for is abandoned ([`Self::stopped`]).
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
@@ -237,6 +240,7 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
         }
     }
 
+    ws.branch_steps += src.branches().len() as u64;
     for b in src.branches() {
         let ctx = ResponseContext::new(&b.state, u_r, background, dt);
         let probs = b.belief.probs();

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::budget::{self, Sizes};
+use super::budget::{self, Phase, Sizes};
 use super::config::PlannerConfig;
 use super::evaluate::{evaluate_sequence, Evaluation};
 use super::problem::Problem;
@@ -32,6 +32,8 @@ pub struct Outcome {
     pub search_rows: u64,
     /// Utility rows computed by the exact re-evaluation.
     pub exact_rows: u64,
+    /// Branch steps of the search and the re-evaluation.
+    pub branch_steps: u64,
 }
 
 /// Refuses, before any work, a request the solver will not take or whose worst-case
@@ -39,9 +41,29 @@ pub struct Outcome {
 pub fn check_size(input: &PlanInput, config: &PlannerConfig) -> Result<(), PlanError> {
     let solver = search_for(input.spec.solver);
     solver.refuse(input, config)?;
-    let sizes = Sizes::of(input);
-    let expansions = solver.expansions(sizes.robot_actions, sizes.horizon, config);
-    budget::check(sizes, expansions, config.work_budget)
+    budget::check(
+        Sizes::of(input),
+        estimate(input, config),
+        config.work_budget,
+    )
+}
+
+/// The work budget's worst-case estimate of planning `input` ([`budget::work`]):
+/// the solver's search, then the exact re-evaluation of its candidates (K stages of
+/// `hold` steps each on the exact rollouts).
+pub fn estimate(input: &PlanInput, config: &PlannerConfig) -> f64 {
+    let problem = Problem::new(input, config);
+    let found = search_for(input.spec.solver).work(&problem);
+    let exact_steps = (found.candidates * input.spec.horizon * input.spec.hold) as f64;
+    let phases = [
+        found.search,
+        Phase::of(&problem.exact, problem.is_probe(), exact_steps),
+    ];
+    budget::work(
+        &phases,
+        input.config.human.actions.len(),
+        input.state.vehicles().len(),
+    )
 }
 
 /// Plans from `input` on `pool` (whose threads `ws.threads` has a scratch for
@@ -55,6 +77,7 @@ pub fn run(
 ) -> Result<Outcome, PlanError> {
     let started = Instant::now();
     let rows_at_start = ws.threads.rows_computed();
+    let branch_steps_at_start = ws.threads.branch_steps();
     let problem = Problem::new(input, config);
     let exact = &problem.exact;
     ws.exact_root
@@ -96,5 +119,6 @@ pub fn run(
         search_micros,
         search_rows: rows_after_search - rows_at_start,
         exact_rows: rows_after_exact - rows_after_search,
+        branch_steps: ws.threads.branch_steps() - branch_steps_at_start,
     })
 }

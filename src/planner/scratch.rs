@@ -58,6 +58,11 @@ impl ThreadScratches {
         self.each().map(|t| t.step.rows_computed).sum()
     }
 
+    /// Branch steps taken so far on all threads ([`StepScratch::branch_steps`]).
+    pub fn branch_steps(&mut self) -> u64 {
+        self.each().map(|t| t.step.branch_steps).sum()
+    }
+
     /// Makes every thread's rollouts watch `stop` (`None`: watch nothing).
     pub fn watch(&mut self, stop: Option<&Arc<AtomicBool>>) {
         for t in self.each() {

@@ -4,6 +4,7 @@
 //!
 //! [`Solver`]: super::request::Solver
 
+use super::budget::Phase;
 use super::config::PlannerConfig;
 use super::problem::Problem;
 use super::request::{PlanError, PlanInput};
@@ -18,6 +19,13 @@ pub struct Found {
     pub nodes: u64,
 }
 
+/// [`Search::work`]: the search's phase and its number of candidates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SearchWork {
+    pub search: Phase,
+    pub candidates: usize,
+}
+
 /// A solver: finds candidate plans for a [`Problem`] on the planner's pool.
 pub trait Search: Sync {
     /// The candidates for `problem`, searched on `pool` with the buffers of `ws`
@@ -26,10 +34,11 @@ pub trait Search: Sync {
     /// ([`super::rollout::StepScratch::stopped`]); what it returns then is ignored.
     fn search(&self, problem: &Problem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found;
 
-    /// `E`, the worst-case stage expansions of a search over `horizon` stages of
-    /// `robot_actions` actions: the factor of the work budget
-    /// ([`super::budget::work`]) that depends on the solver.
-    fn expansions(&self, robot_actions: usize, horizon: usize, config: &PlannerConfig) -> f64;
+    /// The worst-case work of searching `problem` (the work budget's part that
+    /// depends on the solver, [`super::budget::work`]): its rollout steps and the
+    /// hypotheses it follows, and how many candidates it returns for the exact
+    /// re-evaluation.
+    fn work(&self, problem: &Problem) -> SearchWork;
 
     /// Refuses, before any work, a request this solver will not take (checked before
     /// the work budget, as the more specific refusal). By default none is refused.

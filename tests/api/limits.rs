@@ -217,7 +217,7 @@ fn the_hypothesis_budget_defaults_fit_a_small_container() {
 #[tokio::test]
 async fn the_work_budget_counts_the_vehicles() {
     let mut s = settings();
-    s.limits.max_plan_work = 1e8;
+    s.limits.max_plan_work = 3e6;
     let app = TestApp::with(s, Duration::from_secs(3600));
     let id = app.create_session(&config()).await;
     let plan = |vehicles: usize| {
@@ -233,7 +233,7 @@ async fn the_work_budget_counts_the_vehicles() {
         }
         serde_json::json!({"mode": "probe", "state": {"vehicles": v}, "horizon": 3, "hold": 5})
     };
-    // |Φ| = 5, K = 3, hold 5: W = 5.0·10⁷ with 3 vehicles, 4.2·10⁸ with 64.
+    // |Φ| = 5, K = 3, hold 5: W ≈ 1.3·10⁶ with 3 vehicles, 1.8·10⁷ with 64.
     let r = app.post(&format!("/v1/sessions/{id}/plan"), &plan(3)).await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text());
     let r = app
