@@ -394,6 +394,29 @@ fn the_top_level_modules_keep_their_layers() {
     }
 }
 
+/// `numerics` (the vector math) and `limits` are leaves: they import nothing of the
+/// crate, so every layer may build on them.
+#[test]
+fn numerics_and_limits_import_nothing_of_the_crate() {
+    let edges = graph(&crate_root("src"));
+    let mut read = 0;
+    for (from, to) in &edges {
+        if !matches!(from.first().map(String::as_str), Some("numerics" | "limits")) {
+            continue;
+        }
+        read += 1;
+        for target in to {
+            assert!(
+                target.first() == from.first(),
+                "{} imports {}",
+                name(from),
+                name(target)
+            );
+        }
+    }
+    assert!(read > 3, "read only {read} leaf modules");
+}
+
 /// The reader itself: a known cycle is found, a brace group is expanded.
 #[test]
 fn the_reader_finds_a_cycle_and_expands_groups() {
