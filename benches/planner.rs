@@ -14,7 +14,7 @@ use std::sync::Arc;
 use coax::limits::Limits;
 use coax::model::{transition, Belief, Observation, Role, Session, SessionConfig, State, Vehicle};
 use coax::planner::{
-    Estimate, FeatureTerm, InfluenceFeature, Information, Mode, Plan, PlanInput, PlanSpec, Planner,
+    EstimateKind, Feature, FeatureTerm, Information, Plan, PlanInput, PlanMode, PlanSpec, Planner,
     PlannerConfig, Solver,
 };
 use coax::wire;
@@ -101,7 +101,7 @@ fn after_passive_observation(config: &Arc<SessionConfig>) -> (Belief, State) {
 
 fn probe() -> PlanSpec {
     PlanSpec {
-        mode: Mode::Probe {
+        mode: PlanMode::Probe {
             information: Information::Jsd,
         },
         horizon: 5,
@@ -114,20 +114,20 @@ fn probe() -> PlanSpec {
 
 fn influence() -> PlanSpec {
     PlanSpec {
-        mode: Mode::Influence {
+        mode: PlanMode::Influence {
             objective: vec![
                 FeatureTerm {
-                    feature: InfluenceFeature::RobotSpeed,
+                    feature: Feature::RobotSpeed,
                     target: 17.0,
                     weight: 1.0,
                 },
                 FeatureTerm {
-                    feature: InfluenceFeature::RobotAccel,
+                    feature: Feature::RobotAccel,
                     target: 0.0,
                     weight: 0.1,
                 },
             ],
-            estimate: Estimate::Map,
+            estimate: EstimateKind::Map,
         },
         ..probe()
     }

@@ -14,7 +14,7 @@ use std::sync::Arc;
 
 use coax::limits::Limits;
 use coax::model::{Belief, Role, SessionConfig, State, Vehicle};
-use coax::planner::{Information, Mode, PlanInput, PlanSpec, Planner, PlannerConfig, Solver};
+use coax::planner::{Information, PlanInput, PlanMode, PlanSpec, Planner, PlannerConfig, Solver};
 use serde_json::json;
 
 /// (|Φ|, |U^H|, vehicles, K, hold).
@@ -98,7 +98,7 @@ fn main() {
         let belief = Belief::uniform(hypotheses.len());
         let state = state(v);
         let spec = PlanSpec {
-            mode: Mode::Probe {
+            mode: PlanMode::Probe {
                 information: Information::Jsd,
             },
             horizon: k,

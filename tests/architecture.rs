@@ -401,7 +401,10 @@ fn numerics_and_limits_import_nothing_of_the_crate() {
     let edges = graph(&crate_root("src"));
     let mut read = 0;
     for (from, to) in &edges {
-        if !matches!(from.first().map(String::as_str), Some("numerics" | "limits")) {
+        if !matches!(
+            from.first().map(String::as_str),
+            Some("numerics" | "limits")
+        ) {
             continue;
         }
         read += 1;

@@ -9,8 +9,8 @@ use coax::model::{
     Vehicle,
 };
 use coax::planner::{
-    safety, FeatureTerm, InfluenceFeature, Information, Mode, PlanError, PlanInput, PlanSpec,
-    Planner, PlannerConfig, Solver,
+    safety, Feature, FeatureTerm, Information, PlanError, PlanInput, PlanMode, PlanSpec, Planner,
+    PlannerConfig, Solver,
 };
 use coax::wire;
 use serde::Deserialize;
@@ -51,7 +51,7 @@ fn planner(threads: usize) -> Planner {
 
 fn probe_spec(horizon: usize, hold: usize, solver: Solver, safety_weight: f64) -> PlanSpec {
     PlanSpec {
-        mode: Mode::Probe {
+        mode: PlanMode::Probe {
             information: Information::Jsd,
         },
         horizon,
@@ -331,23 +331,23 @@ fn dp_reaches_99_percent_of_the_exhaustive_optimum_for_influence() {
         let inst = random_instance(seed);
         let objective = vec![
             FeatureTerm {
-                feature: InfluenceFeature::HumanSpeed,
+                feature: Feature::HumanSpeed,
                 target: 24.0,
                 weight: 1.0,
             },
             FeatureTerm {
-                feature: InfluenceFeature::RobotAccel,
+                feature: Feature::RobotAccel,
                 target: 0.0,
                 weight: 0.1,
             },
         ];
         let spec = |solver| PlanSpec {
-            mode: Mode::Influence {
+            mode: PlanMode::Influence {
                 objective: objective.clone(),
                 estimate: if seed % 2 == 0 {
-                    coax::planner::Estimate::Map
+                    coax::planner::EstimateKind::Map
                 } else {
-                    coax::planner::Estimate::Mean
+                    coax::planner::EstimateKind::Mean
                 },
             },
             horizon: inst.horizon,

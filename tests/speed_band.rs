@@ -7,7 +7,7 @@ use std::sync::Arc;
 use coax::limits::Limits;
 use coax::model::{transition, ModelFamily, SessionConfig, SpeedBand, State};
 use coax::planner::{
-    FeatureTerm, InfluenceFeature, Information, Mode, PlanError, PlanInput, PlanSpec, Planner,
+    Feature, FeatureTerm, Information, PlanError, PlanInput, PlanMode, PlanSpec, Planner,
     PlannerConfig, Solver,
 };
 use coax::wire;
@@ -48,7 +48,7 @@ fn planner() -> Planner {
 
 fn probe(horizon: usize, hold: usize, solver: Solver, band: Option<SpeedBand>) -> PlanSpec {
     PlanSpec {
-        mode: Mode::Probe {
+        mode: PlanMode::Probe {
             information: Information::Jsd,
         },
         horizon,
@@ -198,14 +198,14 @@ fn highway(robot_v: f64) -> (Arc<SessionConfig>, State) {
 fn no_solver_and_no_mode_takes_the_robot_out_of_its_band() {
     let p = planner();
     let influence = PlanSpec {
-        mode: Mode::Influence {
+        mode: PlanMode::Influence {
             // Pulls the robot to a stop: only the band's floor holds it at 15 m/s.
             objective: vec![FeatureTerm {
-                feature: InfluenceFeature::RobotSpeed,
+                feature: Feature::RobotSpeed,
                 target: 0.0,
                 weight: 1.0,
             }],
-            estimate: coax::planner::Estimate::Map,
+            estimate: coax::planner::EstimateKind::Map,
         },
         ..probe(3, 10, Solver::Dp, None)
     };

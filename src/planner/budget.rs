@@ -3,7 +3,7 @@
 //! (docs/planner.md, "Work budget").
 
 use super::followed::Followed;
-use super::request::{Mode, PlanError, PlanInput};
+use super::request::{PlanError, PlanInput, PlanMode};
 
 /// Work of one branch stepping one vehicle past another (each vehicle finds its
 /// leader among the others), in units of one utility (and its exp): fitted to the
@@ -79,8 +79,8 @@ impl Sizes {
         let cfg = input.config;
         Self {
             hypotheses: match input.spec.mode {
-                Mode::Probe { .. } => input.hypotheses.len(),
-                Mode::Influence { .. } => 1,
+                PlanMode::Probe { .. } => input.hypotheses.len(),
+                PlanMode::Influence { .. } => 1,
             },
             human_actions: cfg.human.actions.len(),
             robot_actions: cfg.robot_actions.len(),

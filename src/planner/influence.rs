@@ -1,6 +1,6 @@
 //! The influence objective of `docs/model.md` §5 (the paper's eq. 10).
 
-use super::request::{FeatureTerm, InfluenceFeature};
+use super::request::{Feature, FeatureTerm};
 use crate::model::State;
 
 /// One step's term of the influence objective, for the state `s_n` reached by the
@@ -16,15 +16,15 @@ pub fn step_reward(terms: &[FeatureTerm], s: &State, u_r: f64) -> f64 {
     let mut r = 0.0;
     for t in terms {
         let value = match t.feature {
-            InfluenceFeature::RobotSpeed => s.robot().v,
-            InfluenceFeature::HumanSpeed => s.human().v,
-            InfluenceFeature::RobotX => s.robot().x,
-            InfluenceFeature::RobotAccel => u_r,
-            InfluenceFeature::HumanGap => match s.gap(s.human_index()) {
+            Feature::RobotSpeed => s.robot().v,
+            Feature::HumanSpeed => s.human().v,
+            Feature::RobotX => s.robot().x,
+            Feature::RobotAccel => u_r,
+            Feature::HumanGap => match s.gap(s.human_index()) {
                 Some(g) => g,
                 None => continue,
             },
-            InfluenceFeature::RobotGap => match s.gap(s.robot_index()) {
+            Feature::RobotGap => match s.gap(s.robot_index()) {
                 Some(g) => g,
                 None => continue,
             },
@@ -65,10 +65,10 @@ mod tests {
             weight,
         };
         let terms = [
-            term(InfluenceFeature::RobotSpeed, 17.0, 2.0),
-            term(InfluenceFeature::HumanGap, 40.0, 0.5),
-            term(InfluenceFeature::RobotGap, 0.0, 100.0),
-            term(InfluenceFeature::RobotAccel, 1.0, 1.0),
+            term(Feature::RobotSpeed, 17.0, 2.0),
+            term(Feature::HumanGap, 40.0, 0.5),
+            term(Feature::RobotGap, 0.0, 100.0),
+            term(Feature::RobotAccel, 1.0, 1.0),
         ];
         // 2·1² + 0.5·5² + (robot has no leader) + 1·(−1 − 1)² = 2 + 12.5 + 4.
         assert!((step_reward(&terms, &s, -1.0) + 18.5).abs() < 1e-12);

@@ -44,6 +44,6 @@ pub use config::PlannerConfig;
 pub use evaluate::Evaluation;
 pub use pool::{Planner, PlannerBuildError};
 pub use request::{
-    Estimate, FeatureTerm, InfluenceFeature, Information, Mode, Plan, PlanError, PlanInput,
+    EstimateKind, Feature, FeatureTerm, Information, Plan, PlanError, PlanInput, PlanMode,
     PlanSpec, Solver,
 };

@@ -157,7 +157,7 @@ mod tests {
     use super::*;
     use crate::limits::Limits;
     use crate::model::{Role, State, Vehicle};
-    use crate::planner::request::{Information, Mode, PlanSpec, Solver};
+    use crate::planner::request::{Information, PlanMode, PlanSpec, Solver};
     use crate::wire;
 
     fn car(role: Role, x: f64, v: f64) -> Vehicle {
@@ -194,7 +194,7 @@ mod tests {
         ])
         .expect("a valid state");
         let spec = PlanSpec {
-            mode: Mode::Probe {
+            mode: PlanMode::Probe {
                 information: Information::Jsd,
             },
             horizon: 2,

@@ -4,7 +4,7 @@
 use super::config::PlannerConfig;
 use super::followed::Followed;
 use super::objective::Objective;
-use super::request::{Estimate, FeatureTerm, Information, Mode, PlanError, PlanInput};
+use super::request::{EstimateKind, FeatureTerm, Information, PlanError, PlanInput, PlanMode};
 use super::rollout::Scenario;
 use crate::model::HumanParams;
 
@@ -29,13 +29,13 @@ pub struct Problem<'a> {
 impl<'a> Problem<'a> {
     pub fn new(input: &PlanInput<'a>, config: &'a PlannerConfig) -> Self {
         let (exact, information, influence, predicted) = match &input.spec.mode {
-            Mode::Probe { information } => (
+            PlanMode::Probe { information } => (
                 Followed::exact(input, config.feasibility_threshold),
                 Some(*information),
                 &[][..],
                 input.hypotheses[input.belief.map_index()],
             ),
-            Mode::Influence {
+            PlanMode::Influence {
                 objective,
                 estimate,
             } => {
@@ -99,12 +99,12 @@ impl<'a> Problem<'a> {
 
 /// The human φ̂ an influence plan assumes: the MAP hypothesis, or the `mean`
 /// values acted on by the MAP hypothesis's family (`docs/model.md` §5).
-fn estimate_params(input: &PlanInput, estimate: Estimate) -> HumanParams {
+fn estimate_params(input: &PlanInput, estimate: EstimateKind) -> HumanParams {
     let space = &input.config.space;
     let map = input.hypotheses[input.belief.map_index()];
     match estimate {
-        Estimate::Map => map,
-        Estimate::Mean => {
+        EstimateKind::Map => map,
+        EstimateKind::Mean => {
             let mut p = input.config.human.params;
             p.family = map.family;
             for (axis, value) in space.axes().iter().zip(input.belief.mean_estimate(space)) {

@@ -14,7 +14,7 @@ pub enum Information {
 
 /// Which point estimate φ̂ the human acts by in an influence plan (`docs/model.md` §4).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub enum Estimate {
+pub enum EstimateKind {
     /// The grid values of the most likely hypothesis.
     #[default]
     Map,
@@ -35,7 +35,7 @@ pub enum Solver {
 
 /// An influence feature of `docs/model.md` §5, read from a state `s_n`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum InfluenceFeature {
+pub enum Feature {
     /// Robot speed, m/s.
     RobotSpeed,
     /// Human speed, m/s.
@@ -53,7 +53,7 @@ pub enum InfluenceFeature {
 /// One term `−weight·(feature − target)²` of the influence objective.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FeatureTerm {
-    pub feature: InfluenceFeature,
+    pub feature: Feature,
     /// In the feature's unit.
     pub target: f64,
     /// ≥ 0, per unit².
@@ -62,14 +62,14 @@ pub struct FeatureTerm {
 
 /// Probe or influence.
 #[derive(Debug, Clone, PartialEq)]
-pub enum Mode {
+pub enum PlanMode {
     Probe {
         information: Information,
     },
     /// `objective` is non-empty.
     Influence {
         objective: Vec<FeatureTerm>,
-        estimate: Estimate,
+        estimate: EstimateKind,
     },
 }
 
@@ -79,7 +79,7 @@ pub enum Mode {
 /// influence term finite with weight ≥ 0.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanSpec {
-    pub mode: Mode,
+    pub mode: PlanMode,
     /// K, stages.
     pub horizon: usize,
     /// Steps of the session's `dt` each stage's action is held for.

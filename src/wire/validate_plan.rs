@@ -5,7 +5,7 @@ use super::ValidationErrors;
 use super::{EstimateKind, Feature, Information, PlanMode, PlanRequest, Solver};
 use crate::limits::Limits;
 use crate::model;
-use crate::planner::{self, FeatureTerm, InfluenceFeature, Mode, PlanSpec};
+use crate::planner::{self, FeatureTerm, PlanSpec};
 
 impl Feature {
     /// The wire name (`human_gap`, …), as in field paths.
@@ -21,14 +21,14 @@ impl Feature {
     }
 }
 
-fn feature_of(f: Feature) -> InfluenceFeature {
+fn feature_of(f: Feature) -> planner::Feature {
     match f {
-        Feature::RobotSpeed => InfluenceFeature::RobotSpeed,
-        Feature::HumanSpeed => InfluenceFeature::HumanSpeed,
-        Feature::HumanGap => InfluenceFeature::HumanGap,
-        Feature::RobotGap => InfluenceFeature::RobotGap,
-        Feature::RobotX => InfluenceFeature::RobotX,
-        Feature::RobotAccel => InfluenceFeature::RobotAccel,
+        Feature::RobotSpeed => planner::Feature::RobotSpeed,
+        Feature::HumanSpeed => planner::Feature::HumanSpeed,
+        Feature::HumanGap => planner::Feature::HumanGap,
+        Feature::RobotGap => planner::Feature::RobotGap,
+        Feature::RobotX => planner::Feature::RobotX,
+        Feature::RobotAccel => planner::Feature::RobotAccel,
     }
 }
 
@@ -95,7 +95,7 @@ impl PlanRequest {
                         "only influence requests carry an estimate".into(),
                     );
                 }
-                Mode::Probe {
+                planner::PlanMode::Probe {
                     information: match self.information.unwrap_or_default() {
                         Information::Jsd => planner::Information::Jsd,
                         Information::Entropy => planner::Information::Entropy,
@@ -147,11 +147,11 @@ impl PlanRequest {
                         }
                     }
                 }
-                Mode::Influence {
+                planner::PlanMode::Influence {
                     objective: terms,
                     estimate: match self.estimate.unwrap_or_default() {
-                        EstimateKind::Map => planner::Estimate::Map,
-                        EstimateKind::Mean => planner::Estimate::Mean,
+                        EstimateKind::Map => planner::EstimateKind::Map,
+                        EstimateKind::Mean => planner::EstimateKind::Mean,
                     },
                 }
             }
@@ -225,7 +225,7 @@ mod tests {
             .unwrap();
         assert_eq!(
             spec.mode,
-            Mode::Probe {
+            planner::PlanMode::Probe {
                 information: planner::Information::Jsd
             }
         );
@@ -280,7 +280,9 @@ mod tests {
             .into(),
         );
         let (_, spec) = r.validate(&Limits::default()).unwrap();
-        assert!(matches!(spec.mode, Mode::Influence { ref objective, .. } if objective.len() == 1));
+        assert!(
+            matches!(spec.mode, planner::PlanMode::Influence { ref objective, .. } if objective.len() == 1)
+        );
     }
 
     #[test]
