@@ -15,9 +15,19 @@ pub mod validate;
 pub mod validate_plan;
 mod validation_errors;
 
-pub use config::*;
-pub use observation::*;
-pub use plan::*;
-pub use problem::*;
-pub use session::*;
+pub use config::{
+    ActionGrid, BackgroundConfig, BeliefConfig, FeatureWeights, HumanConfig, HumanModelName,
+    HumanModels, ParameterGrid, ParameterName, Prior, PriorName, RobotConfig, SessionConfig,
+    SpeedBand,
+};
+pub use observation::{
+    Estimate, Observation, ObservationBatch, ObservationRequest, ObservationResponse, TrafficState,
+    VehicleRole, VehicleState,
+};
+pub use plan::{
+    EstimateKind, Feature, FeatureTarget, Information, PlanMode, PlanRequest, PlanResponse,
+    PlanStats, Solver,
+};
+pub use problem::{FieldError, Problem};
+pub use session::SessionView;
 pub use validation_errors::ValidationErrors;
