@@ -10,6 +10,11 @@
 //!   one tenant sees it;
 //! - [`metrics`]: Prometheus series; [`settings`]: flags and environment;
 //!   [`setup_error`]: why the server cannot start;
+//! - [`serve`]: the accept loop (connection cap, connection timeouts, graceful
+//!   shutdown); [`deadline`]: the request timeout of the changing requests (the
+//!   change commits and is answered, or neither); [`retry_after`]: the header's unit;
+//! - [`embedded`]: a server inside this process on a loopback port (the simulator's
+//!   and the load tests' embedded mode);
 //! - [`healthcheck`]: `coax healthcheck`, the container's probe.
 
 pub mod access;
