@@ -7,6 +7,7 @@ use axum::Json;
 use serde::Serialize;
 use utoipa::ToSchema;
 
+use super::responses::Internal;
 use crate::server::error::ApiError;
 use crate::server::AppState;
 use crate::wire::Problem;
@@ -26,7 +27,7 @@ pub struct Health {
     tag = "operations",
     responses(
         (status = 200, description = "Alive", body = Health),
-        (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
+        Internal,
     )
 )]
 pub async fn healthz() -> Json<Health> {
@@ -60,7 +61,7 @@ pub async fn readyz(State(state): State<AppState>) -> Result<Json<Health>, ApiEr
         (status = 200, description = "Prometheus text format 0.0.4", body = String, content_type = "text/plain"),
         (status = 401, description = "`--metrics-key` is set and the request does not carry it as `Authorization: Bearer`", body = Problem, content_type = "application/problem+json",
             headers(("www-authenticate" = String, description = "`Bearer`"))),
-        (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
+        Internal,
     )
 )]
 pub async fn metrics(State(state): State<AppState>) -> impl IntoResponse {

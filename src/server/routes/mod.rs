@@ -3,6 +3,7 @@
 pub mod health;
 pub mod observations;
 pub mod plan;
+pub mod responses;
 pub mod sessions;
 
 use axum::Router;

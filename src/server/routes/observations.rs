@@ -7,6 +7,9 @@ use axum::{Extension, Json};
 use serde::de::IgnoredAny;
 use serde::Deserialize;
 
+use super::responses::{
+    BodyErrors, Internal, NotFound, RateLimited, StoreUnavailable, Unauthorized,
+};
 use super::sessions::{estimate, parse_id};
 use crate::limits::Limits;
 use crate::model;
@@ -30,19 +33,14 @@ use crate::wire::{self, ObservationRequest, ObservationResponse, Problem};
     request_body = ObservationRequest,
     responses(
         (status = 200, description = "The belief after the request", body = ObservationResponse),
-        (status = 400, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "No live session has this id", body = Problem, content_type = "application/problem+json"),
+        BodyErrors,
+        NotFound,
         (status = 409, description = "A stale or conflicting `step`", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "The body is over the size limit", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "The content type is not JSON", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid observation; `errors` names each field", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The session store cannot be reached (`Retry-After` says when to retry)", body = Problem, content_type = "application/problem+json",
-            headers(("retry-after" = u32, description = "Seconds after which a retry may succeed"))),
-        (status = 401, description = "API keys are configured and the request has no valid `Authorization: Bearer` key", body = Problem, content_type = "application/problem+json",
-            headers(("www-authenticate" = String, description = "`Bearer`"))),
-        (status = 429, description = "The tenant is over its request rate", body = Problem, content_type = "application/problem+json",
-            headers(("retry-after" = u64, description = "Seconds to wait before trying again"))),
-        (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
+        StoreUnavailable,
+        Unauthorized,
+        RateLimited,
+        Internal,
     )
 )]
 pub async fn observe(

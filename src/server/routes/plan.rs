@@ -6,6 +6,7 @@ use std::sync::Arc;
 use axum::extract::{Path, State};
 use axum::{Extension, Json};
 
+use super::responses::{BodyErrors, Internal, NotFound, RateLimited, Unauthorized};
 use super::sessions::parse_id;
 use crate::planner::{PlanError, PlanInput};
 use crate::server::deadline::Deadline;
@@ -27,16 +28,12 @@ use crate::wire::{PlanRequest, PlanResponse, Problem};
     request_body = PlanRequest,
     responses(
         (status = 200, description = "The plan and its exact objective", body = PlanResponse),
-        (status = 400, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 404, description = "No live session has this id", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "The body is over the size limit", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "The content type is not JSON", body = Problem, content_type = "application/problem+json"),
+        BodyErrors,
+        NotFound,
         (status = 422, description = "Invalid request (`errors` names each field), over the planner's work budget or the exhaustive limit, or no feasible plan", body = Problem, content_type = "application/problem+json"),
-        (status = 401, description = "API keys are configured and the request has no valid `Authorization: Bearer` key", body = Problem, content_type = "application/problem+json",
-            headers(("www-authenticate" = String, description = "`Bearer`"))),
-        (status = 429, description = "The tenant is over its request rate", body = Problem, content_type = "application/problem+json",
-            headers(("retry-after" = u64, description = "Seconds to wait before trying again"))),
-        (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
+        Unauthorized,
+        RateLimited,
+        Internal,
         (status = 503, description = "The planner holds its limit of queued plans (`--max-queued-plans`; retry after `Retry-After` s), or the request outlived the request timeout", body = Problem, content_type = "application/problem+json",
             headers(("retry-after" = u64, description = "Seconds to wait before trying again (a busy planner)"))),
     )

@@ -7,6 +7,9 @@ use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::{Extension, Json};
 
+use super::responses::{
+    BodyErrors, Internal, NotFound, RateLimited, StoreUnavailable, Unauthorized,
+};
 use crate::model::Session;
 use crate::server::deadline::{commit_by, Deadline};
 use crate::server::error::ApiError;
@@ -26,17 +29,14 @@ use crate::wire::{Estimate, Problem, SessionConfig, SessionView};
     responses(
         (status = 201, description = "Created; `Location` names the session", body = SessionView,
             headers(("location" = String, description = "/v1/sessions/{id}"))),
-        (status = 400, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "The body is over the size limit", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "The content type is not JSON", body = Problem, content_type = "application/problem+json"),
+        BodyErrors,
         (status = 422, description = "Invalid configuration; `errors` names each field", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "The server holds its limit of live sessions or of hypotheses (`--max-total-hypotheses`), or the session store cannot be reached (then with `Retry-After`)", body = Problem, content_type = "application/problem+json",
             headers(("retry-after" = u32, description = "Seconds after which a retry may succeed"))),
-        (status = 401, description = "API keys are configured and the request has no valid `Authorization: Bearer` key", body = Problem, content_type = "application/problem+json",
-            headers(("www-authenticate" = String, description = "`Bearer`"))),
+        Unauthorized,
         (status = 429, description = "The tenant is over its request rate, or (creating a session) holds its limit of live sessions or of hypotheses (`--max-tenant-hypotheses`)", body = Problem, content_type = "application/problem+json",
             headers(("retry-after" = u64, description = "Seconds to wait before trying again"))),
-        (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
+        Internal,
     )
 )]
 pub async fn create_session(
@@ -82,14 +82,11 @@ pub async fn create_session(
     params(("id" = String, Path, description = "Session id (UUID v4)")),
     responses(
         (status = 200, description = "The session", body = SessionView),
-        (status = 404, description = "No live session has this id", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The session store cannot be reached (`Retry-After` says when to retry)", body = Problem, content_type = "application/problem+json",
-            headers(("retry-after" = u32, description = "Seconds after which a retry may succeed"))),
-        (status = 401, description = "API keys are configured and the request has no valid `Authorization: Bearer` key", body = Problem, content_type = "application/problem+json",
-            headers(("www-authenticate" = String, description = "`Bearer`"))),
-        (status = 429, description = "The tenant is over its request rate", body = Problem, content_type = "application/problem+json",
-            headers(("retry-after" = u64, description = "Seconds to wait before trying again"))),
-        (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
+        NotFound,
+        StoreUnavailable,
+        Unauthorized,
+        RateLimited,
+        Internal,
     )
 )]
 pub async fn get_session(
@@ -111,14 +108,11 @@ pub async fn get_session(
     params(("id" = String, Path, description = "Session id (UUID v4)")),
     responses(
         (status = 204, description = "Deleted"),
-        (status = 404, description = "No live session has this id", body = Problem, content_type = "application/problem+json"),
-        (status = 503, description = "The session store cannot be reached (`Retry-After` says when to retry)", body = Problem, content_type = "application/problem+json",
-            headers(("retry-after" = u32, description = "Seconds after which a retry may succeed"))),
-        (status = 401, description = "API keys are configured and the request has no valid `Authorization: Bearer` key", body = Problem, content_type = "application/problem+json",
-            headers(("www-authenticate" = String, description = "`Bearer`"))),
-        (status = 429, description = "The tenant is over its request rate", body = Problem, content_type = "application/problem+json",
-            headers(("retry-after" = u64, description = "Seconds to wait before trying again"))),
-        (status = 500, description = "Internal error", body = Problem, content_type = "application/problem+json"),
+        NotFound,
+        StoreUnavailable,
+        Unauthorized,
+        RateLimited,
+        Internal,
     )
 )]
 pub async fn delete_session(
