@@ -43,7 +43,7 @@ pub mod search;
 pub use config::PlannerConfig;
 pub use evaluate::Evaluation;
 pub use pool::{Planner, PlannerBuildError};
+pub use registry::Solver;
 pub use request::{
-    EstimateKind, Feature, FeatureTerm, Information, Plan, PlanError, PlanInput, PlanMode,
-    PlanSpec, Solver,
+    EstimateKind, Feature, FeatureTerm, Information, Plan, PlanError, PlanInput, PlanMode, PlanSpec,
 };

@@ -157,7 +157,8 @@ mod tests {
     use super::*;
     use crate::limits::Limits;
     use crate::model::{Role, State, Vehicle};
-    use crate::planner::request::{Information, PlanMode, PlanSpec, Solver};
+    use crate::planner::request::{Information, PlanMode, PlanSpec};
+    use crate::planner::Solver;
     use crate::wire;
 
     fn car(role: Role, x: f64, v: f64) -> Vehicle {

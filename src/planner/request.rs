@@ -1,5 +1,6 @@
 //! What the planner is asked and what it answers (`docs/model.md` §5).
 
+use super::registry::Solver;
 use crate::model::{Belief, HumanParams, SessionConfig, SpeedBand, State};
 
 /// The information measure of a probe plan.
@@ -21,16 +22,6 @@ pub enum EstimateKind {
     /// The belief-weighted mean of each estimated parameter (over all of Φ), acted
     /// on by the family of the most likely hypothesis.
     Mean,
-}
-
-/// The solver.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub enum Solver {
-    /// The forward dynamic program over the robot's speed lattice ([`super::dp`]).
-    #[default]
-    Dp,
-    /// Every sequence of `U^R^K` ([`super::exhaustive`]).
-    Exhaustive,
 }
 
 /// An influence feature of `docs/model.md` §5, read from a state `s_n`.

@@ -15,6 +15,8 @@ pub mod validate;
 pub mod validate_plan;
 mod validation_errors;
 
+/// The solvers are the planner's own type: a new one is registered in one place.
+pub use crate::planner::Solver;
 pub use config::{
     ActionGrid, BackgroundConfig, BeliefConfig, FeatureWeights, HumanConfig, HumanModelName,
     HumanModels, ParameterGrid, ParameterName, Prior, PriorName, RobotConfig, SessionConfig,
@@ -26,7 +28,7 @@ pub use observation::{
 };
 pub use plan::{
     EstimateKind, Feature, FeatureTarget, Information, PlanMode, PlanRequest, PlanResponse,
-    PlanStats, Solver,
+    PlanStats,
 };
 pub use problem::{FieldError, Problem};
 pub use session::SessionView;

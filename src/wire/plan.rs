@@ -3,7 +3,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::{SpeedBand, TrafficState};
+use super::{Solver, SpeedBand, TrafficState};
 use crate::planner::PlanSpec;
 
 /// The body of `POST /v1/sessions/{id}/plan` (`docs/model.md` §5). Planning never changes
@@ -107,16 +107,6 @@ pub enum PlanMode {
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
-pub enum Solver {
-    /// The parallel dynamic program.
-    #[default]
-    Dp,
-    /// Every sequence of U^R^K, for checking; refused past a configured size.
-    Exhaustive,
-}
-
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
 pub enum Information {
     /// `Σ_φ* b(φ*)·JSD(b, b_T^φ*)`, the paper's measure.
     #[default]
@@ -189,15 +179,6 @@ pub struct PlanStats {
     pub micros: u64,
 }
 
-impl From<crate::planner::Solver> for Solver {
-    fn from(s: crate::planner::Solver) -> Self {
-        match s {
-            crate::planner::Solver::Dp => Solver::Dp,
-            crate::planner::Solver::Exhaustive => Solver::Exhaustive,
-        }
-    }
-}
-
 impl PlanResponse {
     /// The response for `plan`; `start` is the request's state, whose vehicle ids
     /// (in the same order) name the vehicles of the predicted states.
@@ -229,7 +210,7 @@ impl PlanResponse {
             safety_cost: plan.safety_cost,
             predicted,
             stats: PlanStats {
-                solver: plan.solver.into(),
+                solver: plan.solver,
                 nodes: plan.nodes,
                 micros: plan.micros,
             },

@@ -2,7 +2,7 @@
 //! §5, §6).
 
 use super::ValidationErrors;
-use super::{EstimateKind, Feature, Information, PlanMode, PlanRequest, Solver};
+use super::{EstimateKind, Feature, Information, PlanMode, PlanRequest};
 use crate::limits::Limits;
 use crate::model;
 use crate::planner::{self, FeatureTerm, PlanSpec};
@@ -167,10 +167,7 @@ impl PlanRequest {
             mode,
             horizon: self.horizon as usize,
             hold: self.hold as usize,
-            solver: match self.solver {
-                Solver::Dp => planner::Solver::Dp,
-                Solver::Exhaustive => planner::Solver::Exhaustive,
-            },
+            solver: self.solver,
             safety_weight: self.safety_weight,
             robot_speed: robot_speed.map(|b| b.expect("checked")),
         };
@@ -205,7 +202,7 @@ mod tests {
             },
             horizon: 5,
             hold: 10,
-            solver: Solver::Dp,
+            solver: crate::planner::Solver::Dp,
             safety_weight: 1.0,
             information: None,
             objective: None,
