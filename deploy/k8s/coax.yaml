@@ -1,5 +1,7 @@
 # The Coax replicas: every one serves every session (they share Redis), so the
 # Service balances freely and the HorizontalPodAutoscaler may add or remove pods.
+# Needs the Secret `coax-redis` (key `password`, URL-safe: hex), made as
+# deploy/README.md says, before `kubectl apply`.
 apiVersion: apps/v1
 kind: Deployment
 metadata:
@@ -12,6 +14,12 @@ spec:
   template:
     metadata:
       labels: {app.kubernetes.io/name: coax}
+      # For a Prometheus that discovers pods by annotation; with the Prometheus
+      # Operator, servicemonitor.yaml instead.
+      annotations:
+        prometheus.io/scrape: "true"
+        prometheus.io/port: "8080"
+        prometheus.io/path: /metrics
     spec:
       securityContext:
         runAsNonRoot: true
@@ -22,9 +30,19 @@ spec:
           imagePullPolicy: IfNotPresent
           env:
             - {name: COAX_BIND, value: "0.0.0.0:8080"}
-            - {name: COAX_STORE, value: "redis://coax-redis:6379/0"}
+            - name: REDIS_PASSWORD
+              valueFrom:
+                secretKeyRef: {name: coax-redis, key: password}
+            # $(REDIS_PASSWORD) is expanded by Kubernetes from the variable above.
+            - {name: COAX_STORE, value: "redis://:$(REDIS_PASSWORD)@coax-redis:6379/0"}
             - {name: COAX_LOG_FORMAT, value: json}
             - {name: COAX_MAX_SESSIONS, value: "100000"}
+            # The planner's threads = the CPU limit in whole cores, rounded up
+            # (divisor 1); without it the pool takes one thread per core of the
+            # node. Keep the limit a whole number of cores (deploy/README.md).
+            - name: COAX_PLANNER_THREADS
+              valueFrom:
+                resourceFieldRef: {containerName: coax, resource: limits.cpu, divisor: "1"}
           ports:
             - {name: http, containerPort: 8080}
           # Ready only while Redis answers: a pod that cannot reach it gets no traffic.
@@ -42,8 +60,8 @@ spec:
             timeoutSeconds: 2
             failureThreshold: 3
           resources:
-            requests: {cpu: 500m, memory: 128Mi}
-            limits: {memory: 512Mi}
+            requests: {cpu: "1", memory: 128Mi}
+            limits: {cpu: "2", memory: 512Mi}
           securityContext:
             allowPrivilegeEscalation: false
             readOnlyRootFilesystem: true
@@ -78,3 +96,15 @@ spec:
       resource:
         name: cpu
         target: {type: Utilization, averageUtilization: 70}
+---
+# A node drain or cluster upgrade evicts at most one replica at a time; the others
+# serve every session meanwhile.
+apiVersion: policy/v1
+kind: PodDisruptionBudget
+metadata:
+  name: coax
+  labels: {app.kubernetes.io/name: coax}
+spec:
+  maxUnavailable: 1
+  selector:
+    matchLabels: {app.kubernetes.io/name: coax}

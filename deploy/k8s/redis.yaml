@@ -1,5 +1,7 @@
 # A single Redis for the Coax replicas. For production use a managed Redis or an
-# operator with replication; this one keeps its append-only file on a volume.
+# operator with replication; this one keeps its append-only file on a volume and
+# asks for the password in the Secret `coax-redis` (key `password`), which
+# deploy/README.md says how to make; no password is kept in this repository.
 apiVersion: v1
 kind: PersistentVolumeClaim
 metadata:
@@ -29,7 +31,15 @@ spec:
       containers:
         - name: redis
           image: redis:7-bookworm
-          args: ["--appendonly", "yes", "--appendfsync", "everysec", "--save", "", "--maxmemory-policy", "noeviction"]
+          env:
+            - name: REDIS_PASSWORD
+              valueFrom:
+                secretKeyRef: {name: coax-redis, key: password}
+            # redis-cli (the readiness probe) authenticates with this variable.
+            - name: REDISCLI_AUTH
+              valueFrom:
+                secretKeyRef: {name: coax-redis, key: password}
+          args: ["--requirepass", "$(REDIS_PASSWORD)", "--appendonly", "yes", "--appendfsync", "everysec", "--save", "", "--maxmemory-policy", "noeviction"]
           ports:
             - {name: redis, containerPort: 6379}
           readinessProbe:
@@ -40,7 +50,7 @@ spec:
             periodSeconds: 10
           resources:
             requests: {cpu: 250m, memory: 256Mi}
-            limits: {memory: 1Gi}
+            limits: {cpu: "1", memory: 1Gi}
           volumeMounts:
             - {name: data, mountPath: /data}
       volumes:
