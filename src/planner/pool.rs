@@ -2,7 +2,7 @@
 //! plans in flight, and the entry points [`Planner::plan`] and
 //! [`Planner::evaluate`].
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Instant;
 
@@ -28,6 +28,8 @@ pub struct Planner {
     pool: rayon::ThreadPool,
     config: PlannerConfig,
     workspaces: Mutex<Vec<Workspace>>,
+    /// Plans being computed now ([`Planner::running`]).
+    running: AtomicUsize,
 }
 
 impl std::fmt::Debug for Planner {
@@ -54,6 +56,22 @@ impl Drop for Lease<'_> {
     }
 }
 
+/// Counts one plan in [`Planner::running`] while it lives, also through a panic.
+struct Running<'p>(&'p AtomicUsize);
+
+impl<'p> Running<'p> {
+    fn count(running: &'p AtomicUsize) -> Self {
+        running.fetch_add(1, Ordering::Relaxed);
+        Self(running)
+    }
+}
+
+impl Drop for Running<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Relaxed);
+    }
+}
+
 impl Planner {
     /// A planner with its own pool of `config.threads` threads (at least one) named
     /// `coax-planner-{i}`.
@@ -66,6 +84,7 @@ impl Planner {
             pool,
             config,
             workspaces: Mutex::new(Vec::new()),
+            running: AtomicUsize::new(0),
         })
     }
 
@@ -75,6 +94,12 @@ impl Planner {
 
     pub fn threads(&self) -> usize {
         self.pool.current_num_threads()
+    }
+
+    /// Plans inside [`Planner::plan_cancellable`] now. They share the pool's
+    /// threads (rayon interleaves their work), so more plans than threads may run.
+    pub fn running(&self) -> usize {
+        self.running.load(Ordering::Relaxed)
     }
 
     /// The idle workspaces. The lock is held only to push or pop, never across a
@@ -109,6 +134,7 @@ impl Planner {
         stop: &Arc<AtomicBool>,
     ) -> Result<Plan, PlanError> {
         let started = Instant::now();
+        let _running = Running::count(&self.running);
         check_size(input, &self.config)?;
         let result = {
             let mut lease = self.lease(stop);

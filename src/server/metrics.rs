@@ -18,7 +18,15 @@
 //! - `coax_http_request_duration_seconds{method, route, status}`: histogram, s;
 //! - `coax_sessions_live`: gauge, sessions held by the store;
 //! - `coax_belief_updates_total`: counter, observations applied to beliefs;
-//! - `coax_plans_total`, `coax_plan_compute_seconds_total`, `coax_plans_rejected_total`.
+//! - `coax_plans_total`, `coax_plan_compute_seconds_total`, `coax_plans_rejected_total`;
+//! - `coax_plans_running`: gauge, plans the planner is computing now (they share
+//!   its threads, so there may be more than threads); `coax_plans_queued`: gauge,
+//!   plans admitted but not yet started; `coax_plans_admitted_max`: gauge, the
+//!   admission limit (`--max-queued-plans`): running + queued never exceed it,
+//!   and past it a plan is answered 503;
+//! - `process_cpu_seconds_total`, `process_resident_memory_bytes`,
+//!   `process_open_fds`, `process_max_fds`, `process_threads`: see
+//!   [`process_metrics`](super::process_metrics).
 //!
 //! Labels, each from a closed set: `method` one of the nine methods of RFC 9110
 //! or `other`; `route` one of [`ROUTES`] (the route templates, never the raw path),
@@ -151,6 +159,26 @@ pub struct Metrics {
     plans: Counter,
     plan_seconds: Counter<f64, AtomicU64>,
     plans_rejected: Counter,
+    plans_running: Gauge,
+    plans_queued: Gauge,
+    plans_admitted_max: Gauge,
+}
+
+/// What `/metrics` reads from the rest of the server at each scrape.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Snapshot {
+    /// Sessions the store holds.
+    pub live_sessions: usize,
+    /// Plans holding an admission permit: running or queued.
+    pub plans_admitted: usize,
+    /// Plans the planner is computing ([`Planner::running`](crate::planner::Planner::running)).
+    pub plans_running: usize,
+    /// The admission limit.
+    pub plans_admitted_max: usize,
+}
+
+fn gauge_value(n: usize) -> i64 {
+    i64::try_from(n).unwrap_or(i64::MAX)
 }
 
 impl Default for Metrics {
@@ -194,6 +222,25 @@ impl Default for Metrics {
             "Plans answered 503 because the planner held its limit of queued plans",
             plans_rejected.clone(),
         );
+        let plans_running = Gauge::default();
+        registry.register(
+            "coax_plans_running",
+            "Plans the planner is computing",
+            plans_running.clone(),
+        );
+        let plans_queued = Gauge::default();
+        registry.register(
+            "coax_plans_queued",
+            "Plans admitted and waiting to start",
+            plans_queued.clone(),
+        );
+        let plans_admitted_max = Gauge::default();
+        registry.register(
+            "coax_plans_admitted_max",
+            "Most plans admitted at once (running and queued); more are answered 503",
+            plans_admitted_max.clone(),
+        );
+        registry.register_collector(Box::new(super::process_metrics::ProcessCollector));
         Self {
             registry,
             requests,
@@ -203,6 +250,9 @@ impl Default for Metrics {
             plans,
             plan_seconds,
             plans_rejected,
+            plans_running,
+            plans_queued,
+            plans_admitted_max,
         }
     }
 }
@@ -235,10 +285,17 @@ impl Metrics {
         self.plans_rejected.inc();
     }
 
-    /// Every series, in the text exposition format.
-    pub fn render(&self, live_sessions: usize) -> String {
-        self.sessions_live
-            .set(i64::try_from(live_sessions).unwrap_or(i64::MAX));
+    /// Every series, in the text exposition format, the gauges set from `now`.
+    pub fn render(&self, now: &Snapshot) -> String {
+        self.sessions_live.set(gauge_value(now.live_sessions));
+        // A plan counts as admitted before it starts and until it has finished, so
+        // running ≤ admitted but for the instant between the two counts' reads.
+        let running = now.plans_running.min(now.plans_admitted);
+        self.plans_running.set(gauge_value(running));
+        self.plans_queued
+            .set(gauge_value(now.plans_admitted.saturating_sub(running)));
+        self.plans_admitted_max
+            .set(gauge_value(now.plans_admitted_max));
         let mut out = String::new();
         if let Err(e) =
             prometheus_client::encoding::prometheus_text::encode(&mut out, &self.registry)
@@ -282,7 +339,7 @@ mod tests {
             metrics.record_request(&method, Some(&format!("/raw/{n}")), 404, 0.001);
             metrics.record_request(&method, None, 405, 0.001);
         }
-        let text = metrics.render(0);
+        let text = metrics.render(&Snapshot::default());
         let series = text
             .lines()
             .filter(|l| l.starts_with("coax_http_requests_total{"))

@@ -14,6 +14,7 @@ mod observations;
 mod openapi;
 mod operations;
 mod plan;
+mod process_metrics;
 mod sessions;
 mod shutdown;
 mod store;

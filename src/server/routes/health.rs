@@ -64,7 +64,15 @@ pub async fn readyz(State(state): State<AppState>) -> Result<Json<Health>, ApiEr
     )
 )]
 pub async fn metrics(State(state): State<AppState>) -> impl IntoResponse {
-    let text = state.metrics.render(state.store.live_sessions());
+    let snapshot = crate::server::metrics::Snapshot {
+        live_sessions: state.store.live_sessions(),
+        plans_admitted: state
+            .plan_limit
+            .saturating_sub(state.plan_slots.available_permits()),
+        plans_running: state.planner.running(),
+        plans_admitted_max: state.plan_limit,
+    };
+    let text = state.metrics.render(&snapshot);
     (
         [(header::CONTENT_TYPE, crate::server::metrics::CONTENT_TYPE)],
         text,
