@@ -20,6 +20,7 @@ pub mod extract;
 pub mod healthcheck;
 pub mod metrics;
 pub mod owned_sessions;
+pub mod process_metrics;
 pub mod retry_after;
 pub mod routes;
 pub mod serve;
@@ -52,7 +53,8 @@ pub use metrics::Metrics;
 pub use settings::{ServerSettings, Settings};
 pub use setup_error::SetupError;
 pub use store::{
-    MemoryStore, Record, RedisStore, SessionId, SessionStore, StoreError, StoreSpec, StoredRecord,
+    MemoryStore, Record, RedisStore, SessionId, SessionStore, StoreError, StoreSpec,
+    StoreSpecError, StoredRecord,
 };
 pub use tenant::Tenant;
 

@@ -83,7 +83,7 @@ impl Collector for ProcessCollector {
         let cpu = ConstCounter::new(sample.cpu_seconds);
         let metric = encoder.encode_descriptor(
             "process_cpu",
-            "User and system CPU time spent",
+            "User and system CPU time spent.",
             Some(&Unit::Seconds),
             cpu.metric_type(),
         )?;
@@ -91,14 +91,14 @@ impl Collector for ProcessCollector {
         gauge(
             &mut encoder,
             "process_resident_memory",
-            "Resident memory size",
+            "Resident memory size.",
             Some(&Unit::Bytes),
             sample.resident_bytes,
         )?;
         gauge(
             &mut encoder,
             "process_open_fds",
-            "Open file descriptors",
+            "Open file descriptors.",
             None,
             sample.open_fds,
         )?;
@@ -106,7 +106,7 @@ impl Collector for ProcessCollector {
             gauge(
                 &mut encoder,
                 "process_max_fds",
-                "The soft limit of open file descriptors",
+                "The soft limit of open file descriptors.",
                 None,
                 max,
             )?;
@@ -114,7 +114,7 @@ impl Collector for ProcessCollector {
         gauge(
             &mut encoder,
             "process_threads",
-            "OS threads of the process",
+            "OS threads of the process.",
             None,
             sample.threads,
         )

@@ -76,10 +76,14 @@ pub struct ServerSettings {
           value_parser = clap::value_parser!(u64).range(1..))]
     pub max_queued_plans: u64,
     /// Where sessions live: `memory` (this process only, lost on exit) or a Redis
-    /// URL `redis://[:PASSWORD@]HOST:PORT/DB`, shared by every replica that names it
-    /// and kept across restarts.
+    /// URL `redis://[[USER]:PASSWORD@]HOST:PORT/DB` (`rediss://` for TLS), shared
+    /// by every replica that names it and kept across restarts.
     #[arg(long, env = "COAX_STORE", default_value = "memory")]
     pub store: StoreSpec,
+    /// PEM file of the CA that a `rediss://` store's certificate must chain to
+    /// (a private CA); without it, the public roots built in.
+    #[arg(long, env = "COAX_REDIS_CA")]
+    pub redis_ca: Option<std::path::PathBuf>,
     /// Longest one call to a networked session store may take, ms; a slower (or
     /// unreachable) store is answered 503 with `Retry-After`.
     #[arg(long, env = "COAX_STORE_TIMEOUT_MS", default_value_t = 1000,
@@ -219,6 +223,7 @@ impl ServerSettings {
                 .max_sessions_per_tenant
                 .map(|n| usize::try_from(n).unwrap_or(usize::MAX)),
             timeout: self.store_timeout(),
+            redis_ca: self.redis_ca.clone(),
         }
     }
 }

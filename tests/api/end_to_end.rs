@@ -130,10 +130,18 @@ async fn coax_healthcheck_exits_0_for_a_live_server_and_1_for_none() {
 }
 
 #[test]
-fn a_store_url_with_a_password_is_logged_without_it() {
+fn a_store_url_with_a_password_or_user_is_logged_without_it() {
     use coax::server::StoreSpec;
     let spec: StoreSpec = "redis://:hunter2@10.0.0.7:6379/0".parse().expect("valid");
     assert_eq!(spec.to_string(), "redis://***@10.0.0.7:6379/0");
+    let spec: StoreSpec = "rediss://coax:p@ss@redis.example:6380/0"
+        .parse()
+        .expect("valid");
+    assert_eq!(spec.to_string(), "rediss://***@redis.example:6380/0");
+    assert_eq!(
+        "rediss://redis.example:6380/0#insecure".parse::<StoreSpec>(),
+        Err(coax::server::StoreSpecError::Insecure)
+    );
     assert_eq!("memory".parse::<StoreSpec>(), Ok(StoreSpec::Memory));
     assert!("postgres://x".parse::<StoreSpec>().is_err());
 }

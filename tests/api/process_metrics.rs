@@ -5,7 +5,6 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use axum::http::StatusCode;
 use serde_json::json;
 
 use crate::end_to_end::{free_port, Server, COAX};
@@ -53,8 +52,7 @@ async fn metrics_carry_cpu_memory_open_files_and_threads_of_the_process() {
     }
     let text = scrape(&client, &base).await;
     for line in [
-        "# TYPE process_cpu_seconds counter",
-        "# UNIT process_cpu_seconds seconds",
+        "# TYPE process_cpu_seconds_total counter",
         "# TYPE process_resident_memory_bytes gauge",
         "# TYPE process_open_fds gauge",
         "# TYPE process_max_fds gauge",
@@ -65,8 +63,9 @@ async fn metrics_carry_cpu_memory_open_files_and_threads_of_the_process() {
             "missing `{line}` in\n{text}"
         );
     }
+    // In clock ticks (10 ms): a process just started may show 0.
     let cpu = value(&text, "process_cpu_seconds_total");
-    assert!(cpu > 0.0 && cpu < 1e4, "cpu {cpu}");
+    assert!((0.0..1e4).contains(&cpu), "cpu {cpu}");
     let rss = value(&text, "process_resident_memory_bytes");
     assert!(rss > 1e6 && rss < 4e9, "rss {rss}");
     let fds = value(&text, "process_open_fds");
@@ -85,7 +84,6 @@ async fn metrics_carry_cpu_memory_open_files_and_threads_of_the_process() {
     let deadline = Instant::now() + Duration::from_secs(5);
     loop {
         let now = scrape(&client, &base).await;
-        assert!(value(&now, "process_cpu_seconds_total") >= cpu);
         if value(&now, "process_open_fds") >= fds + 20.0 {
             break;
         }
@@ -93,6 +91,38 @@ async fn metrics_carry_cpu_memory_open_files_and_threads_of_the_process() {
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
     drop(connections);
+
+    // Work shows as CPU time: plans until the counter has grown.
+    let id = create(&client, &base).await;
+    let plan = json!({"mode": "probe", "state": state(), "horizon": 3, "hold": 10});
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let r = client
+            .post(format!("{base}/v1/sessions/{id}/plan"))
+            .json(&plan)
+            .send()
+            .await
+            .expect("plan");
+        assert_eq!(r.status(), reqwest::StatusCode::OK);
+        let now = scrape(&client, &base).await;
+        if value(&now, "process_cpu_seconds_total") > cpu {
+            break;
+        }
+        assert!(Instant::now() < deadline, "the CPU time stayed at\n{now}");
+    }
+}
+
+/// `POST /v1/sessions` of a 30-value session on `base`; the id.
+async fn create(client: &reqwest::Client, base: &str) -> String {
+    let r = client
+        .post(format!("{base}/v1/sessions"))
+        .json(&crate::helpers::config())
+        .send()
+        .await
+        .expect("create");
+    assert_eq!(r.status(), reqwest::StatusCode::CREATED);
+    let body: serde_json::Value = r.json().await.expect("json");
+    body["id"].as_str().expect("id").to_string()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -40,28 +40,66 @@ fn redis_server_binary() -> PathBuf {
         })
 }
 
+/// A temporary directory, removed when dropped.
+pub struct TempDir {
+    pub path: PathBuf,
+}
+
+impl TempDir {
+    pub fn new(name: &str) -> Self {
+        let path = std::env::temp_dir().join(format!(
+            "coax-{name}-{}-{}",
+            std::process::id(),
+            free_port()
+        ));
+        std::fs::create_dir_all(&path).expect("temp dir");
+        Self { path }
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.path);
+    }
+}
+
 /// A `redis-server` on a free loopback port, in its own temporary directory.
 pub struct RedisServer {
     child: Option<Child>,
     pub port: u16,
     dir: PathBuf,
-    persistent: bool,
+    options: RedisOptions,
+}
+
+/// How a test's `redis-server` is set up beyond the defaults.
+#[derive(Debug, Clone, Default)]
+pub struct RedisOptions {
+    /// Write every change to the append-only file before answering
+    /// (`appendfsync always`), so that a restart, even after `kill -9`, keeps every
+    /// acknowledged write.
+    pub persistent: bool,
+    /// Serve TLS only (`--port 0 --tls-port`), with this certificate and key.
+    pub tls: Option<crate::certs::ServerCert>,
+    /// More configuration, as `redis-server` arguments (`--requirepass`, `--user`).
+    pub args: Vec<String>,
 }
 
 impl RedisServer {
     /// A Redis that keeps nothing on disk.
     pub fn start() -> Self {
-        Self::start_with(false)
+        Self::start_with(RedisOptions::default())
     }
 
-    /// A Redis that writes every change to its append-only file before answering
-    /// (`appendfsync always`), so that a restart, even after `kill -9`, keeps every
-    /// acknowledged write.
+    /// A Redis that keeps every acknowledged write across a restart
+    /// ([`RedisOptions::persistent`]).
     pub fn start_persistent() -> Self {
-        Self::start_with(true)
+        Self::start_with(RedisOptions {
+            persistent: true,
+            ..RedisOptions::default()
+        })
     }
 
-    fn start_with(persistent: bool) -> Self {
+    pub fn start_with(options: RedisOptions) -> Self {
         let port = free_port();
         let dir = std::env::temp_dir().join(format!("coax-redis-{}-{port}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("temp dir");
@@ -69,7 +107,7 @@ impl RedisServer {
             child: None,
             port,
             dir,
-            persistent,
+            options,
         };
         server.spawn();
         server
@@ -77,15 +115,33 @@ impl RedisServer {
 
     fn spawn(&mut self) {
         let mut cmd = Command::new(redis_server_binary());
-        cmd.args(["--port", &self.port.to_string(), "--bind", "127.0.0.1"])
+        let port = self.port.to_string();
+        match &self.options.tls {
+            None => cmd.args(["--port", &port]),
+            Some(tls) => cmd
+                .args([
+                    "--port",
+                    "0",
+                    "--tls-port",
+                    &port,
+                    "--tls-auth-clients",
+                    "no",
+                ])
+                .arg("--tls-cert-file")
+                .arg(&tls.cert)
+                .arg("--tls-key-file")
+                .arg(&tls.key),
+        };
+        cmd.args(["--bind", "127.0.0.1"])
             .args(["--save", ""])
             .arg("--dir")
             .arg(&self.dir);
-        if self.persistent {
+        if self.options.persistent {
             cmd.args(["--appendonly", "yes", "--appendfsync", "always"]);
         } else {
             cmd.args(["--appendonly", "no"]);
         }
+        cmd.args(&self.options.args);
         let child = cmd
             .stdout(Stdio::null())
             .stderr(Stdio::null())
@@ -93,26 +149,43 @@ impl RedisServer {
             .expect("start redis-server");
         self.child = Some(child);
         let deadline = Instant::now() + Duration::from_secs(10);
-        while !self.answers_ping() {
+        while !self.is_up() {
             assert!(Instant::now() < deadline, "redis-server did not come up");
             std::thread::sleep(Duration::from_millis(20));
         }
     }
 
-    fn answers_ping(&self) -> bool {
+    /// Plain: answers `PING` (or asks for a password first). TLS: accepts
+    /// connections (a plain `PING` would need a TLS client).
+    fn is_up(&self) -> bool {
         let Ok(mut s) = TcpStream::connect(("127.0.0.1", self.port)) else {
             return false;
         };
+        if self.options.tls.is_some() {
+            return true;
+        }
         let _ = s.set_read_timeout(Some(Duration::from_millis(500)));
         if s.write_all(b"PING\r\n").is_err() {
             return false;
         }
         let mut buf = [0u8; 16];
-        matches!(s.read(&mut buf), Ok(n) if buf[..n].starts_with(b"+PONG"))
+        matches!(s.read(&mut buf), Ok(n) if buf[..n].starts_with(b"+PONG") || buf[..n].starts_with(b"-NOAUTH"))
     }
 
+    /// `redis://` (or `rediss://` when it serves TLS) on its port, database 0.
     pub fn url(&self) -> String {
-        format!("redis://127.0.0.1:{}/0", self.port)
+        self.url_with_auth("")
+    }
+
+    /// [`RedisServer::url`] with `auth` (`:PASSWORD@` or `USER:PASSWORD@`) before
+    /// the host.
+    pub fn url_with_auth(&self, auth: &str) -> String {
+        let scheme = if self.options.tls.is_some() {
+            "rediss"
+        } else {
+            "redis"
+        };
+        format!("{scheme}://{auth}127.0.0.1:{}/0", self.port)
     }
 
     /// `kill -9`, and wait until it is gone.
@@ -145,12 +218,18 @@ pub struct CoaxServer {
 
 impl CoaxServer {
     pub async fn start(store: &str) -> Self {
+        Self::start_with_env(store, &[]).await
+    }
+
+    /// [`CoaxServer::start`] with more environment variables (`COAX_REDIS_CA`).
+    pub async fn start_with_env(store: &str, env: &[(&str, &str)]) -> Self {
         let port = free_port();
         let child = Command::new(COAX)
             .env("COAX_BIND", format!("127.0.0.1:{port}"))
             .env("COAX_STORE", store)
             .env("COAX_STORE_TIMEOUT_MS", "500")
             .env("RUST_LOG", "warn")
+            .envs(env.iter().copied())
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()

@@ -3,11 +3,15 @@
 //! real `coax` binary over it: restarts, replicas, Redis outages.
 //!
 //! A separate test binary from `tests/api` because every test here manages
-//! processes. `redis-server` must be on `PATH` (or named by `COAX_REDIS_SERVER`):
+//! processes. Redis over TLS (`rediss://`, certificates made by [`certs`]) and with
+//! a password or an ACL user are in [`tls`] and [`auth`]. `redis-server` must be on `PATH` (or named by `COAX_REDIS_SERVER`):
 //! without it these tests fail, they do not skip.
 
+mod auth;
+mod certs;
 mod helpers;
 mod outage;
 mod replicas;
 mod restart;
 mod store;
+mod tls;

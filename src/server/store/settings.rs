@@ -1,5 +1,6 @@
 //! [`StoreSettings`]: what opening a store needs; [`OpenError`]: why it cannot open.
 
+use std::path::PathBuf;
 use std::time::Duration;
 
 use super::error::StoreError;
@@ -21,6 +22,9 @@ pub struct StoreSettings {
     pub max_sessions_per_tenant: Option<usize>,
     /// Bound on every call to a networked store.
     pub timeout: Duration,
+    /// The CA (PEM) a `rediss://` store's certificate must chain to, instead of
+    /// the public roots built in.
+    pub redis_ca: Option<PathBuf>,
 }
 
 /// Why a store cannot be opened.

@@ -15,10 +15,17 @@ pub enum StoreSpec {
 /// Why a `--store` value names no store.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum StoreSpecError {
-    #[error("expected `memory` or a URL redis://HOST:PORT/DB")]
+    #[error(
+        "expected `memory` or a URL redis://[[USER]:PASSWORD@]HOST:PORT/DB (rediss:// for TLS)"
+    )]
     Unknown,
     #[error("not a Redis URL: {0}")]
     BadRedisUrl(String),
+    #[error(
+        "a rediss:// URL cannot turn certificate verification off (#insecure); \
+         give the server's CA with --redis-ca instead"
+    )]
+    Insecure,
 }
 
 impl FromStr for StoreSpec {
@@ -33,6 +40,9 @@ impl FromStr for StoreSpec {
             .any(|scheme| s.starts_with(scheme));
         if !is_redis {
             return Err(StoreSpecError::Unknown);
+        }
+        if s.ends_with("#insecure") {
+            return Err(StoreSpecError::Insecure);
         }
         ::redis::Client::open(s).map_err(|e| StoreSpecError::BadRedisUrl(e.to_string()))?;
         Ok(Self::Redis(s.to_string()))
@@ -50,7 +60,8 @@ impl fmt::Display for StoreSpec {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::Memory => f.write_str("memory"),
-            Self::Redis(url) => match url.split_once('@') {
+            // The last `@`: an unencoded `@` in a password must not leak the rest.
+            Self::Redis(url) => match url.rsplit_once('@') {
                 Some((scheme_and_auth, host)) => {
                     let scheme = scheme_and_auth.split("://").next().unwrap_or("redis");
                     write!(f, "{scheme}://***@{host}")

@@ -38,12 +38,13 @@
 //!
 //! [`LastApplied`]: crate::model::session::LastApplied
 
+pub mod client;
 pub mod codec;
 pub mod scripts;
 
 use std::collections::HashMap;
 use std::hash::{BuildHasher, Hasher};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -90,6 +91,8 @@ pub struct RedisStore {
     timeout: Duration,
     /// Live sessions as last counted ([`RedisStore::refresh_count`]).
     live: AtomicUsize,
+    /// The eviction policy could not be read (and that was logged).
+    policy_unreadable: AtomicBool,
 }
 
 impl std::fmt::Debug for RedisStore {
@@ -114,8 +117,24 @@ impl RedisStore {
         max_sessions: usize,
         timeout: Duration,
     ) -> Result<Self, StoreError> {
-        let client = ::redis::Client::open(url)
-            .map_err(|e| StoreError::Backend(format!("invalid Redis URL: {e}")))?;
+        Self::with_client(
+            client::client(url, None)?,
+            limits,
+            ttl,
+            max_sessions,
+            timeout,
+        )
+    }
+
+    /// [`RedisStore::new`] over a client already made ([`client::client`]: TLS
+    /// with a given CA, say).
+    pub fn with_client(
+        client: ::redis::Client,
+        limits: Limits,
+        ttl: Duration,
+        max_sessions: usize,
+        timeout: Duration,
+    ) -> Result<Self, StoreError> {
         let config = ConnectionManagerConfig::new()
             .set_connection_timeout(Some(timeout))
             .set_response_timeout(Some(timeout))
@@ -135,6 +154,7 @@ impl RedisStore {
             max_sessions_per_tenant: None,
             timeout,
             live: AtomicUsize::new(0),
+            policy_unreadable: AtomicBool::new(false),
         })
     }
 
@@ -142,8 +162,8 @@ impl RedisStore {
     /// ([`RedisStore::check_eviction_policy`]); one that cannot be reached yet is
     /// checked by `/readyz` when it can.
     pub async fn open(url: &str, settings: &StoreSettings) -> Result<Self, OpenError> {
-        let store = Self::new(
-            url,
+        let store = Self::with_client(
+            client::client(url, settings.redis_ca.as_deref())?,
             settings.limits,
             settings.ttl,
             settings.max_sessions,
@@ -188,7 +208,11 @@ impl RedisStore {
             },
             Err(StoreError::Unavailable(e)) => Err(StoreError::Unavailable(e)),
             Err(e) => {
-                tracing::warn!(error = %e, "cannot read Redis' maxmemory-policy; it must be noeviction");
+                // Once per process: `/readyz` asks again every few seconds, and an
+                // ACL without `CONFIG` stays that way.
+                if !self.policy_unreadable.swap(true, Ordering::Relaxed) {
+                    tracing::warn!(error = %e, "cannot read Redis' maxmemory-policy; it must be noeviction");
+                }
                 Ok(())
             }
         }
@@ -289,6 +313,17 @@ fn classify(e: &RedisError) -> StoreError {
     // retry may succeed once sessions expire or are deleted.
     if e.code() == Some("OOM") {
         return StoreError::Unavailable(format!("Redis is out of memory: {e}"));
+    }
+    // No password sent where one is required, or a wrong one: a setting to fix, not
+    // a bug of the request. 503 (and `/readyz` 503), as for a Redis out of reach,
+    // so that the replica is taken out of service, with the cause in the log. An
+    // unauthenticated client's first large command is refused by Redis as
+    // "Protocol error: unauthenticated multibulk length", not as NOAUTH.
+    if e.kind() == ::redis::ErrorKind::AuthenticationFailed
+        || e.code() == Some("NOAUTH")
+        || e.to_string().contains("unauthenticated")
+    {
+        return StoreError::Unavailable(format!("Redis refused the credentials: {e}"));
     }
     // A stored value that does not convert (a corrupt version field, say) stays
     // corrupt whatever the retry: a 500, logged, rather than a retryable 503.
