@@ -12,8 +12,11 @@ pub struct Belief {
     probs: Vec<f64>,
 }
 
+/// Why a belief could not be built or updated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BeliefError {
+    /// A prior weight is negative or not finite, or the weights do not have a
+    /// positive finite sum.
     #[error("a prior needs non-negative finite weights with a positive sum")]
     InvalidPrior,
     /// Every hypothesis with weight gives the observation zero (or non-finite)
@@ -50,6 +53,7 @@ impl Belief {
         Self { probs }
     }
 
+    /// The probabilities, one per hypothesis in Φ's order.
     pub fn probs(&self) -> &[f64] {
         &self.probs
     }
@@ -61,10 +65,12 @@ impl Belief {
         self.probs.extend_from_slice(probs);
     }
 
+    /// The number of hypotheses, |Φ|.
     pub fn len(&self) -> usize {
         self.probs.len()
     }
 
+    /// Whether the belief has no entries.
     pub fn is_empty(&self) -> bool {
         self.probs.is_empty()
     }

@@ -5,15 +5,22 @@ use super::idm::IdmParams;
 /// What a vehicle is to the session.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Role {
+    /// The autonomous vehicle whose actions the planner chooses; it acts `u_R`.
     Robot,
+    /// The human driver whose parameters the session estimates; it acts `u_H`.
     Human,
+    /// Any other vehicle: it drives by the session's background IDM
+    /// (`docs/model.md` §2.4).
     Background,
 }
 
 /// One vehicle as a mass point on a lane.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Vehicle {
+    /// What the vehicle is to the session.
     pub role: Role,
+    /// The lane number: a vehicle interacts only with vehicles of its own lane, and
+    /// the model never changes it (lane changes are the client's business).
     pub lane: i64,
     /// Front-bumper position along the road, m.
     pub x: f64,
@@ -39,15 +46,21 @@ pub struct State {
     human: usize,
 }
 
+/// Why a list of vehicles is not a [`State`].
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StateError {
+    /// The list holds this many robots instead of one.
     #[error("a state needs exactly one robot, found {0}")]
     RobotCount(usize),
+    /// The list holds this many humans instead of one.
     #[error("a state needs exactly one human, found {0}")]
     HumanCount(usize),
 }
 
 impl State {
+    /// The state of `vehicles`, in their order; refused unless exactly one is the
+    /// robot and exactly one the human. The numbers are not checked here: the wire
+    /// layer refuses non-finite positions and negative speeds or lengths.
     pub fn new(vehicles: Vec<Vehicle>) -> Result<Self, StateError> {
         let robots: Vec<usize> = indices_of(&vehicles, Role::Robot);
         let humans: Vec<usize> = indices_of(&vehicles, Role::Human);
@@ -64,22 +77,27 @@ impl State {
         })
     }
 
+    /// Every vehicle, in the order given to [`State::new`] (a transition keeps it).
     pub fn vehicles(&self) -> &[Vehicle] {
         &self.vehicles
     }
 
+    /// The robot's index in [`State::vehicles`].
     pub fn robot_index(&self) -> usize {
         self.robot
     }
 
+    /// The human's index in [`State::vehicles`].
     pub fn human_index(&self) -> usize {
         self.human
     }
 
+    /// The robot.
     pub fn robot(&self) -> &Vehicle {
         &self.vehicles[self.robot]
     }
 
+    /// The human.
     pub fn human(&self) -> &Vehicle {
         &self.vehicles[self.human]
     }

@@ -14,15 +14,20 @@ pub struct Grid {
 /// Why a grid was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GridError {
+    /// `count` is 0.
     #[error("count must be at least 1")]
     EmptyGrid,
+    /// `min` or `max` is NaN or infinite.
     #[error("min and max must be finite numbers")]
     NotFinite,
+    /// `min > max`.
     #[error("min must not exceed max")]
     Reversed,
 }
 
 impl Grid {
+    /// The grid of `count` values from `min` to `max`, in the unit of the quantity it
+    /// spans; refused unless `count ≥ 1`, both ends are finite and `min ≤ max`.
     pub fn new(min: f64, max: f64, count: usize) -> Result<Self, GridError> {
         if count == 0 {
             return Err(GridError::EmptyGrid);
@@ -48,14 +53,18 @@ impl Grid {
         Self { min, max, count }
     }
 
+    /// The lower end, the first value.
     pub const fn min(&self) -> f64 {
         self.min
     }
 
+    /// The upper end as given: the last value, unless `count = 1` (then the only
+    /// value is `min`).
     pub const fn max(&self) -> f64 {
         self.max
     }
 
+    /// The number of values, `count` (≥ 1).
     pub const fn len(&self) -> usize {
         self.count
     }
@@ -75,6 +84,7 @@ impl Grid {
         }
     }
 
+    /// Every value in order, [`Grid::value`] of `0 … count − 1`.
     pub fn values(&self) -> impl ExactSizeIterator<Item = f64> + '_ {
         (0..self.count).map(|k| self.value(k))
     }

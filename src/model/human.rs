@@ -70,10 +70,16 @@ impl HumanParams {
 /// Weights of the `features` utility's terms (all ≥ 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FeatureWeights {
+    /// `w_speed`, on `(v' − V)²`, per (m/s)².
     pub speed: f64,
+    /// `w_accel`, on the action cost `u²`, per (m/s²)².
     pub accel: f64,
+    /// `w_headway`, on `(g' − G)²`, per m² (with a leader only).
     pub headway: f64,
+    /// `w_safety`, on `max(0, s0_h + T_h·v' − g')²`, per m² (with a leader only).
     pub safety: f64,
+    /// `w_following`, on the dimensionless `((s0_h + T_h·v') / max(g', 0.1))²` (with a
+    /// leader only): what makes the response depend on how close the leader is.
     pub following: f64,
 }
 
@@ -153,10 +159,13 @@ pub struct HumanModel {
 /// action cannot change.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ResponseContext {
+    /// Step length, s.
     pub dt: f64,
-    /// Human position and speed in `s`.
+    /// The human's position in `s`, m.
     pub x: f64,
+    /// The human's speed in `s`, m/s.
     pub v: f64,
+    /// The human's leader in `s`; `None` when it has none.
     pub leader: Option<LeaderContext>,
 }
 

@@ -80,7 +80,9 @@ impl Param {
 /// One estimated parameter and its grid.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Axis {
+    /// The estimated parameter.
     pub param: Param,
+    /// Its values, in the parameter's unit (`docs/model.md` §1.2).
     pub grid: Grid,
 }
 
@@ -112,6 +114,8 @@ impl HypothesisSpace {
         }
     }
 
+    /// The estimated parameters with their grids, in the order listed (the first
+    /// varies slowest in Φ).
     pub fn axes(&self) -> &[Axis] {
         &self.axes
     }
@@ -151,6 +155,8 @@ impl HypothesisSpace {
             .collect()
     }
 
+    /// Whether Φ is empty: never for the non-empty axes and families that
+    /// [`HypothesisSpace::new`] requires, since every grid has at least one value.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }

@@ -1,6 +1,8 @@
 //! The mathematics of `docs/model.md` §1–4: grids and hypotheses, vehicles and their
 //! dynamics, Treiber's IDM, the human model and beliefs. Nothing here knows about HTTP.
 
+#![warn(missing_docs)]
+
 pub mod action_table;
 pub mod belief;
 pub mod dynamics;

@@ -18,7 +18,10 @@ use super::speed_band::SpeedBand;
 pub struct SessionConfig {
     /// Step length, s.
     pub dt: f64,
+    /// The hypothesis set Φ: the estimated parameters, their grids and the model
+    /// families.
     pub space: HypothesisSpace,
+    /// The human model: its families, the fields that are not estimated, β and U^H.
     pub human: HumanModel,
     /// U^R, m/s².
     pub robot_actions: Grid,
@@ -88,11 +91,15 @@ impl SessionConfig {
 /// One observation (s, u_R, u_H) with the client's step counter.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Observation {
+    /// The client's step counter: it must increase from one applied observation to
+    /// the next ([`Session::observe`]).
     pub step: u64,
+    /// The state s both vehicles acted in.
     pub state: State,
-    /// m/s².
+    /// u_R, the robot's action in `state`, m/s².
     pub robot_action: f64,
-    /// m/s²; any real number, not only a point of U^H.
+    /// u_H, the human's action in `state`, m/s²; any real number, not only a point
+    /// of U^H.
     pub human_action: f64,
 }
 
@@ -159,21 +166,39 @@ pub struct ObservationOutcome {
     pub applied: usize,
 }
 
+/// Why a batch of observations was refused; the session is left unchanged.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SessionError {
+    /// The batch starts before the last applied step.
     #[error("step {step} is not after the last applied step {last}")]
-    StaleStep { step: u64, last: u64 },
+    StaleStep {
+        /// The batch's first step.
+        step: u64,
+        /// The last applied step.
+        last: u64,
+    },
+    /// The batch starts at the last applied step but is not that request re-sent.
     #[error("step {step} was already applied with a different body")]
-    ConflictingRetry { step: u64 },
+    ConflictingRetry {
+        /// The batch's first step, the last applied one.
+        step: u64,
+    },
+    /// Within the batch, a step does not exceed the one before it.
     #[error("observation {index}: steps in a batch must increase ({step} follows {previous})")]
     BatchNotIncreasing {
+        /// The offending observation's position in the batch.
         index: usize,
+        /// Its step.
         step: u64,
+        /// The step of the observation before it.
         previous: u64,
     },
+    /// The belief could not be updated with an observation of the batch.
     #[error("observation {index}: {source}")]
     Belief {
+        /// The observation's position in the batch.
         index: usize,
+        /// Why the update was refused.
         #[source]
         source: BeliefError,
     },
@@ -190,6 +215,7 @@ pub struct Session {
 }
 
 impl Session {
+    /// A new session of `config`: its prior as the belief, no observation applied.
     pub fn new(config: Arc<SessionConfig>) -> Self {
         let belief = config.prior.clone();
         Self::restore(config, belief, 0, None)
@@ -213,6 +239,7 @@ impl Session {
         }
     }
 
+    /// The session's configuration.
     pub fn config(&self) -> &Arc<SessionConfig> {
         &self.config
     }
@@ -222,6 +249,7 @@ impl Session {
         &self.hypotheses
     }
 
+    /// The current belief over Φ.
     pub fn belief(&self) -> &Belief {
         &self.belief
     }
@@ -231,6 +259,7 @@ impl Session {
         self.observations
     }
 
+    /// The last applied request (`None` before the first), kept to answer its retry.
     pub fn last_applied(&self) -> Option<LastApplied> {
         self.last
     }
