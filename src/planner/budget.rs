@@ -17,6 +17,7 @@ pub const PER_BRANCH: f64 = 100.0;
 /// One phase of a plan: `steps` rollout steps of one set of followed hypotheses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Phase {
+    /// Rollout steps of the phase: `hold` per stage expansion.
     pub steps: f64,
     /// Members of positive weight: at most this many branches update a belief.
     pub updating: usize,
@@ -75,6 +76,7 @@ pub struct Sizes {
 }
 
 impl Sizes {
+    /// The sizes of `input`'s request.
     pub fn of(input: &PlanInput) -> Self {
         let cfg = input.config;
         Self {

@@ -100,11 +100,14 @@ pub fn expansions(robot_actions: usize, horizon: usize, config: &PlannerConfig) 
 /// Settings of the search.
 #[derive(Debug, Clone, Copy)]
 pub struct Settings {
+    /// K, stages.
     pub horizon: usize,
+    /// Partial plans kept per speed cell.
     pub per_cell: usize,
     /// At most this many cells survive a stage (the best by score): a beam over the
     /// lattice.
     pub max_cells: usize,
+    /// Complete plans returned, best first, for the exact re-evaluation.
     pub candidates: usize,
     /// Children per `par_chunks` task.
     pub grain: usize,

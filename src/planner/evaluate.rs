@@ -8,8 +8,12 @@ use super::scratch::ThreadScratch;
 /// The exact objective of one plan ([`super::Planner::evaluate`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Evaluation {
+    /// The objective: `info_gain − λ·safety_cost` (probe) or the influence reward
+    /// less `λ·safety_cost`.
     pub value: f64,
+    /// Probe only: the information measure, nats.
     pub info_gain: Option<f64>,
+    /// The safety cost, m²·s.
     pub safety_cost: f64,
     /// False when some rollout overlaps under a hypothesis above the threshold.
     pub feasible: bool,

@@ -72,7 +72,9 @@ pub fn expansions(robot_actions: usize, horizon: usize) -> f64 {
 /// The best sequence with its value (None: every sequence infeasible) and the
 /// number of stage expansions.
 pub struct Outcome {
+    /// The best value and its action indices on U^R; `None` if none is feasible.
     pub best: Option<(f64, Vec<u16>)>,
+    /// Stage expansions made.
     pub nodes: u64,
 }
 

@@ -13,11 +13,14 @@ pub const EXACT_TAIL_MASS: f64 = 1e-12;
 /// The hypotheses one search follows: parameters (the first `tracked` are the
 /// beliefs' support), start belief over them and members, in a compact order.
 pub struct Followed {
+    /// The human parameters the rollouts use: the support first (the first
+    /// `tracked`), then, when pruned, one entry per followed φ*.
     pub params: Vec<HumanParams>,
     /// |S|: the first `tracked` of `params` are the beliefs' support.
     pub tracked: usize,
     /// The start belief over the support.
     pub prior: Vec<f64>,
+    /// The followed φ*, each with its weight and whether it guards feasibility.
     pub members: Vec<Member>,
 }
 

@@ -7,6 +7,8 @@ use super::rollout::RolloutSet;
 /// The terms of a plan's objective.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Terms {
+    /// The objective, `info_gain − λ·safety_cost` (probe) or the influence reward
+    /// less `λ·safety_cost`.
     pub value: f64,
     /// Probe only, nats.
     pub info_gain: Option<f64>,
@@ -20,16 +22,25 @@ pub enum Objective<'a> {
     /// `info_gain − λ·safety_cost`; `prior` is the start belief in the rollouts'
     /// hypothesis order and `prior_entropy` its entropy.
     Probe {
+        /// b, the start belief over the tracked hypotheses.
         prior: &'a [f64],
+        /// H(b), nats.
         prior_entropy: f64,
+        /// The information measure.
         information: Information,
+        /// λ ≥ 0.
         safety_weight: f64,
     },
     /// `Σ_n r(s_n) − λ·safety_cost` over the single rollout under φ̂.
-    Influence { safety_weight: f64 },
+    Influence {
+        /// λ ≥ 0.
+        safety_weight: f64,
+    },
 }
 
 impl Objective<'_> {
+    /// The objective's terms on the rollouts of `set` (a partial plan's so far, or a
+    /// whole plan's).
     pub fn terms(&self, set: &RolloutSet) -> Terms {
         let safety_cost: f64 = set.branches().iter().map(|b| b.weight * b.safety).sum();
         match *self {
@@ -57,6 +68,7 @@ impl Objective<'_> {
         }
     }
 
+    /// [`Objective::terms`]' value alone: the score the searches rank by.
     pub fn value(&self, set: &RolloutSet) -> f64 {
         self.terms(set).value
     }

@@ -69,10 +69,12 @@ impl Planner {
         })
     }
 
+    /// The settings the planner was built with.
     pub fn config(&self) -> &PlannerConfig {
         &self.config
     }
 
+    /// The threads of the planner's pool.
     pub fn threads(&self) -> usize {
         self.pool.current_num_threads()
     }

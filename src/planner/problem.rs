@@ -12,7 +12,9 @@ use crate::model::HumanParams;
 /// prunes them) through [`Problem::scenario`] and [`Problem::objective`]; the plan
 /// returned is always scored on [`Problem::exact`].
 pub struct Problem<'a> {
+    /// The request and the session it plans for.
     pub input: PlanInput<'a>,
+    /// The planner's settings.
     pub config: &'a PlannerConfig,
     /// The exact rollouts: every φ* for probe ([`Followed::exact`]), the one under
     /// φ̂ for influence.
@@ -27,6 +29,9 @@ pub struct Problem<'a> {
 }
 
 impl<'a> Problem<'a> {
+    /// The problem of `input`: for probe, the exact rollouts of every φ*
+    /// ([`Followed::exact`]) and the MAP hypothesis for `predicted`; for influence,
+    /// the one rollout under φ̂ (the request's estimate).
     pub fn new(input: &PlanInput<'a>, config: &'a PlannerConfig) -> Self {
         let (exact, information, influence, predicted) = match &input.spec.mode {
             PlanMode::Probe { information } => (

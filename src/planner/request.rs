@@ -53,6 +53,7 @@ pub enum Feature {
 /// One term `−weight·(feature − target)²` of the influence objective.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FeatureTerm {
+    /// The state feature this term scores.
     pub feature: Feature,
     /// In the feature's unit.
     pub target: f64,
@@ -63,12 +64,19 @@ pub struct FeatureTerm {
 /// Probe or influence.
 #[derive(Debug, Clone, PartialEq)]
 pub enum PlanMode {
+    /// Learn about the human: maximise the information gain about φ less the safety
+    /// cost (`docs/model.md` §5.1, the paper's eq. 7).
     Probe {
+        /// The information measure maximised.
         information: Information,
     },
-    /// `objective` is non-empty.
+    /// Steer the human: maximise the feature objective of one rollout under φ̂ less
+    /// the safety cost (`docs/model.md` §5.5, the paper's eq. 10). `objective` is
+    /// non-empty.
     Influence {
+        /// The terms `−weight·(feature − target)²`, summed over the plan's steps.
         objective: Vec<FeatureTerm>,
+        /// Which point estimate φ̂ the human is assumed to act by.
         estimate: EstimateKind,
     },
 }
@@ -79,11 +87,13 @@ pub enum PlanMode {
 /// influence term finite with weight ≥ 0.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanSpec {
+    /// Probe or influence, with the mode's own settings.
     pub mode: PlanMode,
     /// K, stages.
     pub horizon: usize,
     /// Steps of the session's `dt` each stage's action is held for.
     pub hold: usize,
+    /// The solver that searches the plans.
     pub solver: Solver,
     /// λ ≥ 0, the weight of the safety cost.
     pub safety_weight: f64,
@@ -104,6 +114,7 @@ impl PlanSpec {
 /// changes nothing of it.
 #[derive(Debug, Clone, Copy)]
 pub struct PlanInput<'a> {
+    /// The session's configuration.
     pub config: &'a SessionConfig,
     /// The session's hypotheses, `config.hypotheses()`.
     pub hypotheses: &'a [HumanParams],
@@ -111,6 +122,7 @@ pub struct PlanInput<'a> {
     pub belief: &'a Belief,
     /// The state s to plan from.
     pub state: &'a State,
+    /// The validated request.
     pub spec: &'a PlanSpec,
 }
 
@@ -136,6 +148,7 @@ pub struct Plan {
     /// The state after each stage (K states): under the MAP hypothesis for probe,
     /// under φ̂ (the estimate the plan assumes) for influence.
     pub predicted: Vec<State>,
+    /// The solver that found the plan.
     pub solver: Solver,
     /// Stage expansions (partial plans extended by one stage) during the search,
     /// plus the stages of the exact re-evaluations.
@@ -144,10 +157,11 @@ pub struct Plan {
     pub micros: u64,
     /// Of which the search (before the exact re-evaluation and prediction), µs.
     pub search_micros: u64,
-    /// Utility rows `r_φ(s_n, u_R, ·)` on U^H computed by the search and by the exact
-    /// re-evaluation: the unit of work (a row is |U^H| utilities, and |U^H| exps when
-    /// its hypothesis is tracked).
+    /// Utility rows `r_φ(s_n, u_R, ·)` on U^H computed by the search: the unit of
+    /// work (a row is |U^H| utilities, and |U^H| exps when its hypothesis is
+    /// tracked).
     pub search_rows: u64,
+    /// Utility rows computed by the exact re-evaluation of the search's candidates.
     pub exact_rows: u64,
     /// Rollout branches stepped (each steps every vehicle), search and re-evaluation.
     pub branch_steps: u64,
@@ -168,18 +182,32 @@ pub enum PlanError {
          K = {horizon}, hold = {hold}, vehicles = {vehicles})"
     )]
     OverBudget {
+        /// The request's worst-case work, in units of one utility
+        /// ([`super::budget::work`]).
         work: f64,
+        /// The largest work accepted, same unit.
         budget: f64,
+        /// |Φ| for probe, 1 for influence (one rollout).
         hypotheses: usize,
+        /// |U^H|.
         human_actions: usize,
+        /// |U^R|.
         robot_actions: usize,
+        /// K, stages.
         horizon: usize,
+        /// Steps per stage.
         hold: usize,
+        /// Vehicles in the state.
         vehicles: usize,
     },
     /// `exhaustive` would enumerate more sequences than allowed.
     #[error("exhaustive planning would enumerate |U^R|^K = {sequences} sequences, more than the limit {limit}")]
-    TooManySequences { sequences: u64, limit: u64 },
+    TooManySequences {
+        /// |U^R|^K, saturating at `u64::MAX`.
+        sequences: u64,
+        /// The most sequences the exhaustive solver enumerates.
+        limit: u64,
+    },
     /// Every plan the solver examined leaves the robot speed band (or moves further
     /// outside it), or lets two vehicles overlap under a hypothesis of weight above
     /// the feasibility threshold.
@@ -189,9 +217,11 @@ pub enum PlanError {
          of weight above {threshold}"
     )]
     NoFeasiblePlan {
+        /// The feasibility threshold on b(φ*).
         threshold: f64,
+        /// The lower edge of the robot's speed band, m/s.
         band_min: f64,
-        /// +∞ when the band has no upper edge.
+        /// The upper edge, m/s; +∞ when the band has none.
         band_max: f64,
     },
 }

@@ -29,6 +29,7 @@ use crate::numerics::log_sum_exp_reference;
 /// What a rollout needs that does not change during one plan.
 #[derive(Debug, Clone, Copy)]
 pub struct Scenario<'a> {
+    /// The session's configuration: dynamics, human model, U^R, ε.
     pub config: &'a SessionConfig,
     /// Hypothesis parameters in the rollouts' (compact) order: the first `tracked`
     /// are the support S of the beliefs; every member indexes into all of them.
@@ -42,12 +43,14 @@ pub struct Scenario<'a> {
     pub fast: bool,
     /// The influence objective's terms (empty for probe).
     pub influence: &'a [FeatureTerm],
+    /// Steps of the session's `dt` each stage's action is held for.
     pub hold: usize,
     /// Where the plan may take the robot (`docs/model.md` §5).
     pub band: SpeedBand,
 }
 
 impl Scenario<'_> {
+    /// U^R, m/s².
     pub fn robot_actions(&self) -> &Grid {
         &self.config.robot_actions
     }
@@ -58,6 +61,9 @@ impl Scenario<'_> {
 pub struct Member {
     /// Index into [`Scenario::params`].
     pub hyp: u32,
+    /// The member's weight in the objective: b(φ*), or a representative's stratum
+    /// mass ([`super::followed::Followed::pruned`]); 0 when followed for feasibility
+    /// only.
     pub weight: f64,
     /// Whether an overlap in this member's rollout makes the plan infeasible.
     pub guard: bool,
@@ -66,6 +72,8 @@ pub struct Member {
 }
 
 impl Member {
+    /// The member of hypothesis `hyp` (an index into [`Scenario::params`]) with weight
+    /// `weight` that guards feasibility if `guard`.
     pub fn new(hyp: usize, weight: f64, guard: bool) -> Self {
         Self {
             hyp: hyp as u32,
@@ -112,6 +120,7 @@ pub struct RolloutSet {
 }
 
 impl RolloutSet {
+    /// An empty set, to be [`RolloutSet::reset_root`] or filled by [`step`].
     pub fn new() -> Self {
         Self {
             branches: Vec::new(),
@@ -145,6 +154,8 @@ impl RolloutSet {
         b.reward = 0.0;
     }
 
+    /// The branches of the rollouts, each shared by the members whose responses
+    /// have coincided.
     pub fn branches(&self) -> &[Branch] {
         &self.branches[..self.len]
     }

@@ -14,8 +14,12 @@ use super::rollout::{RolloutSet, StepScratch};
 /// One pool thread's buffers.
 #[derive(Debug, Default)]
 pub struct ThreadScratch {
+    /// The buffers of [`super::rollout::step`], with this thread's counters.
     pub step: StepScratch,
+    /// The scratch set of [`super::rollout::expand`].
     pub tmp: RolloutSet,
+    /// Sets reused along one sequence: the exhaustive solver's depth-first stack
+    /// (one per stage), the exact evaluation's current and next stage.
     pub stack: Vec<RolloutSet>,
     /// Test only: the next exact evaluation on this scratch panics while it holds
     /// the lock, as a bug would.
@@ -80,6 +84,7 @@ impl ThreadScratches {
 /// The buffers of one plan in flight, reused by the next.
 #[derive(Debug, Default)]
 pub struct Workspace {
+    /// One scratch per thread of the planner's pool.
     pub threads: ThreadScratches,
     /// `dp`'s kept partial plans of a stage; `nodes[0]` is its root.
     pub nodes: Vec<RolloutSet>,

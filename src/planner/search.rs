@@ -15,14 +15,18 @@ use super::scratch::Workspace;
 /// plan it examined is infeasible.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Found {
+    /// Candidate plans, action indices on U^R, best first.
     pub candidates: Vec<Vec<u16>>,
+    /// Stage expansions made.
     pub nodes: u64,
 }
 
 /// [`Search::work`]: the search's phase and its number of candidates.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SearchWork {
+    /// The search's phase: its rollout steps and the hypotheses it follows.
     pub search: Phase,
+    /// Candidates it returns for the exact re-evaluation.
     pub candidates: usize,
 }
 
