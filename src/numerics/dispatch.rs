@@ -16,7 +16,9 @@
 /// Requirements: `run` is `#[inline(always)]` and so is every function it calls in
 /// its loops, so that they compile at the width of [`VectorWidth::run`]'s caller.
 pub trait VectorKernel {
+    /// What the computation returns.
     type Output;
+    /// Runs the computation, at the vector width of the function it is inlined into.
     fn run(self) -> Self::Output;
 }
 
