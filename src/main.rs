@@ -5,9 +5,8 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
-use coax::server::settings::{Command, LogFormat};
+use coax::server::settings::Command;
 use coax::server::{Application, Settings};
-use tracing_subscriber::EnvFilter;
 
 // Measured against glibc's malloc in loadtests/README.md: less server CPU per
 // request, more resident memory per idle connection (both figures there).
@@ -44,12 +43,7 @@ async fn main() -> ExitCode {
         };
     }
     let server = settings.server;
-    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
-    let logs = tracing_subscriber::fmt().with_env_filter(filter);
-    match server.log_format {
-        LogFormat::Text => logs.init(),
-        LogFormat::Json => logs.json().init(),
-    }
+    coax::server::logging::init(server.log_format, server.log_level);
 
     let app = match Application::build(&server).await {
         Ok(app) => app,

@@ -10,16 +10,21 @@
 //!   one tenant sees it;
 //! - [`metrics`]: Prometheus series; [`settings`]: flags and environment;
 //!   [`setup_error`]: why the server cannot start;
-//! - [`healthcheck`]: `coax healthcheck`, the container's probe.
+//! - [`request_id`]: `x-request-id`; [`logging`]: the log; [`cors`]: browsers;
+//! - [`healthcheck`]: `coax healthcheck`, the container's probe;
+//! - [`timestamp`]: times on the wire.
 
 pub mod access;
+pub mod cors;
 pub mod deadline;
 pub mod embedded;
 pub mod error;
 pub mod extract;
 pub mod healthcheck;
+pub mod logging;
 pub mod metrics;
 pub mod owned_sessions;
+pub mod request_id;
 pub mod retry_after;
 pub mod routes;
 pub mod serve;
@@ -28,6 +33,7 @@ pub mod setup_error;
 pub mod store;
 pub mod tenant;
 pub mod tenant_sessions;
+pub mod timestamp;
 
 use std::io;
 use std::net::SocketAddr;
@@ -42,6 +48,7 @@ use tokio::sync::Semaphore;
 use tower_http::limit::RequestBodyLimitLayer;
 use tower_http::timeout::TimeoutLayer;
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
+use tower_http::LatencyUnit;
 use tracing::Level;
 use utoipa_swagger_ui::SwaggerUi;
 
@@ -74,6 +81,8 @@ pub struct AppState {
     pub max_body_bytes: usize,
     /// Longest a request may take.
     pub request_timeout: Duration,
+    /// How long an idle session lives: every use renews it to this.
+    pub session_ttl: Duration,
     /// How much longer than `request_timeout` the router's backstop timeout waits:
     /// a change that claimed its commit before the deadline is answered with its
     /// result ([`deadline`]); two store calls and a second.
@@ -86,6 +95,8 @@ pub struct AppState {
     pub plan_slots: Arc<Semaphore>,
     /// The number of those permits, `--max-queued-plans`.
     pub plan_limit: usize,
+    /// The CORS layer of `--cors-origins` (`None`: off).
+    pub cors: Option<tower_http::cors::CorsLayer>,
     /// `true` once the server stops: running plans are abandoned (503), so that
     /// SIGTERM ends the process within seconds.
     pub stopping: Arc<tokio::sync::watch::Sender<bool>>,
@@ -137,13 +148,20 @@ impl AppState {
             planner: Arc::new(planner),
             max_body_bytes: settings.max_body_bytes,
             request_timeout: settings.request_timeout(),
+            session_ttl: settings.session_ttl(),
             commit_grace: 2 * settings.store_timeout() + Duration::from_secs(1),
             access: Arc::new(access),
             tenant_sessions,
             plan_slots: Arc::new(Semaphore::new(plan_limit)),
             plan_limit,
+            cors: cors::layer(&settings.cors_origins),
             stopping: Arc::new(tokio::sync::watch::Sender::new(false)),
         })
+    }
+
+    /// When a session used now expires, RFC 3339: every use renews it to the TTL.
+    pub fn expires_if_used_now(&self) -> String {
+        timestamp::rfc3339(std::time::SystemTime::now() + self.session_ttl)
     }
 
     /// The sessions of `tenant`, its counts kept in step with every store answer.
@@ -161,8 +179,9 @@ pub fn app(state: AppState) -> Router {
     let backstop = timeout + state.commit_grace;
     let metrics = Arc::clone(&state.metrics);
     let access = Arc::clone(&state.access);
+    let cors = state.cors.clone();
     let (router, api) = routes::router(state);
-    router
+    let router = router
         .merge(SwaggerUi::new("/docs").url("/openapi.json", api))
         .fallback(|| async {
             error::problem_response(&error::problem(
@@ -189,8 +208,8 @@ pub fn app(state: AppState) -> Router {
         // no more than its headers.
         .layer(middleware::from_fn_with_state(access, access::guard))
         .layer(middleware::from_fn(bounded_head))
-        // One line per request at DEBUG (`RUST_LOG=info,coax::server=debug,tower_http=debug`):
-        // at INFO a fleet's 10 Hz observations would flood the log and cost a write each.
+        // One line per request at INFO (target `tower_http`, so `RUST_LOG=info,tower_http=warn`
+        // drops them), with method, route template, status, latency and request id.
         // Refusals that matter to an operator (5xx) are logged by `ApiError` at WARN/ERROR.
         .layer(
             TraceLayer::new_for_http()
@@ -199,18 +218,31 @@ pub fn app(state: AppState) -> Router {
                         .extensions()
                         .get::<MatchedPath>()
                         .map_or("unmatched", MatchedPath::as_str);
-                    tracing::debug_span!(
+                    // At ERROR, so that it is enabled under any filter: every event
+                    // of the request, at any level, carries its id.
+                    tracing::error_span!(
                         "request",
                         method = %req.method(),
                         route,
-                        path = %req.uri().path(),
+                        request_id = request_id::of(req),
                     )
                 })
-                .on_response(DefaultOnResponse::new().level(Level::DEBUG))
+                .on_response(
+                    DefaultOnResponse::new()
+                        .level(Level::INFO)
+                        .latency_unit(LatencyUnit::Micros),
+                )
                 // A 500's cause is logged once, by `ApiError`; not again here.
                 .on_failure(()),
         )
-        .layer(middleware::from_fn_with_state(metrics, metrics::track))
+        .layer(middleware::from_fn_with_state(metrics, metrics::track));
+    // Outside the API-key check: a preflight carries no credentials.
+    let router = match cors {
+        Some(cors) => router.layer(cors),
+        None => router,
+    };
+    // Outermost, so that every answer has the id, a preflight's included.
+    router.layer(middleware::from_fn(request_id::assign))
 }
 
 /// The OpenAPI document of [`app`], as served at `/openapi.json`, built from the

@@ -38,9 +38,18 @@ pub struct ServerSettings {
     /// Address to listen on; port 0 picks a free port.
     #[arg(long, env = "COAX_BIND", default_value = "127.0.0.1:8080")]
     pub bind: SocketAddr,
-    /// Log line format.
+    /// Log line format, on stderr (text is coloured only on a terminal).
     #[arg(long, env = "COAX_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
+    /// Least severe level logged: error, warn, info (one line per request), debug
+    /// or trace. `RUST_LOG`, when set, takes its place (finer: `info,tower_http=warn`).
+    #[arg(long, env = "COAX_LOG_LEVEL", default_value = "info")]
+    pub log_level: tracing::Level,
+    /// Origins allowed to call the API from a browser (CORS), comma-separated, each
+    /// `http(s)://host[:port]`, or `*` for any; none by default (CORS off).
+    #[arg(long, env = "COAX_CORS_ORIGINS", value_delimiter = ',',
+          value_parser = super::cors::parse_origin)]
+    pub cors_origins: Vec<String>,
     /// A session idle for this long is deleted, s.
     #[arg(long, env = "COAX_SESSION_TTL_SECS", default_value_t = 3600,
           value_parser = clap::value_parser!(u64).range(1..))]

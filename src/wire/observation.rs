@@ -84,6 +84,10 @@ pub struct ObservationResponse {
     pub jsd_step: f64,
     /// Observations this request applied: 0 for a replayed retry.
     pub applied: u64,
+    /// When the session expires unless it is used again, RFC 3339 UTC (this
+    /// request renewed it).
+    #[schema(example = "2026-12-17T13:00:00.000Z")]
+    pub expires_at: String,
 }
 
 /// Point estimates of the estimated parameters, keyed by name.

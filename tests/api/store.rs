@@ -18,11 +18,11 @@ fn wire_observation(step: u64, k: u64) -> wire::Observation {
 fn record() -> Record {
     let config: wire::SessionConfig = serde_json::from_value(config()).expect("config");
     let model = config.validate(&Limits::default()).expect("valid");
-    Record {
-        config: std::sync::Arc::new(config),
-        session: Session::new(model),
-        tenant: Tenant::new("tenant-a"),
-    }
+    Record::new(
+        std::sync::Arc::new(config),
+        Session::new(model),
+        Tenant::new("tenant-a"),
+    )
 }
 
 #[tokio::test]

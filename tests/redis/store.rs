@@ -25,12 +25,12 @@ fn store(redis: &RedisServer, ttl: Duration, max_sessions: usize) -> Arc<dyn Ses
 
 fn record() -> Record {
     let config: wire::SessionConfig = serde_json::from_value(config()).expect("config");
-    Record {
-        config: std::sync::Arc::new(config),
+    Record::new(
+        std::sync::Arc::new(config),
+        model_session(&crate::helpers::config()),
         // Not the open tenant, so that every round trip also carries the owner.
-        tenant: Tenant::new("team-a"),
-        session: model_session(&crate::helpers::config()),
-    }
+        Tenant::new("team-a"),
+    )
 }
 
 fn model_observation(step: u64, k: u64) -> coax::model::Observation {

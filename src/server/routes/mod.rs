@@ -3,6 +3,7 @@
 pub mod health;
 pub mod observations;
 pub mod plan;
+pub mod session_list;
 pub mod sessions;
 
 use axum::Router;
@@ -76,7 +77,10 @@ impl utoipa::Modify for BearerScheme {
 /// The route table: every route with its handler and its OpenAPI operation.
 fn table() -> OpenApiRouter<AppState> {
     OpenApiRouter::with_openapi(ApiDoc::openapi())
-        .routes(routes!(sessions::create_session))
+        .routes(routes!(
+            sessions::create_session,
+            session_list::list_sessions
+        ))
         .routes(routes!(sessions::get_session, sessions::delete_session))
         .routes(routes!(observations::observe))
         .routes(routes!(plan::plan))

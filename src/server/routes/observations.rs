@@ -92,7 +92,8 @@ pub async fn observe(
     .await?;
     // The store renewed the session whatever the answer (a 409 or 422 included).
     state.sessions_of(&tenant).note(id, &answer);
-    let response = answer??;
+    let mut response = answer??;
+    response.expires_at = state.expires_if_used_now();
     state.metrics.record_belief_updates(response.applied);
     Ok(Json(response))
 }
@@ -164,5 +165,7 @@ fn response(session: &model::Session, outcome: model::ObservationOutcome) -> Obs
         entropy: belief.entropy(),
         jsd_step: outcome.jsd_step,
         applied: outcome.applied as u64,
+        // Filled in once the store has renewed the session.
+        expires_at: String::new(),
     }
 }

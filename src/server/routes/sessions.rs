@@ -12,8 +12,8 @@ use crate::server::deadline::{commit_by, Deadline};
 use crate::server::error::ApiError;
 use crate::server::extract::ApiJson;
 use crate::server::store::{Record, SessionId};
-use crate::server::{AppState, Tenant};
-use crate::wire::{Estimate, Problem, SessionConfig, SessionView};
+use crate::server::{timestamp, AppState, Tenant};
+use crate::wire::{Estimate, Hypothesis, Problem, SessionConfig, SessionView};
 
 /// Creates a session from a configuration; every field but `parameters` has a
 /// default, and the answer shows the effective configuration.
@@ -46,11 +46,11 @@ pub async fn create_session(
     ApiJson(config): ApiJson<SessionConfig>,
 ) -> Result<Response, ApiError> {
     let model = config.validate(&state.limits)?;
-    let record = Record {
-        config: std::sync::Arc::new(config),
-        session: Session::new(model),
-        tenant: tenant.clone(),
-    };
+    let record = Record::new(
+        std::sync::Arc::new(config),
+        Session::new(model),
+        tenant.clone(),
+    );
     let view_of = record.clone();
     let sessions = state.sessions_of(&tenant);
     let admission = sessions.admit(view_of.session.hypotheses().len())?;
@@ -63,7 +63,8 @@ pub async fn create_session(
     })
     .await?;
     sessions.created(admission, id);
-    let view = session_view(id, &view_of);
+    let expires = timestamp::rfc3339(view_of.created + state.session_ttl);
+    let view = session_view(id, &view_of, expires);
     let location = format!("/v1/sessions/{id}");
     Ok((
         StatusCode::CREATED,
@@ -99,7 +100,7 @@ pub async fn get_session(
 ) -> Result<Json<SessionView>, ApiError> {
     let id = parse_id(&id)?;
     let record = state.sessions_of(&tenant).get(id).await?;
-    Ok(Json(session_view(id, &record)))
+    Ok(Json(session_view(id, &record, state.expires_if_used_now())))
 }
 
 /// Deletes the session.
@@ -156,18 +157,38 @@ pub fn parse_id(id: &str) -> Result<SessionId, ApiError> {
     Ok(parsed)
 }
 
-pub fn session_view(id: SessionId, record: &Record) -> SessionView {
+/// The view of session `id`, which expires at `expires_at` (RFC 3339).
+pub fn session_view(id: SessionId, record: &Record, expires_at: String) -> SessionView {
     let session = &record.session;
     let belief = session.belief();
     SessionView {
         id: id.to_string(),
+        created: timestamp::rfc3339(record.created),
+        expires_at,
         config: (*record.config).clone(),
         steps: session.observations(),
         last_step: session.last_applied().map(|l| l.step),
         belief: belief.probs().to_vec(),
+        hypotheses: hypotheses(session),
         estimate: estimate(session),
         entropy: belief.entropy(),
     }
+}
+
+/// Φ in the belief's order: each hypothesis's family and parameter values.
+pub fn hypotheses(session: &Session) -> Vec<Hypothesis> {
+    let space = &session.config().space;
+    (0..space.len())
+        .map(|h| Hypothesis {
+            model: space.family(h).into(),
+            values: space
+                .axes()
+                .iter()
+                .enumerate()
+                .map(|(axis, a)| (a.param.name().to_string(), space.value(h, axis)))
+                .collect(),
+        })
+        .collect()
 }
 
 /// The MAP and mean estimates of the session's belief, keyed by parameter name, and

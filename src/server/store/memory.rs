@@ -7,7 +7,12 @@ use std::time::{Duration, Instant};
 
 use parking_lot::RwLock;
 
-use super::{upkeep, Record, SessionId, SessionStore, StoreError, StoreFuture, Update, UpdateSite};
+use super::record::{from_unix_ms, unix_ms};
+use super::{
+    upkeep, ListPage, Listing, Record, SessionId, SessionStore, SessionSummary, StoreError,
+    StoreFuture, Update, UpdateSite,
+};
+use crate::server::tenant::Tenant;
 
 /// Sessions in a hash map behind a read–write lock that is never held across an
 /// `await`; each session has its own async mutex, so concurrent observations to one
@@ -22,6 +27,9 @@ pub struct MemoryStore {
     ttl: Duration,
     max_sessions: usize,
     epoch: Instant,
+    /// The wall-clock time of `epoch`, ms since the Unix epoch: expiry times in
+    /// listings.
+    epoch_unix_ms: u64,
 }
 
 #[derive(Debug)]
@@ -29,6 +37,27 @@ struct Slot {
     record: Arc<tokio::sync::Mutex<Record>>,
     /// Last access, ms since the store's epoch.
     touched: AtomicU64,
+    /// The record's owner and creation time, which never change, and its progress
+    /// after the last update: what a listing shows without locking the record.
+    tenant: Tenant,
+    created: std::time::SystemTime,
+    progress: parking_lot::Mutex<Progress>,
+}
+
+/// Observations applied and the last step.
+#[derive(Debug, Clone, Copy)]
+struct Progress {
+    steps: u64,
+    last_step: Option<u64>,
+}
+
+impl Progress {
+    fn of(record: &Record) -> Self {
+        Self {
+            steps: record.session.observations(),
+            last_step: record.session.last_applied().map(|l| l.step),
+        }
+    }
 }
 
 impl MemoryStore {
@@ -40,6 +69,7 @@ impl MemoryStore {
             ttl,
             max_sessions,
             epoch: Instant::now(),
+            epoch_unix_ms: unix_ms(std::time::SystemTime::now()),
         }
     }
 
@@ -105,6 +135,9 @@ impl SessionStore for MemoryStore {
         Box::pin(async move {
             let now = self.now();
             let slot = Arc::new(Slot {
+                tenant: record.tenant.clone(),
+                created: record.created,
+                progress: parking_lot::Mutex::new(Progress::of(&record)),
                 record: Arc::new(tokio::sync::Mutex::new(record)),
                 touched: AtomicU64::new(now),
             });
@@ -157,12 +190,45 @@ impl SessionStore for MemoryStore {
                 if update(&mut draft) {
                     *record = draft;
                 }
+                Progress::of(record)
             };
-            UpdateSite::of(&record)
+            let progress = UpdateSite::of(&record)
                 .run(move || apply(&mut record))
                 .await?;
+            *slot.progress.lock() = progress;
             slot.touched.fetch_max(self.now(), Ordering::Relaxed);
             Ok(())
+        })
+    }
+
+    /// Every live session of the tenant, sorted: O(n log n) in the store's sessions
+    /// (at most `--max-sessions`), a few ms for 10 000.
+    fn list<'a>(&'a self, tenant: &'a Tenant, page: ListPage) -> StoreFuture<'a, Listing> {
+        Box::pin(async move {
+            let now = self.now();
+            let ttl_ms = u64::try_from(self.ttl.as_millis()).unwrap_or(u64::MAX);
+            let sessions = self
+                .sessions
+                .read()
+                .iter()
+                .filter(|(_, slot)| slot.tenant == *tenant && !self.is_expired(slot, now))
+                .map(|(id, slot)| {
+                    let progress = *slot.progress.lock();
+                    let touched = slot.touched.load(Ordering::Relaxed);
+                    SessionSummary {
+                        id: *id,
+                        created: slot.created,
+                        expires: from_unix_ms(
+                            self.epoch_unix_ms
+                                .saturating_add(touched)
+                                .saturating_add(ttl_ms),
+                        ),
+                        steps: progress.steps,
+                        last_step: progress.last_step,
+                    }
+                })
+                .collect();
+            Ok(Listing::page_of(sessions, page))
         })
     }
 

@@ -1,7 +1,7 @@
 //! Where sessions live between requests: the [`SessionStore`] trait and what every
 //! backend shares.
 //!
-//! - [`error`]: how a store call fails;
+//! - [`error`]: how a store call fails; [`listing`]: a page of a tenant's sessions;
 //! - [`record`]: the [`Record`] kept per session, its serialisable form, and the one
 //!   path that restores it;
 //! - [`update_site`]: whether an update runs on the async worker or the blocking pool;
@@ -17,6 +17,7 @@
 //! A new backend is one module here, a [`StoreSpec`] variant and its arm in [`open`].
 
 pub mod error;
+pub mod listing;
 pub mod memory;
 pub mod record;
 pub mod redis;
@@ -29,6 +30,7 @@ pub mod upkeep;
 use std::sync::Arc;
 
 pub use self::error::{SessionId, StoreError};
+pub use self::listing::{ListCursor, ListPage, Listing, SessionSummary};
 pub use self::memory::MemoryStore;
 pub use self::record::{Record, StoredLastApplied, StoredRecord, StoredState, ValidConfig};
 pub use self::redis::RedisStore;

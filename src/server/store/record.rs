@@ -3,6 +3,7 @@
 //! whichever store kept it.
 
 use std::sync::Arc;
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use serde::{Deserialize, Serialize};
 
@@ -23,9 +24,21 @@ pub struct Record {
     pub session: Session,
     /// The tenant that created the session and alone may use it.
     pub tenant: Tenant,
+    /// When the session was created (wall clock, ms resolution).
+    pub created: SystemTime,
 }
 
 impl Record {
+    /// A new session's record, created now.
+    pub fn new(config: Arc<wire::SessionConfig>, session: Session, tenant: Tenant) -> Self {
+        Self {
+            config,
+            session,
+            tenant,
+            created: from_unix_ms(unix_ms(SystemTime::now())),
+        }
+    }
+
     /// Likelihood terms of one observation, |Φ|·|U^H|: what an update costs.
     pub fn work_per_observation(&self) -> usize {
         let config = self.session.config();
@@ -84,6 +97,21 @@ pub struct StoredState {
     /// belong to the open tenant.
     #[serde(default)]
     pub tenant: Tenant,
+    /// [`Record::created`], ms since the Unix epoch; 0 (unknown) in records stored
+    /// before it was kept, which restore as created when first read.
+    #[serde(default)]
+    pub created_ms: u64,
+}
+
+/// `t` in ms since the Unix epoch (0 before it).
+pub fn unix_ms(t: SystemTime) -> u64 {
+    t.duration_since(UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX))
+}
+
+/// The time `ms` after the Unix epoch.
+pub fn from_unix_ms(ms: u64) -> SystemTime {
+    UNIX_EPOCH + Duration::from_millis(ms)
 }
 
 /// [`LastApplied`], serialisable.
@@ -115,6 +143,7 @@ impl From<&Record> for StoredState {
                 jsd_step: l.jsd_step,
             }),
             tenant: record.tenant.clone(),
+            created_ms: unix_ms(record.created),
         }
     }
 }
@@ -141,10 +170,15 @@ impl StoredState {
             self.observations,
             last,
         );
+        let created = match self.created_ms {
+            0 => SystemTime::now(),
+            ms => from_unix_ms(ms),
+        };
         Ok(Record {
             config: Arc::clone(&config.wire),
             session,
             tenant: self.tenant,
+            created,
         })
     }
 }

@@ -7,7 +7,9 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use super::error::{SessionId, StoreError};
+use super::listing::{ListPage, Listing};
 use super::record::Record;
+use crate::server::tenant::Tenant;
 
 /// A boxed future, so that [`SessionStore`] stays object-safe.
 pub type StoreFuture<'a, T> = Pin<Box<dyn Future<Output = Result<T, StoreError>> + Send + 'a>>;
@@ -42,6 +44,13 @@ pub trait SessionStore: Send + Sync + 'static {
     /// Runs `update` on the session's record, atomically (see the trait's contract);
     /// `update` may run more than once (see [`Update`]).
     fn update_with(&self, id: SessionId, update: Update) -> StoreFuture<'_, ()>;
+
+    /// A page of `tenant`'s live sessions, newest first ([`super::listing`]). It
+    /// renews no session: listing is not using.
+    fn list<'a>(&'a self, tenant: &'a Tenant, page: ListPage) -> StoreFuture<'a, Listing> {
+        let _ = (tenant, page);
+        Box::pin(async { Err(StoreError::Backend("this store cannot list sessions".into())) })
+    }
 
     /// Whether the store can serve requests (`/readyz`).
     fn ping(&self) -> StoreFuture<'_, ()>;

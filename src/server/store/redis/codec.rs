@@ -1,18 +1,24 @@
 //! The binary form of a [`StoredState`] in Redis (the `s` field of a session's hash),
 //! which keeps every f64 bit for bit.
 //!
-//! Format 2: format byte (2), the owning tenant (u16 length + UTF-8), observations
-//! (u64), a flag byte for [`StoredLastApplied`] and, if set, its step (u64),
-//! fingerprint (u64) and `jsd_step` (f64), then the belief as f64 — all
-//! little-endian. Format 1, written before tenants existed, is format 2 without the
-//! tenant: it reads as the open tenant's.
+//! Format 3: format byte (3), the owning tenant (u16 length + UTF-8), the creation
+//! time (u64, ms since the Unix epoch), observations (u64), a flag byte for
+//! [`StoredLastApplied`] and, if set, its step (u64), fingerprint (u64) and
+//! `jsd_step` (f64), then the belief as f64 — all little-endian. Format 2 is
+//! format 3 without the creation time (it reads as unknown, 0); format 1, written
+//! before tenants existed, is format 2 without the tenant: it reads as the open
+//! tenant's.
+//!
+//! [`decode_summary`] reads only the head (up to the belief): what a listing needs.
 
 use crate::server::store::{StoreError, StoredLastApplied, StoredRecord, StoredState};
 use crate::server::tenant::Tenant;
 use crate::wire;
 
 /// The format [`encode_state`] writes.
-const STATE_FORMAT: u8 = 2;
+const STATE_FORMAT: u8 = 3;
+/// The format without a creation time, still read.
+const STATE_FORMAT_UNDATED: u8 = 2;
 /// The format without a tenant, still read.
 const STATE_FORMAT_UNTENANTED: u8 = 1;
 
@@ -20,10 +26,11 @@ const STATE_FORMAT_UNTENANTED: u8 = 1;
 pub fn encode_state(state: &StoredState) -> Vec<u8> {
     let tenant = state.tenant.as_str().as_bytes();
     let tenant = &tenant[..tenant.len().min(usize::from(u16::MAX))];
-    let mut out = Vec::with_capacity(36 + tenant.len() + 8 * state.belief.len());
+    let mut out = Vec::with_capacity(44 + tenant.len() + 8 * state.belief.len());
     out.push(STATE_FORMAT);
     out.extend_from_slice(&(tenant.len() as u16).to_le_bytes());
     out.extend_from_slice(tenant);
+    out.extend_from_slice(&state.created_ms.to_le_bytes());
     out.extend_from_slice(&state.observations.to_le_bytes());
     match state.last {
         None => out.push(0),
@@ -40,10 +47,52 @@ pub fn encode_state(state: &StoredState) -> Vec<u8> {
     out
 }
 
-/// The state of its binary form ([`encode_state`], or format 1); refused (as a
-/// backend failure) when it is truncated or malformed.
+/// The head of a stored state: everything but the belief.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateHead {
+    pub tenant: Tenant,
+    pub created_ms: u64,
+    pub observations: u64,
+    pub last: Option<StoredLastApplied>,
+}
+
+/// The state of its binary form ([`encode_state`], or format 1 or 2); refused (as
+/// a backend failure) when it is truncated or malformed.
 pub fn decode_state(state: &[u8]) -> Result<StoredState, StoreError> {
-    let corrupt = |what: &str| StoreError::Backend(format!("corrupt stored session: {what}"));
+    let (head, rest) = decode_head(state)?;
+    if rest.len() % 8 != 0 {
+        return Err(corrupt("belief is not a whole number of f64"));
+    }
+    let belief = rest.chunks_exact(8).map(|b| f64::from_bits(word(b))).collect();
+    Ok(StoredState {
+        belief,
+        observations: head.observations,
+        last: head.last,
+        tenant: head.tenant,
+        created_ms: head.created_ms,
+    })
+}
+
+/// The head of a state's binary form, which may be cut after the head.
+pub fn decode_summary(state: &[u8]) -> Result<StateHead, StoreError> {
+    Ok(decode_head(state)?.0)
+}
+
+/// Longest head of a state, bytes: what a listing reads of each session
+/// (format byte, tenant length and at most 65 535 bytes of name, creation time,
+/// observations, flag, last applied).
+pub const MAX_HEAD_BYTES: usize = 1 + 2 + u16::MAX as usize + 8 + 8 + 1 + 24;
+
+fn corrupt(what: &str) -> StoreError {
+    StoreError::Backend(format!("corrupt stored session: {what}"))
+}
+
+fn word(bytes: &[u8]) -> u64 {
+    u64::from_le_bytes(bytes.try_into().expect("8 bytes"))
+}
+
+/// The head of `state` and the rest (the belief's bytes).
+fn decode_head(state: &[u8]) -> Result<(StateHead, &[u8]), StoreError> {
     let mut rest = state;
     let mut take = |n: usize| -> Result<&[u8], StoreError> {
         if rest.len() < n {
@@ -53,16 +102,21 @@ pub fn decode_state(state: &[u8]) -> Result<StoredState, StoreError> {
         rest = tail;
         Ok(head)
     };
-    let word = |bytes: &[u8]| u64::from_le_bytes(bytes.try_into().expect("8 bytes"));
-    let tenant = match take(1)? {
-        [STATE_FORMAT_UNTENANTED] => Tenant::open(),
-        [STATE_FORMAT] => {
+    let format = take(1)?[0];
+    let tenant = match format {
+        STATE_FORMAT_UNTENANTED => Tenant::open(),
+        STATE_FORMAT | STATE_FORMAT_UNDATED => {
             let len = u16::from_le_bytes(take(2)?.try_into().expect("2 bytes"));
             let name = std::str::from_utf8(take(usize::from(len))?)
                 .map_err(|_| corrupt("tenant is not UTF-8"))?;
             Tenant::new(name)
         }
         _ => return Err(corrupt("unknown state format")),
+    };
+    let created_ms = if format == STATE_FORMAT {
+        word(take(8)?)
+    } else {
+        0
     };
     let observations = word(take(8)?);
     let last = match take(1)? {
@@ -74,19 +128,13 @@ pub fn decode_state(state: &[u8]) -> Result<StoredState, StoreError> {
         }),
         _ => return Err(corrupt("bad flag")),
     };
-    if rest.len() % 8 != 0 {
-        return Err(corrupt("belief is not a whole number of f64"));
-    }
-    let belief = rest
-        .chunks_exact(8)
-        .map(|b| f64::from_bits(word(b)))
-        .collect();
-    Ok(StoredState {
-        belief,
+    let head = StateHead {
+        tenant,
+        created_ms,
         observations,
         last,
-        tenant,
-    })
+    };
+    Ok((head, rest))
 }
 
 /// The stored record of a configuration (JSON, the `c` field) and a state
@@ -114,6 +162,7 @@ mod tests {
                 jsd_step: 1e-300,
             }),
             tenant,
+            created_ms: 1_781_000_000_123,
         }
     }
 
@@ -125,13 +174,42 @@ mod tests {
         }
     }
 
+    /// Format 3 less the creation time: format 2.
+    fn format_2(s: &StoredState) -> Vec<u8> {
+        let mut old = encode_state(s);
+        let at = 3 + s.tenant.as_str().len();
+        old.drain(at..at + 8);
+        old[0] = STATE_FORMAT_UNDATED;
+        old
+    }
+
+    #[test]
+    fn a_state_of_format_2_reads_as_of_unknown_creation() {
+        let s = state(Tenant::new("team-a"));
+        let back = decode_state(&format_2(&s)).expect("decodes");
+        assert_eq!(back.created_ms, 0);
+        assert_eq!(back.belief, s.belief);
+        assert_eq!(back.tenant, s.tenant);
+    }
+
     #[test]
     fn a_state_of_format_1_reads_as_the_open_tenants() {
         let s = state(Tenant::open());
-        let mut old = encode_state(&s);
+        let mut old = format_2(&s);
         // Format 2 with an empty tenant is format 1 with the two length bytes.
         old.drain(0..3);
         old.insert(0, STATE_FORMAT_UNTENANTED);
-        assert_eq!(decode_state(&old).expect("decodes"), s);
+        let back = decode_state(&old).expect("decodes");
+        assert_eq!(back, StoredState { created_ms: 0, ..s });
+    }
+
+    #[test]
+    fn the_head_alone_gives_the_summary() {
+        let s = state(Tenant::new("team-a"));
+        let bytes = encode_state(&s);
+        let head = decode_summary(&bytes[..bytes.len() - 8 * s.belief.len()]).expect("head");
+        assert_eq!(head.created_ms, s.created_ms);
+        assert_eq!(head.observations, 7);
+        assert_eq!(head.last, s.last);
     }
 }

@@ -13,6 +13,9 @@
 //!   `SCAN`; expired members are pruned on every create and every count refresh.
 //! - `coax:tenant:{tenant}`, a sorted set like the index: the tenant's live sessions
 //!   → expiry, for the per-tenant limit across replicas.
+//! - `coax:created:{tenant}`, a sorted set: the tenant's sessions → creation time
+//!   (ms, the creating server's clock), for listing them newest first; pruned with
+//!   `coax:tenant:{tenant}` (an id leaves both when it expires there).
 //!
 //! [`scripts`] holds the Lua that changes these keys, one atomic script a step.
 //!
@@ -50,12 +53,14 @@ use std::time::Duration;
 use ::redis::aio::{ConnectionManager, ConnectionManagerConfig};
 use ::redis::{RedisError, RetryMethod};
 
-use self::codec::{decode_state, encode_state};
-use self::scripts::{COMPARE_AND_SET, COUNT, CREATE, DELETE, LOAD};
+use self::codec::{decode_state, decode_summary, encode_state};
+use self::scripts::{COMPARE_AND_SET, COUNT, CREATE, DELETE, LIST, LOAD};
+use super::record::{from_unix_ms, unix_ms};
 use super::{
-    OpenError, Record, SessionId, SessionStore, StoreError, StoreFuture, StoreSettings,
-    StoredState, Update, UpdateSite, ValidConfig,
+    ListPage, Listing, OpenError, Record, SessionId, SessionStore, SessionSummary, StoreError,
+    StoreFuture, StoreSettings, StoredState, Update, UpdateSite, ValidConfig,
 };
+use crate::server::tenant::Tenant;
 use crate::limits::Limits;
 use crate::server::retry_after::retry_after_secs;
 
@@ -65,11 +70,17 @@ pub const MAX_ATTEMPTS: u32 = 32;
 const INDEX_KEY: &str = "coax:sessions";
 
 fn session_key(id: SessionId) -> String {
-    format!("coax:session:{id}")
+    format!("{SESSION_PREFIX}{id}")
 }
 
 /// The prefix of `coax:tenant:{tenant}` (see the module documentation).
 const TENANT_PREFIX: &str = "coax:tenant:";
+
+/// The prefix of `coax:created:{tenant}` (see the module documentation).
+const CREATED_PREFIX: &str = "coax:created:";
+
+/// The prefix of every session key, [`session_key`].
+const SESSION_PREFIX: &str = "coax:session:";
 
 /// Most configurations [`RedisStore`] keeps parsed; past it the cache starts over.
 const CONFIG_CACHE_ENTRIES: usize = 65_536;
@@ -332,13 +343,15 @@ impl SessionStore for RedisStore {
                 invocation
                     .key(INDEX_KEY)
                     .key(format!("{TENANT_PREFIX}{}", record.tenant))
+                    .key(format!("{CREATED_PREFIX}{}", record.tenant))
                     .arg(&config)
                     .arg(&state)
                     .arg(self.ttl_ms())
                     .arg(self.max_sessions)
                     .arg(id.to_string())
                     .arg(self.max_sessions_per_tenant.unwrap_or(0))
-                    .arg(record.tenant.as_str());
+                    .arg(record.tenant.as_str())
+                    .arg(unix_ms(record.created));
                 let (outcome, wait_ms): (i64, u64) =
                     self.call(invocation.invoke_async(&mut self.conn())).await?;
                 match outcome {
@@ -373,7 +386,8 @@ impl SessionStore for RedisStore {
             invocation
                 .key(INDEX_KEY)
                 .arg(id.to_string())
-                .arg(TENANT_PREFIX);
+                .arg(TENANT_PREFIX)
+                .arg(CREATED_PREFIX);
             let deleted: i64 = self.call(invocation.invoke_async(&mut self.conn())).await?;
             self.configs.lock().remove(&id);
             if deleted == 0 {
@@ -410,6 +424,41 @@ impl SessionStore for RedisStore {
                 id,
                 attempts: MAX_ATTEMPTS,
             })
+        })
+    }
+
+    /// One script: the page is read from the tenant's creation index, O(log n + page).
+    fn list<'a>(&'a self, tenant: &'a Tenant, page: ListPage) -> StoreFuture<'a, Listing> {
+        Box::pin(async move {
+            let mut invocation = LIST.key(format!("{CREATED_PREFIX}{tenant}"));
+            invocation.key(format!("{TENANT_PREFIX}{tenant}"));
+            match page.after {
+                Some(after) => invocation.arg(after.created_ms).arg(after.id.to_string()),
+                None => invocation.arg("+inf").arg(""),
+            };
+            invocation
+                .arg(page.limit.saturating_add(1))
+                .arg(SESSION_PREFIX);
+            let rows: Vec<(String, u64, Vec<u8>)> =
+                self.call(invocation.invoke_async(&mut self.conn())).await?;
+            let more = rows.len() > page.limit;
+            let sessions = rows
+                .into_iter()
+                .take(page.limit)
+                .map(|(id, expires_ms, head)| {
+                    let id = SessionId::parse_str(&id)
+                        .map_err(|_| StoreError::Backend(format!("corrupt session id {id:?}")))?;
+                    let head = decode_summary(&head)?;
+                    Ok(SessionSummary {
+                        id,
+                        created: from_unix_ms(head.created_ms),
+                        expires: from_unix_ms(expires_ms),
+                        steps: head.observations,
+                        last_step: head.last.map(|l| l.step),
+                    })
+                })
+                .collect::<Result<_, StoreError>>()?;
+            Ok(Listing { sessions, more })
         })
     }
 

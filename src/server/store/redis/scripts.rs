@@ -25,6 +25,13 @@ local function renew(ttl, id, tenant_prefix)
     redis.call('ZADD', tenant_prefix .. tenant, 'XX', now + tonumber(ttl), id)
   end
 end
+local function prune_tenant(tenant_key, created_key, now)
+  local expired = redis.call('ZRANGEBYSCORE', tenant_key, '-inf', now)
+  for i = 1, #expired, 500 do
+    redis.call('ZREM', created_key, unpack(expired, i, math.min(i + 499, #expired)))
+  end
+  redis.call('ZREMRANGEBYSCORE', tenant_key, '-inf', now)
+end
 ";
 
 /// A script whose first line is `shebang` (Redis 7's flags) and whose body may
@@ -34,7 +41,8 @@ fn script(shebang: &str, body: &str) -> Script {
 }
 
 /// Creates a session unless a limit is reached. KEYS: session, index, the tenant's
-/// index. ARGV: config, state, ttl ms, limit, id, tenant limit (0: none), tenant.
+/// index, the tenant's creation index. ARGV: config, state, ttl ms, limit, id,
+/// tenant limit (0: none), tenant, creation time (ms since the Unix epoch).
 /// Returns `{live count after, 0}`, `{-1, 0}` when full, `{-2, 0}` when the id is
 /// taken, `{-3, ms until the tenant's oldest session expires}` when the tenant is
 /// at its limit.
@@ -48,7 +56,7 @@ local now = now_ms()
 redis.call('ZREMRANGEBYSCORE', KEYS[2], '-inf', now)
 local live = redis.call('ZCARD', KEYS[2])
 if live >= tonumber(ARGV[4]) then return {-1, 0} end
-redis.call('ZREMRANGEBYSCORE', KEYS[3], '-inf', now)
+prune_tenant(KEYS[3], KEYS[4], now)
 local tenant_limit = tonumber(ARGV[6])
 if tenant_limit > 0 and redis.call('ZCARD', KEYS[3]) >= tenant_limit then
   local oldest = redis.call('ZRANGE', KEYS[3], 0, 0, 'WITHSCORES')
@@ -59,6 +67,7 @@ redis.call('HSET', KEYS[1], 'v', 1, 'c', ARGV[1], 's', ARGV[2], 't', ARGV[7])
 redis.call('PEXPIRE', KEYS[1], ARGV[3])
 redis.call('ZADD', KEYS[2], now + tonumber(ARGV[3]), ARGV[5])
 redis.call('ZADD', KEYS[3], now + tonumber(ARGV[3]), ARGV[5])
+redis.call('ZADD', KEYS[4], ARGV[8], ARGV[5])
 return {live + 1, 0}
 ",
     )
@@ -105,15 +114,18 @@ return 1
     )
 });
 
-/// Deletes a session. KEYS: session, index. ARGV: id, the tenant index prefix.
-/// Returns 1 deleted, 0 absent.
+/// Deletes a session. KEYS: session, index. ARGV: id, the tenant index prefix, the
+/// creation index prefix. Returns 1 deleted, 0 absent.
 pub static DELETE: LazyLock<Script> = LazyLock::new(|| {
     script(
         // Frees memory: allowed out of memory.
         "#!lua flags=allow-oom",
         r"
 local tenant = redis.call('HGET', KEYS[1], 't')
-if tenant then redis.call('ZREM', ARGV[2] .. tenant, ARGV[1]) end
+if tenant then
+  redis.call('ZREM', ARGV[2] .. tenant, ARGV[1])
+  redis.call('ZREM', ARGV[3] .. tenant, ARGV[1])
+end
 local n = redis.call('DEL', KEYS[1])
 redis.call('ZREM', KEYS[2], ARGV[1])
 return n
@@ -129,6 +141,53 @@ pub static COUNT: LazyLock<Script> = LazyLock::new(|| {
         r"
 redis.call('ZREMRANGEBYSCORE', KEYS[1], '-inf', now_ms())
 return redis.call('ZCARD', KEYS[1])
+",
+    )
+});
+
+/// A page of one tenant's live sessions, newest first, renewing none. KEYS: the
+/// tenant's creation index, the tenant's index. ARGV: the cursor's creation time
+/// (`+inf` from the newest), the cursor's id (empty from the newest), how many, the
+/// session key prefix. Returns `[[id, expiry ms, head of the state], ...]`, the head
+/// being the state up to its belief (`codec::decode_summary`).
+pub static LIST: LazyLock<Script> = LazyLock::new(|| {
+    script(
+        // Only prunes: allowed out of memory.
+        "#!lua flags=allow-oom",
+        r"
+local function head_len(s)
+  local format = string.byte(s, 1)
+  local n = 1
+  if format ~= 1 then n = 3 + string.byte(s, 2) + 256 * string.byte(s, 3) end
+  if format == 3 then n = n + 8 end
+  return n + 8 + 1 + 24
+end
+local now = now_ms()
+prune_tenant(KEYS[2], KEYS[1], now)
+local max, cursor_id, want = ARGV[1], ARGV[2], tonumber(ARGV[3])
+local out, stale, offset = {}, {}, 0
+while #out < want do
+  local batch = redis.call('ZREVRANGEBYSCORE', KEYS[1], max, '-inf', 'WITHSCORES', 'LIMIT', offset, 128)
+  if #batch == 0 then break end
+  for i = 1, #batch, 2 do
+    local id, created = batch[i], batch[i + 1]
+    -- Equal creation times sort by id, descending: skip up to the cursor's.
+    local before = cursor_id ~= '' and tonumber(created) == tonumber(max) and id >= cursor_id
+    if not before and #out < want then
+      local key = ARGV[4] .. id
+      local state = redis.call('HGET', key, 's')
+      local ttl = redis.call('PTTL', key)
+      if state and ttl > 0 then
+        out[#out + 1] = {id, now + ttl, string.sub(state, 1, head_len(state))}
+      elseif not state then
+        stale[#stale + 1] = id
+      end
+    end
+  end
+  offset = offset + 128
+end
+for _, id in ipairs(stale) do redis.call('ZREM', KEYS[1], id) end
+return out
 ",
     )
 });
