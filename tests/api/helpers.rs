@@ -162,11 +162,12 @@ impl TestApp {
         r.json()["id"].as_str().expect("id").to_string()
     }
 
-    /// The session as `GET` shows it.
+    /// The session as `GET` shows it, but for `expires_at`: every read renews it, so
+    /// two reads of an unchanged session differ there alone ([`state_of`]).
     pub async fn session(&self, id: &str) -> Value {
         let r = self.get(&format!("/v1/sessions/{id}")).await;
         assert_eq!(r.status, StatusCode::OK, "{}", r.text());
-        r.json()
+        state_of(r.json())
     }
 
     pub async fn observe(&self, id: &str, body: &Value) -> TestResponse {
@@ -178,6 +179,17 @@ impl TestApp {
         self.post_raw(&format!("/v1/sessions/{id}/observations"), body)
             .await
     }
+}
+
+/// A session view without `expires_at`, which moves with every read: what
+/// "the session did not change" compares.
+pub fn state_of(mut view: Value) -> Value {
+    let expires = view.as_object_mut().and_then(|o| o.remove("expires_at"));
+    assert!(
+        expires.as_ref().is_some_and(Value::is_string),
+        "a view has expires_at: {view}"
+    );
+    view
 }
 
 #[path = "../common/fixtures.rs"]

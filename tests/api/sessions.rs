@@ -26,7 +26,10 @@ async fn creating_a_session_answers_201_with_the_effective_config_and_a_uniform_
     assert_eq!(c["robot"]["actions"]["count"], 9);
     assert_eq!(c["background"]["v0"], 25.0);
     assert_eq!(c["belief"], json!({"prior": "uniform", "mixing": 0.0}));
-    assert_eq!(app.session(id).await, view);
+    assert_eq!(
+        app.session(id).await,
+        crate::helpers::state_of(view.clone())
+    );
 }
 
 #[tokio::test]

@@ -173,7 +173,11 @@ async fn another_tenant_cannot_use_a_session_nor_tell_it_from_a_missing_one() {
         .request_as(KEY_A, Method::GET, &format!("/v1/sessions/{id}"), None)
         .await;
     assert_eq!(after.status, StatusCode::OK, "tenant b deleted a's session");
-    assert_eq!(after.json(), before, "tenant b changed a's session");
+    assert_eq!(
+        crate::helpers::state_of(after.json()),
+        crate::helpers::state_of(before),
+        "tenant b changed a's session"
+    );
 }
 
 #[tokio::test]

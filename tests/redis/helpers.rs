@@ -239,7 +239,8 @@ pub async fn create(client: &reqwest::Client, base: &str, config: &Value) -> Str
         .to_string()
 }
 
-/// `GET /v1/sessions/{id}` on `base`.
+/// `GET /v1/sessions/{id}` on `base`, but for `expires_at`: every read renews it,
+/// so two reads of one unchanged session differ there alone.
 pub async fn view(client: &reqwest::Client, base: &str, id: &str) -> Value {
     let r = client
         .get(format!("{base}/v1/sessions/{id}"))
@@ -247,5 +248,11 @@ pub async fn view(client: &reqwest::Client, base: &str, id: &str) -> Value {
         .await
         .expect("get");
     assert_eq!(r.status(), reqwest::StatusCode::OK);
-    r.json().await.expect("json")
+    let mut view: Value = r.json().await.expect("json");
+    let expires = view.as_object_mut().and_then(|o| o.remove("expires_at"));
+    assert!(
+        expires.is_some_and(|e| e.is_string()),
+        "a view has expires_at"
+    );
+    view
 }

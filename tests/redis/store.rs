@@ -5,6 +5,7 @@ use std::time::Duration;
 
 use coax::limits::Limits;
 use coax::server::store::redis::codec::{decode, encode_state};
+use coax::server::store::{ListPage, SessionSummary};
 use coax::server::{Record, RedisStore, SessionStore, StoreError, StoredRecord, Tenant};
 use coax::wire;
 
@@ -92,6 +93,7 @@ async fn concurrent_updates_from_two_stores_on_one_redis_lose_none() {
     let got = b.get(id).await.expect("live");
     assert_eq!(got.session.observations(), 48);
     let mut serial = record();
+    serial.created = got.created;
     for step in 1..=48 {
         serial
             .session
@@ -156,7 +158,8 @@ async fn a_session_in_use_does_not_expire() {
 async fn an_unreachable_redis_is_unavailable_quickly_and_service_resumes() {
     let mut redis = RedisServer::start_persistent();
     let s = store(&redis, Duration::from_secs(60), 10);
-    let id = s.create(record()).await.expect("created");
+    let original = record();
+    let id = s.create(original.clone()).await.expect("created");
     redis.kill();
     let started = std::time::Instant::now();
     assert!(matches!(s.ping().await, Err(StoreError::Unavailable(_))));
@@ -171,7 +174,7 @@ async fn an_unreachable_redis_is_unavailable_quickly_and_service_resumes() {
         assert!(std::time::Instant::now() < deadline, "no reconnect");
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    assert_eq!(s.get(id).await.expect("kept"), record());
+    assert_eq!(s.get(id).await.expect("kept"), original);
 }
 
 /// A session written before several-model beliefs and the speed band existed: its
@@ -372,4 +375,96 @@ async fn the_per_tenant_limit_is_counted_in_redis_across_replicas() {
     }
     .into();
     assert_eq!(api.status(), axum::http::StatusCode::TOO_MANY_REQUESTS);
+}
+
+fn record_of(tenant: &str) -> Record {
+    let mut r = record();
+    r.tenant = Tenant::new(tenant);
+    r
+}
+
+/// Every page of `tenant`'s listing, `limit` at a time.
+async fn list_all(
+    store: &Arc<dyn SessionStore>,
+    tenant: &str,
+    limit: usize,
+) -> Vec<SessionSummary> {
+    let tenant = Tenant::new(tenant);
+    let mut out = Vec::new();
+    let mut after = None;
+    loop {
+        let page = store
+            .list(&tenant, ListPage { limit, after })
+            .await
+            .expect("listed");
+        assert!(page.sessions.len() <= limit);
+        after = page.sessions.last().map(SessionSummary::cursor);
+        out.extend(page.sessions);
+        if !page.more {
+            return out;
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_listing_pages_a_tenants_sessions_newest_first_across_stores() {
+    let redis = RedisServer::start();
+    let a = store(&redis, Duration::from_secs(60), 100);
+    let b = store(&redis, Duration::from_secs(60), 100);
+    let mut mine = Vec::new();
+    for i in 0..9u64 {
+        let mut r = record_of("team-a");
+        // Three sessions share each creation ms: ties are ordered by id.
+        r.created = std::time::UNIX_EPOCH + Duration::from_millis(1_800_000_000_000 + i / 3);
+        let via = if i % 2 == 0 { &a } else { &b };
+        mine.push((r.created, via.create(r).await.expect("created")));
+        b.create(record_of("team-b")).await.expect("created");
+    }
+    let id = mine[4].1;
+    a.update(id, |r| {
+        r.session.observe(&[model_observation(6, 1)]).map(|_| ())
+    })
+    .await
+    .expect("store")
+    .expect("observed");
+    mine.sort_by(|x, y| y.cmp(x));
+    for limit in [1, 2, 4, 50] {
+        let listed = list_all(&b, "team-a", limit).await;
+        let ids: Vec<_> = listed.iter().map(|s| (s.created, s.id)).collect();
+        assert_eq!(ids, mine, "limit {limit}");
+    }
+    let listed = list_all(&a, "team-a", 50).await;
+    let observed = listed.iter().find(|s| s.id == id).expect("listed");
+    assert_eq!((observed.steps, observed.last_step), (1, Some(6)));
+    let idle = listed.iter().find(|s| s.id != id).expect("another");
+    assert_eq!((idle.steps, idle.last_step), (0, None));
+    let left = observed
+        .expires
+        .duration_since(std::time::SystemTime::now())
+        .expect("in the future");
+    assert!(
+        left > Duration::from_secs(55) && left <= Duration::from_secs(60),
+        "{left:?}"
+    );
+    assert_eq!(list_all(&a, "team-b", 4).await.len(), 9);
+    assert!(list_all(&a, "team-c", 4).await.is_empty());
+    // A deleted session leaves the listing at once, on every store.
+    a.delete(id).await.expect("deleted");
+    assert!(list_all(&b, "team-a", 3).await.iter().all(|s| s.id != id));
+    assert_eq!(list_all(&b, "team-a", 3).await.len(), 8);
+    // The creation time survives the store.
+    let restored = b.get(mine[0].1).await.expect("found");
+    assert_eq!(restored.created, mine[0].0);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_expired_session_leaves_the_listing() {
+    let redis = RedisServer::start();
+    let s = store(&redis, Duration::from_millis(300), 100);
+    s.create(record_of("team-a")).await.expect("created");
+    assert_eq!(list_all(&s, "team-a", 10).await.len(), 1);
+    tokio::time::sleep(Duration::from_millis(600)).await;
+    let kept = s.create(record_of("team-a")).await.expect("created");
+    let listed = list_all(&s, "team-a", 10).await;
+    assert_eq!(listed.iter().map(|x| x.id).collect::<Vec<_>>(), [kept]);
 }

@@ -45,7 +45,12 @@ work budget (`--max-plan-work`, 422), live sessions in all (`--max-sessions`, de
 default 4 194 304, 503) and per tenant (`--max-tenant-hypotheses`, default 2 097 152, \
 429), and `/v1` requests per tenant (`--rate-limit-per-sec`, with \
 `--rate-limit-burst` defaulting to one second's worth; default off; 429 with \
-`Retry-After`). Duplicate keys in a JSON object are refused (422, naming the key)."
+`Retry-After`). Duplicate keys in a JSON object are refused (422, naming the key).\n\n\
+Every answer carries `x-request-id`: the request's own when it is 1–128 visible ASCII \
+characters, else a fresh UUID; the server's log lines of the request name it. Times are \
+RFC 3339 in UTC (`2026-12-17T12:00:00.000Z`); every use of a session renews its expiry \
+(`expires_at`) to the session TTL. Browsers may call the API only from the origins the \
+server allows (`--cors-origins`; none by default)."
     ),
     modifiers(&BearerScheme),
     tags(

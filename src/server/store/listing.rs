@@ -3,8 +3,8 @@
 //!
 //! Sessions are ordered by creation time, then id, both descending; a cursor is the
 //! position of the last session of a page, and the next page starts strictly after
-//! it. So a page never repeats a session, and sessions created after the first page
-//! was read appear on no later page (they sort before the cursor).
+//! it. So a page never repeats a session, and a session created a millisecond or
+//! more after a page was read appears on no later page (it sorts before the cursor).
 
 use std::time::SystemTime;
 

@@ -63,7 +63,10 @@ pub fn decode_state(state: &[u8]) -> Result<StoredState, StoreError> {
     if rest.len() % 8 != 0 {
         return Err(corrupt("belief is not a whole number of f64"));
     }
-    let belief = rest.chunks_exact(8).map(|b| f64::from_bits(word(b))).collect();
+    let belief = rest
+        .chunks_exact(8)
+        .map(|b| f64::from_bits(word(b)))
+        .collect();
     Ok(StoredState {
         belief,
         observations: head.observations,
@@ -77,11 +80,6 @@ pub fn decode_state(state: &[u8]) -> Result<StoredState, StoreError> {
 pub fn decode_summary(state: &[u8]) -> Result<StateHead, StoreError> {
     Ok(decode_head(state)?.0)
 }
-
-/// Longest head of a state, bytes: what a listing reads of each session
-/// (format byte, tenant length and at most 65 535 bytes of name, creation time,
-/// observations, flag, last applied).
-pub const MAX_HEAD_BYTES: usize = 1 + 2 + u16::MAX as usize + 8 + 8 + 1 + 24;
 
 fn corrupt(what: &str) -> StoreError {
     StoreError::Backend(format!("corrupt stored session: {what}"))
