@@ -64,6 +64,13 @@ pub struct SessionList {
 
 /// One session of a [`SessionList`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(example = json!({
+    "id": "3f0c9a3e-8d5b-4c1e-9a27-6d2f1b7e4c10",
+    "created": "2026-12-17T12:00:00.000Z",
+    "last_step": 41,
+    "steps": 42,
+    "expires_at": "2026-12-17T13:00:04.200Z"
+}))]
 pub struct SessionListItem {
     pub id: String,
     /// RFC 3339 UTC.

@@ -24,12 +24,17 @@ async fn wait_up(client: &reqwest::Client, base: &str) {
 /// Starts the binary with `format`, sends a create and a 404 with request ids,
 /// stops it and returns its stderr (stdout must stay empty).
 async fn stderr_of(format: &str) -> String {
+    stderr_at(format, "info").await
+}
+
+/// [`stderr_of`] at `--log-level level`.
+async fn stderr_at(format: &str, level: &str) -> String {
     let port = free_port();
     let mut server = Server(
         Command::new(COAX)
             .env("COAX_BIND", format!("127.0.0.1:{port}"))
             .env_remove("RUST_LOG")
-            .args(["--log-format", format, "--log-level", "info"])
+            .args(["--log-format", format, "--log-level", level])
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -127,4 +132,18 @@ async fn json_logs_carry_the_request_fields() {
     assert_eq!(line["span"]["route"], "/v1/sessions");
     assert_eq!(line["fields"]["status"], 201);
     assert!(line["fields"]["latency"].is_string(), "{line}");
+}
+
+#[tokio::test]
+async fn the_log_level_drops_the_request_lines_below_it() {
+    let log = stderr_at("text", "warn").await;
+    assert!(
+        log.contains(" WARN ") && log.contains("no API keys configured"),
+        "{log}"
+    );
+    assert!(
+        !log.contains(" INFO "),
+        "INFO lines at --log-level warn:\n{log}"
+    );
+    assert!(!log.contains("finished processing request"), "{log}");
 }
