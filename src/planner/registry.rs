@@ -8,6 +8,7 @@ use super::dp::Dp;
 use super::exhaustive::Exhaustive;
 use super::search::Search;
 
+/// The search a plan request names (`solver`, default `dp`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Solver {

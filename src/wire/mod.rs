@@ -31,5 +31,5 @@ pub use plan::{
     PlanStats,
 };
 pub use problem::{FieldError, Problem};
-pub use session::SessionView;
+pub use session::{Hypothesis, SessionList, SessionListItem, SessionView};
 pub use validation_errors::ValidationErrors;
