@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The Python client's CI: a fresh venv, `pip install clients/python[test]`
-# from PyPI, the coax release binary (built here if it is missing), then pytest
-# against real Coax servers that the tests start on loopback ports.
+# from PyPI (which must leave no build output in the tree), mypy, the coax release
+# binary (built here if it is missing), then pytest against real Coax servers that
+# the tests start on loopback ports.
 #
 # Environment:
 #   COAX_BIN           the coax binary (default: target/release/coax, built if absent)
@@ -36,7 +37,23 @@ fi
 "$venv/bin/python" -m pip install --quiet --upgrade pip
 "$venv/bin/python" -m pip install --quiet "$root/clients/python[test]"
 
+# Installing must leave the source tree as it was: no build/ or *.egg-info.
+left="$(find "$root/clients/python" \( -name build -o -name '*.egg-info' \) -print)"
+if [[ -n "$left" ]]; then
+    echo "python.sh: pip install left build output in the tree:" >&2
+    echo "$left" >&2
+    exit 1
+fi
+
+# Types: the package's own hints, strict (pyproject.toml [tool.mypy]); and, from
+# outside the tree, that the installed package is typed (py.typed), so that a
+# user's mypy reads it instead of skipping it.
 cd "$root/clients/python"
+"$venv/bin/python" -m mypy --cache-dir "$venv/mypy-cache"
+(cd "$venv" && "$venv/bin/python" -m mypy --strict --cache-dir "$venv/mypy-cache-use" \
+    -c 'from coax_client import Client; c: Client = Client("http://127.0.0.1:8080", api_key="k")')
+echo "python.sh: mypy clean; the installed package is typed"
+
 set +e
 "$venv/bin/python" -m pytest -ra tests
 status=$?

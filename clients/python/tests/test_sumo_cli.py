@@ -110,3 +110,25 @@ def test_an_estimate_without_models_from_an_older_server_is_recorded_sensibly():
     assert map_model == ""
     new = Estimate.from_dict({"map": {}, "mean": {}, "models": {"features": 0.25, "idm": 0.75}, "map_model": "idm"})
     assert several._models_of(new) == ({"features": 0.25, "idm": 0.75}, "idm")
+
+
+def test_embedded_without_a_coax_binary_is_one_line_saying_what_to_do(tmp_path, monkeypatch, capsys):
+    monkeypatch.delenv("COAX_BIN", raising=False)
+    monkeypatch.setenv("PATH", str(tmp_path))  # no coax on it
+    monkeypatch.chdir(tmp_path)  # outside the repository: no target/ above
+    assert main(["scenario1", "--embedded", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err, err
+    assert "--embedded" in err and "cargo build --release -p coax" in err, err
+    assert "--coax-bin" in err and "--server URL" in err, err
+    assert main(["scenario1", "--embedded", "--coax-bin", str(tmp_path / "nope"), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "nope is not an executable coax binary" in err, err
+
+
+def test_api_key_has_help_and_is_left_out_of_the_recorded_command():
+    from coax_client.sumo.__main__ import _command_words
+
+    assert "COAX_API_KEY" in (parse().subparser._option_string_actions["--api-key"].help or "")
+    words = _command_words(["scenario1", "--api-key", "s3cret", "--api-key=s3cret", "--humans", "2"])
+    assert "s3cret" not in " ".join(words) and "--api-key KEY" in words

@@ -10,21 +10,34 @@ Errors: a non-2xx answer raises :class:`~coax_client.errors.ApiError` carrying t
 problem document (``.status``, ``.problem``); a request that got no answer raises
 :class:`~coax_client.errors.TransportError`.
 
-Retries: reads (``GET``), observations and plans are retried on transport errors
-and on 500/502/503/504, with exponential back-off. Retrying an observation is safe:
-the body is serialised once and re-sent byte for byte, and the server answers a
-re-sent last step with the same body with its stored answer (``applied: 0``)
-without applying it twice. Plans do not change the session. Creating and deleting
-a session are never retried (a lost answer to a create would leave a second
-session behind).
+API keys: against a server started with ``--api-keys``, pass ``api_key=`` (or set
+``COAX_API_KEY``); every request then carries ``Authorization: Bearer KEY``.
+
+Retries: reads (``GET``) and observations are retried on transport errors and on
+429/500/502/503/504, with exponential back-off from ``backoff``; when the answer
+has ``Retry-After`` the client waits that long instead (the server asks for whole
+seconds), up to ``max_retry_after`` (5 s): an answer asking for more is raised at
+once rather than waited for. Retrying an observation is safe: the body is
+serialised once and re-sent byte for byte, and the server answers a re-sent last
+step with the same body with its stored answer (``applied: 0``) without applying it
+twice.
+
+Plans are costly, so a plan is re-sent only when it did not run: the server
+refused it with ``Retry-After`` (planner queue full, store unavailable, rate
+limit) or the connection was never made. A plan that hit the server's request
+timeout (503 without ``Retry-After``), a 500/502/504, or this client's own
+timeout is raised, never run again. Creating and deleting a session are never
+retried (a lost answer to a create would leave a second session behind).
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+import math
+import os
 import time
-from typing import Any, Dict, Iterable, Mapping, Optional, Sequence, Union
+from typing import Any, Dict, Iterable, Literal, Mapping, Optional, Sequence, Union
 
 import httpx
 
@@ -40,18 +53,49 @@ from .models import (
     _Model,
 )
 
-__all__ = ["Client", "AsyncClient", "RETRY_STATUSES"]
+__all__ = ["Client", "AsyncClient", "RETRY_STATUSES", "MAX_RETRY_AFTER", "API_KEY_ENV"]
 
 #: Statuses after which a retry-safe request is sent again.
-RETRY_STATUSES = frozenset({500, 502, 503, 504})
+RETRY_STATUSES = frozenset({429, 500, 502, 503, 504})
+
+#: Longest ``Retry-After`` the client waits by default, s (``max_retry_after=``).
+MAX_RETRY_AFTER = 5.0
+
+#: The environment variable an API key is read from when ``api_key`` is not given.
+API_KEY_ENV = "COAX_API_KEY"
 
 Body = Union[_Model, Mapping[str, Any]]
 
 
-def _body_bytes(body: Body) -> bytes:
-    obj = body.to_dict() if isinstance(body, _Model) else dict(body)
-    # NaN and infinities are not JSON; refuse them here rather than send them.
+def _non_finite_field(value: Any, path: str = "") -> Optional[str]:
+    """The dotted path (``state.vehicles[1].v``) of the first NaN or infinity in a
+    JSON-ready value, or ``None``."""
+    if isinstance(value, float):
+        return None if math.isfinite(value) else (path or "(the body)")
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            found = _non_finite_field(v, f"{path}.{k}" if path else str(k))
+            if found:
+                return found
+    elif isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            found = _non_finite_field(v, f"{path}[{i}]")
+            if found:
+                return found
+    return None
+
+
+def _dumps(obj: Any) -> bytes:
+    # NaN and infinities are not JSON: refuse them here, naming the field, rather
+    # than send them.
+    field = _non_finite_field(obj)
+    if field is not None:
+        raise ValueError(f"{field}: NaN and infinities cannot be sent (JSON has no such numbers)")
     return json.dumps(obj, allow_nan=False, separators=(",", ":")).encode()
+
+
+def _body_bytes(body: Body) -> bytes:
+    return _dumps(body.to_dict() if isinstance(body, _Model) else dict(body))
 
 
 def _observation_body(observation: Union[Observation, Mapping[str, Any]]) -> bytes:
@@ -60,7 +104,24 @@ def _observation_body(observation: Union[Observation, Mapping[str, Any]]) -> byt
 
 def _batch_body(observations: Iterable[Union[Observation, Mapping[str, Any]]]) -> bytes:
     items = [o.to_dict() if isinstance(o, _Model) else dict(o) for o in observations]
-    return json.dumps({"observations": items}, allow_nan=False, separators=(",", ":")).encode()
+    return _dumps({"observations": items})
+
+
+def _retry_after(response: httpx.Response) -> Optional[float]:
+    """``Retry-After`` in seconds (the delta form; an HTTP date counts as absent)."""
+    value = response.headers.get("retry-after")
+    if value is None:
+        return None
+    try:
+        seconds = float(value)
+    except ValueError:
+        return None
+    return seconds if math.isfinite(seconds) and seconds >= 0 else None
+
+
+# When a request is retried (module docs): ``"safe"`` for reads and observations,
+# ``"plan"`` for plans, ``"never"`` for creating and deleting.
+_Retry = Literal["safe", "plan", "never"]
 
 
 def _session_path(session_id: str, suffix: str = "") -> str:
@@ -77,19 +138,48 @@ class _Base:
         timeout: float = 30.0,
         retries: int = 3,
         backoff: float = 0.05,
+        max_retry_after: float = MAX_RETRY_AFTER,
+        api_key: Optional[str] = None,
         headers: Optional[Mapping[str, str]] = None,
     ):
         if retries < 0:
             raise ValueError("retries must be >= 0")
+        if not (max_retry_after >= 0 and math.isfinite(max_retry_after)):
+            raise ValueError("max_retry_after must be a finite number >= 0")
         self.base_url = base_url.rstrip("/")
         self.timeout = timeout
         self.retries = retries
         self.backoff = backoff
+        self.max_retry_after = max_retry_after
         self._headers = {"accept": "application/json, application/problem+json"}
+        key = api_key if api_key is not None else os.environ.get(API_KEY_ENV)
+        if key:
+            self._headers["authorization"] = f"Bearer {key}"
         self._headers.update(headers or {})
 
-    def _delay(self, attempt: int) -> float:
-        return self.backoff * (2**attempt)
+    def _wait_before_retry(
+        self, response: Optional[httpx.Response], error: Optional[httpx.TransportError],
+        attempt: int, retry: _Retry,
+    ) -> Optional[float]:
+        """How long to wait before sending the request again, or ``None`` to stop
+        (module docs): the back-off, or the answer's ``Retry-After`` when it asks."""
+        if retry == "never" or attempt >= self.retries:
+            return None
+        backoff = self.backoff * 2.0**attempt
+        if error is not None:
+            # A plan whose connection was made may be running: never run it twice.
+            if retry == "plan" and not isinstance(error, (httpx.ConnectError, httpx.ConnectTimeout)):
+                return None
+            return backoff
+        assert response is not None
+        if response.status_code not in RETRY_STATUSES:
+            return None
+        asked = _retry_after(response)
+        if retry == "plan" and asked is None:
+            return None  # the request timeout's 503, or a 5xx after the plan started
+        if asked is None:
+            return backoff
+        return max(asked, backoff) if asked <= self.max_retry_after else None
 
     @staticmethod
     def _check(response: httpx.Response) -> httpx.Response:
@@ -106,6 +196,10 @@ class Client(_Base):
         timeout: per-request timeout, s.
         retries: extra attempts of a retry-safe request (module docs).
         backoff: first retry delay, s; doubled each further attempt.
+        max_retry_after: longest ``Retry-After`` waited for, s; an answer asking
+            for more is raised (default :data:`MAX_RETRY_AFTER`, 5 s).
+        api_key: sent as ``Authorization: Bearer``; default ``$COAX_API_KEY``,
+            none when that is unset or empty.
         headers: extra headers on every request.
         transport: an ``httpx`` transport, for tests.
     """
@@ -118,23 +212,22 @@ class Client(_Base):
 
     # -- plumbing ---------------------------------------------------------
 
-    def _request(self, method: str, path: str, content: Optional[bytes] = None, *, retry: bool) -> httpx.Response:
+    def _request(self, method: str, path: str, content: Optional[bytes] = None, *, retry: _Retry) -> httpx.Response:
         headers = {"content-type": "application/json"} if content is not None else None
-        attempts = 1 + (self.retries if retry else 0)
-        for attempt in range(attempts):
-            last = attempt == attempts - 1
+        attempt = 0
+        while True:
             try:
                 response = self._http.request(method, path, content=content, headers=headers)
             except httpx.TransportError as e:
-                if last:
+                wait = self._wait_before_retry(None, e, attempt, retry)
+                if wait is None:
                     raise TransportError(f"{method} {self.base_url}{path}: {e!r}") from e
-                time.sleep(self._delay(attempt))
-                continue
-            if response.status_code in RETRY_STATUSES and not last:
-                time.sleep(self._delay(attempt))
-                continue
-            return self._check(response)
-        raise AssertionError("unreachable")  # pragma: no cover
+            else:
+                wait = self._wait_before_retry(response, None, attempt, retry)
+                if wait is None:
+                    return self._check(response)
+            time.sleep(wait)
+            attempt += 1
 
     def close(self) -> None:
         """Close the connection pool."""
@@ -150,39 +243,40 @@ class Client(_Base):
 
     def healthz(self) -> Health:
         """``GET /healthz``: liveness."""
-        return Health.from_dict(self._request("GET", "/healthz", retry=True).json())
+        return Health.from_dict(self._request("GET", "/healthz", retry="safe").json())
 
     def readyz(self) -> Health:
         """``GET /readyz``: readiness (the session store answers); 503 raises ApiError."""
-        return Health.from_dict(self._request("GET", "/readyz", retry=False).json())
+        return Health.from_dict(self._request("GET", "/readyz", retry="never").json())
 
     def metrics(self) -> str:
         """``GET /metrics``: Prometheus text."""
-        return self._request("GET", "/metrics", retry=True).text
+        return self._request("GET", "/metrics", retry="safe").text
 
     def openapi(self) -> Dict[str, Any]:
         """``GET /openapi.json``: the server's OpenAPI document."""
-        return self._request("GET", "/openapi.json", retry=True).json()
+        doc: Dict[str, Any] = self._request("GET", "/openapi.json", retry="safe").json()
+        return doc
 
     # -- sessions ---------------------------------------------------------
 
     def create_session(self, config: Union[SessionConfig, Mapping[str, Any]]) -> SessionView:
         """``POST /v1/sessions``: create a session; the answer shows the effective
         configuration (every default filled in) and the initial belief. Not retried."""
-        r = self._request("POST", "/v1/sessions", _body_bytes(config), retry=False)
+        r = self._request("POST", "/v1/sessions", _body_bytes(config), retry="never")
         return SessionView.from_dict(r.json())
 
     def get_session(self, session_id: str) -> SessionView:
         """``GET /v1/sessions/{id}``: configuration, steps, belief, estimate, entropy."""
-        return SessionView.from_dict(self._request("GET", _session_path(session_id), retry=True).json())
+        return SessionView.from_dict(self._request("GET", _session_path(session_id), retry="safe").json())
 
     def delete_session(self, session_id: str) -> None:
         """``DELETE /v1/sessions/{id}`` (204). Not retried."""
-        self._request("DELETE", _session_path(session_id), retry=False)
+        self._request("DELETE", _session_path(session_id), retry="never")
 
     def observe(self, session_id: str, observation: Union[Observation, Mapping[str, Any]]) -> ObservationResponse:
         """``POST /v1/sessions/{id}/observations`` with one observation (retried safely)."""
-        r = self._request("POST", _session_path(session_id, "/observations"), _observation_body(observation), retry=True)
+        r = self._request("POST", _session_path(session_id, "/observations"), _observation_body(observation), retry="safe")
         return ObservationResponse.from_dict(r.json())
 
     def observe_batch(
@@ -190,13 +284,13 @@ class Client(_Base):
     ) -> ObservationResponse:
         """``POST …/observations`` with ``{"observations": [...]}``: applied in order,
         all or nothing (retried safely)."""
-        r = self._request("POST", _session_path(session_id, "/observations"), _batch_body(observations), retry=True)
+        r = self._request("POST", _session_path(session_id, "/observations"), _batch_body(observations), retry="safe")
         return ObservationResponse.from_dict(r.json())
 
     def plan(self, session_id: str, request: Union[PlanRequest, Mapping[str, Any]]) -> PlanResponse:
         """``POST /v1/sessions/{id}/plan``: plan from a state; does not change the
         session (retried)."""
-        r = self._request("POST", _session_path(session_id, "/plan"), _body_bytes(request), retry=True)
+        r = self._request("POST", _session_path(session_id, "/plan"), _body_bytes(request), retry="plan")
         return PlanResponse.from_dict(r.json())
 
 
@@ -210,24 +304,23 @@ class AsyncClient(_Base):
         )
 
     async def _request(
-        self, method: str, path: str, content: Optional[bytes] = None, *, retry: bool
+        self, method: str, path: str, content: Optional[bytes] = None, *, retry: _Retry
     ) -> httpx.Response:
         headers = {"content-type": "application/json"} if content is not None else None
-        attempts = 1 + (self.retries if retry else 0)
-        for attempt in range(attempts):
-            last = attempt == attempts - 1
+        attempt = 0
+        while True:
             try:
                 response = await self._http.request(method, path, content=content, headers=headers)
             except httpx.TransportError as e:
-                if last:
+                wait = self._wait_before_retry(None, e, attempt, retry)
+                if wait is None:
                     raise TransportError(f"{method} {self.base_url}{path}: {e!r}") from e
-                await asyncio.sleep(self._delay(attempt))
-                continue
-            if response.status_code in RETRY_STATUSES and not last:
-                await asyncio.sleep(self._delay(attempt))
-                continue
-            return self._check(response)
-        raise AssertionError("unreachable")  # pragma: no cover
+            else:
+                wait = self._wait_before_retry(response, None, attempt, retry)
+                if wait is None:
+                    return self._check(response)
+            await asyncio.sleep(wait)
+            attempt += 1
 
     async def aclose(self) -> None:
         await self._http.aclose()
@@ -240,40 +333,41 @@ class AsyncClient(_Base):
 
     async def healthz(self) -> Health:
         """``GET /healthz``."""
-        return Health.from_dict((await self._request("GET", "/healthz", retry=True)).json())
+        return Health.from_dict((await self._request("GET", "/healthz", retry="safe")).json())
 
     async def readyz(self) -> Health:
         """``GET /readyz``."""
-        return Health.from_dict((await self._request("GET", "/readyz", retry=False)).json())
+        return Health.from_dict((await self._request("GET", "/readyz", retry="never")).json())
 
     async def metrics(self) -> str:
         """``GET /metrics``."""
-        return (await self._request("GET", "/metrics", retry=True)).text
+        return (await self._request("GET", "/metrics", retry="safe")).text
 
     async def openapi(self) -> Dict[str, Any]:
         """``GET /openapi.json``."""
-        return (await self._request("GET", "/openapi.json", retry=True)).json()
+        doc: Dict[str, Any] = (await self._request("GET", "/openapi.json", retry="safe")).json()
+        return doc
 
     async def create_session(self, config: Union[SessionConfig, Mapping[str, Any]]) -> SessionView:
         """``POST /v1/sessions`` (not retried)."""
-        r = await self._request("POST", "/v1/sessions", _body_bytes(config), retry=False)
+        r = await self._request("POST", "/v1/sessions", _body_bytes(config), retry="never")
         return SessionView.from_dict(r.json())
 
     async def get_session(self, session_id: str) -> SessionView:
         """``GET /v1/sessions/{id}``."""
-        r = await self._request("GET", _session_path(session_id), retry=True)
+        r = await self._request("GET", _session_path(session_id), retry="safe")
         return SessionView.from_dict(r.json())
 
     async def delete_session(self, session_id: str) -> None:
         """``DELETE /v1/sessions/{id}`` (not retried)."""
-        await self._request("DELETE", _session_path(session_id), retry=False)
+        await self._request("DELETE", _session_path(session_id), retry="never")
 
     async def observe(
         self, session_id: str, observation: Union[Observation, Mapping[str, Any]]
     ) -> ObservationResponse:
         """``POST …/observations`` with one observation (retried safely)."""
         r = await self._request(
-            "POST", _session_path(session_id, "/observations"), _observation_body(observation), retry=True
+            "POST", _session_path(session_id, "/observations"), _observation_body(observation), retry="safe"
         )
         return ObservationResponse.from_dict(r.json())
 
@@ -282,11 +376,11 @@ class AsyncClient(_Base):
     ) -> ObservationResponse:
         """``POST …/observations`` with a batch (retried safely)."""
         r = await self._request(
-            "POST", _session_path(session_id, "/observations"), _batch_body(observations), retry=True
+            "POST", _session_path(session_id, "/observations"), _batch_body(observations), retry="safe"
         )
         return ObservationResponse.from_dict(r.json())
 
     async def plan(self, session_id: str, request: Union[PlanRequest, Mapping[str, Any]]) -> PlanResponse:
         """``POST /v1/sessions/{id}/plan`` (retried)."""
-        r = await self._request("POST", _session_path(session_id, "/plan"), _body_bytes(request), retry=True)
+        r = await self._request("POST", _session_path(session_id, "/plan"), _body_bytes(request), retry="plan")
         return PlanResponse.from_dict(r.json())

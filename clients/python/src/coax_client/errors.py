@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Any, Optional
+from typing import Any, List, Optional
 
-from .models import Problem
+from .models import FieldError, Problem
 
 __all__ = ["CoaxError", "ApiError", "TransportError"]
 
@@ -42,7 +42,7 @@ class ApiError(CoaxError):
         return self.problem.detail
 
     @property
-    def errors(self):
+    def errors(self) -> List[FieldError]:
         """Per-field validation errors (``[FieldError(field, message)]``)."""
         return self.problem.errors
 

@@ -17,7 +17,7 @@ import enum
 import sys
 import typing
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Mapping, Optional, Union
+from typing import Any, Dict, List, Mapping, Optional, Type, TypeVar, Union
 
 __all__ = [
     "ActionGrid",
@@ -178,6 +178,9 @@ def _decode(tp: Any, value: Any) -> Any:
     return value
 
 
+_M = TypeVar("_M", bound="_Model")
+
+
 class _Model:
     """Mixin: JSON conversion for the dataclasses below."""
 
@@ -194,7 +197,7 @@ class _Model:
         return out
 
     @classmethod
-    def from_dict(cls, obj: Mapping[str, Any]):
+    def from_dict(cls: Type[_M], obj: Mapping[str, Any]) -> _M:
         """Parse a JSON object (unknown keys go to ``extra``)."""
         if not isinstance(obj, Mapping):
             raise TypeError(f"{cls.__name__}: expected a JSON object, got {type(obj).__name__}")

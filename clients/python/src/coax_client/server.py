@@ -18,7 +18,7 @@ import subprocess
 import threading
 import time
 from pathlib import Path
-from typing import List, Optional, Sequence, Union
+from typing import Any, Dict, List, Optional, Sequence, Union
 
 import httpx
 
@@ -49,7 +49,9 @@ def find_binary(start: Optional[Union[str, Path]] = None) -> Path:
     if on_path:
         return Path(on_path)
     raise BinaryNotFound(
-        "no coax binary: set COAX_BIN, or build it with `cargo build --release -p coax`"
+        "no coax binary (not $COAX_BIN, not target/release/coax or target/debug/coax here or in a "
+        "parent directory, not coax on $PATH): run from the Coax repository after "
+        "`cargo build --release -p coax`, or pass --coax-bin PATH (or set COAX_BIN)"
     )
 
 
@@ -64,14 +66,16 @@ class CoaxServer:
         self,
         binary: Optional[Union[str, Path]] = None,
         args: Sequence[str] = (),
-        env: Optional[dict] = None,
+        env: Optional[Dict[str, str]] = None,
         startup_timeout: float = 20.0,
     ):
         self.binary = Path(binary) if binary else find_binary()
+        if not (self.binary.is_file() and os.access(self.binary, os.X_OK)):
+            raise BinaryNotFound(f"{self.binary} is not an executable coax binary")
         self.args = list(args)
         self.env = env
         self.startup_timeout = startup_timeout
-        self.process: Optional[subprocess.Popen] = None
+        self.process: Optional["subprocess.Popen[bytes]"] = None
         self.port: Optional[int] = None
         self.url: Optional[str] = None
         self.logs: List[str] = []
@@ -137,5 +141,5 @@ class CoaxServer:
     def __enter__(self) -> "CoaxServer":
         return self.start()
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: Any) -> None:
         self.stop()

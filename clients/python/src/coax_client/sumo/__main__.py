@@ -16,12 +16,13 @@ import argparse
 import json
 import logging
 import math
+import os
 import sys
 from pathlib import Path
 from typing import List, Optional, Tuple
 
-from ..client import Client
-from ..errors import CoaxError
+from ..client import API_KEY_ENV, Client
+from ..errors import ApiError, CoaxError
 from .network import IdmType, Layout
 from .scenario1 import Scenario1, Scenario1Config, ScenarioFailed
 
@@ -37,7 +38,7 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         help = action.help or ""
         if action.default is None or action.default is False or action.default is argparse.SUPPRESS:
             return help
-        return super()._get_help_string(action)
+        return super()._get_help_string(action) or ""
 
 
 def parse_models(text: str) -> List[str]:
@@ -94,6 +95,8 @@ def _parser() -> argparse.ArgumentParser:
     where = s.add_mutually_exclusive_group(required=True)
     where.add_argument("--server", help="Coax base URL, e.g. http://127.0.0.1:8080")
     where.add_argument("--embedded", action="store_true", help="start the coax binary on a free loopback port")
+    s.add_argument("--api-key", help="API key for a server started with --api-keys, sent as "
+                   "'Authorization: Bearer KEY' (default: $COAX_API_KEY)")
     s.add_argument("--coax-bin", help="coax binary for --embedded (default: $COAX_BIN, target/{release,debug}/coax)")
     s.add_argument("--out", default="results/sumo", help="output directory")
     s.add_argument("--duration", type=float, default=60.0, help="simulated time, s")
@@ -196,10 +199,30 @@ def config_from_args(a: argparse.Namespace) -> Scenario1Config:
     )
 
 
-def run_scenario1(url: str, config: Scenario1Config, out: Path) -> int:
+def access_problem(url: str, api_key: Optional[str]) -> Optional[str]:
+    """Why the server at ``url`` will not let this key in (``None``: it will), asked
+    before any SUMO run starts: a session that cannot exist is 404 once the key is
+    accepted, 401 when it is missing or wrong."""
+    with Client(url, api_key=api_key, retries=0) as client:
+        try:
+            client.get_session("00000000-0000-0000-0000-000000000000")
+        except ApiError as e:
+            if e.status == 401:
+                given = api_key or os.environ.get(API_KEY_ENV)
+                if given:
+                    return f"{url} refused the API key given (--api-key or ${API_KEY_ENV}): 401"
+                return f"{url} wants an API key (401): pass --api-key KEY or set ${API_KEY_ENV}"
+            if e.status != 404:
+                return str(e)
+        except CoaxError as e:
+            return str(e)
+    return None
+
+
+def run_scenario1(url: str, config: Scenario1Config, out: Path, api_key: Optional[str] = None) -> int:
     """Run, write the outputs, and return the exit code (0 = success)."""
     log = logging.getLogger("coax_client.sumo")
-    with Client(url) as client:
+    with Client(url, api_key=api_key) as client:
         run = Scenario1(client, config)
         failure: Optional[str] = None
         try:
@@ -238,7 +261,7 @@ def _command_words(argv: List[str]) -> List[str]:
     """The command line as the outputs record it: the server URL, the coax binary and
     the output directory replaced by placeholders, so that the same study gives the
     same bytes wherever it ran."""
-    placeholders = {"--server": "URL", "--coax-bin": "COAX", "--out": "OUT"}
+    placeholders = {"--server": "URL", "--coax-bin": "COAX", "--out": "OUT", "--api-key": "KEY"}
     words: List[str] = []
     skip = False
     for word in argv:
@@ -259,7 +282,8 @@ def run_population(url: str, config: Scenario1Config, a: argparse.Namespace, out
     from .population import study
 
     log = logging.getLogger("coax_client.sumo")
-    doc = study(config, seed=a.seed, humans=a.humans, url=url, jobs=a.jobs, out=out, command=command)
+    doc = study(config, seed=a.seed, humans=a.humans, url=url, jobs=a.jobs, out=out, command=command,
+                api_key=a.api_key)
     print((out / "population.md").read_text())
     print(f"wrote {out / 'population.json'}, {out / 'population.md'} ({doc['timing']['wall_s']:.0f} s)")
     failed = [r for r in doc["runs"] if r["failure"]]
@@ -289,15 +313,30 @@ def main(argv: Optional[List[str]] = None) -> int:
     if a.humans is not None:
         command = "python -m coax_client.sumo " + " ".join(_command_words(argv))
 
-        def go(url: str) -> int:
+        def run(url: str) -> int:
             return run_population(url, config, a, out, command)
     else:
-        def go(url: str) -> int:
-            return run_scenario1(url, config, out)
-    if a.embedded:
-        from ..server import CoaxServer
+        def run(url: str) -> int:
+            return run_scenario1(url, config, out, a.api_key)
 
-        with CoaxServer(a.coax_bin) as server:
+    def go(url: str) -> int:
+        problem = access_problem(url, a.api_key)
+        if problem:
+            print(f"python -m coax_client.sumo: error: {problem}", file=sys.stderr)
+            return 1
+        return run(url)
+
+    if a.embedded:
+        from ..server import BinaryNotFound, CoaxServer
+
+        try:
+            server = CoaxServer(a.coax_bin)
+        except BinaryNotFound as e:
+            # One line that says what to do, not a traceback.
+            print(f"python -m coax_client.sumo: error: --embedded: {e}; or use --server URL", file=sys.stderr)
+            return 2
+        with server:
+            assert server.url is not None
             return go(server.url)
     return go(a.server)
 

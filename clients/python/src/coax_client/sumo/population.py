@@ -143,15 +143,16 @@ def measure(run: Scenario1, summary: Dict[str, Any], human: Human, policy: str,
     """One run's result: its decision, the estimate then, the outcome."""
     c = run.config
     r = run.records
-    influenced = run.decision_t is not None
+    decision_t = run.decision_t
+    influenced = decision_t is not None
     # The mode is chosen at step n from the estimate after step n − 1's observation:
     # the decision's estimate is that one; without influence, the one the rule saw
     # at the last step (not the estimate after the last observation, never acted on).
-    n = int(round(run.decision_t / c.dt)) if influenced else len(r) - 1
+    n = int(round(decision_t / c.dt)) if decision_t is not None else len(r) - 1
     at = r[n - 1] if 1 <= n <= len(r) else None
     truth = human.v0
     should = truth >= c.cutoff
-    gathering = [x.robot_v for x in r if not influenced or x.t < run.decision_t - 1e-9]
+    gathering = [x.robot_v for x in r if decision_t is None or x.t < decision_t - 1e-9]
     changes = summary["human_lane_changes"]
     decision = None
     if at is not None:
@@ -192,11 +193,12 @@ def measure(run: Scenario1, summary: Dict[str, Any], human: Human, policy: str,
     }
 
 
-def run_one(url: str, human: Human, policy: str, config: Scenario1Config) -> Tuple[Dict[str, Any], Dict[str, Any]]:
+def run_one(url: str, human: Human, policy: str, config: Scenario1Config,
+            api_key: Optional[str] = None) -> Tuple[Dict[str, Any], Dict[str, Any]]:
     """Runs one (human, policy); returns ``(result, timing)``. A server or scenario
     error is recorded in ``result["failure"]``, with what was measured until then."""
     started = time.monotonic()
-    with Client(url) as client:
+    with Client(url, api_key=api_key) as client:
         run = Scenario1(client, config)
         failure = None
         try:
@@ -210,13 +212,14 @@ def run_one(url: str, human: Human, policy: str, config: Scenario1Config) -> Tup
     return result, timing
 
 
-def _task(args: Tuple[str, Human, str, Scenario1Config]) -> Tuple[Dict[str, Any], Dict[str, Any]]:
+def _task(args: Tuple[str, Human, str, Scenario1Config, Optional[str]]) -> Tuple[Dict[str, Any], Dict[str, Any]]:
     return run_one(*args)
 
 
-def run_all(url: str, base: Scenario1Config, humans: Sequence[Human], jobs: int = 1) -> Tuple[List[Dict[str, Any]], List[Dict[str, Any]]]:
+def run_all(url: str, base: Scenario1Config, humans: Sequence[Human], jobs: int = 1,
+            api_key: Optional[str] = None) -> Tuple[List[Dict[str, Any]], List[Dict[str, Any]]]:
     """Every run's (results, timings), in plan order (human-major, active first)."""
-    tasks = [(url, h, p, c) for h, p, c in plan_runs(base, humans)]
+    tasks = [(url, h, p, c, api_key) for h, p, c in plan_runs(base, humans)]
     done: List[Tuple[Dict[str, Any], Dict[str, Any]]] = []
     if jobs <= 1:
         for k, t in enumerate(tasks, 1):
@@ -373,8 +376,8 @@ def markdown(study: Dict[str, Any], summary, paired) -> str:
         cells = []
         for p in study["policies"]:
             r = by.get((h["index"], p))
-            d = r and r["decision"]
-            if not d:
+            d = r["decision"] if r else None
+            if r is None or not d:
                 cells.append("–")
                 continue
             what = ("influence" if d["influence"] else "none") + (" ✓" if d["correct"] else " ✗")
@@ -389,12 +392,12 @@ def markdown(study: Dict[str, Any], summary, paired) -> str:
 
 
 def study(base: Scenario1Config, seed: int, humans: int, url: str, jobs: int, out: Path,
-          command: str) -> Dict[str, Any]:
+          command: str, api_key: Optional[str] = None) -> Dict[str, Any]:
     """Draws, runs, summarises and writes ``population.json`` and ``population.md``
     into ``out``; returns the study document."""
     people = population(seed, humans)
     started = time.monotonic()
-    runs, timings = run_all(url, base, people, jobs)
+    runs, timings = run_all(url, base, people, jobs, api_key)
     models = base.model_names()
     summary, paired = summarise(runs, humans, models)
     config = asdict(replace(base, approach="(both)"))

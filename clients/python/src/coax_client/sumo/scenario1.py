@@ -218,6 +218,11 @@ class Scenario1:
 
     # -- reading SUMO -----------------------------------------------------
 
+    def _session_id(self) -> str:
+        """The run's session id (set once the session is created)."""
+        assert self.session_id is not None, "the session is created before it is used"
+        return self.session_id
+
     def _vehicle_ids(self, sumo) -> List[str]:
         ids = list(sumo.vehicle.getIDList())
         for needed in (ROBOT_ID, HUMAN_ID):
@@ -279,11 +284,11 @@ class Scenario1:
             )
         started = time.monotonic()
         try:
-            plan = self.client.plan(self.session_id, request)
+            plan = self.client.plan(self._session_id(), request)
         except ApiError as e:
             if e.status in (404, 405):
                 # Is it the route or the session that is missing?
-                self.client.get_session(self.session_id)  # raises if the session is gone
+                self.client.get_session(self._session_id())  # raises if the session is gone
                 self.plan_available = False
                 banner = "!" * 78
                 log.warning(
@@ -431,7 +436,7 @@ class Scenario1:
                 human_lane = lane_next
 
             answer = self.client.observe(
-                self.session_id,
+                self._session_id(),
                 Observation(step=n, state=state, robot_action=a, human_action=human_a),
             )
             map_v = float(answer.estimate.map["desired_velocity"])
@@ -460,7 +465,7 @@ class Scenario1:
         return k >= 1 and abs(t - k * every) < self.config.dt / 2
 
     def _estimate_from_view(self) -> Tuple[float, float]:
-        view = self.client.get_session(self.session_id)
+        view = self.client.get_session(self._session_id())
         return float(view.estimate.map["desired_velocity"]), float(view.estimate.mean["desired_velocity"])
 
     # -- results ----------------------------------------------------------
