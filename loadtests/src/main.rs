@@ -31,6 +31,11 @@ struct Args {
         conflicts_with = "embedded"
     )]
     host: String,
+    /// API key for a server started with `--api-keys` (sent as `Authorization:
+    /// Bearer`; default: `$COAX_API_KEY`). Every robot uses it, so the fleet is one
+    /// tenant.
+    #[arg(long, env = "COAX_API_KEY", hide_env_values = true)]
+    api_key: Option<String>,
     /// Start a Coax server in this process on a free loopback port and test it
     /// (convenient; for honest numbers run the release `coax` as its own process).
     #[arg(long)]
@@ -113,6 +118,7 @@ impl Args {
             read_every: self.read_every,
             hypotheses: self.hypotheses,
             users: self.users,
+            api_key: self.api_key.clone().filter(|k| !k.is_empty()),
         }
     }
 
@@ -206,10 +212,19 @@ fn main() -> ExitCode {
 
 async fn run(args: &Args, host: &str, server_pid: Option<u32>) -> Result<Report, String> {
     // Fail fast, before a fleet of users finds out one by one.
-    coax_client::Client::new(host)
+    let client = coax_client::Client::new(host).with_api_key(args.api_key.clone());
+    client
         .healthy()
         .await
         .map_err(|e| format!("{host}/healthz: {e}"))?;
+    client.authorized().await.map_err(|e| {
+        let hint = if args.api_key.is_some() {
+            "the API key given (--api-key or COAX_API_KEY) was refused"
+        } else {
+            "the server wants an API key: pass --api-key KEY or set COAX_API_KEY"
+        };
+        format!("{host}: {hint} ({e})")
+    })?;
     let config = args.goose_configuration(host)?;
     let load_average_start = procfs::load_average();
     let started_unix_s = SystemTime::now()
@@ -248,7 +263,7 @@ async fn run(args: &Args, host: &str, server_pid: Option<u32>) -> Result<Report,
         .collect();
     Ok(Report {
         label: args.label.clone(),
-        command: std::env::args().collect::<Vec<_>>().join(" "),
+        command: redacted_command(std::env::args()),
         started_unix_s,
         target: host.to_string(),
         server_mode: if args.embedded {
@@ -272,4 +287,44 @@ async fn run(args: &Args, host: &str, server_pid: Option<u32>) -> Result<Report,
         load_generator,
         goose_requests,
     })
+}
+
+/// The command line for the report, with the value of `--api-key` replaced by
+/// `KEY`: a report is shared, a key is not.
+fn redacted_command(args: impl Iterator<Item = String>) -> String {
+    let mut words = Vec::new();
+    let mut hide_next = false;
+    for word in args {
+        if hide_next {
+            words.push("KEY".to_string());
+            hide_next = false;
+        } else if word == "--api-key" {
+            hide_next = true;
+            words.push(word);
+        } else if word.starts_with("--api-key=") {
+            words.push("--api-key=KEY".to_string());
+        } else {
+            words.push(word);
+        }
+    }
+    words.join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::redacted_command;
+
+    #[test]
+    fn the_reports_command_line_never_holds_the_api_key() {
+        let args = [
+            "coax-loadtests",
+            "--api-key",
+            "s3cret",
+            "--api-key=s3cret",
+            "--users",
+            "5",
+        ];
+        let line = redacted_command(args.iter().map(|s| s.to_string()));
+        assert_eq!(line, "coax-loadtests --api-key KEY --api-key=KEY --users 5");
+    }
 }

@@ -50,6 +50,9 @@ pub struct FleetPlan {
     /// Robots in the fleet: the steady window starts once each has its session.
     #[serde(skip)]
     pub users: u64,
+    /// Sent as `Authorization: Bearer` on every request; never written to a report.
+    #[serde(skip)]
+    pub api_key: Option<String>,
 }
 
 impl FleetPlan {
@@ -293,6 +296,9 @@ async fn call<B: Serialize>(
 ) -> Result<Answer, Box<TransactionError>> {
     let fleet = Fleet::get();
     let mut builder = user.get_request_builder(&method, path)?;
+    if let Some(key) = &fleet.plan.api_key {
+        builder = builder.bearer_auth(key);
+    }
     if let Some(body) = body {
         builder = builder.json(body);
     }

@@ -20,12 +20,21 @@ impl EmbeddedServer {
     /// Starts the server with its default settings on `127.0.0.1:0`, on two worker
     /// threads.
     pub fn start() -> std::io::Result<Self> {
+        Self::start_with(&[])
+    }
+
+    /// Like [`start`](Self::start), with more of `coax`'s command-line settings,
+    /// e.g. `["--api-keys", "keys.txt"]` (for the clients' tests).
+    pub fn start_with(args: &[&str]) -> std::io::Result<Self> {
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
             .thread_name("coax-embedded")
             .enable_all()
             .build()?;
-        let settings = Settings::parse_from(["coax", "--bind", "127.0.0.1:0"]).server;
+        let base = ["coax", "--bind", "127.0.0.1:0"];
+        let settings = Settings::try_parse_from(base.iter().chain(args))
+            .map_err(std::io::Error::other)?
+            .server;
         let app = runtime
             .block_on(Application::build(&settings))
             .map_err(std::io::Error::other)?;

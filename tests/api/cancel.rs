@@ -41,6 +41,9 @@ async fn a_plan_past_the_timeout_stops_and_frees_its_slot_at_once() {
         .post(&format!("/v1/sessions/{id}/plan"), &slow_plan())
         .await;
     r.problem(StatusCode::SERVICE_UNAVAILABLE);
+    // No `Retry-After`: the clients read a 503 without it on a plan as "it ran out
+    // of time" and do not run it again (a refusal before planning carries one).
+    assert_eq!(r.header("retry-after"), None);
     let answered = started.elapsed();
     assert!(
         answered < Duration::from_secs(2),

@@ -5,6 +5,10 @@
 //! that is safe because the server applies a re-sent step with the same body only
 //! once and answers it with the stored result.
 //!
+//! Against a server started with `--api-keys`, give the client its key with
+//! [`Client::with_api_key`]: every request then carries `Authorization: Bearer KEY`
+//! (the command-line tools read it from `--api-key` or `COAX_API_KEY`).
+//!
 //! ```no_run
 //! # async fn demo() -> Result<(), coax_client::Error> {
 //! use coax_client::{wire, Client};
@@ -99,6 +103,8 @@ pub struct Client {
     http: reqwest::Client,
     base: String,
     retry: RetryPolicy,
+    /// Sent as `Authorization: Bearer` on every request when set.
+    api_key: Option<String>,
 }
 
 impl Client {
@@ -118,7 +124,15 @@ impl Client {
             http,
             base,
             retry: RetryPolicy::default(),
+            api_key: None,
         }
+    }
+
+    /// Sends `Authorization: Bearer KEY` with every request (the server's
+    /// `--api-keys`); `None` sends none.
+    pub fn with_api_key(mut self, key: Option<String>) -> Self {
+        self.api_key = key.filter(|k| !k.is_empty());
+        self
     }
 
     pub fn with_retry(mut self, retry: RetryPolicy) -> Self {
@@ -143,8 +157,8 @@ impl Client {
 
     /// `DELETE /v1/sessions/{id}`.
     pub async fn delete_session(&self, id: &str) -> Result<(), Error> {
-        let url = format!("{}/v1/sessions/{id}", self.base);
-        let response = self.http.delete(url).send().await?;
+        let path = format!("/v1/sessions/{id}");
+        let response = self.request(Method::DELETE, &path).send().await?;
         check(response).await.map(drop)
     }
 
@@ -180,24 +194,41 @@ impl Client {
         .await
     }
 
+    /// Whether the server accepts this client's API key (or needs none): asks for
+    /// a session that cannot exist, which a server answers 404 once the key is
+    /// accepted and 401 otherwise. Lets a tool fail at start rather than on its
+    /// first session.
+    pub async fn authorized(&self) -> Result<(), Error> {
+        const NO_SESSION: &str = "/v1/sessions/00000000-0000-0000-0000-000000000000";
+        match self
+            .send::<(), serde_json::Value>(Method::GET, NO_SESSION, None)
+            .await
+        {
+            Err(e) if e.status() == Some(StatusCode::NOT_FOUND) => Ok(()),
+            Err(e) => Err(e),
+            Ok(_) => Ok(()),
+        }
+    }
+
     /// `GET /healthz`: whether the process is up.
     pub async fn healthy(&self) -> Result<(), Error> {
-        let response = self
-            .http
-            .get(format!("{}/healthz", self.base))
-            .send()
-            .await?;
+        let response = self.request(Method::GET, "/healthz").send().await?;
         check(response).await.map(drop)
     }
 
     /// `GET /readyz`: whether the server can reach its session store.
     pub async fn ready(&self) -> Result<(), Error> {
-        let response = self
-            .http
-            .get(format!("{}/readyz", self.base))
-            .send()
-            .await?;
+        let response = self.request(Method::GET, "/readyz").send().await?;
         check(response).await.map(drop)
+    }
+
+    /// A request to `path` with the API key, if any.
+    fn request(&self, method: Method, path: &str) -> reqwest::RequestBuilder {
+        let request = self.http.request(method, format!("{}{path}", self.base));
+        match &self.api_key {
+            Some(key) => request.bearer_auth(key),
+            None => request,
+        }
     }
 
     async fn send_retrying<B: Serialize, T: DeserializeOwned>(
@@ -225,7 +256,7 @@ impl Client {
         path: &str,
         body: Option<&B>,
     ) -> Result<T, Error> {
-        let mut request = self.http.request(method, format!("{}{path}", self.base));
+        let mut request = self.request(method, path);
         if let Some(body) = body {
             request = request.json(body);
         }
