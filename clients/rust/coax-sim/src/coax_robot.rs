@@ -30,6 +30,9 @@ use crate::world::World;
 /// Belief snapshots are kept this often, s (the paper's figures: every 10 s).
 pub const SNAPSHOT_EVERY_S: f64 = 10.0;
 
+/// The belief heatmap's columns are this far apart, s (`belief_trace`).
+pub const TRACE_EVERY_S: f64 = 1.0;
+
 /// Active (probing) or passive (observe only).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -274,6 +277,9 @@ pub struct CoaxRobot {
     gap_target: Option<f64>,
     /// Everything recorded for the outputs.
     pub beliefs: Vec<BeliefSample>,
+    /// (t, belief over the parameter's grid) every [`TRACE_EVERY_S`], for the
+    /// heatmap (not in the summary).
+    pub belief_trace: Vec<(f64, Vec<f64>)>,
     pub plan_latency_ms: Vec<f64>,
     /// (t, the robot's gap to its leader), s and m, after the decision.
     pub robot_gaps: Vec<(f64, f64)>,
@@ -374,6 +380,7 @@ impl CoaxRobot {
             decision: None,
             gap_target: None,
             beliefs: vec![sample.clone()],
+            belief_trace: vec![(sample.t, sample.belief.clone())],
             plan_latency_ms: Vec::new(),
             robot_gaps: Vec::new(),
             errors: Vec::new(),
@@ -435,6 +442,10 @@ impl CoaxRobot {
                 let every = (SNAPSHOT_EVERY_S / world.dt()).round().max(1.0) as u64;
                 if world.steps() % every == 0 {
                     self.beliefs.push(s.clone());
+                }
+                let every = (TRACE_EVERY_S / world.dt()).round().max(1.0) as u64;
+                if world.steps() % every == 0 {
+                    self.belief_trace.push((t, s.belief.clone()));
                 }
                 let half = 0.5 * world.dt();
                 if self

@@ -38,6 +38,7 @@ pub mod overrides;
 pub mod paper;
 pub mod paper_run;
 pub mod plot;
+pub mod png;
 pub mod road;
 pub mod run;
 pub mod scenario;

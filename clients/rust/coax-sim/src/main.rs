@@ -16,7 +16,7 @@ use coax::server::EmbeddedServer;
 use coax_client::Client;
 use coax_sim::controller::HoldSpeed;
 use coax_sim::metrics::{class_series, RunSummary};
-use coax_sim::output::{metrics_csv, trajectory_csv, write_json, write_text};
+use coax_sim::output::{metrics_csv, trajectory_csv, write_figure, write_json, write_text};
 use coax_sim::paper::PaperConfig;
 use coax_sim::paper_run::{run_paper, summary_markdown};
 use coax_sim::plot::{class_metric_chart, speeds_chart, ClassMetric};
@@ -64,6 +64,10 @@ enum Command {
         /// Use this Coax server instead of an embedded one (e.g. http://127.0.0.1:8080).
         #[arg(long)]
         server: Option<String>,
+        /// API key for a server started with `--api-keys` (sent as `Authorization:
+        /// Bearer`; default: `$COAX_API_KEY`).
+        #[arg(long, env = "COAX_API_KEY", hide_env_values = true)]
+        api_key: Option<String>,
         /// Output directory.
         #[arg(long, default_value = "results")]
         out: PathBuf,
@@ -105,6 +109,10 @@ enum Command {
         /// Use this Coax server instead of an embedded one.
         #[arg(long)]
         server: Option<String>,
+        /// API key for a server started with `--api-keys` (sent as `Authorization:
+        /// Bearer`; default: `$COAX_API_KEY`).
+        #[arg(long, env = "COAX_API_KEY", hide_env_values = true)]
+        api_key: Option<String>,
         /// Runs in parallel (default: the number of CPUs).
         #[arg(long)]
         jobs: Option<usize>,
@@ -114,12 +122,17 @@ enum Command {
     },
     /// Print the paper experiments' full config (after `--set`s) as JSON.
     PaperConfig {
+        /// Override a field before printing: `--set velocity.world.human.v0=27`
+        /// (repeatable; the keys are the printed JSON's paths).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
     },
     /// Print a scenario's full config (after `--set`s) as JSON.
     Config {
+        /// `scenario1`, `scenario2`, or a path to a scenario JSON file.
         scenario: String,
+        /// Override a field before printing: `--set human.v0=27` (repeatable; the
+        /// keys are the printed JSON's paths).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
     },
@@ -147,11 +160,18 @@ fn execute(command: Command) -> Result<(), Error> {
     match command {
         Command::Paper {
             server,
+            api_key,
             out,
             config,
             only,
             sets,
-        } => paper(server, &out, config.as_deref(), &only, &sets),
+        } => paper(
+            Server::new(server, api_key),
+            &out,
+            config.as_deref(),
+            &only,
+            &sets,
+        ),
         Command::Study {
             scenario,
             humans,
@@ -160,6 +180,7 @@ fn execute(command: Command) -> Result<(), Error> {
             policies,
             models,
             server,
+            api_key,
             jobs,
             out,
         } => {
@@ -183,7 +204,7 @@ fn execute(command: Command) -> Result<(), Error> {
                 models,
                 jobs,
             };
-            study(server, config, &out)
+            study(Server::new(server, api_key), config, &out)
         }
         Command::PaperConfig { sets } => {
             let config = PaperConfig::load(None, &sets)?;
@@ -222,49 +243,66 @@ fn execute(command: Command) -> Result<(), Error> {
     }
 }
 
+/// Which Coax server to use: `--server`'s (with its `--api-key`), or an embedded one.
+struct Server {
+    url: Option<String>,
+    api_key: Option<String>,
+}
+
+impl Server {
+    fn new(url: Option<String>, api_key: Option<String>) -> Self {
+        Self { url, api_key }
+    }
+}
+
 /// A Coax server to talk to: an embedded one, or `--server`'s with a runtime to
-/// block on.
+/// block on, and a client of it that has been let in.
 struct Connection {
     _embedded: Option<EmbeddedServer>,
     _runtime: Option<tokio::runtime::Runtime>,
     url: String,
     handle: tokio::runtime::Handle,
+    client: Client,
 }
 
-fn connect(server: Option<String>) -> Result<Connection, Error> {
-    let c = match server {
+fn connect(server: Server) -> Result<Connection, Error> {
+    let (embedded, runtime, url, handle) = match server.url {
         Some(url) => {
             let runtime = tokio::runtime::Builder::new_multi_thread()
                 .worker_threads(1)
                 .enable_all()
                 .build()?;
             let handle = runtime.handle().clone();
-            Connection {
-                _embedded: None,
-                _runtime: Some(runtime),
-                url,
-                handle,
-            }
+            (None, Some(runtime), url, handle)
         }
         None => {
             let embedded = EmbeddedServer::start()?;
             let (url, handle) = (embedded.url(), embedded.runtime().handle().clone());
-            Connection {
-                _embedded: Some(embedded),
-                _runtime: None,
-                url,
-                handle,
-            }
+            (Some(embedded), None, url, handle)
         }
     };
-    let client = Client::new(c.url.clone());
-    c.handle
+    let client = Client::new(url.clone()).with_api_key(server.api_key.clone());
+    handle
         .block_on(client.ready())
-        .map_err(|e| format!("Coax at {} is not ready: {e}", c.url))?;
-    Ok(c)
+        .map_err(|e| format!("Coax at {url} is not ready: {e}"))?;
+    handle.block_on(client.authorized()).map_err(|e| {
+        let hint = if server.api_key.is_some() {
+            "the API key given (--api-key or COAX_API_KEY) was refused"
+        } else {
+            "the server wants an API key: pass --api-key KEY or set COAX_API_KEY"
+        };
+        format!("Coax at {url}: {hint} ({e})")
+    })?;
+    Ok(Connection {
+        _embedded: embedded,
+        _runtime: runtime,
+        url,
+        handle,
+        client,
+    })
 }
 
-fn study(server: Option<String>, config: StudyConfig, out: &Path) -> Result<(), Error> {
+fn study(server: Server, config: StudyConfig, out: &Path) -> Result<(), Error> {
     let command =
         format!(
         "coax-sim study --scenario {} --humans {} --seed {} --noise {} --policies {} --models {}",
@@ -277,7 +315,7 @@ fn study(server: Option<String>, config: StudyConfig, out: &Path) -> Result<(), 
     );
     let plan = StudyPlan::new(config)?;
     let c = connect(server)?;
-    let client = Client::new(c.url.clone());
+    let client = &c.client;
     let runs = plan.config.humans * plan.config.policies.len();
     eprintln!(
         "coax-sim: Coax at {}; {runs} runs, {} at a time; writing {}",
@@ -287,7 +325,7 @@ fn study(server: Option<String>, config: StudyConfig, out: &Path) -> Result<(), 
     );
     let started = std::time::Instant::now();
     let progress = std::io::stderr().is_terminal();
-    let results = run_all(&client, &c.handle, &plan, progress).map_err(|e| e.to_string())?;
+    let results = run_all(client, &c.handle, &plan, progress).map_err(|e| e.to_string())?;
     let study = report::study(&plan, results);
     report::write(out, &study, &command).map_err(|e| e.to_string())?;
     print!("{}", report::markdown(&study, &command));
@@ -323,7 +361,7 @@ fn study(server: Option<String>, config: StudyConfig, out: &Path) -> Result<(), 
 }
 
 fn paper(
-    server: Option<String>,
+    server: Server,
     out: &Path,
     config: Option<&Path>,
     only: &[String],
@@ -332,26 +370,9 @@ fn paper(
     PaperConfig::check_only(only)?;
     let config = PaperConfig::load(config, sets)?;
     // The embedded server and its runtime live until the runs are over.
-    let (embedded, runtime);
-    let (url, handle) = match server {
-        Some(url) => {
-            runtime = tokio::runtime::Builder::new_multi_thread()
-                .worker_threads(1)
-                .enable_all()
-                .build()?;
-            (url, runtime.handle().clone())
-        }
-        None => {
-            embedded = EmbeddedServer::start()?;
-            (embedded.url(), embedded.runtime().handle().clone())
-        }
-    };
-    let client = Client::new(url.clone());
-    handle
-        .block_on(client.ready())
-        .map_err(|e| format!("Coax at {url} is not ready: {e}"))?;
-    eprintln!("coax-sim: Coax at {url}; writing {}", out.display());
-    let summary = run_paper(&client, &handle, &config, only, out).map_err(|e| e.to_string())?;
+    let c = connect(server)?;
+    eprintln!("coax-sim: Coax at {}; writing {}", c.url, out.display());
+    let summary = run_paper(&c.client, &c.handle, &config, only, out).map_err(|e| e.to_string())?;
     print!("{}", summary_markdown(&summary));
     let failures: Vec<String> = summary
         .experiments
@@ -391,23 +412,25 @@ fn write_outputs(
     write_json(&out.join("summary.json"), &summary)?;
     let runs = [("hold", classes.as_slice())];
     let name = &config.name;
-    write_text(
+    write_figure(
         &out.join("velocity_deviation.svg"),
         &class_metric_chart(
             &format!("{name}: velocity deviation"),
             ClassMetric::VelocityDeviation,
             &runs,
+            &[],
         )?,
     )?;
-    write_text(
+    write_figure(
         &out.join("cumulative_control.svg"),
         &class_metric_chart(
             &format!("{name}: cumulative absolute control"),
             ClassMetric::CumulativeControl,
             &runs,
+            &[],
         )?,
     )?;
-    write_text(
+    write_figure(
         &out.join("speeds.svg"),
         &speeds_chart(&format!("{name}: speeds"), &result.series)?,
     )?;

@@ -6,6 +6,8 @@
 //! `<label>_v` (m/s), `<label>_a` (m/s²), `<label>_lane`, labels `robot`, `human`,
 //! `bg0`, `bg1`, …
 //!
+//! Figures ([`write_figure`]) are written twice: `NAME.svg` and `NAME.png` beside it.
+//!
 //! `metrics.csv` columns: `t` (s), then for every class present
 //! `<class>_velocity_deviation` (m/s) and `<class>_cumulative_control` (m/s), as
 //! defined in [`crate::metrics`].
@@ -87,6 +89,14 @@ pub fn write_text(path: &Path, text: &str) -> std::io::Result<()> {
         fs::create_dir_all(dir)?;
     }
     fs::write(path, text)
+}
+
+/// Writes the SVG document `svg` to `path` (`….svg`) and its rendering beside it
+/// (`….png`, [`crate::png`]).
+pub fn write_figure(path: &Path, svg: &str) -> std::io::Result<()> {
+    write_text(path, svg)?;
+    let png = crate::png::svg_to_png(svg).map_err(std::io::Error::other)?;
+    fs::write(path.with_extension("png"), png)
 }
 
 /// Writes `value` as pretty JSON to `path`.

@@ -384,6 +384,9 @@ pub struct RunRecord {
     pub approach: Approach,
     pub run: Run,
     pub beliefs: Vec<BeliefSample>,
+    /// The belief every [`TRACE_EVERY_S`](crate::coax_robot::TRACE_EVERY_S) s, for
+    /// the heatmap.
+    pub belief_trace: Vec<(f64, Vec<f64>)>,
     pub decision: Option<Decision>,
     pub plan_latency_ms: Vec<f64>,
     /// (t, the robot's gap to its leader) while the robot is in the target lane.

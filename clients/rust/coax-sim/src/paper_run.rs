@@ -12,12 +12,12 @@ use tokio::runtime::Handle;
 
 use crate::coax_robot::{Approach, CoaxRobot, Variant};
 use crate::metrics::class_series;
-use crate::output::{metrics_csv, trajectory_csv, write_json, write_text};
+use crate::output::{metrics_csv, trajectory_csv, write_figure, write_json, write_text};
 use crate::paper::{
     paper_reference, Experiment, PaperConfig, RunEntry, RunRecord, EQUAL_START_SUFFIX,
 };
 use crate::plot::{
-    belief_snapshots, class_metric_chart, estimate_chart, BeliefRun, ClassMetric, Curve,
+    belief_heatmap, class_metric_chart, estimate_chart, BeliefRun, ClassMetric, Curve, RunMarks,
 };
 use crate::run::run_with;
 
@@ -67,6 +67,7 @@ pub fn run_one_with(
     let record = RunRecord {
         approach,
         beliefs: std::mem::take(&mut robot.beliefs),
+        belief_trace: std::mem::take(&mut robot.belief_trace),
         decision: robot.decision().cloned(),
         plan_latency_ms: std::mem::take(&mut robot.plan_latency_ms),
         robot_gaps: std::mem::take(&mut robot.robot_gaps),
@@ -295,21 +296,36 @@ fn write_plots(dir: &Path, name: &str, e: &Experiment, records: &[RunRecord]) ->
         serde_json::to_value(p.name)?.as_str().unwrap_or(""),
         e.unit
     );
+    // Each run's probing phases and decision, marked on every chart over time.
+    let marks: Vec<RunMarks> = records
+        .iter()
+        .map(|r| {
+            let modes: Vec<(f64, Option<&str>)> = r
+                .run
+                .series
+                .samples
+                .iter()
+                .map(|s| (s.t, s.notes.mode.as_deref()))
+                .collect();
+            RunMarks::new(r.approach.name(), &modes, r.decision.as_ref().map(|d| d.t))
+        })
+        .collect();
     let runs: Vec<BeliefRun> = records
         .iter()
         .map(|r| BeliefRun {
             label: r.approach.name().to_string(),
-            snapshots: r.beliefs.iter().map(|b| (b.t, b.belief.clone())).collect(),
+            snapshots: r.belief_trace.clone(),
         })
         .collect();
-    write_text(
-        &dir.join("belief_snapshots.svg"),
-        &belief_snapshots(
-            &format!("{name}: belief every 10 s"),
+    write_figure(
+        &dir.join("belief_heatmap.svg"),
+        &belief_heatmap(
+            &format!("{name}: belief over time"),
             &label,
             &grid,
             Some(e.truth()),
             &runs,
+            &marks,
         )?,
     )?;
     let curves = |f: fn(&crate::metrics::Notes) -> Option<f64>| -> Vec<Curve> {
@@ -327,13 +343,14 @@ fn write_plots(dir: &Path, name: &str, e: &Experiment, records: &[RunRecord]) ->
             })
             .collect()
     };
-    write_text(
+    write_figure(
         &dir.join("estimate.svg"),
         &estimate_chart(
             &format!("{name}: MAP estimate"),
             &label,
             Some(e.truth()),
             &curves(|n| n.map),
+            &marks,
         )?,
     )?;
     // Several families: each family's posterior over time, active beside passive.
@@ -352,23 +369,25 @@ fn write_plots(dir: &Path, name: &str, e: &Experiment, records: &[RunRecord]) ->
                 })
             })
             .collect();
-        write_text(
+        write_figure(
             &dir.join("models.svg"),
             &estimate_chart(
                 &format!("{name}: posterior of each model family"),
                 "posterior mass",
                 None,
                 &model_curves,
+                &marks,
             )?,
         )?;
     }
-    write_text(
+    write_figure(
         &dir.join("entropy.svg"),
         &estimate_chart(
             &format!("{name}: belief entropy"),
             "entropy (nats)",
             None,
             &curves(|n| n.entropy),
+            &marks,
         )?,
     )?;
     let classes: Vec<(&str, Vec<_>)> = records
@@ -388,9 +407,9 @@ fn write_plots(dir: &Path, name: &str, e: &Experiment, records: &[RunRecord]) ->
             "cumulative absolute control",
         ),
     ] {
-        write_text(
+        write_figure(
             &dir.join(file),
-            &class_metric_chart(&format!("{name}: {title}"), metric, &by_run)?,
+            &class_metric_chart(&format!("{name}: {title}"), metric, &by_run, &marks)?,
         )?;
     }
     Ok(())

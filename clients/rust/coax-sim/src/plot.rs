@@ -1,17 +1,21 @@
 //! SVG figures of a run, drawn with `plotters`' SVG backend (no font files needed: the
 //! viewer renders the text). Every function returns the SVG document as text; write it
-//! with [`crate::output::write_text`].
+//! with [`crate::output::write_figure`], which writes a PNG beside it.
+//!
+//! Charts over time take each run's [`RunMarks`]: its probing phases are shaded and
+//! its decision is a dashed vertical line, in the run's colour.
 //!
 //! - [`estimate_chart`]: the estimate of the probed parameter over time, one line per
 //!   approach (active, passive), the truth dashed;
-//! - [`belief_snapshots`]: the belief over the grid at every snapshot time (every
-//!   10 s in the paper), one panel per time, one bar per approach and grid point;
+//! - [`belief_heatmap`]: the belief over time, one time × hypothesis heatmap per
+//!   approach, side by side;
 //! - [`class_metric_chart`]: velocity deviation or cumulative absolute control over
 //!   time, one panel per vehicle class, one line per approach;
 //! - [`speeds_chart`]: every vehicle's speed over time, to look at a world;
 //! - [`band_chart`]: means with their 95 % intervals as shaded bands, one line per
 //!   policy (the study's error over time and decision quality across v0).
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::drawing::DrawingAreaErrorKind;
 use plotters::prelude::*;
@@ -43,6 +47,45 @@ pub struct Curve {
 pub struct BeliefRun {
     pub label: String,
     pub snapshots: Vec<(f64, Vec<f64>)>,
+}
+
+/// What happened when in one run, for the charts over time: the spans (s) in which
+/// the robot probed, and when it decided.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RunMarks {
+    pub label: String,
+    pub probing: Vec<(f64, f64)>,
+    pub decision: Option<f64>,
+}
+
+impl RunMarks {
+    /// The spans of consecutive samples whose mode is `probe` (from the first such
+    /// sample's time to the next sample's), and the decision time.
+    pub fn new(label: &str, modes: &[(f64, Option<&str>)], decision: Option<f64>) -> Self {
+        let mut probing = Vec::new();
+        let mut start = None;
+        for (k, &(t, mode)) in modes.iter().enumerate() {
+            let probe = mode == Some("probe");
+            match (probe, start) {
+                (true, None) => start = Some(t),
+                (false, Some(from)) => {
+                    probing.push((from, t));
+                    start = None;
+                }
+                _ => {}
+            }
+            if k + 1 == modes.len() {
+                if let Some(from) = start {
+                    probing.push((from, t));
+                }
+            }
+        }
+        Self {
+            label: label.to_string(),
+            probing,
+            decision,
+        }
+    }
 }
 
 /// Which per-class series [`class_metric_chart`] draws.
@@ -133,6 +176,7 @@ fn draw_line_panel(
     y_label: &str,
     lines: &[Line],
     y_from_zero: bool,
+    marks: &[RunMarks],
 ) -> Result<(), PlotError> {
     let (x0, x1) = range(lines.iter().flat_map(|l| l.points.iter().map(|p| p.0)), 0.0);
     let (mut y0, mut y1) = range(
@@ -162,7 +206,7 @@ fn draw_line_panel(
         .y_label_formatter(&tick)
         .light_line_style(RGBColor(235, 235, 235))
         .draw()?;
-    let mut labelled = false;
+    let mut labelled = draw_marks(&mut chart, marks, (y0, y1))?;
     for line in lines {
         let style = line.colour.stroke_width(line.width);
         let drawn = if line.dashed {
@@ -196,6 +240,52 @@ fn draw_line_panel(
     Ok(())
 }
 
+/// Shades each run's probing spans and draws its decision line over the y range
+/// `y`; true when it added a legend entry.
+fn draw_marks<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    marks: &[RunMarks],
+    (y0, y1): (f64, f64),
+) -> Result<bool, PlotError>
+where
+    DB::ErrorType: 'static,
+{
+    let mut labelled = false;
+    for (k, m) in marks.iter().enumerate() {
+        let c = colour(k);
+        if !m.probing.is_empty() {
+            chart
+                .draw_series(
+                    m.probing
+                        .iter()
+                        .map(|&(a, b)| Rectangle::new([(a, y0), (b, y1)], c.mix(0.12).filled())),
+                )
+                .map_err(|e| PlotError(e.to_string()))?
+                .label(format!("{} probing", m.label))
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 22, y + 5)], c.mix(0.25).filled())
+                });
+            labelled = true;
+        }
+        if let Some(t) = m.decision {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(t, y0), (t, y1)],
+                    4,
+                    4,
+                    c.stroke_width(2),
+                ))
+                .map_err(|e| PlotError(e.to_string()))?
+                .label(format!("{} decides ({t:.1} s)", m.label))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x + 11, y - 6), (x + 11, y + 6)], c.stroke_width(2))
+                });
+            labelled = true;
+        }
+    }
+    Ok(labelled)
+}
+
 fn svg_document(
     size: (u32, u32),
     title: &str,
@@ -219,6 +309,7 @@ pub fn estimate_chart(
     y_label: &str,
     truth: Option<f64>,
     curves: &[Curve],
+    marks: &[RunMarks],
 ) -> Result<String, PlotError> {
     let mut lines: Vec<Line> = curves
         .iter()
@@ -245,113 +336,160 @@ pub fn estimate_chart(
         });
     }
     svg_document((1000, 600), title, |area| {
-        draw_line_panel(area, "", "time t (s)", y_label, &lines, false)
+        draw_line_panel(area, "", "time t (s)", y_label, &lines, false, marks)
     })
 }
 
-/// Belief snapshots (module docs): `grid` are the hypothesis values (x axis, labelled
-/// `x_label` with its unit), each run's snapshots are (t, probabilities over the grid);
-/// panels follow the first run's snapshot times, other runs are matched by time.
-pub fn belief_snapshots(
+/// The belief over time (module docs): one panel per run, time on x, the grid's
+/// values (`grid`, labelled `y_label`) on y, each cell's shade its probability
+/// (white 0, darkest the largest of the figure, stated in the caption). Each run's
+/// belief trace is (t, probabilities over the grid); a cell spans from its time to
+/// the next. The truth is a dashed line, the run's probing spans a bar along the
+/// top, its decision a vertical line.
+pub fn belief_heatmap(
     title: &str,
-    x_label: &str,
+    y_label: &str,
     grid: &[f64],
     truth: Option<f64>,
     runs: &[BeliefRun],
+    marks: &[RunMarks],
 ) -> Result<String, PlotError> {
     if grid.is_empty() {
-        return Err(PlotError("belief_snapshots: the grid is empty".into()));
-    }
-    let times: Vec<f64> = runs
-        .first()
-        .map(|r| r.snapshots.iter().map(|s| s.0).collect())
-        .unwrap_or_default();
-    if times.is_empty() {
-        return Err(PlotError("belief_snapshots: no snapshots".into()));
+        return Err(PlotError("belief_heatmap: the grid is empty".into()));
     }
     for run in runs {
+        if run.snapshots.is_empty() {
+            return Err(PlotError(format!(
+                "belief_heatmap: {} has no belief",
+                run.label
+            )));
+        }
         if let Some((t, b)) = run.snapshots.iter().find(|(_, b)| b.len() != grid.len()) {
             return Err(PlotError(format!(
-                "belief_snapshots: {} at t = {t} has {} values for {} grid points",
+                "belief_heatmap: {} at t = {t} has {} values for {} grid points",
                 run.label,
                 b.len(),
                 grid.len()
             )));
         }
     }
-    let cols = times.len().min(4);
-    let rows = times.len().div_ceil(cols);
+    // Cell edges between grid values (half a spacing beyond the ends).
     let spacing = if grid.len() > 1 {
         (grid[grid.len() - 1] - grid[0]) / (grid.len() - 1) as f64
     } else {
         1.0
     };
+    let (g0, g1) = (
+        grid[0] - spacing / 2.0,
+        grid[grid.len() - 1] + spacing / 2.0,
+    );
+    // Head room above the grid for the probing bar.
+    let bar = 0.04 * (g1 - g0);
     let p_max = runs
         .iter()
         .flat_map(|r| r.snapshots.iter().flat_map(|s| s.1.iter().copied()))
         .fold(0.0, f64::max)
-        .max(1e-6)
-        * 1.08;
-    let size = (360 * cols as u32, 300 * rows as u32 + 50);
-    svg_document(size, title, |area| {
-        let panels = area.split_evenly((rows, cols));
-        for (k, (panel, &t)) in panels.iter().zip(&times).enumerate() {
-            let x0 = grid[0] - spacing * 0.6;
-            let x1 = grid[grid.len() - 1] + spacing * 0.6;
+        .max(1e-12);
+    let (t0, t1) = range(
+        runs.iter().flat_map(|r| r.snapshots.iter().map(|s| s.0)),
+        0.0,
+    );
+    let shade = |p: f64| {
+        // White → dark blue; the square root shows the tails of a peaked belief.
+        let f = (p / p_max).clamp(0.0, 1.0).sqrt();
+        let mix = |white: f64, dark: f64| (white + (dark - white) * f).round() as u8;
+        RGBColor(mix(255.0, 8.0), mix(255.0, 48.0), mix(255.0, 107.0))
+    };
+    let width = 620 * runs.len().max(1) as u32;
+    svg_document((width, 560), title, |area| {
+        let panels = area.split_evenly((1, runs.len().max(1)));
+        for (k, (panel, run)) in panels.iter().zip(runs).enumerate() {
             let mut chart = ChartBuilder::on(panel)
-                .caption(format!("t = {t:.0} s"), (FONT, 17))
-                .margin(8)
-                .x_label_area_size(38)
-                .y_label_area_size(48)
-                .build_cartesian_2d(x0..x1, 0.0..p_max)?;
+                .caption(
+                    format!("{} (darkest: p = {})", run.label, tick(&p_max)),
+                    (FONT, 17),
+                )
+                .margin(10)
+                .x_label_area_size(42)
+                .y_label_area_size(60)
+                .build_cartesian_2d(t0..t1, g0..g1 + 2.0 * bar)?;
             chart
                 .configure_mesh()
-                .x_desc(x_label)
-                .y_desc("probability")
-                .axis_desc_style((FONT, 13))
-                .label_style((FONT, 11))
+                .disable_mesh()
+                .x_desc("time t (s)")
+                .y_desc(y_label)
+                .axis_desc_style((FONT, 15))
+                .label_style((FONT, 12))
                 .x_label_formatter(&tick)
                 .y_label_formatter(&tick)
-                .x_labels(6)
-                .y_labels(5)
-                .light_line_style(RGBColor(240, 240, 240))
                 .draw()?;
-            let width = spacing * 0.8 / runs.len().max(1) as f64;
-            for (r, run) in runs.iter().enumerate() {
-                let Some((_, belief)) = run.snapshots.iter().find(|(s, _)| (s - t).abs() < 1e-6)
-                else {
-                    continue;
-                };
-                let c = colour(r);
-                let drawn = chart.draw_series(grid.iter().zip(belief).map(|(&g, &p)| {
-                    let left = g - spacing * 0.4 + r as f64 * width;
-                    Rectangle::new([(left, 0.0), (left + width, p)], c.mix(0.85).filled())
-                }))?;
-                drawn.label(run.label.as_str()).legend(move |(x, y)| {
-                    Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.filled())
+            let cells = run
+                .snapshots
+                .iter()
+                .enumerate()
+                .flat_map(|(j, (t, belief))| {
+                    let next = run.snapshots.get(j + 1).map_or(t1, |s| s.0);
+                    grid.iter().zip(belief).map(move |(&g, &p)| {
+                        Rectangle::new(
+                            [(*t, g - spacing / 2.0), (next, g + spacing / 2.0)],
+                            shade(p).filled(),
+                        )
+                    })
                 });
+            chart.draw_series(cells)?;
+            let c = colour(k);
+            if let Some(m) = marks.get(k) {
+                chart.draw_series(m.probing.iter().map(|&(a, b)| {
+                    Rectangle::new([(a, g1 + 0.5 * bar), (b, g1 + 1.5 * bar)], c.filled())
+                }))?;
+                if let Some(t) = m.decision {
+                    chart
+                        .draw_series(DashedLineSeries::new(
+                            [(t, g0), (t, g1 + 2.0 * bar)],
+                            6,
+                            4,
+                            RGBColor(230, 85, 13).stroke_width(3),
+                        ))?
+                        .label(format!("decision ({t:.1} s)"))
+                        .legend(|(x, y)| {
+                            PathElement::new(
+                                vec![(x, y), (x + 16, y)],
+                                RGBColor(230, 85, 13).stroke_width(3),
+                            )
+                        });
+                }
+                if !m.probing.is_empty() {
+                    chart
+                        .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())?
+                        .label("probing (bar at the top)")
+                        .legend(move |(x, y)| {
+                            Rectangle::new([(x, y - 4), (x + 16, y + 4)], c.filled())
+                        });
+                }
             }
             if let Some(truth) = truth {
                 chart
                     .draw_series(DashedLineSeries::new(
-                        [(truth, 0.0), (truth, p_max)],
-                        6,
-                        4,
-                        BLACK.stroke_width(1),
+                        [(t0, truth), (t1, truth)],
+                        8,
+                        5,
+                        RGBColor(214, 39, 40).stroke_width(2),
                     ))?
                     .label(format!("truth ({truth})"))
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], BLACK));
+                    .legend(|(x, y)| {
+                        PathElement::new(
+                            vec![(x, y), (x + 16, y)],
+                            RGBColor(214, 39, 40).stroke_width(2),
+                        )
+                    });
             }
-            // One legend, in the first panel.
-            if k == 0 {
-                chart
-                    .configure_series_labels()
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(GREY)
-                    .label_font((FONT, 12))
-                    .position(SeriesLabelPosition::UpperLeft)
-                    .draw()?;
-            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(GREY)
+                .label_font((FONT, 12))
+                .position(SeriesLabelPosition::LowerRight)
+                .draw()?;
         }
         Ok(())
     })
@@ -363,6 +501,7 @@ pub fn class_metric_chart(
     title: &str,
     metric: ClassMetric,
     runs: &[(&str, &[ClassSeries])],
+    marks: &[RunMarks],
 ) -> Result<String, PlotError> {
     let classes = [
         VehicleClass::Robot,
@@ -395,7 +534,15 @@ pub fn class_metric_chart(
                     })
                 })
                 .collect();
-            draw_line_panel(panel, &caption, "time t (s)", metric.axis(), &lines, true)?;
+            draw_line_panel(
+                panel,
+                &caption,
+                "time t (s)",
+                metric.axis(),
+                &lines,
+                true,
+                marks,
+            )?;
         }
         Ok(())
     })
@@ -427,7 +574,7 @@ pub fn speeds_chart(title: &str, series: &TimeSeries) -> Result<String, PlotErro
     // Draw background first so robot and human stay on top.
     lines.sort_by_key(|l| l.width);
     svg_document((1000, 600), title, |area| {
-        draw_line_panel(area, "", "time t (s)", "speed v (m/s)", &lines, false)
+        draw_line_panel(area, "", "time t (s)", "speed v (m/s)", &lines, false, &[])
     })
 }
 
@@ -551,8 +698,14 @@ mod tests {
                 points: vec![(0.0, 18.0), (10.0, 19.0), (20.0, 19.9)],
             },
         ];
-        let svg =
-            estimate_chart("Desired velocity estimate", "v0 (m/s)", Some(25.0), &curves).unwrap();
+        let svg = estimate_chart(
+            "Desired velocity estimate",
+            "v0 (m/s)",
+            Some(25.0),
+            &curves,
+            &[],
+        )
+        .unwrap();
         assert!(svg.starts_with("<svg"));
         for text in [
             "Desired velocity estimate",
@@ -567,29 +720,82 @@ mod tests {
     }
 
     #[test]
-    fn belief_snapshots_refuse_a_belief_that_does_not_fit_the_grid() {
+    fn run_marks_are_the_probe_spans_and_the_decision() {
+        let modes = [
+            (0.0, Some("passive")),
+            (1.0, Some("probe")),
+            (2.0, Some("probe")),
+            (3.0, Some("passive")),
+            (4.0, Some("probe")),
+            (5.0, Some("probe")),
+        ];
+        let m = RunMarks::new("active", &modes, Some(4.5));
+        assert_eq!(m.probing, vec![(1.0, 3.0), (4.0, 5.0)]);
+        assert_eq!(m.decision, Some(4.5));
+        assert!(
+            RunMarks::new("passive", &[(0.0, Some("passive")), (1.0, None)], None)
+                .probing
+                .is_empty()
+        );
+    }
+
+    #[test]
+    fn the_charts_over_time_shade_probing_and_mark_the_decision() {
+        let curves = vec![Curve {
+            label: "active".into(),
+            points: vec![(0.0, 18.0), (10.0, 22.0), (20.0, 24.0)],
+        }];
+        let marks = vec![RunMarks {
+            label: "active".into(),
+            probing: vec![(5.0, 10.0)],
+            decision: Some(15.0),
+        }];
+        let plain = estimate_chart("E", "v0 (m/s)", None, &curves, &[]).unwrap();
+        let marked = estimate_chart("E", "v0 (m/s)", None, &curves, &marks).unwrap();
+        assert!(!plain.contains("probing") && !plain.contains("decides"));
+        assert!(marked.contains("active probing") && marked.contains("active decides (15.0 s)"));
+        assert!(marked.matches("<rect").count() > plain.matches("<rect").count());
+    }
+
+    #[test]
+    fn a_belief_heatmap_refuses_a_belief_that_does_not_fit_the_grid() {
         let run = BeliefRun {
             label: "active".into(),
             snapshots: vec![(10.0, vec![0.5, 0.5])],
         };
-        assert!(belief_snapshots("b", "v0 (m/s)", &[1.0, 2.0, 3.0], None, &[run]).is_err());
+        assert!(belief_heatmap("b", "v0 (m/s)", &[1.0, 2.0, 3.0], None, &[run], &[]).is_err());
     }
 
     #[test]
-    fn belief_snapshots_draw_one_panel_per_time() {
+    fn a_belief_heatmap_has_one_cell_per_time_and_hypothesis_and_one_panel_per_run() {
         let grid: Vec<f64> = (0..30).map(|i| 36.0 / 29.0 * i as f64).collect();
         let flat = vec![1.0 / 30.0; 30];
+        let mut peaked = vec![0.0; 30];
+        peaked[20] = 1.0;
         let runs = vec![
             BeliefRun {
                 label: "active".into(),
-                snapshots: vec![(10.0, flat.clone()), (20.0, flat.clone())],
+                snapshots: vec![(0.0, flat.clone()), (1.0, peaked.clone()), (2.0, peaked)],
             },
             BeliefRun {
                 label: "passive".into(),
-                snapshots: vec![(10.0, flat.clone()), (20.0, flat)],
+                snapshots: vec![(0.0, flat.clone()), (1.0, flat.clone()), (2.0, flat)],
             },
         ];
-        let svg = belief_snapshots("Belief", "v0 (m/s)", &grid, Some(25.0), &runs).unwrap();
-        assert!(svg.contains("t = 10 s") && svg.contains("t = 20 s"));
+        let marks = vec![
+            RunMarks {
+                label: "active".into(),
+                probing: vec![(0.5, 1.5)],
+                decision: Some(1.5),
+            },
+            RunMarks::default(),
+        ];
+        let svg = belief_heatmap("Belief", "v0 (m/s)", &grid, Some(25.0), &runs, &marks).unwrap();
+        assert!(svg.contains("active (darkest: p = 1)") && svg.contains("passive (darkest"));
+        assert!(svg.contains("decision (1.5 s)") && svg.contains("truth (25)"));
+        // 2 runs × 3 times × 30 hypotheses cells, at least.
+        assert!(svg.matches("<rect").count() >= 180);
+        // The certain hypothesis is the darkest shade; the flat belief a light one.
+        assert!(svg.contains("#08306B"), "no darkest cell");
     }
 }

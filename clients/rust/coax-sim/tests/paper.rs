@@ -21,10 +21,12 @@ fn summary() -> &'static Summary {
         for file in [
             "summary.json",
             "summary.md",
-            "velocity/belief_snapshots.svg",
+            "velocity/belief_heatmap.svg",
+            "velocity/belief_heatmap.png",
+            "velocity/estimate.png",
             "headway_equal_start/active/trajectory.csv",
             "headway_paper_equal_start/passive/beliefs.csv",
-            "headway_equal_start/belief_snapshots.svg",
+            "headway_equal_start/belief_heatmap.svg",
         ] {
             assert!(out.join(file).is_file(), "{file} was not written");
         }

@@ -223,6 +223,7 @@ pub fn run_one(
     let record = RunRecord {
         approach,
         beliefs: std::mem::take(&mut robot.beliefs),
+        belief_trace: Vec::new(),
         decision: robot.decision().cloned(),
         plan_latency_ms: Vec::new(),
         robot_gaps: std::mem::take(&mut robot.robot_gaps),

@@ -9,7 +9,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::coax_robot::SpeedBand;
-use crate::output::{write_json, write_text};
+use crate::output::{write_figure, write_json, write_text};
 use crate::plot::{band_chart, BandCurve};
 
 use super::measure::{metrics, time_key, Kind, RunResult};
@@ -491,7 +491,7 @@ pub fn write(out: &Path, s: &Study, command: &str) -> Result<(), Error> {
         Scenario::Velocity => ("v0", "m/s"),
         Scenario::Headway => ("T", "s"),
     };
-    write_text(
+    write_figure(
         &out.join("error_over_time.svg"),
         &band_chart(
             &format!("{name}: |MAP − truth| over time, mean and 95 % CI"),
@@ -500,7 +500,7 @@ pub fn write(out: &Path, s: &Study, command: &str) -> Result<(), Error> {
             &curves_over_time(s, "abs_error_map"),
         )?,
     )?;
-    write_text(
+    write_figure(
         &out.join("entropy_over_time.svg"),
         &band_chart(
             &format!("{name}: belief entropy over time, mean and 95 % CI"),
@@ -510,7 +510,7 @@ pub fn write(out: &Path, s: &Study, command: &str) -> Result<(), Error> {
         )?,
     )?;
     let x = format!("true {param} ({unit}), bin centre");
-    write_text(
+    write_figure(
         &out.join("accuracy_by_bin.svg"),
         &band_chart(
             &format!("{name}: decision accuracy across the truth (Wilson 95 % CI)"),
@@ -519,7 +519,7 @@ pub fn write(out: &Path, s: &Study, command: &str) -> Result<(), Error> {
             &curves_by_bin(s, |c| c.accuracy),
         )?,
     )?;
-    write_text(
+    write_figure(
         &out.join("regret_by_bin.svg"),
         &band_chart(
             &format!("{name}: regret against the oracle across the truth (95 % CI)"),
