@@ -591,6 +591,7 @@ mod tests {
             read_every: 50,
             hypotheses: 30,
             users: 1,
+            api_key: None,
         }
     }
 

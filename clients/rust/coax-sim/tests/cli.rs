@@ -193,3 +193,16 @@ fn study_refuses_unknown_names() {
     ]);
     assert!(!ok && err.contains("known: features, idm"), "{err}");
 }
+
+#[test]
+fn paper_config_and_config_explain_their_set_flag() {
+    for command in [&["paper-config", "--help"][..], &["config", "--help"][..]] {
+        let (ok, out, err) = coax_sim(command);
+        assert!(ok, "{err}");
+        let after = out.split("--set <KEY=VALUE>").nth(1).unwrap_or("");
+        assert!(
+            after.trim_start().starts_with("Override a field"),
+            "{command:?}: --set has no help:\n{out}"
+        );
+    }
+}
