@@ -12,6 +12,11 @@ use crate::model;
 /// filled.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "dt": 0.1,
+    "parameters": [{"name": "desired_velocity", "min": 10.0, "max": 36.0, "count": 27}],
+    "human": {"model": ["features", "idm"]}
+}))]
 pub struct SessionConfig {
     /// Step length of the robot's observations and of planning, s.
     #[serde(default = "default_dt")]

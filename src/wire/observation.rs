@@ -43,6 +43,16 @@ pub enum VehicleRole {
 /// One observation (s, u_R, u_H).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "step": 0,
+    "state": {"vehicles": [
+        {"id": "robot", "role": "robot", "lane": 0, "x": 60.0, "v": 20.0},
+        {"id": "human", "role": "human", "lane": 0, "x": 0.0, "v": 20.0},
+        {"id": "car-1", "role": "background", "lane": 1, "x": 30.0, "v": 22.0}
+    ]},
+    "robot_action": 0.0,
+    "human_action": 0.4
+}))]
 pub struct Observation {
     /// The client's step counter: strictly increasing; re-sending the last applied
     /// step with the same body is a safe retry.
@@ -58,6 +68,18 @@ pub struct Observation {
 /// Several observations, applied in order, all or nothing.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(example = json!({"observations": [
+    {"step": 0, "state": {"vehicles": [
+        {"id": "robot", "role": "robot", "lane": 0, "x": 60.0, "v": 20.0},
+        {"id": "human", "role": "human", "lane": 0, "x": 0.0, "v": 20.0},
+        {"id": "car-1", "role": "background", "lane": 1, "x": 30.0, "v": 22.0}
+    ]}, "robot_action": 0.0, "human_action": 0.4},
+    {"step": 1, "state": {"vehicles": [
+        {"id": "robot", "role": "robot", "lane": 0, "x": 62.0, "v": 20.0},
+        {"id": "human", "role": "human", "lane": 0, "x": 2.0, "v": 20.04},
+        {"id": "car-1", "role": "background", "lane": 1, "x": 32.2, "v": 22.0}
+    ]}, "robot_action": 0.0, "human_action": 0.3}
+]}))]
 pub struct ObservationBatch {
     pub observations: Vec<Observation>,
 }
@@ -65,6 +87,16 @@ pub struct ObservationBatch {
 /// The body of `POST /v1/sessions/{id}/observations`: one observation or a batch.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(untagged)]
+#[schema(example = json!({
+    "step": 0,
+    "state": {"vehicles": [
+        {"id": "robot", "role": "robot", "lane": 0, "x": 60.0, "v": 20.0},
+        {"id": "human", "role": "human", "lane": 0, "x": 0.0, "v": 20.0},
+        {"id": "car-1", "role": "background", "lane": 1, "x": 30.0, "v": 22.0}
+    ]},
+    "robot_action": 0.0,
+    "human_action": 0.4
+}))]
 pub enum ObservationRequest {
     Batch(ObservationBatch),
     Single(Observation),

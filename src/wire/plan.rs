@@ -10,6 +10,17 @@ use crate::planner::PlanSpec;
 /// the session.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(example = json!({
+    "mode": "probe",
+    "state": {"vehicles": [
+        {"id": "robot", "role": "robot", "lane": 0, "x": 60.0, "v": 20.0},
+        {"id": "human", "role": "human", "lane": 0, "x": 0.0, "v": 20.0},
+        {"id": "car-1", "role": "background", "lane": 1, "x": 30.0, "v": 22.0}
+    ]},
+    "horizon": 3,
+    "hold": 10,
+    "robot_speed": {"min": 15.0, "max": 33.0}
+}))]
 pub struct PlanRequest {
     pub mode: PlanMode,
     /// The state to plan from.

@@ -184,3 +184,57 @@ fn every_default_in_the_document_is_the_one_the_server_fills_in() {
     }
     assert!(checked >= 35, "only {checked} defaults checked");
 }
+
+/// What "Try it out" in `/docs` sends: each request body's example in the document,
+/// sent as is (to a session created from the `SessionConfig` example where the path
+/// names one), is answered 2xx; so are the two forms of an observation request.
+#[tokio::test]
+async fn every_request_example_in_the_document_sent_as_is_is_answered_2xx() {
+    let text = std::fs::read_to_string(COMMITTED).expect("the committed document");
+    let doc: Value = serde_json::from_str(&text).expect("JSON");
+    let example = |name: &str| doc["components"]["schemas"][name]["example"].clone();
+    let app = TestApp::new();
+    let mut sent = Vec::new();
+    for (path, ops) in doc["paths"].as_object().expect("paths") {
+        for (method, op) in ops.as_object().expect("operations") {
+            let schema = &op["requestBody"]["content"]["application/json"]["schema"]["$ref"];
+            let Some(name) = schema.as_str().and_then(|r| r.rsplit('/').next()) else {
+                continue;
+            };
+            let mut bodies = vec![(name.to_string(), example(name))];
+            if name == "ObservationRequest" {
+                for form in ["Observation", "ObservationBatch"] {
+                    bodies.push((form.to_string(), example(form)));
+                }
+            }
+            for (name, body) in bodies {
+                assert!(body.is_object(), "{method} {path}: {name} has no example");
+                let uri = if path.contains("{id}") {
+                    let id = app.create_session(&example("SessionConfig")).await;
+                    path.replace("{id}", &id)
+                } else {
+                    path.clone()
+                };
+                let r = app.post(&uri, &body).await;
+                assert!(
+                    r.status.is_success(),
+                    "{method} {path} with the {name} example: {} {}",
+                    r.status,
+                    r.text()
+                );
+                sent.push(name);
+            }
+        }
+    }
+    sent.sort();
+    assert_eq!(
+        sent,
+        [
+            "Observation",
+            "ObservationBatch",
+            "ObservationRequest",
+            "PlanRequest",
+            "SessionConfig"
+        ]
+    );
+}
