@@ -8,7 +8,7 @@
 //! - Keys are stored as SHA-256 digests (the file may hold `tenant:sha256:<hex>`
 //!   instead of the key itself) and compared in constant time against every
 //!   configured digest; neither the key nor the header is ever logged.
-//! - `/healthz`, `/readyz`, `/openapi.json` and `/docs` are always open; `/metrics`
+//! - `/healthz`, `/readyz`, `/openapi.json`, `/docs` and `/ui` are always open; `/metrics`
 //!   needs `Bearer METRICS_KEY` when `--metrics-key` is set.
 
 use std::fmt;

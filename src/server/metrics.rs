@@ -46,9 +46,9 @@ const BUCKETS: [f64; 14] = [
     0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0,
 ];
 
-/// The route templates a `route` label may name: the route table's, and the
-/// documentation's.
-pub const ROUTES: [&str; 11] = [
+/// The route templates a `route` label may name: the route table's, the
+/// documentation's and the dashboard's.
+pub const ROUTES: [&str; 14] = [
     "/v1/sessions",
     "/v1/sessions/{id}",
     "/v1/sessions/{id}/observations",
@@ -60,6 +60,9 @@ pub const ROUTES: [&str; 11] = [
     "/docs",
     "/docs/",
     "/docs/{*rest}",
+    "/ui",
+    "/ui/",
+    "/ui/{file}",
 ];
 
 /// The `method` label.

@@ -28,6 +28,7 @@ pub mod setup_error;
 pub mod store;
 pub mod tenant;
 pub mod tenant_sessions;
+pub mod ui;
 
 use std::io;
 use std::net::SocketAddr;
@@ -152,7 +153,8 @@ impl AppState {
     }
 }
 
-/// The whole service: the route table, `/openapi.json`, `/docs`, and the middleware
+/// The whole service: the route table, `/openapi.json`, `/docs`, the dashboard `/ui`
+/// ([`ui`]), and the middleware
 /// (metrics, one tracing span per request, timeout, body limit, problem bodies for
 /// errors raised outside the handlers).
 pub fn app(state: AppState) -> Router {
@@ -164,6 +166,7 @@ pub fn app(state: AppState) -> Router {
     let (router, api) = routes::router(state);
     router
         .merge(SwaggerUi::new("/docs").url("/openapi.json", api))
+        .merge(ui::router())
         .fallback(|| async {
             error::problem_response(&error::problem(
                 StatusCode::NOT_FOUND,

@@ -18,3 +18,4 @@ mod sessions;
 mod shutdown;
 mod store;
 mod tenants;
+mod ui;
