@@ -5,6 +5,8 @@ import csv
 import json
 
 import httpx
+import logging
+
 import pytest
 
 pytest.importorskip("libsumo", reason="the SUMO driver needs the `sumo` extra")
@@ -59,6 +61,14 @@ def test_without_plan_the_robot_holds_speed_loudly_unless_plan_is_required(base_
         assert {r.command for r in run.records if r.mode == "probe"} == {"fallback"}
         with pytest.raises(ScenarioFailed, match="require-plan"):
             Scenario1(client, Scenario1Config(duration=7.0, require_plan=True)).run()
+
+
+def test_each_run_logs_the_dashboard_link_of_its_session(base_url, caplog):
+    caplog.set_level(logging.INFO, logger="coax_client.sumo")
+    with Client(base_url) as client:
+        run = Scenario1(client, Scenario1Config(duration=1.0))
+        run.run()
+    assert f"{base_url}/ui/#/sessions/{run.session_id}" in caplog.text
 
 
 def test_a_collision_makes_the_command_exit_non_zero(base_url, tmp_path):

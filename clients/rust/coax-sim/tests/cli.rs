@@ -193,3 +193,30 @@ fn study_refuses_unknown_names() {
     ]);
     assert!(!ok && err.contains("known: features, idm"), "{err}");
 }
+
+#[test]
+fn paper_against_a_server_prints_each_sessions_dashboard_link() {
+    let server = coax::server::EmbeddedServer::start().expect("a server");
+    let url = server.url();
+    let dir = std::env::temp_dir().join(format!("coax-sim-links-{}", std::process::id()));
+    let (ok, _, err) = coax_sim(&[
+        "paper",
+        "--server",
+        &url,
+        "--only",
+        "velocity",
+        "--set",
+        "velocity.world.duration=3",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(ok, "{err}");
+    let links: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains(&format!("{url}/ui/#/sessions/")))
+        .collect();
+    assert_eq!(links.len(), 2, "one per approach:\n{err}");
+    assert!(links.iter().any(|l| l.contains("velocity active")), "{err}");
+    assert!(links.iter().any(|l| l.contains("velocity passive")), "{err}");
+}

@@ -335,7 +335,8 @@ class Scenario1:
         ]
         view = self.client.create_session(self.session_config())
         self.session_id = view.id
-        log.info("session %s, %d hypotheses", view.id, len(view.belief))
+        log.info("session %s, %d hypotheses; watch it live at %s/ui/#/sessions/%s",
+                 view.id, len(view.belief), self.client.base_url, view.id)
         started = time.monotonic()
         sumo.start(cmd)
         try:
