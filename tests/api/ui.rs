@@ -54,7 +54,14 @@ async fn the_dashboard_and_every_asset_it_loads_are_served_with_their_types() {
 
     let assets = every_asset(&app).await;
     let names: BTreeSet<&str> = assets.iter().map(|(n, _)| n.as_str()).collect();
-    for expected in ["index.html", "style.css", "app.js", "sse.js", "road.js", "charts.js"] {
+    for expected in [
+        "index.html",
+        "style.css",
+        "app.js",
+        "sse.js",
+        "road.js",
+        "charts.js",
+    ] {
         assert!(names.contains(expected), "{expected} not loaded: {names:?}");
     }
     for (name, r) in &assets {
@@ -72,7 +79,10 @@ async fn the_dashboard_and_every_asset_it_loads_are_served_with_their_types() {
         );
         assert_eq!(r.header("x-content-type-options"), Some("nosniff"));
         assert_eq!(r.header("cache-control"), Some("no-cache"));
-        assert!(r.header("etag").is_some_and(|e| e.starts_with('"')), "{name}");
+        assert!(
+            r.header("etag").is_some_and(|e| e.starts_with('"')),
+            "{name}"
+        );
     }
 }
 
@@ -82,7 +92,11 @@ async fn the_dashboard_needs_no_network() {
     let policy = coax::server::ui::CONTENT_SECURITY_POLICY;
     // Only this origin, and no inline code: the page cannot load or send anything
     // elsewhere even if an asset named another host.
-    for directive in ["default-src 'none'", "script-src 'self'", "connect-src 'self'"] {
+    for directive in [
+        "default-src 'none'",
+        "script-src 'self'",
+        "connect-src 'self'",
+    ] {
         assert!(policy.contains(directive), "{policy}");
     }
     assert!(!policy.contains("unsafe-inline") && !policy.contains("http"));
@@ -96,7 +110,10 @@ async fn the_dashboard_needs_no_network() {
         // The SVG namespace is a name, not a request.
         let svg_namespace = text.matches("http://www.w3.org/2000/svg").count();
         assert_eq!(foreign.len(), svg_namespace, "{name} names another host");
-        assert!(!text.contains("<script>") && !text.contains(" style="), "{name}");
+        assert!(
+            !text.contains("<script>") && !text.contains(" style="),
+            "{name}"
+        );
     }
 }
 

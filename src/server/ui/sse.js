@@ -66,11 +66,11 @@ export class SseParser {
 // it stops: a 401 or 404 does not heal by retrying).
 export function openStream(path, on) {
   const controller = new AbortController();
+  let stopped = false;
   const parser = new SseParser((e) => {
     on.event(e);
     if (e.event === "end") stopped = true;
   });
-  let stopped = false;
 
   async function run() {
     while (!stopped) {
@@ -93,7 +93,10 @@ export function openStream(path, on) {
           const { value, done } = await reader.read();
           if (done) break;
           parser.push(value);
-          if (stopped) break;
+          if (stopped) {
+            reader.cancel().catch(() => {});
+            break;
+          }
         }
       } catch (error) {
         if (controller.signal.aborted) return;

@@ -218,5 +218,8 @@ fn paper_against_a_server_prints_each_sessions_dashboard_link() {
         .collect();
     assert_eq!(links.len(), 2, "one per approach:\n{err}");
     assert!(links.iter().any(|l| l.contains("velocity active")), "{err}");
-    assert!(links.iter().any(|l| l.contains("velocity passive")), "{err}");
+    assert!(
+        links.iter().any(|l| l.contains("velocity passive")),
+        "{err}"
+    );
 }
