@@ -60,14 +60,14 @@ pub fn run_one_with(
         experiment.world.human.idm.min_gap,
         variant,
     )?;
-    progress.suspend(|| {
-        eprintln!(
-            "coax-sim: {}: {}/ui/#/sessions/{}",
-            progress.prefix().trim(),
-            client.base_url(),
-            robot.session_id()
-        )
-    });
+    // Built before `suspend`, which holds the bar's lock that `prefix` takes.
+    let link = format!(
+        "coax-sim: {}: {}/ui/#/sessions/{}",
+        progress.prefix().trim(),
+        client.base_url(),
+        robot.session_id()
+    );
+    progress.suspend(|| eprintln!("{link}"));
     let steps = experiment.world.steps();
     progress.set_length(steps);
     let run = run_with(&mut world, &mut robot, steps, |_, _| progress.inc(1));
