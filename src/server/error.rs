@@ -15,7 +15,7 @@
 //! - 401: keys are configured and the request has no valid `Authorization: Bearer`
 //!   key (with `WWW-Authenticate: Bearer`);
 //! - 429 (with `Retry-After`): the tenant is over its request rate, or holds its
-//!   limit of live sessions;
+//!   limit of live sessions, or it or the server holds its limit of event streams;
 //! - 503: the server holds its limit of live sessions (a capacity condition of the
 //!   server, not the client's request rate, hence not 429);
 //! - 503 with `Retry-After` when the session store cannot be reached (Redis down or
@@ -95,6 +95,9 @@ pub enum ApiError {
     /// All live sessions together hold the server's limit of hypotheses.
     #[error("the server's sessions hold its limit of {limit} hypotheses; retry later")]
     HypothesisLimit { limit: usize },
+    /// The tenant (`per_tenant`) or the server holds its limit of open event streams.
+    #[error("{} holds its limit of {limit} open event streams; close one or retry later", if *per_tenant { "this tenant" } else { "the server" })]
+    StreamLimit { limit: usize, per_tenant: bool },
     /// The planner holds `limit` plans, running or waiting for its threads.
     #[error("the planner is busy with its limit of {limit} queued plans; retry later")]
     PlannerBusy { limit: usize },
@@ -173,7 +176,8 @@ impl ApiError {
             Self::Unauthorized => StatusCode::UNAUTHORIZED,
             Self::RateLimited { .. }
             | Self::TenantSessionLimit { .. }
-            | Self::TenantHypothesisLimit { .. } => StatusCode::TOO_MANY_REQUESTS,
+            | Self::TenantHypothesisLimit { .. }
+            | Self::StreamLimit { .. } => StatusCode::TOO_MANY_REQUESTS,
             Self::HypothesisLimit { .. } => StatusCode::SERVICE_UNAVAILABLE,
             Self::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
@@ -234,7 +238,8 @@ impl ApiError {
             | Self::Unready(_)
             | Self::PlannerBusy { .. }
             | Self::ShuttingDown
-            | Self::HypothesisLimit { .. } => Some(u64::from(RETRY_AFTER_SECS)),
+            | Self::HypothesisLimit { .. }
+            | Self::StreamLimit { .. } => Some(u64::from(RETRY_AFTER_SECS)),
             Self::RateLimited { retry_after }
             | Self::TenantSessionLimit { retry_after, .. }
             | Self::TenantHypothesisLimit { retry_after, .. } => Some(*retry_after),
@@ -300,6 +305,7 @@ impl ApiError {
             Self::HypothesisLimit { .. } => {
                 Some(("hypothesis-limit", "Server hypothesis limit reached"))
             }
+            Self::StreamLimit { .. } => Some(("stream-limit", "Stream limit reached")),
             Self::Plan(error) => match error {
                 PlanError::OverBudget { .. } | PlanError::TooManySequences { .. } => {
                     Some(("plan-too-large", "Plan request too large"))
@@ -358,6 +364,7 @@ impl ApiError {
             | Self::Unauthorized
             | Self::RateLimited { .. }
             | Self::TenantSessionLimit { .. }
+            | Self::StreamLimit { .. }
             | Self::Timeout { .. }
             | Self::ShuttingDown
             | Self::Internal(_) => Vec::new(),

@@ -48,11 +48,12 @@ const BUCKETS: [f64; 14] = [
 
 /// The route templates a `route` label may name: the route table's, and the
 /// documentation's.
-pub const ROUTES: [&str; 11] = [
+pub const ROUTES: [&str; 12] = [
     "/v1/sessions",
     "/v1/sessions/{id}",
     "/v1/sessions/{id}/observations",
     "/v1/sessions/{id}/plan",
+    "/v1/sessions/{id}/events",
     "/healthz",
     "/readyz",
     "/metrics",

@@ -5,6 +5,7 @@
 //!   document are both built, and one module per resource;
 //! - [`extract`]: the JSON extractor; [`error`]: the problem-document error type;
 //! - [`store`]: the [`SessionStore`] trait and its backends (in-process, Redis);
+//! - [`events`]: the event stream of a session (Server-Sent Events);
 //! - [`tenant`]: who owns a session; [`access`]: API keys and rate limits;
 //!   [`tenant_sessions`]: what each tenant holds; [`owned_sessions`]: the store as
 //!   one tenant sees it;
@@ -16,6 +17,7 @@ pub mod access;
 pub mod deadline;
 pub mod embedded;
 pub mod error;
+pub mod events;
 pub mod extract;
 pub mod healthcheck;
 pub mod metrics;
@@ -89,6 +91,8 @@ pub struct AppState {
     /// `true` once the server stops: running plans are abandoned (503), so that
     /// SIGTERM ends the process within seconds.
     pub stopping: Arc<tokio::sync::watch::Sender<bool>>,
+    /// The event streams: watched sessions' recent events and the open streams.
+    pub events: Arc<events::Hub>,
 }
 
 impl AppState {
@@ -126,6 +130,12 @@ impl AppState {
         let plan_limit = usize::try_from(settings.max_queued_plans)
             .unwrap_or(usize::MAX)
             .min(Semaphore::MAX_PERMITS);
+        let redis = match &settings.store {
+            StoreSpec::Redis(url) => Some((url.as_str(), settings.store_timeout())),
+            StoreSpec::Memory => None,
+        };
+        let events = events::Hub::new(&settings.streams, settings.session_ttl(), redis)
+            .map_err(store::OpenError::from)?;
         let planner = Planner::new(PlannerConfig::from_limits(
             &limits,
             settings.planner_threads(),
@@ -143,6 +153,7 @@ impl AppState {
             plan_slots: Arc::new(Semaphore::new(plan_limit)),
             plan_limit,
             stopping: Arc::new(tokio::sync::watch::Sender::new(false)),
+            events,
         })
     }
 

@@ -102,6 +102,9 @@ pub struct ServerSettings {
     pub idle_timeout_secs: u64,
     #[command(flatten)]
     pub limits: LimitSettings,
+    /// Open event streams and what each watched session keeps for them.
+    #[command(flatten)]
+    pub streams: super::events::StreamSettings,
     /// API keys, `/metrics` key and per-tenant limits (docs/security.md).
     #[command(flatten)]
     pub access: super::access::AccessSettings,

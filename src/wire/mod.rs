@@ -6,6 +6,7 @@
 //! replaced by its default.
 
 mod config;
+mod events;
 mod observation;
 mod plan;
 mod problem;
@@ -16,6 +17,7 @@ pub mod validate_plan;
 mod validation_errors;
 
 pub use config::*;
+pub use events::*;
 pub use observation::*;
 pub use plan::*;
 pub use problem::*;

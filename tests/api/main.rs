@@ -4,6 +4,7 @@ mod bad_input;
 mod cancel;
 mod connections;
 mod end_to_end;
+mod events;
 mod failures;
 mod hardening;
 mod helpers;

@@ -134,8 +134,9 @@ async fn another_tenant_cannot_use_a_session_nor_tell_it_from_a_missing_one() {
         .json();
     let missing = "7d444840-9dc0-41f2-a3b6-5ab5a8fbd9a9";
 
-    let requests: [(Method, &str, Option<Value>); 4] = [
+    let requests: [(Method, &str, Option<Value>); 5] = [
         (Method::GET, "", None),
+        (Method::GET, "/events", None),
         (Method::DELETE, "", None),
         (Method::POST, "/observations", Some(observation(2, 1))),
         (Method::POST, "/plan", Some(probe("dp"))),

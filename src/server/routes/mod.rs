@@ -1,5 +1,6 @@
 //! The one route table: the router and the OpenAPI document come from this list.
 
+pub mod events;
 pub mod health;
 pub mod observations;
 pub mod plan;
@@ -47,6 +48,14 @@ default 4 194 304, 503) and per tenant (`--max-tenant-hypotheses`, default 2 097
 `Retry-After`). Duplicate keys in a JSON object are refused (422, naming the key)."
     ),
     modifiers(&BearerScheme),
+    // The data of each event type of `GET /v1/sessions/{id}/events`, which a
+    // `text/event-stream` response cannot name as its body.
+    components(schemas(
+        crate::wire::ObservationEvent,
+        crate::wire::PlanEvent,
+        crate::wire::LaggedEvent,
+        crate::wire::EndEvent
+    )),
     tags(
         (name = "sessions", description = "Sessions and their beliefs"),
         (name = "operations", description = "Liveness, readiness and metrics")
@@ -80,6 +89,7 @@ fn table() -> OpenApiRouter<AppState> {
         .routes(routes!(sessions::get_session, sessions::delete_session))
         .routes(routes!(observations::observe))
         .routes(routes!(plan::plan))
+        .routes(routes!(events::events))
         .routes(routes!(health::healthz))
         .routes(routes!(health::readyz))
         .routes(routes!(health::metrics))

@@ -12,6 +12,7 @@ use crate::limits::Limits;
 use crate::model;
 use crate::server::deadline::{commit_by, Deadline};
 use crate::server::error::ApiError;
+use crate::server::events::publish;
 use crate::server::extract::{decode, JsonBytes};
 use crate::server::owned_sessions::check_owner;
 use crate::server::{AppState, Tenant};
@@ -53,7 +54,9 @@ pub async fn observe(
     JsonBytes(body): JsonBytes,
 ) -> Result<Json<ObservationResponse>, ApiError> {
     let id = parse_id(&id)?;
-    let (batch, is_batch, ids) = parse_observations(&body, &state.limits)?;
+    let (batch, is_batch, ids, received) = parse_observations(&body, &state.limits)?;
+    // A batch's events need the belief after each of its observations.
+    let replay = is_batch && state.events.watched(id);
     let owner = tenant.clone();
     let store = Arc::clone(&state.store);
     // The update commits only if it claims the gate before the deadline.
@@ -61,6 +64,7 @@ pub async fn observe(
         let answer = store
             .update(id, move |record| {
                 check_owner(record, &owner, id)?;
+                let before = replay.then(|| record.session.clone());
                 let outcome =
                     record
                         .session
@@ -84,7 +88,8 @@ pub async fn observe(
                 if !gate.try_commit() {
                     return Err(deadline.error());
                 }
-                Ok::<_, ApiError>(answer)
+                let steps = before.and_then(|b| publish::replay(&b, &batch));
+                Ok::<_, ApiError>((answer, steps))
             })
             .await;
         Ok(answer)
@@ -92,8 +97,11 @@ pub async fn observe(
     .await?;
     // The store renewed the session whatever the answer (a 409 or 422 included).
     state.sessions_of(&tenant).note(id, &answer);
-    let response = answer??;
+    let (response, steps) = answer??;
     state.metrics.record_belief_updates(response.applied);
+    if response.applied > 0 {
+        publish::observations(&state.events, id, received, steps, &response);
+    }
     Ok(Json(response))
 }
 
@@ -105,23 +113,25 @@ struct BatchProbe {
     observations: Option<IgnoredAny>,
 }
 
-/// The validated observations of a body, whether it was a batch, and the digest of
-/// its vehicle ids (see [`ids_digest`]).
+/// The validated observations of a body, whether it was a batch, the digest of its
+/// vehicle ids (see [`ids_digest`]) and the observations as received (for events).
 fn parse_observations(
     body: &[u8],
     limits: &Limits,
-) -> Result<(Vec<model::Observation>, bool, u64), ApiError> {
+) -> Result<(Vec<model::Observation>, bool, u64, Vec<wire::Observation>), ApiError> {
     let is_batch = serde_json::from_slice::<BatchProbe>(body)
         .map(|p| p.observations.is_some())
         .unwrap_or(false);
     if is_batch {
         let batch: wire::ObservationBatch = decode(body)?;
         let observations = wire::validate::validate_batch(&batch.observations, limits)?;
-        Ok((observations, true, ids_digest(&batch.observations)))
+        let ids = ids_digest(&batch.observations);
+        Ok((observations, true, ids, batch.observations))
     } else {
         let single: wire::Observation = decode(body)?;
         let ids = ids_digest(std::slice::from_ref(&single));
-        Ok((vec![single.validate("", limits)?], false, ids))
+        let validated = single.validate("", limits)?;
+        Ok((vec![validated], false, ids, vec![single]))
     }
 }
 

@@ -10,9 +10,10 @@ use super::sessions::parse_id;
 use crate::planner::{PlanError, PlanInput};
 use crate::server::deadline::Deadline;
 use crate::server::error::ApiError;
+use crate::server::events::Kind;
 use crate::server::extract::ApiJson;
 use crate::server::{AppState, Tenant};
-use crate::wire::{PlanRequest, PlanResponse, Problem};
+use crate::wire::{PlanEvent, PlanRequest, PlanResponse, Problem};
 
 /// Plans the robot's next actions from the session's current belief (`docs/model.md` §5):
 /// `probe` maximises the expected information about the human minus λ·safety cost,
@@ -118,7 +119,12 @@ pub async fn plan(
         )));
     }
     state.metrics.record_plan(plan.micros);
-    Ok(Json(PlanResponse::from_plan(&plan, &request.state)))
+    let response = PlanResponse::from_plan(&plan, &request.state);
+    if state.events.watched(id) {
+        let event = PlanEvent::new(request.mode, request.state, response.clone());
+        state.events.publish_json(id, Kind::Plan, &event);
+    }
+    Ok(Json(response))
 }
 
 /// Sets its flag when dropped.

@@ -140,6 +140,7 @@ pub async fn delete_session(
     })
     .await?;
     sessions.deleted(id);
+    state.events.end(id, crate::wire::EndReason::Deleted);
     Ok(StatusCode::NO_CONTENT)
 }
 

@@ -166,6 +166,17 @@ impl SessionStore for MemoryStore {
         })
     }
 
+    fn exists(&self, id: SessionId) -> StoreFuture<'_, bool> {
+        Box::pin(async move {
+            let now = self.now();
+            Ok(self
+                .sessions
+                .read()
+                .get(&id)
+                .is_some_and(|slot| !self.is_expired(slot, now)))
+        })
+    }
+
     fn ping(&self) -> StoreFuture<'_, ()> {
         Box::pin(async { Ok(()) })
     }

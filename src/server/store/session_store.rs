@@ -43,6 +43,19 @@ pub trait SessionStore: Send + Sync + 'static {
     /// `update` may run more than once (see [`Update`]).
     fn update_with(&self, id: SessionId, update: Update) -> StoreFuture<'_, ()>;
 
+    /// Whether the session is live, without renewing it (an event stream's check
+    /// for expiry must not keep its session alive). The default asks
+    /// [`get`](Self::get), which does renew: a store overrides it.
+    fn exists(&self, id: SessionId) -> StoreFuture<'_, bool> {
+        Box::pin(async move {
+            match self.get(id).await {
+                Ok(_) => Ok(true),
+                Err(StoreError::NotFound(_)) => Ok(false),
+                Err(e) => Err(e),
+            }
+        })
+    }
+
     /// Whether the store can serve requests (`/readyz`).
     fn ping(&self) -> StoreFuture<'_, ()>;
 

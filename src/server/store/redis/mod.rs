@@ -413,6 +413,20 @@ impl SessionStore for RedisStore {
         })
     }
 
+    /// `EXISTS`, which leaves the key's expiry as it is.
+    fn exists(&self, id: SessionId) -> StoreFuture<'_, bool> {
+        Box::pin(async move {
+            let found: bool = self
+                .call(
+                    ::redis::cmd("EXISTS")
+                        .arg(session_key(id))
+                        .query_async(&mut self.conn()),
+                )
+                .await?;
+            Ok(found)
+        })
+    }
+
     fn ping(&self) -> StoreFuture<'_, ()> {
         Box::pin(async move {
             let _: String = self

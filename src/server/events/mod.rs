@@ -1,0 +1,23 @@
+//! The event stream of a session, `GET /v1/sessions/{id}/events` (Server-Sent
+//! Events): what the observation, plan and delete routes publish, and how a
+//! stream reads it.
+//!
+//! - [`hub`]: the channels of watched sessions (a bounded ring each) and the
+//!   stream limits;
+//! - [`stream`]: one open stream as SSE; [`publish`]: an observation request's
+//!   events;
+//! - [`redis`]: with `--store redis`, the events through Redis pub/sub, so that a
+//!   stream on one replica sees what every replica answers;
+//! - [`settings`]: the flags.
+//!
+//! Only changes that committed are published (the route answered 2xx), after the
+//! commit, and publishing never waits for a reader.
+
+pub mod hub;
+pub mod publish;
+pub mod redis;
+pub mod settings;
+pub mod stream;
+
+pub use hub::{Hub, Kind};
+pub use settings::StreamSettings;

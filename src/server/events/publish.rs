@@ -1,0 +1,72 @@
+//! The events of an observation request: one per applied observation, each with the
+//! belief after it.
+
+use crate::model::{self, Session};
+use crate::server::routes::sessions::estimate;
+use crate::server::store::SessionId;
+use crate::wire::{self, Estimate, ObservationEvent, ObservationResponse};
+
+use super::hub::{Hub, Kind};
+
+/// The belief after one observation, as its event shows it.
+#[derive(Debug, Clone)]
+pub struct StepView {
+    belief: Vec<f64>,
+    estimate: Estimate,
+    entropy: f64,
+    jsd_step: f64,
+}
+
+/// The belief after each observation of `batch`, applied one by one to `before`
+/// (the session as it was before the batch): the same updates in the same order as
+/// the batch's, so the last view is the batch's answer bit for bit. `None` if one
+/// fails (it cannot, once the batch was applied).
+pub fn replay(before: &Session, batch: &[model::Observation]) -> Option<Vec<StepView>> {
+    let mut session = before.clone();
+    batch
+        .iter()
+        .map(|o| {
+            let outcome = session.observe(std::slice::from_ref(o)).ok()?;
+            let belief = session.belief();
+            Some(StepView {
+                belief: belief.probs().to_vec(),
+                estimate: estimate(&session),
+                entropy: belief.entropy(),
+                jsd_step: outcome.jsd_step,
+            })
+        })
+        .collect()
+}
+
+/// Publishes one `observation` event per observation of an applied request:
+/// `observations` as received, `steps` the views of a batch ([`replay`]; `None`
+/// for a single observation, whose view is `answer`).
+pub fn observations(
+    hub: &Hub,
+    id: SessionId,
+    observations: Vec<wire::Observation>,
+    steps: Option<Vec<StepView>>,
+    answer: &ObservationResponse,
+) {
+    let steps = steps.unwrap_or_else(|| {
+        vec![StepView {
+            belief: answer.belief.clone(),
+            estimate: answer.estimate.clone(),
+            entropy: answer.entropy,
+            jsd_step: answer.jsd_step,
+        }]
+    });
+    for (o, view) in observations.into_iter().zip(steps) {
+        let event = ObservationEvent {
+            step: o.step,
+            state: o.state,
+            robot_action: o.robot_action,
+            human_action: o.human_action,
+            belief: view.belief,
+            estimate: view.estimate,
+            entropy: view.entropy,
+            jsd_step: view.jsd_step,
+        };
+        hub.publish_json(id, Kind::Observation, &event);
+    }
+}

@@ -1,0 +1,275 @@
+//! [`Fanout`]: events through Redis pub/sub, so that a stream held by one replica
+//! sees the observations and plans every replica answers (`--store redis`).
+//!
+//! - Publishing: each event is put on a bounded queue ([`RELAY_QUEUE`]) and sent by
+//!   one relay task per process, in order, with [`PUBLISH`]: a script that numbers
+//!   the event with `INCR coax:events:{id}:seq` (expiring with the session TTL) and
+//!   publishes it on `coax:events:{id}`, atomically, so every replica sees the same
+//!   numbers in the same order and `Last-Event-ID` means the same on all of them.
+//!   A full queue drops the event (readers see the gap as `lagged`): the
+//!   observation path never waits for Redis a second time.
+//! - Receiving: one pub/sub connection per process, subscribed to the channels of
+//!   the sessions watched here (subscribed before the stream is answered, so it
+//!   misses nothing after). A lost connection is reopened and resubscribed; events
+//!   published meanwhile are a gap, reported as `lagged`.
+//!
+//! Pub/sub rather than a Redis stream (`XADD`/`XREAD`): the events are needed only
+//! while someone watches, every replica keeps its own bounded buffer for resumes,
+//! and pub/sub keeps nothing in Redis' memory.
+
+use std::sync::{Arc, LazyLock, Weak};
+use std::time::Duration;
+
+use ::redis::aio::{ConnectionManager, ConnectionManagerConfig, PubSubSink};
+use ::redis::Script;
+use futures_util::StreamExt;
+use tokio::sync::mpsc;
+
+use super::hub::{Channel, Hub, Kind};
+use crate::server::store::{SessionId, StoreError};
+
+/// Events waiting for the relay, per process; past it an event is dropped.
+pub const RELAY_QUEUE: usize = 4096;
+
+const CHANNEL_PREFIX: &str = "coax:events:";
+
+fn channel_name(id: SessionId) -> String {
+    format!("{CHANNEL_PREFIX}{id}")
+}
+
+fn seq_key(id: SessionId) -> String {
+    format!("{CHANNEL_PREFIX}{id}:seq")
+}
+
+/// Numbers and publishes one event. KEYS: the session's counter. ARGV: channel,
+/// `kind \n data`, ttl ms. Publishes `seq \n kind \n data`; returns seq.
+static PUBLISH: LazyLock<Script> = LazyLock::new(|| {
+    Script::new(
+        r"
+local n = redis.call('INCR', KEYS[1])
+redis.call('PEXPIRE', KEYS[1], ARGV[3])
+redis.call('PUBLISH', ARGV[1], n .. '\n' .. ARGV[2])
+return n
+",
+    )
+});
+
+struct Outgoing {
+    id: SessionId,
+    message: String,
+}
+
+/// The Redis side of a [`Hub`] (see the module documentation).
+pub struct Fanout {
+    connection: ConnectionManager,
+    queue: mpsc::Sender<Outgoing>,
+    /// Taken by the relay task when the first event is sent.
+    pending: parking_lot::Mutex<Option<mpsc::Receiver<Outgoing>>>,
+    pubsub: Arc<PubSub>,
+    ttl: Duration,
+    timeout: Duration,
+}
+
+/// The pub/sub connection, shared with its receiving task.
+struct PubSub {
+    client: ::redis::Client,
+    /// The subscribing half, while connected.
+    sink: tokio::sync::Mutex<Option<PubSubSink>>,
+    hub: Weak<Hub>,
+    timeout: Duration,
+}
+
+impl Fanout {
+    pub fn new(url: &str, ttl: Duration, timeout: Duration) -> Result<Self, StoreError> {
+        let client = ::redis::Client::open(url)
+            .map_err(|e| StoreError::Backend(format!("invalid Redis URL: {e}")))?;
+        let config = ConnectionManagerConfig::new()
+            .set_connection_timeout(Some(timeout))
+            .set_response_timeout(Some(timeout))
+            .set_number_of_retries(2);
+        let connection = ConnectionManager::new_lazy_with_config(client.clone(), config)
+            .map_err(|e| StoreError::Backend(format!("cannot set up Redis: {e}")))?;
+        let (queue, pending) = mpsc::channel(RELAY_QUEUE);
+        Ok(Self {
+            connection,
+            queue,
+            pending: parking_lot::Mutex::new(Some(pending)),
+            pubsub: Arc::new(PubSub {
+                client,
+                sink: tokio::sync::Mutex::default(),
+                hub: Weak::new(),
+                timeout,
+            }),
+            ttl,
+            timeout,
+        })
+    }
+
+    pub(super) fn with_hub(mut self, hub: Weak<Hub>) -> Self {
+        if let Some(pubsub) = Arc::get_mut(&mut self.pubsub) {
+            pubsub.hub = hub;
+        }
+        self
+    }
+
+    /// Queues an event for every replica; never waits.
+    pub(super) fn send(&self, id: SessionId, kind: Kind, data: String) {
+        if let Some(rx) = self.pending.lock().take() {
+            tokio::spawn(relay(
+                rx,
+                self.connection.clone(),
+                self.ttl.as_millis().max(1) as u64,
+            ));
+        }
+        let message = format!("{}\n{data}", kind.name());
+        if self.queue.try_send(Outgoing { id, message }).is_err() {
+            tracing::debug!(session = %id, "the event relay's queue is full: an event is dropped");
+        }
+    }
+
+    /// Subscribes to the events of `id` and sets `channel`'s next number from the
+    /// session's counter.
+    pub(super) async fn subscribe(
+        &self,
+        id: SessionId,
+        channel: &Channel,
+    ) -> Result<(), StoreError> {
+        let unavailable = |e: ::redis::RedisError| StoreError::Unavailable(e.to_string());
+        let mut sink = self.pubsub.connected_sink().await?;
+        tokio::time::timeout(self.timeout, sink.subscribe(channel_name(id)))
+            .await
+            .map_err(|_| StoreError::Unavailable("Redis did not confirm a subscription".into()))?
+            .map_err(unavailable)?;
+        let count: Option<u64> = tokio::time::timeout(
+            self.timeout,
+            ::redis::cmd("GET")
+                .arg(seq_key(id))
+                .query_async(&mut self.connection.clone()),
+        )
+        .await
+        .map_err(|_| StoreError::Unavailable("Redis did not answer".into()))?
+        .map_err(unavailable)?;
+        channel.advance_to(count.unwrap_or(0) + 1);
+        Ok(())
+    }
+
+    /// Stops receiving the events of `id` (its channel is gone).
+    pub(super) fn unsubscribe(&self, id: SessionId) {
+        let pubsub = Arc::clone(&self.pubsub);
+        if let Ok(handle) = tokio::runtime::Handle::try_current() {
+            handle.spawn(async move {
+                let sink = pubsub.sink.lock().await.clone();
+                if let Some(mut sink) = sink {
+                    let _ = sink.unsubscribe(channel_name(id)).await;
+                }
+            });
+        }
+    }
+}
+
+impl PubSub {
+    /// A new pub/sub connection, within the timeout.
+    async fn connect(&self) -> Result<::redis::aio::PubSub, StoreError> {
+        tokio::time::timeout(self.timeout, self.client.get_async_pubsub())
+            .await
+            .map_err(|_| StoreError::Unavailable("cannot reach Redis for pub/sub".into()))?
+            .map_err(|e| StoreError::Unavailable(e.to_string()))
+    }
+
+    /// The subscribing half, connecting (and starting the receiving task) if there
+    /// is none.
+    async fn connected_sink(self: &Arc<Self>) -> Result<PubSubSink, StoreError> {
+        let mut slot = self.sink.lock().await;
+        if let Some(sink) = slot.as_ref() {
+            return Ok(sink.clone());
+        }
+        let (sink, stream) = self.connect().await?.split();
+        *slot = Some(sink.clone());
+        tokio::spawn(Arc::clone(self).receive(stream));
+        Ok(sink)
+    }
+
+    /// Delivers received events to the hub; when the connection is lost, connects
+    /// anew and resubscribes the channels still watched (retrying every second).
+    async fn receive(self: Arc<Self>, mut stream: ::redis::aio::PubSubStream) {
+        loop {
+            while let Some(msg) = stream.next().await {
+                let Some(hub) = self.hub.upgrade() else {
+                    return;
+                };
+                let Some(id) = msg
+                    .get_channel_name()
+                    .strip_prefix(CHANNEL_PREFIX)
+                    .and_then(|id| SessionId::parse_str(id).ok())
+                else {
+                    continue;
+                };
+                let Some((seq, kind, data)) = parse(msg.get_payload_bytes()) else {
+                    tracing::warn!(session = %id, "an event from Redis does not parse");
+                    continue;
+                };
+                hub.deliver(id, Some(seq), kind, data.into());
+            }
+            tracing::warn!("the Redis pub/sub connection of the event streams was lost");
+            self.sink.lock().await.take();
+            stream = loop {
+                let Some(hub) = self.hub.upgrade() else {
+                    return;
+                };
+                match self.reconnect(&hub).await {
+                    Ok(Some(stream)) => break stream,
+                    // Another task connected meanwhile and receives now.
+                    Ok(None) => return,
+                    Err(e) => {
+                        tracing::debug!(error = %e, "cannot reconnect the event streams yet");
+                        drop(hub);
+                        tokio::time::sleep(Duration::from_secs(1)).await;
+                    }
+                }
+            };
+        }
+    }
+
+    /// Connects and subscribes every channel watched here; `None` when another
+    /// task has connected already (its sink is then used to resubscribe).
+    async fn reconnect(&self, hub: &Hub) -> Result<Option<::redis::aio::PubSubStream>, StoreError> {
+        let unavailable = |e: ::redis::RedisError| StoreError::Unavailable(e.to_string());
+        let names: Vec<String> = hub.watched_ids().into_iter().map(channel_name).collect();
+        let mut slot = self.sink.lock().await;
+        if let Some(sink) = slot.as_ref() {
+            if !names.is_empty() {
+                sink.clone().subscribe(names).await.map_err(unavailable)?;
+            }
+            return Ok(None);
+        }
+        let (mut sink, stream) = self.connect().await?.split();
+        if !names.is_empty() {
+            tokio::time::timeout(self.timeout, sink.subscribe(names))
+                .await
+                .map_err(|_| StoreError::Unavailable("Redis did not confirm".into()))?
+                .map_err(unavailable)?;
+        }
+        *slot = Some(sink);
+        Ok(Some(stream))
+    }
+}
+
+/// Sends queued events, one at a time so that they keep their order.
+async fn relay(mut rx: mpsc::Receiver<Outgoing>, connection: ConnectionManager, ttl_ms: u64) {
+    while let Some(Outgoing { id, message }) = rx.recv().await {
+        let mut invocation = PUBLISH.key(seq_key(id));
+        invocation.arg(channel_name(id)).arg(message).arg(ttl_ms);
+        let sent: Result<u64, _> = invocation.invoke_async(&mut connection.clone()).await;
+        if let Err(e) = sent {
+            tracing::debug!(error = %e, session = %id, "cannot publish an event");
+        }
+    }
+}
+
+/// `seq \n kind \n data`.
+fn parse(payload: &[u8]) -> Option<(u64, Kind, &str)> {
+    let text = std::str::from_utf8(payload).ok()?;
+    let (seq, rest) = text.split_once('\n')?;
+    let (kind, data) = rest.split_once('\n')?;
+    Some((seq.parse().ok()?, Kind::parse(kind)?, data))
+}

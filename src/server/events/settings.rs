@@ -1,0 +1,49 @@
+//! The event stream's bounds, as flags (docs/security.md lists them).
+
+use std::time::Duration;
+
+use clap::Args;
+
+/// How many event streams may be open and how much each session keeps for them.
+#[derive(Debug, Clone, Args)]
+pub struct StreamSettings {
+    /// Most event streams (`GET /v1/sessions/{id}/events`) open at once, all
+    /// tenants; past it a new stream is answered 429.
+    #[arg(long, env = "COAX_MAX_STREAMS", default_value_t = 1024)]
+    pub max_streams: usize,
+    /// Most event streams one tenant may hold open (without API keys: all clients
+    /// together); past it a new stream is answered 429.
+    #[arg(long, env = "COAX_MAX_STREAMS_PER_TENANT", default_value_t = 256)]
+    pub max_streams_per_tenant: usize,
+    /// Most recent events a watched session keeps, for readers that fall behind and
+    /// for `Last-Event-ID`; older ones are dropped (a reader then gets `lagged`).
+    #[arg(long, env = "COAX_EVENT_BUFFER", default_value_t = 256,
+          value_parser = clap::value_parser!(u64).range(1..=65_536))]
+    pub event_buffer: u64,
+    /// Most bytes of event data a watched session keeps (the same buffer, bounded by
+    /// size too, since an event carries a whole belief).
+    #[arg(long, env = "COAX_EVENT_BUFFER_BYTES", default_value_t = 512 * 1024,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub event_buffer_bytes: u64,
+}
+
+/// A comment line on every idle stream this often, so that proxies and clients see
+/// the connection alive and a reader that went away is noticed.
+pub const KEEP_ALIVE: Duration = Duration::from_secs(15);
+
+/// How often an open stream checks that its session has not expired: a quarter of
+/// the TTL, within [0.1 s, 5 s], so `end` (`expired`) follows the expiry by at most
+/// that much. The check does not renew the session.
+pub fn expiry_check(ttl: Duration) -> Duration {
+    (ttl / 4).clamp(Duration::from_millis(100), Duration::from_secs(5))
+}
+
+impl StreamSettings {
+    pub fn buffer_events(&self) -> usize {
+        usize::try_from(self.event_buffer).unwrap_or(usize::MAX)
+    }
+
+    pub fn buffer_bytes(&self) -> usize {
+        usize::try_from(self.event_buffer_bytes).unwrap_or(usize::MAX)
+    }
+}

@@ -1,0 +1,78 @@
+//! One open stream as Server-Sent Events: a [`Subscription`]'s events, `lagged`
+//! for what it missed, `end` when the session is gone (deleted, or found expired
+//! by the periodic check), and nothing more once the server stops.
+
+use std::convert::Infallible;
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
+use futures_util::Stream;
+
+use super::hub::{Hub, Out, Subscription};
+use super::settings::KEEP_ALIVE;
+use crate::server::store::{SessionId, SessionStore};
+use crate::wire::{EndReason, LaggedEvent};
+
+/// What a stream needs besides its subscription.
+pub struct Watch {
+    pub id: SessionId,
+    pub hub: Arc<Hub>,
+    pub store: Arc<dyn SessionStore>,
+    /// How often to check that the session has not expired.
+    pub expiry_check: Duration,
+    pub stopping: tokio::sync::watch::Receiver<bool>,
+}
+
+/// The SSE response of `subscription`, with keep-alive comments.
+pub fn sse(
+    subscription: Subscription,
+    watch: Watch,
+) -> Sse<impl Stream<Item = Result<SseEvent, Infallible>>> {
+    let stream = futures_util::stream::unfold(
+        (subscription, watch, None::<tokio::time::Interval>),
+        |(mut sub, mut watch, ticks)| async move {
+            let mut ticks = ticks.unwrap_or_else(|| {
+                let mut t = tokio::time::interval_at(
+                    tokio::time::Instant::now() + watch.expiry_check,
+                    watch.expiry_check,
+                );
+                t.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+                t
+            });
+            loop {
+                tokio::select! {
+                    out = sub.next() => {
+                        let out = out?;
+                        return Some((Ok(to_sse(&out)), (sub, watch, Some(ticks))));
+                    }
+                    _ = ticks.tick() => {
+                        // Not `get`: that would renew the session it watches.
+                        if let Ok(false) = watch.store.exists(watch.id).await {
+                            watch.hub.end_here(watch.id, EndReason::Expired);
+                        }
+                    }
+                    () = stopped(&mut watch.stopping) => return None,
+                }
+            }
+        },
+    );
+    Sse::new(stream).keep_alive(KeepAlive::new().interval(KEEP_ALIVE))
+}
+
+/// Completes once the server stops (at once if it has).
+async fn stopped(stopping: &mut tokio::sync::watch::Receiver<bool>) {
+    let _ = stopping.wait_for(|stopping| *stopping).await;
+}
+
+fn to_sse(out: &Out) -> SseEvent {
+    match out {
+        Out::Event(e) => SseEvent::default()
+            .id(e.seq.to_string())
+            .event(e.kind.name())
+            .data(&*e.data),
+        Out::Lagged(skipped) => SseEvent::default()
+            .event("lagged")
+            .data(serde_json::to_string(&LaggedEvent { skipped: *skipped }).unwrap_or_default()),
+    }
+}
