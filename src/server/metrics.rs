@@ -48,11 +48,12 @@ const BUCKETS: [f64; 14] = [
 
 /// The route templates a `route` label may name: the route table's, the
 /// documentation's and the dashboard's.
-pub const ROUTES: [&str; 14] = [
+pub const ROUTES: [&str; 15] = [
     "/v1/sessions",
     "/v1/sessions/{id}",
     "/v1/sessions/{id}/observations",
     "/v1/sessions/{id}/plan",
+    "/v1/sessions/{id}/events",
     "/healthz",
     "/readyz",
     "/metrics",

@@ -5,6 +5,7 @@ mod cancel;
 mod connections;
 mod cors;
 mod end_to_end;
+mod events;
 mod failures;
 mod hardening;
 mod helpers;
