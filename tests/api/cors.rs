@@ -12,7 +12,10 @@ fn preflight() -> Vec<(&'static str, &'static str)> {
     vec![
         ("origin", ORIGIN),
         ("access-control-request-method", "POST"),
-        ("access-control-request-headers", "authorization, content-type"),
+        (
+            "access-control-request-headers",
+            "authorization, content-type",
+        ),
     ]
 }
 
@@ -25,7 +28,12 @@ async fn without_cors_origins_there_are_no_cors_headers() {
     r.problem(StatusCode::METHOD_NOT_ALLOWED);
     assert!(r.header("access-control-allow-origin").is_none());
     let r = app
-        .request_with(Method::GET, "/v1/sessions", &[("origin", ORIGIN)], Body::empty())
+        .request_with(
+            Method::GET,
+            "/v1/sessions",
+            &[("origin", ORIGIN)],
+            Body::empty(),
+        )
         .await;
     assert_eq!(r.status, StatusCode::OK);
     assert!(r.header("access-control-allow-origin").is_none());
@@ -43,7 +51,10 @@ async fn an_allowed_origin_gets_its_preflight_answered_even_with_api_keys() {
     assert!(r.status.is_success(), "{}: {}", r.status, r.text());
     assert_eq!(r.header("access-control-allow-origin"), Some(ORIGIN));
     let methods = r.header("access-control-allow-methods").expect("methods");
-    assert!(methods.contains("POST") && methods.contains("DELETE"), "{methods}");
+    assert!(
+        methods.contains("POST") && methods.contains("DELETE"),
+        "{methods}"
+    );
     let headers = r.header("access-control-allow-headers").expect("headers");
     assert!(headers.contains("authorization"), "{headers}");
     // The real request still needs its key; its answer carries the CORS headers.
@@ -75,10 +86,21 @@ async fn an_allowed_origin_gets_its_preflight_answered_even_with_api_keys() {
 #[test]
 fn cors_origins_must_be_origins() {
     use coax::server::cors::parse_origin;
-    for ok in ["*", "https://a.example", "http://localhost:3000", "http://[::1]:8080"] {
+    for ok in [
+        "*",
+        "https://a.example",
+        "http://localhost:3000",
+        "http://[::1]:8080",
+    ] {
         assert_eq!(parse_origin(ok).as_deref(), Ok(ok));
     }
-    for bad in ["a.example", "https://a.example/", "https://a.example/ui", "ftp://a", "https://"] {
+    for bad in [
+        "a.example",
+        "https://a.example/",
+        "https://a.example/ui",
+        "ftp://a",
+        "https://",
+    ] {
         assert!(parse_origin(bad).is_err(), "{bad}");
     }
 }

@@ -14,9 +14,7 @@ const KEY_B: &str = "listing-key-of-tenant-b-56789";
 
 fn app_with_keys() -> TestApp {
     let mut s = settings();
-    s.access.api_keys_file = Some(keys_file(&format!(
-        "tenant-a:{KEY_A}\ntenant-b:{KEY_B}\n"
-    )));
+    s.access.api_keys_file = Some(keys_file(&format!("tenant-a:{KEY_A}\ntenant-b:{KEY_B}\n")));
     TestApp::with(s, std::time::Duration::from_secs(3600))
 }
 
@@ -59,7 +57,9 @@ fn now() -> chrono::DateTime<chrono::Utc> {
 }
 
 fn parse_time(text: &Value) -> chrono::DateTime<chrono::Utc> {
-    let text = text.as_str().unwrap_or_else(|| panic!("not a string: {text}"));
+    let text = text
+        .as_str()
+        .unwrap_or_else(|| panic!("not a string: {text}"));
     assert!(text.ends_with('Z'), "UTC: {text}");
     chrono::DateTime::parse_from_rfc3339(text)
         .unwrap_or_else(|e| panic!("{text}: {e}"))
@@ -77,11 +77,18 @@ async fn the_listing_pages_through_a_tenants_sessions_newest_first_and_only_its_
         }
     }
     let listed = all_pages(&app, KEY_A, 3).await;
-    let ids: Vec<&str> = listed.iter().map(|s| s["id"].as_str().expect("id")).collect();
+    let ids: Vec<&str> = listed
+        .iter()
+        .map(|s| s["id"].as_str().expect("id"))
+        .collect();
     assert_eq!(ids.len(), 7, "{listed:?}");
     assert_eq!(
         ids.iter().collect::<HashSet<_>>(),
-        mine.iter().map(String::as_str).collect::<HashSet<_>>().iter().collect(),
+        mine.iter()
+            .map(String::as_str)
+            .collect::<HashSet<_>>()
+            .iter()
+            .collect(),
         "exactly tenant a's sessions"
     );
     // Newest first: creation times never increase down the list.
@@ -94,7 +101,9 @@ async fn the_listing_pages_through_a_tenants_sessions_newest_first_and_only_its_
     }
     let b = all_pages(&app, KEY_B, 50).await;
     assert_eq!(b.len(), 3);
-    assert!(b.iter().all(|s| !mine.iter().any(|m| m == s["id"].as_str().unwrap())));
+    assert!(b
+        .iter()
+        .all(|s| !mine.iter().any(|m| m == s["id"].as_str().unwrap())));
 }
 
 #[tokio::test]
@@ -102,7 +111,10 @@ async fn a_listed_session_has_its_steps_last_step_and_expiry() {
     let app = TestApp::new();
     let id = app.create_session(&config()).await;
     let idle = app.create_session(&config()).await;
-    assert_eq!(app.observe(&id, &observation(4, 1)).await.status, StatusCode::OK);
+    assert_eq!(
+        app.observe(&id, &observation(4, 1)).await.status,
+        StatusCode::OK
+    );
     let r = app.get("/v1/sessions").await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text());
     let page = r.json();
@@ -161,10 +173,16 @@ async fn a_cursor_from_another_page_never_repeats_a_session() {
     }
     let first = app.get("/v1/sessions?limit=2").await.json();
     let cursor = first["next_cursor"].as_str().expect("more").to_string();
-    let second = app.get(&format!("/v1/sessions?limit=2&cursor={cursor}")).await.json();
+    let second = app
+        .get(&format!("/v1/sessions?limit=2&cursor={cursor}"))
+        .await
+        .json();
     // A session created after the first page sorts before the cursor: not on later pages.
     let newer = app.create_session(&config()).await;
-    let rest = app.get(&format!("/v1/sessions?limit=50&cursor={cursor}")).await.json();
+    let rest = app
+        .get(&format!("/v1/sessions?limit=50&cursor={cursor}"))
+        .await
+        .json();
     let ids = |p: &Value| -> Vec<String> {
         p["sessions"]
             .as_array()
@@ -226,5 +244,8 @@ async fn the_view_names_every_hypothesis_in_the_beliefs_order_with_created_and_e
         .max_by(|&a, &b| belief[a].total_cmp(&belief[b]))
         .unwrap();
     assert_eq!(view["hypotheses"][best]["values"], view["estimate"]["map"]);
-    assert_eq!(view["hypotheses"][best]["model"], view["estimate"]["map_model"]);
+    assert_eq!(
+        view["hypotheses"][best]["model"],
+        view["estimate"]["map_model"]
+    );
 }

@@ -46,7 +46,10 @@ async fn stderr_of(format: &str) -> String {
         .await
         .expect("create");
     assert_eq!(r.status(), 201);
-    let id = r.json::<Value>().await.expect("json")["id"].as_str().unwrap().to_string();
+    let id = r.json::<Value>().await.expect("json")["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
     let r = client
         .get(format!("{base}/v1/sessions/{id}/nothing"))
         .header("x-request-id", "log-test-missing")
@@ -60,8 +63,20 @@ async fn stderr_of(format: &str) -> String {
     let _ = server.0.wait();
     let mut out = String::new();
     let mut err = String::new();
-    server.0.stdout.take().unwrap().read_to_string(&mut out).unwrap();
-    server.0.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    server
+        .0
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut out)
+        .unwrap();
+    server
+        .0
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
     assert_eq!(out, "", "logs go to stderr");
     err
 }
@@ -75,14 +90,22 @@ async fn text_logs_have_one_uncoloured_line_per_request_with_its_id() {
         .find(|l| l.contains("log-test-create") && l.contains("finished processing request"))
         .unwrap_or_else(|| panic!("no request line:\n{log}"));
     assert!(line.contains(" INFO "), "{line}");
-    for part in ["method=POST", "route=\"/v1/sessions\"", "status=201", "latency="] {
+    for part in [
+        "method=POST",
+        "route=\"/v1/sessions\"",
+        "status=201",
+        "latency=",
+    ] {
         assert!(line.contains(part), "{part} in {line}");
     }
     let line = log
         .lines()
         .find(|l| l.contains("log-test-missing") && l.contains("finished processing request"))
         .unwrap_or_else(|| panic!("no line for the 404:\n{log}"));
-    assert!(line.contains("status=404") && line.contains("route=\"unmatched\""), "{line}");
+    assert!(
+        line.contains("status=404") && line.contains("route=\"unmatched\""),
+        "{line}"
+    );
 }
 
 #[tokio::test]

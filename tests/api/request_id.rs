@@ -14,24 +14,61 @@ async fn a_clients_request_id_is_echoed_on_successes_and_errors() {
     let app = TestApp::new();
     let id = app.create_session(&config()).await;
     for (method, uri, body, status) in [
-        (Method::GET, format!("/v1/sessions/{id}"), "", StatusCode::OK),
-        (Method::GET, "/v1/sessions/nope".to_string(), "", StatusCode::NOT_FOUND),
-        (Method::POST, "/v1/sessions".to_string(), "{", StatusCode::BAD_REQUEST),
-        (Method::POST, "/v1/sessions".to_string(), "{}", StatusCode::UNPROCESSABLE_ENTITY),
-        (Method::PUT, "/v1/sessions".to_string(), "", StatusCode::METHOD_NOT_ALLOWED),
-        (Method::GET, "/nowhere".to_string(), "", StatusCode::NOT_FOUND),
+        (
+            Method::GET,
+            format!("/v1/sessions/{id}"),
+            "",
+            StatusCode::OK,
+        ),
+        (
+            Method::GET,
+            "/v1/sessions/nope".to_string(),
+            "",
+            StatusCode::NOT_FOUND,
+        ),
+        (
+            Method::POST,
+            "/v1/sessions".to_string(),
+            "{",
+            StatusCode::BAD_REQUEST,
+        ),
+        (
+            Method::POST,
+            "/v1/sessions".to_string(),
+            "{}",
+            StatusCode::UNPROCESSABLE_ENTITY,
+        ),
+        (
+            Method::PUT,
+            "/v1/sessions".to_string(),
+            "",
+            StatusCode::METHOD_NOT_ALLOWED,
+        ),
+        (
+            Method::GET,
+            "/nowhere".to_string(),
+            "",
+            StatusCode::NOT_FOUND,
+        ),
         (Method::GET, "/healthz".to_string(), "", StatusCode::OK),
     ] {
         let r = app
             .request_with(
                 method.clone(),
                 &uri,
-                &[("x-request-id", "trace-42.abc_DEF"), ("content-type", "application/json")],
+                &[
+                    ("x-request-id", "trace-42.abc_DEF"),
+                    ("content-type", "application/json"),
+                ],
                 Body::from(body),
             )
             .await;
         assert_eq!(r.status, status, "{method} {uri}: {}", r.text());
-        assert_eq!(r.header("x-request-id"), Some("trace-42.abc_DEF"), "{method} {uri}");
+        assert_eq!(
+            r.header("x-request-id"),
+            Some("trace-42.abc_DEF"),
+            "{method} {uri}"
+        );
     }
 }
 
@@ -40,8 +77,15 @@ async fn without_a_usable_request_id_the_server_makes_one() {
     let app = TestApp::new();
     let long = "x".repeat(129);
     let mut seen = Vec::new();
-    for given in [None, Some(""), Some("has space"), Some(long.as_str()), Some("tab\there")] {
-        let headers: Vec<(&str, &str)> = given.map(|g| vec![("x-request-id", g)]).unwrap_or_default();
+    for given in [
+        None,
+        Some(""),
+        Some("has space"),
+        Some(long.as_str()),
+        Some("tab\there"),
+    ] {
+        let headers: Vec<(&str, &str)> =
+            given.map(|g| vec![("x-request-id", g)]).unwrap_or_default();
         let r = app
             .request_with(Method::GET, "/v1/sessions/nope", &headers, Body::empty())
             .await;
@@ -56,7 +100,12 @@ async fn without_a_usable_request_id_the_server_makes_one() {
     // 128 visible characters are kept.
     let max = "y".repeat(128);
     let r = app
-        .request_with(Method::GET, "/healthz", &[("x-request-id", &max)], Body::empty())
+        .request_with(
+            Method::GET,
+            "/healthz",
+            &[("x-request-id", &max)],
+            Body::empty(),
+        )
         .await;
     assert_eq!(r.header("x-request-id"), Some(max.as_str()));
 }

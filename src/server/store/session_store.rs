@@ -49,7 +49,11 @@ pub trait SessionStore: Send + Sync + 'static {
     /// renews no session: listing is not using.
     fn list<'a>(&'a self, tenant: &'a Tenant, page: ListPage) -> StoreFuture<'a, Listing> {
         let _ = (tenant, page);
-        Box::pin(async { Err(StoreError::Backend("this store cannot list sessions".into())) })
+        Box::pin(async {
+            Err(StoreError::Backend(
+                "this store cannot list sessions".into(),
+            ))
+        })
     }
 
     /// Whether the session is live, without renewing it (an event stream's check

@@ -63,7 +63,10 @@ pub fn decode_state(state: &[u8]) -> Result<StoredState, StoreError> {
     if rest.len() % 8 != 0 {
         return Err(corrupt("belief is not a whole number of f64"));
     }
-    let belief = rest.chunks_exact(8).map(|b| f64::from_bits(word(b))).collect();
+    let belief = rest
+        .chunks_exact(8)
+        .map(|b| f64::from_bits(word(b)))
+        .collect();
     Ok(StoredState {
         belief,
         observations: head.observations,

@@ -60,9 +60,9 @@ use super::{
     ListPage, Listing, OpenError, Record, SessionId, SessionStore, SessionSummary, StoreError,
     StoreFuture, StoreSettings, StoredState, Update, UpdateSite, ValidConfig,
 };
-use crate::server::tenant::Tenant;
 use crate::limits::Limits;
 use crate::server::retry_after::retry_after_secs;
+use crate::server::tenant::Tenant;
 
 /// Tries of one update before it is refused as [`StoreError::Contended`].
 pub const MAX_ATTEMPTS: u32 = 32;
