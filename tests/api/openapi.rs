@@ -33,8 +33,9 @@ async fn the_served_openapi_document_equals_the_committed_one() {
 
 /// Every operation of the route table, and nothing else: a route added to the table
 /// without being listed here fails this test, so it cannot go unchecked.
-const OPERATIONS: [(&str, &str); 9] = [
+const OPERATIONS: [(&str, &str); 10] = [
     ("/v1/sessions", "post"),
+    ("/v1/sessions", "get"),
     ("/v1/sessions/{id}", "get"),
     ("/v1/sessions/{id}", "delete"),
     ("/v1/sessions/{id}/observations", "post"),
