@@ -5,6 +5,7 @@
 //!   document are both built, and one module per resource;
 //! - [`extract`]: the JSON extractor; [`error`]: the problem-document error type;
 //! - [`store`]: the [`SessionStore`] trait and its backends (in-process, Redis);
+//! - [`events`]: the event stream of a session (Server-Sent Events);
 //! - [`tenant`]: who owns a session; [`access`]: API keys and rate limits;
 //!   [`tenant_sessions`]: what each tenant holds; [`owned_sessions`]: the store as
 //!   one tenant sees it;
@@ -24,6 +25,7 @@ pub mod cors;
 pub mod deadline;
 pub mod embedded;
 pub mod error;
+pub mod events;
 pub mod extract;
 pub mod healthcheck;
 pub mod logging;
@@ -40,6 +42,7 @@ pub mod store;
 pub mod tenant;
 pub mod tenant_sessions;
 pub mod timestamp;
+pub mod ui;
 
 use std::io;
 use std::net::SocketAddr;
@@ -107,6 +110,8 @@ pub struct AppState {
     /// `true` once the server stops: running plans are abandoned (503), so that
     /// SIGTERM ends the process within seconds.
     pub stopping: Arc<tokio::sync::watch::Sender<bool>>,
+    /// The event streams: watched sessions' recent events and the open streams.
+    pub events: Arc<events::Hub>,
 }
 
 impl AppState {
@@ -144,6 +149,12 @@ impl AppState {
         let plan_limit = usize::try_from(settings.max_queued_plans)
             .unwrap_or(usize::MAX)
             .min(Semaphore::MAX_PERMITS);
+        let redis = match &settings.store {
+            StoreSpec::Redis(url) => Some((url.as_str(), settings.store_timeout())),
+            StoreSpec::Memory => None,
+        };
+        let events = events::Hub::new(&settings.streams, settings.session_ttl(), redis)
+            .map_err(store::OpenError::from)?;
         let planner = Planner::new(PlannerConfig::from_limits(
             &limits,
             settings.planner_threads(),
@@ -163,6 +174,7 @@ impl AppState {
             plan_limit,
             cors: cors::layer(&settings.cors_origins),
             stopping: Arc::new(tokio::sync::watch::Sender::new(false)),
+            events,
         })
     }
 
@@ -177,7 +189,8 @@ impl AppState {
     }
 }
 
-/// The whole service: the route table, `/openapi.json`, `/docs`, and the middleware
+/// The whole service: the route table, `/openapi.json`, `/docs`, the dashboard `/ui`
+/// ([`ui`]), and the middleware
 /// (metrics, one tracing span per request, timeout, body limit, problem bodies for
 /// errors raised outside the handlers).
 pub fn app(state: AppState) -> Router {
@@ -190,6 +203,7 @@ pub fn app(state: AppState) -> Router {
     let (router, api) = routes::router(state);
     let router = router
         .merge(SwaggerUi::new("/docs").url("/openapi.json", api))
+        .merge(ui::router())
         .fallback(|| async {
             error::problem_response(&error::problem(
                 StatusCode::NOT_FOUND,

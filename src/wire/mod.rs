@@ -6,6 +6,7 @@
 //! replaced by its default.
 
 mod config;
+mod events;
 mod observation;
 mod plan;
 mod problem;
@@ -22,6 +23,7 @@ pub use config::{
     HumanModels, ParameterGrid, ParameterName, Prior, PriorName, RobotConfig, SessionConfig,
     SpeedBand,
 };
+pub use events::{EndEvent, EndReason, LaggedEvent, ObservationEvent, PlanEvent};
 pub use observation::{
     Estimate, Observation, ObservationBatch, ObservationRequest, ObservationResponse, TrafficState,
     VehicleRole, VehicleState,
