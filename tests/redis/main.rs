@@ -6,6 +6,7 @@
 //! processes. `redis-server` must be on `PATH` (or named by `COAX_REDIS_SERVER`):
 //! without it these tests fail, they do not skip.
 
+mod events;
 mod helpers;
 mod outage;
 mod replicas;
