@@ -2,7 +2,7 @@
 # The measurements in loadtests/README.md: the release `coax` server and the load
 # generator as two processes on loopback, a fresh server per run, each run ≤ 60 s.
 #
-#   loadtests/measure.sh paced|unpaced|held|knee|all
+#   loadtests/measure.sh paced|unpaced|held|knee|streams|all
 #
 # Reports (JSON + Markdown) go to $OUT (default loadtests/results). Build first:
 #   cargo build --release -j1 -p coax -p coax-loadtests --bins
@@ -93,11 +93,41 @@ knee() {
     done
 }
 
+# The cost of the event streams to the observation path: the same fleet without and
+# with one stream reader per session (--streams), interleaved A B A B in one run so
+# the machine's other load falls on both alike. Unpaced (the observation rate the
+# server reaches) and, unless STREAMS_UNPACED_ONLY=1, the paced fleet of 1000
+# (alone with STREAMS_PACED_ONLY=1).
+streams() {
+    local limits=(--max-streams 4096 --max-streams-per-tenant 4096)
+    local rounds="1 2"
+    [ "${STREAMS_PACED_ONLY:-0}" = 1 ] && rounds=""
+    for round in $rounds; do
+        for mode in without with; do
+            local flag=()
+            [ "$mode" = with ] && flag=(--streams)
+            start_server "${limits[@]}"
+            load --label "streams-unpaced-64-$mode-$round" --users 64 --pacing unpaced \
+                --ramp-up 2 --run-time 15 "${flag[@]}"
+            stop_server
+        done
+    done
+    [ "${STREAMS_UNPACED_ONLY:-0}" = 1 ] && return 0
+    for mode in without with; do
+        local flag=()
+        [ "$mode" = with ] && flag=(--streams)
+        start_server "${limits[@]}"
+        load --label "streams-paced-1000-$mode" --users 1000 --ramp-up 10 --run-time 20 "${flag[@]}"
+        stop_server
+    done
+}
+
 case "${1:-all}" in
     paced) paced ;;
     unpaced) unpaced ;;
     held) held ;;
     knee) knee ;;
+    streams) streams ;;
     all) paced; unpaced; held; knee ;;
-    *) echo "usage: $0 paced|unpaced|held|knee|all"; exit 2 ;;
+    *) echo "usage: $0 paced|unpaced|held|knee|streams|all"; exit 2 ;;
 esac

@@ -67,6 +67,10 @@ struct Args {
     /// Each robot reads its belief every this many steps (0: only the final check).
     #[arg(long, default_value_t = 50)]
     read_every: u64,
+    /// Each robot also holds its session's event stream open and reads it
+    /// (`GET /v1/sessions/{id}/events`), as a dashboard watching every robot would.
+    #[arg(long)]
+    streams: bool,
     /// |Φ|: values of the desired_velocity grid (0–36 m/s).
     #[arg(long, default_value_t = 30)]
     hypotheses: u64,
@@ -111,6 +115,7 @@ impl Args {
             plan_horizon: self.plan_horizon,
             plan_hold: self.plan_hold,
             read_every: self.read_every,
+            streams: self.streams,
             hypotheses: self.hypotheses,
             users: self.users,
         }

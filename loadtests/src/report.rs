@@ -126,6 +126,13 @@ impl Report {
             c.late_steps,
             c.plans
         );
+        if self.fleet.streams {
+            let _ = writeln!(
+                md,
+                "Event streams: {} opened, {} failed; {} observation events read.\n",
+                c.streams_opened, c.stream_failures, c.stream_observations
+            );
+        }
         for (who, p) in [
             ("server", &self.server),
             ("load generator", &self.load_generator),

@@ -45,6 +45,8 @@ pub struct FleetPlan {
     pub plan_hold: u64,
     /// A robot reads its session every this many steps (0: only at the end).
     pub read_every: u64,
+    /// Each robot reads its session's event stream.
+    pub streams: bool,
     /// |Φ|: the desired_velocity grid's size.
     pub hypotheses: u64,
     /// Robots in the fleet: the steady window starts once each has its session.
@@ -94,6 +96,12 @@ pub struct Checks {
     /// Paced steps that started more than one period late (the generator fell behind).
     pub late_steps: AtomicU64,
     pub plans: AtomicU64,
+    /// Event streams answered 200 (`--streams`).
+    pub streams_opened: AtomicU64,
+    /// Event streams refused or broken before their session's `end`.
+    pub stream_failures: AtomicU64,
+    /// `observation` events read from the streams.
+    pub stream_observations: AtomicU64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -110,6 +118,9 @@ pub struct ChecksSummary {
     pub doubled_updates: u64,
     pub late_steps: u64,
     pub plans: u64,
+    pub streams_opened: u64,
+    pub stream_failures: u64,
+    pub stream_observations: u64,
 }
 
 impl Checks {
@@ -127,6 +138,9 @@ impl Checks {
             doubled_updates: n(&self.doubled_updates),
             late_steps: n(&self.late_steps),
             plans: n(&self.plans),
+            streams_opened: n(&self.streams_opened),
+            stream_failures: n(&self.stream_failures),
+            stream_observations: n(&self.stream_observations),
         }
     }
 }
@@ -135,6 +149,7 @@ impl ChecksSummary {
     /// Whether every check passed (late steps are reported, not failed on).
     pub fn passed(&self) -> bool {
         self.create_failures == 0
+            && self.stream_failures == 0
             && self.wrong_acks == 0
             && self.read_mismatches == 0
             && self.lost_updates == 0
@@ -158,6 +173,8 @@ pub struct Fleet {
     stopping: OnceLock<Instant>,
     pub stats: Stats,
     pub checks: Checks,
+    /// The event streams' client (`--streams`): goose's own records whole requests.
+    streams: reqwest::Client,
 }
 
 static FLEET: OnceLock<Arc<Fleet>> = OnceLock::new();
@@ -176,6 +193,7 @@ impl Fleet {
             stopping: OnceLock::new(),
             stats: Stats::default(),
             checks: Checks::default(),
+            streams: reqwest::Client::new(),
         });
         assert!(
             FLEET.set(Arc::clone(&fleet)).is_ok(),
@@ -363,6 +381,10 @@ async fn create(user: &mut GooseUser) -> TransactionResult {
         .checks
         .sessions_created
         .fetch_add(1, Ordering::Relaxed);
+    if fleet.plan.streams {
+        let url = format!("{}v1/sessions/{}/events", user.base_url, view.id);
+        tokio::spawn(read_stream(fleet.streams.clone(), url));
+    }
     let period = Duration::from_secs_f64(1.0 / fleet.plan.step_hz);
     let phase = (ordinal as f64 * PHASE_STEP).fract();
     put_robot(
@@ -378,6 +400,43 @@ async fn create(user: &mut GooseUser) -> TransactionResult {
         },
     );
     Ok(())
+}
+
+/// Reads one event stream until its session's `end`, counting observation events.
+async fn read_stream(client: reqwest::Client, url: String) {
+    let checks = &Fleet::get().checks;
+    let mut response = match client.get(&url).send().await {
+        Ok(r) if r.status() == 200 => r,
+        _ => {
+            checks.stream_failures.fetch_add(1, Ordering::Relaxed);
+            return;
+        }
+    };
+    checks.streams_opened.fetch_add(1, Ordering::Relaxed);
+    // The tail of the last chunk, so that a marker split across chunks counts once.
+    let mut carry: Vec<u8> = Vec::new();
+    const MARK: &[u8] = b"event: observation";
+    const END: &[u8] = b"event: end";
+    let mut ended = false;
+    loop {
+        match response.chunk().await {
+            Ok(Some(chunk)) => {
+                carry.extend_from_slice(&chunk);
+                let count = carry.windows(MARK.len()).filter(|w| *w == MARK).count();
+                checks
+                    .stream_observations
+                    .fetch_add(count as u64, Ordering::Relaxed);
+                ended |= carry.windows(END.len()).any(|w| w == END);
+                let keep = carry.len().min(MARK.len() - 1);
+                carry.drain(..carry.len() - keep);
+            }
+            Ok(None) if ended => return,
+            Ok(None) | Err(_) => {
+                checks.stream_failures.fetch_add(1, Ordering::Relaxed);
+                return;
+            }
+        }
+    }
 }
 
 /// One step: observe, maybe plan, maybe read.
@@ -583,6 +642,7 @@ mod tests {
             plan_horizon: 3,
             plan_hold: 5,
             read_every: 50,
+            streams: false,
             hypotheses: 30,
             users: 1,
         }
