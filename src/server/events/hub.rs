@@ -15,37 +15,13 @@ use std::sync::{Arc, Weak};
 use parking_lot::{Mutex, RwLock};
 use tokio::sync::watch;
 
-use super::redis::Fanout;
+pub use super::kind::Kind;
+use super::redis::{Deliver, Fanout};
 use super::settings::StreamSettings;
 use crate::server::error::ApiError;
 use crate::server::store::SessionId;
 use crate::server::tenant::Tenant;
 use crate::wire::{EndEvent, EndReason};
-
-/// The kinds of event a session publishes (`lagged` is a reader's own).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
-    Observation,
-    Plan,
-    End,
-}
-
-impl Kind {
-    /// The SSE `event:` name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Observation => "observation",
-            Self::Plan => "plan",
-            Self::End => "end",
-        }
-    }
-
-    pub fn parse(name: &str) -> Option<Self> {
-        [Self::Observation, Self::Plan, Self::End]
-            .into_iter()
-            .find(|k| k.name() == name)
-    }
-}
 
 /// One numbered event: its JSON data is serialised once, whatever the readers.
 #[derive(Debug)]
@@ -72,7 +48,7 @@ pub struct Channel {
     /// The last number pushed: readers wait on its changes.
     latest: watch::Sender<u64>,
     /// With the Redis fan-out: subscribed, and the session's current number read.
-    pub(super) ready: tokio::sync::OnceCell<()>,
+    ready: tokio::sync::OnceCell<()>,
 }
 
 impl Channel {
@@ -119,7 +95,7 @@ impl Channel {
 
     /// Raises the next number to `next` (the Redis fan-out's count of the session's
     /// events so far).
-    pub(super) fn advance_to(&self, next: u64) {
+    fn advance_to(&self, next: u64) {
         let mut ring = self.ring.lock();
         ring.next_seq = ring.next_seq.max(next);
     }
@@ -184,7 +160,8 @@ impl Hub {
             None => None,
         };
         Ok(Arc::new_cyclic(|hub: &Weak<Hub>| {
-            let fanout = fanout.map(|f| f.with_hub(hub.clone()));
+            let hub: Weak<dyn Deliver> = hub.clone();
+            let fanout = fanout.map(|f| f.with_hub(hub));
             Self {
                 channels: RwLock::default(),
                 counts: Mutex::default(),
@@ -240,7 +217,7 @@ impl Hub {
 
     /// Puts an event into the channel of `id`, if it is watched here; an `end`
     /// removes the channel.
-    pub(super) fn deliver(&self, id: SessionId, seq: Option<u64>, kind: Kind, data: Box<str>) {
+    fn deliver(&self, id: SessionId, seq: Option<u64>, kind: Kind, data: Box<str>) {
         let Some(channel) = self.channels.read().get(&id).cloned() else {
             return;
         };
@@ -274,7 +251,11 @@ impl Hub {
         if let Some(fanout) = &self.fanout {
             if let Err(e) = channel
                 .ready
-                .get_or_try_init(|| fanout.subscribe(id, &channel))
+                .get_or_try_init(|| async {
+                    let count = fanout.subscribe(id).await?;
+                    channel.advance_to(count + 1);
+                    Ok::<_, crate::server::store::StoreError>(())
+                })
                 .await
             {
                 self.remove(id, &channel);
@@ -356,11 +337,6 @@ impl Hub {
     /// How often an open stream checks that its session has not expired.
     pub fn expiry_check(&self) -> std::time::Duration {
         self.expiry_check
-    }
-
-    /// The sessions watched here.
-    pub(super) fn watched_ids(&self) -> Vec<SessionId> {
-        self.channels.read().keys().copied().collect()
     }
 
     /// Open streams, all tenants.
@@ -461,5 +437,15 @@ impl Subscription {
         }
         // Ended without an `end` this reader could still take.
         self.done |= ring.ended && self.pending.is_empty();
+    }
+}
+
+impl Deliver for Hub {
+    fn deliver(&self, id: SessionId, seq: u64, kind: Kind, data: Box<str>) {
+        Hub::deliver(self, id, Some(seq), kind, data);
+    }
+
+    fn watched_ids(&self) -> Vec<SessionId> {
+        self.channels.read().keys().copied().collect()
     }
 }

@@ -8,12 +8,13 @@
 //!   events;
 //! - [`redis`]: with `--store redis`, the events through Redis pub/sub, so that a
 //!   stream on one replica sees what every replica answers;
-//! - [`settings`]: the flags.
+//! - [`kind`]: the kinds of event; [`settings`]: the flags.
 //!
 //! Only changes that committed are published (the route answered 2xx), after the
 //! commit, and publishing never waits for a reader.
 
 pub mod hub;
+pub mod kind;
 pub mod publish;
 pub mod redis;
 pub mod settings;

@@ -25,7 +25,7 @@ use ::redis::Script;
 use futures_util::StreamExt;
 use tokio::sync::mpsc;
 
-use super::hub::{Channel, Hub, Kind};
+use super::kind::Kind;
 use crate::server::store::{SessionId, StoreError};
 
 /// Events waiting for the relay, per process; past it an event is dropped.
@@ -54,12 +54,21 @@ return n
     )
 });
 
+/// Where received events go: the hub (a trait, so that this module does not
+/// import the hub that holds it).
+pub trait Deliver: Send + Sync {
+    /// An event numbered `seq` of session `id`.
+    fn deliver(&self, id: SessionId, seq: u64, kind: Kind, data: Box<str>);
+    /// The sessions watched here, to resubscribe after a lost connection.
+    fn watched_ids(&self) -> Vec<SessionId>;
+}
+
 struct Outgoing {
     id: SessionId,
     message: String,
 }
 
-/// The Redis side of a [`Hub`] (see the module documentation).
+/// The Redis side of the event hub (see the module documentation).
 pub struct Fanout {
     connection: ConnectionManager,
     queue: mpsc::Sender<Outgoing>,
@@ -75,7 +84,7 @@ struct PubSub {
     client: ::redis::Client,
     /// The subscribing half, while connected.
     sink: tokio::sync::Mutex<Option<PubSubSink>>,
-    hub: Weak<Hub>,
+    hub: Weak<dyn Deliver>,
     timeout: Duration,
 }
 
@@ -97,7 +106,7 @@ impl Fanout {
             pubsub: Arc::new(PubSub {
                 client,
                 sink: tokio::sync::Mutex::default(),
-                hub: Weak::new(),
+                hub: Weak::<Nobody>::new(),
                 timeout,
             }),
             ttl,
@@ -105,7 +114,7 @@ impl Fanout {
         })
     }
 
-    pub(super) fn with_hub(mut self, hub: Weak<Hub>) -> Self {
+    pub(super) fn with_hub(mut self, hub: Weak<dyn Deliver>) -> Self {
         if let Some(pubsub) = Arc::get_mut(&mut self.pubsub) {
             pubsub.hub = hub;
         }
@@ -127,13 +136,8 @@ impl Fanout {
         }
     }
 
-    /// Subscribes to the events of `id` and sets `channel`'s next number from the
-    /// session's counter.
-    pub(super) async fn subscribe(
-        &self,
-        id: SessionId,
-        channel: &Channel,
-    ) -> Result<(), StoreError> {
+    /// Subscribes to the events of `id`; returns how many the session has had.
+    pub(super) async fn subscribe(&self, id: SessionId) -> Result<u64, StoreError> {
         let unavailable = |e: ::redis::RedisError| StoreError::Unavailable(e.to_string());
         let mut sink = self.pubsub.connected_sink().await?;
         tokio::time::timeout(self.timeout, sink.subscribe(channel_name(id)))
@@ -149,8 +153,7 @@ impl Fanout {
         .await
         .map_err(|_| StoreError::Unavailable("Redis did not answer".into()))?
         .map_err(unavailable)?;
-        channel.advance_to(count.unwrap_or(0) + 1);
-        Ok(())
+        Ok(count.unwrap_or(0))
     }
 
     /// Stops receiving the events of `id` (its channel is gone).
@@ -208,7 +211,7 @@ impl PubSub {
                     tracing::warn!(session = %id, "an event from Redis does not parse");
                     continue;
                 };
-                hub.deliver(id, Some(seq), kind, data.into());
+                hub.deliver(id, seq, kind, data.into());
             }
             tracing::warn!("the Redis pub/sub connection of the event streams was lost");
             self.sink.lock().await.take();
@@ -216,7 +219,7 @@ impl PubSub {
                 let Some(hub) = self.hub.upgrade() else {
                     return;
                 };
-                match self.reconnect(&hub).await {
+                match self.reconnect(&*hub).await {
                     Ok(Some(stream)) => break stream,
                     // Another task connected meanwhile and receives now.
                     Ok(None) => return,
@@ -232,7 +235,10 @@ impl PubSub {
 
     /// Connects and subscribes every channel watched here; `None` when another
     /// task has connected already (its sink is then used to resubscribe).
-    async fn reconnect(&self, hub: &Hub) -> Result<Option<::redis::aio::PubSubStream>, StoreError> {
+    async fn reconnect(
+        &self,
+        hub: &dyn Deliver,
+    ) -> Result<Option<::redis::aio::PubSubStream>, StoreError> {
         let unavailable = |e: ::redis::RedisError| StoreError::Unavailable(e.to_string());
         let names: Vec<String> = hub.watched_ids().into_iter().map(channel_name).collect();
         let mut slot = self.sink.lock().await;
@@ -251,6 +257,16 @@ impl PubSub {
         }
         *slot = Some(sink);
         Ok(Some(stream))
+    }
+}
+
+/// No hub yet (the fan-out is made before the hub that holds it).
+struct Nobody;
+
+impl Deliver for Nobody {
+    fn deliver(&self, _: SessionId, _: u64, _: Kind, _: Box<str>) {}
+    fn watched_ids(&self) -> Vec<SessionId> {
+        Vec::new()
     }
 }
 
