@@ -9,6 +9,7 @@
 
 mod auth;
 mod certs;
+mod events;
 mod helpers;
 mod outage;
 mod replicas;
