@@ -104,6 +104,30 @@ pub enum ObservationRequest {
 
 /// The belief after an observation request.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(example = json!({
+    "step": 0,
+    "belief": [
+        0.28166739919063094,
+        0.3868903264067937,
+        0.33144227440257534
+    ],
+    "estimate": {
+        "map": {
+            "desired_velocity": 25.0
+        },
+        "mean": {
+            "desired_velocity": 25.248874376059725
+        },
+        "models": {
+            "features": 1.0
+        },
+        "map_model": "features"
+    },
+    "entropy": 1.090289295684763,
+    "jsd_step": 0.0020842985350976043,
+    "applied": 1,
+    "expires_at": "2026-12-17T13:00:00.100Z"
+}))]
 pub struct ObservationResponse {
     /// The step of the request's last observation.
     pub step: u64,

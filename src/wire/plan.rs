@@ -164,6 +164,63 @@ pub struct FeatureTarget {
 
 /// A plan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(example = json!({
+    "actions": [
+        -3.0,
+        -3.0
+    ],
+    "action": -3.0,
+    "value": 0.2027894130497937,
+    "info_gain": 0.2027894130497937,
+    "safety_cost": 0.0,
+    "predicted": [
+        {
+            "vehicles": [
+                {
+                    "id": "robot",
+                    "role": "robot",
+                    "lane": 0,
+                    "x": 69.62499999999999,
+                    "v": 18.499999999999996,
+                    "length": 5.0
+                },
+                {
+                    "id": "human",
+                    "role": "human",
+                    "lane": 0,
+                    "x": 10.03125,
+                    "v": 20.124999999999993,
+                    "length": 5.0
+                }
+            ]
+        },
+        {
+            "vehicles": [
+                {
+                    "id": "robot",
+                    "role": "robot",
+                    "lane": 0,
+                    "x": 78.49999999999999,
+                    "v": 16.999999999999993,
+                    "length": 5.0
+                },
+                {
+                    "id": "human",
+                    "role": "human",
+                    "lane": 0,
+                    "x": 20.124999999999993,
+                    "v": 20.249999999999986,
+                    "length": 5.0
+                }
+            ]
+        }
+    ],
+    "stats": {
+        "solver": "dp",
+        "nodes": 94,
+        "micros": 8819
+    }
+}))]
 pub struct PlanResponse {
     /// The robot's action per stage, m/s².
     pub actions: Vec<f64>,

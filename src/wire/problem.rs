@@ -3,6 +3,18 @@ use utoipa::ToSchema;
 
 /// An RFC 9457 problem document (`application/problem+json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(example = json!({
+    "type": "urn:coax:problem:step-conflict",
+    "title": "Step conflict",
+    "status": 409,
+    "detail": "step 0 was already applied with a different body",
+    "errors": [
+        {
+            "field": "step",
+            "message": "step 0 was already applied with a different body"
+        }
+    ]
+}))]
 pub struct Problem {
     /// A URI naming the problem class.
     #[serde(rename = "type")]

@@ -7,6 +7,110 @@ use super::{Estimate, HumanModelName, SessionConfig};
 
 /// A session as `POST /v1/sessions` and `GET /v1/sessions/{id}` return it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(example = json!({
+    "id": "3f0c9a3e-8d5b-4c1e-9a27-6d2f1b7e4c10",
+    "created": "2026-12-17T12:00:00.000Z",
+    "expires_at": "2026-12-17T13:00:00.000Z",
+    "config": {
+        "dt": 0.1,
+        "parameters": [
+            {
+                "name": "desired_velocity",
+                "min": 20.0,
+                "max": 30.0,
+                "count": 3
+            }
+        ],
+        "human": {
+            "rationality": 1.0,
+            "actions": {
+                "min": -4.0,
+                "max": 2.0,
+                "count": 25
+            },
+            "model": "features",
+            "weights": {
+                "speed": 1.0,
+                "accel": 1.0,
+                "headway": 0.0,
+                "safety": 1.0,
+                "following": 100.0
+            },
+            "desired_velocity": 25.0,
+            "desired_headway": 30.0,
+            "min_gap": 2.0,
+            "time_gap": 1.5,
+            "a_max": 0.73,
+            "b": 1.67,
+            "delta": 4.0,
+            "b_max": 9.0
+        },
+        "robot": {
+            "actions": {
+                "min": -3.0,
+                "max": 2.0,
+                "count": 9
+            },
+            "speed": {
+                "min": 0.0,
+                "max": null
+            }
+        },
+        "background": {
+            "a_max": 0.73,
+            "b": 1.67,
+            "v0": 25.0,
+            "time_gap": 1.5,
+            "min_gap": 2.0,
+            "delta": 4.0,
+            "b_max": 9.0
+        },
+        "belief": {
+            "prior": "uniform",
+            "mixing": 0.0
+        }
+    },
+    "steps": 0,
+    "last_step": null,
+    "belief": [
+        0.3333333333333333,
+        0.3333333333333333,
+        0.3333333333333333
+    ],
+    "hypotheses": [
+        {
+            "model": "features",
+            "values": {
+                "desired_velocity": 20.0
+            }
+        },
+        {
+            "model": "features",
+            "values": {
+                "desired_velocity": 25.0
+            }
+        },
+        {
+            "model": "features",
+            "values": {
+                "desired_velocity": 30.0
+            }
+        }
+    ],
+    "estimate": {
+        "map": {
+            "desired_velocity": 20.0
+        },
+        "mean": {
+            "desired_velocity": 25.0
+        },
+        "models": {
+            "features": 1.0
+        },
+        "map_model": "features"
+    },
+    "entropy": 1.0986122886681096
+}))]
 pub struct SessionView {
     /// Random (UUID v4) session id.
     pub id: String,

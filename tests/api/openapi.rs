@@ -239,3 +239,51 @@ async fn every_request_example_in_the_document_sent_as_is_is_answered_2xx() {
         ]
     );
 }
+
+/// Every JSON answer of a 2xx in the document has an example, and each example reads
+/// back as the type the server answers with.
+#[test]
+fn every_answer_in_the_document_has_an_example_of_its_own_type() {
+    let text = std::fs::read_to_string(COMMITTED).expect("the committed document");
+    let doc: Value = serde_json::from_str(&text).expect("JSON");
+    let mut named = std::collections::BTreeSet::new();
+    for (path, ops) in doc["paths"].as_object().expect("paths") {
+        for (method, op) in ops.as_object().expect("operations") {
+            for (status, answer) in op["responses"].as_object().expect("responses") {
+                let schema = &answer["content"]["application/json"]["schema"]["$ref"];
+                let (true, Some(name)) = (
+                    status.starts_with('2'),
+                    schema.as_str().and_then(|r| r.rsplit('/').next()),
+                ) else {
+                    continue;
+                };
+                let example = &doc["components"]["schemas"][name]["example"];
+                assert!(
+                    example.is_object(),
+                    "{method} {path} {status}: {name} has no example"
+                );
+                named.insert(name.to_string());
+            }
+        }
+    }
+    let example = |name: &str| doc["components"]["schemas"][name]["example"].clone();
+    for name in &named {
+        let e = example(name);
+        let read = match name.as_str() {
+            "SessionView" => serde_json::from_value::<coax::wire::SessionView>(e).map(|_| ()),
+            "SessionList" => serde_json::from_value::<coax::wire::SessionList>(e).map(|_| ()),
+            "ObservationResponse" => {
+                serde_json::from_value::<coax::wire::ObservationResponse>(e).map(|_| ())
+            }
+            "PlanResponse" => serde_json::from_value::<coax::wire::PlanResponse>(e).map(|_| ()),
+            "Health" => match e["status"].as_str() {
+                Some("ok") => Ok(()),
+                _ => panic!("Health example {e}"),
+            },
+            other => panic!("{other}: an answer this test does not know; add it"),
+        };
+        read.unwrap_or_else(|err| panic!("the {name} example does not read back: {err}"));
+    }
+    let problem = example("Problem");
+    serde_json::from_value::<coax::wire::Problem>(problem).expect("the Problem example");
+}

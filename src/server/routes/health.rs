@@ -14,6 +14,7 @@ use crate::wire::Problem;
 
 /// A liveness or readiness answer.
 #[derive(Debug, Serialize, ToSchema)]
+#[schema(example = json!({"status": "ok"}))]
 pub struct Health {
     /// Always `"ok"`.
     #[schema(example = "ok")]
