@@ -162,13 +162,20 @@ fn every_default_in_the_document_is_the_one_the_server_fills_in() {
         };
         if *is_default_type {
             for field in properties.keys() {
-                assert!(
+                // Object defaults are left out for SDK generators (routes::openapi).
+                assert_eq!(
                     properties[field].get("default").is_some(),
-                    "{name}.{field} has a Rust default the document does not state"
+                    !value[field].is_object(),
+                    "{name}.{field}: a default the document should state (or, an object, \
+                     leave out)"
                 );
             }
         }
-        assert!(!with_default.is_empty(), "{name} states no default");
+        let all_objects = properties.keys().all(|f| value[f].is_object());
+        assert!(
+            !with_default.is_empty() || all_objects,
+            "{name} states no default"
+        );
         for (field, property) in with_default {
             assert_eq!(
                 property["default"], value[field],
@@ -183,7 +190,7 @@ fn every_default_in_the_document_is_the_one_the_server_fills_in() {
             "no schema {name} in the document"
         );
     }
-    assert!(checked >= 35, "only {checked} defaults checked");
+    assert!(checked >= 30, "only {checked} defaults checked");
 }
 
 /// What "Try it out" in `/docs` sends: each request body's example in the document,

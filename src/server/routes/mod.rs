@@ -108,7 +108,7 @@ fn table() -> OpenApiRouter<AppState> {
 /// The routes over `state`, and their OpenAPI document.
 pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
     let (router, mut api) = table().split_for_parts();
-    link_created_session(&mut api);
+    finish(&mut api);
     (router.with_state(state), api)
 }
 
@@ -116,8 +116,39 @@ pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
 /// built (no planner pool, no settings read).
 pub fn openapi() -> utoipa::openapi::OpenApi {
     let (_, mut api) = table().split_for_parts();
-    link_created_session(&mut api);
+    finish(&mut api);
     api
+}
+
+/// What the route table's document gets on top, served and printed alike.
+fn finish(api: &mut utoipa::openapi::OpenApi) {
+    link_created_session(api);
+    without_object_defaults(api);
+}
+
+/// Leaves out the `default` of a property whose default is an object (the robot's
+/// and the human's action grids, the feature weights, the speed band): SDK
+/// generators cannot take a default on a property that refers to another schema
+/// (openapi-python-client drops the whole schema, and with it every schema that
+/// uses it). The referred schema states its own fields' defaults where it has them,
+/// and the property's description states the grid's.
+fn without_object_defaults(api: &mut utoipa::openapi::OpenApi) {
+    use utoipa::openapi::{RefOr, Schema};
+    let Some(components) = api.components.as_mut() else {
+        return;
+    };
+    for schema in components.schemas.values_mut() {
+        let RefOr::T(Schema::Object(object)) = schema else {
+            continue;
+        };
+        for property in object.properties.values_mut() {
+            if let RefOr::T(Schema::OneOf(one_of)) = property {
+                if one_of.default.as_ref().is_some_and(|d| d.is_object()) {
+                    one_of.default = None;
+                }
+            }
+        }
+    }
 }
 
 /// OpenAPI links from the `id` of `POST /v1/sessions`'s answer to the operations on
