@@ -11,7 +11,8 @@
 //! - [`problem`]: what one plan works on; [`followed`]: the hypotheses it follows,
 //!   exact or pruned.
 //! - [`search`]: the solver seam ([`search::Search`]); [`dp`], [`exhaustive`]: the
-//!   two solvers; [`registry`]: which one a request's [`Solver`] names.
+//!   two solvers; [`solver`]: the [`Solver`] a request names; [`registry`]: which
+//!   search answers it.
 //! - [`rollout`]: the shared rollout engine (one step for many φ* at once);
 //!   [`kernel`]: its utility rows.
 //! - [`objective`], [`probe`], [`influence`], [`safety`]: the objective's terms;
@@ -41,11 +42,12 @@ pub mod run;
 pub mod safety;
 pub mod scratch;
 pub mod search;
+pub mod solver;
 
 pub use config::PlannerConfig;
 pub use evaluate::Evaluation;
 pub use pool::{Planner, PlannerBuildError};
-pub use registry::Solver;
 pub use request::{
     EstimateKind, Feature, FeatureTerm, Information, Plan, PlanError, PlanInput, PlanMode, PlanSpec,
 };
+pub use solver::Solver;
