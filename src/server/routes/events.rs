@@ -34,7 +34,7 @@ use crate::wire::Problem;
         ("last-event-id" = Option<u64>, Header, description = "Resume after this event number"),
     ),
     responses(
-        (status = 200, description = "The event stream (never ends by itself but with `end`)", body = String, content_type = "text/event-stream"),
+        (status = 200, description = "The event stream (never ends by itself but with `end`)", body = StreamEvent, content_type = "text/event-stream"),
         (status = 400, description = "`Last-Event-ID` is not an event number", body = Problem, content_type = "application/problem+json"),
         NotFound,
         Unauthorized,
@@ -83,7 +83,24 @@ fn last_event_id(headers: &HeaderMap) -> Result<Option<u64>, ApiError> {
         return Err(bad("given more than once"));
     }
     let text = value.to_str().map_err(|_| bad("not text"))?.trim();
-    text.parse::<u64>()
-        .map(Some)
-        .map_err(|_| bad("must be an event number (a non-negative integer)"))
+    let n = text
+        .parse::<u64>()
+        .map_err(|_| bad("must be an event number (a non-negative integer)"))?;
+    // The document declares an int64, as every JSON client can send it.
+    if n > i64::MAX as u64 {
+        return Err(bad("must be at most 2^63 − 1"));
+    }
+    Ok(Some(n))
+}
+
+/// One Server-Sent Event as a reader parses it, for the document: `event` names
+/// the kind (`observation`, `plan`, `lagged`, `end`), `data` is its JSON (the
+/// `ObservationEvent`, `PlanEvent`, `LaggedEvent` or `EndEvent` schema), `id` its
+/// number (none on `lagged`).
+#[derive(utoipa::ToSchema)]
+#[allow(dead_code)]
+pub struct StreamEvent {
+    event: String,
+    data: String,
+    id: Option<String>,
 }
