@@ -67,7 +67,11 @@ done
 set +e
 # Run in the temporary directory: schemathesis keeps a cache in `.schemathesis/`.
 cd "$work"
+# The event stream (`/events`) answers until its session ends: the stateful phase,
+# which follows the created session's `Location` to it, would hold each stream until
+# the request timeout. It gets its own run without that phase, below.
 "$venv/bin/schemathesis" run "http://127.0.0.1:$port/openapi.json" \
+    --exclude-path-regex '/events$' \
     --checks all \
     --exclude-checks positive_data_acceptance \
     --seed "$seed" \
@@ -79,6 +83,18 @@ cd "$work"
     --no-color \
     --report junit --report-dir "$root/target/schemathesis"
 status=$?
+"$venv/bin/schemathesis" run "http://127.0.0.1:$port/openapi.json" \
+    --include-path-regex '/events$' \
+    --phases examples,coverage,fuzzing \
+    --checks all \
+    --exclude-checks positive_data_acceptance \
+    --seed "$seed" \
+    --max-examples "$(( examples < 30 ? examples : 30 ))" \
+    --workers 1 \
+    --generation-database none \
+    --header "Authorization: Bearer $key" \
+    --request-timeout 30 \
+    --no-color || status=1
 set -e
 cd "$root"
 
