@@ -117,3 +117,25 @@ async fn a_stream_on_one_replica_sees_what_the_other_answers_with_the_same_numbe
         assert!(stream.next().await.is_none(), "closed after end");
     }
 }
+
+/// Requests sent one after another, each to the other replica: their events are
+/// numbered in the order they were answered, whichever replica answered them.
+#[tokio::test]
+async fn events_of_requests_sent_in_turn_to_two_replicas_are_numbered_in_that_order() {
+    let redis = RedisServer::start();
+    let a = CoaxServer::start(&redis.url()).await;
+    let b = CoaxServer::start(&redis.url()).await;
+    let client = reqwest::Client::new();
+    let id = create(&client, &a.base, &config()).await;
+    let mut stream = Stream::open(&client, &a.base, &id, None).await;
+    const STEPS: u64 = 60;
+    for step in 1..=STEPS {
+        let base = if step % 2 == 0 { &a.base } else { &b.base };
+        let url = format!("{base}/v1/sessions/{id}/observations");
+        post(&client, url, &observation(step, step % 5)).await;
+    }
+    for n in 1..=STEPS {
+        let (seq, _, data) = stream.next().await.expect("event");
+        assert_eq!((seq, data["step"].clone()), (Some(n), json!(n)));
+    }
+}

@@ -16,6 +16,7 @@ use parking_lot::{Mutex, RwLock};
 use tokio::sync::watch;
 
 pub use super::kind::Kind;
+use super::published::Published;
 use super::redis::{Deliver, Fanout};
 use super::settings::StreamSettings;
 use crate::server::error::ApiError;
@@ -183,28 +184,40 @@ impl Hub {
         self.fanout.is_some() || self.channels.read().contains_key(&id)
     }
 
-    /// Publishes an event of session `id` with JSON `data`; never waits.
-    pub fn publish(&self, id: SessionId, kind: Kind, data: String) {
+    /// Publishes an event of session `id` with JSON `data`; never waits for a
+    /// reader (the route waits on the [`Published`] for the event's number).
+    pub fn publish(&self, id: SessionId, kind: Kind, data: String) -> Published {
         match &self.fanout {
             Some(fanout) => fanout.send(id, kind, data),
-            None => self.deliver(id, None, kind, data.into_boxed_str()),
+            None => {
+                self.deliver(id, None, kind, data.into_boxed_str());
+                Published::done()
+            }
         }
     }
 
     /// Publishes `value` as an event of session `id`, if it is watched.
-    pub fn publish_json(&self, id: SessionId, kind: Kind, value: &impl serde::Serialize) {
+    pub fn publish_json(
+        &self,
+        id: SessionId,
+        kind: Kind,
+        value: &impl serde::Serialize,
+    ) -> Published {
         if !self.watched(id) {
-            return;
+            return Published::done();
         }
         match serde_json::to_string(value) {
             Ok(data) => self.publish(id, kind, data),
-            Err(e) => tracing::error!(error = %e, "cannot serialise an event"),
+            Err(e) => {
+                tracing::error!(error = %e, "cannot serialise an event");
+                Published::done()
+            }
         }
     }
 
     /// Session `id` is gone: its readers get `end` and their streams close.
-    pub fn end(&self, id: SessionId, reason: EndReason) {
-        self.publish_json(id, Kind::End, &EndEvent { reason });
+    pub fn end(&self, id: SessionId, reason: EndReason) -> Published {
+        self.publish_json(id, Kind::End, &EndEvent { reason })
     }
 
     /// Session `id` is gone as seen by this server alone (an expiry every replica

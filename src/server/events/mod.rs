@@ -8,7 +8,8 @@
 //!   events;
 //! - [`redis`]: with `--store redis`, the events through Redis pub/sub, so that a
 //!   stream on one replica sees what every replica answers;
-//! - [`kind`]: the kinds of event; [`settings`]: the flags.
+//! - [`kind`]: the kinds of event; [`settings`]: the flags; [`published`]: what a
+//!   route waits on before it answers.
 //!
 //! Only changes that committed are published (the route answered 2xx), after the
 //! commit, and publishing never waits for a reader.
@@ -16,9 +17,11 @@
 pub mod hub;
 pub mod kind;
 pub mod publish;
+pub mod published;
 pub mod redis;
 pub mod settings;
 pub mod stream;
 
 pub use hub::{Hub, Kind};
+pub use published::Published;
 pub use settings::StreamSettings;

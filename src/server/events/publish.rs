@@ -7,6 +7,7 @@ use crate::server::store::SessionId;
 use crate::wire::{self, Estimate, ObservationEvent, ObservationResponse};
 
 use super::hub::{Hub, Kind};
+use super::published::Published;
 
 /// The belief after one observation, as its event shows it.
 #[derive(Debug, Clone)]
@@ -40,14 +41,15 @@ pub fn replay(before: &Session, batch: &[model::Observation]) -> Option<Vec<Step
 
 /// Publishes one `observation` event per observation of an applied request:
 /// `observations` as received, `steps` the views of a batch ([`replay`]; `None`
-/// for a single observation, whose view is `answer`).
+/// for a single observation, whose view is `answer`). The [`Published`] is the
+/// last event's (they are numbered in order).
 pub fn observations(
     hub: &Hub,
     id: SessionId,
     observations: Vec<wire::Observation>,
     steps: Option<Vec<StepView>>,
     answer: &ObservationResponse,
-) {
+) -> Published {
     let steps = steps.unwrap_or_else(|| {
         vec![StepView {
             belief: answer.belief.clone(),
@@ -56,6 +58,7 @@ pub fn observations(
             jsd_step: answer.jsd_step,
         }]
     });
+    let mut last = Published::done();
     for (o, view) in observations.into_iter().zip(steps) {
         let event = ObservationEvent {
             step: o.step,
@@ -67,6 +70,7 @@ pub fn observations(
             entropy: view.entropy,
             jsd_step: view.jsd_step,
         };
-        hub.publish_json(id, Kind::Observation, &event);
+        last = hub.publish_json(id, Kind::Observation, &event);
     }
+    last
 }

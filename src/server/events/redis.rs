@@ -6,8 +6,11 @@
 //!   the event with `INCR coax:events:{id}:seq` (expiring with the session TTL) and
 //!   publishes it on `coax:events:{id}`, atomically, so every replica sees the same
 //!   numbers in the same order and `Last-Event-ID` means the same on all of them.
-//!   A full queue drops the event (readers see the gap as `lagged`): the
-//!   observation path never waits for Redis a second time.
+//!   The relay sends what has queued up as one pipeline (one round trip however
+//!   many events). The route waits for its event's number before it answers
+//!   ([`Published`]): otherwise a request answered by this replica could be
+//!   numbered after one a client sent to another replica once it had the answer.
+//!   A full queue drops the event (readers see the gap as `lagged`).
 //! - Receiving: one pub/sub connection per process, subscribed to the channels of
 //!   the sessions watched here (subscribed before the stream is answered, so it
 //!   misses nothing after). A lost connection is reopened and resubscribed; events
@@ -23,13 +26,17 @@ use std::time::Duration;
 use ::redis::aio::{ConnectionManager, ConnectionManagerConfig, PubSubSink};
 use ::redis::Script;
 use futures_util::StreamExt;
-use tokio::sync::mpsc;
+use tokio::sync::{mpsc, oneshot};
 
 use super::kind::Kind;
+use super::published::Published;
 use crate::server::store::{SessionId, StoreError};
 
 /// Events waiting for the relay, per process; past it an event is dropped.
 pub const RELAY_QUEUE: usize = 4096;
+
+/// The most events the relay sends in one pipeline.
+const RELAY_BATCH: usize = 256;
 
 const CHANNEL_PREFIX: &str = "coax:events:";
 
@@ -66,6 +73,8 @@ pub trait Deliver: Send + Sync {
 struct Outgoing {
     id: SessionId,
     message: String,
+    /// Fired once the event's pipeline has been answered (or has failed).
+    numbered: oneshot::Sender<()>,
 }
 
 /// The Redis side of the event hub (see the module documentation).
@@ -121,8 +130,9 @@ impl Fanout {
         self
     }
 
-    /// Queues an event for every replica; never waits.
-    pub(super) fn send(&self, id: SessionId, kind: Kind, data: String) {
+    /// Queues an event for every replica; never waits (the caller may, on the
+    /// [`Published`]).
+    pub(super) fn send(&self, id: SessionId, kind: Kind, data: String) -> Published {
         if let Some(rx) = self.pending.lock().take() {
             tokio::spawn(relay(
                 rx,
@@ -131,9 +141,17 @@ impl Fanout {
             ));
         }
         let message = format!("{}\n{data}", kind.name());
-        if self.queue.try_send(Outgoing { id, message }).is_err() {
+        let (numbered, published) = oneshot::channel();
+        let outgoing = Outgoing {
+            id,
+            message,
+            numbered,
+        };
+        if self.queue.try_send(outgoing).is_err() {
             tracing::debug!(session = %id, "the event relay's queue is full: an event is dropped");
+            return Published::done();
         }
+        Published::pending(published, self.timeout)
     }
 
     /// Subscribes to the events of `id`; returns how many the session has had.
@@ -270,14 +288,25 @@ impl Deliver for Nobody {
     }
 }
 
-/// Sends queued events, one at a time so that they keep their order.
+/// Sends queued events in order: what has queued up goes as one pipeline (the
+/// script loaded first, so that its `EVALSHA`s never miss), then its senders are
+/// told.
 async fn relay(mut rx: mpsc::Receiver<Outgoing>, connection: ConnectionManager, ttl_ms: u64) {
-    while let Some(Outgoing { id, message }) = rx.recv().await {
-        let mut invocation = PUBLISH.key(seq_key(id));
-        invocation.arg(channel_name(id)).arg(message).arg(ttl_ms);
-        let sent: Result<u64, _> = invocation.invoke_async(&mut connection.clone()).await;
+    let mut batch = Vec::with_capacity(RELAY_BATCH);
+    while rx.recv_many(&mut batch, RELAY_BATCH).await > 0 {
+        let mut pipe = ::redis::pipe();
+        pipe.load_script(&PUBLISH).ignore();
+        for Outgoing { id, message, .. } in &batch {
+            let mut invocation = PUBLISH.key(seq_key(*id));
+            invocation.arg(channel_name(*id)).arg(message).arg(ttl_ms);
+            pipe.invoke_script(&invocation).ignore();
+        }
+        let sent: Result<(), _> = pipe.query_async(&mut connection.clone()).await;
         if let Err(e) = sent {
-            tracing::debug!(error = %e, session = %id, "cannot publish an event");
+            tracing::debug!(error = %e, events = batch.len(), "cannot publish events");
+        }
+        for Outgoing { numbered, .. } in batch.drain(..) {
+            let _ = numbered.send(());
         }
     }
 }

@@ -99,7 +99,9 @@ pub async fn observe(
     response.expires_at = state.expires_if_used_now();
     state.metrics.record_belief_updates(response.applied);
     if response.applied > 0 {
-        publish::observations(&state.events, id, received, steps, &response);
+        publish::observations(&state.events, id, received, steps, &response)
+            .numbered_by(deadline.at)
+            .await;
     }
     Ok(Json(response))
 }

@@ -119,7 +119,8 @@ pub async fn plan(
     let response = PlanResponse::from_plan(&plan, &request.state);
     if state.events.watched(id) {
         let event = PlanEvent::new(request.mode, request.state, response.clone());
-        state.events.publish_json(id, Kind::Plan, &event);
+        let published = state.events.publish_json(id, Kind::Plan, &event);
+        published.numbered_by(deadline.at).await;
     }
     Ok(Json(response))
 }

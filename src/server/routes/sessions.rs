@@ -135,7 +135,8 @@ pub async fn delete_session(
     })
     .await?;
     sessions.deleted(id);
-    state.events.end(id, crate::wire::EndReason::Deleted);
+    let published = state.events.end(id, crate::wire::EndReason::Deleted);
+    published.numbered_by(deadline.at).await;
     Ok(StatusCode::NO_CONTENT)
 }
 
