@@ -79,9 +79,11 @@ struct Args {
     /// |Φ|: values of the desired_velocity grid (0–36 m/s).
     #[arg(long, default_value_t = 30)]
     hypotheses: u64,
-    /// The server's pid, to read its resident memory and CPU from /proc.
-    #[arg(long)]
-    server_pid: Option<u32>,
+    /// The server's pid, to read its resident memory and CPU from /proc. Repeat it
+    /// (or give a comma-separated list) for a deployment of several processes
+    /// (replicas, Redis, nginx): the report gives their sum.
+    #[arg(long, value_delimiter = ',')]
+    server_pid: Vec<u32>,
     /// Write LABEL.json and LABEL.md into this directory.
     #[arg(long)]
     report: Option<PathBuf>,
@@ -179,17 +181,17 @@ fn main() -> ExitCode {
     let host = server
         .as_ref()
         .map_or_else(|| args.host.clone(), EmbeddedServer::url);
-    let server_pid = if args.embedded {
-        Some(std::process::id())
+    let server_pids = if args.embedded {
+        vec![std::process::id()]
     } else {
-        args.server_pid
+        args.server_pid.clone()
     };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .thread_name("loadgen")
         .enable_all()
         .build()
         .expect("a tokio runtime");
-    let report = match runtime.block_on(run(&args, &host, server_pid)) {
+    let report = match runtime.block_on(run(&args, &host, &server_pids)) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: {e}");
@@ -215,7 +217,7 @@ fn main() -> ExitCode {
     }
 }
 
-async fn run(args: &Args, host: &str, server_pid: Option<u32>) -> Result<Report, String> {
+async fn run(args: &Args, host: &str, server_pids: &[u32]) -> Result<Report, String> {
     // Fail fast, before a fleet of users finds out one by one.
     let client = coax_client::Client::new(host).with_api_key(args.api_key.clone());
     client
@@ -236,8 +238,10 @@ async fn run(args: &Args, host: &str, server_pid: Option<u32>) -> Result<Report,
         .duration_since(SystemTime::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
     let every = Duration::from_millis(250);
-    let server_sampler = server_pid.map(|pid| procfs::Sampler::start(pid, every));
-    let self_sampler = (!args.embedded).then(|| procfs::Sampler::start(std::process::id(), every));
+    let server_sampler =
+        (!server_pids.is_empty()).then(|| procfs::Sampler::start(server_pids.to_vec(), every));
+    let self_sampler =
+        (!args.embedded).then(|| procfs::Sampler::start(vec![std::process::id()], every));
 
     let fleet = Fleet::install(args.fleet_plan());
     let metrics = GooseAttack::initialize_with_config(config)
@@ -251,13 +255,13 @@ async fn run(args: &Args, host: &str, server_pid: Option<u32>) -> Result<Report,
     let (from, to) = fleet.steady_window().unwrap_or((end, end));
     let steady_s = to.duration_since(from).as_secs_f64();
     let mut host_steal_share = None;
-    let mut summarise = |sampler: Option<procfs::Sampler>, pid: Option<u32>| {
+    let mut summarise = |sampler: Option<procfs::Sampler>, pids: &[u32]| {
         let samples = sampler?.finish();
         host_steal_share = host_steal_share.or(procfs::steal_share(&samples, from, to));
-        procfs::summarise(pid?, &samples, from, to)
+        procfs::summarise(pids, &samples, from, to)
     };
-    let server = summarise(server_sampler, server_pid);
-    let load_generator = summarise(self_sampler, Some(std::process::id()));
+    let server = summarise(server_sampler, server_pids);
+    let load_generator = summarise(self_sampler, &[std::process::id()]);
     let endpoints = fleet.stats.summary(steady_s);
     let errors = fleet.stats.errors();
     let checks = fleet.checks.summary();

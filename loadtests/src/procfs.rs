@@ -1,6 +1,7 @@
 //! Resident memory and CPU time of a process, read from `/proc/<pid>` (Linux), and
 //! the machine's load average. The server's `/metrics` has no process series, so a
-//! server's numbers come from its pid.
+//! server's numbers come from its pid, or from the pids of every process of a
+//! deployment (replicas, store, balancer) summed.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -80,7 +81,30 @@ pub fn load_average() -> Option<[f64; 3]> {
     Some([it.next()??, it.next()??, it.next()??])
 }
 
-/// Samples a process every `every` on a thread of its own until stopped.
+/// Reads every one of `pids` now and sums them (resident sets and CPU times add up:
+/// the deployment's footprint); `None` when any is gone, so that a sum never
+/// silently drops a process.
+pub fn sample_all(pids: &[u32]) -> Option<Sample> {
+    let samples = pids
+        .iter()
+        .map(|&p| sample(p))
+        .collect::<Option<Vec<_>>>()?;
+    combine(&samples)
+}
+
+/// One reading that stands for several taken together: resident sets and CPU times
+/// summed, the time and machine counters of the last.
+fn combine(samples: &[Sample]) -> Option<Sample> {
+    let last = samples.last()?;
+    Some(Sample {
+        at: last.at,
+        rss: samples.iter().map(|s| s.rss).sum(),
+        cpu_s: samples.iter().map(|s| s.cpu_s).sum(),
+        machine: last.machine,
+    })
+}
+
+/// Samples processes (summed) every `every` on a thread of its own until stopped.
 pub struct Sampler {
     samples: Arc<Mutex<Vec<Sample>>>,
     stop: Arc<AtomicBool>,
@@ -88,7 +112,7 @@ pub struct Sampler {
 }
 
 impl Sampler {
-    pub fn start(pid: u32, every: Duration) -> Self {
+    pub fn start(pids: Vec<u32>, every: Duration) -> Self {
         let samples = Arc::new(Mutex::new(Vec::new()));
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
@@ -97,7 +121,7 @@ impl Sampler {
                 .name("proc-sampler".into())
                 .spawn(move || {
                     while !stop.load(Ordering::Relaxed) {
-                        if let Some(s) = sample(pid) {
+                        if let Some(s) = sample_all(&pids) {
                             samples.lock().expect("no panics while held").push(s);
                         }
                         std::thread::sleep(every);
@@ -122,10 +146,13 @@ impl Sampler {
     }
 }
 
-/// A process's numbers over a window.
+/// A process's numbers over a window (or the sum of several processes').
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ProcessSummary {
+    /// The first (or only) process.
     pub pid: u32,
+    /// Every process summed (one for a single server).
+    pub pids: Vec<u32>,
     /// Largest resident set seen over the run, MiB.
     pub rss_peak_mib: f64,
     /// Resident set at the end of the window (every session still live), MiB.
@@ -136,7 +163,7 @@ pub struct ProcessSummary {
 
 /// Summarises `samples` over the window `[from, to]`.
 pub fn summarise(
-    pid: u32,
+    pids: &[u32],
     samples: &[Sample],
     from: Instant,
     to: Instant,
@@ -151,7 +178,8 @@ pub fn summarise(
         .or(samples.last())?;
     let wall = last.at.saturating_duration_since(first.at).as_secs_f64();
     Some(ProcessSummary {
-        pid,
+        pid: *pids.first()?,
+        pids: pids.to_vec(),
         rss_peak_mib: mib(peak),
         rss_end_of_window_mib: mib(last.rss),
         cpu_cores: if wall > 0.0 {
@@ -178,10 +206,34 @@ mod tests {
         std::hint::black_box(x);
         let b = sample(pid).unwrap();
         assert!(a.rss > 0);
-        let s = summarise(pid, &[a, b], a.at, b.at).unwrap();
+        let s = summarise(&[pid], &[a, b], a.at, b.at).unwrap();
         assert!(s.cpu_cores > 0.0 && s.cpu_cores < 4.0, "{s:?}");
         assert!(load_average().is_some());
         let steal = steal_share(&[a, b], a.at, b.at).expect("/proc/stat is there");
         assert!((0.0..=1.0).contains(&steal), "{steal}");
+    }
+
+    #[test]
+    fn several_processes_are_read_as_their_sum() {
+        let pid = std::process::id();
+        let at = Instant::now();
+        let one = |rss, cpu_s| Sample {
+            at,
+            rss,
+            cpu_s,
+            machine: None,
+        };
+        let sum = combine(&[one(10, 1.5), one(32, 0.25)]).unwrap();
+        assert_eq!((sum.rss, sum.cpu_s), (42, 1.75));
+        assert!(combine(&[]).is_none());
+        // Live: this process counted twice is twice its resident set, give or take
+        // the pages touched between the two reads.
+        let alone = sample(pid).unwrap().rss as f64;
+        let twice = sample_all(&[pid, pid]).unwrap().rss as f64;
+        assert!((twice / alone - 2.0).abs() < 0.1, "{alone} {twice}");
+        // A process that is gone makes the whole reading absent.
+        assert!(sample_all(&[pid, u32::MAX]).is_none());
+        let s = summarise(&[pid, pid], &[sum, sum], at, at).unwrap();
+        assert_eq!((s.pid, s.pids), (pid, vec![pid, pid]));
     }
 }

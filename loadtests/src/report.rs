@@ -37,7 +37,8 @@ pub struct Report {
     pub checks: ChecksSummary,
     /// No errors and every check passed.
     pub passed: bool,
-    /// The server's resident memory and CPU (embedded: this whole process).
+    /// The server's resident memory and CPU (embedded: this whole process; several
+    /// `--server-pid`s: their sum).
     pub server: Option<ProcessSummary>,
     pub load_generator: Option<ProcessSummary>,
     /// goose's own count of requests per name: (succeeded, failed).
@@ -138,10 +139,16 @@ impl Report {
             ("load generator", &self.load_generator),
         ] {
             if let Some(p) = p {
+                let pids = p
+                    .pids
+                    .iter()
+                    .map(u32::to_string)
+                    .collect::<Vec<_>>()
+                    .join(" + ");
                 let _ = writeln!(
                     md,
-                    "- {who} (pid {}): RSS {:.1} MiB at the end of the steady window, {:.1} MiB peak; CPU {:.2} cores over the window",
-                    p.pid, p.rss_end_of_window_mib, p.rss_peak_mib, p.cpu_cores
+                    "- {who} (pid {pids}): RSS {:.1} MiB at the end of the steady window, {:.1} MiB peak; CPU {:.2} cores over the window",
+                    p.rss_end_of_window_mib, p.rss_peak_mib, p.cpu_cores
                 );
             }
         }
