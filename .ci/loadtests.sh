@@ -6,7 +6,11 @@
 #   .ci/loadtests.sh                 # 40 robots, 2 s ramp-up, 6 s run
 #   SMOKE_USERS=80 .ci/loadtests.sh  # more robots
 #
-# The report goes to target/loadtests/smoke.{json,md}.
+# Then the same fleet through the deployed topology as processes (loadtests/stack.sh
+# smoke: nginx + 3 replicas + Redis, 40 robots, 8 s; STACK_SMOKE=0 skips it), which
+# fails on any error or on an update lost or doubled across replicas.
+#
+# The reports go to target/loadtests/{smoke,stack-smoke}.{json,md}.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -49,3 +53,10 @@ target/release/coax-loadtests \
     --pacing paced --read-every 20 \
     --label smoke --report "$out"
 echo "== loadtests: smoke passed"
+stop_server
+
+if [ "${STACK_SMOKE:-1}" != 0 ]; then
+    echo "== loadtests: stack smoke (nginx + 3 replicas + Redis, loadtests/stack.sh)"
+    OUT="$out" loadtests/stack.sh smoke
+    echo "== loadtests: stack smoke passed"
+fi

@@ -74,7 +74,7 @@ start_replica() {
     pids+=($!)
     replica_addr=""
     for _ in $(seq 1 100); do
-        replica_addr=$(grep -o '"addr":"127\.0\.0\.1:[0-9]*"' "$log" | head -n1 | cut -d'"' -f4 || true)
+        replica_addr=$(grep -so '"addr":"127\.0\.0\.1:[0-9]*"' "$log" | head -n1 | cut -d'"' -f4 || true)
         [[ -n "$replica_addr" ]] && return 0
         sleep 0.1
     done
@@ -165,6 +165,9 @@ load() {
     if ! target/release/coax-loadtests --host "$target" --server-pid "$all" \
         --report "$out" --label "$prefix-$label" "$@" | tail -n 20; then
         failed+=("$prefix-$label")
+        # The replicas log each 5xx with its cause ("request refused"): keep them.
+        mkdir -p "$out/$prefix-$label.logs"
+        cp "$work"/*.log "$out/$prefix-$label.logs/"
     fi
     local wall
     wall=$(awk -v a="$(date +%s.%N)" -v b="$t0" 'BEGIN { print a - b }')
