@@ -321,7 +321,24 @@ fn redacted_command(args: impl Iterator<Item = String>) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::redacted_command;
+    use super::{redacted_command, Args};
+    use clap::Parser;
+
+    #[test]
+    fn several_server_pids_are_taken_repeated_or_comma_separated() {
+        let args = Args::try_parse_from([
+            "coax-loadtests",
+            "--server-pid",
+            "11,12",
+            "--server-pid",
+            "13",
+        ])
+        .unwrap();
+        assert_eq!(args.server_pid, vec![11, 12, 13]);
+        let none = Args::try_parse_from(["coax-loadtests"]).unwrap();
+        assert!(none.server_pid.is_empty());
+        assert!(Args::try_parse_from(["coax-loadtests", "--server-pid", "1,x"]).is_err());
+    }
 
     #[test]
     fn the_reports_command_line_never_holds_the_api_key() {
