@@ -23,9 +23,9 @@
 use std::hint::black_box;
 use std::sync::Arc;
 
-use coax::limits::Limits;
 use coax::model::{Belief, Observation, Role, Session, SessionConfig, State, Vehicle};
 use coax::wire;
+use coax::Limits;
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 
 /// Robot 100 m ahead of the human at 20 m/s in lane 0; background traffic in lane 1.

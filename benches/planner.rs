@@ -11,13 +11,13 @@
 use std::hint::black_box;
 use std::sync::Arc;
 
-use coax::limits::Limits;
 use coax::model::{transition, Belief, Observation, Role, Session, SessionConfig, State, Vehicle};
 use coax::planner::{
     EstimateKind, Feature, FeatureTerm, Information, Plan, PlanInput, PlanMode, PlanSpec, Planner,
     PlannerConfig, Solver,
 };
 use coax::wire;
+use coax::Limits;
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn car(role: Role, lane: i64, x: f64, v: f64) -> Vehicle {

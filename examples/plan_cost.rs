@@ -12,9 +12,9 @@
 
 use std::sync::Arc;
 
-use coax::limits::Limits;
 use coax::model::{Belief, Role, SessionConfig, State, Vehicle};
 use coax::planner::{Information, PlanInput, PlanMode, PlanSpec, Planner, PlannerConfig, Solver};
+use coax::Limits;
 use serde_json::json;
 
 /// (|Φ|, |U^H|, vehicles, K, hold).

@@ -9,7 +9,8 @@
 //! `docs/architecture.md` describes the layout, the direction of imports and where a
 //! new model, solver, store or endpoint goes.
 
-pub mod limits;
+mod limits;
+pub use limits::Limits;
 pub mod model;
 pub mod numerics;
 pub mod planner;

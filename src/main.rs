@@ -5,8 +5,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
-use coax::server::settings::Command;
-use coax::server::{Application, Settings};
+use coax::server::{Application, Command, Settings};
 
 // Measured against glibc's malloc in loadtests/README.md: less server CPU per
 // request, more resident memory per idle connection (both figures there).
@@ -31,10 +30,8 @@ async fn main() -> ExitCode {
         }
     }
     if let Some(Command::Healthcheck { timeout_ms }) = settings.command {
-        let target = coax::server::healthcheck::target(settings.server.bind);
-        return match coax::server::healthcheck::probe(target, Duration::from_millis(timeout_ms))
-            .await
-        {
+        let target = coax::server::healthcheck_target(settings.server.bind);
+        return match coax::server::healthcheck(target, Duration::from_millis(timeout_ms)).await {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("{e}");
@@ -43,7 +40,7 @@ async fn main() -> ExitCode {
         };
     }
     let server = settings.server;
-    coax::server::logging::init(server.log_format, server.log_level);
+    coax::server::init_logging(server.log_format, server.log_level);
 
     let app = match Application::build(&server).await {
         Ok(app) => app,

@@ -3,10 +3,10 @@
 //! request body never panic, and arbitrary finite observations within the limits
 //! never make a belief NaN, negative or unnormalised.
 
-use coax::limits::Limits;
 use coax::model::Session;
-use coax::server::extract::decode;
-use coax::wire::{self, validate::validate_batch};
+use coax::server::decode_json as decode;
+use coax::wire::{self, validate_batch};
+use coax::Limits;
 use proptest::prelude::*;
 use serde_json::{json, Value};
 

@@ -3,7 +3,6 @@
 
 use std::sync::Arc;
 
-use coax::limits::Limits;
 use coax::model::{
     jsd, transition, Belief, HumanParams, ResponseContext, Role, Session, SessionConfig, State,
     Vehicle,
@@ -13,6 +12,7 @@ use coax::planner::{
     PlannerConfig, Solver,
 };
 use coax::wire;
+use coax::Limits;
 use serde::Deserialize;
 
 const TOLERANCE: f64 = 1e-9;

@@ -4,13 +4,13 @@
 
 use std::sync::Arc;
 
-use coax::limits::Limits;
 use coax::model::{transition, ModelFamily, SessionConfig, SpeedBand, State};
 use coax::planner::{
     Feature, FeatureTerm, Information, PlanError, PlanInput, PlanMode, PlanSpec, Planner,
     PlannerConfig, Solver,
 };
 use coax::wire;
+use coax::Limits;
 use serde::Deserialize;
 
 const TOLERANCE: f64 = 1e-9;

@@ -5,9 +5,9 @@
 
 use std::sync::Arc;
 
-use coax::limits::Limits;
 use coax::model::{Belief, Session};
 use coax::wire::{Observation, SessionConfig};
+use coax::Limits;
 use serde::Deserialize;
 
 const TOLERANCE: f64 = 1e-9;
@@ -106,7 +106,7 @@ fn check(vectors: &BeliefVectors) {
                 outcome.jsd_step,
                 step.expected.jsd_step,
             );
-            let estimate = coax::server::routes::sessions::estimate(&session);
+            let estimate = coax::server::estimate(&session);
             let want = &step.expected.estimate;
             for name in &names {
                 assert_close(

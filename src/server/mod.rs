@@ -20,29 +20,29 @@
 //!   [`timestamp`]: times on the wire; [`process_metrics`]: the process's own series;
 //! - [`healthcheck`]: `coax healthcheck`, the container's probe.
 
-pub mod access;
-pub mod cors;
-pub mod deadline;
-pub mod embedded;
-pub mod error;
-pub mod events;
-pub mod extract;
-pub mod healthcheck;
-pub mod logging;
-pub mod metrics;
-pub mod owned_sessions;
-pub mod process_metrics;
-pub mod request_id;
-pub mod retry_after;
-pub mod routes;
-pub mod serve;
-pub mod settings;
-pub mod setup_error;
-pub mod store;
-pub mod tenant;
-pub mod tenant_sessions;
-pub mod timestamp;
-pub mod ui;
+mod access;
+mod cors;
+mod deadline;
+mod embedded;
+mod error;
+mod events;
+mod extract;
+mod healthcheck;
+mod logging;
+mod metrics;
+mod owned_sessions;
+mod process_metrics;
+mod request_id;
+mod retry_after;
+mod routes;
+mod serve;
+mod settings;
+mod setup_error;
+mod store;
+mod tenant;
+mod tenant_sessions;
+mod timestamp;
+mod ui;
 
 use std::io;
 use std::net::SocketAddr;
@@ -62,16 +62,23 @@ use tracing::Level;
 use utoipa_swagger_ui::SwaggerUi;
 
 pub use access::{Access, AccessSettings, ApiKeys};
+pub use cors::parse_origin as parse_cors_origin;
 pub use embedded::EmbeddedServer;
 pub use error::ApiError;
-pub use metrics::Metrics;
-pub use settings::{ServerSettings, Settings};
+pub use extract::decode as decode_json;
+pub use healthcheck::{probe as healthcheck, target as healthcheck_target};
+pub use logging::init as init_logging;
+pub use metrics::{Metrics, ROUTES as METRIC_ROUTES};
+pub use routes::estimate;
+pub use serve::{raise_fd_limit, serve, ConnectionSettings};
+pub use settings::{Command, ServerSettings, Settings};
 pub use setup_error::SetupError;
 pub use store::{
-    MemoryStore, Record, RedisStore, SessionId, SessionStore, StoreError, StoreSpec,
-    StoreSpecError, StoredRecord,
+    redis_codec, ListPage, MemoryStore, Record, RedisStore, SessionId, SessionStore,
+    SessionSummary, StoreError, StoreFuture, StoreSpec, StoreSpecError, StoredRecord, Update,
 };
 pub use tenant::Tenant;
+pub use ui::CONTENT_SECURITY_POLICY;
 
 use crate::limits::Limits;
 use crate::planner::{Planner, PlannerConfig};

@@ -10,10 +10,10 @@ mod events;
 mod observation;
 mod plan;
 mod problem;
-pub mod ranges;
+mod ranges;
 mod session;
-pub mod validate;
-pub mod validate_plan;
+mod validate;
+mod validate_plan;
 mod validation_errors;
 
 /// The solvers are the planner's own type: a new one is registered in one place.
@@ -34,4 +34,5 @@ pub use plan::{
 };
 pub use problem::{FieldError, Problem};
 pub use session::{Hypothesis, SessionList, SessionListItem, SessionView};
+pub use validate::validate_batch;
 pub use validation_errors::ValidationErrors;

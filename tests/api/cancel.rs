@@ -146,10 +146,10 @@ async fn a_plan_whose_client_went_away_stops_and_frees_its_slot() {
         .expect("bind");
     let addr = listener.local_addr().expect("addr");
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-    let server = tokio::spawn(coax::server::serve::serve(
+    let server = tokio::spawn(coax::server::serve(
         listener,
         test.router.clone(),
-        coax::server::serve::ConnectionSettings::default(),
+        coax::server::ConnectionSettings::default(),
         async {
             let _ = stopped.await;
         },

@@ -86,7 +86,7 @@ fn open_files_limit(pid: u32) -> (String, String) {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_new_client_is_served_while_600_half_open_connections_are_held() {
     // The test itself holds 600 sockets.
-    coax::server::serve::raise_fd_limit();
+    coax::server::raise_fd_limit();
     // As in the attack: a soft limit of 512 open files. The server raises it.
     let (server, addr) = start(
         &[

@@ -85,7 +85,7 @@ async fn an_allowed_origin_gets_its_preflight_answered_even_with_api_keys() {
 
 #[test]
 fn cors_origins_must_be_origins() {
-    use coax::server::cors::parse_origin;
+    use coax::server::parse_cors_origin as parse_origin;
     for ok in [
         "*",
         "https://a.example",

@@ -4,8 +4,9 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use axum::http::StatusCode;
-use coax::server::store::{StoreFuture, Update};
-use coax::server::{app, AppState, Record, SessionId, SessionStore, StoreError};
+use coax::server::{
+    app, AppState, Record, SessionId, SessionStore, StoreError, StoreFuture, Update,
+};
 
 use crate::helpers::{config, observation, settings, TestApp};
 

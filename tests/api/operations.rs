@@ -101,7 +101,7 @@ fn every_documented_route_is_a_metrics_route_label() {
     let api = coax::server::openapi();
     for path in api.paths.paths.keys() {
         assert!(
-            coax::server::metrics::ROUTES.contains(&path.as_str()),
+            coax::server::METRIC_ROUTES.contains(&path.as_str()),
             "{path} is missing from metrics::ROUTES"
         );
     }

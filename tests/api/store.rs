@@ -4,10 +4,10 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use axum::http::StatusCode;
-use coax::limits::Limits;
 use coax::model::Session;
 use coax::server::{Record, SessionStore, StoredRecord, Tenant};
 use coax::wire;
+use coax::Limits;
 
 use crate::helpers::{config, observation, settings, TestApp};
 

@@ -74,7 +74,7 @@ async fn the_dashboard_and_every_asset_it_loads_are_served_with_their_types() {
         assert_eq!(r.content_type.as_deref(), Some(want), "{name}");
         assert_eq!(
             r.header("content-security-policy"),
-            Some(coax::server::ui::CONTENT_SECURITY_POLICY),
+            Some(coax::server::CONTENT_SECURITY_POLICY),
             "{name}"
         );
         assert_eq!(r.header("x-content-type-options"), Some("nosniff"));
@@ -89,7 +89,7 @@ async fn the_dashboard_and_every_asset_it_loads_are_served_with_their_types() {
 #[tokio::test]
 async fn the_dashboard_needs_no_network() {
     let app = TestApp::new();
-    let policy = coax::server::ui::CONTENT_SECURITY_POLICY;
+    let policy = coax::server::CONTENT_SECURITY_POLICY;
     // Only this origin, and no inline code: the page cannot load or send anything
     // elsewhere even if an asset named another host.
     for directive in [

@@ -7,9 +7,9 @@ use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use coax::limits::Limits;
 use coax::model::Session;
 use coax::wire;
+use coax::Limits;
 use serde_json::Value;
 
 pub const COAX: &str = env!("CARGO_BIN_EXE_coax");

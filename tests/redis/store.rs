@@ -3,11 +3,12 @@
 use std::sync::Arc;
 use std::time::Duration;
 
-use coax::limits::Limits;
-use coax::server::store::redis::codec::{decode, encode_state};
-use coax::server::store::{ListPage, SessionSummary};
-use coax::server::{Record, RedisStore, SessionStore, StoreError, StoredRecord, Tenant};
+use coax::server::redis_codec::{decode, encode_state};
+use coax::server::{
+    ListPage, Record, RedisStore, SessionStore, SessionSummary, StoreError, StoredRecord, Tenant,
+};
 use coax::wire;
+use coax::Limits;
 
 use crate::helpers::{config, model_session, observation, RedisServer};
 

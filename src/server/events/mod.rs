@@ -14,14 +14,13 @@
 //! Only changes that committed are published (the route answered 2xx), after the
 //! commit, and publishing never waits for a reader.
 
-pub mod hub;
-pub mod kind;
-pub mod publish;
-pub mod published;
-pub mod redis;
-pub mod settings;
-pub mod stream;
+mod hub;
+mod kind;
+pub(crate) mod publish;
+mod published;
+mod redis;
+mod settings;
+pub(crate) mod stream;
 
 pub use hub::{Hub, Kind};
-pub use published::Published;
 pub use settings::StreamSettings;

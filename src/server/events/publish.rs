@@ -2,7 +2,7 @@
 //! belief after it.
 
 use crate::model::{self, Session};
-use crate::server::routes::sessions::estimate;
+use crate::server::routes::estimate;
 use crate::server::store::SessionId;
 use crate::wire::{self, Estimate, ObservationEvent, ObservationResponse};
 

@@ -1,12 +1,14 @@
 //! The one route table: the router and the OpenAPI document come from this list.
 
-pub mod events;
-pub mod health;
-pub mod observations;
-pub mod plan;
-pub mod responses;
-pub mod session_list;
-pub mod sessions;
+mod events;
+mod health;
+mod observations;
+mod plan;
+mod responses;
+mod session_list;
+mod sessions;
+
+pub use sessions::estimate;
 
 use axum::Router;
 use utoipa::OpenApi;

@@ -125,7 +125,7 @@ fn parse_observations(
         .unwrap_or(false);
     if is_batch {
         let batch: wire::ObservationBatch = decode(body)?;
-        let observations = wire::validate::validate_batch(&batch.observations, limits)?;
+        let observations = wire::validate_batch(&batch.observations, limits)?;
         let ids = ids_digest(&batch.observations);
         Ok((observations, true, ids, batch.observations))
     } else {

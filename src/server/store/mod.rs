@@ -16,16 +16,16 @@
 //!
 //! A new backend is one module here, a [`StoreSpec`] variant and its arm in [`open`].
 
-pub mod error;
-pub mod listing;
-pub mod memory;
-pub mod record;
-pub mod redis;
-pub mod session_store;
-pub mod settings;
-pub mod spec;
-pub mod update_site;
-pub mod upkeep;
+mod error;
+mod listing;
+mod memory;
+mod record;
+mod redis;
+mod session_store;
+mod settings;
+mod spec;
+mod update_site;
+pub(crate) mod upkeep;
 
 use std::sync::Arc;
 
@@ -33,11 +33,11 @@ pub use self::error::{SessionId, StoreError};
 pub use self::listing::{ListCursor, ListPage, Listing, SessionSummary};
 pub use self::memory::MemoryStore;
 pub use self::record::{Record, StoredLastApplied, StoredRecord, StoredState, ValidConfig};
-pub use self::redis::RedisStore;
+pub use self::redis::{codec as redis_codec, RedisStore};
 pub use self::session_store::{SessionStore, StoreFuture, Update};
 pub use self::settings::{OpenError, StoreSettings};
 pub use self::spec::{StoreSpec, StoreSpecError};
-pub use self::update_site::{UpdateSite, INLINE_WORK};
+pub use self::update_site::UpdateSite;
 
 /// The store `settings.spec` names. A networked store does not connect yet: the
 /// server starts while it is down, and `/readyz` tells when it is reachable.

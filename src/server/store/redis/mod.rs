@@ -41,9 +41,9 @@
 //!
 //! [`LastApplied`]: crate::model::session::LastApplied
 
-pub mod client;
+mod client;
 pub mod codec;
-pub mod scripts;
+mod scripts;
 
 use std::collections::HashMap;
 use std::hash::{BuildHasher, Hasher};
