@@ -20,6 +20,8 @@
 //!   [`timestamp`]: times on the wire; [`process_metrics`]: the process's own series;
 //! - [`healthcheck`]: `coax healthcheck`, the container's probe.
 
+#![warn(unreachable_pub)]
+
 mod access;
 mod cors;
 mod deadline;
@@ -90,30 +92,30 @@ use tenant_sessions::TenantSessions;
 #[derive(Clone)]
 pub struct AppState {
     pub store: Arc<dyn SessionStore>,
-    pub limits: Limits,
-    pub metrics: Arc<Metrics>,
+    pub(crate) limits: Limits,
+    pub(crate) metrics: Arc<Metrics>,
     /// The planner and its dedicated thread pool.
     pub planner: Arc<Planner>,
     /// Largest request body, bytes.
-    pub max_body_bytes: usize,
+    pub(crate) max_body_bytes: usize,
     /// Longest a request may take.
     pub request_timeout: Duration,
     /// How long an idle session lives: every use renews it to this.
-    pub session_ttl: Duration,
+    pub(crate) session_ttl: Duration,
     /// How much longer than `request_timeout` the router's backstop timeout waits:
     /// a change that claimed its commit before the deadline is answered with its
     /// result ([`deadline`]); two store calls and a second.
-    pub commit_grace: Duration,
+    pub(crate) commit_grace: Duration,
     /// API keys, the `/metrics` key and the request rate limit.
     pub access: Arc<Access>,
     /// What each tenant holds: live sessions and hypotheses, under their limits.
-    pub tenant_sessions: Arc<TenantSessions>,
+    pub(crate) tenant_sessions: Arc<TenantSessions>,
     /// One permit per plan admitted (running or queued for the planner's pool).
     pub plan_slots: Arc<Semaphore>,
     /// The number of those permits, `--max-queued-plans`.
-    pub plan_limit: usize,
+    pub(crate) plan_limit: usize,
     /// The CORS layer of `--cors-origins` (`None`: off).
-    pub cors: Option<tower_http::cors::CorsLayer>,
+    pub(crate) cors: Option<tower_http::cors::CorsLayer>,
     /// `true` once the server stops: running plans are abandoned (503), so that
     /// SIGTERM ends the process within seconds.
     pub stopping: Arc<tokio::sync::watch::Sender<bool>>,

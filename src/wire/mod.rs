@@ -5,6 +5,8 @@
 //! Unknown fields are rejected everywhere: a misspelt setting must not be silently
 //! replaced by its default.
 
+#![warn(unreachable_pub)]
+
 mod config;
 mod events;
 mod observation;
