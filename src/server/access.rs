@@ -314,7 +314,11 @@ fn bearer(headers: &axum::http::HeaderMap) -> Option<&str> {
 
 /// The middleware: authenticates and rate-limits `/v1` requests, putting the
 /// [`Tenant`] in the request's extensions, and guards `/metrics`.
-pub async fn guard(State(access): State<Arc<Access>>, mut req: Request, next: Next) -> Response {
+pub(crate) async fn guard(
+    State(access): State<Arc<Access>>,
+    mut req: Request,
+    next: Next,
+) -> Response {
     let path = req.uri().path();
     if path == "/v1" || path.starts_with("/v1/") {
         let tenant = match access.authenticate(req.headers()) {

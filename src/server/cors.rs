@@ -11,10 +11,10 @@ use tower_http::cors::{AllowOrigin, CorsLayer};
 use super::request_id;
 
 /// How long a browser may cache a preflight's answer.
-pub const MAX_AGE: Duration = Duration::from_secs(600);
+pub(crate) const MAX_AGE: Duration = Duration::from_secs(600);
 
 /// The layer for `origins` (`None`: CORS off, the default).
-pub fn layer(origins: &[String]) -> Option<CorsLayer> {
+pub(crate) fn layer(origins: &[String]) -> Option<CorsLayer> {
     if origins.is_empty() {
         return None;
     }

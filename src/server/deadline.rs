@@ -27,7 +27,7 @@ use super::error::ApiError;
 
 /// When the request's time is up: its start plus the request timeout.
 #[derive(Debug, Clone, Copy)]
-pub struct Deadline {
+pub(crate) struct Deadline {
     pub at: Instant,
     /// The request timeout, for the answer's message.
     pub limit: Duration,
@@ -35,13 +35,13 @@ pub struct Deadline {
 
 impl Deadline {
     /// The timeout's error.
-    pub fn error(&self) -> ApiError {
+    pub(crate) fn error(&self) -> ApiError {
         ApiError::Timeout { limit: self.limit }
     }
 }
 
 /// Middleware: stamps each request with its [`Deadline`].
-pub async fn stamp(limit: Duration, mut req: Request, next: Next) -> Response {
+pub(crate) async fn stamp(limit: Duration, mut req: Request, next: Next) -> Response {
     req.extensions_mut().insert(Deadline {
         at: Instant::now() + limit,
         limit,
@@ -67,13 +67,13 @@ const TIMED_OUT: u8 = 2;
 
 /// Who decides a request's outcome: its change (committing) or its timeout.
 #[derive(Debug, Default)]
-pub struct CommitGate(AtomicU8);
+pub(crate) struct CommitGate(AtomicU8);
 
 impl CommitGate {
     /// Claims the right to commit; `false` once the request has been answered 503.
     /// A change calls it right before it becomes visible, and changes nothing when
     /// it gives `false`. Claiming again (a retried compare-and-set) gives `true`.
-    pub fn try_commit(&self) -> bool {
+    pub(crate) fn try_commit(&self) -> bool {
         match self
             .0
             .compare_exchange(OPEN, COMMITTING, Ordering::AcqRel, Ordering::Acquire)
@@ -98,7 +98,7 @@ impl CommitGate {
 /// Runs `change` (see the module's documentation: it claims the gate right before
 /// its change becomes visible) in a task of its own and answers its result, or the
 /// timeout's 503 when `deadline` passes before the change has claimed the gate.
-pub async fn commit_by<T, F>(
+pub(crate) async fn commit_by<T, F>(
     deadline: Deadline,
     change: impl FnOnce(Arc<CommitGate>) -> F,
 ) -> Result<T, ApiError>

@@ -38,12 +38,12 @@ use crate::wire::ValidationErrors;
 use crate::wire::{FieldError, Problem};
 
 /// The media type of every error body.
-pub const PROBLEM_JSON: &str = "application/problem+json";
+pub(crate) const PROBLEM_JSON: &str = "application/problem+json";
 
 /// `Retry-After` of a 503 for a store that is down or contended, s: long enough
 /// for a reconnect attempt (the Redis store retries its connection within ~1 s),
 /// short enough that a client loses little time.
-pub const RETRY_AFTER_SECS: u32 = 1;
+pub(crate) const RETRY_AFTER_SECS: u32 = 1;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ApiError {
@@ -377,14 +377,14 @@ impl ApiError {
 }
 
 /// Most field errors a problem document lists; `detail` counts the rest.
-pub const MAX_LISTED_ERRORS: usize = 100;
+pub(crate) const MAX_LISTED_ERRORS: usize = 100;
 
 /// Longest `field` or `message` of a listed error, bytes: longer ones are cut and end
 /// in `…`, so that a huge name in a request is not echoed back.
-pub const MAX_ECHO_BYTES: usize = 256;
+pub(crate) const MAX_ECHO_BYTES: usize = 256;
 
 /// Longest `detail`, bytes, cut likewise.
-pub const MAX_DETAIL_BYTES: usize = 1024;
+pub(crate) const MAX_DETAIL_BYTES: usize = 1024;
 
 /// At most [`MAX_LISTED_ERRORS`] of `errors`, each clipped to [`MAX_ECHO_BYTES`],
 /// and how many were left out.
@@ -403,7 +403,7 @@ fn bounded(mut errors: Vec<FieldError>) -> (Vec<FieldError>, usize) {
 }
 
 /// `text`, cut to at most `max` bytes on a character boundary, ending in `…` if cut.
-pub fn clip(text: &str, max: usize) -> String {
+pub(crate) fn clip(text: &str, max: usize) -> String {
     if text.len() <= max {
         return text.to_string();
     }
@@ -415,7 +415,7 @@ pub fn clip(text: &str, max: usize) -> String {
 }
 
 /// A problem document for a bare HTTP status (`about:blank`, RFC 9457 §4.2.1).
-pub fn problem(status: StatusCode, detail: String, errors: Vec<FieldError>) -> Problem {
+pub(crate) fn problem(status: StatusCode, detail: String, errors: Vec<FieldError>) -> Problem {
     Problem {
         kind: "about:blank".into(),
         title: status.canonical_reason().unwrap_or("Error").into(),
@@ -426,7 +426,7 @@ pub fn problem(status: StatusCode, detail: String, errors: Vec<FieldError>) -> P
 }
 
 /// `problem` as an `application/problem+json` response.
-pub fn problem_response(problem: &Problem) -> Response {
+pub(crate) fn problem_response(problem: &Problem) -> Response {
     let status = StatusCode::from_u16(problem.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
     let body = serde_json::to_vec(problem).unwrap_or_default();
     (

@@ -17,7 +17,7 @@ use crate::wire::ValidationErrors;
 /// number out of range) with 422 naming the field as a dotted path,
 /// e.g. `human.actions.count` or `observations[2].state.vehicles[0].x`.
 #[derive(Debug, Clone)]
-pub struct ApiJson<T>(pub T);
+pub(crate) struct ApiJson<T>(pub T);
 
 impl<T, S> FromRequest<S> for ApiJson<T>
 where
@@ -35,7 +35,7 @@ where
 /// The raw bytes of a request body whose content type is JSON, for bodies that must
 /// look at the JSON before choosing a type; decode them with [`decode`].
 #[derive(Debug, Clone)]
-pub struct JsonBytes(pub Bytes);
+pub(crate) struct JsonBytes(pub Bytes);
 
 impl<S> FromRequest<S> for JsonBytes
 where
@@ -68,7 +68,7 @@ where
 
 /// The body size limit in force, in bytes, for error messages.
 #[derive(Debug, Clone, Copy)]
-pub struct BodyLimit(pub usize);
+pub(crate) struct BodyLimit(pub usize);
 
 fn is_json(headers: &HeaderMap) -> bool {
     let Some(value) = headers

@@ -74,7 +74,7 @@ impl<'a> OwnedSessions<'a> {
 
 /// [`StoreError::NotFound`] unless `tenant` owns `record`: for use inside an update,
 /// which runs on the record the store holds at that moment.
-pub fn check_owner(record: &Record, tenant: &Tenant, id: SessionId) -> Result<(), ApiError> {
+pub(crate) fn check_owner(record: &Record, tenant: &Tenant, id: SessionId) -> Result<(), ApiError> {
     if record.tenant == *tenant {
         Ok(())
     } else {

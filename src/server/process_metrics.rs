@@ -13,7 +13,7 @@ use prometheus_client::registry::Unit;
 
 /// What one scrape reads of this process.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ProcessSample {
+pub(crate) struct ProcessSample {
     /// User and system CPU time, s.
     pub cpu_seconds: f64,
     pub resident_bytes: u64,
@@ -26,7 +26,7 @@ pub struct ProcessSample {
 impl ProcessSample {
     /// This process, now.
     #[cfg(target_os = "linux")]
-    pub fn read() -> Result<Self, String> {
+    pub(crate) fn read() -> Result<Self, String> {
         use procfs::process::{LimitValue, Process};
         let me = Process::myself().map_err(|e| e.to_string())?;
         let stat = me.stat().map_err(|e| e.to_string())?;
@@ -57,7 +57,7 @@ impl ProcessSample {
 
 /// The collector registered with the server's registry.
 #[derive(Debug, Default)]
-pub struct ProcessCollector;
+pub(crate) struct ProcessCollector;
 
 fn gauge(
     encoder: &mut DescriptorEncoder,

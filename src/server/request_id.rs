@@ -12,14 +12,14 @@ use axum::middleware::Next;
 use axum::response::Response;
 
 /// The header.
-pub const HEADER: HeaderName = HeaderName::from_static("x-request-id");
+pub(crate) const HEADER: HeaderName = HeaderName::from_static("x-request-id");
 
 /// Longest client-chosen id kept, bytes; a longer one is replaced.
-pub const MAX_LEN: usize = 128;
+pub(crate) const MAX_LEN: usize = 128;
 
 /// Middleware: gives the request its id (see the module documentation) and puts it
 /// on the answer.
-pub async fn assign(mut req: Request, next: Next) -> Response {
+pub(crate) async fn assign(mut req: Request, next: Next) -> Response {
     let id = req
         .headers()
         .get(&HEADER)
@@ -33,7 +33,7 @@ pub async fn assign(mut req: Request, next: Next) -> Response {
 }
 
 /// The request's id, as [`assign`] set it ("-" outside it).
-pub fn of(req: &Request) -> &str {
+pub(crate) fn of(req: &Request) -> &str {
     req.headers()
         .get(&HEADER)
         .and_then(|v| v.to_str().ok())

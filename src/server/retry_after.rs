@@ -3,7 +3,7 @@
 use std::time::Duration;
 
 /// Whole seconds a client should wait for `wait` to pass (at least 1).
-pub fn retry_after_secs(wait: Duration) -> u64 {
+pub(crate) fn retry_after_secs(wait: Duration) -> u64 {
     (wait.as_secs() + u64::from(wait.subsec_nanos() > 0)).max(1)
 }
 

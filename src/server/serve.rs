@@ -46,7 +46,7 @@ use tower::ServiceExt;
 
 /// The most headers hyper parses (its default is 100): up to here the router
 /// answers too many headers with a problem document (`MAX_HEADERS`).
-pub const HYPER_MAX_HEADERS: usize = 200;
+pub(crate) const HYPER_MAX_HEADERS: usize = 200;
 
 /// How connections are bounded.
 #[derive(Debug, Clone, Copy)]
@@ -91,7 +91,7 @@ pub fn raise_fd_limit() -> Option<u64> {
 }
 
 /// `wanted` connections, lowered to stay below the open-files limit `fd_limit`.
-pub fn connection_cap(wanted: usize, fd_limit: Option<u64>) -> usize {
+pub(crate) fn connection_cap(wanted: usize, fd_limit: Option<u64>) -> usize {
     let Some(limit) = fd_limit else {
         return wanted.max(1);
     };

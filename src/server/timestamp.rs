@@ -6,6 +6,6 @@ use std::time::SystemTime;
 use chrono::{DateTime, SecondsFormat, Utc};
 
 /// `t` as RFC 3339 UTC, ms precision.
-pub fn rfc3339(t: SystemTime) -> String {
+pub(crate) fn rfc3339(t: SystemTime) -> String {
     DateTime::<Utc>::from(t).to_rfc3339_opts(SecondsFormat::Millis, true)
 }

@@ -11,14 +11,14 @@ use super::FieldError;
 use super::ValidationErrors;
 
 /// Longest vehicle id, bytes: ids are echoed in every predicted state of a plan.
-pub const MAX_ID_BYTES: usize = 64;
+pub(crate) const MAX_ID_BYTES: usize = 64;
 
 /// Largest `step`: 2^53, the largest integer every JSON client keeps exactly (a
 /// double's mantissa); past it a client's `step + 1` may equal `step`.
-pub const MAX_STEP: u64 = 1 << 53;
+pub(crate) const MAX_STEP: u64 = 1 << 53;
 
 /// Records an error under `field` unless `step` is at most [`MAX_STEP`].
-pub fn check_step(field: &str, step: u64, errors: &mut ValidationErrors) {
+pub(crate) fn check_step(field: &str, step: u64, errors: &mut ValidationErrors) {
     if step > MAX_STEP {
         errors.0.push(FieldError {
             field: field.to_string(),
@@ -28,7 +28,7 @@ pub fn check_step(field: &str, step: u64, errors: &mut ValidationErrors) {
 }
 
 /// Records an error under `field` unless `id` is at most [`MAX_ID_BYTES`] long.
-pub fn check_id(field: &str, id: &str, errors: &mut ValidationErrors) {
+pub(crate) fn check_id(field: &str, id: &str, errors: &mut ValidationErrors) {
     if id.len() > MAX_ID_BYTES {
         errors.0.push(FieldError {
             field: field.to_string(),
@@ -42,7 +42,7 @@ pub fn check_id(field: &str, id: &str, errors: &mut ValidationErrors) {
 
 /// A closed range `[lo, hi]` and its unit, for the message.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Range {
+pub(crate) struct Range {
     pub lo: f64,
     pub hi: f64,
     pub unit: &'static str,
@@ -54,7 +54,7 @@ const fn range(lo: f64, hi: f64, unit: &'static str) -> Option<Range> {
 
 /// The physical range of a human or background-driver parameter called `name` (also
 /// the range of a grid estimating it, `parameters[i]`).
-pub fn parameter_range(name: &str) -> Option<Range> {
+pub(crate) fn parameter_range(name: &str) -> Option<Range> {
     match name {
         "desired_velocity" | "v0" => range(0.0, 100.0, "m/s"),
         "desired_headway" => range(0.0, 1000.0, "m"),
@@ -70,7 +70,7 @@ pub fn parameter_range(name: &str) -> Option<Range> {
 
 /// The physical range of the number at `field` (a dotted path, as in the answers),
 /// `None` for a field without one (it is then only checked to be finite).
-pub fn physical_range(field: &str) -> Option<Range> {
+pub(crate) fn physical_range(field: &str) -> Option<Range> {
     let mut segments = field.rsplit('.');
     let last = segments.next().unwrap_or_default();
     let parent = segments.next().unwrap_or_default();
@@ -96,14 +96,14 @@ pub fn physical_range(field: &str) -> Option<Range> {
 }
 
 /// What is wrong with `x` at `field` when it lies outside the field's physical range.
-pub fn out_of_range(field: &str, x: f64) -> Option<String> {
+pub(crate) fn out_of_range(field: &str, x: f64) -> Option<String> {
     let mut errors = ValidationErrors::default();
     check_range(field, x, physical_range(field), &mut errors);
     errors.0.pop().map(|e| e.message)
 }
 
 /// Records an error under `field` when `x` lies outside `range`; whether it is within.
-pub fn check_range(
+pub(crate) fn check_range(
     field: &str,
     x: f64,
     range: Option<Range>,

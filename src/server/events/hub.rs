@@ -15,7 +15,7 @@ use std::sync::{Arc, Weak};
 use parking_lot::{Mutex, RwLock};
 use tokio::sync::watch;
 
-pub use super::kind::Kind;
+pub(crate) use super::kind::Kind;
 use super::published::Published;
 use super::redis::{Deliver, Fanout};
 use super::settings::StreamSettings;
@@ -44,7 +44,7 @@ struct Ring {
 
 /// One watched session.
 #[derive(Debug)]
-pub struct Channel {
+pub(crate) struct Channel {
     ring: Mutex<Ring>,
     /// The last number pushed: readers wait on its changes.
     latest: watch::Sender<u64>,

@@ -22,5 +22,5 @@ mod redis;
 mod settings;
 pub(crate) mod stream;
 
-pub use hub::{Hub, Kind};
-pub use settings::StreamSettings;
+pub(crate) use hub::{Hub, Kind};
+pub(crate) use settings::StreamSettings;

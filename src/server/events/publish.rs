@@ -11,7 +11,7 @@ use super::published::Published;
 
 /// The belief after one observation, as its event shows it.
 #[derive(Debug, Clone)]
-pub struct StepView {
+pub(crate) struct StepView {
     belief: Vec<f64>,
     estimate: Estimate,
     entropy: f64,
@@ -22,7 +22,7 @@ pub struct StepView {
 /// (the session as it was before the batch): the same updates in the same order as
 /// the batch's, so the last view is the batch's answer bit for bit. `None` if one
 /// fails (it cannot, once the batch was applied).
-pub fn replay(before: &Session, batch: &[model::Observation]) -> Option<Vec<StepView>> {
+pub(crate) fn replay(before: &Session, batch: &[model::Observation]) -> Option<Vec<StepView>> {
     let mut session = before.clone();
     batch
         .iter()
@@ -43,7 +43,7 @@ pub fn replay(before: &Session, batch: &[model::Observation]) -> Option<Vec<Step
 /// `observations` as received, `steps` the views of a batch ([`replay`]; `None`
 /// for a single observation, whose view is `answer`). The [`Published`] is the
 /// last event's (they are numbered in order).
-pub fn observations(
+pub(crate) fn observations(
     hub: &Hub,
     id: SessionId,
     observations: Vec<wire::Observation>,

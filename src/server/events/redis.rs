@@ -33,7 +33,7 @@ use super::published::Published;
 use crate::server::store::{SessionId, StoreError};
 
 /// Events waiting for the relay, per process; past it an event is dropped.
-pub const RELAY_QUEUE: usize = 4096;
+pub(crate) const RELAY_QUEUE: usize = 4096;
 
 /// The most events the relay sends in one pipeline.
 const RELAY_BATCH: usize = 256;
@@ -63,7 +63,7 @@ return n
 
 /// Where received events go: the hub (a trait, so that this module does not
 /// import the hub that holds it).
-pub trait Deliver: Send + Sync {
+pub(crate) trait Deliver: Send + Sync {
     /// An event numbered `seq` of session `id`.
     fn deliver(&self, id: SessionId, seq: u64, kind: Kind, data: Box<str>);
     /// The sessions watched here, to resubscribe after a lost connection.
@@ -78,7 +78,7 @@ struct Outgoing {
 }
 
 /// The Redis side of the event hub (see the module documentation).
-pub struct Fanout {
+pub(crate) struct Fanout {
     connection: ConnectionManager,
     queue: mpsc::Sender<Outgoing>,
     /// Taken by the relay task when the first event is sent.
@@ -98,7 +98,7 @@ struct PubSub {
 }
 
 impl Fanout {
-    pub fn new(url: &str, ttl: Duration, timeout: Duration) -> Result<Self, StoreError> {
+    pub(crate) fn new(url: &str, ttl: Duration, timeout: Duration) -> Result<Self, StoreError> {
         let client = ::redis::Client::open(url)
             .map_err(|e| StoreError::Backend(format!("invalid Redis URL: {e}")))?;
         let config = ConnectionManagerConfig::new()

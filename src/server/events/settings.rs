@@ -29,12 +29,12 @@ pub struct StreamSettings {
 
 /// A comment line on every idle stream this often, so that proxies and clients see
 /// the connection alive and a reader that went away is noticed.
-pub const KEEP_ALIVE: Duration = Duration::from_secs(15);
+pub(crate) const KEEP_ALIVE: Duration = Duration::from_secs(15);
 
 /// How often an open stream checks that its session has not expired: a quarter of
 /// the TTL, within [0.1 s, 5 s], so `end` (`expired`) follows the expiry by at most
 /// that much. The check does not renew the session.
-pub fn expiry_check(ttl: Duration) -> Duration {
+pub(crate) fn expiry_check(ttl: Duration) -> Duration {
     (ttl / 4).clamp(Duration::from_millis(100), Duration::from_secs(5))
 }
 

@@ -15,7 +15,7 @@ use crate::server::store::{SessionId, SessionStore};
 use crate::wire::{EndReason, LaggedEvent};
 
 /// What a stream needs besides its subscription.
-pub struct Watch {
+pub(crate) struct Watch {
     pub id: SessionId,
     pub hub: Arc<Hub>,
     pub store: Arc<dyn SessionStore>,
@@ -25,7 +25,7 @@ pub struct Watch {
 }
 
 /// The SSE response of `subscription`, with keep-alive comments.
-pub fn sse(
+pub(crate) fn sse(
     subscription: Subscription,
     watch: Watch,
 ) -> Sse<impl Stream<Item = Result<SseEvent, Infallible>>> {

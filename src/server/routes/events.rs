@@ -44,7 +44,7 @@ use crate::wire::Problem;
         StoreUnavailable,
     )
 )]
-pub async fn events(
+pub(crate) async fn events(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
     Path(id): Path<String>,
@@ -99,7 +99,7 @@ fn last_event_id(headers: &HeaderMap) -> Result<Option<u64>, ApiError> {
 /// number (none on `lagged`).
 #[derive(utoipa::ToSchema)]
 #[allow(dead_code)]
-pub struct StreamEvent {
+pub(crate) struct StreamEvent {
     event: String,
     data: String,
     id: Option<String>,

@@ -15,7 +15,7 @@ use crate::wire::Problem;
 /// A liveness or readiness answer.
 #[derive(Debug, Serialize, ToSchema)]
 #[schema(example = json!({"status": "ok"}))]
-pub struct Health {
+pub(crate) struct Health {
     /// Always `"ok"`.
     #[schema(example = "ok")]
     pub status: &'static str,
@@ -31,7 +31,7 @@ pub struct Health {
         Internal,
     )
 )]
-pub async fn healthz() -> Json<Health> {
+pub(crate) async fn healthz() -> Json<Health> {
     Json(Health { status: "ok" })
 }
 
@@ -45,7 +45,7 @@ pub async fn healthz() -> Json<Health> {
         (status = 503, description = "The session store cannot be reached", body = Problem, content_type = "application/problem+json"),
     )
 )]
-pub async fn readyz(State(state): State<AppState>) -> Result<Json<Health>, ApiError> {
+pub(crate) async fn readyz(State(state): State<AppState>) -> Result<Json<Health>, ApiError> {
     state.store.ping().await.map_err(ApiError::Unready)?;
     Ok(Json(Health { status: "ok" }))
 }
@@ -65,7 +65,7 @@ pub async fn readyz(State(state): State<AppState>) -> Result<Json<Health>, ApiEr
         Internal,
     )
 )]
-pub async fn metrics(State(state): State<AppState>) -> impl IntoResponse {
+pub(crate) async fn metrics(State(state): State<AppState>) -> impl IntoResponse {
     let snapshot = crate::server::metrics::Snapshot {
         live_sessions: state.store.live_sessions(),
         plans_admitted: state

@@ -108,7 +108,7 @@ fn table() -> OpenApiRouter<AppState> {
 }
 
 /// The routes over `state`, and their OpenAPI document.
-pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
+pub(crate) fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
     let (router, mut api) = table().split_for_parts();
     finish(&mut api);
     (router.with_state(state), api)
@@ -116,7 +116,7 @@ pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
 
 /// The OpenAPI document of [`router`], from the route table alone: no state is
 /// built (no planner pool, no settings read).
-pub fn openapi() -> utoipa::openapi::OpenApi {
+pub(crate) fn openapi() -> utoipa::openapi::OpenApi {
     let (_, mut api) = table().split_for_parts();
     finish(&mut api);
     api

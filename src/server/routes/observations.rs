@@ -44,7 +44,7 @@ use crate::wire::{self, ObservationRequest, ObservationResponse, Problem};
         Internal,
     )
 )]
-pub async fn observe(
+pub(crate) async fn observe(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
     deadline: Deadline,

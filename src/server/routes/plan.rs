@@ -39,7 +39,7 @@ use crate::wire::{PlanEvent, PlanRequest, PlanResponse, Problem};
             headers(("retry-after" = u64, description = "Seconds to wait before trying again (a busy planner)"))),
     )
 )]
-pub async fn plan(
+pub(crate) async fn plan(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
     deadline: Deadline,

@@ -13,7 +13,7 @@ use crate::wire::Problem;
 
 /// A JSON request body that cannot be read.
 #[derive(IntoResponses)]
-pub enum BodyErrors {
+pub(crate) enum BodyErrors {
     #[response(
         status = 400,
         description = "The body is not JSON",
@@ -41,25 +41,25 @@ pub enum BodyErrors {
     description = "No live session has this id",
     content_type = "application/problem+json"
 )]
-pub struct NotFound(Problem);
+pub(crate) struct NotFound(Problem);
 
 /// The session store cannot be reached.
 #[derive(IntoResponses)]
 #[response(status = 503, description = "The session store cannot be reached (`Retry-After` says when to retry)", content_type = "application/problem+json",
     headers(("retry-after" = u32, description = "Seconds after which a retry may succeed")))]
-pub struct StoreUnavailable(Problem);
+pub(crate) struct StoreUnavailable(Problem);
 
 /// No valid API key, when the server has keys.
 #[derive(IntoResponses)]
 #[response(status = 401, description = "API keys are configured and the request has no valid `Authorization: Bearer` key", content_type = "application/problem+json",
     headers(("www-authenticate" = String, description = "`Bearer`")))]
-pub struct Unauthorized(Problem);
+pub(crate) struct Unauthorized(Problem);
 
 /// The tenant's request rate.
 #[derive(IntoResponses)]
 #[response(status = 429, description = "The tenant is over its request rate", content_type = "application/problem+json",
     headers(("retry-after" = u64, description = "Seconds to wait before trying again")))]
-pub struct RateLimited(Problem);
+pub(crate) struct RateLimited(Problem);
 
 /// Anything else.
 #[derive(IntoResponses)]
@@ -68,4 +68,4 @@ pub struct RateLimited(Problem);
     description = "Internal error",
     content_type = "application/problem+json"
 )]
-pub struct Internal(Problem);
+pub(crate) struct Internal(Problem);

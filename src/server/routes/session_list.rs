@@ -10,9 +10,9 @@ use crate::server::{timestamp, AppState, Tenant};
 use crate::wire::{FieldError, Problem, SessionList, SessionListItem, ValidationErrors};
 
 /// Sessions per page unless `limit` says otherwise.
-pub const DEFAULT_LIMIT: usize = 50;
+pub(crate) const DEFAULT_LIMIT: usize = 50;
 /// Largest `limit`.
-pub const MAX_LIMIT: usize = 500;
+pub(crate) const MAX_LIMIT: usize = 500;
 
 /// The caller's live sessions (its tenant's; every session when the server has no
 /// API keys), newest first. Listing renews no session.
@@ -36,7 +36,7 @@ pub const MAX_LIMIT: usize = 500;
         Internal,
     )
 )]
-pub async fn list_sessions(
+pub(crate) async fn list_sessions(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
     Query(query): Query<Vec<(String, String)>>,

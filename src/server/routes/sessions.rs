@@ -39,7 +39,7 @@ use crate::wire::{Estimate, Hypothesis, Problem, SessionConfig, SessionView};
         Internal,
     )
 )]
-pub async fn create_session(
+pub(crate) async fn create_session(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
     deadline: Deadline,
@@ -90,7 +90,7 @@ pub async fn create_session(
         Internal,
     )
 )]
-pub async fn get_session(
+pub(crate) async fn get_session(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
     Path(id): Path<String>,
@@ -116,7 +116,7 @@ pub async fn get_session(
         Internal,
     )
 )]
-pub async fn delete_session(
+pub(crate) async fn delete_session(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
     deadline: Deadline,
@@ -143,7 +143,7 @@ pub async fn delete_session(
 /// The session id of a path; one that is not a UUID in its canonical spelling
 /// (hyphenated, lower-case, as every answer gives it) names no session (404): the
 /// braced, `urn:uuid:`, unhyphenated and upper-case spellings do not reach it.
-pub fn parse_id(id: &str) -> Result<SessionId, ApiError> {
+pub(crate) fn parse_id(id: &str) -> Result<SessionId, ApiError> {
     let unknown = || ApiError::UnknownSession(crate::server::error::clip(id, 64));
     let parsed = SessionId::parse_str(id).map_err(|_| unknown())?;
     let mut canonical = uuid::Uuid::encode_buffer();
@@ -154,7 +154,7 @@ pub fn parse_id(id: &str) -> Result<SessionId, ApiError> {
 }
 
 /// The view of session `id`, which expires at `expires_at` (RFC 3339).
-pub fn session_view(id: SessionId, record: &Record, expires_at: String) -> SessionView {
+pub(crate) fn session_view(id: SessionId, record: &Record, expires_at: String) -> SessionView {
     let session = &record.session;
     let belief = session.belief();
     SessionView {
@@ -172,7 +172,7 @@ pub fn session_view(id: SessionId, record: &Record, expires_at: String) -> Sessi
 }
 
 /// Φ in the belief's order: each hypothesis's family and parameter values.
-pub fn hypotheses(session: &Session) -> Vec<Hypothesis> {
+pub(crate) fn hypotheses(session: &Session) -> Vec<Hypothesis> {
     let space = &session.config().space;
     (0..space.len())
         .map(|h| Hypothesis {

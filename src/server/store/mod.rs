@@ -30,18 +30,20 @@ pub(crate) mod upkeep;
 use std::sync::Arc;
 
 pub use self::error::{SessionId, StoreError};
-pub use self::listing::{ListCursor, ListPage, Listing, SessionSummary};
+pub(crate) use self::listing::{ListCursor, Listing};
+pub use self::listing::{ListPage, SessionSummary};
 pub use self::memory::MemoryStore;
-pub use self::record::{Record, StoredLastApplied, StoredRecord, StoredState, ValidConfig};
+pub use self::record::{Record, StoredRecord};
+pub(crate) use self::record::{StoredLastApplied, StoredState, ValidConfig};
 pub use self::redis::{codec as redis_codec, RedisStore};
 pub use self::session_store::{SessionStore, StoreFuture, Update};
-pub use self::settings::{OpenError, StoreSettings};
+pub(crate) use self::settings::{OpenError, StoreSettings};
 pub use self::spec::{StoreSpec, StoreSpecError};
-pub use self::update_site::UpdateSite;
+pub(crate) use self::update_site::UpdateSite;
 
 /// The store `settings.spec` names. A networked store does not connect yet: the
 /// server starts while it is down, and `/readyz` tells when it is reachable.
-pub async fn open(settings: &StoreSettings) -> Result<Arc<dyn SessionStore>, OpenError> {
+pub(crate) async fn open(settings: &StoreSettings) -> Result<Arc<dyn SessionStore>, OpenError> {
     Ok(match &settings.spec {
         StoreSpec::Memory => Arc::new(MemoryStore::new(settings.ttl, settings.max_sessions)),
         StoreSpec::Redis(url) => Arc::new(RedisStore::open(url, settings).await?),

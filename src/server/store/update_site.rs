@@ -9,11 +9,11 @@ use super::record::Record;
 /// update run on the async worker itself: a few µs, ≤ 20 ms for the largest batch.
 /// Handing such an update to the blocking pool costs more than the update.
 /// |Φ| = 30 with |U^H| = 25 is 750.
-pub const INLINE_WORK: usize = 4096;
+pub(crate) const INLINE_WORK: usize = 4096;
 
 /// Where an update runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum UpdateSite {
+pub(crate) enum UpdateSite {
     /// On the async worker: at most [`INLINE_WORK`] terms per observation.
     Inline,
     /// On tokio's blocking pool.
@@ -22,7 +22,7 @@ pub enum UpdateSite {
 
 impl UpdateSite {
     /// Where an update of `record` runs.
-    pub fn of(record: &Record) -> Self {
+    pub(crate) fn of(record: &Record) -> Self {
         if record.updates_inline() {
             Self::Inline
         } else {
@@ -31,7 +31,7 @@ impl UpdateSite {
     }
 
     /// Runs `update` here; a panic on the blocking pool is a backend failure.
-    pub async fn run<T: Send + 'static>(
+    pub(crate) async fn run<T: Send + 'static>(
         self,
         update: impl FnOnce() -> T + Send + 'static,
     ) -> Result<T, StoreError> {

@@ -9,7 +9,11 @@ use super::SessionStore;
 
 /// Runs `round` on `store` every `period` (the first at once) until the store is
 /// dropped; a round holds the store only while it runs.
-pub fn every<S, F, R>(store: &Arc<S>, period: Duration, round: F) -> tokio::task::JoinHandle<()>
+pub(crate) fn every<S, F, R>(
+    store: &Arc<S>,
+    period: Duration,
+    round: F,
+) -> tokio::task::JoinHandle<()>
 where
     S: ?Sized + Send + Sync + 'static,
     F: Fn(Arc<S>) -> R + Send + 'static,
@@ -29,7 +33,7 @@ where
 
 /// Runs [`SessionStore::upkeep`] every [`SessionStore::upkeep_period`] until the
 /// store is dropped; `None` for a store without upkeep.
-pub fn spawn(store: &Arc<dyn SessionStore>) -> Option<tokio::task::JoinHandle<()>> {
+pub(crate) fn spawn(store: &Arc<dyn SessionStore>) -> Option<tokio::task::JoinHandle<()>> {
     let period = store.upkeep_period()?;
     Some(every(store, period, |store| async move {
         if let Err(e) = store.upkeep().await {

@@ -12,7 +12,7 @@ use super::super::StoreError;
 /// not `rediss://`, or a CA file that cannot be read or holds no certificate, is
 /// refused: a setting that would be ignored silently is a mistake to report at
 /// start-up.
-pub fn client(url: &str, ca: Option<&Path>) -> Result<::redis::Client, StoreError> {
+pub(crate) fn client(url: &str, ca: Option<&Path>) -> Result<::redis::Client, StoreError> {
     // rustls needs one crypto provider per process; ring is the one the workspace
     // builds anyway (aws-lc-rs, with post-quantum key exchange, needs a C toolchain
     // and cmake). Installing it again (a second store, a test) changes nothing.

@@ -66,7 +66,7 @@ use crate::server::retry_after::retry_after_secs;
 use crate::server::tenant::Tenant;
 
 /// Tries of one update before it is refused as [`StoreError::Contended`].
-pub const MAX_ATTEMPTS: u32 = 32;
+pub(crate) const MAX_ATTEMPTS: u32 = 32;
 
 const INDEX_KEY: &str = "coax:sessions";
 

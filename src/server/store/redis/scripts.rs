@@ -46,7 +46,7 @@ fn script(shebang: &str, body: &str) -> Script {
 /// Returns `{live count after, 0}`, `{-1, 0}` when full, `{-2, 0}` when the id is
 /// taken, `{-3, ms until the tenant's oldest session expires}` when the tenant is
 /// at its limit.
-pub static CREATE: LazyLock<Script> = LazyLock::new(|| {
+pub(crate) static CREATE: LazyLock<Script> = LazyLock::new(|| {
     script(
         // A flagged script (Redis 7): refused whole, before it runs, while Redis
         // is out of memory, so that a create never half-writes.
@@ -76,7 +76,7 @@ return {live + 1, 0}
 /// Reads a session and renews its expiry (in the index and its tenant's). KEYS:
 /// session, index. ARGV: ttl ms, id, `1` to include the configuration, the tenant
 /// index prefix. Returns nil, or `[version, config or nil, state]`.
-pub static LOAD: LazyLock<Script> = LazyLock::new(|| {
+pub(crate) static LOAD: LazyLock<Script> = LazyLock::new(|| {
     script(
         // Reads, and renews expiries, which takes no memory: allowed out of memory.
         "#!lua flags=allow-oom",
@@ -98,7 +98,7 @@ return r
 /// Writes the state if the version is still the one read. KEYS: session, index.
 /// ARGV: expected version, state, ttl ms, id, the tenant index prefix. Returns 1
 /// written, 0 conflict, -1 gone.
-pub static COMPARE_AND_SET: LazyLock<Script> = LazyLock::new(|| {
+pub(crate) static COMPARE_AND_SET: LazyLock<Script> = LazyLock::new(|| {
     script(
         // Refused whole while Redis is out of memory, like `CREATE`.
         "#!lua",
@@ -116,7 +116,7 @@ return 1
 
 /// Deletes a session. KEYS: session, index. ARGV: id, the tenant index prefix, the
 /// creation index prefix. Returns 1 deleted, 0 absent.
-pub static DELETE: LazyLock<Script> = LazyLock::new(|| {
+pub(crate) static DELETE: LazyLock<Script> = LazyLock::new(|| {
     script(
         // Frees memory: allowed out of memory.
         "#!lua flags=allow-oom",
@@ -134,7 +134,7 @@ return n
 });
 
 /// Prunes expired members of the index and counts the rest. KEYS: index.
-pub static COUNT: LazyLock<Script> = LazyLock::new(|| {
+pub(crate) static COUNT: LazyLock<Script> = LazyLock::new(|| {
     script(
         // Prunes: allowed out of memory.
         "#!lua flags=allow-oom",
@@ -150,7 +150,7 @@ return redis.call('ZCARD', KEYS[1])
 /// (`+inf` from the newest), the cursor's id (empty from the newest), how many, the
 /// session key prefix. Returns `[[id, expiry ms, head of the state], ...]`, the head
 /// being the state up to its belief (`codec::decode_summary`).
-pub static LIST: LazyLock<Script> = LazyLock::new(|| {
+pub(crate) static LIST: LazyLock<Script> = LazyLock::new(|| {
     script(
         // Only prunes: allowed out of memory.
         "#!lua flags=allow-oom",
