@@ -246,6 +246,7 @@ impl Access {
         self.keys.is_none()
     }
 
+    /// The API keys, or `None` when `/v1` is open.
     pub fn keys(&self) -> Option<&ApiKeys> {
         self.keys.as_ref()
     }

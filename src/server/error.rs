@@ -45,30 +45,45 @@ pub(crate) const PROBLEM_JSON: &str = "application/problem+json";
 /// short enough that a client loses little time.
 pub(crate) const RETRY_AFTER_SECS: u32 = 1;
 
+/// Why a request is refused: each variant is answered with its status
+/// ([`ApiError::status`]) and a problem document naming the offending fields.
 #[derive(Debug, thiserror::Error)]
 pub enum ApiError {
     /// The body is not JSON; `field` is where parsing stopped, when known.
     #[error("malformed JSON: {message}")]
     MalformedJson {
+        /// The path of the value parsing stopped at (`human.model`), if any.
         field: Option<String>,
+        /// What the parser found wrong there.
         message: String,
     },
     /// Well-formed input with invalid values, each field named.
     #[error("invalid request: {0}")]
     Invalid(ValidationErrors),
+    /// The body is not declared `application/json`.
     #[error("unsupported content type")]
     UnsupportedMediaType,
+    /// The body is longer than `--max-body-bytes`.
     #[error("the body is over the limit of {limit} bytes")]
-    PayloadTooLarge { limit: usize },
+    PayloadTooLarge {
+        /// The body limit, bytes.
+        limit: usize,
+    },
     /// The path's id is not a UUID, so it names no session.
     #[error("no session {0}")]
     UnknownSession(String),
     /// An observation request the session refused; `batch` tells how fields are named.
     #[error("{error}")]
-    Observation { error: SessionError, batch: bool },
+    Observation {
+        /// What the session refused.
+        error: SessionError,
+        /// The request was a batch: fields are named `observations[i].…`.
+        batch: bool,
+    },
     /// A plan request the planner refused (too big, or nothing feasible).
     #[error("{0}")]
     Plan(PlanError),
+    /// A store call failed; the status follows the [`StoreError`].
     #[error(transparent)]
     Store(StoreError),
     /// The session store does not answer (`/readyz`); the cause is logged only.
@@ -79,37 +94,68 @@ pub enum ApiError {
     Unauthorized,
     /// The tenant is over its request rate; `retry_after` in whole seconds.
     #[error("too many requests: retry in {retry_after} s")]
-    RateLimited { retry_after: u64 },
+    RateLimited {
+        /// Seconds until a request is admitted again (`Retry-After`).
+        retry_after: u64,
+    },
     /// The tenant holds `limit` live sessions; one expires in `retry_after` s at most.
     #[error("this tenant holds its limit of {limit} live sessions")]
-    TenantSessionLimit { limit: usize, retry_after: u64 },
+    TenantSessionLimit {
+        /// Live sessions a tenant may hold.
+        limit: usize,
+        /// Seconds until one of them expires at the latest (`Retry-After`).
+        retry_after: u64,
+    },
     /// The tenant's live sessions hold `held` hypotheses; `requested` more would pass
     /// its `limit`. One of its sessions expires in `retry_after` s at most.
     #[error("this tenant's sessions hold {held} hypotheses; {requested} more would pass its limit of {limit}")]
     TenantHypothesisLimit {
+        /// Hypotheses a tenant's live sessions may hold together.
         limit: usize,
+        /// Hypotheses they hold now.
         held: usize,
+        /// Hypotheses of the session asked for.
         requested: usize,
+        /// Seconds until one of its sessions expires at the latest (`Retry-After`).
         retry_after: u64,
     },
     /// All live sessions together hold the server's limit of hypotheses.
     #[error("the server's sessions hold its limit of {limit} hypotheses; retry later")]
-    HypothesisLimit { limit: usize },
+    HypothesisLimit {
+        /// `--max-total-hypotheses`.
+        limit: usize,
+    },
     /// The tenant (`per_tenant`) or the server holds its limit of open event streams.
     #[error("{} holds its limit of {limit} open event streams; close one or retry later", if *per_tenant { "this tenant" } else { "the server" })]
-    StreamLimit { limit: usize, per_tenant: bool },
+    StreamLimit {
+        /// Open streams allowed (per tenant, or for the whole server).
+        limit: usize,
+        /// The tenant's limit was reached, not the server's.
+        per_tenant: bool,
+    },
     /// The planner holds `limit` plans, running or waiting for its threads.
     #[error("the planner is busy with its limit of {limit} queued plans; retry later")]
-    PlannerBusy { limit: usize },
+    PlannerBusy {
+        /// `--max-queued-plans`.
+        limit: usize,
+    },
     /// A request header is malformed or repeated (400); `name` is lower-case.
     #[error("header `{name}`: {message}")]
-    BadHeader { name: &'static str, message: String },
+    BadHeader {
+        /// The header's name, lower-case.
+        name: &'static str,
+        /// What is wrong with its value.
+        message: String,
+    },
     /// The server is stopping (SIGTERM) and abandoned the request's work.
     #[error("the server is shutting down; retry on another replica or later")]
     ShuttingDown,
     /// The request outlived the request timeout; nothing was changed.
     #[error("the request took longer than the server's limit of {} s", limit.as_secs_f64())]
-    Timeout { limit: std::time::Duration },
+    Timeout {
+        /// `--request-timeout-secs`.
+        limit: std::time::Duration,
+    },
     /// A bug or a failure of the machinery; the message is logged, never sent.
     #[error("internal error: {0}")]
     Internal(String),
@@ -139,6 +185,7 @@ impl From<StoreError> for ApiError {
 }
 
 impl ApiError {
+    /// The HTTP status this error is answered with.
     pub fn status(&self) -> StatusCode {
         match self {
             Self::MalformedJson { .. } | Self::BadHeader { .. } => StatusCode::BAD_REQUEST,

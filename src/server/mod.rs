@@ -91,6 +91,7 @@ use tenant_sessions::TenantSessions;
 /// What every handler shares.
 #[derive(Clone)]
 pub struct AppState {
+    /// Where the sessions live.
     pub store: Arc<dyn SessionStore>,
     pub(crate) limits: Limits,
     pub(crate) metrics: Arc<Metrics>,
@@ -283,9 +284,10 @@ pub fn openapi() -> utoipa::openapi::OpenApi {
 
 /// Longest request target (path and query) answered other than 414, bytes.
 pub const MAX_URI_BYTES: usize = 8 * 1024;
-/// Most request headers, and their largest total size (names and values), bytes,
-/// answered other than 431.
+/// Most request headers answered other than 431.
 pub const MAX_HEADERS: usize = 100;
+/// Largest total size of the request headers (names and values), bytes, answered
+/// other than 431.
 pub const MAX_HEADER_BYTES: usize = 32 * 1024;
 
 /// Middleware: 414 and 431 as problem documents for a request target or headers
@@ -393,6 +395,7 @@ impl Application {
         self.listener.local_addr()
     }
 
+    /// The port actually bound (the one picked for port 0).
     pub fn port(&self) -> io::Result<u16> {
         Ok(self.local_addr()?.port())
     }

@@ -12,12 +12,15 @@ use crate::limits::Limits;
 #[derive(Debug, Clone, Parser)]
 #[command(version, about)]
 pub struct Settings {
+    /// What to do; none is `serve`.
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// The server's flags (read by every command: `healthcheck` probes `--bind`).
     #[command(flatten)]
     pub server: ServerSettings,
 }
 
+/// The subcommands of `coax`.
 #[derive(Debug, Clone, Subcommand)]
 pub enum Command {
     /// Serve the API (the default).
@@ -33,6 +36,7 @@ pub enum Command {
     },
 }
 
+/// How the server runs: where it listens, its store, timeouts and limits.
 #[derive(Debug, Clone, Args)]
 pub struct ServerSettings {
     /// Address to listen on; port 0 picks a free port.
@@ -113,6 +117,7 @@ pub struct ServerSettings {
     #[arg(long, env = "COAX_IDLE_TIMEOUT_SECS", default_value_t = 120,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub idle_timeout_secs: u64,
+    /// The size limits of one request.
     #[command(flatten)]
     pub limits: LimitSettings,
     /// Open event streams and what each watched session keeps for them.
@@ -189,10 +194,12 @@ impl ServerSettings {
         Settings::parse_from(["coax"]).server
     }
 
+    /// The size limits of one request, from the `--max-…` flags.
     pub fn limits(&self) -> Limits {
         Limits::from(&self.limits)
     }
 
+    /// How long an idle session lives (`--session-ttl-secs`).
     pub fn session_ttl(&self) -> Duration {
         Duration::from_secs(self.session_ttl_secs)
     }
@@ -206,6 +213,7 @@ impl ServerSettings {
         }
     }
 
+    /// Longest a request may take (`--request-timeout-secs`).
     pub fn request_timeout(&self) -> Duration {
         Duration::from_secs(self.request_timeout_secs)
     }
@@ -219,6 +227,7 @@ impl ServerSettings {
         }
     }
 
+    /// Longest one call to the session store may take (`--store-timeout-ms`).
     pub fn store_timeout(&self) -> Duration {
         Duration::from_millis(self.store_timeout_ms)
     }

@@ -5,6 +5,7 @@ use super::access::KeysFileError;
 use super::store::OpenError;
 use crate::planner::PlannerBuildError;
 
+/// Why [`Application::build`](super::Application::build) cannot start a server.
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {
     /// The API keys file cannot be read or is invalid.

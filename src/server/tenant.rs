@@ -19,10 +19,12 @@ impl Tenant {
         Self(Arc::from(""))
     }
 
+    /// The tenant called `name` (a keys file's name; never empty there).
     pub fn new(name: &str) -> Self {
         Self(Arc::from(name))
     }
 
+    /// Its name; `""` for the open tenant.
     pub fn as_str(&self) -> &str {
         &self.0
     }

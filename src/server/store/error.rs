@@ -3,6 +3,7 @@
 /// A session id: a random UUID v4.
 pub type SessionId = uuid::Uuid;
 
+/// Why a store call failed; each maps to one answer ([`ApiError`](crate::server::ApiError)).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StoreError {
     /// No live session has this id (never created, deleted or expired).
@@ -10,12 +11,20 @@ pub enum StoreError {
     NotFound(SessionId),
     /// The store holds as many live sessions as it may.
     #[error("the server holds its limit of {limit} live sessions")]
-    Full { limit: usize },
+    Full {
+        /// `--max-sessions`.
+        limit: usize,
+    },
     /// The tenant holds as many live sessions as it may (a store that counts them
     /// itself, [`SessionStore::counts_tenant_sessions`]); one expires in
     /// `retry_after` s at most.
     #[error("this tenant holds its limit of {limit} live sessions")]
-    TenantFull { limit: usize, retry_after: u64 },
+    TenantFull {
+        /// Live sessions a tenant may hold.
+        limit: usize,
+        /// Seconds until one of them expires at the latest.
+        retry_after: u64,
+    },
     /// The store failed in a way a retry will not mend (a bug, a corrupt record);
     /// the message is for the log only.
     #[error("session store failure: {0}")]
@@ -27,5 +36,10 @@ pub enum StoreError {
     /// Other writers kept changing the session while this update was computed, and
     /// the store gave up after `attempts` tries; nothing was written.
     #[error("session {id} was changed concurrently {attempts} times; nothing was applied")]
-    Contended { id: SessionId, attempts: u32 },
+    Contended {
+        /// The session.
+        id: SessionId,
+        /// Tries made before giving up.
+        attempts: u32,
+    },
 }

@@ -48,19 +48,24 @@ impl ListCursor {
 /// Which page: at most `limit` sessions after `after` (from the newest: `None`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ListPage {
+    /// Most sessions on the page.
     pub limit: usize,
+    /// Where the previous page ended.
     pub after: Option<ListCursor>,
 }
 
 /// One session of a listing.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SessionSummary {
+    /// The session's id.
     pub id: SessionId,
+    /// When it was created (wall clock, ms resolution).
     pub created: SystemTime,
     /// When the session expires unless it is used before.
     pub expires: SystemTime,
     /// Observations applied so far.
     pub steps: u64,
+    /// The client's `step` of the last observation applied; `None` before the first.
     pub last_step: Option<u64>,
 }
 

@@ -21,6 +21,7 @@ pub struct Record {
     /// Shared, never changed after creation: an update clones the record as its
     /// draft, and should copy the belief, not the configuration.
     pub config: Arc<wire::SessionConfig>,
+    /// The belief and the step rule's state.
     pub session: Session,
     /// The tenant that created the session and alone may use it.
     pub tenant: Tenant,
@@ -79,7 +80,9 @@ impl ValidConfig {
 /// The serialisable form of a [`Record`]: everything [`Session::restore`] needs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StoredRecord {
+    /// The effective configuration, from which the model session is rebuilt.
     pub config: wire::SessionConfig,
+    /// Everything that changed since creation.
     #[serde(flatten)]
     pub state: StoredState,
 }

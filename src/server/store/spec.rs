@@ -15,12 +15,17 @@ pub enum StoreSpec {
 /// Why a `--store` value names no store.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum StoreSpecError {
+    /// Neither `memory` nor a Redis URL (`redis://`, `rediss://`, `redis+unix://`,
+    /// `unix://`).
     #[error(
         "expected `memory` or a URL redis://[[USER]:PASSWORD@]HOST:PORT/DB (rediss:// for TLS)"
     )]
     Unknown,
+    /// A Redis URL the Redis client cannot parse; the message is the client's.
     #[error("not a Redis URL: {0}")]
     BadRedisUrl(String),
+    /// A URL ending in `#insecure` (certificate verification off): refused, since
+    /// `--redis-ca` verifies a private CA instead.
     #[error(
         "a rediss:// URL cannot turn certificate verification off (#insecure); \
          give the server's CA with --redis-ca instead"

@@ -50,9 +50,13 @@ pub fn encode_state(state: &StoredState) -> Vec<u8> {
 /// The head of a stored state: everything but the belief.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StateHead {
+    /// The session's owner.
     pub tenant: Tenant,
+    /// When it was created, ms since the Unix epoch.
     pub created_ms: u64,
+    /// Observations applied so far.
     pub observations: u64,
+    /// The last request applied (the step rule's memory); `None` before the first.
     pub last: Option<StoredLastApplied>,
 }
 
