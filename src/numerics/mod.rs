@@ -12,8 +12,6 @@
 //! Nothing here knows about the model: the model and the planner import this module,
 //! never the other way round.
 
-#![warn(missing_docs)]
-
 mod dispatch;
 mod exp;
 mod gaussian_on_grid;

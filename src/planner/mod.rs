@@ -20,8 +20,6 @@
 //!
 //! See `docs/planner.md` for the definitions, pruning rules and measurements.
 
-#![warn(missing_docs)]
-
 pub mod budget;
 pub mod config;
 pub mod dp;

@@ -18,8 +18,13 @@
 //!   and the load tests' embedded mode);
 //! - [`request_id`]: `x-request-id`; [`logging`]: the log; [`cors`]: browsers;
 //!   [`timestamp`]: times on the wire; [`process_metrics`]: the process's own series;
-//! - [`healthcheck`]: `coax healthcheck`, the container's probe.
+//! - [`healthcheck`]: `coax healthcheck`, the container's probe; [`ui`]: the
+//!   dashboard `/ui`.
+//!
+//! The modules are private; what the binary, the tests and the clients use is
+//! re-exported below by name (`docs/architecture.md`, "The library's public surface").
 
+// An item only the crate uses says `pub(crate)`, so the re-exports stay the surface.
 #![warn(unreachable_pub)]
 
 mod access;

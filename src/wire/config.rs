@@ -26,12 +26,16 @@ pub struct SessionConfig {
     /// row-major, the first parameter varying slowest.
     #[schema(min_items = 1)]
     pub parameters: Vec<ParameterGrid>,
+    /// The human model the belief is over.
     #[serde(default)]
     pub human: HumanConfig,
+    /// The robot's actions and speed band.
     #[serde(default)]
     pub robot: RobotConfig,
+    /// How the background vehicles drive.
     #[serde(default)]
     pub background: BackgroundConfig,
+    /// The prior and the mixing rate.
     #[serde(default)]
     pub belief: BeliefConfig,
 }
@@ -44,6 +48,7 @@ fn default_dt() -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ParameterGrid {
+    /// Which field of the human model the grid is over.
     pub name: ParameterName,
     /// Smallest value, in the parameter's unit.
     pub min: f64,
@@ -162,7 +167,9 @@ pub enum HumanModelName {
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(untagged)]
 pub enum HumanModels {
+    /// A single family, given as a bare name.
     One(HumanModelName),
+    /// Distinct families, in the order Φ lists them.
     Several(Vec<HumanModelName>),
 }
 
@@ -271,6 +278,7 @@ pub struct BackgroundConfig {
     pub time_gap: f64,
     /// m.
     pub min_gap: f64,
+    /// Acceleration exponent δ (dimensionless).
     pub delta: f64,
     /// m/s².
     pub b_max: f64,
@@ -296,6 +304,7 @@ impl Default for BackgroundConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct BeliefConfig {
+    /// The belief before the first observation.
     pub prior: Prior,
     /// ε ∈ [0, 1): after each update `b ← (1 − ε)·b + ε/|Φ|`. 0 is the paper's exact
     /// recursion; ε > 0 keeps every hypothesis alive and tracks a drifting human.
@@ -315,12 +324,17 @@ impl Default for BeliefConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(untagged)]
 pub enum Prior {
+    /// A prior by name.
     Named(PriorName),
+    /// One weight per hypothesis, in Φ's order (finite, ≥ 0, not all 0), scaled to
+    /// sum to 1.
     Weights(Vec<f64>),
 }
 
+/// The priors given by name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PriorName {
+    /// 1/|Φ| on every hypothesis.
     Uniform,
 }

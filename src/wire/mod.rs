@@ -4,7 +4,17 @@
 //! validated types (parse, don't validate), naming the offending field on failure.
 //! Unknown fields are rejected everywhere: a misspelt setting must not be silently
 //! replaced by its default.
+//!
+//! - [`config`]: the session configuration; [`observation`]: observations and the
+//!   belief after them; [`plan`]: plan requests and answers; [`session`]: a session
+//!   and a page of sessions; [`events`]: the event stream's data; [`problem`]: error
+//!   documents;
+//! - [`validate`] and [`validate_plan`]: wire → model, every bad field named, into
+//!   [`validation_errors`]; [`ranges`]: the value bounds they check.
+//!
+//! The modules are private: the shapes are re-exported here by name.
 
+// An item only the crate uses says `pub(crate)`, so the surface above stays the list.
 #![warn(unreachable_pub)]
 
 mod config;

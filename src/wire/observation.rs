@@ -6,6 +6,7 @@ use utoipa::ToSchema;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TrafficState {
+    /// Every vehicle, in any order (at most the server's vehicle limit).
     pub vehicles: Vec<VehicleState>,
 }
 
@@ -15,6 +16,7 @@ pub struct TrafficState {
 pub struct VehicleState {
     /// The client's name for the vehicle, echoed in predicted states.
     pub id: String,
+    /// Who drives it.
     pub role: VehicleRole,
     /// Lane index; vehicles interact only within a lane.
     pub lane: i64,
@@ -32,11 +34,15 @@ fn default_length() -> f64 {
     crate::model::Vehicle::DEFAULT_LENGTH
 }
 
+/// Who drives a vehicle, and so how the model treats it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum VehicleRole {
+    /// The robot: its actions are the plan's.
     Robot,
+    /// The human whose model the session estimates.
     Human,
+    /// Any other vehicle: drives by IDM with `background`'s parameters.
     Background,
 }
 
@@ -81,6 +87,7 @@ pub struct Observation {
     ]}, "robot_action": 0.0, "human_action": 0.3}
 ]}))]
 pub struct ObservationBatch {
+    /// In increasing `step` order (at most the server's batch limit).
     pub observations: Vec<Observation>,
 }
 
@@ -98,7 +105,9 @@ pub struct ObservationBatch {
     "human_action": 0.4
 }))]
 pub enum ObservationRequest {
+    /// Several observations, all or nothing.
     Batch(ObservationBatch),
+    /// One observation.
     Single(Observation),
 }
 
@@ -133,6 +142,7 @@ pub struct ObservationResponse {
     pub step: u64,
     /// The belief over Φ, row-major.
     pub belief: Vec<f64>,
+    /// Point estimates under that belief.
     pub estimate: Estimate,
     /// H(belief), nats.
     pub entropy: f64,

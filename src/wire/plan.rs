@@ -22,6 +22,7 @@ use crate::planner::PlanSpec;
     "robot_speed": {"min": 15.0, "max": 33.0}
 }))]
 pub struct PlanRequest {
+    /// What the plan is for: learning about the human, or steering them.
     pub mode: PlanMode,
     /// The state to plan from.
     pub state: TrafficState,
@@ -33,6 +34,7 @@ pub struct PlanRequest {
     #[serde(default = "default_hold")]
     #[schema(default = default_hold)]
     pub hold: u64,
+    /// The search that finds the plan.
     #[serde(default)]
     pub solver: Solver,
     /// λ, the weight of the safety cost.
@@ -107,6 +109,7 @@ fn default_safety_weight() -> f64 {
     PlanSpec::DEFAULT_SAFETY_WEIGHT
 }
 
+/// The objective a plan maximises.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PlanMode {
@@ -116,6 +119,7 @@ pub enum PlanMode {
     Influence,
 }
 
+/// How a probe plan measures what it would teach about the human, nats.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Information {
@@ -126,11 +130,15 @@ pub enum Information {
     Entropy,
 }
 
+/// Which point estimate of the human an influence plan assumes.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum EstimateKind {
+    /// The most likely hypothesis (`estimate.map`).
     #[default]
     Map,
+    /// The belief-weighted mean of each parameter (`estimate.mean`), driven by the
+    /// family of the most likely hypothesis.
     Mean,
 }
 
@@ -235,11 +243,14 @@ pub struct PlanResponse {
     pub safety_cost: f64,
     /// The state after each stage under the MAP hypothesis.
     pub predicted: Vec<TrafficState>,
+    /// What finding the plan cost.
     pub stats: PlanStats,
 }
 
+/// What finding a plan cost.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct PlanStats {
+    /// The solver that ran.
     pub solver: Solver,
     /// Partial plans expanded.
     pub nodes: u64,

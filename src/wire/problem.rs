@@ -19,9 +19,11 @@ pub struct Problem {
     /// A URI naming the problem class.
     #[serde(rename = "type")]
     pub kind: String,
+    /// A short summary of the problem class, the same for every occurrence.
     pub title: String,
     /// The HTTP status code.
     pub status: u16,
+    /// What went wrong with this request.
     pub detail: String,
     /// For validation problems: each offending field and what is wrong with it.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -32,6 +34,8 @@ pub struct Problem {
 /// `observations[3].state.vehicles`) and what is wrong with it.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 pub struct FieldError {
+    /// The dotted path of the field (`header:NAME` for a request header).
     pub field: String,
+    /// What is wrong with its value.
     pub message: String,
 }

@@ -132,6 +132,7 @@ pub struct SessionView {
     /// Φ itself, in the order of `belief`: `hypotheses[i]` is the hypothesis whose
     /// probability is `belief[i]`.
     pub hypotheses: Vec<Hypothesis>,
+    /// Point estimates under the belief.
     pub estimate: Estimate,
     /// H(belief), nats.
     pub entropy: f64,
@@ -142,6 +143,7 @@ pub struct SessionView {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[schema(example = json!({"model": "features", "values": {"desired_velocity": 24.83}}))]
 pub struct Hypothesis {
+    /// The human model family.
     pub model: HumanModelName,
     /// The value of each estimated parameter, keyed by name.
     #[schema(value_type = Object, example = json!({"desired_velocity": 24.83}))]
@@ -161,6 +163,7 @@ pub struct Hypothesis {
     "next_cursor": "1797508800000-3f0c9a3e-8d5b-4c1e-9a27-6d2f1b7e4c10"
 }))]
 pub struct SessionList {
+    /// At most `limit` sessions, newest first.
     pub sessions: Vec<SessionListItem>,
     /// Pass as `cursor` for the next page; `null` on the last page.
     pub next_cursor: Option<String>,
@@ -176,6 +179,7 @@ pub struct SessionList {
     "expires_at": "2026-12-17T13:00:04.200Z"
 }))]
 pub struct SessionListItem {
+    /// The session id (UUID v4).
     pub id: String,
     /// RFC 3339 UTC.
     pub created: String,

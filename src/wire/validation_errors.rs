@@ -23,6 +23,7 @@ impl ValidationErrors {
         e
     }
 
+    /// No field is invalid.
     pub fn is_empty(&self) -> bool {
         self.0.is_empty()
     }

@@ -1,4 +1,8 @@
 //! The one route table: the router and the OpenAPI document come from this list.
+//!
+//! One module per resource: [`sessions`] (create, get, delete), [`session_list`],
+//! [`observations`], [`plan`], [`events`] (the stream), [`health`] (`/healthz`,
+//! `/readyz`, `/metrics`); [`responses`]: the error answers they share.
 
 mod events;
 mod health;
