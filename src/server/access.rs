@@ -246,6 +246,7 @@ impl Access {
         self.keys.is_none()
     }
 
+    /// The API keys, or `None` when `/v1` is open.
     pub fn keys(&self) -> Option<&ApiKeys> {
         self.keys.as_ref()
     }
@@ -314,7 +315,11 @@ fn bearer(headers: &axum::http::HeaderMap) -> Option<&str> {
 
 /// The middleware: authenticates and rate-limits `/v1` requests, putting the
 /// [`Tenant`] in the request's extensions, and guards `/metrics`.
-pub async fn guard(State(access): State<Arc<Access>>, mut req: Request, next: Next) -> Response {
+pub(crate) async fn guard(
+    State(access): State<Arc<Access>>,
+    mut req: Request,
+    next: Next,
+) -> Response {
     let path = req.uri().path();
     if path == "/v1" || path.starts_with("/v1/") {
         let tenant = match access.authenticate(req.headers()) {

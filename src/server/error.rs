@@ -38,37 +38,52 @@ use crate::wire::ValidationErrors;
 use crate::wire::{FieldError, Problem};
 
 /// The media type of every error body.
-pub const PROBLEM_JSON: &str = "application/problem+json";
+pub(crate) const PROBLEM_JSON: &str = "application/problem+json";
 
 /// `Retry-After` of a 503 for a store that is down or contended, s: long enough
 /// for a reconnect attempt (the Redis store retries its connection within ~1 s),
 /// short enough that a client loses little time.
-pub const RETRY_AFTER_SECS: u32 = 1;
+pub(crate) const RETRY_AFTER_SECS: u32 = 1;
 
+/// Why a request is refused: each variant is answered with its status
+/// ([`ApiError::status`]) and a problem document naming the offending fields.
 #[derive(Debug, thiserror::Error)]
 pub enum ApiError {
     /// The body is not JSON; `field` is where parsing stopped, when known.
     #[error("malformed JSON: {message}")]
     MalformedJson {
+        /// The path of the value parsing stopped at (`human.model`), if any.
         field: Option<String>,
+        /// What the parser found wrong there.
         message: String,
     },
     /// Well-formed input with invalid values, each field named.
     #[error("invalid request: {0}")]
     Invalid(ValidationErrors),
+    /// The body is not declared `application/json`.
     #[error("unsupported content type")]
     UnsupportedMediaType,
+    /// The body is longer than `--max-body-bytes`.
     #[error("the body is over the limit of {limit} bytes")]
-    PayloadTooLarge { limit: usize },
+    PayloadTooLarge {
+        /// The body limit, bytes.
+        limit: usize,
+    },
     /// The path's id is not a UUID, so it names no session.
     #[error("no session {0}")]
     UnknownSession(String),
     /// An observation request the session refused; `batch` tells how fields are named.
     #[error("{error}")]
-    Observation { error: SessionError, batch: bool },
+    Observation {
+        /// What the session refused.
+        error: SessionError,
+        /// The request was a batch: fields are named `observations[i].…`.
+        batch: bool,
+    },
     /// A plan request the planner refused (too big, or nothing feasible).
     #[error("{0}")]
     Plan(PlanError),
+    /// A store call failed; the status follows the [`StoreError`].
     #[error(transparent)]
     Store(StoreError),
     /// The session store does not answer (`/readyz`); the cause is logged only.
@@ -79,37 +94,68 @@ pub enum ApiError {
     Unauthorized,
     /// The tenant is over its request rate; `retry_after` in whole seconds.
     #[error("too many requests: retry in {retry_after} s")]
-    RateLimited { retry_after: u64 },
+    RateLimited {
+        /// Seconds until a request is admitted again (`Retry-After`).
+        retry_after: u64,
+    },
     /// The tenant holds `limit` live sessions; one expires in `retry_after` s at most.
     #[error("this tenant holds its limit of {limit} live sessions")]
-    TenantSessionLimit { limit: usize, retry_after: u64 },
+    TenantSessionLimit {
+        /// Live sessions a tenant may hold.
+        limit: usize,
+        /// Seconds until one of them expires at the latest (`Retry-After`).
+        retry_after: u64,
+    },
     /// The tenant's live sessions hold `held` hypotheses; `requested` more would pass
     /// its `limit`. One of its sessions expires in `retry_after` s at most.
     #[error("this tenant's sessions hold {held} hypotheses; {requested} more would pass its limit of {limit}")]
     TenantHypothesisLimit {
+        /// Hypotheses a tenant's live sessions may hold together.
         limit: usize,
+        /// Hypotheses they hold now.
         held: usize,
+        /// Hypotheses of the session asked for.
         requested: usize,
+        /// Seconds until one of its sessions expires at the latest (`Retry-After`).
         retry_after: u64,
     },
     /// All live sessions together hold the server's limit of hypotheses.
     #[error("the server's sessions hold its limit of {limit} hypotheses; retry later")]
-    HypothesisLimit { limit: usize },
+    HypothesisLimit {
+        /// `--max-total-hypotheses`.
+        limit: usize,
+    },
     /// The tenant (`per_tenant`) or the server holds its limit of open event streams.
     #[error("{} holds its limit of {limit} open event streams; close one or retry later", if *per_tenant { "this tenant" } else { "the server" })]
-    StreamLimit { limit: usize, per_tenant: bool },
+    StreamLimit {
+        /// Open streams allowed (per tenant, or for the whole server).
+        limit: usize,
+        /// The tenant's limit was reached, not the server's.
+        per_tenant: bool,
+    },
     /// The planner holds `limit` plans, running or waiting for its threads.
     #[error("the planner is busy with its limit of {limit} queued plans; retry later")]
-    PlannerBusy { limit: usize },
+    PlannerBusy {
+        /// `--max-queued-plans`.
+        limit: usize,
+    },
     /// A request header is malformed or repeated (400); `name` is lower-case.
     #[error("header `{name}`: {message}")]
-    BadHeader { name: &'static str, message: String },
+    BadHeader {
+        /// The header's name, lower-case.
+        name: &'static str,
+        /// What is wrong with its value.
+        message: String,
+    },
     /// The server is stopping (SIGTERM) and abandoned the request's work.
     #[error("the server is shutting down; retry on another replica or later")]
     ShuttingDown,
     /// The request outlived the request timeout; nothing was changed.
     #[error("the request took longer than the server's limit of {} s", limit.as_secs_f64())]
-    Timeout { limit: std::time::Duration },
+    Timeout {
+        /// `--request-timeout-secs`.
+        limit: std::time::Duration,
+    },
     /// A bug or a failure of the machinery; the message is logged, never sent.
     #[error("internal error: {0}")]
     Internal(String),
@@ -139,6 +185,7 @@ impl From<StoreError> for ApiError {
 }
 
 impl ApiError {
+    /// The HTTP status this error is answered with.
     pub fn status(&self) -> StatusCode {
         match self {
             Self::MalformedJson { .. } | Self::BadHeader { .. } => StatusCode::BAD_REQUEST,
@@ -377,14 +424,14 @@ impl ApiError {
 }
 
 /// Most field errors a problem document lists; `detail` counts the rest.
-pub const MAX_LISTED_ERRORS: usize = 100;
+pub(crate) const MAX_LISTED_ERRORS: usize = 100;
 
 /// Longest `field` or `message` of a listed error, bytes: longer ones are cut and end
 /// in `…`, so that a huge name in a request is not echoed back.
-pub const MAX_ECHO_BYTES: usize = 256;
+pub(crate) const MAX_ECHO_BYTES: usize = 256;
 
 /// Longest `detail`, bytes, cut likewise.
-pub const MAX_DETAIL_BYTES: usize = 1024;
+pub(crate) const MAX_DETAIL_BYTES: usize = 1024;
 
 /// At most [`MAX_LISTED_ERRORS`] of `errors`, each clipped to [`MAX_ECHO_BYTES`],
 /// and how many were left out.
@@ -403,7 +450,7 @@ fn bounded(mut errors: Vec<FieldError>) -> (Vec<FieldError>, usize) {
 }
 
 /// `text`, cut to at most `max` bytes on a character boundary, ending in `…` if cut.
-pub fn clip(text: &str, max: usize) -> String {
+pub(crate) fn clip(text: &str, max: usize) -> String {
     if text.len() <= max {
         return text.to_string();
     }
@@ -415,7 +462,7 @@ pub fn clip(text: &str, max: usize) -> String {
 }
 
 /// A problem document for a bare HTTP status (`about:blank`, RFC 9457 §4.2.1).
-pub fn problem(status: StatusCode, detail: String, errors: Vec<FieldError>) -> Problem {
+pub(crate) fn problem(status: StatusCode, detail: String, errors: Vec<FieldError>) -> Problem {
     Problem {
         kind: "about:blank".into(),
         title: status.canonical_reason().unwrap_or("Error").into(),
@@ -426,7 +473,7 @@ pub fn problem(status: StatusCode, detail: String, errors: Vec<FieldError>) -> P
 }
 
 /// `problem` as an `application/problem+json` response.
-pub fn problem_response(problem: &Problem) -> Response {
+pub(crate) fn problem_response(problem: &Problem) -> Response {
     let status = StatusCode::from_u16(problem.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
     let body = serde_json::to_vec(problem).unwrap_or_default();
     (

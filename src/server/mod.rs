@@ -18,31 +18,38 @@
 //!   and the load tests' embedded mode);
 //! - [`request_id`]: `x-request-id`; [`logging`]: the log; [`cors`]: browsers;
 //!   [`timestamp`]: times on the wire; [`process_metrics`]: the process's own series;
-//! - [`healthcheck`]: `coax healthcheck`, the container's probe.
+//! - [`healthcheck`]: `coax healthcheck`, the container's probe; [`ui`]: the
+//!   dashboard `/ui`.
+//!
+//! The modules are private; what the binary, the tests and the clients use is
+//! re-exported below by name (`docs/architecture.md`, "The library's public surface").
 
-pub mod access;
-pub mod cors;
-pub mod deadline;
-pub mod embedded;
-pub mod error;
-pub mod events;
-pub mod extract;
-pub mod healthcheck;
-pub mod logging;
-pub mod metrics;
-pub mod owned_sessions;
-pub mod process_metrics;
-pub mod request_id;
-pub mod retry_after;
-pub mod routes;
-pub mod serve;
-pub mod settings;
-pub mod setup_error;
-pub mod store;
-pub mod tenant;
-pub mod tenant_sessions;
-pub mod timestamp;
-pub mod ui;
+// An item only the crate uses says `pub(crate)`, so the re-exports stay the surface.
+#![warn(unreachable_pub)]
+
+mod access;
+mod cors;
+mod deadline;
+mod embedded;
+mod error;
+mod events;
+mod extract;
+mod healthcheck;
+mod logging;
+mod metrics;
+mod owned_sessions;
+mod process_metrics;
+mod request_id;
+mod retry_after;
+mod routes;
+mod serve;
+mod settings;
+mod setup_error;
+mod store;
+mod tenant;
+mod tenant_sessions;
+mod timestamp;
+mod ui;
 
 use std::io;
 use std::net::SocketAddr;
@@ -62,16 +69,23 @@ use tracing::Level;
 use utoipa_swagger_ui::SwaggerUi;
 
 pub use access::{Access, AccessSettings, ApiKeys};
+pub use cors::parse_origin as parse_cors_origin;
 pub use embedded::EmbeddedServer;
 pub use error::ApiError;
-pub use metrics::Metrics;
-pub use settings::{ServerSettings, Settings};
+pub use extract::decode as decode_json;
+pub use healthcheck::{probe as healthcheck, target as healthcheck_target};
+pub use logging::init as init_logging;
+pub use metrics::{Metrics, ROUTES as METRIC_ROUTES};
+pub use routes::estimate;
+pub use serve::{raise_fd_limit, serve, ConnectionSettings};
+pub use settings::{Command, ServerSettings, Settings};
 pub use setup_error::SetupError;
 pub use store::{
-    MemoryStore, Record, RedisStore, SessionId, SessionStore, StoreError, StoreSpec,
-    StoreSpecError, StoredRecord,
+    redis_codec, ListPage, MemoryStore, Record, RedisStore, SessionId, SessionStore,
+    SessionSummary, StoreError, StoreFuture, StoreSpec, StoreSpecError, StoredRecord, Update,
 };
 pub use tenant::Tenant;
+pub use ui::CONTENT_SECURITY_POLICY;
 
 use crate::limits::Limits;
 use crate::planner::{Planner, PlannerConfig};
@@ -82,31 +96,32 @@ use tenant_sessions::TenantSessions;
 /// What every handler shares.
 #[derive(Clone)]
 pub struct AppState {
+    /// Where the sessions live.
     pub store: Arc<dyn SessionStore>,
-    pub limits: Limits,
-    pub metrics: Arc<Metrics>,
+    pub(crate) limits: Limits,
+    pub(crate) metrics: Arc<Metrics>,
     /// The planner and its dedicated thread pool.
     pub planner: Arc<Planner>,
     /// Largest request body, bytes.
-    pub max_body_bytes: usize,
+    pub(crate) max_body_bytes: usize,
     /// Longest a request may take.
     pub request_timeout: Duration,
     /// How long an idle session lives: every use renews it to this.
-    pub session_ttl: Duration,
+    pub(crate) session_ttl: Duration,
     /// How much longer than `request_timeout` the router's backstop timeout waits:
     /// a change that claimed its commit before the deadline is answered with its
     /// result ([`deadline`]); two store calls and a second.
-    pub commit_grace: Duration,
+    pub(crate) commit_grace: Duration,
     /// API keys, the `/metrics` key and the request rate limit.
     pub access: Arc<Access>,
     /// What each tenant holds: live sessions and hypotheses, under their limits.
-    pub tenant_sessions: Arc<TenantSessions>,
+    pub(crate) tenant_sessions: Arc<TenantSessions>,
     /// One permit per plan admitted (running or queued for the planner's pool).
     pub plan_slots: Arc<Semaphore>,
     /// The number of those permits, `--max-queued-plans`.
-    pub plan_limit: usize,
+    pub(crate) plan_limit: usize,
     /// The CORS layer of `--cors-origins` (`None`: off).
-    pub cors: Option<tower_http::cors::CorsLayer>,
+    pub(crate) cors: Option<tower_http::cors::CorsLayer>,
     /// `true` once the server stops: running plans are abandoned (503), so that
     /// SIGTERM ends the process within seconds.
     pub stopping: Arc<tokio::sync::watch::Sender<bool>>,
@@ -274,9 +289,10 @@ pub fn openapi() -> utoipa::openapi::OpenApi {
 
 /// Longest request target (path and query) answered other than 414, bytes.
 pub const MAX_URI_BYTES: usize = 8 * 1024;
-/// Most request headers, and their largest total size (names and values), bytes,
-/// answered other than 431.
+/// Most request headers answered other than 431.
 pub const MAX_HEADERS: usize = 100;
+/// Largest total size of the request headers (names and values), bytes, answered
+/// other than 431.
 pub const MAX_HEADER_BYTES: usize = 32 * 1024;
 
 /// Middleware: 414 and 431 as problem documents for a request target or headers
@@ -384,6 +400,7 @@ impl Application {
         self.listener.local_addr()
     }
 
+    /// The port actually bound (the one picked for port 0).
     pub fn port(&self) -> io::Result<u16> {
         Ok(self.local_addr()?.port())
     }

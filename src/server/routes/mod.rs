@@ -1,12 +1,18 @@
 //! The one route table: the router and the OpenAPI document come from this list.
+//!
+//! One module per resource: [`sessions`] (create, get, delete), [`session_list`],
+//! [`observations`], [`plan`], [`events`] (the stream), [`health`] (`/healthz`,
+//! `/readyz`, `/metrics`); [`responses`]: the error answers they share.
 
-pub mod events;
-pub mod health;
-pub mod observations;
-pub mod plan;
-pub mod responses;
-pub mod session_list;
-pub mod sessions;
+mod events;
+mod health;
+mod observations;
+mod plan;
+mod responses;
+mod session_list;
+mod sessions;
+
+pub use sessions::estimate;
 
 use axum::Router;
 use utoipa::OpenApi;
@@ -106,7 +112,7 @@ fn table() -> OpenApiRouter<AppState> {
 }
 
 /// The routes over `state`, and their OpenAPI document.
-pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
+pub(crate) fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
     let (router, mut api) = table().split_for_parts();
     finish(&mut api);
     (router.with_state(state), api)
@@ -114,7 +120,7 @@ pub fn router(state: AppState) -> (Router, utoipa::openapi::OpenApi) {
 
 /// The OpenAPI document of [`router`], from the route table alone: no state is
 /// built (no planner pool, no settings read).
-pub fn openapi() -> utoipa::openapi::OpenApi {
+pub(crate) fn openapi() -> utoipa::openapi::OpenApi {
     let (_, mut api) = table().split_for_parts();
     finish(&mut api);
     api

@@ -44,7 +44,7 @@ use crate::wire::{self, ObservationRequest, ObservationResponse, Problem};
         Internal,
     )
 )]
-pub async fn observe(
+pub(crate) async fn observe(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
     deadline: Deadline,
@@ -125,7 +125,7 @@ fn parse_observations(
         .unwrap_or(false);
     if is_batch {
         let batch: wire::ObservationBatch = decode(body)?;
-        let observations = wire::validate::validate_batch(&batch.observations, limits)?;
+        let observations = wire::validate_batch(&batch.observations, limits)?;
         let ids = ids_digest(&batch.observations);
         Ok((observations, true, ids, batch.observations))
     } else {

@@ -21,6 +21,7 @@ pub struct Record {
     /// Shared, never changed after creation: an update clones the record as its
     /// draft, and should copy the belief, not the configuration.
     pub config: Arc<wire::SessionConfig>,
+    /// The belief and the step rule's state.
     pub session: Session,
     /// The tenant that created the session and alone may use it.
     pub tenant: Tenant,
@@ -79,7 +80,9 @@ impl ValidConfig {
 /// The serialisable form of a [`Record`]: everything [`Session::restore`] needs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StoredRecord {
+    /// The effective configuration, from which the model session is rebuilt.
     pub config: wire::SessionConfig,
+    /// Everything that changed since creation.
     #[serde(flatten)]
     pub state: StoredState,
 }
@@ -104,13 +107,13 @@ pub struct StoredState {
 }
 
 /// `t` in ms since the Unix epoch (0 before it).
-pub fn unix_ms(t: SystemTime) -> u64 {
+pub(crate) fn unix_ms(t: SystemTime) -> u64 {
     t.duration_since(UNIX_EPOCH)
         .map_or(0, |d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX))
 }
 
 /// The time `ms` after the Unix epoch.
-pub fn from_unix_ms(ms: u64) -> SystemTime {
+pub(crate) fn from_unix_ms(ms: u64) -> SystemTime {
     UNIX_EPOCH + Duration::from_millis(ms)
 }
 
