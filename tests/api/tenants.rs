@@ -205,6 +205,9 @@ async fn the_key_and_the_authorization_header_are_never_logged() {
         .with_ansi(false)
         .finish();
     let _guard = tracing::subscriber::set_default(subscriber);
+    // Callsites whose interest another test thread cached before this subscriber
+    // existed would stay silent here: have every callsite ask again.
+    tracing::callsite::rebuild_interest_cache();
 
     let app = app_with_keys();
     let id = create_as(&app, KEY_A).await;
