@@ -46,19 +46,25 @@ pub enum VehicleRole {
     Background,
 }
 
+/// The example of one observation: of [`Observation`], and of the request body,
+/// which may be one.
+fn observation_example() -> serde_json::Value {
+    serde_json::json!({
+        "step": 0,
+        "state": {"vehicles": [
+            {"id": "robot", "role": "robot", "lane": 0, "x": 60.0, "v": 20.0},
+            {"id": "human", "role": "human", "lane": 0, "x": 0.0, "v": 20.0},
+            {"id": "car-1", "role": "background", "lane": 1, "x": 30.0, "v": 22.0}
+        ]},
+        "robot_action": 0.0,
+        "human_action": 0.4
+    })
+}
+
 /// One observation (s, u_R, u_H).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
-#[schema(example = json!({
-    "step": 0,
-    "state": {"vehicles": [
-        {"id": "robot", "role": "robot", "lane": 0, "x": 60.0, "v": 20.0},
-        {"id": "human", "role": "human", "lane": 0, "x": 0.0, "v": 20.0},
-        {"id": "car-1", "role": "background", "lane": 1, "x": 30.0, "v": 22.0}
-    ]},
-    "robot_action": 0.0,
-    "human_action": 0.4
-}))]
+#[schema(example = observation_example)]
 pub struct Observation {
     /// The client's step counter: strictly increasing; re-sending the last applied
     /// step with the same body is a safe retry.
@@ -94,16 +100,7 @@ pub struct ObservationBatch {
 /// The body of `POST /v1/sessions/{id}/observations`: one observation or a batch.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(untagged)]
-#[schema(example = json!({
-    "step": 0,
-    "state": {"vehicles": [
-        {"id": "robot", "role": "robot", "lane": 0, "x": 60.0, "v": 20.0},
-        {"id": "human", "role": "human", "lane": 0, "x": 0.0, "v": 20.0},
-        {"id": "car-1", "role": "background", "lane": 1, "x": 30.0, "v": 22.0}
-    ]},
-    "robot_action": 0.0,
-    "human_action": 0.4
-}))]
+#[schema(example = observation_example)]
 pub enum ObservationRequest {
     /// Several observations, all or nothing.
     Batch(ObservationBatch),
