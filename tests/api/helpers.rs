@@ -226,4 +226,13 @@ impl TestApp {
         };
         self.request_with(method, uri, &headers, body).await
     }
+
+    /// Creates a session of [`config`] as the tenant of `key`; its id.
+    pub async fn create_as(&self, key: &str) -> String {
+        let r = self
+            .request_as(key, Method::POST, "/v1/sessions", Some(&config()))
+            .await;
+        assert_eq!(r.status, StatusCode::CREATED, "{}", r.text());
+        r.json()["id"].as_str().expect("id").to_string()
+    }
 }

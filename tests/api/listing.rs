@@ -18,14 +18,6 @@ fn app_with_keys() -> TestApp {
     TestApp::with(s, std::time::Duration::from_secs(3600))
 }
 
-async fn create_as(app: &TestApp, key: &str) -> String {
-    let r = app
-        .request_as(key, Method::POST, "/v1/sessions", Some(&config()))
-        .await;
-    assert_eq!(r.status, StatusCode::CREATED, "{}", r.text());
-    r.json()["id"].as_str().expect("id").to_string()
-}
-
 /// Every page of the listing at `uri` (with `limit`), as `key`.
 async fn all_pages(app: &TestApp, key: &str, limit: usize) -> Vec<Value> {
     let mut out = Vec::new();
@@ -71,9 +63,9 @@ async fn the_listing_pages_through_a_tenants_sessions_newest_first_and_only_its_
     let app = app_with_keys();
     let mut mine = Vec::new();
     for i in 0..7 {
-        mine.push(create_as(&app, KEY_A).await);
+        mine.push(app.create_as(KEY_A).await);
         if i % 3 == 0 {
-            create_as(&app, KEY_B).await;
+            app.create_as(KEY_B).await;
         }
     }
     let listed = all_pages(&app, KEY_A, 3).await;

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 
 use crate::end_to_end::{free_port, Server, COAX};
-use crate::helpers::config;
+use crate::helpers::{config, keys_file};
 
 async fn wait_up(client: &reqwest::Client, base: &str) {
     let deadline = Instant::now() + Duration::from_secs(20);
@@ -27,41 +27,27 @@ async fn stderr_of(format: &str) -> String {
     stderr_at(format, "info").await
 }
 
-/// [`stderr_of`] at `--log-level level`.
-async fn stderr_at(format: &str, level: &str) -> String {
+/// Starts the binary with `args` (stdout and stderr piped) and waits until it
+/// answers; its base URL.
+async fn start(args: &[&str]) -> (Server, String) {
     let port = free_port();
-    let mut server = Server(
+    let server = Server(
         Command::new(COAX)
             .env("COAX_BIND", format!("127.0.0.1:{port}"))
             .env_remove("RUST_LOG")
-            .args(["--log-format", format, "--log-level", level])
+            .args(args)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
             .expect("start coax"),
     );
     let base = format!("http://127.0.0.1:{port}");
-    let client = reqwest::Client::new();
-    wait_up(&client, &base).await;
-    let r = client
-        .post(format!("{base}/v1/sessions"))
-        .header("x-request-id", "log-test-create")
-        .json(&config())
-        .send()
-        .await
-        .expect("create");
-    assert_eq!(r.status(), 201);
-    let id = r.json::<Value>().await.expect("json")["id"]
-        .as_str()
-        .unwrap()
-        .to_string();
-    let r = client
-        .get(format!("{base}/v1/sessions/{id}/nothing"))
-        .header("x-request-id", "log-test-missing")
-        .send()
-        .await
-        .expect("get");
-    assert_eq!(r.status(), 404);
+    wait_up(&reqwest::Client::new(), &base).await;
+    (server, base)
+}
+
+/// Stops `server` with SIGTERM; its stderr (stdout must stay empty).
+fn stop(mut server: Server) -> String {
     let _ = Command::new("kill")
         .args(["-TERM", &server.0.id().to_string()])
         .status();
@@ -84,6 +70,73 @@ async fn stderr_at(format: &str, level: &str) -> String {
         .unwrap();
     assert_eq!(out, "", "logs go to stderr");
     err
+}
+
+/// [`stderr_of`] at `--log-level level`.
+async fn stderr_at(format: &str, level: &str) -> String {
+    let (server, base) = start(&["--log-format", format, "--log-level", level]).await;
+    let client = reqwest::Client::new();
+    let r = client
+        .post(format!("{base}/v1/sessions"))
+        .header("x-request-id", "log-test-create")
+        .json(&config())
+        .send()
+        .await
+        .expect("create");
+    assert_eq!(r.status(), 201);
+    let id = r.json::<Value>().await.expect("json")["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let r = client
+        .get(format!("{base}/v1/sessions/{id}/nothing"))
+        .header("x-request-id", "log-test-missing")
+        .send()
+        .await
+        .expect("get");
+    assert_eq!(r.status(), 404);
+    stop(server)
+}
+
+/// The binary's own log, at TRACE, of requests with a right, another tenant's and a
+/// wrong key: read from its stderr, so that no other test's subscriber is involved.
+#[tokio::test]
+async fn the_key_and_the_authorization_header_are_never_logged() {
+    const KEY_A: &str = "log-key-of-tenant-a-0123456789";
+    const KEY_B: &str = "log-key-of-tenant-b-9876543210";
+    let keys = keys_file(&format!("tenant-a:{KEY_A}\ntenant-b:{KEY_B}\n"));
+    let keys = keys.to_str().expect("utf-8 path");
+    let (server, base) = start(&["--log-level", "trace", "--api-keys", keys]).await;
+    let client = reqwest::Client::new();
+    let r = client
+        .post(format!("{base}/v1/sessions"))
+        .bearer_auth(KEY_A)
+        .json(&config())
+        .send()
+        .await
+        .expect("create");
+    assert_eq!(r.status(), 201);
+    let id = r.json::<Value>().await.expect("json")["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    for (key, path) in [
+        (KEY_A, format!("/v1/sessions/{id}")),
+        (KEY_B, format!("/v1/sessions/{id}")),
+        ("wrong-key-xyz", "/v1/sessions".to_string()),
+    ] {
+        client
+            .get(format!("{base}{path}"))
+            .bearer_auth(key)
+            .send()
+            .await
+            .expect("get");
+    }
+    let logs = stop(server);
+    assert!(logs.contains("request"), "no request was logged: {logs}");
+    for secret in [KEY_A, KEY_B, "wrong-key-xyz", "Bearer", "authorization"] {
+        assert!(!logs.contains(secret), "{secret} is in the logs:\n{logs}");
+    }
 }
 
 #[tokio::test]

@@ -29,14 +29,6 @@ fn sha256_hex(key: &str) -> String {
         .collect()
 }
 
-async fn create_as(app: &TestApp, key: &str) -> String {
-    let r = app
-        .request_as(key, Method::POST, "/v1/sessions", Some(&config()))
-        .await;
-    assert_eq!(r.status, StatusCode::CREATED, "{}", r.text());
-    r.json()["id"].as_str().expect("id").to_string()
-}
-
 #[tokio::test]
 async fn with_keys_a_v1_request_without_a_valid_key_is_401_with_www_authenticate() {
     let app = app_with_keys();
@@ -72,8 +64,8 @@ async fn with_keys_a_v1_request_without_a_valid_key_is_401_with_www_authenticate
 #[tokio::test]
 async fn with_keys_plain_and_hashed_keys_are_accepted_and_probes_stay_open() {
     let app = app_with_keys();
-    create_as(&app, KEY_A).await;
-    create_as(&app, KEY_B).await;
+    app.create_as(KEY_A).await;
+    app.create_as(KEY_B).await;
     for path in ["/healthz", "/readyz", "/openapi.json", "/metrics"] {
         assert_eq!(app.get(path).await.status, StatusCode::OK, "{path}");
     }
@@ -118,7 +110,7 @@ fn without_id(r: &crate::helpers::TestResponse, id: &str) -> (StatusCode, Option
 #[tokio::test]
 async fn another_tenant_cannot_use_a_session_nor_tell_it_from_a_missing_one() {
     let app = app_with_keys();
-    let id = create_as(&app, KEY_A).await;
+    let id = app.create_as(KEY_A).await;
     let r = app
         .request_as(
             KEY_A,
@@ -179,47 +171,4 @@ async fn another_tenant_cannot_use_a_session_nor_tell_it_from_a_missing_one() {
         crate::helpers::state_of(before),
         "tenant b changed a's session"
     );
-}
-
-#[tokio::test]
-async fn the_key_and_the_authorization_header_are_never_logged() {
-    use std::io::Write;
-    use std::sync::{Arc, Mutex};
-
-    #[derive(Clone, Default)]
-    struct Buffer(Arc<Mutex<Vec<u8>>>);
-    impl Write for Buffer {
-        fn write(&mut self, bytes: &[u8]) -> std::io::Result<usize> {
-            self.0.lock().expect("lock").extend_from_slice(bytes);
-            Ok(bytes.len())
-        }
-        fn flush(&mut self) -> std::io::Result<()> {
-            Ok(())
-        }
-    }
-    let buffer = Buffer::default();
-    let writer = buffer.clone();
-    let subscriber = tracing_subscriber::fmt()
-        .with_max_level(tracing::Level::TRACE)
-        .with_writer(move || writer.clone())
-        .with_ansi(false)
-        .finish();
-    let _guard = tracing::subscriber::set_default(subscriber);
-    // Callsites whose interest another test thread cached before this subscriber
-    // existed would stay silent here: have every callsite ask again.
-    tracing::callsite::rebuild_interest_cache();
-
-    let app = app_with_keys();
-    let id = create_as(&app, KEY_A).await;
-    app.request_as(KEY_A, Method::GET, &format!("/v1/sessions/{id}"), None)
-        .await;
-    app.request_as(KEY_B, Method::GET, &format!("/v1/sessions/{id}"), None)
-        .await;
-    app.request_as("wrong-key-xyz", Method::GET, "/v1/sessions", None)
-        .await;
-    let logs = String::from_utf8(buffer.0.lock().expect("lock").clone()).expect("utf8");
-    assert!(logs.contains("request"), "no request was logged: {logs}");
-    for secret in [KEY_A, KEY_B, "wrong-key-xyz", "Bearer", "authorization"] {
-        assert!(!logs.contains(secret), "{secret} is in the logs:\n{logs}");
-    }
 }
