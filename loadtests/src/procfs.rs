@@ -226,11 +226,17 @@ mod tests {
         let sum = combine(&[one(10, 1.5), one(32, 0.25)]).unwrap();
         assert_eq!((sum.rss, sum.cpu_s), (42, 1.75));
         assert!(combine(&[]).is_none());
-        // Live: this process counted twice is twice its resident set, give or take
-        // the pages touched between the two reads.
-        let alone = sample(pid).unwrap().rss as f64;
+        // Live: this process counted twice is twice its resident set. Other test
+        // threads allocate meanwhile, so each of the two reads is bracketed by a
+        // reading just before and one just after (give or take 5 %).
+        let before = sample(pid).unwrap().rss as f64;
         let twice = sample_all(&[pid, pid]).unwrap().rss as f64;
-        assert!((twice / alone - 2.0).abs() < 0.1, "{alone} {twice}");
+        let after = sample(pid).unwrap().rss as f64;
+        let (low, high) = (before.min(after), before.max(after));
+        assert!(
+            (2.0 * low * 0.95..=2.0 * high * 1.05).contains(&twice),
+            "{before} {twice} {after}"
+        );
         // A process that is gone makes the whole reading absent.
         assert!(sample_all(&[pid, u32::MAX]).is_none());
         let s = summarise(&[pid, pid], &[sum, sum], at, at).unwrap();
