@@ -1,16 +1,12 @@
-//! The φ-independent per-action values of one `(s, u_R)` and the utility rows over
-//! them: the human's next speed and gap and the action cost are computed once per
-//! state, then each hypothesis costs a few flops per action. Shared by the
-//! likelihood's kernels and the planner's rollouts; the arithmetic is
-//! [`super::human`]'s, operation for operation, so the rows are bit-for-bit
-//! [`HumanModel::rewards_on_grid`]'s (tested below).
+//! The φ-independent per-action values of one `(s, u_R)`: the human's next speed and
+//! gap and the action cost are computed once per state, then each hypothesis's
+//! utility row over them (`ActionTable::rewards`, its family's) costs a few flops per
+//! action. Shared by the likelihood's kernels and the planner's rollouts; the families
+//! build their rows with the reference's arithmetic, operation for operation, so the
+//! rows are bit-for-bit [`HumanModel::rewards_on_grid`]'s (tested below).
 
 use super::dynamics::ballistic;
-use super::human::{
-    features_accel_cost, features_free_reward, features_leader_cost, gap_floor, idm_reward,
-    idm_target,
-};
-use super::human::{FeatureWeights, HumanModel, HumanParams, ModelFamily, ResponseContext};
+use super::human::{HumanModel, ResponseContext};
 
 /// φ-independent per-action values of one `(s, u_R)`, one array per quantity so that
 /// the loops over actions read contiguous memory and vectorise.
@@ -41,7 +37,7 @@ impl ActionTable {
         self.gap_floor.clear();
         self.has_leader = ctx.leader.is_some();
         for &u in &self.u {
-            self.accel_cost.push(features_accel_cost(&human.weights, u));
+            self.accel_cost.push(human.weights.accel_cost(u));
             let (x_next, v_next) = ballistic(ctx.x, ctx.v, u, ctx.dt);
             self.v_next.push(v_next);
             let g = ctx.leader.map_or(0.0, |l| l.rear_next - x_next);
@@ -68,76 +64,37 @@ impl ActionTable {
         self.has_leader
     }
 
-    /// `r_φ` on U^H for the parameters `p`, into `out` (length |U^H|).
-    #[inline]
-    pub fn rewards(
-        &self,
-        human: &HumanModel,
-        ctx: &ResponseContext,
-        p: &HumanParams,
-        out: &mut [f64],
-    ) {
-        match p.family {
-            ModelFamily::Features => self.features_rewards(&human.weights, p, out),
-            ModelFamily::Idm => self.idm_rewards(idm_target(ctx, p), out),
-        }
+    /// `w_accel·ũ_k²` of each action (`features`' action cost).
+    #[inline(always)]
+    pub(in crate::model) fn accel_costs(&self) -> &[f64] {
+        &self.accel_cost
     }
 
-    /// The `features` utility `r_φ(ũ_k)` for every action, into `out`.
+    /// The human's next gap after each action, m (0 without a leader).
     #[inline(always)]
-    pub fn features_rewards(&self, w: &FeatureWeights, p: &HumanParams, out: &mut [f64]) {
-        self.rewards_less_leader_cost(w, p, out, |accel, v| features_free_reward(w, p, accel, v));
+    pub(in crate::model) fn next_gaps(&self) -> &[f64] {
+        &self.gap_next
     }
 
-    /// `b_L(ũ_k) = −w_accel·ũ_k² − [leader]·cost_L(ũ_k)` for every action, into `out`:
-    /// the part of the `features` utility without the speed term, the one that does not
-    /// involve V.
+    /// `max(g', 0.1)` of each next gap, m.
     #[inline(always)]
-    pub fn features_leader_rewards(&self, w: &FeatureWeights, p: &HumanParams, out: &mut [f64]) {
-        self.rewards_less_leader_cost(w, p, out, |accel, _| -accel);
+    pub(in crate::model) fn gap_floors(&self) -> &[f64] {
+        &self.gap_floor
     }
+}
 
-    /// The `idm` utility `−(ũ_k − a)²` for every action, into `out`.
-    #[inline(always)]
-    pub fn idm_rewards(&self, a: f64, out: &mut [f64]) {
-        for (r, &u) in out.iter_mut().zip(&self.u) {
-            *r = idm_reward(u, a);
-        }
-    }
-
-    /// `free(w_accel·ũ_k², v'_k) − [leader]·cost_L(ũ_k)` for every action, into `out`:
-    /// `features_reward_parts` with the branch on `[leader]` hoisted
-    /// out of the loop, so that the compiler vectorises it.
-    #[inline(always)]
-    fn rewards_less_leader_cost(
-        &self,
-        w: &FeatureWeights,
-        p: &HumanParams,
-        out: &mut [f64],
-        free: impl Fn(f64, f64) -> f64,
-    ) {
-        if self.has_leader {
-            let rows = out
-                .iter_mut()
-                .zip(&self.accel_cost)
-                .zip(&self.v_next)
-                .zip(self.gap_next.iter().zip(&self.gap_floor));
-            for (((r, &accel), &v), (&g, &g_floor)) in rows {
-                *r = free(accel, v) - features_leader_cost(w, p, v, g, g_floor);
-            }
-        } else {
-            let rows = out.iter_mut().zip(&self.accel_cost).zip(&self.v_next);
-            for ((r, &accel), &v) in rows {
-                *r = free(accel, v);
-            }
-        }
-    }
+/// `max(g', 0.1)`, m: the gap the `features` utility's `following` term divides by,
+/// kept off 0.
+#[inline(always)]
+pub(in crate::model) fn gap_floor(g: f64) -> f64 {
+    g.max(0.1)
 }
 
 #[cfg(test)]
 mod tests {
     use super::super::dynamics::{Role, State, Vehicle};
     use super::super::grid::Grid;
+    use super::super::human::{FeatureWeights, HumanParams, ModelFamily};
     use super::super::idm::IdmParams;
     use super::*;
 

@@ -1,10 +1,11 @@
 //! The human model the robot holds: utilities, likelihood and predicted response
 //! (`docs/model.md` §3).
 
+use strum::VariantArray;
+
 use super::dynamics::{ballistic, State};
 use super::grid::Grid;
 use super::idm::IdmParams;
-use crate::numerics::log_sum_exp_reference;
 
 /// The human under one hypothesis φ = (family, θ): the model family that scores it and the
 /// fields of the `human` object (`docs/model.md` §3.4), the estimated ones set by θ.
@@ -106,6 +107,14 @@ impl FeatureWeights {
         safety: 1.0,
         following: 100.0,
     };
+
+    /// `w_accel·u²`, the action cost of the `features` utility: here, beside the
+    /// weights, because the action table computes it once per action for the
+    /// `features` rows.
+    #[inline(always)]
+    pub(crate) fn accel_cost(&self, u: f64) -> f64 {
+        self.accel * u * u
+    }
 }
 
 impl Default for FeatureWeights {
@@ -116,22 +125,16 @@ impl Default for FeatureWeights {
 }
 
 /// A model family (`docs/model.md` §3): how a hypothesis scores the human's actions.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+///
+/// Only the list is here; what a family is — its wire name, parameters, utility and
+/// likelihood — is its file under `family/`, and `family/mod.rs` maps each variant to
+/// it (a variant without its line there does not compile).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, VariantArray)]
 pub enum ModelFamily {
     /// The weighted utility over the next state, with the session's [`FeatureWeights`].
     Features,
     /// An IDM driver with unknown parameters: `r = −(u − a_φ)²`.
     Idm,
-}
-
-impl ModelFamily {
-    /// The wire name (`docs/model.md` §3).
-    pub fn name(self) -> &'static str {
-        match self {
-            ModelFamily::Features => "features",
-            ModelFamily::Idm => "idm",
-        }
-    }
 }
 
 /// The human model of a session: the families it considers, fixed parameters,
@@ -216,188 +219,6 @@ impl HumanModel {
     pub const DEFAULT_RATIONALITY: f64 = 1.0;
     /// The default action grid U^H: −4…2 m/s² in 25 steps of 0.25.
     pub const DEFAULT_ACTIONS: Grid = Grid::constant(-4.0, 2.0, 25);
-
-    /// The utility `r_φ(s, u_R, u)` of `docs/model.md` §3 for the human parameters `p` of
-    /// one hypothesis: `features` (`features_reward`, the formula is there) on the human's
-    /// next speed and gap, or `idm`'s `r = −(u − a_φ)²`, a_φ the IDM acceleration of the
-    /// human in `s`.
-    #[inline]
-    pub fn reward(&self, ctx: &ResponseContext, p: &HumanParams, u: f64) -> f64 {
-        match p.family {
-            ModelFamily::Features => {
-                let (x_next, v_next) = ballistic(ctx.x, ctx.v, u, ctx.dt);
-                let gap_next = ctx.leader.map(|l| l.rear_next - x_next);
-                features_reward(&self.weights, p, u, v_next, gap_next)
-            }
-            ModelFamily::Idm => idm_reward(u, idm_target(ctx, p)),
-        }
-    }
-
-    /// `r_φ` at every point of U^H, into `out` (length |U^H|).
-    pub fn rewards_on_grid(&self, ctx: &ResponseContext, p: &HumanParams, out: &mut [f64]) {
-        debug_assert_eq!(out.len(), self.actions.len());
-        match p.family {
-            ModelFamily::Features => {
-                for (k, r) in out.iter_mut().enumerate() {
-                    let u = self.actions.value(k);
-                    let (x_next, v_next) = ballistic(ctx.x, ctx.v, u, ctx.dt);
-                    let gap_next = ctx.leader.map(|l| l.rear_next - x_next);
-                    *r = features_reward(&self.weights, p, u, v_next, gap_next);
-                }
-            }
-            ModelFamily::Idm => {
-                let a = idm_target(ctx, p);
-                for (k, r) in out.iter_mut().enumerate() {
-                    *r = idm_reward(self.actions.value(k), a);
-                }
-            }
-        }
-    }
-
-    /// `log p(u | s, u_R, φ) = β·r_φ(u) − log Σ_{ũ ∈ U^H} exp(β·r_φ(ũ))` (`docs/model.md`
-    /// §3.3), with the log-sum-exp shifted by its maximum so that it never overflows.
-    /// `scratch` has length |U^H|.
-    pub fn log_likelihood(
-        &self,
-        ctx: &ResponseContext,
-        p: &HumanParams,
-        u: f64,
-        scratch: &mut [f64],
-    ) -> f64 {
-        self.rewards_on_grid(ctx, p, scratch);
-        let beta = self.rationality;
-        beta * self.reward(ctx, p, u) - log_sum_exp_reference(scratch, beta)
-    }
-
-    /// `Q(s, u_R, φ) = argmax_{ũ ∈ U^H} r_φ(ũ)`, ties to the lowest index; returns the
-    /// action's index on U^H. `scratch` has length |U^H|.
-    pub fn best_response_index(
-        &self,
-        ctx: &ResponseContext,
-        p: &HumanParams,
-        scratch: &mut [f64],
-    ) -> usize {
-        self.rewards_on_grid(ctx, p, scratch);
-        argmax_first(scratch)
-    }
-
-    /// `Q(s, u_R, φ)` as an acceleration, m/s².
-    pub fn best_response(
-        &self,
-        ctx: &ResponseContext,
-        p: &HumanParams,
-        scratch: &mut [f64],
-    ) -> f64 {
-        self.actions
-            .value(self.best_response_index(ctx, p, scratch))
-    }
-}
-
-// The utilities, each defined once from the parts that do not depend on φ: the
-// reference (`HumanModel::reward`) and every fast path (`ActionTable`'s rows, the
-// likelihood kernels) call these, so that their utilities are bit-identical.
-
-/// The `features` utility (docs/model.md §3.1) from the human's next speed `v'` and,
-/// with a leader, next gap `g'`:
-///
-/// ```text
-/// r = − w_speed·(v' − V)² − w_accel·u²
-///     − [leader]( w_headway·(g' − G)² + w_safety·max(0, s0_h + T_h·v' − g')²
-///                 + w_following·((s0_h + T_h·v') / max(g', 0.1))² )
-/// ```
-#[inline]
-pub(crate) fn features_reward(
-    w: &FeatureWeights,
-    p: &HumanParams,
-    u: f64,
-    v_next: f64,
-    gap_next: Option<f64>,
-) -> f64 {
-    features_reward_parts(
-        w,
-        p,
-        features_accel_cost(w, u),
-        v_next,
-        gap_next.map(|g| (g, gap_floor(g))),
-    )
-}
-
-/// `w_accel·u²`, the action cost of the `features` utility.
-#[inline(always)]
-pub(crate) fn features_accel_cost(w: &FeatureWeights, u: f64) -> f64 {
-    w.accel * u * u
-}
-
-/// `max(g', 0.1)`, m: the gap the `following` term divides by, kept off 0.
-#[inline(always)]
-pub(crate) fn gap_floor(g: f64) -> f64 {
-    g.max(0.1)
-}
-
-/// The `features` utility from its φ-independent parts: `accel_cost =
-/// w_accel·u²`, the next speed `v'`, and with a leader `(g', max(g', 0.1))`.
-///
-/// The many-hypothesis fast paths compute those parts once per action and still
-/// perform exactly the same floating-point operations per hypothesis.
-#[inline(always)]
-pub(crate) fn features_reward_parts(
-    w: &FeatureWeights,
-    p: &HumanParams,
-    accel_cost: f64,
-    v_next: f64,
-    gap_next: Option<(f64, f64)>,
-) -> f64 {
-    let free = features_free_reward(w, p, accel_cost, v_next);
-    match gap_next {
-        Some((g, g_floor)) => free - features_leader_cost(w, p, v_next, g, g_floor),
-        None => free,
-    }
-}
-
-/// The terms of the `features` utility that do not need a leader:
-/// `− w_speed·(v' − V)² − w_accel·u²`, with `accel_cost = w_accel·u²`.
-#[inline(always)]
-pub(crate) fn features_free_reward(
-    w: &FeatureWeights,
-    p: &HumanParams,
-    accel_cost: f64,
-    v_next: f64,
-) -> f64 {
-    let dv = v_next - p.desired_velocity;
-    -w.speed * dv * dv - accel_cost
-}
-
-/// The leader terms of the `features` utility, as a cost:
-/// `w_headway·(g' − G)² + w_safety·max(0, s0_h + T_h·v' − g')² + w_following·((s0_h + T_h·v') / g_floor)²`
-/// with `g_floor = max(g', 0.1)`.
-#[inline(always)]
-pub(crate) fn features_leader_cost(
-    w: &FeatureWeights,
-    p: &HumanParams,
-    v_next: f64,
-    g: f64,
-    g_floor: f64,
-) -> f64 {
-    let wanted = p.min_gap + p.time_gap * v_next;
-    let dg = g - p.desired_headway;
-    let short = (wanted - g).max(0.0);
-    let follow = wanted / g_floor;
-    w.headway * dg * dg + w.safety * short * short + w.following * follow * follow
-}
-
-/// a_φ of the `idm` family (docs/model.md §3.2): the IDM acceleration of the human in
-/// `s` under `p`, m/s².
-#[inline]
-pub(crate) fn idm_target(ctx: &ResponseContext, p: &HumanParams) -> f64 {
-    p.idm()
-        .acceleration(ctx.v, ctx.leader.map(|l| (l.gap, l.v)))
-}
-
-/// The `idm` utility `r = −(u − a_φ)²` for the target `a = a_φ`.
-#[inline(always)]
-pub(crate) fn idm_reward(u: f64, a: f64) -> f64 {
-    let d = u - a;
-    -d * d
 }
 
 /// The index of the first maximum.

@@ -4,7 +4,8 @@
 use super::grid::Grid;
 use super::human::{HumanParams, ModelFamily};
 
-/// A scalar of the human model that a session can estimate.
+/// A scalar of the human model that a session can estimate; which families have it
+/// is theirs to say (`Param::is_estimable_in`, `Param::must_be_positive_in`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Param {
     /// V, or IDM's v0, m/s.
@@ -31,23 +32,6 @@ impl Param {
             Param::MinGap => "min_gap",
             Param::AMax => "a_max",
             Param::B => "b",
-        }
-    }
-
-    /// Whether the model family has this field (the table of `docs/model.md` §1.1).
-    pub fn is_estimable_in(self, family: ModelFamily) -> bool {
-        match family {
-            ModelFamily::Features => !matches!(self, Param::AMax | Param::B),
-            ModelFamily::Idm => self != Param::DesiredHeadway,
-        }
-    }
-
-    /// Whether the family needs this field strictly above 0 (`idm`'s v0, a_max, b,
-    /// which it divides by).
-    pub fn must_be_positive_in(self, family: ModelFamily) -> bool {
-        match family {
-            ModelFamily::Features => false,
-            ModelFamily::Idm => matches!(self, Param::DesiredVelocity | Param::AMax | Param::B),
         }
     }
 

@@ -152,15 +152,60 @@ impl From<model::Grid> for ActionGrid {
 }
 
 /// The human-model family (`docs/model.md` §3).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum HumanModelName {
-    /// The weighted utility over the next state.
-    #[default]
-    Features,
-    /// An IDM driver with unknown parameters: `r = −(u − a_φ)²`.
-    Idm,
+///
+/// A wire name of a [`model::ModelFamily`]: its names and the OpenAPI enumeration
+/// are the model's list ([`model::ModelFamily::NAMES`]), so that a new family needs
+/// nothing here.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HumanModelName(pub model::ModelFamily);
+
+#[allow(non_upper_case_globals)]
+impl HumanModelName {
+    /// `features`, for clients that name a family in code.
+    pub const Features: Self = Self(model::ModelFamily::Features);
+    /// `idm`, for clients that name a family in code.
+    pub const Idm: Self = Self(model::ModelFamily::Idm);
 }
+
+impl From<model::ModelFamily> for HumanModelName {
+    fn from(f: model::ModelFamily) -> Self {
+        Self(f)
+    }
+}
+
+impl From<HumanModelName> for model::ModelFamily {
+    fn from(name: HumanModelName) -> Self {
+        name.0
+    }
+}
+
+impl Serialize for HumanModelName {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.0.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for HumanModelName {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = std::borrow::Cow::<'de, str>::deserialize(d)?;
+        model::ModelFamily::from_name(&name)
+            .map(Self)
+            .ok_or_else(|| serde::de::Error::unknown_variant(&name, &model::ModelFamily::NAMES))
+    }
+}
+
+impl utoipa::PartialSchema for HumanModelName {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        use utoipa::openapi::schema::{ObjectBuilder, SchemaType, Type};
+        ObjectBuilder::new()
+            .schema_type(SchemaType::Type(Type::String))
+            .description(Some("The human-model family (`docs/model.md` §3)."))
+            .enum_values(Some(model::ModelFamily::NAMES))
+            .into()
+    }
+}
+
+impl ToSchema for HumanModelName {}
 
 /// `human.model`: one family's name, or an array of distinct names (`docs/model.md` §3.5).
 /// A single name is the same as an array of one; it is echoed as given.

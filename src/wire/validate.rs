@@ -4,8 +4,8 @@ use std::sync::Arc;
 
 use super::ValidationErrors;
 use super::{
-    ActionGrid, HumanModelName, HumanModels, Observation, ParameterName, Prior, SessionConfig,
-    SpeedBand, TrafficState, VehicleRole,
+    ActionGrid, HumanModels, Observation, ParameterName, Prior, SessionConfig, SpeedBand,
+    TrafficState, VehicleRole,
 };
 use crate::limits::Limits;
 use crate::model::{self, Axis, Belief, Grid, HypothesisSpace, ModelFamily, Param, Role};
@@ -86,22 +86,6 @@ impl Checker<'_> {
     }
 }
 
-fn family_of(name: HumanModelName) -> ModelFamily {
-    match name {
-        HumanModelName::Features => ModelFamily::Features,
-        HumanModelName::Idm => ModelFamily::Idm,
-    }
-}
-
-impl From<ModelFamily> for HumanModelName {
-    fn from(f: ModelFamily) -> Self {
-        match f {
-            ModelFamily::Features => HumanModelName::Features,
-            ModelFamily::Idm => HumanModelName::Idm,
-        }
-    }
-}
-
 /// `human.model` → the listed families: at least one, none twice.
 fn families(c: &mut Checker, models: &HumanModels) -> Option<Vec<ModelFamily>> {
     let names = models.names();
@@ -111,7 +95,7 @@ fn families(c: &mut Checker, models: &HumanModels) -> Option<Vec<ModelFamily>> {
     }
     let mut out: Vec<ModelFamily> = Vec::with_capacity(names.len());
     for (i, &name) in names.iter().enumerate() {
-        let family = family_of(name);
+        let family = ModelFamily::from(name);
         if out.contains(&family) {
             c.errors.push(
                 format!("human.model[{i}]"),

@@ -1,0 +1,223 @@
+//! The likelihood of one observed human action under every hypothesis at once: the
+//! fast path of `docs/model.md` §3.3's
+//!
+//! ```text
+//! log p(u | s, u_R, φ) = β·r_φ(s, u_R, u) − log Σ_{ũ ∈ U^H} exp(β·r_φ(s, u_R, ũ))
+//! ```
+//!
+//! for all φ ∈ Φ, as one belief update (`docs/model.md` §4) needs it.
+//!
+//! [`HumanModel::log_likelihood`] is the definition, one hypothesis at a time; this
+//! module computes the same numbers for a whole hypothesis set faster. Common to
+//! every family:
+//! - everything of `r_φ(ũ)` that does not depend on φ — `ũ`, `w_accel·ũ²`, the human's
+//!   next speed `v'(ũ)` and gap `g'(ũ)`, `max(g', 0.1)` — is computed once per action
+//!   ([`crate::model::ActionTable`]) instead of once per (φ, action), with the same
+//!   floating-point operations, so on the term-by-term path every utility `r_φ(ũ)` is
+//!   bit-identical to [`HumanModel::reward`]'s;
+//! - each maximal run of one family's hypotheses is one call of that family's kernel
+//!   (its file under `model/family/`, which says what its fast path exploits: for
+//!   `features` a grid over V and the leader parameters factors, for `idm` `a_φ`
+//!   depends on φ alone; both sum a Gaussian on a uniform grid as powers of one `exp`,
+//!   [`crate::numerics::GaussianOnGrid`]);
+//! - the exps and logarithms of one value per hypothesis are taken in one pass over
+//!   all hypotheses, with the branch-free [`crate::numerics::exp_taylor_3e16`] and
+//!   [`crate::numerics::ln_in_place`], so that they vectorise instead of being one
+//!   libm call each;
+//! - every `exp` is `exp_taylor_3e16` (within one ulp of libm's) and every sum is
+//!   taken in four interleaved partial sums ([`crate::numerics`]). These change the
+//!   log-sum-exp by a few units in the last place of the utilities it sums
+//!   (`tests/model_properties.rs` checks ≤ 1e-12 relative to the larger of the result
+//!   and β·|r| against [`HumanModel::log_likelihood`]);
+//! - the kernels run at the CPU's widest vector width ([`VectorWidth`]); every width
+//!   does the same IEEE operations in the same order, so they give bit-identical
+//!   results;
+//! - all buffers live in a reusable [`LikelihoodScratch`] (`job.rs`): no allocation
+//!   per call once it has grown to |U^H|.
+
+mod job;
+
+pub(in crate::model) use job::Job;
+pub use job::LikelihoodScratch;
+
+use super::human::{HumanModel, HumanParams, ResponseContext};
+use crate::numerics::{VectorKernel, VectorWidth};
+
+impl HumanModel {
+    /// `log p(u | s, u_R, φ)` (`docs/model.md` §3.3) for every φ of `hypotheses`, in order,
+    /// into `out`; equal to [`HumanModel::log_likelihood`] of each hypothesis within a few
+    /// ulp (relative error ≤ 1e-12 is tested), computed with the φ-independent work done
+    /// once (see the module documentation).
+    ///
+    /// Each maximal run of hypotheses of one family (one block per family in a
+    /// session's model-major Φ) is one kernel call, at the widest vector width the
+    /// CPU has.
+    pub fn log_likelihoods_into(
+        &self,
+        ctx: &ResponseContext,
+        hypotheses: &[HumanParams],
+        u: f64,
+        scratch: &mut LikelihoodScratch,
+        out: &mut Vec<f64>,
+    ) {
+        out.clear();
+        out.resize(hypotheses.len(), 0.0);
+        scratch.prepare(self, ctx);
+        let mut start = 0;
+        while start < hypotheses.len() {
+            let family = hypotheses[start].family;
+            let end = start
+                + hypotheses[start..]
+                    .iter()
+                    .position(|p| p.family != family)
+                    .unwrap_or(hypotheses.len() - start);
+            let job = Job {
+                model: self,
+                family,
+                ctx,
+                hypotheses: &hypotheses[start..end],
+                u,
+            };
+            VectorWidth::run_widest(Kernel {
+                job: &job,
+                scratch,
+                out: &mut out[start..end],
+            });
+            start = end;
+        }
+    }
+}
+
+/// [`kernel`] as a [`VectorKernel`], so that it runs at the widest vector width.
+struct Kernel<'j, 's> {
+    job: &'j Job<'j>,
+    scratch: &'s mut LikelihoodScratch,
+    out: &'s mut [f64],
+}
+
+impl VectorKernel for Kernel<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(self) {
+        kernel(self.job, self.scratch, self.out)
+    }
+}
+
+/// The per-hypothesis loop of [`HumanModel::log_likelihoods_into`]: the family's
+/// kernel; `scratch` has been prepared for `job`'s context and `out` has one entry
+/// per hypothesis.
+#[inline(always)]
+fn kernel(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
+    job.family.log_likelihoods(job, scratch, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::dynamics::{Role, State, Vehicle};
+    use super::super::grid::Grid;
+    use super::super::human::{FeatureWeights, ModelFamily};
+    use super::super::idm::IdmParams;
+    use super::*;
+
+    fn context() -> ResponseContext {
+        let car = |role, x| Vehicle {
+            role,
+            lane: 0,
+            x,
+            v: 20.0,
+            length: 5.0,
+        };
+        let s = State::new(vec![car(Role::Robot, 40.0), car(Role::Human, 0.0)]).unwrap();
+        ResponseContext::new(&s, 0.5, &IdmParams::default(), 0.1)
+    }
+
+    fn model() -> HumanModel {
+        HumanModel {
+            families: vec![ModelFamily::Features, ModelFamily::Idm],
+            weights: FeatureWeights {
+                speed: 1.0,
+                accel: 1.0,
+                headway: 0.3,
+                safety: 1.0,
+                following: 1.0,
+            },
+            params: HumanParams::default(),
+            rationality: 1.7,
+            actions: Grid::new(-4.0, 2.0, 25).unwrap(),
+        }
+    }
+
+    /// A list that is no grid, and a 6 × 5 grid over V × T_h (factored), of `family`.
+    fn hypothesis_sets(family: ModelFamily) -> [Vec<HumanParams>; 2] {
+        let list = (0..40)
+            .map(|i| HumanParams {
+                family,
+                desired_velocity: 1.0 + i as f64,
+                time_gap: 0.5 + 0.05 * i as f64,
+                ..HumanParams::default()
+            })
+            .collect();
+        let grid = (0..30)
+            .map(|i| HumanParams {
+                family,
+                desired_velocity: 5.0 * (i / 5) as f64,
+                time_gap: 0.5 + 0.5 * (i % 5) as f64,
+                ..HumanParams::default()
+            })
+            .collect();
+        [list, grid]
+    }
+
+    #[test]
+    fn every_vector_width_gives_bit_identical_likelihoods() {
+        let ctx = context();
+        let model = model();
+        for (family, hyps) in [ModelFamily::Features, ModelFamily::Idm]
+            .into_iter()
+            .flat_map(|f| hypothesis_sets(f).map(|h| (f, h)))
+        {
+            let job = Job {
+                model: &model,
+                family,
+                ctx: &ctx,
+                hypotheses: &hyps,
+                u: 0.31,
+            };
+            let mut scratch = LikelihoodScratch::default();
+            scratch.prepare(&model, &ctx);
+            let mut baseline = vec![0.0; hyps.len()];
+            kernel(&job, &mut scratch, &mut baseline);
+            for width in VectorWidth::available() {
+                let mut wide = vec![0.0; hyps.len()];
+                width.run(Kernel {
+                    job: &job,
+                    scratch: &mut scratch,
+                    out: &mut wide,
+                });
+                assert_eq!(bits(&wide), bits(&baseline), "{width:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn several_families_are_each_scored_by_their_own_kernel() {
+        let ctx = context();
+        let model = model();
+        let [_, features] = hypothesis_sets(ModelFamily::Features);
+        let [_, idm] = hypothesis_sets(ModelFamily::Idm);
+        let mut scratch = LikelihoodScratch::default();
+        let (mut f, mut i, mut both) = (Vec::new(), Vec::new(), Vec::new());
+        model.log_likelihoods_into(&ctx, &features, 0.31, &mut scratch, &mut f);
+        model.log_likelihoods_into(&ctx, &idm, 0.31, &mut scratch, &mut i);
+        let joined: Vec<HumanParams> = features.iter().chain(&idm).copied().collect();
+        model.log_likelihoods_into(&ctx, &joined, 0.31, &mut scratch, &mut both);
+        f.extend(&i);
+        assert_eq!(bits(&both), bits(&f));
+        assert_ne!(bits(&both[..30]), bits(&both[30..]), "the families differ");
+    }
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+}
