@@ -1,6 +1,6 @@
 //! The planner of `docs/model.md` §5: probe (the paper's eq. 7) and influence
 //! (eq. 10) plans over `K` stages of `hold` steps, solved by a parallel dynamic
-//! program ([`dp`]) or by enumeration ([`exhaustive`]). No HTTP here: the server
+//! program ([`solvers::dp`]) or by enumeration ([`solvers::exhaustive`]). No HTTP here: the server
 //! calls [`Planner::plan`] from a blocking task.
 //!
 //! - [`request`]: the validated request ([`PlanSpec`]) and what the planner returns.
@@ -10,9 +10,9 @@
 //!   buffers; [`budget`]: the work budget.
 //! - [`problem`]: what one plan works on; [`followed`]: the hypotheses it follows,
 //!   exact or pruned.
-//! - [`search`]: the solver seam ([`search::Search`]); [`dp`], [`exhaustive`]: the
-//!   two solvers; [`solver`]: the [`Solver`] a request names; [`registry`]: which
-//!   search answers it.
+//! - [`search`]: the solver seam ([`search::Search`]); [`solvers`]: the two
+//!   solvers and which one answers each [`Solver`], the name a request gives
+//!   ([`solver`]).
 //! - [`rollout`]: the shared rollout engine (one step for many φ* at once);
 //!   [`kernel`]: its utility rows.
 //! - [`objective`], [`probe`], [`influence`], [`safety`]: the objective's terms;
@@ -22,9 +22,7 @@
 
 pub mod budget;
 pub mod config;
-pub mod dp;
 pub mod evaluate;
-pub mod exhaustive;
 pub mod followed;
 pub mod influence;
 pub mod kernel;
@@ -33,7 +31,6 @@ pub mod pool;
 pub mod predict;
 pub mod probe;
 pub mod problem;
-pub mod registry;
 pub mod request;
 pub mod rollout;
 pub mod run;
@@ -41,6 +38,7 @@ pub mod safety;
 pub mod scratch;
 pub mod search;
 pub mod solver;
+pub mod solvers;
 
 pub use config::PlannerConfig;
 pub use evaluate::Evaluation;

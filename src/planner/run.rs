@@ -10,9 +10,9 @@ use super::budget::{self, Phase, Sizes};
 use super::config::PlannerConfig;
 use super::evaluate::{evaluate_sequence, Evaluation};
 use super::problem::Problem;
-use super::registry::search_for;
 use super::request::{PlanError, PlanInput};
 use super::scratch::Workspace;
+use super::solvers::search_for;
 use crate::model::HumanParams;
 
 /// The plan a [`run`] found.

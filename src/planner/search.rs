@@ -1,6 +1,7 @@
 //! [`Search`]: the seam between the planner and its solvers. A solver is a type
-//! implementing it in a file of its own ([`super::dp`], [`super::exhaustive`]), and
-//! one arm of [`super::registry::search_for`] maps the request's [`Solver`] to it.
+//! implementing it in a file of its own under `solvers/` ([`super::solvers::dp`],
+//! [`super::solvers::exhaustive`]), and one arm of [`super::solvers::search_for`]
+//! maps the request's [`Solver`] to it.
 //!
 //! [`Solver`]: super::request::Solver
 

@@ -1,5 +1,5 @@
 //! [`Solver`]: the searches a plan request can name, also the wire's type. A leaf:
-//! the request types name it without importing the solvers ([`super::registry`]
+//! the request types name it without importing the solvers ([`super::solvers`]
 //! maps each to its implementation).
 
 use serde::{Deserialize, Serialize};

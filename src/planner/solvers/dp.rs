@@ -16,14 +16,14 @@
 
 use rayon::prelude::*;
 
-use super::budget::Phase;
-use super::config::PlannerConfig;
-use super::followed::Followed;
-use super::objective::Objective;
-use super::problem::Problem;
-use super::rollout::{expand, RolloutSet, Scenario};
-use super::scratch::{ThreadScratches, Workspace};
-use super::search::{Found, Search, SearchWork};
+use crate::planner::budget::Phase;
+use crate::planner::config::PlannerConfig;
+use crate::planner::followed::Followed;
+use crate::planner::objective::Objective;
+use crate::planner::problem::Problem;
+use crate::planner::rollout::{expand, RolloutSet, Scenario};
+use crate::planner::scratch::{ThreadScratches, Workspace};
+use crate::planner::search::{Found, Search, SearchWork};
 
 /// The `dp` solver. A probe search follows the pruned hypotheses
 /// ([`Followed::pruned`]) with the fast exp; an influence search, the one exact

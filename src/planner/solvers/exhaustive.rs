@@ -5,14 +5,14 @@
 
 use rayon::prelude::*;
 
-use super::budget::{self, Phase};
-use super::config::PlannerConfig;
-use super::objective::Objective;
-use super::problem::Problem;
-use super::request::{PlanError, PlanInput};
-use super::rollout::{expand, RolloutSet, Scenario, StepScratch};
-use super::scratch::{ThreadScratches, Workspace};
-use super::search::{Found, Search, SearchWork};
+use crate::planner::budget::{self, Phase};
+use crate::planner::config::PlannerConfig;
+use crate::planner::objective::Objective;
+use crate::planner::problem::Problem;
+use crate::planner::request::{PlanError, PlanInput};
+use crate::planner::rollout::{expand, RolloutSet, Scenario, StepScratch};
+use crate::planner::scratch::{ThreadScratches, Workspace};
+use crate::planner::search::{Found, Search, SearchWork};
 
 /// The `exhaustive` solver, on the exact rollouts: its one candidate is the optimum.
 #[derive(Debug, Clone, Copy, Default)]
