@@ -8,13 +8,18 @@ use serde_json::{json, Value};
 use crate::helpers::{config, create, observation, CoaxServer, RedisServer};
 
 /// An event stream read over HTTP.
-struct Stream {
+pub(crate) struct Stream {
     response: reqwest::Response,
     buffer: String,
 }
 
 impl Stream {
-    async fn open(client: &reqwest::Client, base: &str, id: &str, last: Option<u64>) -> Self {
+    pub(crate) async fn open(
+        client: &reqwest::Client,
+        base: &str,
+        id: &str,
+        last: Option<u64>,
+    ) -> Self {
         let mut request = client.get(format!("{base}/v1/sessions/{id}/events"));
         if let Some(last) = last {
             request = request.header("last-event-id", last.to_string());
@@ -28,7 +33,7 @@ impl Stream {
     }
 
     /// The next event as `(id, event, data)`, comments skipped; `None` at the end.
-    async fn next(&mut self) -> Option<(Option<u64>, String, Value)> {
+    pub(crate) async fn next(&mut self) -> Option<(Option<u64>, String, Value)> {
         loop {
             if let Some(end) = self.buffer.find("\n\n") {
                 let block: String = self.buffer.drain(..end + 2).collect();
@@ -57,7 +62,7 @@ impl Stream {
     }
 }
 
-async fn post(client: &reqwest::Client, url: String, body: &Value) -> Value {
+pub(crate) async fn post(client: &reqwest::Client, url: String, body: &Value) -> Value {
     let r = client.post(url).json(body).send().await.expect("post");
     assert!(r.status().is_success(), "{}", r.status());
     r.json().await.expect("json")

@@ -10,7 +10,9 @@
 //!   many events). The route waits for its event's number before it answers
 //!   ([`Published`]): otherwise a request answered by this replica could be
 //!   numbered after one a client sent to another replica once it had the answer.
-//!   A full queue drops the event (readers see the gap as `lagged`).
+//!   A full queue drops the event, and so does a pipeline that fails; dropped
+//!   events are counted into the session's number before the next pipeline, so
+//!   that readers see them as a gap, `lagged` (see [`relay`]).
 //! - Receiving: one pub/sub connection per process, subscribed to the channels of
 //!   the sessions watched here (subscribed before the stream is answered, so it
 //!   misses nothing after). A lost connection is reopened and resubscribed; events
@@ -20,6 +22,7 @@
 //! while someone watches, every replica keeps its own bounded buffer for resumes,
 //! and pub/sub keeps nothing in Redis' memory.
 
+use std::collections::HashMap;
 use std::sync::{Arc, LazyLock, Weak};
 use std::time::Duration;
 
@@ -70,6 +73,9 @@ pub(crate) trait Deliver: Send + Sync {
     fn watched_ids(&self) -> Vec<SessionId>;
 }
 
+/// Per session, how many of its events were dropped before being numbered.
+type Lost = Arc<parking_lot::Mutex<HashMap<SessionId, u64>>>;
+
 struct Outgoing {
     id: SessionId,
     message: String,
@@ -83,6 +89,8 @@ pub(crate) struct Fanout {
     queue: mpsc::Sender<Outgoing>,
     /// Taken by the relay task when the first event is sent.
     pending: parking_lot::Mutex<Option<mpsc::Receiver<Outgoing>>>,
+    /// Events dropped per session, not numbered yet (see [`relay`]).
+    lost: Lost,
     pubsub: Arc<PubSub>,
     ttl: Duration,
     timeout: Duration,
@@ -112,6 +120,7 @@ impl Fanout {
             connection,
             queue,
             pending: parking_lot::Mutex::new(Some(pending)),
+            lost: Lost::default(),
             pubsub: Arc::new(PubSub {
                 client,
                 sink: tokio::sync::Mutex::default(),
@@ -136,6 +145,7 @@ impl Fanout {
         if let Some(rx) = self.pending.lock().take() {
             tokio::spawn(relay(
                 rx,
+                Arc::clone(&self.lost),
                 self.connection.clone(),
                 self.ttl.as_millis().max(1) as u64,
             ));
@@ -149,6 +159,7 @@ impl Fanout {
         };
         if self.queue.try_send(outgoing).is_err() {
             tracing::debug!(session = %id, "the event relay's queue is full: an event is dropped");
+            *self.lost.lock().entry(id).or_default() += 1;
             return Published::done();
         }
         Published::pending(published, self.timeout)
@@ -291,11 +302,27 @@ impl Deliver for Nobody {
 /// Sends queued events in order: what has queued up goes as one pipeline (the
 /// script loaded first, so that its `EVALSHA`s never miss), then its senders are
 /// told.
-async fn relay(mut rx: mpsc::Receiver<Outgoing>, connection: ConnectionManager, ttl_ms: u64) {
+///
+/// An event dropped (by a full queue or a failed pipeline) is not numbered, so no
+/// reader could tell it is missing: the relay counts them per session and, in
+/// front of the next pipeline, raises each session's counter by that many, so that
+/// readers see them as a gap (`lagged`). A pipeline that ran but whose answer was
+/// lost is counted too: a gap that is not one, never a doubled event.
+async fn relay(
+    mut rx: mpsc::Receiver<Outgoing>,
+    lost: Lost,
+    connection: ConnectionManager,
+    ttl_ms: u64,
+) {
     let mut batch = Vec::with_capacity(RELAY_BATCH);
     while rx.recv_many(&mut batch, RELAY_BATCH).await > 0 {
+        let gaps = std::mem::take(&mut *lost.lock());
         let mut pipe = ::redis::pipe();
         pipe.load_script(&PUBLISH).ignore();
+        for (id, n) in &gaps {
+            pipe.cmd("INCRBY").arg(seq_key(*id)).arg(*n).ignore();
+            pipe.cmd("PEXPIRE").arg(seq_key(*id)).arg(ttl_ms).ignore();
+        }
         for Outgoing { id, message, .. } in &batch {
             let mut invocation = PUBLISH.key(seq_key(*id));
             invocation.arg(channel_name(*id)).arg(message).arg(ttl_ms);
@@ -304,6 +331,13 @@ async fn relay(mut rx: mpsc::Receiver<Outgoing>, connection: ConnectionManager, 
         let sent: Result<(), _> = pipe.query_async(&mut connection.clone()).await;
         if let Err(e) = sent {
             tracing::debug!(error = %e, events = batch.len(), "cannot publish events");
+            let mut lost = lost.lock();
+            for (id, n) in gaps {
+                *lost.entry(id).or_default() += n;
+            }
+            for Outgoing { id, .. } in &batch {
+                *lost.entry(*id).or_default() += 1;
+            }
         }
         for Outgoing { numbered, .. } in batch.drain(..) {
             let _ = numbered.send(());
