@@ -9,6 +9,11 @@ from the keyboard, the road shows both vehicles and the plan's predicted paths,
 and the belief heatmap gains a column per observation while the scenario runs.
 It saves a screenshot (docs/ui.png unless UI_SCREENSHOT says otherwise).
 
+Then, through a `Proxy` it can cut, against servers without keys: the stream
+dropped and resumed with Last-Event-ID (`reconnect`), a reader past the session's
+buffer (`lagged`), and a server without the stream, which the page polls
+(`polling`).
+
 Environment: COAX_BIN (the coax binary), CHROMIUM (default /usr/bin/chromium),
 CHROMEDRIVER (default /usr/bin/chromedriver), UI_SCREENSHOT.
 """
@@ -19,6 +24,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import urllib.error
 import urllib.request
@@ -70,10 +76,90 @@ class Api:
             return e.code, None
 
 
-def start_server(port, keys_file):
+class Proxy:
+    """A TCP proxy between the browser and the server, which the test can cut:
+    `cut()` closes every connection through it and refuses new ones until
+    `mend()`, as a dropped network would. With `refuse_events` it answers a request
+    for an event stream 404 itself, as a server (or a reverse proxy in front of
+    one) without the stream does."""
+
+    def __init__(self, upstream_port):
+        self.upstream = ("127.0.0.1", upstream_port)
+        self.listener = socket.create_server(("127.0.0.1", 0))
+        self.port = self.listener.getsockname()[1]
+        self.base = f"http://127.0.0.1:{self.port}"
+        self.lock = threading.Lock()
+        self.sockets = set()
+        self.down = False
+        self.refuse_events = False
+        threading.Thread(target=self.accept, daemon=True).start()
+
+    def accept(self):
+        while True:
+            try:
+                client, _ = self.listener.accept()
+            except OSError:
+                return
+            with self.lock:
+                if self.down:
+                    client.close()
+                    continue
+                try:
+                    server = socket.create_connection(self.upstream)
+                except OSError:
+                    client.close()
+                    continue
+                self.sockets |= {client, server}
+            threading.Thread(target=self.pipe, args=(client, server, True), daemon=True).start()
+            threading.Thread(target=self.pipe, args=(server, client, False), daemon=True).start()
+
+    def pipe(self, source, sink, from_browser):
+        try:
+            while chunk := source.recv(65536):
+                if from_browser and self.refuse_events and self.asks_for_events(chunk):
+                    source.sendall(b"HTTP/1.1 404 Not Found\r\nContent-Type: text/plain\r\n"
+                                   b"Content-Length: 9\r\nConnection: close\r\n\r\nNot Found")
+                    break
+                sink.sendall(chunk)
+        except OSError:
+            pass
+        self.close(source, sink)
+
+    @staticmethod
+    def asks_for_events(chunk):
+        # A request's head comes in one write: its first line is enough.
+        line = chunk.split(b"\r\n", 1)[0].split(b" ")
+        return len(line) == 3 and line[0] == b"GET" and line[1].split(b"?")[0].endswith(b"/events")
+
+    def close(self, *sockets):
+        with self.lock:
+            for s in sockets:
+                self.sockets.discard(s)
+                try:
+                    s.shutdown(socket.SHUT_RDWR)
+                except OSError:
+                    pass
+                s.close()
+
+    def cut(self):
+        with self.lock:
+            self.down = True
+            live = list(self.sockets)
+        self.close(*live)
+
+    def mend(self):
+        with self.lock:
+            self.down = False
+
+    def stop(self):
+        self.listener.close()
+        self.cut()
+
+
+def start_server(port, *args):
     binary = os.environ.get("COAX_BIN", str(ROOT / "target/debug/coax"))
     server = subprocess.Popen(
-        [binary, "--bind", f"127.0.0.1:{port}", "--api-keys", keys_file],
+        [binary, "--bind", f"127.0.0.1:{port}", *args],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
@@ -140,15 +226,15 @@ class Scenario:
             vehicle["v"] = max(0.0, vehicle["v"] + a * DT)
 
 
-def main():
+def scenario(driver):
+    """The keyed server and the scenario of the module documentation."""
     port = free_port()
     base = f"http://127.0.0.1:{port}"
     with tempfile.NamedTemporaryFile("w", suffix=".keys", delete=False) as f:
         f.write(f"ui-test:{KEY}\n")
         keys_file = f.name
-    server = start_server(port, keys_file)
+    server = start_server(port, "--api-keys", keys_file)
     api = Api(base, KEY)
-    driver = None
     try:
         status, view = api.call("POST", "/v1/sessions", {
             "dt": DT,
@@ -158,7 +244,6 @@ def main():
         assert status == 201, f"create: {status}"
         session = view["id"]
 
-        driver = browser()
         driver.get(f"{base}/ui/")
         message = driver.find_element(By.ID, "message")
         check("without a key the page says the server needs one",
@@ -250,11 +335,141 @@ def main():
         check("deleting the session ends the stream with a message",
               wait_for(lambda: "deleted" in stream.text), stream.text)
     finally:
-        if driver is not None:
-            driver.quit()
         server.terminate()
         server.wait(timeout=10)
         os.unlink(keys_file)
+
+
+class Watched:
+    """A session of an open server (no keys, `args` on its command line), shown by
+    the browser through a `Proxy`; observations go to the server directly."""
+
+    def __init__(self, driver, *args):
+        self.driver = driver
+        port = free_port()
+        self.server = start_server(port, *args)
+        self.proxy = Proxy(port)
+        self.api = Api(f"http://127.0.0.1:{port}", "")
+        self.world = Scenario()
+        self.step = 0
+        status, view = self.api.call("POST", "/v1/sessions", {
+            "dt": DT, "parameters": [{"name": "desired_velocity", "min": 10, "max": 40, "count": 31}]})
+        assert status == 201, f"create: {status}"
+        self.id = view["id"]
+
+    def open(self):
+        self.driver.get(f"{self.proxy.base}/ui/#/sessions/{self.id}")
+        return wait_for(lambda: self.columns() == 1)
+
+    def columns(self):
+        return int(self.driver.find_element(By.ID, "heatmap").get_attribute("data-columns") or 0)
+
+    def status(self):
+        return self.driver.find_element(By.ID, "stream-status").text
+
+    def shown_step(self):
+        terms = self.driver.find_elements(By.CSS_SELECTOR, "#summary dt")
+        values = self.driver.find_elements(By.CSS_SELECTOR, "#summary dd")
+        return next((v.text for t, v in zip(terms, values) if t.text == "step"), None)
+
+    def observe(self, n=1):
+        for _ in range(n):
+            human_action = self.world.human_action()
+            status, _ = self.api.call("POST", f"/v1/sessions/{self.id}/observations", {
+                "step": self.step, "state": self.world.state(),
+                "robot_action": 0.0, "human_action": human_action})
+            assert status == 200, f"observation {self.step}: {status}"
+            self.world.advance(human_action)
+            self.step += 1
+
+    def close(self):
+        self.proxy.stop()
+        self.server.terminate()
+        self.server.wait(timeout=10)
+
+
+def reconnect(driver):
+    """A dropped stream: the page reconnects with Last-Event-ID and the server
+    replays what it missed, so the heatmap has one column per observation."""
+    w = Watched(driver)
+    try:
+        live = w.open() and wait_for(lambda: w.status() == "Stream: live")
+        check("reconnect: the page is live on a session", live, w.status())
+        w.observe(3)
+        wait_for(lambda: w.columns() == 4)
+        w.proxy.cut()
+        check("reconnect: a cut connection is seen", wait_for(lambda: "reconnecting" in w.status()),
+              w.status())
+        w.observe(5)
+        # Long enough for the page to have retried at least once and been refused.
+        time.sleep(1.5)
+        down = w.columns()
+        w.proxy.mend()
+        back = wait_for(lambda: w.columns() >= 9 and w.status() == "Stream: live")
+        time.sleep(1.0)
+        check("reconnect: after the stream is back the heatmap has one column per observation, "
+              "none lost, none doubled",
+              back and down == 4 and w.columns() == 9 and w.shown_step() == "7",
+              f"columns while down {down}, after {w.columns()} (want 4, 9); step {w.shown_step()}; "
+              f"{w.status()}")
+        w.observe()
+        check("reconnect: the resumed stream stays live", wait_for(lambda: w.columns() == 10),
+              f"columns {w.columns()}")
+    finally:
+        w.close()
+
+
+def lagged(driver):
+    """A reader that fell behind a session's buffer (two events here): the page
+    says how many it skipped and shows the events still kept (a gap in the
+    heatmap)."""
+    w = Watched(driver, "--event-buffer", "2")
+    try:
+        w.open() and wait_for(lambda: w.status() == "Stream: live")
+        w.observe()
+        wait_for(lambda: w.columns() == 2)
+        w.proxy.cut()
+        wait_for(lambda: "reconnecting" in w.status())
+        # Events 2..7 while the page is away: the buffer keeps 6 and 7.
+        w.observe(6)
+        w.proxy.mend()
+        shown = wait_for(lambda: "skipped 4 events" in w.status())
+        check("lagged: the page says how many events it skipped", shown, w.status())
+        time.sleep(0.5)
+        check("lagged: the heatmap shows the kept events after the gap",
+              w.columns() == 4 and w.shown_step() == "6",
+              f"columns {w.columns()} (want 4), step {w.shown_step()} (want 6)")
+    finally:
+        w.close()
+
+
+def polling(driver):
+    """A server without the event stream (its 404 is not session-not-found): the
+    page polls the session and still gains a column per observation."""
+    w = Watched(driver)
+    w.proxy.refuse_events = True
+    try:
+        w.open()
+        check("polling: without a stream the page says it polls",
+              wait_for(lambda: "polling" in w.status()), w.status())
+        got = []
+        for k in range(3):
+            w.observe()
+            got.append(wait_for(lambda: w.columns() == k + 2, timeout=5) and w.columns())
+        check("polling: the heatmap gains a column per observation", got == [2, 3, 4], f"columns {got}")
+    finally:
+        w.close()
+
+
+def main():
+    driver = browser()
+    try:
+        scenario(driver)
+        reconnect(driver)
+        lagged(driver)
+        polling(driver)
+    finally:
+        driver.quit()
 
 
 if __name__ == "__main__":
