@@ -23,29 +23,12 @@
 use std::hint::black_box;
 use std::sync::Arc;
 
-use coax::model::{Belief, Observation, Role, Session, SessionConfig, State, Vehicle};
+mod common;
+
+use coax::model::{Belief, Observation, Session, SessionConfig};
 use coax::wire;
 use coax::Limits;
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
-
-/// Robot 100 m ahead of the human at 20 m/s in lane 0; background traffic in lane 1.
-fn following_state() -> State {
-    let car = |role, lane, x, v| Vehicle {
-        role,
-        lane,
-        x,
-        v,
-        length: 5.0,
-    };
-    State::new(vec![
-        car(Role::Robot, 0, 100.0, 20.0),
-        car(Role::Human, 0, 0.0, 20.0),
-        car(Role::Background, 1, -30.0, 22.0),
-        car(Role::Background, 1, 40.0, 18.0),
-        car(Role::Background, 1, 120.0, 25.0),
-    ])
-    .expect("one robot, one human")
-}
 
 fn config(models: &[wire::HumanModelName], joint: bool) -> Arc<SessionConfig> {
     let grid = |name, min, max| wire::ParameterGrid {
@@ -84,7 +67,7 @@ fn config(models: &[wire::HumanModelName], joint: bool) -> Arc<SessionConfig> {
 fn observation(step: u64) -> Observation {
     Observation {
         step,
-        state: following_state(),
+        state: common::belief_state(),
         robot_action: 0.5,
         human_action: 0.31,
     }
@@ -92,11 +75,11 @@ fn observation(step: u64) -> Observation {
 
 fn bench_belief_update(c: &mut Criterion) {
     let mut group = c.benchmark_group("belief_update");
-    use wire::HumanModelName::{Features, Idm};
+    let (features, idm) = (wire::HumanModelName::Features, wire::HumanModelName::Idm);
     for (name, models) in [
-        ("features", &[Features][..]),
-        ("idm", &[Idm][..]),
-        ("features+idm", &[Features, Idm][..]),
+        ("features", &[features][..]),
+        ("idm", &[idm][..]),
+        ("features+idm", &[features, idm][..]),
     ] {
         for joint in [false, true] {
             let cfg = config(models, joint);

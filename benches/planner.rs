@@ -6,29 +6,24 @@
 //! 1…36 m/s) beside `features` alone on the same grid; `band/…` is the reference
 //! instance with a speed band that is checked at every step and never binds.
 //!
+//! The road state and the passive observation are `benches/common`'s.
+//!
 //! `cargo bench -j1 --bench planner -- --warm-up-time 1 --measurement-time 5`
 
 use std::hint::black_box;
 use std::sync::Arc;
 
-use coax::model::{transition, Belief, Observation, Role, Session, SessionConfig, State, Vehicle};
+mod common;
+
+use coax::model::{Belief, SessionConfig, State};
 use coax::planner::{
     EstimateKind, Feature, FeatureTerm, Information, Plan, PlanInput, PlanMode, PlanSpec, Planner,
     PlannerConfig, Solver,
 };
 use coax::wire;
 use coax::Limits;
+use common::{after_passive_observation, planner_state};
 use criterion::{criterion_group, criterion_main, Criterion};
-
-fn car(role: Role, lane: i64, x: f64, v: f64) -> Vehicle {
-    Vehicle {
-        role,
-        lane,
-        x,
-        v,
-        length: 5.0,
-    }
-}
 
 fn config(joint: bool) -> Arc<SessionConfig> {
     config_of(joint, 0.0, wire::HumanModels::default())
@@ -62,41 +57,6 @@ fn config_of(joint: bool, v_min: f64, model: wire::HumanModels) -> Arc<SessionCo
     }
     .validate(&Limits::default())
     .unwrap()
-}
-
-/// Scenario 1's following state: the human 45 m behind the robot, both at 20 m/s,
-/// inner-lane background traffic.
-fn following_state() -> State {
-    State::new(vec![
-        car(Role::Robot, 0, 150.0, 20.0),
-        car(Role::Human, 0, 100.0, 20.0),
-        car(Role::Background, 1, 60.0, 22.0),
-        car(Role::Background, 1, 130.0, 22.0),
-        car(Role::Background, 1, 180.0, 22.0),
-    ])
-    .unwrap()
-}
-
-/// 5 s of passive observation (the robot holds 20 m/s) of an IDM human with v0 = 25.
-fn after_passive_observation(config: &Arc<SessionConfig>) -> (Belief, State) {
-    let truth = coax::model::IdmParams {
-        v0: 25.0,
-        ..Default::default()
-    };
-    let mut s = following_state();
-    let mut session = Session::new(Arc::clone(config));
-    for step in 0..50 {
-        let a = coax::model::dynamics::idm_acceleration_in(&s, s.human_index(), &truth);
-        let o = Observation {
-            step,
-            state: s.clone(),
-            robot_action: 0.0,
-            human_action: a,
-        };
-        session.observe(&[o]).unwrap();
-        s = transition(&s, 0.0, a, &config.background, config.dt);
-    }
-    (session.belief().clone(), s)
 }
 
 fn probe() -> PlanSpec {
@@ -203,9 +163,9 @@ fn bench_case(
 
 fn reference(c: &mut Criterion) {
     let config = config(false);
-    let (belief, state) = after_passive_observation(&config);
+    let (belief, state) = after_passive_observation(&config, planner_state());
     let uniform = config.prior.clone();
-    let start = following_state();
+    let start = planner_state();
     let two = planner(2);
     let one = planner(1);
     bench_case(
@@ -256,19 +216,19 @@ fn reference(c: &mut Criterion) {
 }
 
 fn models(c: &mut Criterion) {
-    use wire::HumanModelName::{Features, Idm};
+    let (features, idm) = (wire::HumanModelName::Features, wire::HumanModelName::Idm);
     let two = planner(2);
     for (name, model) in [
-        ("features", wire::HumanModels::One(Features)),
+        ("features", wire::HumanModels::One(features)),
         (
             "features+idm",
-            wire::HumanModels::Several(vec![Features, Idm]),
+            wire::HumanModels::Several(vec![features, idm]),
         ),
     ] {
         let config = config_of(false, 1.0, model);
-        let (belief, state) = after_passive_observation(&config);
+        let (belief, state) = after_passive_observation(&config, planner_state());
         let uniform = config.prior.clone();
-        let start = following_state();
+        let start = planner_state();
         bench_case(
             c,
             &format!("models/{name}/probe_after_passive/2_threads"),
@@ -292,7 +252,7 @@ fn models(c: &mut Criterion) {
 
 fn band(c: &mut Criterion) {
     let config = config(false);
-    let (belief, state) = after_passive_observation(&config);
+    let (belief, state) = after_passive_observation(&config, planner_state());
     let two = planner(2);
     let wide = PlanSpec {
         robot_speed: Some(coax::model::SpeedBand {
@@ -329,7 +289,7 @@ fn band(c: &mut Criterion) {
 
 fn joint(c: &mut Criterion) {
     let config = config(true);
-    let (belief, state) = after_passive_observation(&config);
+    let (belief, state) = after_passive_observation(&config, planner_state());
     let two = planner(2);
     bench_case(
         c,

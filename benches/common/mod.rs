@@ -1,0 +1,77 @@
+//! The road states and the passive observation the benches share, stated once so
+//! that `benches/scaling.rs` sweeps around exactly the instance `benches/planner.rs`
+//! times and `benches/belief.rs` updates on (each bench is its own crate and takes
+//! this module with `mod common;`).
+
+// Each bench uses some of these.
+#![allow(dead_code)]
+
+use std::sync::Arc;
+
+use coax::model::dynamics::idm_acceleration_in;
+use coax::model::{transition, Belief, IdmParams, Observation, Role, Session, SessionConfig};
+use coax::model::{State, Vehicle};
+
+/// A 5 m vehicle.
+pub fn car(role: Role, lane: i64, x: f64, v: f64) -> Vehicle {
+    Vehicle {
+        role,
+        lane,
+        x,
+        v,
+        length: 5.0,
+    }
+}
+
+/// The planner's reference state, scenario 1's following: the human 45 m behind the
+/// robot, both at 20 m/s, three inner-lane background cars at 22 m/s.
+pub fn planner_state() -> State {
+    State::new(planner_cars()).unwrap()
+}
+
+/// [`planner_state`]'s vehicles, robot and human first.
+pub fn planner_cars() -> Vec<Vehicle> {
+    vec![
+        car(Role::Robot, 0, 150.0, 20.0),
+        car(Role::Human, 0, 100.0, 20.0),
+        car(Role::Background, 1, 60.0, 22.0),
+        car(Role::Background, 1, 130.0, 22.0),
+        car(Role::Background, 1, 180.0, 22.0),
+    ]
+}
+
+/// The belief update's state: the robot 100 m ahead of the human at 20 m/s in lane
+/// 0, background traffic in lane 1.
+pub fn belief_state() -> State {
+    State::new(vec![
+        car(Role::Robot, 0, 100.0, 20.0),
+        car(Role::Human, 0, 0.0, 20.0),
+        car(Role::Background, 1, -30.0, 22.0),
+        car(Role::Background, 1, 40.0, 18.0),
+        car(Role::Background, 1, 120.0, 25.0),
+    ])
+    .unwrap()
+}
+
+/// 5 s of passive observation from `start` (the robot holds its speed) of an IDM
+/// human with v0 = 25: the session's belief and the state reached.
+pub fn after_passive_observation(config: &Arc<SessionConfig>, start: State) -> (Belief, State) {
+    let truth = IdmParams {
+        v0: 25.0,
+        ..Default::default()
+    };
+    let mut s = start;
+    let mut session = Session::new(Arc::clone(config));
+    for step in 0..50 {
+        let a = idm_acceleration_in(&s, s.human_index(), &truth);
+        let o = Observation {
+            step,
+            state: s.clone(),
+            robot_action: 0.0,
+            human_action: a,
+        };
+        session.observe(&[o]).unwrap();
+        s = transition(&s, 0.0, a, &config.background, config.dt);
+    }
+    (session.belief().clone(), s)
+}
