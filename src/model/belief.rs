@@ -2,7 +2,7 @@
 //! (`docs/model.md` §4).
 
 use super::hypothesis::HypothesisSpace;
-use crate::numerics::{exp_taylor_3e16, ln_in_place, EXP_TAYLOR_FLOOR};
+use crate::numerics::{exp_taylor_3e16, ln_in_place, VectorKernel, VectorWidth, EXP_TAYLOR_FLOOR};
 
 /// A probability vector over Φ, in Φ's row-major order.
 ///
@@ -101,42 +101,13 @@ impl Belief {
         {
             return Err(BeliefError::ImpossibleObservation);
         }
-        // From here on the update cannot fail, so the belief's storage may hold log b̃.
-        // The logarithms in one vectorised pass (`ln_in_place`, within 1 ulp of libm's).
-        ln_in_place(&mut self.probs);
-        let mut max = f64::NEG_INFINITY;
-        for (b, &l) in self.probs.iter_mut().zip(log_lik) {
-            // ln b > −∞ ⇔ b > 0; ln of a negative or NaN b is NaN, excluded too.
-            *b = if *b > f64::NEG_INFINITY && l.is_finite() {
-                *b + l
-            } else {
-                f64::NEG_INFINITY
-            };
-            max = max.max(*b);
-        }
-        // exp(log b̃ − max) ≤ 1: the vectorisable `exp_taylor_3e16` unless a term lies
-        // below its range (e^−708), where it gives 0 and libm a subnormal.
-        if self
-            .probs
-            .iter()
-            .all(|&b| b - max >= EXP_TAYLOR_FLOOR || b == f64::NEG_INFINITY)
-        {
-            for b in &mut self.probs {
-                *b = exp_taylor_3e16(*b - max);
-            }
-        } else {
-            for b in &mut self.probs {
-                *b = (*b - max).exp();
-            }
-        }
-        let mut sum = 0.0;
-        for &b in &self.probs {
-            sum += b;
-        }
-        let floor = mixing / self.probs.len() as f64;
-        for b in &mut self.probs {
-            *b = (1.0 - mixing) * (*b / sum) + floor;
-        }
+        // From here on the update cannot fail. Its passes run at the CPU's widest
+        // vector width (bit-identical at every width, `numerics::dispatch`).
+        VectorWidth::run_widest(Posterior {
+            probs: &mut self.probs,
+            log_lik,
+            mixing,
+        });
         Ok(())
     }
 
@@ -197,6 +168,62 @@ pub fn jsd(a: &[f64], b: &[f64]) -> f64 {
         }
     }
     0.5 * total
+}
+
+/// The passes of [`Belief::update`] after its check that the observation is possible,
+/// as a [`VectorKernel`]: `probs` becomes the updated belief.
+struct Posterior<'a> {
+    probs: &'a mut [f64],
+    log_lik: &'a [f64],
+    mixing: f64,
+}
+
+impl VectorKernel for Posterior<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(self) {
+        let Posterior {
+            probs,
+            log_lik,
+            mixing,
+        } = self;
+        // The belief's storage holds log b̃ between the passes. The logarithms in one
+        // vectorised pass (`ln_in_place`, within 1 ulp of libm's).
+        ln_in_place(probs);
+        let mut max = f64::NEG_INFINITY;
+        for (b, &l) in probs.iter_mut().zip(log_lik) {
+            // ln b > −∞ ⇔ b > 0; ln of a negative or NaN b is NaN, excluded too.
+            *b = if *b > f64::NEG_INFINITY && l.is_finite() {
+                *b + l
+            } else {
+                f64::NEG_INFINITY
+            };
+            max = max.max(*b);
+        }
+        // exp(log b̃ − max) ≤ 1: the vectorisable `exp_taylor_3e16` unless a term lies
+        // below its range (e^−708), where it gives 0 and libm a subnormal.
+        if probs
+            .iter()
+            .all(|&b| b - max >= EXP_TAYLOR_FLOOR || b == f64::NEG_INFINITY)
+        {
+            for b in probs.iter_mut() {
+                *b = exp_taylor_3e16(*b - max);
+            }
+        } else {
+            for b in probs.iter_mut() {
+                *b = (*b - max).exp();
+            }
+        }
+        let mut sum = 0.0;
+        for &b in probs.iter() {
+            sum += b;
+        }
+        let floor = mixing / probs.len() as f64;
+        for b in probs.iter_mut() {
+            *b = (1.0 - mixing) * (*b / sum) + floor;
+        }
+    }
 }
 
 #[cfg(test)]
@@ -276,5 +303,43 @@ mod tests {
         assert_eq!(b.probs(), &[0.25, 0.75]);
         assert!(Belief::from_weights(&[0.0, 0.0]).is_err());
         assert!(Belief::from_weights(&[-1.0, 2.0]).is_err());
+    }
+
+    #[test]
+    fn the_update_is_bit_identical_at_every_vector_width() {
+        // 901 hypotheses: not a multiple of any width; one ruled out by b = 0, one by
+        // a non-finite likelihood.
+        let n = 901;
+        let prior: Vec<f64> = (0..n)
+            .map(|i| if i == 7 { 0.0 } else { 1.0 + (i % 13) as f64 })
+            .collect();
+        let log_lik: Vec<f64> = (0..n)
+            .map(|i| {
+                if i == 11 {
+                    f64::NEG_INFINITY
+                } else {
+                    -0.37 * (i % 29) as f64 - 1.5
+                }
+            })
+            .collect();
+        let start = Belief::from_weights(&prior).unwrap();
+        let updated: Vec<Vec<u64>> = VectorWidth::available()
+            .into_iter()
+            .map(|width| {
+                let mut probs = start.probs().to_vec();
+                width.run(Posterior {
+                    probs: &mut probs,
+                    log_lik: &log_lik,
+                    mixing: 0.01,
+                });
+                probs.iter().map(|p| p.to_bits()).collect()
+            })
+            .collect();
+        let mut via_update = start.clone();
+        via_update.update(&log_lik, 0.01).unwrap();
+        let bits: Vec<u64> = via_update.probs().iter().map(|p| p.to_bits()).collect();
+        for u in &updated {
+            assert_eq!(u, &bits);
+        }
     }
 }
