@@ -464,3 +464,54 @@ async fn streams_close_when_the_server_stops() {
     app.state.stopping.send_replace(true);
     assert_eq!(stream.next_within(Duration::from_secs(2)).await, None);
 }
+
+/// When each of 4 observation events, sent 60 ms apart, is read (from the first
+/// observation's answer), with `--event-coalesce-ms` = `coalesce_ms`.
+async fn arrivals(coalesce_ms: u64) -> Vec<Duration> {
+    let mut s = settings();
+    s.streams.event_coalesce_ms = coalesce_ms;
+    let app = TestApp::with(s, Duration::from_secs(3600));
+    let id = app.create_session(&config()).await;
+    let mut stream = stream(&app, &id).await;
+    let reader = tokio::spawn(async move {
+        let mut at = Vec::new();
+        for _ in 0..4 {
+            let event = stream.next_within(Duration::from_secs(5)).await;
+            at.push((
+                tokio::time::Instant::now(),
+                event.expect("an event").data["step"].clone(),
+            ));
+        }
+        at
+    });
+    let mut start = None;
+    for step in 1..=4 {
+        let r = app.observe(&id, &observation(step, step)).await;
+        assert_eq!(r.status, StatusCode::OK);
+        start.get_or_insert_with(tokio::time::Instant::now);
+        tokio::time::sleep(Duration::from_millis(60)).await;
+    }
+    let at = reader.await.expect("the reader");
+    let steps: Vec<_> = at.iter().map(|(_, step)| step.clone()).collect();
+    assert_eq!(steps, [1, 2, 3, 4]);
+    let start = start.expect("observed");
+    at.iter()
+        .map(|(t, _)| t.saturating_duration_since(start))
+        .collect()
+}
+
+#[tokio::test]
+async fn events_of_one_coalescing_window_come_together_and_within_it() {
+    // 300 ms: the four observations (180 ms) fall in the first one's window.
+    let at = arrivals(300).await;
+    assert!(at[3] - at[0] < Duration::from_millis(90), "{at:?}");
+    assert!(
+        at[0] >= Duration::from_millis(200),
+        "held for the window: {at:?}"
+    );
+    assert!(at[3] < Duration::from_millis(300 + 1000), "{at:?}");
+    // 0: each event as it comes, so they arrive as spread as the observations.
+    let at = arrivals(0).await;
+    assert!(at[3] - at[0] >= Duration::from_millis(150), "{at:?}");
+    assert!(at[0] < Duration::from_millis(1000), "{at:?}");
+}

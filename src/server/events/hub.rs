@@ -133,6 +133,8 @@ pub struct Hub {
     max_streams_per_tenant: usize,
     /// How often an open stream checks that its session has not expired.
     expiry_check: std::time::Duration,
+    /// How long a stream waits after a wake-up before it writes.
+    coalesce: std::time::Duration,
     /// With `--store redis`: events go through Redis, so that every replica's
     /// streams see them.
     fanout: Option<Fanout>,
@@ -173,6 +175,7 @@ impl Hub {
                 max_streams: settings.max_streams,
                 max_streams_per_tenant: settings.max_streams_per_tenant,
                 expiry_check: super::settings::expiry_check(ttl),
+                coalesce: settings.coalesce(),
                 fanout,
             }
         }))
@@ -352,6 +355,11 @@ impl Hub {
         self.expiry_check
     }
 
+    /// How long a stream waits after a wake-up before it writes (`--event-coalesce-ms`).
+    pub fn coalesce(&self) -> std::time::Duration {
+        self.coalesce
+    }
+
     /// Open streams, all tenants.
     pub fn streams(&self) -> usize {
         self.counts.lock().total
@@ -412,29 +420,50 @@ impl Subscription {
     /// The next event, waiting for one; `None` after `end`. Cancel-safe.
     pub async fn next(&mut self) -> Option<Out> {
         loop {
-            if let Some(out) = self.pending.pop_front() {
+            if let Some(out) = self.try_next() {
                 return Some(out);
             }
-            if self.done {
+            if self.finished() {
                 return None;
             }
+            self.changed().await;
+        }
+    }
+
+    /// The next event if one is here already, without waiting.
+    pub fn try_next(&mut self) -> Option<Out> {
+        if self.pending.is_empty() && !self.done {
             self.rx.borrow_and_update();
             self.fill();
-            if self.pending.is_empty() {
-                if self.done {
-                    return None;
-                }
-                // The sender lives in the channel, which this holds.
-                let _ = self.rx.changed().await;
-            }
         }
+        self.pending.pop_front()
+    }
+
+    /// Whether everything up to the `end` was taken: nothing follows.
+    pub fn finished(&self) -> bool {
+        self.done && self.pending.is_empty()
+    }
+
+    /// Completes once an event may have come since the last [`Self::try_next`].
+    /// Cancel-safe.
+    pub async fn changed(&mut self) {
+        // The sender lives in the channel, which this holds: never an error.
+        let _ = self.rx.changed().await;
     }
 
     /// Takes every kept event from `want` on into `pending`, with a `lagged` for
     /// each gap.
     fn fill(&mut self) {
         let ring = self.channel.ring.lock();
-        let start = ring.events.partition_point(|e| e.seq < self.want);
+        // From the back: a reader that keeps up wants the newest one or two, and a
+        // binary search would chase a pointer per step through the whole ring.
+        let start = ring.events.len()
+            - ring
+                .events
+                .iter()
+                .rev()
+                .take_while(|e| e.seq >= self.want)
+                .count();
         for e in ring.events.iter().skip(start) {
             if e.seq > self.want {
                 self.pending.push_back(Out::Lagged(e.seq - self.want));

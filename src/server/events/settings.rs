@@ -25,6 +25,11 @@ pub struct StreamSettings {
     #[arg(long, env = "COAX_EVENT_BUFFER_BYTES", default_value_t = 512 * 1024,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub event_buffer_bytes: u64,
+    /// How long a stream that wakes for a new event waits before writing it, so
+    /// that the events of that window go out in one write (0: each as it comes).
+    #[arg(long, env = "COAX_EVENT_COALESCE_MS", default_value_t = 20,
+          value_parser = clap::value_parser!(u64).range(0..=1000))]
+    pub event_coalesce_ms: u64,
 }
 
 /// A comment line on every idle stream this often, so that proxies and clients see
@@ -45,5 +50,9 @@ impl StreamSettings {
 
     pub fn buffer_bytes(&self) -> usize {
         usize::try_from(self.event_buffer_bytes).unwrap_or(usize::MAX)
+    }
+
+    pub fn coalesce(&self) -> Duration {
+        Duration::from_millis(self.event_coalesce_ms)
     }
 }

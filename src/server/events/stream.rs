@@ -21,6 +21,8 @@ pub(crate) struct Watch {
     pub store: Arc<dyn SessionStore>,
     /// How often to check that the session has not expired.
     pub expiry_check: Duration,
+    /// How long to wait after a wake-up before writing (`--event-coalesce-ms`).
+    pub coalesce: Duration,
     pub stopping: tokio::sync::watch::Receiver<bool>,
 }
 
@@ -41,10 +43,23 @@ pub(crate) fn sse(
                 t
             });
             loop {
+                if let Some(out) = sub.try_next() {
+                    return Some((Ok(to_sse(&out)), (sub, watch, Some(ticks))));
+                }
+                if sub.finished() {
+                    return None;
+                }
                 tokio::select! {
-                    out = sub.next() => {
-                        let out = out?;
-                        return Some((Ok(to_sse(&out)), (sub, watch, Some(ticks))));
+                    () = sub.changed() => {
+                        // The events of the next `coalesce` are then ready at once,
+                        // and hyper writes ready frames as one `writev`: one write
+                        // and one wake-up for them all, on both sides.
+                        if !watch.coalesce.is_zero() {
+                            tokio::select! {
+                                () = tokio::time::sleep(watch.coalesce) => {}
+                                () = stopped(&mut watch.stopping) => return None,
+                            }
+                        }
                     }
                     _ = ticks.tick() => {
                         // Not `get`: that would renew the session it watches.

@@ -22,8 +22,10 @@ use crate::wire::Problem;
 /// `end` (`reason`: `deleted` or `expired`; `EndEvent`), after which the stream
 /// closes. Nothing earlier is sent, unless `Last-Event-ID` names an event: then the
 /// kept events after it come first (the session keeps its last `--event-buffer`
-/// events), or `lagged` for those no longer kept. A comment line every 15 s keeps an
-/// idle stream open. Reading the stream does not renew the session.
+/// events), or `lagged` for those no longer kept. An event is written at most
+/// `--event-coalesce-ms` (20 ms) after it happens, with the others of that window
+/// (one write for them all). A comment line every 15 s keeps an idle stream open.
+/// Reading the stream does not renew the session.
 #[utoipa::path(
     get,
     path = "/v1/sessions/{id}/events",
@@ -59,6 +61,7 @@ pub(crate) async fn events(
         hub: std::sync::Arc::clone(&state.events),
         store: std::sync::Arc::clone(&state.store),
         expiry_check: state.events.expiry_check(),
+        coalesce: state.events.coalesce(),
         stopping: state.stopping.subscribe(),
     };
     let mut response = sse(subscription, watch).into_response();
