@@ -423,16 +423,18 @@ async fn read_stream(client: reqwest::Client, url: String) {
     let mut carry: Vec<u8> = Vec::new();
     const MARK: &[u8] = b"event: observation";
     const END: &[u8] = b"event: end";
+    let mark = memchr::memmem::Finder::new(MARK);
+    let end = memchr::memmem::Finder::new(END);
     let mut ended = false;
     loop {
         match response.chunk().await {
             Ok(Some(chunk)) => {
                 carry.extend_from_slice(&chunk);
-                let count = carry.windows(MARK.len()).filter(|w| *w == MARK).count();
+                let count = mark.find_iter(&carry).count();
                 checks
                     .stream_observations
                     .fetch_add(count as u64, Ordering::Relaxed);
-                ended |= carry.windows(END.len()).any(|w| w == END);
+                ended |= end.find(&carry).is_some();
                 let keep = carry.len().min(MARK.len() - 1);
                 carry.drain(..carry.len() - keep);
             }
