@@ -199,11 +199,8 @@ fn bench_plan(
     });
 }
 
-fn group_name(solver: Solver) -> &'static str {
-    match solver {
-        Solver::Dp => "scaling_dp",
-        Solver::Exhaustive => "scaling_exhaustive",
-    }
+fn group_name(solver: Solver) -> String {
+    format!("scaling_{}", solver.name())
 }
 
 /// One factor at a time around `centre`, over `values` (which include the centre's).

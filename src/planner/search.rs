@@ -1,9 +1,10 @@
 //! [`Search`]: the seam between the planner and its solvers. A solver is a type
 //! implementing it in a file of its own under `solvers/` ([`super::solvers::dp`],
-//! [`super::solvers::exhaustive`]), and one arm of [`super::solvers::search_for`]
-//! maps the request's [`Solver`] to it.
+//! [`super::solvers::exhaustive`]), with an entry in [`super::solvers::ALL`]: the
+//! request's [`Solver`] is one of their [`Search::name`]s, and
+//! [`super::solvers::search_for`] finds the solver by it.
 //!
-//! [`Solver`]: super::request::Solver
+//! [`Solver`]: super::solver::Solver
 
 use super::budget::Phase;
 use super::config::PlannerConfig;
@@ -33,6 +34,11 @@ pub struct SearchWork {
 
 /// A solver: finds candidate plans for a [`Problem`] on the planner's pool.
 pub trait Search: Sync {
+    /// The wire name a request gives it (`solver`), distinct among the listed
+    /// solvers. A method rather than a constant, so that the list's trait objects
+    /// carry it.
+    fn name(&self) -> &'static str;
+
     /// The candidates for `problem`, searched on `pool` with the buffers of `ws`
     /// (`ws.threads` holds one scratch per thread of `pool`). The search may stop
     /// early when a thread's scratch says the plan was abandoned

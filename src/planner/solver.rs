@@ -1,17 +1,36 @@
-//! [`Solver`]: the searches a plan request can name, also the wire's type. A leaf:
-//! the request types name it without importing the solvers ([`super::solvers`]
-//! maps each to its implementation).
+//! [`Solver`]: the name of the search a plan request asks for, also the wire's type.
+//! A leaf without the list of solvers: the request types name it, the solvers read
+//! the request types, so the list and everything that reads it (the names, the
+//! lookups, the serde and OpenAPI forms) are in [`super::solvers`], above both.
 
-use serde::{Deserialize, Serialize};
-use utoipa::ToSchema;
+/// The search a plan request names (`solver`, default `dp`): the wire name of one of
+/// [`super::solvers::ALL`]. Made only by [`super::solvers::by_name`] (which
+/// deserialising goes through) and as the constants below, which a test holds to the
+/// list, so that [`super::solvers::search_for`] finds every `Solver`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Solver(&'static str);
 
-/// The search a plan request names (`solver`, default `dp`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Solver {
-    /// The parallel dynamic program.
-    #[default]
-    Dp,
-    /// Every sequence of U^R^K, for checking; refused past a configured size.
-    Exhaustive,
+#[allow(non_upper_case_globals)]
+impl Solver {
+    /// `dp`, the parallel dynamic program, for callers that name it in code.
+    pub const Dp: Self = Self("dp");
+    /// `exhaustive`, every sequence of U^R^K, for callers that name it in code.
+    pub const Exhaustive: Self = Self("exhaustive");
+
+    /// The listed solver named `name` (`name` is its [`super::search::Search::name`]).
+    pub(super) const fn listed(name: &'static str) -> Self {
+        Self(name)
+    }
+
+    /// The wire name.
+    pub const fn name(self) -> &'static str {
+        self.0
+    }
+}
+
+impl Default for Solver {
+    /// `dp`.
+    fn default() -> Self {
+        Self::Dp
+    }
 }

@@ -32,6 +32,10 @@ use crate::planner::search::{Found, Search, SearchWork};
 pub struct Dp;
 
 impl Search for Dp {
+    fn name(&self) -> &'static str {
+        "dp"
+    }
+
     fn search(&self, problem: &Problem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found {
         let config = problem.config;
         let pruned = problem

@@ -19,6 +19,10 @@ use crate::planner::search::{Found, Search, SearchWork};
 pub struct Exhaustive;
 
 impl Search for Exhaustive {
+    fn name(&self) -> &'static str {
+        "exhaustive"
+    }
+
     fn search(&self, problem: &Problem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found {
         let exact = &problem.exact;
         let out = search(
