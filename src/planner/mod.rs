@@ -11,8 +11,8 @@
 //! - [`problem`]: what one plan works on; [`followed`]: the hypotheses it follows,
 //!   exact or pruned.
 //! - [`search`]: the solver seam ([`search::Search`]); [`solvers`]: the two
-//!   solvers and which one answers each [`Solver`], the name a request gives
-//!   ([`solver`]).
+//!   solvers and their list, which maps each [`Solver`], the name a request gives
+//!   ([`solver`]), to one.
 //! - [`rollout`]: the shared rollout engine (one step for many φ* at once);
 //!   [`kernel`]: its utility rows.
 //! - [`objective`], [`probe`], [`influence`], [`safety`]: the objective's terms;
