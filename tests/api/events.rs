@@ -501,13 +501,21 @@ async fn arrivals(coalesce_ms: u64) -> Vec<Duration> {
 }
 
 #[tokio::test]
-async fn events_of_one_coalescing_window_come_together_and_within_it() {
-    // 300 ms: the four observations (180 ms) fall in the first one's window.
+async fn a_stream_is_written_once_per_coalescing_window() {
+    // 300 ms: the first event goes out at once; the next three (60–180 ms) come
+    // within 300 ms of that write, so they wait for the window's end, together.
     let at = arrivals(300).await;
-    assert!(at[3] - at[0] < Duration::from_millis(90), "{at:?}");
     assert!(
-        at[0] >= Duration::from_millis(200),
+        at[0] < Duration::from_millis(200),
+        "the first at once: {at:?}"
+    );
+    assert!(
+        at[1] >= Duration::from_millis(200),
         "held for the window: {at:?}"
+    );
+    assert!(
+        at[3] - at[1] < Duration::from_millis(90),
+        "together: {at:?}"
     );
     assert!(at[3] < Duration::from_millis(300 + 1000), "{at:?}");
     // 0: each event as it comes, so they arrive as spread as the observations.

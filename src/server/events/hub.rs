@@ -133,7 +133,7 @@ pub struct Hub {
     max_streams_per_tenant: usize,
     /// How often an open stream checks that its session has not expired.
     expiry_check: std::time::Duration,
-    /// How long a stream waits after a wake-up before it writes.
+    /// The shortest time between two writes of a stream.
     coalesce: std::time::Duration,
     /// With `--store redis`: events go through Redis, so that every replica's
     /// streams see them.
@@ -355,7 +355,7 @@ impl Hub {
         self.expiry_check
     }
 
-    /// How long a stream waits after a wake-up before it writes (`--event-coalesce-ms`).
+    /// The shortest time between two writes of a stream (`--event-coalesce-ms`).
     pub fn coalesce(&self) -> std::time::Duration {
         self.coalesce
     }

@@ -25,8 +25,9 @@ pub struct StreamSettings {
     #[arg(long, env = "COAX_EVENT_BUFFER_BYTES", default_value_t = 512 * 1024,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub event_buffer_bytes: u64,
-    /// How long a stream that wakes for a new event waits before writing it, so
-    /// that the events of that window go out in one write (0: each as it comes).
+    /// At most one write per stream per this many ms: an event that comes sooner
+    /// after the stream's last write waits for the window's end, and goes out with
+    /// the others of that window in one write (0: each as it comes).
     #[arg(long, env = "COAX_EVENT_COALESCE_MS", default_value_t = 20,
           value_parser = clap::value_parser!(u64).range(0..=1000))]
     pub event_coalesce_ms: u64,

@@ -21,7 +21,7 @@ pub(crate) struct Watch {
     pub store: Arc<dyn SessionStore>,
     /// How often to check that the session has not expired.
     pub expiry_check: Duration,
-    /// How long to wait after a wake-up before writing (`--event-coalesce-ms`).
+    /// The shortest time between two writes (`--event-coalesce-ms`).
     pub coalesce: Duration,
     pub stopping: tokio::sync::watch::Receiver<bool>,
 }
@@ -32,8 +32,8 @@ pub(crate) fn sse(
     watch: Watch,
 ) -> Sse<impl Stream<Item = Result<SseEvent, Infallible>>> {
     let stream = futures_util::stream::unfold(
-        (subscription, watch, None::<tokio::time::Interval>),
-        |(mut sub, mut watch, ticks)| async move {
+        (subscription, watch, None::<tokio::time::Interval>, None),
+        |(mut sub, mut watch, ticks, mut wrote)| async move {
             let mut ticks = ticks.unwrap_or_else(|| {
                 let mut t = tokio::time::interval_at(
                     tokio::time::Instant::now() + watch.expiry_check,
@@ -44,20 +44,25 @@ pub(crate) fn sse(
             });
             loop {
                 if let Some(out) = sub.try_next() {
-                    return Some((Ok(to_sse(&out)), (sub, watch, Some(ticks))));
+                    let now = Some(tokio::time::Instant::now());
+                    return Some((Ok(to_sse(&out)), (sub, watch, Some(ticks), now)));
                 }
                 if sub.finished() {
                     return None;
                 }
                 tokio::select! {
                     () = sub.changed() => {
-                        // The events of the next `coalesce` are then ready at once,
-                        // and hyper writes ready frames as one `writev`: one write
-                        // and one wake-up for them all, on both sides.
-                        if !watch.coalesce.is_zero() {
-                            tokio::select! {
-                                () = tokio::time::sleep(watch.coalesce) => {}
-                                () = stopped(&mut watch.stopping) => return None,
+                        // At most one write per `coalesce`: an event that comes
+                        // sooner after the last write waits for the window's end,
+                        // with those that follow it, and hyper writes ready frames
+                        // as one `writev` (one write and one wake-up for them all,
+                        // on both sides). A stream written less often has no wait.
+                        if let Some(until) = wrote.map(|t| t + watch.coalesce) {
+                            if tokio::time::Instant::now() < until {
+                                tokio::select! {
+                                    () = tokio::time::sleep_until(until) => {}
+                                    () = stopped(&mut watch.stopping) => return None,
+                                }
                             }
                         }
                     }

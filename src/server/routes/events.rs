@@ -22,9 +22,10 @@ use crate::wire::Problem;
 /// `end` (`reason`: `deleted` or `expired`; `EndEvent`), after which the stream
 /// closes. Nothing earlier is sent, unless `Last-Event-ID` names an event: then the
 /// kept events after it come first (the session keeps its last `--event-buffer`
-/// events), or `lagged` for those no longer kept. An event is written at most
-/// `--event-coalesce-ms` (20 ms) after it happens, with the others of that window
-/// (one write for them all). A comment line every 15 s keeps an idle stream open.
+/// events), or `lagged` for those no longer kept. A stream is written at most once
+/// per `--event-coalesce-ms` (20 ms): an event is sent at once, or, if the last
+/// write was sooner, at the end of that window with the others of it, so no later
+/// than 20 ms after it happens. A comment line every 15 s keeps an idle stream open.
 /// Reading the stream does not renew the session.
 #[utoipa::path(
     get,
