@@ -33,7 +33,7 @@ pub(crate) fn sse(
 ) -> Sse<impl Stream<Item = Result<SseEvent, Infallible>>> {
     let stream = futures_util::stream::unfold(
         (subscription, watch, None::<tokio::time::Interval>, None),
-        |(mut sub, mut watch, ticks, mut wrote)| async move {
+        |(mut sub, mut watch, ticks, wrote)| async move {
             let mut ticks = ticks.unwrap_or_else(|| {
                 let mut t = tokio::time::interval_at(
                     tokio::time::Instant::now() + watch.expiry_check,
