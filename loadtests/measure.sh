@@ -16,7 +16,7 @@ addr=""
 start_server() {
     local log="$out/server.log"
     # No per-request log lines (tower_http at INFO), but the "listening" line.
-    RUST_LOG=warn,coax=info target/release/coax --bind 127.0.0.1:0 --log-format json "$@" >"$log" 2>&1 &
+    RUST_LOG=warn,coax=info "${server_bin:-target/release/coax}" --bind 127.0.0.1:0 --log-format json "$@" >"$log" 2>&1 &
     server=$!
     addr=""
     for _ in $(seq 1 100); do
@@ -96,30 +96,44 @@ knee() {
 # The cost of the event streams to the observation path: the same fleet without and
 # with one stream reader per session (--streams), interleaved A B A B in one run so
 # the machine's other load falls on both alike. Unpaced (the observation rate the
-# server reaches) and, unless STREAMS_UNPACED_ONLY=1, the paced fleet of 1000
-# (alone with STREAMS_PACED_ONLY=1).
+# server reaches; STREAMS_ROUNDS rounds, default 2) and, unless
+# STREAMS_UNPACED_ONLY=1, the paced fleet of 1000 (alone with STREAMS_PACED_ONLY=1;
+# STREAMS_PACED_ROUNDS rounds, default 1). STREAMS_SERVERS="old/coax new/coax"
+# interleaves several server binaries too (before/after a change; the labels then
+# name each binary's parent folder). Ratios: python3 loadtests/streams_ratios.py $OUT
 streams() {
     local limits=(--max-streams 4096 --max-streams-per-tenant 4096)
-    local rounds="1 2"
+    local servers=(${STREAMS_SERVERS:-target/release/coax})
+    local rounds paced_rounds
+    rounds=$(seq 1 "${STREAMS_ROUNDS:-2}")
+    paced_rounds=$(seq 1 "${STREAMS_PACED_ROUNDS:-1}")
     [ "${STREAMS_PACED_ONLY:-0}" = 1 ] && rounds=""
-    for round in $rounds; do
-        for mode in without with; do
-            local flag=()
-            [ "$mode" = with ] && flag=(--streams)
-            start_server "${limits[@]}"
-            load --label "streams-unpaced-64-$mode-$round" --users 64 --pacing unpaced \
-                --ramp-up 2 --run-time 15 "${flag[@]}"
-            stop_server
+    [ "${STREAMS_UNPACED_ONLY:-0}" = 1 ] && paced_rounds=""
+    local fleet
+    for fleet in unpaced paced; do
+        local these=$rounds
+        [ "$fleet" = paced ] && these=$paced_rounds
+        for round in $these; do
+            for server_bin in "${servers[@]}"; do
+                local tag=""
+                [ "${#servers[@]}" -gt 1 ] && tag="-$(basename "$(dirname "$server_bin")")"
+                for mode in without with; do
+                    local flag=()
+                    [ "$mode" = with ] && flag=(--streams)
+                    start_server "${limits[@]}"
+                    if [ "$fleet" = unpaced ]; then
+                        load --label "streams-unpaced-64$tag-$mode-$round" --users 64 \
+                            --pacing unpaced --ramp-up 2 --run-time 15 "${flag[@]}"
+                    else
+                        load --label "streams-paced-1000$tag-$mode-$round" --users 1000 \
+                            --ramp-up 10 --run-time 20 "${flag[@]}"
+                    fi
+                    stop_server
+                done
+            done
         done
     done
-    [ "${STREAMS_UNPACED_ONLY:-0}" = 1 ] && return 0
-    for mode in without with; do
-        local flag=()
-        [ "$mode" = with ] && flag=(--streams)
-        start_server "${limits[@]}"
-        load --label "streams-paced-1000-$mode" --users 1000 --ramp-up 10 --run-time 20 "${flag[@]}"
-        stop_server
-    done
+    server_bin=""
 }
 
 case "${1:-all}" in
