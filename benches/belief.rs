@@ -27,7 +27,6 @@ mod common;
 
 use coax::model::{Belief, Observation, Session, SessionConfig};
 use coax::wire;
-use coax::Limits;
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 
 fn config(models: &[wire::HumanModelName], joint: bool) -> Arc<SessionConfig> {
@@ -47,21 +46,11 @@ fn config(models: &[wire::HumanModelName], joint: bool) -> Arc<SessionConfig> {
     if joint {
         parameters.push(grid(wire::ParameterName::TimeGap, 0.5, 3.0));
     }
-    let c = wire::SessionConfig {
-        dt: 0.1,
-        parameters,
-        human: wire::HumanConfig {
-            model: match models {
-                [one] => wire::HumanModels::One(*one),
-                several => wire::HumanModels::Several(several.to_vec()),
-            },
-            ..Default::default()
-        },
-        robot: Default::default(),
-        background: Default::default(),
-        belief: Default::default(),
+    let model = match models {
+        [one] => wire::HumanModels::One(*one),
+        several => wire::HumanModels::Several(several.to_vec()),
     };
-    c.validate(&Limits::default()).expect("valid bench config")
+    common::session_config(parameters, model, Default::default())
 }
 
 fn observation(step: u64) -> Observation {

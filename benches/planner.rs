@@ -44,19 +44,7 @@ fn config_of(joint: bool, v_min: f64, model: wire::HumanModels) -> Arc<SessionCo
             count: 30,
         });
     }
-    wire::SessionConfig {
-        dt: 0.1,
-        parameters,
-        human: wire::HumanConfig {
-            model,
-            ..Default::default()
-        },
-        robot: Default::default(),
-        background: Default::default(),
-        belief: Default::default(),
-    }
-    .validate(&Limits::default())
-    .unwrap()
+    common::session_config(parameters, model, Default::default())
 }
 
 fn probe() -> PlanSpec {

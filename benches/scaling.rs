@@ -74,28 +74,21 @@ const REFERENCE: Instance = Instance {
 /// `benches/planner.rs`'s configuration (`features`, desired_velocity 0…36) with
 /// `hypotheses` grid values and `robot_actions` actions on −3…2 m/s².
 fn planner_config(hypotheses: u64, robot_actions: u64) -> Arc<SessionConfig> {
-    wire::SessionConfig {
-        dt: 0.1,
-        parameters: vec![wire::ParameterGrid {
-            name: wire::ParameterName::DesiredVelocity,
-            min: 0.0,
-            max: 36.0,
-            count: hypotheses,
-        }],
-        human: Default::default(),
-        robot: wire::RobotConfig {
-            actions: wire::ActionGrid {
-                min: -3.0,
-                max: 2.0,
-                count: robot_actions,
-            },
-            ..Default::default()
+    let parameters = vec![wire::ParameterGrid {
+        name: wire::ParameterName::DesiredVelocity,
+        min: 0.0,
+        max: 36.0,
+        count: hypotheses,
+    }];
+    let robot = wire::RobotConfig {
+        actions: wire::ActionGrid {
+            min: -3.0,
+            max: 2.0,
+            count: robot_actions,
         },
-        background: Default::default(),
-        belief: Default::default(),
-    }
-    .validate(&Limits::default())
-    .unwrap()
+        ..Default::default()
+    };
+    common::session_config(parameters, Default::default(), robot)
 }
 
 /// Scenario 1's following state of `benches/planner.rs` (5 vehicles) with its
@@ -285,19 +278,11 @@ fn belief_config(model: wire::HumanModelName, time_gaps: u64) -> Arc<SessionConf
             count: time_gaps,
         });
     }
-    wire::SessionConfig {
-        dt: 0.1,
+    common::session_config(
         parameters,
-        human: wire::HumanConfig {
-            model: wire::HumanModels::One(model),
-            ..Default::default()
-        },
-        robot: Default::default(),
-        background: Default::default(),
-        belief: Default::default(),
-    }
-    .validate(&Limits::default())
-    .unwrap()
+        wire::HumanModels::One(model),
+        Default::default(),
+    )
 }
 
 fn belief_scaling(c: &mut Criterion) {

@@ -4,8 +4,7 @@
 use std::sync::Arc;
 
 use coax::model::{
-    jsd, transition, Belief, HumanParams, ResponseContext, Role, Session, SessionConfig, State,
-    Vehicle,
+    jsd, transition, Belief, HumanParams, ResponseContext, Role, SessionConfig, State,
 };
 use coax::planner::{
     safety, Feature, FeatureTerm, Information, PlanError, PlanInput, PlanMode, PlanSpec, Planner,
@@ -14,6 +13,12 @@ use coax::planner::{
 use coax::wire;
 use coax::Limits;
 use serde::Deserialize;
+
+// The instances the benches time, so that the test of scenario 1 plans on exactly
+// the belief `benches/planner.rs` measures.
+#[path = "../benches/common/mod.rs"]
+mod common;
+use common::car;
 
 const TOLERANCE: f64 = 1e-9;
 
@@ -163,16 +168,6 @@ impl Rng {
 
     fn below(&mut self, n: u64) -> u64 {
         self.next() % n
-    }
-}
-
-fn car(role: Role, lane: i64, x: f64, v: f64) -> Vehicle {
-    Vehicle {
-        role,
-        lane,
-        x,
-        v,
-        length: 5.0,
     }
 }
 
@@ -646,46 +641,15 @@ fn the_joint_30_by_30_grid_with_a_uniform_belief_fits_the_default_work_budget() 
 /// observation (the robot holds 20 m/s) of an IDM human with v0 = 25, applied through
 /// `Session::observe`, with the session's default human model.
 fn scenario_one_after_passive_observation() -> (Arc<SessionConfig>, Belief, State) {
-    let config = wire::SessionConfig {
-        dt: 0.1,
-        parameters: vec![wire::ParameterGrid {
-            name: wire::ParameterName::DesiredVelocity,
-            min: 0.0,
-            max: 36.0,
-            count: 30,
-        }],
-        human: Default::default(),
-        robot: Default::default(),
-        background: Default::default(),
-        belief: Default::default(),
-    }
-    .validate(&Limits::default())
-    .unwrap();
-    let mut s = State::new(vec![
-        car(Role::Robot, 0, 150.0, 20.0),
-        car(Role::Human, 0, 100.0, 20.0),
-        car(Role::Background, 1, 60.0, 22.0),
-        car(Role::Background, 1, 130.0, 22.0),
-        car(Role::Background, 1, 180.0, 22.0),
-    ])
-    .unwrap();
-    let truth = coax::model::IdmParams {
-        v0: 25.0,
-        ..Default::default()
-    };
-    let mut session = Session::new(Arc::clone(&config));
-    for step in 0..50 {
-        let a = coax::model::dynamics::idm_acceleration_in(&s, s.human_index(), &truth);
-        let o = coax::model::Observation {
-            step,
-            state: s.clone(),
-            robot_action: 0.0,
-            human_action: a,
-        };
-        session.observe(&[o]).unwrap();
-        s = transition(&s, 0.0, a, &config.background, config.dt);
-    }
-    (config, session.belief().clone(), s)
+    let parameters = vec![wire::ParameterGrid {
+        name: wire::ParameterName::DesiredVelocity,
+        min: 0.0,
+        max: 36.0,
+        count: 30,
+    }];
+    let config = common::session_config(parameters, Default::default(), Default::default());
+    let (belief, state) = common::after_passive_observation(&config, common::planner_state());
+    (config, belief, state)
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! The road states and the passive observation the benches share, stated once so
 //! that `benches/scaling.rs` sweeps around exactly the instance `benches/planner.rs`
 //! times and `benches/belief.rs` updates on (each bench is its own crate and takes
-//! this module with `mod common;`).
+//! this module with `mod common;`; `tests/planner.rs` takes it by path, to plan on
+//! the same belief).
 
 // Each bench uses some of these.
 #![allow(dead_code)]
@@ -11,6 +12,8 @@ use std::sync::Arc;
 use coax::model::dynamics::idm_acceleration_in;
 use coax::model::{transition, Belief, IdmParams, Observation, Role, Session, SessionConfig};
 use coax::model::{State, Vehicle};
+use coax::wire;
+use coax::Limits;
 
 /// A 5 m vehicle.
 pub fn car(role: Role, lane: i64, x: f64, v: f64) -> Vehicle {
@@ -74,4 +77,26 @@ pub fn after_passive_observation(config: &Arc<SessionConfig>, start: State) -> (
         s = transition(&s, 0.0, a, &config.background, config.dt);
     }
     (session.belief().clone(), s)
+}
+
+/// A bench's session: 0.1 s steps over `parameters`, with the human `model` and the
+/// robot's `robot`, every other field at its default.
+pub fn session_config(
+    parameters: Vec<wire::ParameterGrid>,
+    model: wire::HumanModels,
+    robot: wire::RobotConfig,
+) -> Arc<SessionConfig> {
+    wire::SessionConfig {
+        dt: 0.1,
+        parameters,
+        human: wire::HumanConfig {
+            model,
+            ..Default::default()
+        },
+        robot,
+        background: Default::default(),
+        belief: Default::default(),
+    }
+    .validate(&Limits::default())
+    .expect("a valid bench session")
 }
