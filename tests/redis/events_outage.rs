@@ -10,7 +10,7 @@ use serde_json::{json, Value};
 use tokio::sync::mpsc;
 
 use crate::events::Stream;
-use crate::helpers::{config, create, observation, CoaxServer, RedisServer};
+use crate::helpers::{config, create, observation, two_replicas_on_persistent_redis};
 
 /// `observation(step)` to `base`, sent again while Redis is unavailable (503, or
 /// no answer) until it is answered 200.
@@ -35,13 +35,7 @@ async fn observe(client: &reqwest::Client, base: &str, id: &str, step: u64) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn after_a_redis_outage_a_stream_on_the_other_replica_resumes_and_reports_its_gap() {
-    let mut redis = RedisServer::start_persistent();
-    let a = CoaxServer::start(&redis.url()).await;
-    let b = CoaxServer::start(&redis.url()).await;
-    let client = reqwest::Client::builder()
-        .timeout(Duration::from_secs(5))
-        .build()
-        .expect("client");
+    let (mut redis, a, b, client) = two_replicas_on_persistent_redis().await;
     let id = create(&client, &a.base, &config()).await;
     let mut on_b = Stream::open(&reqwest::Client::new(), &b.base, &id, None).await;
     observe(&client, &a.base, &id, 1).await;

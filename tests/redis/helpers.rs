@@ -267,6 +267,21 @@ impl Drop for CoaxServer {
     }
 }
 
+/// The outage tests' set-up: a Redis that keeps its data across a restart, two
+/// replicas on it, and a client whose requests give up after 5 s (a request to a
+/// replica whose Redis is down must not hang the test).
+pub async fn two_replicas_on_persistent_redis(
+) -> (RedisServer, CoaxServer, CoaxServer, reqwest::Client) {
+    let redis = RedisServer::start_persistent();
+    let a = CoaxServer::start(&redis.url()).await;
+    let b = CoaxServer::start(&redis.url()).await;
+    let client = reqwest::Client::builder()
+        .timeout(Duration::from_secs(5))
+        .build()
+        .expect("client");
+    (redis, a, b, client)
+}
+
 #[path = "../common/fixtures.rs"]
 mod fixtures;
 pub use fixtures::{config, observation};

@@ -8,7 +8,7 @@ use reqwest::StatusCode;
 use serde_json::Value;
 
 use crate::helpers::{
-    belief_bits, bits, config, create, observation, serial, view, CoaxServer, RedisServer,
+    belief_bits, bits, config, create, observation, serial, two_replicas_on_persistent_redis, view,
 };
 
 const SESSIONS: usize = 4;
@@ -24,13 +24,7 @@ struct Seen {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn redis_down_means_503s_then_full_recovery_with_no_acknowledged_session_lost() {
-    let mut redis = RedisServer::start_persistent();
-    let a = CoaxServer::start(&redis.url()).await;
-    let b = CoaxServer::start(&redis.url()).await;
-    let client = reqwest::Client::builder()
-        .timeout(Duration::from_secs(5))
-        .build()
-        .expect("client");
+    let (mut redis, a, b, client) = two_replicas_on_persistent_redis().await;
     let mut ids = Vec::new();
     for _ in 0..SESSIONS {
         ids.push(create(&client, &a.base, &config()).await);
