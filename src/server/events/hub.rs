@@ -417,19 +417,6 @@ pub struct Subscription {
 }
 
 impl Subscription {
-    /// The next event, waiting for one; `None` after `end`. Cancel-safe.
-    pub async fn next(&mut self) -> Option<Out> {
-        loop {
-            if let Some(out) = self.try_next() {
-                return Some(out);
-            }
-            if self.finished() {
-                return None;
-            }
-            self.changed().await;
-        }
-    }
-
     /// The next event if one is here already, without waiting.
     pub fn try_next(&mut self) -> Option<Out> {
         if self.pending.is_empty() && !self.done {

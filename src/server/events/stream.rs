@@ -21,8 +21,6 @@ pub(crate) struct Watch {
     pub store: Arc<dyn SessionStore>,
     /// How often to check that the session has not expired.
     pub expiry_check: Duration,
-    /// The shortest time between two writes (`--event-coalesce-ms`).
-    pub coalesce: Duration,
     pub stopping: tokio::sync::watch::Receiver<bool>,
 }
 
@@ -57,7 +55,7 @@ pub(crate) fn sse(
                         // with those that follow it, and hyper writes ready frames
                         // as one `writev` (one write and one wake-up for them all,
                         // on both sides). A stream written less often has no wait.
-                        if let Some(until) = wrote.map(|t| t + watch.coalesce) {
+                        if let Some(until) = wrote.map(|t| t + watch.hub.coalesce()) {
                             if tokio::time::Instant::now() < until {
                                 tokio::select! {
                                     () = tokio::time::sleep_until(until) => {}

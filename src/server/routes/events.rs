@@ -62,7 +62,6 @@ pub(crate) async fn events(
         hub: std::sync::Arc::clone(&state.events),
         store: std::sync::Arc::clone(&state.store),
         expiry_check: state.events.expiry_check(),
-        coalesce: state.events.coalesce(),
         stopping: state.stopping.subscribe(),
     };
     let mut response = sse(subscription, watch).into_response();
