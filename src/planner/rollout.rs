@@ -8,12 +8,16 @@
 //! when its members respond differently. The results are bit-for-bit those of one
 //! rollout per φ*, at the cost of one per distinct response history.
 //!
-//! One step of a branch costs |S|·|U^H| utilities and exps (`S` the hypotheses whose
-//! likelihood is tracked): the utility rows `r_φ(s_n, u_R, ·)` serve both `Q` for the
-//! members (their argmax) and every member group's likelihood
-//! `log p(u_H | φ) = β·r_φ(u_H) − log Σ_ũ exp(β·r_φ(ũ))`, whose normaliser does not
-//! depend on `u_H`. A hypothesis with belief exactly 0 stays at 0 (Bayes' rule), so its
-//! likelihood is not computed.
+//! Each member's response `Q` is the argmax of its utility row `r_φ(s_n, u_R, ·)`.
+//! Every member group's belief update needs `log p(u_H | φ) = β·r_φ(u_H) − log Σ_ũ
+//! exp(β·r_φ(ũ))` for every tracked φ (`S`). The search's pruned rollouts (`fast`)
+//! take it from one utility row per tracked φ, whose normaliser does not depend on
+//! `u_H`: |S|·|U^H| utilities and exps per branch step. The exact rollouts, which
+//! track all of Φ, call the model's likelihood kernel once per group instead — the
+//! very computation of an observed belief update (`docs/model.md` §4), whose fast
+//! paths factor grids (60 rows of exps instead of 900 on a 30 × 30 `features` grid);
+//! rows are then computed for the members alone. A hypothesis with belief exactly 0
+//! stays at 0 (Bayes' rule), so its likelihood is not used.
 
 use super::influence;
 use super::kernel::{log_sum_exp_scaled_fast, ActionTable};
@@ -21,10 +25,9 @@ use super::request::FeatureTerm;
 use super::safety;
 use crate::model::human::argmax_first;
 use crate::model::{
-    ballistic, transition_into, Belief, Grid, HumanParams, ResponseContext, SessionConfig,
-    SpeedBand, State,
+    ballistic, transition_into, Belief, Grid, HumanParams, LikelihoodScratch, ResponseContext,
+    SessionConfig, SpeedBand, State,
 };
-use crate::numerics::log_sum_exp_reference;
 
 /// What a rollout needs that does not change during one plan.
 #[derive(Debug, Clone, Copy)]
@@ -38,8 +41,9 @@ pub struct Scenario<'a> {
     pub tracked: usize,
     /// Whether beliefs are updated (probe) or only states stepped (influence).
     pub track_belief: bool,
-    /// Search only: normalise likelihoods with an approximate exp (relative error
-    /// < 1e-11). Exact evaluations use `numerics::log_sum_exp_reference`.
+    /// Search only: likelihoods from the tracked hypotheses' utility rows, normalised
+    /// with an approximate exp (relative error < 1e-11). Exact evaluations take them
+    /// from the model's likelihood kernel, as an observed update does.
     pub fast: bool,
     /// The influence objective's terms (empty for probe).
     pub influence: &'a [FeatureTerm],
@@ -193,7 +197,12 @@ pub struct StepScratch {
     log_lik: Vec<f64>,
     transition: Vec<f64>,
     table: ActionTable,
-    /// Utility rows computed so far (a machine-independent measure of work).
+    /// The exact rollouts' likelihood kernel: its buffers and its output over S.
+    likelihood: LikelihoodScratch,
+    kernel_log_lik: Vec<f64>,
+    /// Utility rows computed so far, counting a kernel call as one row per tracked
+    /// hypothesis (a machine-independent measure of work; an upper bound of the
+    /// kernel's, whose factored paths take fewer exps).
     pub rows_computed: u64,
     /// Branch steps taken so far (each steps its `V` vehicles: the `V²` term of the
     /// work budget).
@@ -263,17 +272,13 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
         if use_table {
             ws.table.fill(human, &ctx);
         }
-        if update {
+        if update && sc.fast {
             ws.rows_computed += probs.iter().filter(|&&p| p > 0.0).count() as u64;
             for (j, &p) in probs.iter().enumerate() {
                 if p > 0.0 {
                     let row = &mut ws.rows[j * nu..(j + 1) * nu];
                     ws.table.rewards(human, &ctx, &sc.params[j], row);
-                    ws.lse[j] = if sc.fast {
-                        log_sum_exp_scaled_fast(row, beta)
-                    } else {
-                        log_sum_exp_reference(row, beta)
-                    };
+                    ws.lse[j] = log_sum_exp_scaled_fast(row, beta);
                     ws.has_row[j] = true;
                 }
             }
@@ -309,13 +314,26 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
             let weight: f64 = group.iter().map(|m| m.weight).sum();
             let guarded = group.iter().any(|m| m.guard);
             let u_h = human.actions.value(q as usize);
-            if update {
+            if update && sc.fast {
                 for (j, l) in ws.log_lik[..nt].iter_mut().enumerate() {
                     *l = if probs[j] > 0.0 {
                         beta * ws.rows[j * nu + q as usize] - ws.lse[j]
                     } else {
                         f64::NEG_INFINITY
                     };
+                }
+            } else if update {
+                human.log_likelihoods_into(
+                    &ctx,
+                    &sc.params[..nt],
+                    u_h,
+                    &mut ws.likelihood,
+                    &mut ws.kernel_log_lik,
+                );
+                ws.rows_computed += nt as u64;
+                let kernel = ws.kernel_log_lik.iter();
+                for ((l, &k), &p) in ws.log_lik[..nt].iter_mut().zip(kernel).zip(probs) {
+                    *l = if p > 0.0 { k } else { f64::NEG_INFINITY };
                 }
             }
             let slot = dst.next_slot(&b.state);
