@@ -1,33 +1,84 @@
 //! What the rollouts compute per state and hypothesis: the utility rows
 //! `r_φ(s, u_R, ·)` on U^H ([`ActionTable`], the model's own, bit for bit) and, for
-//! the search, their log-sum-exp with the cheaper exp.
+//! the search, their log-sum-exps in one vectorised pass ([`row_log_sums`]).
 
 pub use crate::model::ActionTable;
-use crate::numerics::{exp_table_1e11, log_sum_exp_in_lanes};
+use crate::numerics::{exp_taylor_3e16, log_sum_exp_in_place, VectorKernel, VectorWidth};
 
-/// `log Σ_k exp(β·r_k)` with an approximate exp (relative error < 1e-11,
-/// [`exp_table_1e11`]), for the search only: `m + ln Σ exp(β·r_k − m)`,
-/// `m = max β·r_k`. `r` is left as it is (the rollouts take its argmax afterwards).
-#[inline]
-pub fn log_sum_exp_scaled_fast(r: &[f64], beta: f64) -> f64 {
-    log_sum_exp_in_lanes(r, beta, exp_table_1e11)
+/// `lse[j] = log Σ_k exp(β·r_jk)` of every row `j` of `rows` (`n` utilities each)
+/// with `wanted[j]`, at the widest vector width; `rows` is left as it is (the
+/// rollouts take its argmax afterwards) and `terms` is scratch.
+///
+/// Each row is copied and summed in place with the branch-free
+/// [`exp_taylor_3e16`] (within 3e-16 of libm's), so the exp loop vectorises: four
+/// lanes with AVX2, where a table-driven exp stays scalar.
+pub fn row_log_sums(
+    rows: &[f64],
+    n: usize,
+    wanted: &[bool],
+    beta: f64,
+    lse: &mut [f64],
+    terms: &mut Vec<f64>,
+) {
+    terms.resize(n, 0.0);
+    VectorWidth::run_widest(RowLogSums {
+        rows,
+        n,
+        wanted,
+        beta,
+        lse,
+        terms,
+    })
+}
+
+/// [`row_log_sums`] as a [`VectorKernel`].
+struct RowLogSums<'a> {
+    rows: &'a [f64],
+    n: usize,
+    wanted: &'a [bool],
+    beta: f64,
+    lse: &'a mut [f64],
+    terms: &'a mut [f64],
+}
+
+impl VectorKernel for RowLogSums<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(self) {
+        let rows = self.rows.chunks_exact(self.n);
+        for ((row, l), &wanted) in rows.zip(self.lse.iter_mut()).zip(self.wanted) {
+            if wanted {
+                self.terms.copy_from_slice(row);
+                *l = log_sum_exp_in_place(self.terms, self.beta, exp_taylor_3e16);
+            }
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     #[test]
-    fn the_fast_normaliser_matches_the_models_to_1e_11() {
+    fn the_row_normalisers_match_the_reference_to_1e_15() {
         let r: Vec<f64> = (0..25)
             .map(|k| -((k as f64 - 9.3) * 0.37).powi(2) - 3.0)
             .collect();
         for beta in [0.5, 1.0, 3.0] {
             for n in [1, 3, 4, 13, 25] {
-                let a = super::log_sum_exp_scaled_fast(&r[..n], beta);
+                let rows: Vec<f64> = (0..3).flat_map(|_| r[..n].iter().copied()).collect();
+                let wanted = [true, false, true];
+                let mut lse = [f64::NAN; 3];
+                super::row_log_sums(&rows, n, &wanted, beta, &mut lse, &mut Vec::new());
                 let b = crate::numerics::log_sum_exp_reference(&r[..n], beta);
-                assert!(
-                    (a - b).abs() <= 1e-11 * b.abs().max(1.0),
-                    "{beta} {n}: {a} vs {b}"
-                );
+                for j in [0, 2] {
+                    assert!(
+                        (lse[j] - b).abs() <= 1e-15 * b.abs().max(1.0),
+                        "{beta} {n}: {} vs {b}",
+                        lse[j]
+                    );
+                }
+                assert!(lse[1].is_nan(), "a row not wanted is left as it was");
+                assert_eq!(&rows[..n], &r[..n], "the rows are left as they are");
             }
         }
     }

@@ -20,7 +20,7 @@
 //! stays at 0 (Bayes' rule), so its likelihood is not used.
 
 use super::influence;
-use super::kernel::{log_sum_exp_scaled_fast, ActionTable};
+use super::kernel::{row_log_sums, ActionTable};
 use super::request::FeatureTerm;
 use super::safety;
 use crate::model::human::argmax_first;
@@ -41,9 +41,9 @@ pub struct Scenario<'a> {
     pub tracked: usize,
     /// Whether beliefs are updated (probe) or only states stepped (influence).
     pub track_belief: bool,
-    /// Search only: likelihoods from the tracked hypotheses' utility rows, normalised
-    /// with an approximate exp (relative error < 1e-11). Exact evaluations take them
-    /// from the model's likelihood kernel, as an observed update does.
+    /// Search only: likelihoods from the tracked hypotheses' utility rows
+    /// ([`row_log_sums`]). Exact evaluations take them from the model's likelihood
+    /// kernel, as an observed update does.
     pub fast: bool,
     /// The influence objective's terms (empty for probe).
     pub influence: &'a [FeatureTerm],
@@ -193,6 +193,7 @@ impl Default for RolloutSet {
 pub struct StepScratch {
     rows: Vec<f64>,
     lse: Vec<f64>,
+    terms: Vec<f64>,
     has_row: Vec<bool>,
     log_lik: Vec<f64>,
     transition: Vec<f64>,
@@ -278,10 +279,18 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
                 if p > 0.0 {
                     let row = &mut ws.rows[j * nu..(j + 1) * nu];
                     ws.table.rewards(human, &ctx, &sc.params[j], row);
-                    ws.lse[j] = log_sum_exp_scaled_fast(row, beta);
                     ws.has_row[j] = true;
                 }
             }
+            let rows = &ws.rows[..nt * nu];
+            row_log_sums(
+                rows,
+                nu,
+                &ws.has_row[..nt],
+                beta,
+                &mut ws.lse,
+                &mut ws.terms,
+            );
         }
         let start = dst.members.len();
         for m in &src.members[b.start..b.end] {
