@@ -26,7 +26,14 @@ for round in $(seq 1 "$rounds"); do
     for rev in "$before" "$after"; do
         echo "== round $round, $rev, $(date +%H:%M:%S)"
         read -r t0 s0 < <(ticks)
-        "$work/$rev" --bench "$@" 2>&1 | grep -E '^[a-z_]+/|time:' | paste - - | awk '{print $1, $5, $6}'
+        # Criterion prints a benchmark's name, then (on the same line or the next)
+        # `time: [low unit median unit high unit]`: print the name and the median.
+        "$work/$rev" --bench "$@" 2>&1 | awk '/time:/ {
+                split($0, part, "time:"); name = part[1]; gsub(/^ +| +$/, "", name)
+                if (name == "") name = prev
+                match(part[2], /\[[^]]*\]/); split(substr(part[2], RSTART + 1, RLENGTH - 2), t, " ")
+                print name, t[3], t[4]; next
+            } { prev = $0; gsub(/^ +| +$/, "", prev) }'
         read -r t1 s1 < <(ticks)
         echo "   host steal $(( 100 * (s1 - s0) / (t1 - t0 > 0 ? t1 - t0 : 1) )) %"
     done
