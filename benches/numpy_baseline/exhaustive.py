@@ -111,23 +111,20 @@ class Road:
     role: np.ndarray
     lane: np.ndarray
     length: np.ndarray
-
-    @property
-    def robot(self) -> int:
-        return int(np.flatnonzero(self.role == ROBOT)[0])
-
-    @property
-    def human(self) -> int:
-        return int(np.flatnonzero(self.role == HUMAN)[0])
+    robot: int  # the robot's column
+    human: int  # the human's column
 
 
 def road_and_state(state: dict) -> tuple[Road, np.ndarray, np.ndarray]:
     """A wire state as a Road and its positions and speeds (one row: one rollout)."""
     vs = state["vehicles"]
+    role = np.array([ROLES[v["role"]] for v in vs])
     road = Road(
-        role=np.array([ROLES[v["role"]] for v in vs]),
+        role=role,
         lane=np.array([int(v["lane"]) for v in vs]),
         length=np.array([float(v.get("length", 5.0)) for v in vs]),
+        robot=int(np.flatnonzero(role == ROBOT)[0]),
+        human=int(np.flatnonzero(role == HUMAN)[0]),
     )
     x = np.array([[float(v["x"]) for v in vs]])
     v = np.array([[float(v["v"]) for v in vs]])
@@ -322,13 +319,12 @@ def safety_costs(road: Road, background: dict, v, gap, watched):
     return np.where(watched, short * short, 0.0).sum(axis=1)
 
 
-def band_allows(band: tuple[float, float], before: float, after: float) -> bool:
+def band_allows(band: tuple[float, float], before, after):
     """§5.4: a step may not leave the speed band nor move further outside it."""
     lo, hi = band
-    return not (
-        (after > hi + BAND_TOLERANCE and after > before)
-        or (after < lo - BAND_TOLERANCE and after < before)
-    )
+    leaves_above = (after > hi + BAND_TOLERANCE) & (after > before)
+    leaves_below = (after < lo - BAND_TOLERANCE) & (after < before)
+    return ~(leaves_above | leaves_below)
 
 
 @dataclass(frozen=True)
@@ -420,28 +416,50 @@ class Evaluation:
     safety_cost: float | None = None
 
 
-INFEASIBLE = Evaluation(feasible=False)
+@dataclass(frozen=True)
+class Evaluations:
+    """The objective of several sequences, arrays over them (NaN where infeasible)."""
+
+    feasible: np.ndarray
+    value: np.ndarray
+    info_gain: np.ndarray
+    safety_cost: np.ndarray
+
+    def __getitem__(self, i: int) -> Evaluation:
+        if not self.feasible[i]:
+            return Evaluation(feasible=False)
+        return Evaluation(True, float(self.value[i]), float(self.info_gain[i]), float(self.safety_cost[i]))
 
 
-def evaluate(inst: Instance, sequence) -> Evaluation:
-    """§5.1-§5.4 for one sequence of robot action indices: one rollout per followed φ*,
-    all stepped together (rows of the arrays), each carrying its own belief."""
+def evaluate_many(inst: Instance, sequences, on_step=None) -> Evaluations:
+    """§5.1-§5.4 for each sequence of robot action indices (the rows of `sequences`).
+
+    One rollout per (sequence, followed φ*), all stepped together as the rows of the
+    arrays, each with its own state and belief; sequence p owns rows p·n … p·n + n − 1.
+    `on_step(step, q)`, if given, sees each step's responses q[p, member] (work.py
+    counts Coax's rollout branches from them).
+    """
     road, dt, bg = inst.road, inst.dt, inst.background
     members = followed(inst.prior)
-    n = len(members.index)
-    x = np.repeat(inst.x, n, axis=0)
-    v = np.repeat(inst.v, n, axis=0)
-    belief = np.repeat(inst.prior[None, :], n, axis=0)
-    safety = np.zeros(n)
+    plans = np.asarray(sequences, dtype=int).reshape(-1, inst.horizon)
+    n_plans, n = len(plans), len(members.index)
+    plan_of = np.repeat(np.arange(n_plans), n)
+    hyp = np.tile(members.index, n_plans)
+    guard = np.tile(members.guard, n_plans)
+    rows = np.arange(n_plans * n)
+    x = np.repeat(inst.x, len(rows), axis=0)
+    v = np.repeat(inst.v, len(rows), axis=0)
+    belief = np.repeat(inst.prior[None, :], len(rows), axis=0)
+    safety = np.zeros(len(rows))
+    feasible = np.ones(n_plans, dtype=bool)
     leader, has_leader = leaders(road, x)
-    rows = np.arange(n)
+    r, h = road.robot, road.human
     for step in range(inst.horizon * inst.hold):
-        u_r = float(inst.robot_actions[sequence[step // inst.hold]])
-        # The robot's speed depends on the plan alone: every rollout has the same.
-        r = road.robot
-        _, v_r = ballistic(x[0, r], v[0, r], u_r, dt)
-        if not band_allows(inst.band, v[0, r], float(v_r)):
-            return INFEASIBLE
+        u_r = inst.robot_actions[plans[plan_of, step // inst.hold]]
+        _, v_r = ballistic(x[:, r], v[:, r], u_r, dt)
+        feasible[plan_of[~band_allows(inst.band, v[:, r], v_r)]] = False
+        if not feasible.any():
+            break
         gap = gaps(road, x, leader)
         accel = background_accelerations(road, bg, v, gap, leader, has_leader)
         accel[:, r] = u_r
@@ -449,28 +467,34 @@ def evaluate(inst: Instance, sequence) -> Evaluation:
         rewards = utilities(inst, ctx)
         # Q (§3.3): each rollout's human answers by its own φ*; argmax takes the first
         # of equal utilities, the lowest grid index.
-        q = np.argmax(rewards[rows, members.index], axis=1)
+        q = np.argmax(rewards[rows, hyp], axis=1)
+        if on_step is not None:
+            on_step(step, q.reshape(n_plans, n))
         belief = update_beliefs(belief, log_likelihoods(inst.beta, rewards, q), inst.mixing)
-        accel[:, road.human] = inst.human_actions[q]
+        accel[:, h] = inst.human_actions[q]
         x, v = ballistic(x, v, accel, dt)
         leader, has_leader = leaders(road, x)
         gap = gaps(road, x, leader)
         watched = watched_pairs(road, leader, has_leader)
         safety += safety_costs(road, bg, v, gap, watched) * dt
-        if (watched & (gap < 0.0))[members.guard].any():
-            return INFEASIBLE
+        overlap = (watched & (gap < 0.0)).any(axis=1)
+        feasible[plan_of[overlap & guard]] = False
+        if not feasible.any():
+            break
     if inst.information == "jsd":
         gains = jsd(inst.prior[None, :], belief)
     else:
         gains = entropy(inst.prior) - entropy(belief)
-    info_gain = float(members.weight @ gains)
-    safety_cost = float(members.weight @ safety)
-    return Evaluation(
-        feasible=True,
-        value=info_gain - inst.safety_weight * safety_cost,
-        info_gain=info_gain,
-        safety_cost=safety_cost,
-    )
+    info_gain = gains.reshape(n_plans, n) @ members.weight
+    safety_cost = safety.reshape(n_plans, n) @ members.weight
+    value = info_gain - inst.safety_weight * safety_cost
+    nan = lambda a: np.where(feasible, a, np.nan)  # noqa: E731
+    return Evaluations(feasible, nan(value), nan(info_gain), nan(safety_cost))
+
+
+def evaluate(inst: Instance, sequence) -> Evaluation:
+    """The objective of one sequence: its rollouts, one per followed φ*."""
+    return evaluate_many(inst, [sequence])[0]
 
 
 @dataclass(frozen=True)
@@ -483,25 +507,50 @@ class Best:
     feasible_sequences: int
 
 
-def exhaustive(inst: Instance) -> Best:
-    """§5.6 `exhaustive`: every sequence of (U^R)^K, ties to the lexicographically smallest."""
-    best_seq, best_eval, feasible = None, None, 0
-    for seq in itertools.product(range(len(inst.robot_actions)), repeat=inst.horizon):
-        e = evaluate(inst, seq)
-        if not e.feasible:
-            continue
-        feasible += 1
-        # Strictly greater: the first (lexicographically smallest) of equal values stays.
-        if best_eval is None or e.value > best_eval.value:
-            best_seq, best_eval = seq, e
-    if best_eval is None:
+def all_sequences(inst: Instance) -> np.ndarray:
+    """(U^R)^K as index rows, in lexicographic order."""
+    n = len(inst.robot_actions)
+    return np.array(list(itertools.product(range(n), repeat=inst.horizon)), dtype=int).reshape(-1, inst.horizon)
+
+
+def best_of(inst: Instance, sequences: np.ndarray, evals: Evaluations) -> Best:
+    """The feasible sequence of the highest value; ties to the first (lexicographically
+    smallest) one, which is what argmax returns."""
+    if not evals.feasible.any():
         raise NoFeasiblePlan("every sequence is infeasible")
+    i = int(np.argmax(np.where(evals.feasible, evals.value, -np.inf)))
+    seq = tuple(int(k) for k in sequences[i])
     return Best(
-        sequence=best_seq,
-        actions=[float(inst.robot_actions[k]) for k in best_seq],
-        evaluation=best_eval,
-        feasible_sequences=feasible,
+        sequence=seq,
+        actions=[float(inst.robot_actions[k]) for k in seq],
+        evaluation=evals[i],
+        feasible_sequences=int(evals.feasible.sum()),
     )
+
+
+def exhaustive(inst: Instance) -> Best:
+    """§5.6 `exhaustive`, the natural way: each sequence of (U^R)^K rolled out on its own
+    (its rollouts, one per φ*, vectorised), stopping at its first infeasible step."""
+    sequences = all_sequences(inst)
+    per_sequence = [evaluate(inst, seq) for seq in sequences]
+    evals = Evaluations(
+        feasible=np.array([e.feasible for e in per_sequence]),
+        value=np.array([e.value if e.feasible else np.nan for e in per_sequence]),
+        info_gain=np.array([e.info_gain if e.feasible else np.nan for e in per_sequence]),
+        safety_cost=np.array([e.safety_cost if e.feasible else np.nan for e in per_sequence]),
+    )
+    return best_of(inst, sequences, evals)
+
+
+def exhaustive_batched(inst: Instance, chunk: int = 81) -> Best:
+    """The same search with `chunk` sequences rolled out at once (their rows stacked):
+    what a numpy user does to amortise the interpreter, at the cost of memory
+    (|chunk|·|φ*|·|Φ|·|U^H| utilities per step)."""
+    sequences = all_sequences(inst)
+    parts = [evaluate_many(inst, sequences[i:i + chunk]) for i in range(0, len(sequences), chunk)]
+    evals = Evaluations(*(np.concatenate([getattr(p, f) for p in parts]) for f in
+                          ("feasible", "value", "info_gain", "safety_cost")))
+    return best_of(inst, sequences, evals)
 
 
 def main(argv: list[str]) -> int:
