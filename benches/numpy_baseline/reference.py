@@ -35,7 +35,7 @@ def planner_vehicles() -> list[dict]:
     ]
 
 
-def passive_observations(vehicles: list[dict], dt: float, background: dict):
+def passive_observations(vehicles: list[dict], dt: float, background: dict, steps: int = PASSIVE_STEPS):
     """The observations of `after_passive_observation`, and the state they end in.
 
     Uses the port's own dynamics: the same arithmetic as the server's, so the floats
@@ -44,7 +44,7 @@ def passive_observations(vehicles: list[dict], dt: float, background: dict):
     road, x, v = ex.road_and_state({"vehicles": vehicles})
     h, r = road.human, road.robot
     observations = []
-    for step in range(PASSIVE_STEPS):
+    for step in range(steps):
         leader, has_leader = ex.leaders(road, x)
         gap = ex.gaps(road, x, leader)
         j = leader[0, h]
