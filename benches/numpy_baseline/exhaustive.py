@@ -380,7 +380,10 @@ def instance(obj: dict) -> Instance:
     road, x, v = road_and_state(obj["state"])
     weights = dict(WEIGHT_DEFAULTS, **human.get("weights", {}))
     background = {k: float(val) for k, val in dict(BACKGROUND_DEFAULTS, **config.get("background", {})).items()}
+    # The plan request's band replaces the session's (§5.4).
     band = obj.get("robot_speed") or config.get("robot", {}).get("speed") or {}
+    # Divided by its sum like a prior given as weights; a session's belief already
+    # sums to 1 (to rounding), so it moves by an ulp at most.
     prior = np.array(obj["belief"], dtype=float)
     return Instance(
         dt=float(config.get("dt", 0.1)),
@@ -399,11 +402,14 @@ def instance(obj: dict) -> Instance:
         hold=int(obj["hold"]),
         safety_weight=float(obj.get("safety_weight", 1.0)),
         information=obj.get("information") or "jsd",
-        band=(
-            float(band.get("min") if band.get("min") is not None else 0.0),
-            float(band.get("max")) if band.get("max") is not None else np.inf,
-        ),
+        band=speed_band(band),
     )
+
+
+def speed_band(band: dict) -> tuple[float, float]:
+    """§5.4's {min, max}: min defaults to 0, a missing or null max is no bound."""
+    lo, hi = band.get("min"), band.get("max")
+    return (0.0 if lo is None else float(lo), np.inf if hi is None else float(hi))
 
 
 @dataclass(frozen=True)
