@@ -30,8 +30,11 @@ class Server:
 
     def __init__(self, binary: str, *args: str):
         self.port = free_port()
+        # A numpy search may keep the connection idle for minutes: past the server's
+        # default 120 s it would be closed under us.
+        idle = ["--idle-timeout-secs", "3600"]
         self.process = subprocess.Popen(
-            [binary, "--bind", f"127.0.0.1:{self.port}", "--log-level", "warn", *args],
+            [binary, "--bind", f"127.0.0.1:{self.port}", "--log-level", "warn", *idle, *args],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
