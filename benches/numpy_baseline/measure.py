@@ -15,6 +15,7 @@ loopback included); the server's own `stats.micros` is reported beside it.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
 import os
 import pathlib
@@ -153,8 +154,8 @@ def main() -> int:
     thread_counts = [int(t) for t in args.threads.split(",")]
 
     load_before, cpu_before = os.getloadavg(), cpu_times()
-    servers = {t: Server(args.binary, "--planner-threads", str(t)) for t in thread_counts}
-    try:
+    with contextlib.ExitStack() as stack:  # every server started is stopped
+        servers = {t: stack.enter_context(Server(args.binary, "--planner-threads", str(t))) for t in thread_counts}
         sessions = {t: reference.reference_instance(s, args.horizon) for t, s in servers.items()}
         instance, plan, _ = sessions[thread_counts[0]]
         assert all(i == instance for i, _, _ in sessions.values()), "the servers' instances differ"
@@ -171,9 +172,6 @@ def main() -> int:
                     coax[t] += time_plans(s, sessions[t][2], plan, args.requests, expected)
                 wall, found = time_numpy(search, inst, expected)
                 numpy_runs[name].append(wall)
-    finally:
-        for s in servers.values():
-            s.__exit__(None, None, None)
     load_after, steal = os.getloadavg(), steal_share(cpu_before, cpu_times())
     rows = work.rows(inst)  # untimed
     print(report(args, instance, found, coax, numpy_runs, rows, (load_before, load_after), steal))
