@@ -45,11 +45,20 @@ pub fn log_sum_exp_in_lanes(r: &[f64], beta: f64, exp: impl Fn(f64) -> f64) -> f
 /// faster than summing the exps as they come, measured with AVX2 and 25 terms).
 #[inline(always)]
 pub fn log_sum_exp_in_place(r: &mut [f64], beta: f64, exp: impl Fn(f64) -> f64) -> f64 {
+    let (m, sum) = shifted_sum_exp_in_place(r, beta, exp);
+    m + sum.ln()
+}
+
+/// The two parts of [`log_sum_exp_in_place`], `(m, Σ_k exp(β·r_k − m))`, the terms
+/// written over `r`: for callers that take the logarithms of many sums in one
+/// vectorised pass ([`super::ln_in_place`]).
+#[inline(always)]
+pub fn shifted_sum_exp_in_place(r: &mut [f64], beta: f64, exp: impl Fn(f64) -> f64) -> (f64, f64) {
     let m = max_scaled_in_lanes(r, beta);
     for x in r.iter_mut() {
         *x = exp(beta * *x - m);
     }
-    m + sum_in_lanes(r).ln()
+    (m, sum_in_lanes(r))
 }
 
 #[cfg(test)]

@@ -27,4 +27,6 @@ pub use lanes::{
     sum_in_lanes, LANES,
 };
 pub use ln::{ln_in_place, ln_normal};
-pub use log_sum_exp::{log_sum_exp_in_lanes, log_sum_exp_in_place, log_sum_exp_reference};
+pub use log_sum_exp::{
+    log_sum_exp_in_lanes, log_sum_exp_in_place, log_sum_exp_reference, shifted_sum_exp_in_place,
+};

@@ -3,32 +3,44 @@
 //! the search, their log-sum-exps in one vectorised pass ([`row_log_sums`]).
 
 pub use crate::model::ActionTable;
-use crate::numerics::{exp_taylor_3e16, log_sum_exp_in_place, VectorKernel, VectorWidth};
+use crate::numerics::{
+    exp_taylor_3e16, ln_in_place, shifted_sum_exp_in_place, VectorKernel, VectorWidth,
+};
 
 /// `lse[j] = log Σ_k exp(β·r_jk)` of every row `j` of `rows` (`n` utilities each)
 /// with `wanted[j]`, at the widest vector width; `rows` is left as it is (the
-/// rollouts take its argmax afterwards) and `terms` is scratch.
+/// rollouts take its argmax afterwards), `sums` and `terms` are scratch.
 ///
 /// Each row is copied and summed in place with the branch-free
 /// [`exp_taylor_3e16`] (within 3e-16 of libm's), so the exp loop vectorises: four
-/// lanes with AVX2, where a table-driven exp stays scalar.
+/// lanes with AVX2, where a table-driven exp stays scalar; the logarithms of all the
+/// sums are then one [`ln_in_place`] pass instead of a libm call per row.
 pub fn row_log_sums(
     rows: &[f64],
     n: usize,
     wanted: &[bool],
     beta: f64,
     lse: &mut [f64],
-    terms: &mut Vec<f64>,
+    scratch: &mut RowScratch,
 ) {
-    terms.resize(n, 0.0);
+    scratch.terms.resize(n, 0.0);
+    scratch.sums.resize(wanted.len(), 1.0);
     VectorWidth::run_widest(RowLogSums {
         rows,
         n,
         wanted,
         beta,
         lse,
-        terms,
+        terms: &mut scratch.terms,
+        sums: &mut scratch.sums,
     })
+}
+
+/// [`row_log_sums`]' buffers: one row's terms, and each row's sum.
+#[derive(Debug, Default)]
+pub struct RowScratch {
+    terms: Vec<f64>,
+    sums: Vec<f64>,
 }
 
 /// [`row_log_sums`] as a [`VectorKernel`].
@@ -39,6 +51,7 @@ struct RowLogSums<'a> {
     beta: f64,
     lse: &'a mut [f64],
     terms: &'a mut [f64],
+    sums: &'a mut [f64],
 }
 
 impl VectorKernel for RowLogSums<'_> {
@@ -47,10 +60,20 @@ impl VectorKernel for RowLogSums<'_> {
     #[inline(always)]
     fn run(self) {
         let rows = self.rows.chunks_exact(self.n);
-        for ((row, l), &wanted) in rows.zip(self.lse.iter_mut()).zip(self.wanted) {
+        let each = rows.zip(self.lse.iter_mut()).zip(self.sums.iter_mut());
+        for (((row, l), sum), &wanted) in each.zip(self.wanted) {
             if wanted {
                 self.terms.copy_from_slice(row);
-                *l = log_sum_exp_in_place(self.terms, self.beta, exp_taylor_3e16);
+                (*l, *sum) = shifted_sum_exp_in_place(self.terms, self.beta, exp_taylor_3e16);
+            } else {
+                *sum = 1.0;
+            }
+        }
+        // m + ln Σ: every sum is ≥ 1 (its largest term is exp(0)), so all are normal.
+        ln_in_place(self.sums);
+        for ((l, &ln_sum), &wanted) in self.lse.iter_mut().zip(&*self.sums).zip(self.wanted) {
+            if wanted {
+                *l += ln_sum;
             }
         }
     }
@@ -68,7 +91,7 @@ mod tests {
                 let rows: Vec<f64> = (0..3).flat_map(|_| r[..n].iter().copied()).collect();
                 let wanted = [true, false, true];
                 let mut lse = [f64::NAN; 3];
-                super::row_log_sums(&rows, n, &wanted, beta, &mut lse, &mut Vec::new());
+                super::row_log_sums(&rows, n, &wanted, beta, &mut lse, &mut Default::default());
                 let b = crate::numerics::log_sum_exp_reference(&r[..n], beta);
                 for j in [0, 2] {
                     assert!(

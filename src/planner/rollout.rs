@@ -20,7 +20,7 @@
 //! stays at 0 (Bayes' rule), so its likelihood is not used.
 
 use super::influence;
-use super::kernel::{row_log_sums, ActionTable};
+use super::kernel::{row_log_sums, ActionTable, RowScratch};
 use super::request::FeatureTerm;
 use super::safety;
 use crate::model::human::argmax_first;
@@ -193,7 +193,7 @@ impl Default for RolloutSet {
 pub struct StepScratch {
     rows: Vec<f64>,
     lse: Vec<f64>,
-    terms: Vec<f64>,
+    row_scratch: RowScratch,
     has_row: Vec<bool>,
     log_lik: Vec<f64>,
     transition: Vec<f64>,
@@ -289,7 +289,7 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
                 &ws.has_row[..nt],
                 beta,
                 &mut ws.lse,
-                &mut ws.terms,
+                &mut ws.row_scratch,
             );
         }
         let start = dst.members.len();
