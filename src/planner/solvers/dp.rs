@@ -26,8 +26,8 @@ use crate::planner::scratch::{ThreadScratches, Workspace};
 use crate::planner::search::{Found, Search, SearchWork};
 
 /// The `dp` solver. A probe search follows the pruned hypotheses
-/// ([`Followed::pruned`]) with the fast exp; an influence search, the one exact
-/// rollout.
+/// ([`Followed::pruned`]), their likelihoods from their utility rows; an influence
+/// search, the one exact rollout.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Dp;
 
