@@ -10,14 +10,21 @@ shift $(( $# < 4 ? $# : 4 )); [ "${1:-}" = "--" ] && shift
 top=$(git rev-parse --show-toplevel)
 work=$(mktemp -d)
 trap 'git -C "$top" worktree remove --force "$work/tree" >/dev/null 2>&1 || true; rm -rf "$work"' EXIT
+# Each commit's bench binary is kept in target/ab/, by full hash, for the next A/B.
+cache="$top/target/ab"
+mkdir -p "$cache"
 for rev in "$before" "$after"; do
-    git -C "$top" worktree add --detach "$work/tree" "$rev" >/dev/null
-    # The shared target directory keeps the dependencies built once.
-    exe=$(cd "$work/tree" && CARGO_TARGET_DIR="$top/target" cargo bench --bench "$bench" --no-run \
-        --message-format json 2>/dev/null | grep '"kind":\["bench"\]' | grep -o '"executable":"[^"]*"' \
-        | tail -n1 | cut -d'"' -f4)
-    cp "$exe" "$work/$rev"
-    git -C "$top" worktree remove --force "$work/tree"
+    kept="$cache/$(git -C "$top" rev-parse "$rev^{commit}")-$bench"
+    if [ ! -x "$kept" ]; then
+        git -C "$top" worktree add --detach "$work/tree" "$rev" >/dev/null
+        # The shared target directory keeps the dependencies built once.
+        exe=$(cd "$work/tree" && CARGO_TARGET_DIR="$top/target" cargo bench --bench "$bench" --no-run \
+            --message-format json 2>/dev/null | grep '"kind":\["bench"\]' | grep -o '"executable":"[^"]*"' \
+            | tail -n1 | cut -d'"' -f4)
+        cp "$exe" "$kept"
+        git -C "$top" worktree remove --force "$work/tree"
+    fi
+    cp "$kept" "$work/$rev"
 done
 # (total, steal) ticks of /proc/stat's first line: the share of the vCPUs' time the
 # host gave to other guests while a binary ran, printed after it.
