@@ -25,33 +25,9 @@ use std::sync::Arc;
 
 mod common;
 
-use coax::model::{Belief, Observation, Session, SessionConfig};
+use coax::model::{Belief, Observation, Session};
 use coax::wire;
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
-
-fn config(models: &[wire::HumanModelName], joint: bool) -> Arc<SessionConfig> {
-    let grid = |name, min, max| wire::ParameterGrid {
-        name,
-        min,
-        max,
-        count: 30,
-    };
-    // The authors' velocity grid 0…36 m/s; `idm` needs v0 > 0, so it starts at 1 m/s.
-    let v_min = if models.contains(&wire::HumanModelName::Idm) {
-        1.0
-    } else {
-        0.0
-    };
-    let mut parameters = vec![grid(wire::ParameterName::DesiredVelocity, v_min, 36.0)];
-    if joint {
-        parameters.push(grid(wire::ParameterName::TimeGap, 0.5, 3.0));
-    }
-    let model = match models {
-        [one] => wire::HumanModels::One(*one),
-        several => wire::HumanModels::Several(several.to_vec()),
-    };
-    common::session_config(parameters, model, Default::default())
-}
 
 fn observation(step: u64) -> Observation {
     Observation {
@@ -71,7 +47,7 @@ fn bench_belief_update(c: &mut Criterion) {
         ("features+idm", &[features, idm][..]),
     ] {
         for joint in [false, true] {
-            let cfg = config(models, joint);
+            let cfg = common::belief_config(models, joint);
             let n = cfg.space.len();
             let id = format!("{name}/phi={n}");
             let hypotheses = cfg.hypotheses();

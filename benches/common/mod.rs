@@ -100,3 +100,29 @@ pub fn session_config(
     .validate(&Limits::default())
     .expect("a valid bench session")
 }
+
+/// The belief benches' session: 30 desired velocities (0…36 m/s as in the authors'
+/// code; 1…36 m/s with `idm`, which needs v0 > 0), times 30 time gaps 0.5…3 s if
+/// `joint`, of one model or several.
+pub fn belief_config(models: &[wire::HumanModelName], joint: bool) -> Arc<SessionConfig> {
+    let grid = |name, min, max| wire::ParameterGrid {
+        name,
+        min,
+        max,
+        count: 30,
+    };
+    let v_min = if models.contains(&wire::HumanModelName::Idm) {
+        1.0
+    } else {
+        0.0
+    };
+    let mut parameters = vec![grid(wire::ParameterName::DesiredVelocity, v_min, 36.0)];
+    if joint {
+        parameters.push(grid(wire::ParameterName::TimeGap, 0.5, 3.0));
+    }
+    let model = match models {
+        [one] => wire::HumanModels::One(*one),
+        several => wire::HumanModels::Several(several.to_vec()),
+    };
+    session_config(parameters, model, Default::default())
+}

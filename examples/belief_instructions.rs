@@ -1,0 +1,56 @@
+//! Belief updates in a loop, to count their instructions with valgrind: the
+//! `likelihoods+update` case of `benches/belief.rs` (same session, state and
+//! observation), `n` times. A machine-independent measure of the update's work, which
+//! the host's load does not change; `benches/belief_instructions.sh` runs it twice
+//! under callgrind and divides the difference by the number of updates.
+//!
+//! ```text
+//! cargo run --release --example belief_instructions -- features 900 1000
+//! ```
+
+use std::hint::black_box;
+
+#[path = "../benches/common/mod.rs"]
+mod common;
+
+use coax::wire::HumanModelName;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let usage = "usage: belief_instructions features|idm 30|900 UPDATES";
+    let [model, phi, n] = &args[..] else {
+        panic!("{usage}");
+    };
+    let model = match model.as_str() {
+        "features" => HumanModelName::Features,
+        "idm" => HumanModelName::Idm,
+        _ => panic!("{usage}"),
+    };
+    let joint = match phi.as_str() {
+        "30" => false,
+        "900" => true,
+        _ => panic!("{usage}"),
+    };
+    let n: usize = n.parse().expect(usage);
+    let cfg = common::belief_config(&[model], joint);
+    let hypotheses = cfg.hypotheses();
+    let state = common::belief_state();
+    let mut log_lik = Vec::with_capacity(hypotheses.len());
+    let mut check = 0.0;
+    for _ in 0..n {
+        let mut belief = cfg.prior.clone();
+        cfg.log_likelihoods(
+            &hypotheses,
+            black_box(&state),
+            black_box(0.5),
+            black_box(0.31),
+            &mut log_lik,
+        );
+        belief.update(&log_lik, cfg.mixing).expect("possible");
+        check += belief.probs()[0];
+    }
+    println!(
+        "{n} updates of {} hypotheses, Σ b[0] = {check:e}",
+        hypotheses.len()
+    );
+}
