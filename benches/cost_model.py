@@ -29,8 +29,9 @@ WHY = {
     "the first stages, below the beam, grow as |U^R|²",
     ("scaling_dp", "hold"): "every expansion and re-evaluated stage is `hold` steps",
     ("scaling_dp", "Phi"): "the search follows ≤ 8 and tracks ≤ 12 hypotheses "
-    "(plus the feasibility-only ones); the exact re-evaluation steps every branch "
-    "over all |Φ| tracked rows, up to |Φ| branches: 1 per branch, up to 2",
+    "(plus the feasibility-only ones); the exact re-evaluation calls the model's "
+    "likelihood kernel over all |Φ| once per member group, up to |Φ| groups: 1 per "
+    "group (less where the kernel factors), up to 2",
     ("scaling_dp", "vehicles"): "per branch step c_v·V² (each vehicle finds its "
     "leader) beside |U^H| utilities per row: flat while the rows dominate, 2 beyond",
     ("scaling_dp", "threads"): "−1 if a stage's expansions split evenly over the "
