@@ -71,20 +71,6 @@ pub fn dot_in_lanes(a: &[f64], b: &[f64]) -> f64 {
     sum
 }
 
-/// `out[j] = Σ_k row_k·columns[k·L + j]` for `L = out.len()`: the dot products of
-/// `row` with every column of a `|row| × L` matrix stored row by row, summed in
-/// order of `k`. The lanes run over `j`, so for many columns the loop vectorises with
-/// no horizontal sum, where [`dot_in_lanes`] per column would take one.
-#[inline(always)]
-pub fn dots_by_columns(row: &[f64], columns: &[f64], out: &mut [f64]) {
-    out.iter_mut().for_each(|o| *o = 0.0);
-    for (&a, column_k) in row.iter().zip(columns.chunks_exact(out.len())) {
-        for (o, &b) in out.iter_mut().zip(column_k) {
-            *o += a * b;
-        }
-    }
-}
-
 /// Replaces `x` by `exp(x_k − m)`, `m = max_k x_k` ([`exp_taylor_3e16`]), and
 /// returns `m`: a row of exps whose largest term is 1.
 #[inline(always)]
@@ -166,21 +152,6 @@ mod tests {
         geometric_fill(q, &g, &mut out);
         for (j, o) in out.iter().enumerate() {
             assert!((o - q.powi(j as i32 + 1) * g[j]).abs() <= 1e-15, "{j}");
-        }
-    }
-
-    #[test]
-    fn dots_by_columns_are_the_dot_products_with_each_column() {
-        let row: Vec<f64> = (0..7).map(|k| 0.5 - 0.1 * k as f64).collect();
-        // 7 × 5, stored row by row: column j holds (j + 1)·(k + 1).
-        let m: Vec<f64> = (0..7)
-            .flat_map(|k| (0..5).map(move |j| ((j + 1) * (k + 1)) as f64))
-            .collect();
-        let mut out = vec![f64::NAN; 5];
-        dots_by_columns(&row, &m, &mut out);
-        for (j, o) in out.iter().enumerate() {
-            let column: Vec<f64> = (0..7).map(|k| m[k * 5 + j]).collect();
-            assert_eq!(*o, row.iter().zip(&column).fold(0.0, |s, (a, b)| s + a * b));
         }
     }
 

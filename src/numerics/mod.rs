@@ -23,8 +23,8 @@ pub use dispatch::{VectorKernel, VectorWidth};
 pub use exp::{exp_signed, exp_table_1e11, exp_taylor_3e16, EXP_TAYLOR_FLOOR};
 pub use gaussian_on_grid::GaussianOnGrid;
 pub use lanes::{
-    dot_in_lanes, dots_by_columns, exp_shifted_by_max, geometric_dot, geometric_fill,
-    max_scaled_in_lanes, sum_in_lanes, LANES,
+    dot_in_lanes, exp_shifted_by_max, geometric_dot, geometric_fill, max_scaled_in_lanes,
+    sum_in_lanes, LANES,
 };
 pub use ln::{ln_in_place, ln_normal};
 pub use log_sum_exp::{

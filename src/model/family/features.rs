@@ -14,8 +14,8 @@ use crate::model::human::{FeatureWeights, HumanModel, HumanParams, ResponseConte
 use crate::model::hypothesis::Param;
 use crate::model::likelihood::{Job, LikelihoodScratch};
 use crate::numerics::{
-    dot_in_lanes, dots_by_columns, exp_shifted_by_max, exp_signed, exp_taylor_3e16, geometric_dot,
-    ln_in_place, log_sum_exp_in_place, GaussianOnGrid,
+    dot_in_lanes, exp_shifted_by_max, exp_signed, exp_taylor_3e16, geometric_dot, ln_in_place,
+    log_sum_exp_in_place, GaussianOnGrid,
 };
 
 /// The `features` family.
@@ -314,8 +314,6 @@ fn factored(
     let n = scratch.table.actions().len();
     let mut row = std::mem::take(&mut scratch.speed_rows);
     let mut leader_rows = std::mem::take(&mut scratch.leader_rows);
-    let mut columns = std::mem::take(&mut scratch.leader_columns);
-    let mut dots = std::mem::take(&mut scratch.dots);
     let mut shaped = std::mem::take(&mut scratch.shaped_leader_rows);
     let mut leader_offsets = std::mem::take(&mut scratch.leader_offsets);
     let mut shape = std::mem::take(&mut scratch.shape);
@@ -337,17 +335,6 @@ fn factored(
         leader_rows.extend(scratch.rewards.iter().map(|&b| beta * b));
         let m = exp_shifted_by_max(&mut leader_rows[start..]);
         leader_offsets.push(beta * observed.leader_reward(w, p) - m);
-    }
-
-    // With many leaders, each speed row meets all of them in one pass down the leader
-    // rows transposed (`columns[k·L + j] = B_j[k]`), the lanes over the leaders; with
-    // few, one lane-summed dot product per leader.
-    let by_columns = f.leaders >= 4;
-    columns.clear();
-    if by_columns {
-        columns.extend((0..n).flat_map(|k| leader_rows[k..].iter().step_by(n).copied()));
-        dots.clear();
-        dots.resize(f.leaders, 0.0);
     }
 
     // v'(ũ_k) = v + ũ_k·dt is a uniform grid unless the human stops within the step
@@ -433,16 +420,9 @@ fn factored(
             exp_shifted_by_max(&mut row)
         });
         let speed_offset = speed_term(observed.v_next, p) - m;
-        if by_columns {
-            dots_by_columns(&row, &columns, &mut dots);
-            for (j, &sum) in dots.iter().enumerate() {
-                finish(f.hypothesis(i, j), speed_offset + leader_offsets[j], sum);
-            }
-        } else {
-            for (j, b) in leader_rows.chunks_exact(n).enumerate() {
-                let sum = dot_in_lanes(&row, b);
-                finish(f.hypothesis(i, j), speed_offset + leader_offsets[j], sum);
-            }
+        for (j, b) in leader_rows.chunks_exact(n).enumerate() {
+            let sum = dot_in_lanes(&row, b);
+            finish(f.hypothesis(i, j), speed_offset + leader_offsets[j], sum);
         }
     }
     ln_in_place(out);
@@ -456,8 +436,6 @@ fn factored(
     }
     scratch.speed_rows = row;
     scratch.leader_rows = leader_rows;
-    scratch.leader_columns = columns;
-    scratch.dots = dots;
     scratch.shaped_leader_rows = shaped;
     scratch.leader_offsets = leader_offsets;
     scratch.shape = shape;

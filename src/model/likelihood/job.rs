@@ -21,10 +21,6 @@ pub struct LikelihoodScratch {
     pub(in crate::model) leader_rows: Vec<f64>,
     pub(in crate::model) shaped_leader_rows: Vec<f64>,
     pub(in crate::model) leader_offsets: Vec<f64>,
-    /// The `B_L` rows transposed (`[k·L + j]`), and one speed's dot products with
-    /// each, when there are many leaders.
-    pub(in crate::model) leader_columns: Vec<f64>,
-    pub(in crate::model) dots: Vec<f64>,
     /// `G_j` of a [`crate::numerics::GaussianOnGrid`].
     pub(in crate::model) shape: Vec<f64>,
     /// Per Gaussian peak: its grid index, its `d`, its `q`.
