@@ -25,18 +25,9 @@ use std::sync::Arc;
 
 mod common;
 
-use coax::model::{Belief, Observation, Session};
+use coax::model::{Belief, Session};
 use coax::wire;
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
-
-fn observation(step: u64) -> Observation {
-    Observation {
-        step,
-        state: common::belief_state(),
-        robot_action: 0.5,
-        human_action: 0.31,
-    }
-}
 
 fn bench_belief_update(c: &mut Criterion) {
     let mut group = c.benchmark_group("belief_update");
@@ -51,12 +42,18 @@ fn bench_belief_update(c: &mut Criterion) {
             let n = cfg.space.len();
             let id = format!("{name}/phi={n}");
             let hypotheses = cfg.hypotheses();
-            let o = observation(1);
+            let o = common::belief_observation(1);
 
             // The answer, computed once outside the timed loops.
             let mut expected = cfg.prior.clone();
             let mut log_lik = Vec::with_capacity(n);
-            cfg.log_likelihoods(&hypotheses, &o.state, 0.5, 0.31, &mut log_lik);
+            cfg.log_likelihoods(
+                &hypotheses,
+                &o.state,
+                o.robot_action,
+                o.human_action,
+                &mut log_lik,
+            );
             expected.update(&log_lik, cfg.mixing).expect("possible");
             let mut fresh = Session::new(Arc::clone(&cfg));
             let expected_jsd = fresh.observe(std::slice::from_ref(&o)).unwrap().jsd_step;

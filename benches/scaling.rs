@@ -30,7 +30,7 @@ use coax::planner::{
 };
 use coax::wire;
 use coax::Limits;
-use common::{after_passive_observation, belief_state, car};
+use common::{after_passive_observation, car};
 use criterion::{
     criterion_group, criterion_main, BatchSize, BenchmarkGroup, BenchmarkId, Criterion,
     SamplingMode, Throughput,
@@ -287,7 +287,7 @@ fn belief_config(model: wire::HumanModelName, time_gaps: u64) -> Arc<SessionConf
 
 fn belief_scaling(c: &mut Criterion) {
     let mut group = c.benchmark_group("belief_scaling");
-    let state = belief_state();
+    let o = common::belief_observation(1);
     for (name, model) in [
         ("features", wire::HumanModelName::Features),
         ("idm", wire::HumanModelName::Idm),
@@ -299,7 +299,13 @@ fn belief_scaling(c: &mut Criterion) {
             let exps = n * cfg.human.actions.len();
             let mut log_lik = Vec::with_capacity(n);
             let mut expected = cfg.prior.clone();
-            cfg.log_likelihoods(&hypotheses, &state, 0.5, 0.31, &mut log_lik);
+            cfg.log_likelihoods(
+                &hypotheses,
+                &o.state,
+                o.robot_action,
+                o.human_action,
+                &mut log_lik,
+            );
             expected.update(&log_lik, cfg.mixing).unwrap();
             record(format!(
                 r#"{{"group":"belief_scaling","model":"{name}","phi":{n},"exps":{exps}}}"#
@@ -311,9 +317,9 @@ fn belief_scaling(c: &mut Criterion) {
                     |belief: &mut Belief| {
                         cfg.log_likelihoods(
                             &hypotheses,
-                            black_box(&state),
-                            black_box(0.5),
-                            black_box(0.31),
+                            black_box(&o.state),
+                            black_box(o.robot_action),
+                            black_box(o.human_action),
                             &mut log_lik,
                         );
                         belief.update(&log_lik, cfg.mixing).unwrap();

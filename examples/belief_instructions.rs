@@ -34,16 +34,16 @@ fn main() {
     let n: usize = n.parse().expect(usage);
     let cfg = common::belief_config(&[model], joint);
     let hypotheses = cfg.hypotheses();
-    let state = common::belief_state();
+    let o = common::belief_observation(1);
     let mut log_lik = Vec::with_capacity(hypotheses.len());
     let mut check = 0.0;
     for _ in 0..n {
         let mut belief = cfg.prior.clone();
         cfg.log_likelihoods(
             &hypotheses,
-            black_box(&state),
-            black_box(0.5),
-            black_box(0.31),
+            black_box(&o.state),
+            black_box(o.robot_action),
+            black_box(o.human_action),
             &mut log_lik,
         );
         belief.update(&log_lik, cfg.mixing).expect("possible");

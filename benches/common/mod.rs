@@ -126,3 +126,14 @@ pub fn belief_config(models: &[wire::HumanModelName], joint: bool) -> Arc<Sessio
     };
     session_config(parameters, model, Default::default())
 }
+
+/// The belief benches' observation: `u_R` = 0.5, `u_H` = 0.31 m/s² in
+/// [`belief_state`], as step `step`.
+pub fn belief_observation(step: u64) -> Observation {
+    Observation {
+        step,
+        state: belief_state(),
+        robot_action: 0.5,
+        human_action: 0.31,
+    }
+}
