@@ -47,14 +47,7 @@ fn bench_belief_update(c: &mut Criterion) {
             // The answer, computed once outside the timed loops.
             let mut expected = cfg.prior.clone();
             let mut log_lik = Vec::with_capacity(n);
-            cfg.log_likelihoods(
-                &hypotheses,
-                &o.state,
-                o.robot_action,
-                o.human_action,
-                &mut log_lik,
-            );
-            expected.update(&log_lik, cfg.mixing).expect("possible");
+            common::likelihoods_and_update(&cfg, &hypotheses, &o, &mut log_lik, &mut expected);
             let mut fresh = Session::new(Arc::clone(&cfg));
             let expected_jsd = fresh.observe(std::slice::from_ref(&o)).unwrap().jsd_step;
             assert_eq!(fresh.belief(), &expected);
@@ -63,14 +56,7 @@ fn bench_belief_update(c: &mut Criterion) {
                 b.iter_batched_ref(
                     || cfg.prior.clone(),
                     |belief: &mut Belief| {
-                        cfg.log_likelihoods(
-                            &hypotheses,
-                            black_box(&o.state),
-                            black_box(o.robot_action),
-                            black_box(o.human_action),
-                            &mut log_lik,
-                        );
-                        belief.update(&log_lik, cfg.mixing).expect("possible");
+                        common::likelihoods_and_update(&cfg, &hypotheses, &o, &mut log_lik, belief);
                         assert_eq!(belief.probs(), expected.probs());
                     },
                     BatchSize::SmallInput,

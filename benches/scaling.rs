@@ -299,14 +299,7 @@ fn belief_scaling(c: &mut Criterion) {
             let exps = n * cfg.human.actions.len();
             let mut log_lik = Vec::with_capacity(n);
             let mut expected = cfg.prior.clone();
-            cfg.log_likelihoods(
-                &hypotheses,
-                &o.state,
-                o.robot_action,
-                o.human_action,
-                &mut log_lik,
-            );
-            expected.update(&log_lik, cfg.mixing).unwrap();
+            common::likelihoods_and_update(&cfg, &hypotheses, &o, &mut log_lik, &mut expected);
             record(format!(
                 r#"{{"group":"belief_scaling","model":"{name}","phi":{n},"exps":{exps}}}"#
             ));
@@ -315,14 +308,7 @@ fn belief_scaling(c: &mut Criterion) {
                 b.iter_batched_ref(
                     || cfg.prior.clone(),
                     |belief: &mut Belief| {
-                        cfg.log_likelihoods(
-                            &hypotheses,
-                            black_box(&o.state),
-                            black_box(o.robot_action),
-                            black_box(o.human_action),
-                            &mut log_lik,
-                        );
-                        belief.update(&log_lik, cfg.mixing).unwrap();
+                        common::likelihoods_and_update(&cfg, &hypotheses, &o, &mut log_lik, belief);
                         assert_eq!(belief.probs(), expected.probs());
                     },
                     BatchSize::SmallInput,

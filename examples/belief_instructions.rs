@@ -8,8 +8,6 @@
 //! cargo run --release --example belief_instructions -- features 900 1000
 //! ```
 
-use std::hint::black_box;
-
 #[path = "../benches/common/mod.rs"]
 mod common;
 
@@ -39,14 +37,7 @@ fn main() {
     let mut check = 0.0;
     for _ in 0..n {
         let mut belief = cfg.prior.clone();
-        cfg.log_likelihoods(
-            &hypotheses,
-            black_box(&o.state),
-            black_box(o.robot_action),
-            black_box(o.human_action),
-            &mut log_lik,
-        );
-        belief.update(&log_lik, cfg.mixing).expect("possible");
+        common::likelihoods_and_update(&cfg, &hypotheses, &o, &mut log_lik, &mut belief);
         check += belief.probs()[0];
     }
     println!(

@@ -7,10 +7,13 @@
 // Each bench uses some of these.
 #![allow(dead_code)]
 
+use std::hint::black_box;
 use std::sync::Arc;
 
 use coax::model::dynamics::idm_acceleration_in;
-use coax::model::{transition, Belief, IdmParams, Observation, Role, Session, SessionConfig};
+use coax::model::{
+    transition, Belief, HumanParams, IdmParams, Observation, Role, Session, SessionConfig,
+};
 use coax::model::{State, Vehicle};
 use coax::wire;
 use coax::Limits;
@@ -136,4 +139,28 @@ pub fn belief_observation(step: u64) -> Observation {
         robot_action: 0.5,
         human_action: 0.31,
     }
+}
+
+/// The belief benches' `likelihoods+update` case, stated once for the benches that
+/// time it and the example that counts its instructions: `cfg`'s log-likelihoods of
+/// observation `o` under `hypotheses` (into `log_lik`), then `belief` updated with
+/// them. The observation goes through `black_box`, so that a timed loop cannot hoist
+/// the likelihoods out of it.
+pub fn likelihoods_and_update(
+    cfg: &SessionConfig,
+    hypotheses: &[HumanParams],
+    o: &Observation,
+    log_lik: &mut Vec<f64>,
+    belief: &mut Belief,
+) {
+    cfg.log_likelihoods(
+        hypotheses,
+        black_box(&o.state),
+        black_box(o.robot_action),
+        black_box(o.human_action),
+        log_lik,
+    );
+    belief
+        .update(log_lik, cfg.mixing)
+        .expect("an observation the hypotheses allow");
 }
