@@ -4,7 +4,6 @@
 
 use std::convert::Infallible;
 use std::sync::Arc;
-use std::time::Duration;
 
 use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
 use futures_util::Stream;
@@ -19,8 +18,6 @@ pub(crate) struct Watch {
     pub id: SessionId,
     pub hub: Arc<Hub>,
     pub store: Arc<dyn SessionStore>,
-    /// How often to check that the session has not expired.
-    pub expiry_check: Duration,
     pub stopping: tokio::sync::watch::Receiver<bool>,
 }
 
@@ -33,10 +30,9 @@ pub(crate) fn sse(
         (subscription, watch, None::<tokio::time::Interval>, None),
         |(mut sub, mut watch, ticks, wrote)| async move {
             let mut ticks = ticks.unwrap_or_else(|| {
-                let mut t = tokio::time::interval_at(
-                    tokio::time::Instant::now() + watch.expiry_check,
-                    watch.expiry_check,
-                );
+                // How often to check that the session has not expired.
+                let every = watch.hub.expiry_check();
+                let mut t = tokio::time::interval_at(tokio::time::Instant::now() + every, every);
                 t.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
                 t
             });

@@ -61,7 +61,6 @@ pub(crate) async fn events(
         id,
         hub: std::sync::Arc::clone(&state.events),
         store: std::sync::Arc::clone(&state.store),
-        expiry_check: state.events.expiry_check(),
         stopping: state.stopping.subscribe(),
     };
     let mut response = sse(subscription, watch).into_response();
