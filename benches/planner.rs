@@ -35,6 +35,7 @@ fn config_of(joint: bool, v_min: f64, model: wire::HumanModels) -> Arc<SessionCo
         min: v_min,
         max: 36.0,
         count: 30,
+        scale: Default::default(),
     }];
     if joint {
         parameters.push(wire::ParameterGrid {
@@ -42,6 +43,7 @@ fn config_of(joint: bool, v_min: f64, model: wire::HumanModels) -> Arc<SessionCo
             min: 0.5,
             max: 3.4,
             count: 30,
+            scale: Default::default(),
         });
     }
     common::session_config(parameters, model, Default::default())
@@ -113,6 +115,7 @@ fn bench_case(
         config,
         hypotheses: &hypotheses,
         belief,
+        evidence_weight: 1.0,
         state,
         spec,
     };
@@ -254,6 +257,7 @@ fn band(c: &mut Criterion) {
         config: &config,
         hypotheses: &hypotheses,
         belief: &belief,
+        evidence_weight: 1.0,
         state: &state,
         spec,
     };

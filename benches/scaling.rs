@@ -79,6 +79,7 @@ fn planner_config(hypotheses: u64, robot_actions: u64) -> Arc<SessionConfig> {
         min: 0.0,
         max: 36.0,
         count: hypotheses,
+        scale: Default::default(),
     }];
     let robot = wire::RobotConfig {
         actions: wire::ActionGrid {
@@ -147,6 +148,7 @@ fn bench_plan(
         config: &config,
         hypotheses: &hypotheses,
         belief: &belief,
+        evidence_weight: 1.0,
         state: &state,
         spec: &spec,
     };
@@ -269,6 +271,7 @@ fn belief_config(model: wire::HumanModelName, time_gaps: u64) -> Arc<SessionConf
         min: v_min,
         max: 36.0,
         count: 30,
+        scale: Default::default(),
     }];
     if time_gaps > 1 {
         parameters.push(wire::ParameterGrid {
@@ -276,6 +279,7 @@ fn belief_config(model: wire::HumanModelName, time_gaps: u64) -> Arc<SessionConf
             min: 0.5,
             max: 3.0,
             count: time_gaps,
+            scale: Default::default(),
         });
     }
     common::session_config(

@@ -34,7 +34,7 @@ impl Default for Limits {
     fn default() -> Self {
         Self {
             max_hypotheses: 4096,
-            max_parameters: 2,
+            max_parameters: 4,
             max_actions: 101,
             max_vehicles: 64,
             max_batch: 1000,

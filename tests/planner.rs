@@ -98,6 +98,7 @@ fn every_plan_of_the_probe_vectors_has_the_independent_info_gain() {
             config: &config,
             hypotheses: &hyps,
             belief: &config.prior,
+            evidence_weight: 1.0,
             state: &state,
             spec: &spec,
         };
@@ -130,6 +131,7 @@ fn both_solvers_return_the_best_plan_of_the_probe_vectors() {
                 config: &config,
                 hypotheses: &hyps,
                 belief: &config.prior,
+                evidence_weight: 1.0,
                 state: &state,
                 spec: &spec,
             };
@@ -190,6 +192,7 @@ fn random_instance(seed: u64) -> Instance {
         min,
         max,
         count,
+        scale: Default::default(),
     };
     let mut parameters = vec![grid(
         wire::ParameterName::DesiredVelocity,
@@ -229,6 +232,7 @@ fn random_instance(seed: u64) -> Instance {
         belief: wire::BeliefConfig {
             prior: wire::Prior::Named(wire::PriorName::Uniform),
             mixing: if rng.below(2) == 0 { 0.0 } else { 0.01 },
+            ..Default::default()
         },
     };
     let mut config = config;
@@ -272,6 +276,7 @@ impl Instance {
             config: &self.config,
             hypotheses: &self.hypotheses,
             belief: &self.config.prior,
+            evidence_weight: 1.0,
             state: &self.state,
             spec,
         }
@@ -602,6 +607,7 @@ fn the_joint_30_by_30_grid_with_a_uniform_belief_fits_the_default_work_budget() 
         min,
         max,
         count: 30,
+        scale: Default::default(),
     };
     let config = wire::SessionConfig {
         dt: 0.1,
@@ -629,6 +635,7 @@ fn the_joint_30_by_30_grid_with_a_uniform_belief_fits_the_default_work_budget() 
         config: &config,
         hypotheses: &hypotheses,
         belief: &belief,
+        evidence_weight: 1.0,
         state: &state,
         spec: &spec,
     };
@@ -646,6 +653,7 @@ fn scenario_one_after_passive_observation() -> (Arc<SessionConfig>, Belief, Stat
         min: 0.0,
         max: 36.0,
         count: 30,
+        scale: Default::default(),
     }];
     let config = common::session_config(parameters, Default::default(), Default::default());
     let (belief, state) = common::after_passive_observation(&config, common::planner_state());
@@ -666,6 +674,7 @@ fn in_scenario_one_the_probe_plan_accelerates_away_and_gains_clearly_more_than_b
         config: &config,
         hypotheses: &hypotheses,
         belief: &belief,
+        evidence_weight: 1.0,
         state: &state,
         spec: &spec,
     };

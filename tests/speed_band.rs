@@ -98,6 +98,7 @@ fn the_band_allows_exactly_the_plans_of_the_independent_vectors() {
             config: &config,
             hypotheses: &hyps,
             belief: &config.prior,
+            evidence_weight: 1.0,
             state: &state,
             spec: &spec,
         };
@@ -125,6 +126,7 @@ fn both_solvers_return_the_best_feasible_probe_of_the_vectors() {
                 config: &config,
                 hypotheses: &hyps,
                 belief: &config.prior,
+                evidence_weight: 1.0,
                 state: &state,
                 spec: &spec,
             };
@@ -159,6 +161,7 @@ fn a_plan_requests_band_overrides_the_sessions() {
         config: &config,
         hypotheses: &hyps,
         belief: &config.prior,
+        evidence_weight: 1.0,
         state: &state,
         spec: &open,
     };
@@ -224,6 +227,7 @@ fn no_solver_and_no_mode_takes_the_robot_out_of_its_band() {
                     config: &config,
                     hypotheses: &hyps,
                     belief: &config.prior,
+                    evidence_weight: 1.0,
                     state: &state,
                     spec: &spec,
                 };
@@ -252,6 +256,7 @@ fn a_robot_outside_its_band_gets_a_plan_that_brings_it_back() {
                 config: &config,
                 hypotheses: &hyps,
                 belief: &config.prior,
+                evidence_weight: 1.0,
                 state: &state,
                 spec: &spec,
             };
@@ -287,6 +292,7 @@ fn when_the_band_allows_no_plan_the_answer_says_so() {
             config: &config,
             hypotheses: &hyps,
             belief: &config.prior,
+            evidence_weight: 1.0,
             state: &state,
             spec: &spec,
         };

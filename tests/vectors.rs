@@ -81,7 +81,11 @@ fn beliefs_over_several_models_match_the_independent_vectors() {
 fn check(vectors: &BeliefVectors) {
     let limits = Limits::default();
     for (si, vs) in vectors.sessions.iter().enumerate() {
-        let config = vs.config.validate(&limits).expect("vector config is valid");
+        // These vectors follow the paper's recursion (docs/model.md §4.1), which a
+        // session asks for with `independent` evidence; the default tempers it (§4.6).
+        let mut wire_config = vs.config.clone();
+        wire_config.belief.evidence = coax::wire::EvidenceCounting::Independent;
+        let config = wire_config.validate(&limits).expect("vector config is valid");
         let names: Vec<&str> = config.space.axes().iter().map(|a| a.param.name()).collect();
         let mut session = Session::new(Arc::clone(&config));
         for (k, step) in vs.steps.iter().enumerate() {
@@ -106,7 +110,7 @@ fn check(vectors: &BeliefVectors) {
                 outcome.jsd_step,
                 step.expected.jsd_step,
             );
-            let estimate = coax::server::estimate(&session);
+            let estimate = coax::wire::Estimate::of(&session);
             let want = &step.expected.estimate;
             for name in &names {
                 assert_close(

@@ -113,6 +113,7 @@ pub fn belief_config(models: &[wire::HumanModelName], joint: bool) -> Arc<Sessio
         min,
         max,
         count: 30,
+        scale: Default::default(),
     };
     let v_min = if models.contains(&wire::HumanModelName::Idm) {
         1.0

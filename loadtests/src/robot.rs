@@ -68,6 +68,7 @@ impl FleetPlan {
                 min: 0.0,
                 max: 36.0,
                 count: self.hypotheses,
+                scale: Default::default(),
             }],
             human: Default::default(),
             robot: Default::default(),

@@ -145,7 +145,6 @@ mod tests {
             families: vec![ModelFamily::Features, ModelFamily::Idm],
             weights: w,
             params: HumanParams::default(),
-            rationality: 1.0,
             actions: Grid::new(-4.0, 2.0, 25).unwrap(),
         };
         for family in [ModelFamily::Features, ModelFamily::Idm] {

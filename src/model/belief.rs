@@ -91,6 +91,18 @@ impl Belief {
     /// storage between the two passes; a hypothesis that is ruled out (b = 0 or a
     /// non-finite likelihood) holds −∞ there, whose `exp` is the 0 it gets.
     pub fn update(&mut self, log_lik: &[f64], mixing: f64) -> Result<(), BeliefError> {
+        self.update_weighted(log_lik, 1.0, mixing)
+    }
+
+    /// [`Belief::update`] with the evidence counted at `weight` η ∈ (0, 1]
+    /// (`docs/model.md` §4.6): `log b̃(φ) = log b(φ) + η·log p(u_H | s, u_R, φ)`. η = 1
+    /// is [`Belief::update`], bit for bit.
+    pub fn update_weighted(
+        &mut self,
+        log_lik: &[f64],
+        weight: f64,
+        mixing: f64,
+    ) -> Result<(), BeliefError> {
         debug_assert_eq!(log_lik.len(), self.probs.len());
         let possible = |b: f64, l: f64| b > 0.0 && l.is_finite();
         if !self
@@ -106,6 +118,7 @@ impl Belief {
         VectorWidth::run_widest(Posterior {
             probs: &mut self.probs,
             log_lik,
+            weight,
             mixing,
         });
         Ok(())
@@ -175,6 +188,7 @@ pub fn jsd(a: &[f64], b: &[f64]) -> f64 {
 struct Posterior<'a> {
     probs: &'a mut [f64],
     log_lik: &'a [f64],
+    weight: f64,
     mixing: f64,
 }
 
@@ -186,6 +200,7 @@ impl VectorKernel for Posterior<'_> {
         let Posterior {
             probs,
             log_lik,
+            weight,
             mixing,
         } = self;
         // The belief's storage holds log b̃ between the passes. The logarithms in one
@@ -195,7 +210,7 @@ impl VectorKernel for Posterior<'_> {
         for (b, &l) in probs.iter_mut().zip(log_lik) {
             // ln b > −∞ ⇔ b > 0; ln of a negative or NaN b is NaN, excluded too.
             *b = if *b > f64::NEG_INFINITY && l.is_finite() {
-                *b + l
+                *b + weight * l
             } else {
                 f64::NEG_INFINITY
             };
@@ -330,6 +345,7 @@ mod tests {
                 width.run(Posterior {
                     probs: &mut probs,
                     log_lik: &log_lik,
+                    weight: 1.0,
                     mixing: 0.01,
                 });
                 probs.iter().map(|p| p.to_bits()).collect()

@@ -1,14 +1,17 @@
-//! Uniform grids of scalar values (`docs/model.md` §1.2).
+//! Grids of scalar values, uniform or log-spaced (`docs/model.md` §1.2).
 
-/// A uniform grid `min + k·(max − min)/(count − 1)`, `k = 0..count−1`.
+/// A grid of `count` values from `min` to `max`: uniform, `min + k·(max − min)/(count − 1)`,
+/// or log-spaced, `min·(max/min)^(k/(count − 1))`, `k = 0..count−1`.
 ///
-/// Requirements (checked by [`Grid::new`]): `min` and `max` finite, `min ≤ max`,
-/// `count ≥ 1`. With `count = 1` the grid is the single value `min`.
+/// Requirements (checked by [`Grid::new`] and [`Grid::log_spaced`]): `min` and `max`
+/// finite, `min ≤ max`, `count ≥ 1`, and `min > 0` when log-spaced. With `count = 1`
+/// the grid is the single value `min`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Grid {
     min: f64,
     max: f64,
     count: usize,
+    log: bool,
 }
 
 /// Why a grid was refused.
@@ -23,6 +26,9 @@ pub enum GridError {
     /// `min > max`.
     #[error("min must not exceed max")]
     Reversed,
+    /// A log-spaced grid with `min ≤ 0`.
+    #[error("a log-spaced grid needs min > 0")]
+    LogOfNonPositive,
 }
 
 impl Grid {
@@ -38,7 +44,30 @@ impl Grid {
         if min > max {
             return Err(GridError::Reversed);
         }
-        Ok(Self { min, max, count })
+        Ok(Self {
+            min,
+            max,
+            count,
+            log: false,
+        })
+    }
+
+    /// The log-spaced grid of `count` values from `min` to `max`: [`Grid::new`]'s
+    /// checks, and `min > 0`.
+    pub fn log_spaced(min: f64, max: f64, count: usize) -> Result<Self, GridError> {
+        let linear = Self::new(min, max, count)?;
+        if min <= 0.0 {
+            return Err(GridError::LogOfNonPositive);
+        }
+        Ok(Self {
+            log: true,
+            ..linear
+        })
+    }
+
+    /// Whether the values are log-spaced (else uniform).
+    pub const fn is_log(&self) -> bool {
+        self.log
     }
 
     /// A grid written in the source, such as a default: [`Grid::new`]'s checks, made
@@ -50,7 +79,12 @@ impl Grid {
             "min and max must be finite"
         );
         assert!(min <= max, "min must not exceed max");
-        Self { min, max, count }
+        Self {
+            min,
+            max,
+            count,
+            log: false,
+        }
     }
 
     /// The lower end, the first value.
@@ -74,14 +108,56 @@ impl Grid {
         false
     }
 
-    /// The k-th value, `min + k·(max − min)/(count − 1)`.
+    /// The k-th value: `min + k·(max − min)/(count − 1)`, or log-spaced
+    /// `min·(max/min)^(k/(count − 1))` with both ends exact.
     pub fn value(&self, k: usize) -> f64 {
         debug_assert!(k < self.count);
         if self.count == 1 {
             self.min
+        } else if self.log {
+            if k + 1 == self.count {
+                self.max
+            } else {
+                self.min * (self.max / self.min).powf(k as f64 / (self.count - 1) as f64)
+            }
         } else {
             self.min + k as f64 * (self.max - self.min) / (self.count - 1) as f64
         }
+    }
+
+    /// The cell of the k-th value, `(lower, upper)`: from the midpoint with the value
+    /// before it to the midpoint with the value after it (geometric midpoints on a
+    /// log-spaced grid); the end cells reach as far past the ends, half a step, and a
+    /// uniform grid's lowest cell is cut at `floor` (`docs/model.md` §4.4). With one
+    /// value the cell is that value alone.
+    pub fn cell(&self, k: usize, floor: f64) -> (f64, f64) {
+        debug_assert!(k < self.count);
+        if self.count == 1 {
+            return (self.min, self.min);
+        }
+        let mid = |a: f64, b: f64| if self.log { (a * b).sqrt() } else { 0.5 * (a + b) };
+        let v = self.value(k);
+        let lower = if k == 0 {
+            let next = self.value(1);
+            if self.log {
+                v * (v / next).sqrt()
+            } else {
+                (v - 0.5 * (next - v)).max(floor)
+            }
+        } else {
+            mid(self.value(k - 1), v)
+        };
+        let upper = if k + 1 == self.count {
+            let prev = self.value(k - 1);
+            if self.log {
+                v * (v / prev).sqrt()
+            } else {
+                v + 0.5 * (v - prev)
+            }
+        } else {
+            mid(v, self.value(k + 1))
+        };
+        (lower, upper)
     }
 
     /// Every value in order, [`Grid::value`] of `0 … count − 1`.

@@ -29,6 +29,9 @@ pub struct HumanParams {
     pub delta: f64,
     /// IDM b_max, m/s².
     pub b_max: f64,
+    /// The Boltzmann rationality β > 0 of `docs/model.md` §3.3: estimable like the
+    /// other fields, so each hypothesis carries its own.
+    pub rationality: f64,
 }
 
 impl Default for HumanParams {
@@ -52,6 +55,7 @@ impl HumanParams {
         b: IdmParams::PAPER.b,
         delta: IdmParams::PAPER.delta,
         b_max: IdmParams::PAPER.b_max,
+        rationality: HumanModel::DEFAULT_RATIONALITY,
     };
 
     /// These parameters as an IDM driver: v0 = V, T = T_h, s0 = s0_h.
@@ -137,8 +141,8 @@ pub enum ModelFamily {
     Idm,
 }
 
-/// The human model of a session: the families it considers, fixed parameters,
-/// rationality β and the action grid U^H.
+/// The human model of a session: the families it considers, the fixed parameters
+/// (rationality β among them) and the action grid U^H.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HumanModel {
     /// The listed model families, distinct and non-empty, in Φ's (model-major) order.
@@ -148,8 +152,6 @@ pub struct HumanModel {
     /// The fields that are not estimated keep these values; `family` is the first
     /// listed one.
     pub params: HumanParams,
-    /// β > 0.
-    pub rationality: f64,
     /// U^H, m/s².
     pub actions: Grid,
 }
@@ -263,7 +265,6 @@ mod tests {
                 family,
                 ..HumanParams::default()
             },
-            rationality: 1.0,
             actions: Grid::new(-4.0, 2.0, 25).unwrap(),
         }
     }

@@ -20,6 +20,8 @@ pub enum Param {
     AMax,
     /// IDM's comfortable deceleration, m/s² (`idm` only).
     B,
+    /// The Boltzmann rationality β (every family; always > 0).
+    Rationality,
 }
 
 impl Param {
@@ -32,6 +34,7 @@ impl Param {
             Param::MinGap => "min_gap",
             Param::AMax => "a_max",
             Param::B => "b",
+            Param::Rationality => "rationality",
         }
     }
 
@@ -44,6 +47,7 @@ impl Param {
             Param::MinGap => p.min_gap,
             Param::AMax => p.a_max,
             Param::B => p.b,
+            Param::Rationality => p.rationality,
         }
     }
 
@@ -56,6 +60,7 @@ impl Param {
             Param::MinGap => &mut p.min_gap,
             Param::AMax => &mut p.a_max,
             Param::B => &mut p.b,
+            Param::Rationality => &mut p.rationality,
         };
         *field = value;
     }

@@ -12,23 +12,28 @@
 pub mod action_table;
 pub mod belief;
 pub mod dynamics;
+pub mod evidence;
 mod family;
 pub mod grid;
 pub mod human;
 pub mod hypothesis;
 pub mod idm;
+pub mod interval;
 pub mod likelihood;
+pub mod predictive;
 mod response;
 pub mod session;
 pub mod speed_band;
 
 pub use action_table::ActionTable;
 pub use belief::{entropy, jsd, Belief, BeliefError};
+pub use evidence::{Evidence, EvidenceCounting, Fit, FitSettings};
 pub use dynamics::{ballistic, transition, transition_into, Role, State, StateError, Vehicle};
 pub use grid::{Grid, GridError};
 pub use human::{FeatureWeights, HumanModel, HumanParams, ModelFamily, ResponseContext};
 pub use hypothesis::{Axis, HypothesisSpace, Param};
 pub use idm::IdmParams;
+pub use interval::Interval;
 pub use likelihood::LikelihoodScratch;
 pub use session::{Observation, ObservationOutcome, Session, SessionConfig, SessionError};
 pub use speed_band::SpeedBand;

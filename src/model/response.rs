@@ -19,7 +19,7 @@ impl HumanModel {
         scratch: &mut [f64],
     ) -> f64 {
         self.rewards_on_grid(ctx, p, scratch);
-        let beta = self.rationality;
+        let beta = p.rationality;
         beta * self.reward(ctx, p, u) - log_sum_exp_reference(scratch, beta)
     }
 

@@ -6,11 +6,13 @@ use std::sync::Arc;
 
 use super::belief::{jsd, Belief, BeliefError};
 use super::dynamics::State;
+use super::evidence::{Evidence, EvidenceCounting, Fit, FitSettings};
 use super::grid::Grid;
 use super::human::{HumanModel, HumanParams, ResponseContext};
 use super::hypothesis::HypothesisSpace;
 use super::idm::IdmParams;
 use super::likelihood::LikelihoodScratch;
+use super::predictive::{is_out_of_grid, probability_integral_transform};
 use super::speed_band::SpeedBand;
 
 /// A validated session configuration.
@@ -34,6 +36,12 @@ pub struct SessionConfig {
     pub prior: Belief,
     /// ε ∈ [0, 1).
     pub mixing: f64,
+    /// How an observation's evidence is counted (`docs/model.md` §4.6).
+    pub evidence: EvidenceCounting,
+    /// The credible level of the estimate's intervals, in (0, 1) (`docs/model.md` §4.4).
+    pub level: f64,
+    /// The model-fit test's window and alarm threshold (`docs/model.md` §4.5).
+    pub fit: FitSettings,
 }
 
 impl SessionConfig {
@@ -156,7 +164,7 @@ pub struct LastApplied {
 }
 
 /// The answer to an observation request.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ObservationOutcome {
     /// The step of the last observation of the request.
     pub step: u64,
@@ -164,6 +172,9 @@ pub struct ObservationOutcome {
     pub jsd_step: f64,
     /// How many observations this request applied (0 for a replayed retry).
     pub applied: usize,
+    /// The positions in the batch of the observations whose human action lies
+    /// outside the human action grid's cells: accepted, and reported.
+    pub out_of_grid: Vec<usize>,
 }
 
 /// Why a batch of observations was refused; the session is left unchanged.
@@ -212,6 +223,7 @@ pub struct Session {
     belief: Belief,
     observations: u64,
     last: Option<LastApplied>,
+    evidence: Evidence,
 }
 
 impl Session {
@@ -236,7 +248,34 @@ impl Session {
             belief,
             observations,
             last,
+            evidence: Evidence::default(),
         }
+    }
+
+    /// This session with the stored residual state `evidence` (the window cut to the
+    /// configured length).
+    pub fn with_evidence(mut self, mut evidence: Evidence) -> Self {
+        while evidence.window.len() > self.config.fit.window {
+            evidence.window.pop_front();
+        }
+        self.evidence = evidence;
+        self
+    }
+
+    /// The residual state: what the evidence weight and the fit test are computed from.
+    pub fn evidence(&self) -> &Evidence {
+        &self.evidence
+    }
+
+    /// η, the weight the next observation's evidence gets (`docs/model.md` §4.6); the
+    /// planner's rollouts count their hypothetical observations with it too.
+    pub fn evidence_weight(&self) -> f64 {
+        self.evidence.weight(self.config.evidence)
+    }
+
+    /// The model-fit test over the recent residuals (`docs/model.md` §4.5).
+    pub fn fit(&self) -> Fit {
+        self.evidence.fit(&self.config.fit)
     }
 
     /// The session's configuration.
@@ -300,6 +339,7 @@ impl Session {
                     step: last.step,
                     jsd_step: last.jsd_step,
                     applied: 0,
+                    out_of_grid: Vec::new(),
                 });
             }
             if first.step == last.step {
@@ -326,9 +366,26 @@ impl Session {
         // observation's, so only the belief before that one is kept: for a single
         // observation it is the session's own, and nothing is copied a second time.
         let mut belief = self.belief.clone();
+        let mut evidence = self.evidence.clone();
         let mut before_last: Option<Belief> = None;
         let mut log_lik = Vec::with_capacity(belief.len());
+        let mut out_of_grid = Vec::new();
+        let human = &self.config.human;
         for (index, o) in batch.iter().enumerate() {
+            // The residual under the predictive before this observation (§4.5).
+            let ctx = ResponseContext::new(&o.state, o.robot_action, &self.config.background, self.config.dt);
+            let pit = probability_integral_transform(
+                human,
+                &ctx,
+                &self.hypotheses,
+                belief.probs(),
+                o.human_action,
+            );
+            if is_out_of_grid(human, o.human_action) {
+                evidence.out_of_grid += 1;
+                out_of_grid.push(index);
+            }
+            let weight = evidence.weight(self.config.evidence);
             self.config.log_likelihoods(
                 &self.hypotheses,
                 &o.state,
@@ -340,13 +397,15 @@ impl Session {
                 before_last = Some(belief.clone());
             }
             belief
-                .update(&log_lik, self.config.mixing)
+                .update_weighted(&log_lik, weight, self.config.mixing)
                 .map_err(|source| SessionError::Belief { index, source })?;
+            evidence.record(Evidence::normal_score(pit), self.config.fit.window);
         }
         let before = before_last.as_ref().unwrap_or(&self.belief);
         let jsd_step = jsd(before.probs(), belief.probs());
 
         self.belief = belief;
+        self.evidence = evidence;
         self.observations += batch.len() as u64;
         self.last = Some(LastApplied {
             step: last_step,
@@ -357,6 +416,7 @@ impl Session {
             step: last_step,
             jsd_step,
             applied: batch.len(),
+            out_of_grid,
         })
     }
 }

@@ -7,8 +7,9 @@ use crate::numerics::{
     exp_taylor_3e16, ln_in_place, shifted_sum_exp_in_place, VectorKernel, VectorWidth,
 };
 
-/// `lse[j] = log Σ_k exp(β·r_jk)` of every row `j` of `rows` (`n` utilities each)
-/// with `wanted[j]`, at the widest vector width; `rows` is left as it is (the
+/// `lse[j] = log Σ_k exp(β_j·r_jk)` of every row `j` of `rows` (`n` utilities each)
+/// with `wanted[j]`, `β_j = betas[j]` (each hypothesis's rationality), at the widest
+/// vector width; `rows` is left as it is (the
 /// rollouts take its argmax afterwards), `sums` and `terms` are scratch.
 ///
 /// Each row is copied and summed in place with the branch-free
@@ -19,7 +20,7 @@ pub fn row_log_sums(
     rows: &[f64],
     n: usize,
     wanted: &[bool],
-    beta: f64,
+    betas: &[f64],
     lse: &mut [f64],
     scratch: &mut RowScratch,
 ) {
@@ -29,7 +30,7 @@ pub fn row_log_sums(
         rows,
         n,
         wanted,
-        beta,
+        betas,
         lse,
         terms: &mut scratch.terms,
         sums: &mut scratch.sums,
@@ -48,7 +49,7 @@ struct RowLogSums<'a> {
     rows: &'a [f64],
     n: usize,
     wanted: &'a [bool],
-    beta: f64,
+    betas: &'a [f64],
     lse: &'a mut [f64],
     terms: &'a mut [f64],
     sums: &'a mut [f64],
@@ -61,10 +62,10 @@ impl VectorKernel for RowLogSums<'_> {
     fn run(self) {
         let rows = self.rows.chunks_exact(self.n);
         let each = rows.zip(self.lse.iter_mut()).zip(self.sums.iter_mut());
-        for (((row, l), sum), &wanted) in each.zip(self.wanted) {
+        for ((((row, l), sum), &wanted), &beta) in each.zip(self.wanted).zip(self.betas) {
             if wanted {
                 self.terms.copy_from_slice(row);
-                (*l, *sum) = shifted_sum_exp_in_place(self.terms, self.beta, exp_taylor_3e16);
+                (*l, *sum) = shifted_sum_exp_in_place(self.terms, beta, exp_taylor_3e16);
             } else {
                 *sum = 1.0;
             }
@@ -91,7 +92,8 @@ mod tests {
                 let rows: Vec<f64> = (0..3).flat_map(|_| r[..n].iter().copied()).collect();
                 let wanted = [true, false, true];
                 let mut lse = [f64::NAN; 3];
-                super::row_log_sums(&rows, n, &wanted, beta, &mut lse, &mut Default::default());
+                let betas = [beta; 3];
+                super::row_log_sums(&rows, n, &wanted, &betas, &mut lse, &mut Default::default());
                 let b = crate::numerics::log_sum_exp_reference(&r[..n], beta);
                 for j in [0, 2] {
                     assert!(

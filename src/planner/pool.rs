@@ -208,6 +208,7 @@ mod tests {
                 min: 15.0,
                 max: 30.0,
                 count: 4,
+                scale: Default::default(),
             }],
             human: Default::default(),
             robot: Default::default(),
@@ -236,6 +237,7 @@ mod tests {
             config: &config,
             hypotheses: &hypotheses,
             belief: &config.prior,
+            evidence_weight: 1.0,
             state: &state,
             spec: &spec,
         };

@@ -19,6 +19,7 @@ pub fn predict(input: &PlanInput, params: &HumanParams, actions: &[u16]) -> Vec<
         influence: &[],
         hold: input.spec.hold,
         band: input.speed_band(),
+        evidence_weight: input.evidence_weight,
     };
     let mut cur = RolloutSet::new();
     cur.reset_root(input.state, &followed.prior, &followed.members);

@@ -74,6 +74,7 @@ impl<'a> Problem<'a> {
             influence: self.influence,
             hold: self.input.spec.hold,
             band: self.input.speed_band(),
+            evidence_weight: self.input.evidence_weight,
         }
     }
 

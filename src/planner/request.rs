@@ -111,6 +111,10 @@ pub struct PlanInput<'a> {
     pub hypotheses: &'a [HumanParams],
     /// The current belief b over Φ.
     pub belief: &'a Belief,
+    /// η, the weight the session gives an observation's evidence
+    /// (`docs/model.md` §4.6): the rollouts' updates use it, so that a probe plan is
+    /// scored by what the belief will actually learn (1: the paper's recursion).
+    pub evidence_weight: f64,
     /// The state s to plan from.
     pub state: &'a State,
     /// The validated request.

@@ -51,6 +51,8 @@ pub struct Scenario<'a> {
     pub hold: usize,
     /// Where the plan may take the robot (`docs/model.md` §5).
     pub band: SpeedBand,
+    /// η of the rollouts' belief updates ([`super::PlanInput::evidence_weight`]).
+    pub evidence_weight: f64,
 }
 
 impl Scenario<'_> {
@@ -208,6 +210,8 @@ pub struct StepScratch {
     /// Branch steps taken so far (each steps its `V` vehicles: the `V²` term of the
     /// work budget).
     pub branch_steps: u64,
+    /// Each hypothesis's β, in [`Scenario::params`]' order, for [`row_log_sums`].
+    betas: Vec<f64>,
     /// Set when the plan this thread works for is abandoned ([`Self::stopped`]).
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
@@ -235,13 +239,14 @@ impl StepScratch {
 /// early once `dst` is infeasible.
 pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws: &mut StepScratch) {
     let human = &sc.config.human;
-    let beta = human.rationality;
     let nu = human.actions.len();
     let ns = sc.params.len();
     let nt = sc.tracked;
     let background = &sc.config.background;
     let dt = sc.config.dt;
     ws.ensure(ns, nu);
+    ws.betas.clear();
+    ws.betas.extend(sc.params.iter().map(|p| p.rationality));
 
     dst.len = 0;
     dst.members.clear();
@@ -287,7 +292,7 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
                 rows,
                 nu,
                 &ws.has_row[..nt],
-                beta,
+                &ws.betas[..nt],
                 &mut ws.lse,
                 &mut ws.row_scratch,
             );
@@ -326,7 +331,7 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
             if update && sc.fast {
                 for (j, l) in ws.log_lik[..nt].iter_mut().enumerate() {
                     *l = if probs[j] > 0.0 {
-                        beta * ws.rows[j * nu + q as usize] - ws.lse[j]
+                        sc.params[j].rationality * ws.rows[j * nu + q as usize] - ws.lse[j]
                     } else {
                         f64::NEG_INFINITY
                     };
@@ -359,7 +364,11 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
             if update {
                 // An observation no tracked hypothesis allows leaves the belief as it
                 // was (Belief::update's contract); it cannot happen for u_H = Q(φ*).
-                let _ = slot.belief.update(&ws.log_lik[..nt], sc.config.mixing);
+                let _ = slot.belief.update_weighted(
+                    &ws.log_lik[..nt],
+                    sc.evidence_weight,
+                    sc.config.mixing,
+                );
             }
             slot.start = g0;
             slot.end = g1;

@@ -18,6 +18,11 @@
 //! - `coax_http_request_duration_seconds{method, route, status}`: histogram, s;
 //! - `coax_sessions_live`: gauge, sessions held by the store;
 //! - `coax_belief_updates_total`: counter, observations applied to beliefs;
+//! - `coax_out_of_grid_actions_total`: counter, observed human actions outside the
+//!   human action grid (accepted, answered with a warning);
+//! - `coax_fit_alarms_total`: counter, observation answers whose model-fit test is
+//!   flagged (`estimate.fit.flagged`); `coax_fit_alarms_raised_total`: counter, of
+//!   those the ones that turned a session's flag on, i.e. sessions newly flagged;
 //! - `coax_plans_total`, `coax_plan_compute_seconds_total`, `coax_plans_rejected_total`;
 //! - `coax_plans_running`: gauge, plans the planner is computing now (they share
 //!   its threads, so there may be more than threads); `coax_plans_queued`: gauge,
@@ -160,6 +165,9 @@ pub struct Metrics {
     latencies: LatencyFamily,
     sessions_live: Gauge,
     belief_updates: Counter,
+    out_of_grid: Counter,
+    fit_alarms: Counter,
+    fit_alarms_raised: Counter,
     plans: Counter,
     plan_seconds: Counter<f64, AtomicU64>,
     plans_rejected: Counter,
@@ -212,6 +220,24 @@ impl Default for Metrics {
             "Observations applied to beliefs",
             belief_updates.clone(),
         );
+        let out_of_grid = Counter::default();
+        registry.register(
+            "coax_out_of_grid_actions",
+            "Observed human actions outside the human action grid",
+            out_of_grid.clone(),
+        );
+        let fit_alarms = Counter::default();
+        registry.register(
+            "coax_fit_alarms",
+            "Observation answers whose model-fit test is flagged",
+            fit_alarms.clone(),
+        );
+        let fit_alarms_raised = Counter::default();
+        registry.register(
+            "coax_fit_alarms_raised",
+            "Observation answers that turned a session's model-fit flag on",
+            fit_alarms_raised.clone(),
+        );
         let plans = Counter::default();
         registry.register("coax_plans", "Plans computed", plans.clone());
         let plan_seconds = Counter::<f64, AtomicU64>::default();
@@ -251,6 +277,9 @@ impl Default for Metrics {
             latencies,
             sessions_live,
             belief_updates,
+            out_of_grid,
+            fit_alarms,
+            fit_alarms_raised,
             plans,
             plan_seconds,
             plans_rejected,
@@ -276,6 +305,18 @@ impl Metrics {
     /// Counts `n` observations applied to a belief.
     pub fn record_belief_updates(&self, n: u64) {
         self.belief_updates.inc_by(n);
+    }
+
+    /// Counts an observation answer's out-of-grid actions and its fit flag
+    /// (`raised`: the flag was off before the request).
+    pub fn record_fit(&self, out_of_grid: u64, flagged: bool, raised: bool) {
+        self.out_of_grid.inc_by(out_of_grid);
+        if flagged {
+            self.fit_alarms.inc();
+        }
+        if raised {
+            self.fit_alarms_raised.inc();
+        }
     }
 
     /// Counts one plan computed in `micros` µs of planner time.

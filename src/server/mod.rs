@@ -76,7 +76,6 @@ pub use extract::decode as decode_json;
 pub use healthcheck::{probe as healthcheck, target as healthcheck_target};
 pub use logging::init as init_logging;
 pub use metrics::{Metrics, ROUTES as METRIC_ROUTES};
-pub use routes::estimate;
 pub use serve::{raise_fd_limit, serve, ConnectionSettings};
 pub use settings::{Command, ServerSettings, Settings};
 pub use setup_error::SetupError;

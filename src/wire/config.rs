@@ -44,7 +44,8 @@ fn default_dt() -> f64 {
     model::SessionConfig::DEFAULT_DT
 }
 
-/// An estimated parameter's grid: values `min + k·(max − min)/(count − 1)`.
+/// An estimated parameter's grid: values `min + k·(max − min)/(count − 1)`, or
+/// `min·(max/min)^(k/(count − 1))` with `"scale": "log"`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ParameterGrid {
@@ -56,6 +57,20 @@ pub struct ParameterGrid {
     pub max: f64,
     /// Number of grid values (≥ 1; 1 gives `min`).
     pub count: u64,
+    /// How the values are spaced: `linear` (default) or `log` (needs `min > 0`).
+    #[serde(default)]
+    pub scale: GridScale,
+}
+
+/// How a parameter grid's values are spaced (`docs/model.md` §1.2).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum GridScale {
+    /// Evenly spaced.
+    #[default]
+    Linear,
+    /// Evenly spaced in the logarithm: a constant ratio between neighbours.
+    Log,
 }
 
 /// An estimable field of the human model (`docs/model.md` §1.1).
@@ -74,6 +89,9 @@ pub enum ParameterName {
     AMax,
     /// m/s², `idm` only.
     B,
+    /// The Boltzmann rationality β (dimensionless, > 0), every model; a log-spaced
+    /// grid (`"scale": "log"`) suits it.
+    Rationality,
 }
 
 /// A uniform grid of accelerations, m/s².
@@ -345,7 +363,8 @@ impl Default for BackgroundConfig {
     }
 }
 
-/// The initial belief and the mixing rate ε (`docs/model.md` §4.1).
+/// The initial belief, how evidence is counted, and what the estimate reports
+/// (`docs/model.md` §4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct BeliefConfig {
@@ -354,6 +373,20 @@ pub struct BeliefConfig {
     /// ε ∈ [0, 1): after each update `b ← (1 − ε)·b + ε/|Φ|`. 0 is the paper's exact
     /// recursion; ε > 0 keeps every hypothesis alive and tracks a drifting human.
     pub mixing: f64,
+    /// How each observation's evidence is counted: `tempered` (default) weighs its
+    /// log-likelihood by η = (1 − ρ̂)/(1 + ρ̂), ρ̂ the residuals' lag-1
+    /// autocorrelation, because consecutive actions of one driver are not
+    /// independent; `independent` is the paper's exact recursion (η = 1).
+    pub evidence: EvidenceCounting,
+    /// The credible level of the estimate's `intervals`, in (0, 1).
+    #[schema(minimum = 0.5, maximum = 0.999)]
+    pub level: f64,
+    /// Observations in the model-fit test's window.
+    #[schema(minimum = 10, maximum = 10000)]
+    pub fit_window: u64,
+    /// The model-fit test's p-value below which `estimate.fit.flagged` is true.
+    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 1.0)]
+    pub fit_alarm: f64,
 }
 
 impl Default for BeliefConfig {
@@ -361,6 +394,30 @@ impl Default for BeliefConfig {
         Self {
             prior: Prior::Named(PriorName::Uniform),
             mixing: model::SessionConfig::DEFAULT_MIXING,
+            evidence: EvidenceCounting::Tempered,
+            level: model::interval::DEFAULT_LEVEL,
+            fit_window: model::FitSettings::DEFAULT.window as u64,
+            fit_alarm: model::FitSettings::DEFAULT.alarm,
+        }
+    }
+}
+
+/// How a belief update counts an observation's evidence (`docs/model.md` §4.6).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum EvidenceCounting {
+    /// Weighted by the residuals' effective sample size.
+    #[default]
+    Tempered,
+    /// Every observation fully: the paper's recursion.
+    Independent,
+}
+
+impl From<EvidenceCounting> for model::EvidenceCounting {
+    fn from(e: EvidenceCounting) -> Self {
+        match e {
+            EvidenceCounting::Tempered => model::EvidenceCounting::Tempered,
+            EvidenceCounting::Independent => model::EvidenceCounting::Independent,
         }
     }
 }

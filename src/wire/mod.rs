@@ -18,6 +18,7 @@
 #![warn(unreachable_pub)]
 
 mod config;
+mod estimate;
 mod events;
 mod observation;
 mod plan;
@@ -31,13 +32,15 @@ mod validation_errors;
 /// The solvers are the planner's own type: a new one is registered in one place.
 pub use crate::planner::Solver;
 pub use config::{
-    ActionGrid, BackgroundConfig, BeliefConfig, FeatureWeights, HumanConfig, HumanModelName,
-    HumanModels, ParameterGrid, ParameterName, Prior, PriorName, RobotConfig, SessionConfig,
+    ActionGrid, BackgroundConfig, BeliefConfig, EvidenceCounting, FeatureWeights, GridScale,
+    HumanConfig,
+    HumanModelName, HumanModels, ParameterGrid, ParameterName, Prior, PriorName, RobotConfig, SessionConfig,
     SpeedBand,
 };
 pub use events::{EndEvent, EndReason, LaggedEvent, ObservationEvent, PlanEvent};
+pub use estimate::{Estimate, EvidenceWeight, FitReport, IntervalBounds};
 pub use observation::{
-    Estimate, Observation, ObservationBatch, ObservationRequest, ObservationResponse, TrafficState,
+    Observation, ObservationBatch, ObservationRequest, ObservationResponse, TrafficState,
     VehicleRole, VehicleState,
 };
 pub use plan::{

@@ -139,32 +139,21 @@ pub struct ObservationResponse {
     pub step: u64,
     /// The belief over Φ, row-major.
     pub belief: Vec<f64>,
-    /// Point estimates under that belief.
-    pub estimate: Estimate,
+    /// Estimates, intervals and the model fit under that belief.
+    pub estimate: super::Estimate,
     /// H(belief), nats.
     pub entropy: f64,
     /// JSD(belief before, belief after) of the request's last observation, nats.
     pub jsd_step: f64,
     /// Observations this request applied: 0 for a replayed retry.
     pub applied: u64,
+    /// What was accepted but deserves a look: each observed human action outside the
+    /// human action grid's cells, by field (`human_action`, or
+    /// `observations[i].human_action` in a batch). Empty when none.
+    pub warnings: Vec<super::FieldError>,
     /// When the session expires unless it is used again, RFC 3339 UTC (this
     /// request renewed it).
     #[schema(example = "2026-12-17T13:00:00.000Z")]
     pub expires_at: String,
 }
 
-/// Point estimates of the estimated parameters, keyed by name.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct Estimate {
-    /// The grid values of the most likely hypothesis (ties: lowest index).
-    #[schema(value_type = Object, example = json!({"desired_velocity": 23.59}))]
-    pub map: std::collections::BTreeMap<String, f64>,
-    /// The belief-weighted mean of each parameter (over all of Φ).
-    #[schema(value_type = Object, example = json!({"desired_velocity": 23.1}))]
-    pub mean: std::collections::BTreeMap<String, f64>,
-    /// The belief's total mass on each listed model family: its posterior.
-    #[schema(value_type = Object, example = json!({"features": 0.04, "idm": 0.96}))]
-    pub models: std::collections::BTreeMap<String, f64>,
-    /// The family of the most likely hypothesis.
-    pub map_model: super::HumanModelName,
-}

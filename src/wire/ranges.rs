@@ -64,6 +64,7 @@ pub(crate) fn parameter_range(name: &str) -> Option<Range> {
         "a_max" | "b" => range(0.01, 20.0, "m/s²"),
         "b_max" => range(0.0, 100.0, "m/s²"),
         "delta" => range(0.1, 10.0, ""),
+        "rationality" => range(0.0, 100.0, ""),
         _ => None,
     }
 }
@@ -85,7 +86,6 @@ pub(crate) fn physical_range(field: &str) -> Option<Range> {
     }
     match (grandparent, parent, last) {
         (_, "actions", "min" | "max") => range(-100.0, 100.0, "m/s²"),
-        (_, "human", "rationality") => range(0.0, 100.0, ""),
         (_, "weights", _) => range(0.0, 1e4, ""),
         (_, "human" | "background", name) => parameter_range(name),
         (_, "", "safety_weight") => range(0.0, 1e6, ""),

@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use super::ValidationErrors;
 use super::{
-    ActionGrid, HumanModels, Observation, ParameterName, Prior, SessionConfig, SpeedBand,
+    ActionGrid, GridScale, HumanModels, Observation, ParameterName, Prior, SessionConfig, SpeedBand,
     TrafficState, VehicleRole,
 };
 use crate::limits::Limits;
@@ -144,6 +144,7 @@ fn param_of(name: ParameterName) -> Param {
         ParameterName::MinGap => Param::MinGap,
         ParameterName::AMax => Param::AMax,
         ParameterName::B => Param::B,
+        ParameterName::Rationality => Param::Rationality,
     }
 }
 
@@ -220,6 +221,28 @@ impl SessionConfig {
         if c.non_negative("belief.mixing", mixing) && mixing >= 1.0 {
             c.errors.push("belief.mixing", "must be < 1");
         }
+        let level = self.belief.level;
+        if c.finite("belief.level", level) && !(0.5..=0.999).contains(&level) {
+            c.errors
+                .push("belief.level", format!("must be in [0.5, 0.999], got {level}"));
+        }
+        let window = self.belief.fit_window;
+        let window_range = model::FitSettings::MIN_OBSERVATIONS as u64..=model::FitSettings::MAX_WINDOW as u64;
+        if !window_range.contains(&window) {
+            c.errors.push(
+                "belief.fit_window",
+                format!(
+                    "must be in [{}, {}], got {window}",
+                    window_range.start(),
+                    window_range.end()
+                ),
+            );
+        }
+        let alarm = self.belief.fit_alarm;
+        if c.finite("belief.fit_alarm", alarm) && !(alarm > 0.0 && alarm < 1.0) {
+            c.errors
+                .push("belief.fit_alarm", format!("must be in (0, 1), got {alarm}"));
+        }
         let space = axes.map(|axes| HypothesisSpace::new(axes, families.clone().expect("checked")));
         let prior = space.as_ref().and_then(|space| match &self.belief.prior {
             Prior::Named(_) => Some(Belief::uniform(space.len())),
@@ -262,8 +285,8 @@ impl SessionConfig {
                         b: h.b,
                         delta: h.delta,
                         b_max: h.b_max,
+                        rationality: h.rationality,
                     },
-                    rationality: h.rationality,
                     actions: actions.expect("checked"),
                     families,
                 },
@@ -280,6 +303,12 @@ impl SessionConfig {
                 },
                 prior: prior.expect("checked"),
                 mixing,
+                evidence: self.belief.evidence.into(),
+                level,
+                fit: model::FitSettings {
+                    window: window as usize,
+                    alarm,
+                },
             })
         })
     }
@@ -345,7 +374,19 @@ fn parameter_axes(
                 ok = false;
             }
         }
-        match c.grid(&field, p.min, p.max, p.count, limits.max_hypotheses) {
+        let grid = c
+            .grid(&field, p.min, p.max, p.count, limits.max_hypotheses)
+            .and_then(|grid| match p.scale {
+                GridScale::Linear => Some(grid),
+                GridScale::Log => match Grid::log_spaced(grid.min(), grid.max(), grid.len()) {
+                    Ok(g) => Some(g),
+                    Err(e) => {
+                        c.errors.push(format!("{field}.min"), e.to_string());
+                        None
+                    }
+                },
+            });
+        match grid {
             Some(grid) => {
                 let needs_positive = families.iter().find(|&&f| param.must_be_positive_in(f));
                 if let Some(family) = needs_positive.filter(|_| grid.min() <= 0.0) {

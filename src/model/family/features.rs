@@ -29,9 +29,10 @@ impl Family for Features {
         !matches!(param, Param::AMax | Param::B)
     }
 
-    /// None: the utility divides only by `max(g', 0.1)`.
-    fn must_be_positive(_: Param) -> bool {
-        false
+    /// β only (a Boltzmann model needs β > 0): the utility divides only by
+    /// `max(g', 0.1)`.
+    fn must_be_positive(param: Param) -> bool {
+        param == Param::Rationality
     }
 
     /// [`reward`] on the human's next speed and gap.
@@ -58,7 +59,7 @@ impl Family for Features {
     #[inline(always)]
     fn log_likelihoods(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
         let (model, ctx, u) = (job.model, job.ctx, job.u);
-        let beta = model.rationality;
+        let beta = job.beta;
         let w = &model.weights;
         let (x_next, v_next) = ballistic(ctx.x, ctx.v, u, ctx.dt);
         let observed = ObservedAction {
@@ -310,7 +311,7 @@ fn factored(
     // Below ln 1e-250 the sum is recomputed: terms lost to underflow are < 1e-307
     // each, so above it they change the sum by less than 1e-50 relative.
     const LN_TRUSTED_SUM: f64 = -575.6;
-    let beta = job.model.rationality;
+    let beta = job.beta;
     let n = scratch.table.actions().len();
     let mut row = std::mem::take(&mut scratch.speed_rows);
     let mut leader_rows = std::mem::take(&mut scratch.leader_rows);

@@ -26,9 +26,12 @@ impl Family for Idm {
         param != Param::DesiredHeadway
     }
 
-    /// v0, a_max and b, which the IDM divides by.
+    /// v0, a_max and b, which the IDM divides by, and β.
     fn must_be_positive(param: Param) -> bool {
-        matches!(param, Param::DesiredVelocity | Param::AMax | Param::B)
+        matches!(
+            param,
+            Param::DesiredVelocity | Param::AMax | Param::B | Param::Rationality
+        )
     }
 
     #[inline]
@@ -70,7 +73,7 @@ impl Family for Idm {
     /// logarithms.
     #[inline(always)]
     fn log_likelihoods(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
-        let (ctx, u, beta) = (job.ctx, job.u, job.model.rationality);
+        let (ctx, u, beta) = (job.ctx, job.u, job.beta);
         let lead = ctx.leader.map(|l| (l.gap, l.v));
         let mut targets = std::mem::take(&mut scratch.targets);
         targets.clear();

@@ -64,7 +64,7 @@ pub(in crate::model) trait Family {
     #[inline(always)]
     fn log_likelihoods(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
         let (model, ctx, u) = (job.model, job.ctx, job.u);
-        let beta = model.rationality;
+        let beta = job.beta;
         for (l, p) in out.iter_mut().zip(job.hypotheses) {
             Self::table_rewards(&scratch.table, model, ctx, p, &mut scratch.rewards);
             let lse = log_sum_exp_in_place(&mut scratch.rewards, beta, exp_taylor_3e16);

@@ -178,9 +178,9 @@ mod tests {
             },
             params: HumanParams {
                 family,
+                rationality: 1.7,
                 ..HumanParams::default()
             },
-            rationality: 1.7,
             actions: Grid::new(-4.0, 2.0, 25).unwrap(),
         };
         // A 6 × 5 grid over V × T_h (the factored path), with and without a leader.
@@ -189,7 +189,7 @@ mod tests {
                 family,
                 desired_velocity: 1.0 + 5.0 * (i / 5) as f64,
                 time_gap: 0.5 + 0.5 * (i % 5) as f64,
-                ..HumanParams::default()
+                ..model.params
             })
             .collect();
         for robot_lane in [0, 1] {
@@ -213,6 +213,7 @@ mod tests {
             let job = Job {
                 model: &model,
                 family,
+                beta: model.params.rationality,
                 ctx: &ctx,
                 hypotheses: &hypotheses,
                 u: 0.31,
@@ -223,7 +224,7 @@ mod tests {
             for ((f, l), p) in fast.iter().zip(&plain).zip(&hypotheses) {
                 let scale = l
                     .abs()
-                    .max(model.rationality * F::reward(&model, &ctx, p, 0.31).abs());
+                    .max(p.rationality * F::reward(&model, &ctx, p, 0.31).abs());
                 assert!(
                     (f - l).abs() <= 1e-12 * scale.max(1.0),
                     "{family:?}: {f} vs {l}"

@@ -31,6 +31,11 @@ pub struct LikelihoodScratch {
     pub(in crate::model) offsets: Vec<f64>,
     /// Per hypothesis: `idm`'s `a_φ`.
     pub(in crate::model) targets: Vec<f64>,
+    /// A run whose β varies, split by β: one group's hypotheses, their positions in
+    /// the run and their log-likelihoods.
+    pub(in crate::model) group: Vec<HumanParams>,
+    pub(in crate::model) group_at: Vec<usize>,
+    pub(in crate::model) group_out: Vec<f64>,
 }
 
 impl LikelihoodScratch {
@@ -42,10 +47,12 @@ impl LikelihoodScratch {
     }
 }
 
-/// One kernel call's inputs: hypotheses of one family.
+/// One kernel call's inputs: hypotheses of one family and one rationality.
 pub(in crate::model) struct Job<'a> {
     pub(in crate::model) model: &'a HumanModel,
     pub(in crate::model) family: ModelFamily,
+    /// β of every hypothesis of the job.
+    pub(in crate::model) beta: f64,
     pub(in crate::model) ctx: &'a ResponseContext,
     pub(in crate::model) hypotheses: &'a [HumanParams],
     /// The observed action, m/s².

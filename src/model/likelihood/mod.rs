@@ -40,7 +40,7 @@ mod job;
 pub(in crate::model) use job::Job;
 pub use job::LikelihoodScratch;
 
-use super::human::{HumanModel, HumanParams, ResponseContext};
+use super::human::{HumanModel, HumanParams, ModelFamily, ResponseContext};
 use crate::numerics::{VectorKernel, VectorWidth};
 
 impl HumanModel {
@@ -71,21 +71,83 @@ impl HumanModel {
                     .iter()
                     .position(|p| p.family != family)
                     .unwrap_or(hypotheses.len() - start);
-            let job = Job {
-                model: self,
-                family,
-                ctx,
-                hypotheses: &hypotheses[start..end],
-                u,
-            };
-            VectorWidth::run_widest(Kernel {
-                job: &job,
-                scratch,
-                out: &mut out[start..end],
-            });
+            let run = &hypotheses[start..end];
+            let beta = run[0].rationality;
+            if run.iter().all(|p| p.rationality == beta) {
+                let job = Job {
+                    model: self,
+                    family,
+                    beta,
+                    ctx,
+                    hypotheses: run,
+                    u,
+                };
+                run_kernel(&job, scratch, &mut out[start..end]);
+            } else {
+                by_rationality(self, family, ctx, run, u, scratch, &mut out[start..end]);
+            }
             start = end;
         }
     }
+}
+
+/// One kernel call per distinct β of `run` (one family's hypotheses), each over that
+/// β's hypotheses in their order: a grid with a `rationality` axis leaves, for each
+/// β, a grid of the other axes, which the family's fast path still factors.
+fn by_rationality(
+    model: &HumanModel,
+    family: ModelFamily,
+    ctx: &ResponseContext,
+    run: &[HumanParams],
+    u: f64,
+    scratch: &mut LikelihoodScratch,
+    out: &mut [f64],
+) {
+    let mut done = 0;
+    let mut group = std::mem::take(&mut scratch.group);
+    let mut at = std::mem::take(&mut scratch.group_at);
+    let mut group_out = std::mem::take(&mut scratch.group_out);
+    let mut taken = vec![false; run.len()];
+    while done < run.len() {
+        let first = taken.iter().position(|t| !t).unwrap_or(0);
+        let beta = run[first].rationality;
+        group.clear();
+        at.clear();
+        for (i, p) in run.iter().enumerate().skip(first) {
+            if !taken[i] && p.rationality.to_bits() == beta.to_bits() {
+                taken[i] = true;
+                group.push(*p);
+                at.push(i);
+            }
+        }
+        group_out.clear();
+        group_out.resize(group.len(), 0.0);
+        let job = Job {
+            model,
+            family,
+            beta,
+            ctx,
+            hypotheses: &group,
+            u,
+        };
+        run_kernel(&job, scratch, &mut group_out);
+        for (&i, &l) in at.iter().zip(&group_out) {
+            out[i] = l;
+        }
+        done += group.len();
+    }
+    scratch.group = group;
+    scratch.group_at = at;
+    scratch.group_out = group_out;
+}
+
+/// `job`'s kernel at the widest vector width.
+fn run_kernel(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
+    VectorWidth::run_widest(Kernel {
+        job,
+        scratch,
+        out,
+    });
 }
 
 /// [`kernel`] as a [`VectorKernel`], so that it runs at the widest vector width.
@@ -142,8 +204,10 @@ mod tests {
                 safety: 1.0,
                 following: 1.0,
             },
-            params: HumanParams::default(),
-            rationality: 1.7,
+            params: HumanParams {
+                rationality: 1.7,
+                ..HumanParams::default()
+            },
             actions: Grid::new(-4.0, 2.0, 25).unwrap(),
         }
     }
@@ -180,6 +244,7 @@ mod tests {
             let job = Job {
                 model: &model,
                 family,
+                beta: 1.7,
                 ctx: &ctx,
                 hypotheses: &hyps,
                 u: 0.31,

@@ -2,7 +2,6 @@
 //! belief after it.
 
 use crate::model::{self, Session};
-use crate::server::routes::estimate;
 use crate::server::store::SessionId;
 use crate::wire::{self, Estimate, ObservationEvent, ObservationResponse};
 
@@ -31,7 +30,7 @@ pub(crate) fn replay(before: &Session, batch: &[model::Observation]) -> Option<V
             let belief = session.belief();
             Some(StepView {
                 belief: belief.probs().to_vec(),
-                estimate: estimate(&session),
+                estimate: Estimate::of(&session),
                 entropy: belief.entropy(),
                 jsd_step: outcome.jsd_step,
             })

@@ -12,7 +12,6 @@ mod responses;
 mod session_list;
 mod sessions;
 
-pub use sessions::estimate;
 
 use axum::Router;
 use utoipa::OpenApi;

@@ -10,7 +10,7 @@ use serde::Deserialize;
 use super::responses::{
     BodyErrors, Internal, NotFound, RateLimited, StoreUnavailable, Unauthorized,
 };
-use super::sessions::{estimate, parse_id};
+use super::sessions::parse_id;
 use crate::limits::Limits;
 use crate::model;
 use crate::server::deadline::{commit_by, Deadline};
@@ -19,7 +19,7 @@ use crate::server::events::publish;
 use crate::server::extract::{decode, JsonBytes};
 use crate::server::owned_sessions::check_owner;
 use crate::server::{AppState, Tenant};
-use crate::wire::{self, ObservationRequest, ObservationResponse, Problem};
+use crate::wire::{self, Estimate, FieldError, ObservationRequest, ObservationResponse, Problem};
 
 /// Applies one observation, or `{"observations": [...]}` in order and all or
 /// nothing. Steps must increase; re-sending the last applied request is a safe
@@ -63,6 +63,7 @@ pub(crate) async fn observe(
             .update(id, move |record| {
                 check_owner(record, &owner, id)?;
                 let before = replay.then(|| record.session.clone());
+                let was_flagged = record.session.fit().flagged;
                 let outcome =
                     record
                         .session
@@ -71,7 +72,7 @@ pub(crate) async fn observe(
                             error,
                             batch: is_batch,
                         })?;
-                let answer = response(&record.session, outcome);
+                let answer = response(&record.session, outcome, is_batch);
                 if !is_finite(&answer) {
                     // Never committed, never answered with a `null`.
                     return Err(ApiError::Invalid(crate::wire::ValidationErrors::single(
@@ -87,7 +88,7 @@ pub(crate) async fn observe(
                     return Err(deadline.error());
                 }
                 let steps = before.and_then(|b| publish::replay(&b, &batch));
-                Ok::<_, ApiError>((answer, steps))
+                Ok::<_, ApiError>((answer, steps, was_flagged))
             })
             .await;
         Ok(answer)
@@ -95,9 +96,15 @@ pub(crate) async fn observe(
     .await?;
     // The store renewed the session whatever the answer (a 409 or 422 included).
     state.sessions_of(&tenant).note(id, &answer);
-    let (mut response, steps) = answer??;
+    let (mut response, steps, was_flagged) = answer??;
     response.expires_at = state.expires_if_used_now();
     state.metrics.record_belief_updates(response.applied);
+    let flagged = response.estimate.fit.flagged;
+    state.metrics.record_fit(
+        response.warnings.len() as u64,
+        flagged && response.applied > 0,
+        flagged && !was_flagged,
+    );
     if response.applied > 0 {
         publish::observations(&state.events, id, received, steps, &response)
             .numbered_by(deadline.at)
@@ -166,15 +173,37 @@ fn is_finite(answer: &ObservationResponse) -> bool {
             .all(|x| x.is_finite())
 }
 
-fn response(session: &model::Session, outcome: model::ObservationOutcome) -> ObservationResponse {
+fn response(
+    session: &model::Session,
+    outcome: model::ObservationOutcome,
+    is_batch: bool,
+) -> ObservationResponse {
     let belief = session.belief();
+    let actions = &session.config().human.actions;
+    let (lo, _) = actions.cell(0, f64::NEG_INFINITY);
+    let (_, hi) = actions.cell(actions.len() - 1, f64::NEG_INFINITY);
+    let warnings = outcome
+        .out_of_grid
+        .iter()
+        .map(|&i| FieldError {
+            field: if is_batch {
+                format!("observations[{i}].human_action")
+            } else {
+                "human_action".to_string()
+            },
+            message: format!(
+                "outside the human action grid's cells [{lo}, {hi}] m/s²: accepted, and counted against the model fit"
+            ),
+        })
+        .collect();
     ObservationResponse {
         step: outcome.step,
         belief: belief.probs().to_vec(),
-        estimate: estimate(session),
+        estimate: Estimate::of(session),
         entropy: belief.entropy(),
         jsd_step: outcome.jsd_step,
         applied: outcome.applied as u64,
+        warnings,
         // Filled in once the store has renewed the session.
         expires_at: String::new(),
     }

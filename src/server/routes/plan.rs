@@ -75,6 +75,7 @@ pub(crate) async fn plan(
                 config: session.config(),
                 hypotheses: session.hypotheses(),
                 belief: session.belief(),
+                evidence_weight: session.evidence_weight(),
                 state: &start,
                 spec: &spec,
             },

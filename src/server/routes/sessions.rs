@@ -1,6 +1,5 @@
 //! `POST /v1/sessions`, `GET` and `DELETE /v1/sessions/{id}`.
 
-use std::collections::BTreeMap;
 
 use axum::extract::{Path, State};
 use axum::http::{header, StatusCode};
@@ -166,7 +165,7 @@ pub(crate) fn session_view(id: SessionId, record: &Record, expires_at: String) -
         last_step: session.last_applied().map(|l| l.step),
         belief: belief.probs().to_vec(),
         hypotheses: hypotheses(session),
-        estimate: estimate(session),
+        estimate: Estimate::of(session),
         entropy: belief.entropy(),
     }
 }
@@ -185,30 +184,4 @@ pub(crate) fn hypotheses(session: &Session) -> Vec<Hypothesis> {
                 .collect(),
         })
         .collect()
-}
-
-/// The MAP and mean estimates of the session's belief, keyed by parameter name, and
-/// the posterior of each model family (`docs/model.md` §4.3).
-pub fn estimate(session: &Session) -> Estimate {
-    let space = &session.config().space;
-    let belief = session.belief();
-    let named = |values: Vec<f64>| -> BTreeMap<String, f64> {
-        space
-            .axes()
-            .iter()
-            .zip(values)
-            .map(|(axis, v)| (axis.param.name().to_string(), v))
-            .collect()
-    };
-    Estimate {
-        map: named(belief.map_estimate(space)),
-        mean: named(belief.mean_estimate(space)),
-        models: space
-            .families()
-            .iter()
-            .zip(space.family_masses(belief.probs()))
-            .map(|(f, mass)| (f.name().to_string(), mass))
-            .collect(),
-        map_model: space.family(belief.map_index()).into(),
-    }
 }

@@ -34,7 +34,7 @@ pub(crate) use self::listing::{ListCursor, Listing};
 pub use self::listing::{ListPage, SessionSummary};
 pub use self::memory::MemoryStore;
 pub use self::record::{Record, StoredRecord};
-pub(crate) use self::record::{StoredLastApplied, StoredState, ValidConfig};
+pub(crate) use self::record::{StoredEvidence, StoredLastApplied, StoredState, ValidConfig};
 pub use self::redis::{codec as redis_codec, RedisStore};
 pub use self::session_store::{SessionStore, StoreFuture, Update};
 pub(crate) use self::settings::{OpenError, StoreSettings};

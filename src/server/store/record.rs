@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::error::StoreError;
 use crate::limits::Limits;
 use crate::model::session::LastApplied;
-use crate::model::{self, Belief, Session};
+use crate::model::{self, Belief, Evidence, Session};
 use crate::server::tenant::Tenant;
 use crate::wire;
 
@@ -104,6 +104,44 @@ pub struct StoredState {
     /// before it was kept, which restore as created when first read.
     #[serde(default)]
     pub created_ms: u64,
+    /// The residual state of the fit test and the evidence weight; absent in records
+    /// stored before it was kept, which restore with none.
+    #[serde(default)]
+    pub evidence: StoredEvidence,
+}
+
+/// [`Evidence`], serialisable.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct StoredEvidence {
+    pub last: Option<f64>,
+    pub cross: f64,
+    pub lagged_squares: f64,
+    pub window: Vec<f64>,
+    pub out_of_grid: u64,
+}
+
+impl From<&Evidence> for StoredEvidence {
+    fn from(e: &Evidence) -> Self {
+        Self {
+            last: e.last,
+            cross: e.cross,
+            lagged_squares: e.lagged_squares,
+            window: e.window.iter().copied().collect(),
+            out_of_grid: e.out_of_grid,
+        }
+    }
+}
+
+impl From<StoredEvidence> for Evidence {
+    fn from(e: StoredEvidence) -> Self {
+        Self {
+            last: e.last,
+            cross: e.cross,
+            lagged_squares: e.lagged_squares,
+            window: e.window.into(),
+            out_of_grid: e.out_of_grid,
+        }
+    }
 }
 
 /// `t` in ms since the Unix epoch (0 before it).
@@ -147,6 +185,7 @@ impl From<&Record> for StoredState {
             }),
             tenant: record.tenant.clone(),
             created_ms: unix_ms(record.created),
+            evidence: StoredEvidence::from(s.evidence()),
         }
     }
 }
@@ -172,7 +211,8 @@ impl StoredState {
             Belief::from_probs_unchecked(self.belief),
             self.observations,
             last,
-        );
+        )
+        .with_evidence(self.evidence.into());
         let created = match self.created_ms {
             0 => SystemTime::now(),
             ms => from_unix_ms(ms),

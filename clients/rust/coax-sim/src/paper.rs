@@ -103,7 +103,8 @@ pub fn truth_of(session: &wire::SessionConfig, idm: &crate::idm::IdmParams, v: f
         Some(P::AMax) => idm.a_max,
         Some(P::B) => idm.b,
         Some(P::DesiredHeadway) => idm.min_gap + idm.time_gap * v,
-        None => f64::NAN,
+        // A simulated IDM driver has no Boltzmann rationality to be true to.
+        Some(P::Rationality) | None => f64::NAN,
     }
 }
 
@@ -138,6 +139,7 @@ fn grid(name: wire::ParameterName, min: f64, max: f64, count: u64) -> Vec<wire::
         min,
         max,
         count,
+        scale: Default::default(),
     }]
 }
 

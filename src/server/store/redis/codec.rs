@@ -1,22 +1,30 @@
 //! The binary form of a [`StoredState`] in Redis (the `s` field of a session's hash),
 //! which keeps every f64 bit for bit.
 //!
-//! Format 3: format byte (3), the owning tenant (u16 length + UTF-8), the creation
+//! Format 4: format byte (4), the owning tenant (u16 length + UTF-8), the creation
 //! time (u64, ms since the Unix epoch), observations (u64), a flag byte for
 //! [`StoredLastApplied`] and, if set, its step (u64), fingerprint (u64) and
-//! `jsd_step` (f64), then the belief as f64 — all little-endian. Format 2 is
+//! `jsd_step` (f64), then |Φ| (u32) and the belief as f64, then the residual state
+//! ([`StoredEvidence`]): a flag byte and, if set, the last residual (f64), the two
+//! sums (f64 each), the out-of-grid count (u64) and the window (u32 length, f64s) —
+//! all little-endian. Format 3 is format 4 without |Φ| and the residual state (the
+//! belief is the rest; it reads with no residuals). Format 2 is
 //! format 3 without the creation time (it reads as unknown, 0); format 1, written
 //! before tenants existed, is format 2 without the tenant: it reads as the open
 //! tenant's.
 //!
 //! [`decode_summary`] reads only the head (up to the belief): what a listing needs.
 
-use crate::server::store::{StoreError, StoredLastApplied, StoredRecord, StoredState};
+use crate::server::store::{
+    StoreError, StoredEvidence, StoredLastApplied, StoredRecord, StoredState,
+};
 use crate::server::tenant::Tenant;
 use crate::wire;
 
 /// The format [`encode_state`] writes.
-const STATE_FORMAT: u8 = 3;
+const STATE_FORMAT: u8 = 4;
+/// The format without the residual state, still read.
+const STATE_FORMAT_NO_EVIDENCE: u8 = 3;
 /// The format without a creation time, still read.
 const STATE_FORMAT_UNDATED: u8 = 2;
 /// The format without a tenant, still read.
@@ -41,8 +49,24 @@ pub fn encode_state(state: &StoredState) -> Vec<u8> {
             out.extend_from_slice(&last.jsd_step.to_bits().to_le_bytes());
         }
     }
+    out.extend_from_slice(&(state.belief.len() as u32).to_le_bytes());
     for p in &state.belief {
         out.extend_from_slice(&p.to_bits().to_le_bytes());
+    }
+    let e = &state.evidence;
+    match e.last {
+        None => out.push(0),
+        Some(z) => {
+            out.push(1);
+            out.extend_from_slice(&z.to_bits().to_le_bytes());
+        }
+    }
+    out.extend_from_slice(&e.cross.to_bits().to_le_bytes());
+    out.extend_from_slice(&e.lagged_squares.to_bits().to_le_bytes());
+    out.extend_from_slice(&e.out_of_grid.to_le_bytes());
+    out.extend_from_slice(&(e.window.len() as u32).to_le_bytes());
+    for z in &e.window {
+        out.extend_from_slice(&z.to_bits().to_le_bytes());
     }
     out
 }
@@ -64,20 +88,67 @@ pub struct StateHead {
 /// a backend failure) when it is truncated or malformed.
 pub fn decode_state(state: &[u8]) -> Result<StoredState, StoreError> {
     let (head, rest) = decode_head(state)?;
-    if rest.len() % 8 != 0 {
-        return Err(corrupt("belief is not a whole number of f64"));
-    }
-    let belief = rest
-        .chunks_exact(8)
-        .map(|b| f64::from_bits(word(b)))
-        .collect();
+    let (belief, evidence) = if state[0] == STATE_FORMAT {
+        decode_tail(rest)?
+    } else {
+        if rest.len() % 8 != 0 {
+            return Err(corrupt("belief is not a whole number of f64"));
+        }
+        (floats(rest), StoredEvidence::default())
+    };
     Ok(StoredState {
         belief,
         observations: head.observations,
         last: head.last,
         tenant: head.tenant,
         created_ms: head.created_ms,
+        evidence,
     })
+}
+
+/// Format 4's belief and residual state.
+fn decode_tail(mut rest: &[u8]) -> Result<(Vec<f64>, StoredEvidence), StoreError> {
+    let mut take = |n: usize| -> Result<&[u8], StoreError> {
+        if rest.len() < n {
+            return Err(corrupt("state is truncated"));
+        }
+        let (head, tail) = rest.split_at(n);
+        rest = tail;
+        Ok(head)
+    };
+    let count = |b: &[u8]| u32::from_le_bytes(b.try_into().expect("4 bytes")) as usize;
+    let n = count(take(4)?);
+    let belief = floats(take(n.checked_mul(8).ok_or_else(|| corrupt("|Φ|"))?)?);
+    let last = match take(1)? {
+        [0] => None,
+        [1] => Some(f64::from_bits(word(take(8)?))),
+        _ => return Err(corrupt("bad flag")),
+    };
+    let cross = f64::from_bits(word(take(8)?));
+    let lagged_squares = f64::from_bits(word(take(8)?));
+    let out_of_grid = word(take(8)?);
+    let w = count(take(4)?);
+    let window = floats(take(w.checked_mul(8).ok_or_else(|| corrupt("window"))?)?);
+    if !rest.is_empty() {
+        return Err(corrupt("trailing bytes"));
+    }
+    Ok((
+        belief,
+        StoredEvidence {
+            last,
+            cross,
+            lagged_squares,
+            window,
+            out_of_grid,
+        },
+    ))
+}
+
+fn floats(bytes: &[u8]) -> Vec<f64> {
+    bytes
+        .chunks_exact(8)
+        .map(|b| f64::from_bits(word(b)))
+        .collect()
 }
 
 /// The head of a state's binary form, which may be cut after the head.
@@ -107,7 +178,7 @@ fn decode_head(state: &[u8]) -> Result<(StateHead, &[u8]), StoreError> {
     let format = take(1)?[0];
     let tenant = match format {
         STATE_FORMAT_UNTENANTED => Tenant::open(),
-        STATE_FORMAT | STATE_FORMAT_UNDATED => {
+        STATE_FORMAT | STATE_FORMAT_NO_EVIDENCE | STATE_FORMAT_UNDATED => {
             let len = u16::from_le_bytes(take(2)?.try_into().expect("2 bytes"));
             let name = std::str::from_utf8(take(usize::from(len))?)
                 .map_err(|_| corrupt("tenant is not UTF-8"))?;
@@ -115,7 +186,7 @@ fn decode_head(state: &[u8]) -> Result<(StateHead, &[u8]), StoreError> {
         }
         _ => return Err(corrupt("unknown state format")),
     };
-    let created_ms = if format == STATE_FORMAT {
+    let created_ms = if format == STATE_FORMAT || format == STATE_FORMAT_NO_EVIDENCE {
         word(take(8)?)
     } else {
         0
@@ -165,6 +236,13 @@ mod tests {
             }),
             tenant,
             created_ms: 1_781_000_000_123,
+            evidence: StoredEvidence {
+                last: Some(-0.3),
+                cross: 12.5,
+                lagged_squares: 13.25,
+                window: vec![0.1, -0.3],
+                out_of_grid: 2,
+            },
         }
     }
 
@@ -176,9 +254,37 @@ mod tests {
         }
     }
 
+    /// The length of `s`'s head (everything before |Φ|), with a last request.
+    fn head_len(s: &StoredState) -> usize {
+        3 + s.tenant.as_str().len() + 8 + 8 + 1 + 24
+    }
+
+    /// Format 4 less |Φ| and the residual state: format 3.
+    fn format_3(s: &StoredState) -> Vec<u8> {
+        let mut old = encode_state(s);
+        let head = head_len(s);
+        old.drain(head..head + 4);
+        old.truncate(head + 8 * s.belief.len());
+        old[0] = STATE_FORMAT_NO_EVIDENCE;
+        old
+    }
+
+    #[test]
+    fn a_state_of_format_3_reads_with_no_residuals() {
+        let s = state(Tenant::new("team-a"));
+        let back = decode_state(&format_3(&s)).expect("decodes");
+        assert_eq!(
+            back,
+            StoredState {
+                evidence: StoredEvidence::default(),
+                ..s
+            }
+        );
+    }
+
     /// Format 3 less the creation time: format 2.
     fn format_2(s: &StoredState) -> Vec<u8> {
-        let mut old = encode_state(s);
+        let mut old = format_3(s);
         let at = 3 + s.tenant.as_str().len();
         old.drain(at..at + 8);
         old[0] = STATE_FORMAT_UNDATED;
@@ -202,14 +308,21 @@ mod tests {
         old.drain(0..3);
         old.insert(0, STATE_FORMAT_UNTENANTED);
         let back = decode_state(&old).expect("decodes");
-        assert_eq!(back, StoredState { created_ms: 0, ..s });
+        assert_eq!(
+            back,
+            StoredState {
+                created_ms: 0,
+                evidence: StoredEvidence::default(),
+                ..s
+            }
+        );
     }
 
     #[test]
     fn the_head_alone_gives_the_summary() {
         let s = state(Tenant::new("team-a"));
         let bytes = encode_state(&s);
-        let head = decode_summary(&bytes[..bytes.len() - 8 * s.belief.len()]).expect("head");
+        let head = decode_summary(&bytes[..head_len(&s)]).expect("head");
         assert_eq!(head.created_ms, s.created_ms);
         assert_eq!(head.observations, 7);
         assert_eq!(head.last, s.last);

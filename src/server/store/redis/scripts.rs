@@ -159,7 +159,7 @@ local function head_len(s)
   local format = string.byte(s, 1)
   local n = 1
   if format ~= 1 then n = 3 + string.byte(s, 2) + 256 * string.byte(s, 3) end
-  if format == 3 then n = n + 8 end
+  if format >= 3 then n = n + 8 end
   return n + 8 + 1 + 24
 end
 local now = now_ms()

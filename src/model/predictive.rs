@@ -1,0 +1,155 @@
+//! The belief's posterior predictive of the human's next action, and where an observed
+//! action falls in it (`docs/model.md` §4.5): the residual the model-fit test and the
+//! evidence weight are built on.
+
+use super::human::{HumanModel, HumanParams, ResponseContext};
+use crate::numerics::log_sum_exp_reference;
+
+/// How many strata of the belief's mass stand for it in the predictive.
+pub const STRATA: usize = 64;
+
+/// Where the observed action `u` falls in the posterior predictive of the belief
+/// `probs` over `hypotheses`: its predictive CDF (the probability integral transform),
+/// in [0, 1].
+///
+/// Under hypothesis φ the action is a point of U^H with its Boltzmann probability
+/// `p_φ(ũ_k) = exp(β·r_φ(ũ_k) − LSE_φ)` (§3.3), spread uniformly over the point's cell
+/// of U^H (`Grid::cell`, the end cells half a step past the ends), so that
+/// `F_φ(u) = Σ_k p_φ(ũ_k)·clamp((u − lo_k)/(hi_k − lo_k), 0, 1)`: an action below
+/// U^H's lowest cell has F = 0, above its highest F = 1. The predictive mixes the
+/// hypotheses by the belief, represented by [`STRATA`] systematic strata: stratum
+/// i ∈ 0..64 is the first hypothesis (in Φ's order) at which the cumulative belief
+/// reaches (i + ½)/64, each with weight 1/64, so that the work does not grow with |Φ|.
+pub fn probability_integral_transform(
+    model: &HumanModel,
+    ctx: &ResponseContext,
+    hypotheses: &[HumanParams],
+    probs: &[f64],
+    u: f64,
+) -> f64 {
+    let n = model.actions.len();
+    let total: f64 = probs.iter().sum();
+    let mut pit = 0.0;
+    let mut cumulative = 0.0;
+    let mut h = 0;
+    let mut stratum = 0;
+    let mut row = vec![0.0; n];
+    while stratum < STRATA && h < probs.len() {
+        cumulative += probs[h];
+        let mut count = 0usize;
+        while stratum < STRATA && cumulative >= total * (stratum as f64 + 0.5) / STRATA as f64 {
+            count += 1;
+            stratum += 1;
+        }
+        if count > 0 {
+            pit += count as f64 * hypothesis_cdf(model, ctx, &hypotheses[h], u, &mut row);
+        }
+        h += 1;
+    }
+    // Rounding can leave the last strata unassigned: they go to the last hypothesis
+    // with mass.
+    if stratum < STRATA {
+        if let Some(last) = probs.iter().rposition(|&p| p > 0.0) {
+            let rest = (STRATA - stratum) as f64;
+            pit += rest * hypothesis_cdf(model, ctx, &hypotheses[last], u, &mut row);
+        }
+    }
+    (pit / STRATA as f64).clamp(0.0, 1.0)
+}
+
+/// Whether the observed action `u` lies outside the cells of U^H (below the lowest
+/// cell's lower edge or above the highest cell's upper edge).
+pub fn is_out_of_grid(model: &HumanModel, u: f64) -> bool {
+    let grid = &model.actions;
+    let (lo, _) = grid.cell(0, f64::NEG_INFINITY);
+    let (_, hi) = grid.cell(grid.len() - 1, f64::NEG_INFINITY);
+    !(lo..=hi).contains(&u)
+}
+
+/// `F_φ(u)` of one hypothesis; `row` has length |U^H|.
+fn hypothesis_cdf(
+    model: &HumanModel,
+    ctx: &ResponseContext,
+    p: &HumanParams,
+    u: f64,
+    row: &mut [f64],
+) -> f64 {
+    let grid = &model.actions;
+    model.rewards_on_grid(ctx, p, row);
+    let beta = p.rationality;
+    let lse = log_sum_exp_reference(row, beta);
+    let mut cdf = 0.0;
+    for (k, &r) in row.iter().enumerate() {
+        let (lo, hi) = grid.cell(k, f64::NEG_INFINITY);
+        let share = if u >= hi {
+            1.0
+        } else if u <= lo {
+            0.0
+        } else {
+            (u - lo) / (hi - lo)
+        };
+        if share > 0.0 {
+            cdf += share * (beta * r - lse).exp();
+        }
+    }
+    cdf
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::dynamics::{Role, State, Vehicle};
+    use super::super::grid::Grid;
+    use super::super::human::{FeatureWeights, ModelFamily};
+    use super::super::idm::IdmParams;
+    use super::*;
+
+    fn setup() -> (HumanModel, ResponseContext, Vec<HumanParams>) {
+        let car = |role, x| Vehicle {
+            role,
+            lane: 0,
+            x,
+            v: 20.0,
+            length: 5.0,
+        };
+        let s = State::new(vec![car(Role::Robot, 100.0), car(Role::Human, 0.0)]).unwrap();
+        let ctx = ResponseContext::new(&s, 0.0, &IdmParams::default(), 0.1);
+        let params = HumanParams {
+            family: ModelFamily::Idm,
+            ..HumanParams::default()
+        };
+        let model = HumanModel {
+            families: vec![ModelFamily::Idm],
+            weights: FeatureWeights::DEFAULT,
+            params,
+            actions: Grid::new(-4.0, 2.0, 25).unwrap(),
+        };
+        let hyps = (0..3)
+            .map(|i| HumanParams {
+                desired_velocity: 18.0 + 4.0 * i as f64,
+                ..params
+            })
+            .collect();
+        (model, ctx, hyps)
+    }
+
+    #[test]
+    fn the_transform_runs_from_0_below_the_grid_to_1_above_it() {
+        let (model, ctx, hyps) = setup();
+        let b = [0.2, 0.5, 0.3];
+        let pit = |u| probability_integral_transform(&model, &ctx, &hyps, &b, u);
+        assert_eq!(pit(-4.2), 0.0);
+        assert!((pit(2.2) - 1.0).abs() < 1e-12);
+        let (a, c) = (pit(-0.5), pit(0.5));
+        assert!(0.0 < a && a < c && c < 1.0);
+        assert!(is_out_of_grid(&model, 2.2) && !is_out_of_grid(&model, 2.1));
+    }
+
+    #[test]
+    fn a_point_mass_belief_gives_its_hypothesis_own_cdf() {
+        let (model, ctx, hyps) = setup();
+        let mut row = vec![0.0; 25];
+        let own = hypothesis_cdf(&model, &ctx, &hyps[1], 0.1, &mut row);
+        let pit = probability_integral_transform(&model, &ctx, &hyps, &[0.0, 1.0, 0.0], 0.1);
+        assert!((pit - own).abs() < 1e-15);
+    }
+}
