@@ -13,9 +13,14 @@ Quick start::
 
 from .client import AsyncClient, Client, RETRY_STATUSES
 from .errors import ApiError, CoaxError, TransportError
+from .events import AsyncEventStream, EventStream
+from .sse import Event
 from .models import *  # noqa: F401,F403
 from .models import __all__ as _models_all
 
 __version__ = "0.1.0"
 
-__all__ = ["Client", "AsyncClient", "RETRY_STATUSES", "ApiError", "CoaxError", "TransportError", *_models_all]
+__all__ = [
+    "Client", "AsyncClient", "RETRY_STATUSES", "ApiError", "CoaxError", "TransportError",
+    "Event", "EventStream", "AsyncEventStream", *_models_all,
+]

@@ -37,11 +37,12 @@ import json
 import math
 import os
 import time
-from typing import Any, Dict, Iterable, Literal, Mapping, Optional, Sequence, Union
+from typing import Any, AsyncIterator, Dict, Iterable, Iterator, Literal, Mapping, Optional, Sequence, Union
 
 import httpx
 
 from .errors import ApiError, TransportError
+from .events import IDLE_TIMEOUT, AsyncEventStream, EventStream
 from .models import (
     Health,
     Observation,
@@ -49,6 +50,8 @@ from .models import (
     PlanRequest,
     PlanResponse,
     SessionConfig,
+    SessionList,
+    SessionListItem,
     SessionView,
     _Model,
 )
@@ -122,6 +125,15 @@ def _retry_after(response: httpx.Response) -> Optional[float]:
 # When a request is retried (module docs): ``"safe"`` for reads and observations,
 # ``"plan"`` for plans, ``"never"`` for creating and deleting.
 _Retry = Literal["safe", "plan", "never"]
+
+
+def _page_params(limit: Optional[int], cursor: Optional[str]) -> Dict[str, Union[str, int]]:
+    params: Dict[str, Union[str, int]] = {}
+    if limit is not None:
+        params["limit"] = limit
+    if cursor is not None:
+        params["cursor"] = cursor
+    return params
 
 
 def _session_path(session_id: str, suffix: str = "") -> str:
@@ -212,12 +224,15 @@ class Client(_Base):
 
     # -- plumbing ---------------------------------------------------------
 
-    def _request(self, method: str, path: str, content: Optional[bytes] = None, *, retry: _Retry) -> httpx.Response:
+    def _request(
+        self, method: str, path: str, content: Optional[bytes] = None, *, retry: _Retry,
+        params: Optional[Mapping[str, Union[str, int]]] = None,
+    ) -> httpx.Response:
         headers = {"content-type": "application/json"} if content is not None else None
         attempt = 0
         while True:
             try:
-                response = self._http.request(method, path, content=content, headers=headers)
+                response = self._http.request(method, path, content=content, headers=headers, params=params)
             except httpx.TransportError as e:
                 wait = self._wait_before_retry(None, e, attempt, retry)
                 if wait is None:
@@ -266,6 +281,33 @@ class Client(_Base):
         r = self._request("POST", "/v1/sessions", _body_bytes(config), retry="never")
         return SessionView.from_dict(r.json())
 
+    def list_sessions(self, limit: Optional[int] = None, cursor: Optional[str] = None) -> SessionList:
+        """``GET /v1/sessions``: one page of the caller's sessions, newest first
+        (``limit`` 1…500, the server's default 50; ``cursor``: the previous page's
+        ``next_cursor``). Renews no session."""
+        r = self._request("GET", "/v1/sessions", retry="safe", params=_page_params(limit, cursor))
+        return SessionList.from_dict(r.json())
+
+    def iter_sessions(self, limit: Optional[int] = None) -> Iterator[SessionListItem]:
+        """Every session of the caller, newest first, fetched a page of ``limit``
+        at a time as the iteration needs them."""
+        cursor: Optional[str] = None
+        while True:
+            page = self.list_sessions(limit, cursor)
+            yield from page.sessions
+            if page.next_cursor is None:
+                return
+            cursor = page.next_cursor
+
+    def events(
+        self, session_id: str, last_event_id: Optional[int] = None, *, idle_timeout: float = IDLE_TIMEOUT
+    ) -> EventStream:
+        """``GET /v1/sessions/{id}/events``: follow the session's events
+        (:mod:`coax_client.events`: opened now, reconnects with
+        ``Last-Event-ID``, stops after ``end``). ``last_event_id`` resumes after
+        that event. Use as a context manager, or ``close()`` it."""
+        return EventStream(self, _session_path(session_id, "/events"), last_event_id, idle_timeout)
+
     def get_session(self, session_id: str) -> SessionView:
         """``GET /v1/sessions/{id}``: configuration, steps, belief, estimate, entropy."""
         return SessionView.from_dict(self._request("GET", _session_path(session_id), retry="safe").json())
@@ -304,13 +346,14 @@ class AsyncClient(_Base):
         )
 
     async def _request(
-        self, method: str, path: str, content: Optional[bytes] = None, *, retry: _Retry
+        self, method: str, path: str, content: Optional[bytes] = None, *, retry: _Retry,
+        params: Optional[Mapping[str, Union[str, int]]] = None,
     ) -> httpx.Response:
         headers = {"content-type": "application/json"} if content is not None else None
         attempt = 0
         while True:
             try:
-                response = await self._http.request(method, path, content=content, headers=headers)
+                response = await self._http.request(method, path, content=content, headers=headers, params=params)
             except httpx.TransportError as e:
                 wait = self._wait_before_retry(None, e, attempt, retry)
                 if wait is None:
@@ -352,6 +395,32 @@ class AsyncClient(_Base):
         """``POST /v1/sessions`` (not retried)."""
         r = await self._request("POST", "/v1/sessions", _body_bytes(config), retry="never")
         return SessionView.from_dict(r.json())
+
+    async def list_sessions(self, limit: Optional[int] = None, cursor: Optional[str] = None) -> SessionList:
+        """``GET /v1/sessions``: one page (see :meth:`Client.list_sessions`)."""
+        r = await self._request("GET", "/v1/sessions", retry="safe", params=_page_params(limit, cursor))
+        return SessionList.from_dict(r.json())
+
+    async def iter_sessions(self, limit: Optional[int] = None) -> AsyncIterator[SessionListItem]:
+        """Every session of the caller, newest first, a page at a time
+        (``async for s in coax.iter_sessions()``)."""
+        cursor: Optional[str] = None
+        while True:
+            page = await self.list_sessions(limit, cursor)
+            for s in page.sessions:
+                yield s
+            if page.next_cursor is None:
+                return
+            cursor = page.next_cursor
+
+    async def events(
+        self, session_id: str, last_event_id: Optional[int] = None, *, idle_timeout: float = IDLE_TIMEOUT
+    ) -> AsyncEventStream:
+        """``GET /v1/sessions/{id}/events``, opened before it returns (see
+        :meth:`Client.events`): ``async with await coax.events(id) as stream:
+        async for event in stream: ...``."""
+        stream = AsyncEventStream(self, _session_path(session_id, "/events"), last_event_id, idle_timeout)
+        return await stream.connect()
 
     async def get_session(self, session_id: str) -> SessionView:
         """``GET /v1/sessions/{id}``."""

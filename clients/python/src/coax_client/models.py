@@ -23,6 +23,8 @@ __all__ = [
     "ActionGrid",
     "BackgroundConfig",
     "BeliefConfig",
+    "EndEvent",
+    "EndReason",
     "Estimate",
     "EstimateKind",
     "Feature",
@@ -34,10 +36,13 @@ __all__ = [
     "HumanModelName",
     "HumanModels",
     "Information",
+    "LaggedEvent",
     "Observation",
+    "ObservationEvent",
     "ObservationResponse",
     "ParameterGrid",
     "ParameterName",
+    "PlanEvent",
     "PlanMode",
     "PlanRequest",
     "PlanResponse",
@@ -45,6 +50,8 @@ __all__ = [
     "Problem",
     "RobotConfig",
     "SessionConfig",
+    "SessionList",
+    "SessionListItem",
     "SessionView",
     "Solver",
     "SpeedBand",
@@ -103,6 +110,13 @@ class Information(_StrEnum):
 class EstimateKind(_StrEnum):
     MAP = "map"
     MEAN = "mean"
+
+
+class EndReason(_StrEnum):
+    """Why a session's event stream ended."""
+
+    DELETED = "deleted"
+    EXPIRED = "expired"
 
 
 class Feature(_StrEnum):
@@ -445,6 +459,28 @@ class SessionView(_Model):
     extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
 
+@dataclass
+class SessionListItem(_Model):
+    """One session of a listing (``GET /v1/sessions``)."""
+
+    id: str
+    created: str
+    steps: int
+    expires_at: str
+    last_step: Optional[int] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+
+@dataclass
+class SessionList(_Model):
+    """A page of the caller's sessions, newest first; ``next_cursor`` is ``None``
+    on the last page."""
+
+    sessions: List[SessionListItem]
+    next_cursor: Optional[str] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+
 # ---------------------------------------------------------------------------
 # Planning
 # ---------------------------------------------------------------------------
@@ -496,6 +532,59 @@ class PlanResponse(_Model):
     stats: Optional[PlanStats] = None
     info_gain: Optional[float] = None
     safety_cost: Optional[float] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+
+# ---------------------------------------------------------------------------
+# Events (``GET /v1/sessions/{id}/events``)
+# ---------------------------------------------------------------------------
+
+
+@dataclass
+class ObservationEvent(_Model):
+    """An applied observation and the belief after it (event ``observation``)."""
+
+    step: int
+    state: TrafficState
+    robot_action: float
+    human_action: float
+    belief: List[float]
+    estimate: Estimate
+    entropy: float
+    jsd_step: float
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+
+@dataclass
+class PlanEvent(_Model):
+    """A plan answered (event ``plan``): the request's mode and state, and the answer."""
+
+    mode: Union[PlanMode, str]
+    state: TrafficState
+    actions: List[float]
+    action: float
+    value: float
+    safety_cost: float
+    predicted: List[TrafficState] = field(default_factory=list)
+    stats: Optional[PlanStats] = None
+    info_gain: Optional[float] = None
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+
+@dataclass
+class LaggedEvent(_Model):
+    """The reader fell behind (event ``lagged``, no id): ``skipped`` events were
+    dropped for it (0: unknown how many)."""
+
+    skipped: int
+    extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+
+@dataclass
+class EndEvent(_Model):
+    """The session is gone (event ``end``); the stream ends after it."""
+
+    reason: Union[EndReason, str]
     extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
 
