@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# The Python client's CI: a fresh venv, `pip install clients/python[test]`
-# from PyPI (which must leave no build output in the tree), mypy, the coax release
-# binary (built here if it is missing), then pytest against real Coax servers that
-# the tests start on loopback ports.
+# The Python client's CI: a fresh venv; the distribution built to an sdist and a
+# wheel (`python -m build`, which must leave no build output in the tree); the
+# sdist installed in a clean venv of its own and imported; the wheel installed with
+# its `test` extra (from PyPI) in the first venv; mypy; the coax release binary
+# (built here if it is missing), then pytest, on the installed wheel, against real
+# Coax servers that the tests start on loopback ports.
 #
 # Environment:
 #   COAX_BIN           the coax binary (default: target/release/coax, built if absent)
@@ -34,16 +36,34 @@ else
     trap 'rm -rf "$venv"' EXIT
 fi
 "${PYTHON:-python3}" -m venv "$venv"
-"$venv/bin/python" -m pip install --quiet --upgrade pip
-"$venv/bin/python" -m pip install --quiet "$root/clients/python[test]"
+"$venv/bin/python" -m pip install --quiet --upgrade pip build
 
-# Installing must leave the source tree as it was: no build/ or *.egg-info.
-left="$(find "$root/clients/python" \( -name build -o -name '*.egg-info' \) -print)"
+# The sdist and the wheel (the wheel built from the sdist, so the sdist is whole).
+dist="$venv/dist"
+"$venv/bin/python" -m build --outdir "$dist" "$root/clients/python" >/dev/null
+wheel="$(ls "$dist"/coax_client-*-py3-none-any.whl)"
+sdist="$(ls "$dist"/coax_client-*.tar.gz)"
+echo "python.sh: built $(basename "$sdist") and $(basename "$wheel")"
+
+# Building must leave the source tree as it was: no build/, dist/ or *.egg-info.
+left="$(find "$root/clients/python" \( -name build -o -name dist -o -name '*.egg-info' \) -print)"
 if [[ -n "$left" ]]; then
-    echo "python.sh: pip install left build output in the tree:" >&2
+    echo "python.sh: building left output in the tree:" >&2
     echo "$left" >&2
     exit 1
 fi
+
+# The sdist in a clean venv: it installs, imports, and names itself coax-client
+# at the package's version.
+"${PYTHON:-python3}" -m venv "$venv/sdist"
+"$venv/sdist/bin/python" -m pip install --quiet "$sdist"
+(cd "$venv" && "$venv/sdist/bin/python" -c '
+import importlib.metadata as m, coax_client
+assert m.version("coax-client") == coax_client.__version__, (m.version("coax-client"), coax_client.__version__)
+print("python.sh: the sdist installs in a clean venv: coax-client", coax_client.__version__)')
+
+# The wheel, with the test extra, is what the tests below run against.
+"$venv/bin/python" -m pip install --quiet "$wheel[test]"
 
 # Types: the package's own hints, strict (pyproject.toml [tool.mypy]); and, from
 # outside the tree, that the installed package is typed (py.typed), so that a

@@ -18,6 +18,7 @@ from .sse import Event
 from .models import *  # noqa: F401,F403
 from .models import __all__ as _models_all
 
+#: The version of the server this client is made with (tests/version.rs).
 __version__ = "0.1.0"
 
 __all__ = [
