@@ -9,9 +9,10 @@ from the keyboard, the road shows both vehicles and the plan's predicted paths,
 and the belief heatmap gains a column per observation while the scenario runs.
 It saves a screenshot (docs/ui.png unless UI_SCREENSHOT says otherwise).
 
-Then, through a `Proxy` it can cut, against servers without keys: the stream
-dropped and resumed with Last-Event-ID (`reconnect`), a reader past the session's
-buffer (`lagged`), and a server without the stream, which the page polls
+Then, through a `Proxy` it can cut, against servers without keys: the session
+list's step count following the open session's observations (`list_counts`), the
+stream dropped and resumed with Last-Event-ID (`reconnect`), a reader past the
+session's buffer (`lagged`), and a server without the stream, which the page polls
 (`polling`).
 
 Environment: COAX_BIN (the coax binary), CHROMIUM (default /usr/bin/chromium),
@@ -372,6 +373,14 @@ class Watched:
         values = self.driver.find_elements(By.CSS_SELECTOR, "#summary dd")
         return next((v.text for t, v in zip(terms, values) if t.text == "step"), None)
 
+    def listed(self):
+        """The text of this session's entry in the session list ("" if absent)."""
+        entries = self.driver.find_elements(By.CSS_SELECTOR, f'.session-link[data-id="{self.id}"] .info')
+        try:
+            return entries[0].text if entries else ""
+        except StaleElementReferenceException:
+            return ""
+
     def observe(self, n=1):
         for _ in range(n):
             human_action = self.world.human_action()
@@ -386,6 +395,27 @@ class Watched:
         self.proxy.stop()
         self.server.terminate()
         self.server.wait(timeout=10)
+
+
+def list_counts(driver):
+    """The open session's step count in the list follows its observations within
+    about a second (the list's own refresh is every 5 s), from the stream or, on a
+    server without one, from polling."""
+    w = Watched(driver)
+    try:
+        w.open() and wait_for(lambda: w.status() == "Stream: live")
+        check("list: the session is listed with 0 steps", wait_for(lambda: w.listed().startswith("0 steps")),
+              w.listed())
+        got = []
+        for n in (3, 5):
+            w.observe(n)
+            want = f"{w.step} steps"
+            got.append((want, wait_for(lambda: w.listed().startswith(want), timeout=2.5) and want,
+                        w.listed()))
+        check("list: the step count follows the stream's observations within 2.5 s",
+              all(want == shown for want, shown, _ in got), str(got))
+    finally:
+        w.close()
 
 
 def reconnect(driver):
@@ -465,6 +495,7 @@ def main():
     driver = browser()
     try:
         scenario(driver)
+        list_counts(driver)
         reconnect(driver)
         lagged(driver)
         polling(driver)

@@ -13,6 +13,9 @@ import { fmt } from "./svg.js";
 const MAX_COLUMNS = 600;
 const MAX_PLANS = 600;
 const LIST_EVERY_MS = 5000;
+// While the open session's observations stream in, its count in the list is
+// refreshed at most this often (the listing is the server's count, lagged or not).
+const LIST_AFTER_EVENT_MS = 1000;
 const POLL_EVERY_MS = 1000;
 
 const $ = (id) => document.getElementById(id);
@@ -30,6 +33,16 @@ function message(text, source = "session") {
 // ---- the session list ----
 
 let listTimer = null;
+let listSoon = null;
+
+// A listing within LIST_AFTER_EVENT_MS, however many events ask for one.
+function refreshListSoon() {
+  if (listSoon) return;
+  listSoon = setTimeout(() => {
+    listSoon = null;
+    refreshList();
+  }, LIST_AFTER_EVENT_MS);
+}
 
 async function refreshList() {
   clearTimeout(listTimer);
@@ -162,6 +175,7 @@ class SessionView {
         this.lastStep = view.last_step;
         this.add(view.last_step, view.belief, view.estimate, view.entropy, null);
         this.schedule();
+        refreshListSoon();
       }
     } catch (error) {
       message(explain(error));
@@ -183,6 +197,7 @@ class SessionView {
         this.lastStep = data.step;
         this.state = data.state;
         this.add(data.step, data.belief, data.estimate, data.entropy, data.jsd_step);
+        refreshListSoon();
         break;
       case "plan":
         this.plan = data;
