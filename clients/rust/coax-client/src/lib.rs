@@ -5,6 +5,12 @@
 //! that is safe because the server applies a re-sent step with the same body only
 //! once and answers it with the stored result.
 //!
+//! [`Client::sessions`] walks the caller's sessions page by page
+//! ([`Client::list_sessions`] fetches one page); [`Client::events`] follows a
+//! session's events as an [`EventStream`] that reopens a dropped connection by itself
+//! and resumes with `Last-Event-ID`, so no event is lost or delivered twice
+//! ([`events`](EventStream) says how).
+//!
 //! Against a server started with `--api-keys`, give the client its key with
 //! [`Client::with_api_key`]: every request then carries `Authorization: Bearer KEY`
 //! (the command-line tools read it from `--api-key` or `COAX_API_KEY`).
@@ -23,13 +29,21 @@
 
 use std::time::Duration;
 
+mod events;
+mod listing;
+pub mod sse;
+
+pub use events::{EventStream, IDLE_TIMEOUT};
+pub use listing::Sessions;
+pub use sse::{Event, EventData};
+
 use reqwest::{Method, StatusCode};
 use serde::{de::DeserializeOwned, Serialize};
 
 pub use coax::wire;
 use wire::{
     Observation, ObservationBatch, ObservationResponse, PlanRequest, PlanResponse, Problem,
-    SessionConfig, SessionView,
+    SessionConfig, SessionList, SessionView,
 };
 
 /// What can go wrong talking to Coax.
@@ -54,6 +68,9 @@ pub enum Error {
     /// Connection or timeout failure.
     #[error(transparent)]
     Transport(#[from] reqwest::Error),
+    /// An event stream's server sent nothing for this long, not even a keep-alive.
+    #[error("no answer within {0:?}")]
+    Idle(Duration),
 }
 
 impl Error {
@@ -64,17 +81,19 @@ impl Error {
             | Error::Unexpected { status, .. }
             | Error::Decode { status, .. } => Some(*status),
             Error::Transport(e) => e.status(),
+            Error::Idle(_) => None,
         }
     }
 
     /// Transport failures and 5xx answers may succeed when retried.
-    fn is_retryable(&self) -> bool {
+    pub(crate) fn is_retryable(&self) -> bool {
         match self {
             Error::Transport(e) => e.is_connect() || e.is_timeout() || e.is_request(),
             Error::Problem { status, .. } | Error::Unexpected { status, .. } => {
                 status.is_server_error()
             }
             Error::Decode { .. } => false,
+            Error::Idle(_) => true,
         }
     }
 }
@@ -147,6 +166,48 @@ impl Client {
     /// `POST /v1/sessions`.
     pub async fn create_session(&self, config: &SessionConfig) -> Result<SessionView, Error> {
         self.send(Method::POST, "/v1/sessions", Some(config)).await
+    }
+
+    /// `GET /v1/sessions?limit=&cursor=`: one page of the caller's sessions, newest
+    /// first (`limit` 1…500, `None`: the server's 50; `cursor`: the previous page's
+    /// `next_cursor`). Renews no session.
+    pub async fn list_sessions(
+        &self,
+        limit: Option<u32>,
+        cursor: Option<&str>,
+    ) -> Result<SessionList, Error> {
+        let mut request = self.request(Method::GET, "/v1/sessions");
+        if let Some(limit) = limit {
+            request = request.query(&[("limit", limit.to_string())]);
+        }
+        if let Some(cursor) = cursor {
+            request = request.query(&[("cursor", cursor)]);
+        }
+        decode(check(request.send().await?).await?).await
+    }
+
+    /// Every session of the caller, newest first, fetched `limit` at a time as
+    /// [`Sessions::next`] needs them.
+    pub fn sessions(&self, limit: Option<u32>) -> Sessions {
+        Sessions::new(self.clone(), limit)
+    }
+
+    /// `GET /v1/sessions/{id}/events`, opened before it returns: follows the
+    /// session's events, reconnecting with `Last-Event-ID` ([`EventStream`]);
+    /// `last_event_id` resumes after that event.
+    pub async fn events(&self, id: &str, last_event_id: Option<u64>) -> Result<EventStream, Error> {
+        EventStream::open(self.clone(), id, last_event_id, IDLE_TIMEOUT).await
+    }
+
+    /// Like [`events`](Self::events), reopening a stream that is silent for
+    /// `idle_timeout` (default [`IDLE_TIMEOUT`]).
+    pub async fn events_with_idle_timeout(
+        &self,
+        id: &str,
+        last_event_id: Option<u64>,
+        idle_timeout: Duration,
+    ) -> Result<EventStream, Error> {
+        EventStream::open(self.clone(), id, last_event_id, idle_timeout).await
     }
 
     /// `GET /v1/sessions/{id}`.
@@ -223,7 +284,7 @@ impl Client {
     }
 
     /// A request to `path` with the API key, if any.
-    fn request(&self, method: Method, path: &str) -> reqwest::RequestBuilder {
+    pub(crate) fn request(&self, method: Method, path: &str) -> reqwest::RequestBuilder {
         let request = self.http.request(method, format!("{}{path}", self.base));
         match &self.api_key {
             Some(key) => request.bearer_auth(key),
@@ -260,20 +321,24 @@ impl Client {
         if let Some(body) = body {
             request = request.json(body);
         }
-        let response = check(request.send().await?).await?;
-        let status = response.status();
-        let body = response.bytes().await?;
-        serde_json::from_slice(&body).map_err(|e| Error::Decode {
-            status,
-            message: e.to_string(),
-            body: String::from_utf8_lossy(&body[..body.len().min(2048)]).into_owned(),
-        })
+        decode(check(request.send().await?).await?).await
     }
+}
+
+/// A 2xx answer's JSON body.
+async fn decode<T: DeserializeOwned>(response: reqwest::Response) -> Result<T, Error> {
+    let status = response.status();
+    let body = response.bytes().await?;
+    serde_json::from_slice(&body).map_err(|e| Error::Decode {
+        status,
+        message: e.to_string(),
+        body: String::from_utf8_lossy(&body[..body.len().min(2048)]).into_owned(),
+    })
 }
 
 /// Passes 2xx responses through; turns others into [`Error`], keeping the problem
 /// document when there is one.
-async fn check(response: reqwest::Response) -> Result<reqwest::Response, Error> {
+pub(crate) async fn check(response: reqwest::Response) -> Result<reqwest::Response, Error> {
     let status = response.status();
     if status.is_success() {
         return Ok(response);
