@@ -24,6 +24,7 @@ from typing import Any, Dict, Iterator
 
 import gymnasium
 import highway_env  # noqa: F401  (registers highway-v0)
+from highway_env.vehicle import behavior
 
 from coax_client import HumanConfig, ParameterGrid, RobotConfig, SessionConfig, SpeedBand
 from coax_client.gym import CoaxEnv, Schedule, add_follower, highway_idm, idm_mass
@@ -41,15 +42,16 @@ def make_env(duration: float) -> Any:
     })
 
 
-def run(url: str, target: float, duration: float, defaults: bool, seed: int) -> Dict[str, Any]:
+def run(url: str, target: float, duration: float, defaults: bool, seed: int, vehicle: str) -> Dict[str, Any]:
     robot = RobotConfig(speed=SpeedBand(min=BAND[0], max=BAND[1]))
+    human_class = getattr(behavior, vehicle)
     if defaults:
         config: Any = SessionConfig(parameters=[GRID], human=HumanConfig(model=["features", "idm"]), robot=robot)
     else:
-        config = highway_idm(parameters=[GRID], robot=robot)
+        config = highway_idm(human_class, parameters=[GRID], robot=robot)
 
     def watch(env: Any) -> Any:  # both at 20 m/s, the human 30 m behind the ego
-        return add_follower(env, gap=30.0, speed=20.0, target_speed=target)
+        return add_follower(env, gap=30.0, speed=20.0, target_speed=target, vehicle_class=human_class)
 
     env = CoaxEnv(make_env(duration), url, config, watch=watch, lane_changes=False,
                   schedule=Schedule(horizon=5, hold=10, replan=10, observe_every=10))
@@ -91,12 +93,15 @@ def main() -> int:
     p.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default 20)")
     p.add_argument("--defaults", action="store_true", help="Coax's default session config instead of the preset")
     p.add_argument("--check", action="store_true", help="exit 1 unless every run identified the target")
+    p.add_argument("--vehicle", default="IDMVehicle",
+                   help="the human's class in highway_env.vehicle.behavior (default %(default)s; LinearVehicle, "
+                        "AggressiveVehicle and DefensiveVehicle are neither Coax family)")
     p.add_argument("--seed", type=int, default=1)
     args = p.parse_args()
     failed = []
     with server(args) as url:
         for target in args.target_speed:
-            r = run(url, target, args.duration, args.defaults, args.seed)
+            r = run(url, target, args.duration, args.defaults, args.seed, args.vehicle)
             lo, hi = r["ego_speed"]
             print(f"target {r['target']:.1f} m/s: mean {r['mean']:.2f}, MAP {r['map']:.1f}, idm mass {r['idm']:.4f}, "
                   f"entropy {r['entropy']:.3f}, interval {r['interval']}, ego {lo:.1f}…{hi:.1f} m/s, "

@@ -18,6 +18,9 @@ tests/test_gym.py). Names used, all of highway-env 1.x:
   ``longitudinal``, ``lateral``) and ``env.unwrapped.config`` (frequencies).
 """
 
+# highway-env is the optional `[gym]` extra, untyped: mypy may run without it.
+# mypy: disable-error-code="import-not-found, import-untyped"
+
 from __future__ import annotations
 
 from typing import Any, List, Optional, Tuple
@@ -122,7 +125,7 @@ def follower(env: Any, vehicle: Any) -> Optional[Any]:
 
 
 def add_follower(env: Any, *, gap: float, speed: float, target_speed: float,
-                 enable_lane_change: bool = True, vehicle_class: Optional[type] = None) -> Any:
+                 enable_lane_change: bool = True, vehicle_class: Any = None) -> Any:
     """Put an IDMVehicle (or ``vehicle_class``) in the ego's lane, ``gap`` m bumper to
     bumper behind it, at ``speed`` m/s, driving towards ``target_speed``; returns it."""
     if vehicle_class is None:

@@ -28,6 +28,9 @@ before the step (Euler), Coax ballistically (½·a·dt² apart per step, for the
 planner's predictions only).
 """
 
+# highway-env is the optional `[gym]` extra, untyped: mypy may run without it.
+# mypy: disable-error-code="import-not-found, import-untyped"
+
 from __future__ import annotations
 
 import math
@@ -56,9 +59,9 @@ class Preset:
     gaps: str
 
 
-def idm_vehicle_class() -> type:
+def idm_vehicle_class() -> Any:
     from highway_env.vehicle.behavior import IDMVehicle
-    return IDMVehicle  # type: ignore[no-any-return]
+    return IDMVehicle
 
 
 def highway_idm(
@@ -81,7 +84,7 @@ def highway_idm(
     highway-env's ``Vehicle.DEFAULT_INITIAL_SPEEDS``, which highway-env's traffic
     keeps as its target speeds); ``dt``: the env's step (the wrapper fills it in).
     """
-    source = vehicle if vehicle is not None else idm_vehicle_class()
+    source: Any = vehicle if vehicle is not None else idm_vehicle_class()
     a_max = float(source.COMFORT_ACC_MAX)
     b = -float(source.COMFORT_ACC_MIN)
     s0 = float(source.DISTANCE_WANTED)

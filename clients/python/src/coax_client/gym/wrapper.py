@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, SupportsFloat, Tuple, Union
 
 import gymnasium
 import numpy as np
@@ -159,7 +159,7 @@ class CoaxEnv(gymnasium.Wrapper):  # type: ignore[misc]
         info["coax"] = self._info(0.0, 0.0)
         return obs, info
 
-    def step(self, action: Any = None) -> Tuple[Any, float, bool, bool, Dict[str, Any]]:
+    def step(self, action: Any = None) -> Tuple[Any, SupportsFloat, bool, bool, Dict[str, Any]]:
         if self.session is None:
             raise RuntimeError("reset() before step()")
         ego = internals.ego(self.env)
