@@ -93,6 +93,8 @@ def main() -> int:
     p.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default 20)")
     p.add_argument("--defaults", action="store_true", help="Coax's default session config instead of the preset")
     p.add_argument("--check", action="store_true", help="exit 1 unless every run identified the target")
+    p.add_argument("--expect-warnings", action="store_true",
+                   help="exit 1 unless every run got out-of-grid warnings (as --defaults should)")
     p.add_argument("--vehicle", default="IDMVehicle",
                    help="the human's class in highway_env.vehicle.behavior (default %(default)s; LinearVehicle, "
                         "AggressiveVehicle and DefensiveVehicle are neither Coax family)")
@@ -113,10 +115,10 @@ def main() -> int:
                 print(f"    step {w.get('step')}: {w.get('field')}: {w.get('message')}")
             ok = (abs(r["mean"] - r["target"]) <= 1.5 and r["idm"] >= 0.9 and not r["crashed"]
                   and BAND[0] - 1e-6 <= lo and hi <= BAND[1] + 1e-6)
-            if not ok:
+            if (args.check and not ok) or (args.expect_warnings and r["out_of_grid"] == 0):
                 failed.append(target)
-    if args.check and failed:
-        print(f"not identified: target speeds {failed}", file=sys.stderr)
+    if failed:
+        print(f"failed (--check / --expect-warnings): target speeds {failed}", file=sys.stderr)
         return 1
     return 0
 
