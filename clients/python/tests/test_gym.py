@@ -21,6 +21,7 @@ from highway_env.vehicle.behavior import IDMVehicle  # noqa: E402
 from coax_client import ParameterGrid, RobotConfig, SessionConfig, SpeedBand  # noqa: E402
 from coax_client.gym import CoaxEnv, Schedule, add_follower, coax_state, highway_idm, idm_mass  # noqa: E402
 from coax_client.gym import internals  # noqa: E402
+from coax_client.gym.state import leader_id  # noqa: E402
 
 GRID = ParameterGrid("desired_velocity", 15.0, 35.0, 21)
 
@@ -152,4 +153,44 @@ def test_a_plain_session_config_is_sent_with_bumper_gaps_and_the_envs_dt(client)
     assert env.gaps == "bumper" and env.session_config["dt"] == 0.2
     _, info = env.reset(seed=1)
     assert client.get_session(info["coax"]["session"]).config.dt == 0.2
+    env.close()
+
+
+def test_the_vehicle_the_human_follows_is_sent_however_far_ahead(client):
+    from highway_env.vehicle.kinematics import Vehicle
+
+    env = make_env()
+    env.reset(seed=3)
+    ego = internals.ego(env)
+    human = add_follower(env, gap=10.0, speed=20.0, target_speed=25.0)
+    lane = human.lane
+    ego.position = lane.position(internals.centre(ego), lane.width_at(0) * (1 if human.lane_index[2] == 0 else -1))
+    ego.on_state_update()  # the ego moves to the other lane
+    far = Vehicle(env.unwrapped.road, lane.position(internals.centre(ego) + 250.0, 0.0), heading=0.0, speed=20.0)
+    env.unwrapped.road.vehicles.append(far)
+    assert internals.lane_id(ego) != internals.lane_id(human) and internals.leader(env, human) is far
+    state = coax_state(ego, human, internals.vehicles(env), gaps="centre", radius=200, max_vehicles=64,
+                       keep=[internals.leader(env, human)])
+    assert leader_id(state, "human") == f"bg{internals.vehicles(env).index(far)}"
+    env.close()
+
+
+def test_a_step_whose_followed_vehicle_coax_cannot_place_in_the_humans_lane_is_not_sent(client):
+    from highway_env.vehicle.kinematics import Vehicle
+
+    def watch(env):
+        human = follower_at(20.0, 25.0, gap=60.0)(env)
+        ego = internals.ego(env)
+        # Between them, 2.6 m to the left of lane 0's centre: its closest lane is 1, but
+        # highway-env's IDM counts it on lane 0 too (1 m margin) and the human follows it.
+        x = internals.centre(ego) - 30.0
+        env.unwrapped.road.vehicles.append(Vehicle(env.unwrapped.road, [x, 2.6], heading=0.0, speed=20.0))
+        return human
+
+    env = CoaxEnv(make_env(duration=1.0), client, highway_idm(parameters=[GRID]), watch=watch)
+    env.reset(seed=1)
+    straddler = internals.vehicles(env)[-1]
+    assert internals.lane_id(straddler) == 1 and internals.leader(env, env.human) is straddler
+    _, _, _, _, info = env.step(env.env_action(0.0))
+    assert info["coax"]["skipped"] == 1
     env.close()

@@ -119,6 +119,13 @@ def target_speed(vehicle: Any) -> float:
     return min(v0, float(limit)) if limit is not None else v0
 
 
+def leader(env: Any, vehicle: Any) -> Optional[Any]:
+    """The vehicle highway-env's IDM follows: the nearest one ahead that is on the
+    vehicle's lane, where "on" has a 1 m margin beyond the lane's edges (so a vehicle
+    changing lanes can be on two)."""
+    return unwrapped(env).road.neighbour_vehicles(vehicle, vehicle.lane_index)[0]
+
+
 def follower(env: Any, vehicle: Any) -> Optional[Any]:
     """The vehicle right behind ``vehicle`` in its lane, if any."""
     return unwrapped(env).road.neighbour_vehicles(vehicle, vehicle.lane_index)[1]

@@ -19,7 +19,7 @@ centre (``lane_distance_to``); Coax's ``x`` is the front bumper and its gap
 
 from __future__ import annotations
 
-from typing import Any, List, Sequence
+from typing import Any, List, Optional, Sequence
 
 from ..models import TrafficState, VehicleState, VehicleRole
 from . import internals
@@ -40,16 +40,33 @@ def vehicle_state(vehicle: Any, vid: str, role: VehicleRole, gaps: str) -> Vehic
 
 
 def coax_state(robot: Any, human: Any, others: Sequence[Any], *, gaps: str, radius: float,
-               max_vehicles: int) -> TrafficState:
-    """The robot (``"ego"``), the watched human (``"human"``) and the background
+               max_vehicles: int, keep: Sequence[Any] = ()) -> TrafficState:
+    """The robot (``"ego"``), the watched human (``"human"``), the vehicles of ``keep``
+    (the ones highway-env's IDM follows, wherever they are), then the other background
     vehicles whose centre is within ``radius`` m of the robot's, nearest first, at most
-    ``max_vehicles`` vehicles in all (the server's ``--max-vehicles``, default 64)."""
+    ``max_vehicles`` vehicles in all (the server's ``--max-vehicles``, default 64).
+    Background ids are ``bg<index in others>``."""
     out: List[VehicleState] = [vehicle_state(robot, "ego", VehicleRole.ROBOT, gaps),
                                vehicle_state(human, "human", VehicleRole.HUMAN, gaps)]
     x0 = internals.centre(robot)
-    near = sorted(((abs(internals.centre(v) - x0), i, v) for i, v in enumerate(others)
-                   if v is not robot and v is not human), key=lambda t: (t[0], t[1]))
-    for distance, i, v in near[:max(0, max_vehicles - 2)]:
+    kept = [v for v in keep if v is not None and v is not robot and v is not human]
+    near = sorted(((0.0 if any(v is k for k in kept) else abs(internals.centre(v) - x0), i, v)
+                   for i, v in enumerate(others) if v is not robot and v is not human),
+                  key=lambda t: (t[0], t[1]))
+    for distance, i, v in near:
+        if len(out) >= max_vehicles:
+            break
         if distance <= radius:
             out.append(vehicle_state(v, f"bg{i}", VehicleRole.BACKGROUND, gaps))
     return TrafficState(out)
+
+
+def leader_id(state: TrafficState, vid: str) -> Optional[str]:
+    """The id of ``vid``'s leader in ``state`` by docs/model.md §2.2 (same lane, the
+    smallest x strictly ahead, the first listed on ties), or None."""
+    me = next(v for v in state.vehicles if v.id == vid)
+    best: Optional[VehicleState] = None
+    for v in state.vehicles:
+        if v.id != vid and v.lane == me.lane and v.x > me.x and (best is None or v.x < best.x):
+            best = v
+    return best.id if best is not None else None

@@ -3,7 +3,8 @@
 Each ``step`` (one simulation step of dt = 1/``simulation_frequency``):
 
 1. the state before the step goes to Coax's convention (coax_client/gym/state.py);
-2. when a replan is due (every ``Schedule.replan`` steps, from the first) the pending
+2. when a replan is due (the first step Coax drives, then every ``Schedule.replan``
+   steps it drives) the pending
    observations are sent, then a plan (``probe`` by default) is requested from that
    state; between replans the plan's stages are played in order, each ``hold`` steps;
 3. the plan's acceleration goes through the env's continuous action, scaled from the
@@ -13,9 +14,13 @@ Each ``step`` (one simulation step of dt = 1/``simulation_frequency``):
    observation (state before, robot's, human's) is queued; every ``observe_every``
    steps, before each plan and when the episode ends, the queue is sent in one batch.
 
-Steps in which the watched human is changing lanes (highway-env's IDM then takes the
-lower of two lanes' accelerations, which no Coax family models) or has crashed are
-not sent; they are counted in ``info["coax"]["skipped"]``.
+Steps that Coax's state cannot express are not sent: the watched human is changing
+lanes, before or after the step (highway-env's IDM then takes the lower of two lanes'
+accelerations), or has crashed, or the vehicle highway-env's IDM follows is not its
+leader in the state sent (highway-env counts a vehicle within 1 m beyond a lane's
+edge as on that lane too; Coax gives each vehicle one lane). The vehicles the human
+and the ego follow are always sent, whatever ``radius``. Steps not sent are counted in
+``info["coax"]["skipped"]``.
 
 ``info["coax"]``: ``session``, ``step``, the belief of the last answer (``estimate``
 with ``map`` and ``mean``, ``models``, ``map_model``, ``entropy``, and from servers
@@ -45,7 +50,7 @@ from ..errors import ApiError
 from ..models import HumanModelName, Observation, SessionConfig, SessionView
 from . import belief, internals
 from .preset import Preset
-from .state import GAP_CONVENTIONS, coax_state
+from .state import GAP_CONVENTIONS, coax_state, leader_id
 
 NO_FEASIBLE_PLAN = "urn:coax:problem:no-feasible-plan"
 _BATCH_FIELD = re.compile(r"^observations\[(\d+)\]")
@@ -148,7 +153,7 @@ class CoaxEnv(gymnasium.Wrapper):  # type: ignore[misc]
         self._t = 0
         self._pending: List[Observation] = []
         self._plan: List[float] = []
-        self._plan_t = 0
+        self._plan_t = self.schedule.replan  # the first Coax-driven step plans
         self._last: Dict[str, Any] = belief.summary(self.session)
         self._warnings: List[Dict[str, Any]] = []
         self._out_of_grid = 0
@@ -163,12 +168,15 @@ class CoaxEnv(gymnasium.Wrapper):  # type: ignore[misc]
         if self.session is None:
             raise RuntimeError("reset() before step()")
         ego = internals.ego(self.env)
-        state = coax_state(ego, self.human, internals.vehicles(self.env), gaps=self.gaps, radius=self.radius,
-                           max_vehicles=self.max_vehicles)
+        everyone = internals.vehicles(self.env)
+        followed = internals.leader(self.env, self.human)
+        state = coax_state(ego, self.human, everyone, gaps=self.gaps, radius=self.radius,
+                           max_vehicles=self.max_vehicles, keep=[followed, internals.leader(self.env, ego)])
         lane_before = internals.lane_id(self.human)
-        unobservable = internals.changing_lane(self.human) or internals.crashed(self.human)
+        unobservable = (internals.changing_lane(self.human) or internals.crashed(self.human)
+                        or leader_id(state, "human") != self._id_of(followed, ego, everyone))
         if action is None:
-            if self._t % self.schedule.replan == 0:
+            if self._plan_t >= self.schedule.replan:
                 self._flush()
                 self._replan(state.to_dict())
             stage = self._plan_t // self.schedule.hold
@@ -179,6 +187,9 @@ class CoaxEnv(gymnasium.Wrapper):  # type: ignore[misc]
         u_h = internals.applied_acceleration(self.human)
         if internals.lane_id(self.human) != lane_before:
             self._lane_changes += 1
+            unobservable = True
+        # A lane change MOBIL decided in this step already shaped its acceleration.
+        unobservable = unobservable or internals.changing_lane(self.human) or internals.crashed(self.human)
         if unobservable:
             self._skipped += 1
         else:
@@ -196,6 +207,14 @@ class CoaxEnv(gymnasium.Wrapper):  # type: ignore[misc]
         super().close()
 
     # -- Coax ---------------------------------------------------------------
+
+    def _id_of(self, vehicle: Any, ego: Any, everyone: List[Any]) -> Optional[str]:
+        """The id ``coax_state`` gives ``vehicle`` (None for None)."""
+        if vehicle is None:
+            return None
+        if vehicle is ego:
+            return "ego"
+        return next((f"bg{i}" for i, v in enumerate(everyone) if v is vehicle), None)
 
     def env_action(self, acceleration: float) -> np.ndarray:
         """The continuous action that makes highway-env apply ``acceleration`` (m/s²):
