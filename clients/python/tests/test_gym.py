@@ -194,3 +194,35 @@ def test_a_step_whose_followed_vehicle_coax_cannot_place_in_the_humans_lane_is_n
     _, _, _, _, info = env.step(env.env_action(0.0))
     assert info["coax"]["skipped"] == 1
     env.close()
+
+
+def server_sends_warnings(client):
+    view = client.create_session(SessionConfig(parameters=[GRID]))
+    state = {"vehicles": [{"id": "r", "role": "robot", "lane": 0, "x": 50.0, "v": 20.0},
+                          {"id": "h", "role": "human", "lane": 0, "x": 0.0, "v": 20.0}]}
+    answer = client.observe(view.id, {"step": 0, "state": state, "robot_action": 0.0, "human_action": 0.0})
+    client.delete_session(view.id)
+    return getattr(answer, "warnings", None) is not None or "warnings" in answer.extra
+
+
+def test_human_actions_outside_coax_default_grid_are_warned_with_their_step(client):
+    if not server_sends_warnings(client):
+        pytest.skip("this server's observation answers have no `warnings`")
+    # Coax's default action grid stops at 2 m/s² (its last cell at 2.125); an IDMVehicle
+    # far behind the ego, at 20 m/s towards 30, accelerates at up to 2.4.
+    env = CoaxEnv(make_env(duration=3.0), client, SessionConfig(parameters=[GRID]),
+                  watch=follower_at(20.0, 30.0, gap=150.0, ego_speed=30.0), schedule=Schedule(observe_every=5))
+    env.reset(seed=1)
+    done, warned, above = False, [], []
+    while not done:
+        _, _, terminated, truncated, info = env.step(env.env_action(0.0))
+        c = info["coax"]
+        if c["human_action"] > 2.125:
+            above.append(c["step"] - 1)
+        warned += c["warnings"]
+        done = terminated or truncated
+    env.close()
+    assert above, "the human left the grid"
+    assert sorted(w["step"] for w in warned) == above
+    assert all(w["field"].endswith(".human_action") for w in warned)
+    assert c["out_of_grid"] == len(above) and c["fit"]["out_of_grid"] == len(above)
