@@ -352,8 +352,11 @@ def intervals_cases() -> list:
                                                                          "scale": "linear"},
          "marginal": [1.0], "level": 0.9},
     ]
-    for case in cases:
+    true_values = [23.0, 20.0, 0.1, 2.0, 23.0, 1.5]
+    for case, x in zip(cases, true_values):
+        case["true_value"] = x
         case["expected"] = interval(case["grid"], case["marginal"], case["level"])
+        case["expected"]["pit"] = pit_of_true_value(case["grid"], case["marginal"], x)
     return cases
 
 
@@ -395,7 +398,7 @@ ABOUT = (
     "weighted update), computed by tests/data/make_honest.py from the text of those "
     "sections alone (numpy, scipy's ndtri and chi2.sf), with the dynamics and utilities of "
     "the independent numpy port benches/numpy_baseline/exhaustive.py; not from src/model. "
-    "'intervals': expected {lower, upper, sd}. 'fit': the p-value of the residuals as one "
+    "'intervals': expected {lower, upper, sd} and the PIT of true_value (§4.4).  'fit': the p-value of the residuals as one "
     "window. 'evidence': {correlation, weight} after each residual, i.e. what the next "
     "observation is weighted by. 'sessions': configs as the API takes them (defaults "
     "otherwise: dt 0.1, actions −4 … 2 × 25, level 0.9, fit_window 50, evidence tempered); "
