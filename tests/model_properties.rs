@@ -199,6 +199,9 @@ fn session_config() -> impl Strategy<Value = Arc<SessionConfig>> {
                 background: IdmParams::default(),
                 prior: Belief::from_weights(&w).unwrap(),
                 mixing,
+                evidence: coax::model::EvidenceCounting::Independent,
+                level: 0.9,
+                fit: coax::model::FitSettings::DEFAULT,
             })
         })
 }

@@ -10,7 +10,9 @@ import pytest
 from coax_client import (
     EndReason,
     EstimateKind,
+    EvidenceCounting,
     Feature,
+    GridScale,
     HumanModelName,
     Information,
     ParameterName,
@@ -27,6 +29,8 @@ DOCUMENT = REPO_ROOT / "openapi" / "openapi.json"
 ENUMS = {
     "EndReason": EndReason,
     "EstimateKind": EstimateKind,
+    "EvidenceCounting": EvidenceCounting,
+    "GridScale": GridScale,
     "HumanModelName": HumanModelName,
     "Information": Information,
     "ParameterName": ParameterName,

@@ -17,7 +17,7 @@ import enum
 import sys
 import typing
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Mapping, Optional, Type, TypeVar, Union
+from typing import Any, Dict, List, Mapping, Optional, Tuple, Type, TypeVar, Union
 
 __all__ = [
     "ActionGrid",
@@ -27,6 +27,8 @@ __all__ = [
     "EndReason",
     "Estimate",
     "EstimateKind",
+    "EvidenceCounting",
+    "GridScale",
     "Feature",
     "FeatureTarget",
     "FeatureWeights",
@@ -75,6 +77,21 @@ class ParameterName(_StrEnum):
     MIN_GAP = "min_gap"
     A_MAX = "a_max"
     B = "b"
+    RATIONALITY = "rationality"
+
+
+class GridScale(_StrEnum):
+    """How a parameter grid's values are spaced (docs/model.md §1.2)."""
+
+    LINEAR = "linear"
+    LOG = "log"
+
+
+class EvidenceCounting(_StrEnum):
+    """How an observation's evidence is counted (docs/model.md §4.6)."""
+
+    TEMPERED = "tempered"
+    INDEPENDENT = "independent"
 
 
 class HumanModelName(_StrEnum):
@@ -245,12 +262,17 @@ class ParameterGrid(_Model):
     min: float
     max: float
     count: int
+    scale: Optional[Union[GridScale, str]] = None
 
     def values(self) -> List[float]:
         """The grid's values, in the parameter's unit."""
         if self.count == 1:
             return [float(self.min)]
-        step = (self.max - self.min) / (self.count - 1)
+        n = self.count - 1
+        if self.scale in (GridScale.LOG, "log"):
+            ratio = self.max / self.min
+            return [self.min * ratio ** (k / n) for k in range(n)] + [float(self.max)]
+        step = (self.max - self.min) / n
         return [self.min + k * step for k in range(self.count)]
 
 
@@ -357,6 +379,10 @@ class BeliefConfig(_Model):
 
     prior: Optional[Union[str, List[float]]] = None
     mixing: Optional[float] = None
+    evidence: Optional[Union[EvidenceCounting, str]] = None
+    level: Optional[float] = None
+    fit_window: Optional[int] = None
+    fit_alarm: Optional[float] = None
     extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
 
@@ -429,7 +455,30 @@ class Estimate(_Model):
     mean: Dict[str, float]
     models: Optional[Dict[str, float]] = None
     map_model: Optional[Union[HumanModelName, str]] = None
+    #: The credible level of ``intervals`` (docs/model.md §4.4).
+    level: Optional[float] = None
+    #: Per parameter ``{"lower": .., "upper": ..}``, in whole grid cells.
+    intervals: Optional[Dict[str, Dict[str, float]]] = None
+    #: Per parameter, the marginal's standard deviation.
+    sd: Optional[Dict[str, float]] = None
+    #: The model-fit test: ``{window, observations, p_value?, flagged, out_of_grid}``
+    #: (docs/model.md §4.5).
+    fit: Optional[Dict[str, Any]] = None
+    #: ``{correlation, weight}``: how much the next observation counts (§4.6).
+    evidence: Optional[Dict[str, float]] = None
     extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def interval(self, name: str) -> Optional[Tuple[float, float]]:
+        """The credible interval of parameter ``name`` as ``(lower, upper)``."""
+        if not self.intervals or name not in self.intervals:
+            return None
+        i = self.intervals[name]
+        return (float(i["lower"]), float(i["upper"]))
+
+    @property
+    def misfit(self) -> bool:
+        """Whether the model-fit test flags this human (docs/model.md §4.5)."""
+        return bool(self.fit and self.fit.get("flagged"))
 
 
 @dataclass
@@ -442,6 +491,9 @@ class ObservationResponse(_Model):
     entropy: float
     jsd_step: float
     applied: Optional[int] = None
+    #: Accepted but named: ``[{"field", "message"}]``, e.g. a human action outside
+    #: the human action grid.
+    warnings: Optional[List[Dict[str, str]]] = None
     extra: Dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
 
