@@ -12,7 +12,8 @@
 //! - [`metrics`]: Prometheus series; [`settings`]: flags and environment;
 //!   [`setup_error`]: why the server cannot start;
 //! - [`serve`]: the accept loop (connection cap, connection timeouts, graceful
-//!   shutdown); [`deadline`]: the request timeout of the changing requests (the
+//!   shutdown, its timeout); [`write_progress`]: what a connection's socket tells
+//!   its response; [`deadline`]: the request timeout of the changing requests (the
 //!   change commits and is answered, or neither); [`retry_after`]: the header's unit;
 //! - [`embedded`]: a server inside this process on a loopback port (the simulator's
 //!   and the load tests' embedded mode);
@@ -50,6 +51,7 @@ mod tenant;
 mod tenant_sessions;
 mod timestamp;
 mod ui;
+mod write_progress;
 
 use std::io;
 use std::net::SocketAddr;

@@ -17,7 +17,11 @@
 //!   opens connections and sends half a head ("slowloris") holds each for that long
 //!   at most;
 //! - an idle keep-alive connection (no request in progress, no byte of the next
-//!   one) is closed after the idle timeout.
+//!   one) is closed after the idle timeout;
+//! - each request carries its connection's [`WriteProgress`], which the socket
+//!   keeps (bytes accepted, flushes): an event stream waits on it rather than
+//!   queue events for a reader that does not read, and asks through it for a
+//!   small send buffer.
 //!
 //! hyper's own `header_read_timeout` is not used: its timer starts whenever hyper
 //! waits for a head, so on a keep-alive connection it also counts the idle time
@@ -44,6 +48,8 @@ use tokio::sync::{watch, Semaphore};
 use tokio::time::{Instant, Sleep};
 use tower::ServiceExt;
 
+use super::write_progress::{WriteProgress, STREAM_SEND_BUFFER};
+
 /// The most headers hyper parses (its default is 100): up to here the router
 /// answers too many headers with a problem document (`MAX_HEADERS`).
 pub(crate) const HYPER_MAX_HEADERS: usize = 200;
@@ -57,6 +63,8 @@ pub struct ConnectionSettings {
     pub header_read_timeout: Duration,
     /// Longest a keep-alive connection may wait for its next request.
     pub idle_timeout: Duration,
+    /// Longest shutdown waits for the connections to finish; then they are dropped.
+    pub shutdown_timeout: Duration,
 }
 
 impl Default for ConnectionSettings {
@@ -65,6 +73,7 @@ impl Default for ConnectionSettings {
             max_connections: 16_384,
             header_read_timeout: Duration::from_secs(10),
             idle_timeout: Duration::from_secs(120),
+            shutdown_timeout: Duration::from_secs(5),
         }
     }
 }
@@ -103,7 +112,9 @@ pub(crate) fn connection_cap(wanted: usize, fd_limit: Option<u64>) -> usize {
 
 /// Serves `router` on `listener` until `shutdown` completes; then stops accepting,
 /// lets every connection finish the request it is serving (idle ones close at once)
-/// and returns when the last one has.
+/// and returns when the last one has, or once the shutdown timeout has passed: a
+/// connection still open then (a stream whose reader stopped reading, whose last
+/// bytes can never be written) is dropped, so that no client can hold a deploy.
 pub async fn serve(
     listener: TcpListener,
     router: Router,
@@ -114,6 +125,8 @@ pub async fn serve(
     // closes when every connection task has dropped its receiver.
     let (stop_tx, stop_rx) = watch::channel(());
     let (done_tx, done_rx) = watch::channel(());
+    // Past the shutdown timeout, `abort` tells the connections left to drop.
+    let (abort_tx, abort_rx) = watch::channel(());
     let mut shutdown = std::pin::pin!(shutdown);
     let slots = Arc::new(Semaphore::new(
         settings.max_connections.clamp(1, Semaphore::MAX_PERMITS),
@@ -154,11 +167,14 @@ pub async fn serve(
         };
         let clock = Arc::new(Activity::default());
         let (begin, end) = (Arc::clone(&clock), Arc::clone(&clock));
+        let progress = Arc::new(WriteProgress::default());
+        let carried = Arc::clone(&progress);
         let service = TowerToHyperService::new(
             router
                 .clone()
-                .map_request(move |req: Request<Incoming>| {
+                .map_request(move |mut req: Request<Incoming>| {
                     begin.busy.store(true, Ordering::Release);
+                    req.extensions_mut().insert(Arc::clone(&carried));
                     req.map(Body::new)
                 })
                 .map_response(move |response| {
@@ -167,9 +183,10 @@ pub async fn serve(
                     response
                 }),
         );
-        let io = Watched::new(stream, clock, settings);
+        let io = Watched::new(stream, clock, progress, settings);
         let connection = http.serve_connection(TokioIo::new(io), service);
         let mut stop = stop_rx.clone();
+        let mut abort = abort_rx.clone();
         let done = done_rx.clone();
         tokio::spawn(async move {
             let _slot = slot;
@@ -182,8 +199,13 @@ pub async fn serve(
                 }
                 _ = stop.changed() => {
                     connection.as_mut().graceful_shutdown();
-                    if let Err(e) = connection.await {
-                        tracing::trace!(error = %e, "connection ended");
+                    tokio::select! {
+                        result = connection => {
+                            if let Err(e) = result {
+                                tracing::trace!(error = %e, "connection ended");
+                            }
+                        }
+                        _ = abort.changed() => {}
                     }
                 }
             }
@@ -195,7 +217,18 @@ pub async fn serve(
     // Every connection's `stop.changed()` completes: the value changed.
     stop_tx.send_replace(());
     drop(done_rx);
-    done_tx.closed().await;
+    drop(abort_rx);
+    if tokio::time::timeout(settings.shutdown_timeout, done_tx.closed())
+        .await
+        .is_err()
+    {
+        tracing::warn!(
+            timeout_secs = settings.shutdown_timeout.as_secs_f64(),
+            "shutdown timeout: dropping the connections still open"
+        );
+        abort_tx.send_replace(());
+        done_tx.closed().await;
+    }
     Ok(())
 }
 
@@ -218,21 +251,43 @@ enum Phase {
 }
 
 /// A connection's stream that fails its reads with `TimedOut` once the head or the
-/// idle timeout has passed; hyper then closes the connection.
+/// idle timeout has passed (hyper then closes the connection), and keeps the
+/// [`WriteProgress`] of its writes.
 struct Watched<T> {
     inner: T,
     activity: Arc<Activity>,
+    progress: Arc<WriteProgress>,
+    /// The small send buffer was set (once asked for, before the next write).
+    small_buffer: bool,
     phase: Phase,
     settings: ConnectionSettings,
     timer: Pin<Box<Sleep>>,
 }
 
+/// A socket whose send buffer can be set.
+trait SendBuffer {
+    fn set_send_buffer(&self, bytes: usize) -> io::Result<()>;
+}
+
+impl SendBuffer for tokio::net::TcpStream {
+    fn set_send_buffer(&self, bytes: usize) -> io::Result<()> {
+        socket2::SockRef::from(self).set_send_buffer_size(bytes)
+    }
+}
+
 impl<T> Watched<T> {
-    fn new(inner: T, activity: Arc<Activity>, settings: ConnectionSettings) -> Self {
+    fn new(
+        inner: T,
+        activity: Arc<Activity>,
+        progress: Arc<WriteProgress>,
+        settings: ConnectionSettings,
+    ) -> Self {
         let now = Instant::now();
         Self {
             inner,
             activity,
+            progress,
+            small_buffer: false,
             phase: Phase::Head(now),
             settings,
             timer: Box::pin(tokio::time::sleep_until(now + settings.header_read_timeout)),
@@ -291,17 +346,43 @@ impl<T: AsyncRead + Unpin> AsyncRead for Watched<T> {
     }
 }
 
-impl<T: AsyncWrite + Unpin> AsyncWrite for Watched<T> {
+impl<T: SendBuffer> Watched<T> {
+    /// Sets the small send buffer once the response asked for it.
+    fn fit_send_buffer(&mut self) {
+        if !self.small_buffer && self.progress.wants_small_buffer() {
+            self.small_buffer = true;
+            if let Err(e) = self.inner.set_send_buffer(STREAM_SEND_BUFFER) {
+                tracing::warn!(error = %e, "cannot set a stream's send buffer");
+            }
+        }
+    }
+
+    /// Counts the bytes a write took.
+    fn count(&self, written: Poll<io::Result<usize>>) -> Poll<io::Result<usize>> {
+        if let Poll::Ready(Ok(n)) = written {
+            self.progress.wrote(n);
+        }
+        written
+    }
+}
+
+impl<T: AsyncWrite + SendBuffer + Unpin> AsyncWrite for Watched<T> {
     fn poll_write(
         mut self: Pin<&mut Self>,
         cx: &mut Context<'_>,
         buf: &[u8],
     ) -> Poll<io::Result<usize>> {
-        Pin::new(&mut self.inner).poll_write(cx, buf)
+        self.fit_send_buffer();
+        let written = Pin::new(&mut self.inner).poll_write(cx, buf);
+        self.count(written)
     }
 
     fn poll_flush(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
-        Pin::new(&mut self.inner).poll_flush(cx)
+        let flushed = Pin::new(&mut self.inner).poll_flush(cx);
+        if let Poll::Ready(Ok(())) = flushed {
+            self.progress.flushed();
+        }
+        flushed
     }
 
     fn poll_shutdown(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
@@ -313,7 +394,9 @@ impl<T: AsyncWrite + Unpin> AsyncWrite for Watched<T> {
         cx: &mut Context<'_>,
         bufs: &[io::IoSlice<'_>],
     ) -> Poll<io::Result<usize>> {
-        Pin::new(&mut self.inner).poll_write_vectored(cx, bufs)
+        self.fit_send_buffer();
+        let written = Pin::new(&mut self.inner).poll_write_vectored(cx, bufs);
+        self.count(written)
     }
 
     fn is_write_vectored(&self) -> bool {

@@ -117,6 +117,11 @@ pub struct ServerSettings {
     #[arg(long, env = "COAX_IDLE_TIMEOUT_SECS", default_value_t = 120,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub idle_timeout_secs: u64,
+    /// Longest a shutdown (SIGTERM, Ctrl-C) waits for the requests in flight and
+    /// the open streams to finish, s; connections still open then are dropped.
+    #[arg(long, env = "COAX_SHUTDOWN_TIMEOUT_SECS", default_value_t = 5,
+          value_parser = clap::value_parser!(u64).range(1..=3600))]
+    pub shutdown_timeout_secs: u64,
     /// The size limits of one request.
     #[command(flatten)]
     pub limits: LimitSettings,
@@ -224,6 +229,7 @@ impl ServerSettings {
             max_connections: usize::try_from(self.max_connections).unwrap_or(usize::MAX),
             header_read_timeout: Duration::from_secs(self.header_read_timeout_secs),
             idle_timeout: Duration::from_secs(self.idle_timeout_secs),
+            shutdown_timeout: Duration::from_secs(self.shutdown_timeout_secs),
         }
     }
 

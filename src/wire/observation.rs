@@ -18,7 +18,9 @@ pub struct VehicleState {
     pub id: String,
     /// Who drives it.
     pub role: VehicleRole,
-    /// Lane index; vehicles interact only within a lane.
+    /// Lane index, −100 … 100 (`wire::ranges::MAX_LANE`); vehicles interact only
+    /// within a lane.
+    #[schema(minimum = -100, maximum = 100)]
     pub lane: i64,
     /// Front-bumper position along the road, m.
     pub x: f64,

@@ -17,6 +17,20 @@ pub(crate) const MAX_ID_BYTES: usize = 64;
 /// double's mantissa); past it a client's `step + 1` may equal `step`.
 pub(crate) const MAX_STEP: u64 = 1 << 53;
 
+/// Largest |`lane`|: more lanes either side of lane 0 than any road has (the widest
+/// have about 26), and few enough for a client (the dashboard) to draw each one.
+pub(crate) const MAX_LANE: i64 = 100;
+
+/// Records an error under `field` unless `lane` is within ±[`MAX_LANE`].
+pub(crate) fn check_lane(field: &str, lane: i64, errors: &mut ValidationErrors) {
+    if !(-MAX_LANE..=MAX_LANE).contains(&lane) {
+        errors.0.push(FieldError {
+            field: field.to_string(),
+            message: format!("must be in [-{MAX_LANE}, {MAX_LANE}], got {lane}"),
+        });
+    }
+}
+
 /// Records an error under `field` unless `step` is at most [`MAX_STEP`].
 pub(crate) fn check_step(field: &str, step: u64, errors: &mut ValidationErrors) {
     if step > MAX_STEP {

@@ -421,6 +421,7 @@ impl TrafficState {
         for (i, v) in self.vehicles.iter().enumerate() {
             let f = format!("{field}.vehicles[{i}]");
             super::ranges::check_id(&format!("{f}.id"), &v.id, c.errors);
+            super::ranges::check_lane(&format!("{f}.lane"), v.lane, c.errors);
             c.finite(&format!("{f}.x"), v.x);
             c.non_negative(&format!("{f}.v"), v.v);
             c.non_negative(&format!("{f}.length"), v.length);

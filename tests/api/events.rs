@@ -435,6 +435,60 @@ async fn streams_are_bounded_per_tenant_and_in_all_and_so_is_their_memory() {
 }
 
 #[tokio::test]
+async fn event_numbers_survive_the_eviction_of_a_channel_and_a_resume_says_lagged() {
+    let mut s = settings();
+    s.streams.max_streams = 2;
+    let app = TestApp::with(s, Duration::from_secs(3600));
+    let watched = app.create_session(&config()).await;
+    let mut first = stream(&app, &watched).await;
+    app.observe(&watched, &batch(1..=4)).await;
+    let ids: Vec<_> = first.take(4).await.iter().map(|e| e.id).collect();
+    assert_eq!(ids, [Some(1), Some(2), Some(3), Some(4)]);
+    drop(first);
+
+    // Two other sessions' streams: the idle channel of `watched` is evicted.
+    let (b, c) = (
+        app.create_session(&config()).await,
+        app.create_session(&config()).await,
+    );
+    let other = stream(&app, &b).await;
+    let third = stream(&app, &c).await;
+    assert!(app.state.events.channels() <= 2);
+    // Steps 5-9 while nobody watches.
+    app.observe(&watched, &batch(5..=9)).await;
+    drop(third);
+    tokio::time::sleep(Duration::from_millis(50)).await;
+
+    // A new reader: the numbering goes on from 10 (it once restarted at 1).
+    let mut again = stream(&app, &watched).await;
+    app.observe(&watched, &batch(10..=14)).await;
+    let events = again.take(5).await;
+    let seen: Vec<_> = events
+        .iter()
+        .map(|e| (e.id, e.data["step"].clone()))
+        .collect();
+    let want: Vec<_> = (10..=14).map(|k| (Some(k), json!(k))).collect();
+    assert_eq!(seen, want);
+    drop(other);
+    tokio::time::sleep(Duration::from_millis(50)).await;
+
+    // A resume from event 4: the five events of steps 5-9 are gone, and it says so.
+    let mut resumed = open(&app, &watched, &[("last-event-id", "4")])
+        .await
+        .expect("stream");
+    let events = resumed.take(6).await;
+    assert_eq!(
+        (events[0].event.as_str(), &events[0].data),
+        ("lagged", &json!({"skipped": 5}))
+    );
+    let seen: Vec<_> = events[1..]
+        .iter()
+        .map(|e| (e.id, e.data["step"].clone()))
+        .collect();
+    assert_eq!(seen, want);
+}
+
+#[tokio::test]
 async fn an_expired_session_ends_its_stream_which_does_not_renew_it() {
     let mut s = settings();
     s.session_ttl_secs = 1;
@@ -522,4 +576,135 @@ async fn a_stream_is_written_once_per_coalescing_window() {
     let at = arrivals(0).await;
     assert!(at[3] - at[0] >= Duration::from_millis(150), "{at:?}");
     assert!(at[0] < Duration::from_millis(1000), "{at:?}");
+}
+
+/// The server's resident memory, KiB.
+fn rss_kib(pid: u32) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).expect("status");
+    let line = status
+        .lines()
+        .find(|l| l.starts_with("VmRSS:"))
+        .expect("VmRSS");
+    line.split_whitespace()
+        .nth(1)
+        .expect("kB")
+        .parse()
+        .expect("number")
+}
+
+/// Bytes in the kernel's send queue of each socket of `port` to one of `peers`.
+fn send_queues(port: u16, peers: &std::collections::HashSet<u16>) -> Vec<u64> {
+    let table = std::fs::read_to_string("/proc/net/tcp").expect("/proc/net/tcp");
+    let port_of = |address: &str| u16::from_str_radix(address.rsplit(':').next()?, 16).ok();
+    table
+        .lines()
+        .skip(1)
+        .filter_map(|line| {
+            let f: Vec<&str> = line.split_whitespace().collect();
+            let (local, remote) = (port_of(f.get(1)?)?, port_of(f.get(2)?)?);
+            (local == port && peers.contains(&remote)).then(|| {
+                u64::from_str_radix(f[4].split(':').next().unwrap_or("0"), 16).unwrap_or(0)
+            })
+        })
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_stream_whose_reader_stops_reading_holds_one_event_and_is_closed_when_stalled() {
+    use crate::end_to_end::{free_port, Server, COAX};
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+
+    let port = free_port();
+    // The variable, not the flag: a server without the setting still starts.
+    let server = Server(
+        std::process::Command::new(COAX)
+            .env("COAX_BIND", format!("127.0.0.1:{port}"))
+            .env("COAX_EVENT_STALL_SECS", "3")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("start coax"),
+    );
+    let pid = server.0.id();
+    let base = format!("http://127.0.0.1:{port}");
+    let client = reqwest::Client::new();
+    let up = std::time::Instant::now() + Duration::from_secs(20);
+    while client.get(format!("{base}/healthz")).send().await.is_err() {
+        assert!(std::time::Instant::now() < up, "coax did not come up");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let created: Value = client
+        .post(format!("{base}/v1/sessions"))
+        .json(&crate::shutdown::large_config())
+        .send()
+        .await
+        .expect("create")
+        .json()
+        .await
+        .expect("json");
+    let id = created["id"].as_str().expect("id").to_string();
+    // Streams whose readers never read (plain sockets, default buffers).
+    let n = 40;
+    let mut streams = Vec::new();
+    for _ in 0..n {
+        let mut s = tokio::net::TcpStream::connect(("127.0.0.1", port))
+            .await
+            .expect("connect");
+        s.write_all(
+            format!("GET /v1/sessions/{id}/events HTTP/1.1\r\nHost: coax\r\n\r\n").as_bytes(),
+        )
+        .await
+        .expect("send");
+        streams.push(s);
+    }
+    let peers: std::collections::HashSet<u16> = streams
+        .iter()
+        .map(|s| s.local_addr().expect("address").port())
+        .collect();
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let before = rss_kib(pid);
+    // 100 events of ~76 KB: 7.6 MB for each stream.
+    for steps in [1..=50, 51..=100] {
+        let batch: Vec<Value> = steps.map(|k| observation(k, k % 5)).collect();
+        let r = client
+            .post(format!("{base}/v1/sessions/{id}/observations"))
+            .json(&json!({ "observations": batch }))
+            .send()
+            .await
+            .expect("observe");
+        assert_eq!(r.status(), reqwest::StatusCode::OK);
+    }
+    tokio::time::sleep(Duration::from_millis(1000)).await;
+    let grown = rss_kib(pid).saturating_sub(before);
+    let queues = send_queues(port, &peers);
+    println!("RSS +{} KiB per stream; send queues {queues:?}", grown / n);
+    assert_eq!(queues.len(), n as usize, "every stream is open");
+    let deepest = queues.iter().max().copied().unwrap_or(0);
+    // 64 KiB of send buffer, and one segment past it (up to 64 KiB on loopback).
+    assert!(
+        deepest <= 256 * 1024,
+        "{deepest} bytes queued in the kernel for one stream"
+    );
+    assert!(
+        grown / n < 640,
+        "RSS grew {} KiB per stalled stream",
+        grown / n
+    );
+
+    // Nothing read for the stall timeout (3 s): the streams are closed, so a reader
+    // that comes back drains what was sent and then finds the end.
+    tokio::time::sleep(Duration::from_secs(5)).await;
+    let mut buf = vec![0; 1 << 16];
+    for mut s in streams {
+        let drained = tokio::time::timeout(Duration::from_secs(5), async {
+            loop {
+                match s.read(&mut buf).await {
+                    Ok(0) | Err(_) => return,
+                    Ok(_) => {}
+                }
+            }
+        })
+        .await;
+        assert!(drained.is_ok(), "a stalled stream is still open");
+    }
 }

@@ -277,3 +277,36 @@ async fn numbers_outside_their_physical_range_are_422_naming_the_field() {
     assert_eq!(r.fields(), ["state.vehicles[0].x"]);
     assert_eq!(app.session(&id).await["steps"], 0);
 }
+
+#[tokio::test]
+async fn a_lane_past_100_either_side_is_422_naming_it() {
+    let app = TestApp::new();
+    let id = app.create_session(&config()).await;
+    // 10^8 would make a dashboard draw 10^8 lanes; past 2^53 its loop never ended.
+    for lane in [
+        json!(100_000_000),
+        json!(-101),
+        json!(9_007_199_254_740_993_i64),
+    ] {
+        let mut o = observation(1, 0);
+        o["state"]["vehicles"][2]["lane"] = lane.clone();
+        let r = app.observe(&id, &o).await;
+        let p = r.problem(StatusCode::UNPROCESSABLE_ENTITY);
+        assert_eq!(r.fields(), ["state.vehicles[2].lane"], "{lane}: {p}");
+    }
+    assert_eq!(app.session(&id).await["steps"], 0);
+    let mut plan = crate::plan::probe("dp");
+    plan["state"]["vehicles"][1]["lane"] = json!(101);
+    let r = app.post(&format!("/v1/sessions/{id}/plan"), &plan).await;
+    r.problem(StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(r.fields(), ["state.vehicles[1].lane"]);
+    for (step, lane) in [(1, 100), (2, -100)] {
+        let mut o = observation(step, 0);
+        o["state"]["vehicles"][2]["lane"] = json!(lane);
+        assert_eq!(
+            app.observe(&id, &o).await.status,
+            StatusCode::OK,
+            "lane {lane}"
+        );
+    }
+}

@@ -5,6 +5,7 @@ use std::time::Duration;
 use coax::server::Application;
 use serde_json::{json, Value};
 
+use crate::end_to_end::{free_port, Server, COAX};
 use crate::helpers::{observation, settings};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -96,4 +97,105 @@ async fn shutdown_closes_idle_keep_alive_connections_at_once() {
         .await
         .expect("the server closes the idle connection");
     assert!(matches!(closed, Ok(0) | Err(_)), "{closed:?}");
+}
+
+/// Streams opened with a tiny receive buffer that are never read: the server's
+/// writes to them block, so their responses can never finish.
+pub(crate) async fn stalled_streams(
+    addr: std::net::SocketAddr,
+    id: &str,
+    n: usize,
+) -> Vec<tokio::net::TcpStream> {
+    use tokio::io::AsyncWriteExt;
+    let mut streams = Vec::with_capacity(n);
+    for _ in 0..n {
+        let socket = tokio::net::TcpSocket::new_v4().expect("socket");
+        socket.set_recv_buffer_size(4096).expect("SO_RCVBUF");
+        let mut stream = socket.connect(addr).await.expect("connect");
+        stream
+            .write_all(
+                format!("GET /v1/sessions/{id}/events HTTP/1.1\r\nHost: coax\r\n\r\n").as_bytes(),
+            )
+            .await
+            .expect("send");
+        streams.push(stream);
+    }
+    streams
+}
+
+/// A session of |Φ| = 64 × 64, whose events are ~76 KB each.
+pub(crate) fn large_config() -> Value {
+    json!({"parameters": [
+        {"name": "desired_velocity", "min": 10, "max": 30, "count": 64},
+        {"name": "time_gap", "min": 0.5, "max": 3, "count": 64}
+    ]})
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigterm_ends_the_server_within_the_shutdown_timeout_while_streams_are_stalled() {
+    let port = free_port();
+    // The variable, not the flag: a server without the setting still starts.
+    let mut server = Server(
+        std::process::Command::new(COAX)
+            .env("COAX_BIND", format!("127.0.0.1:{port}"))
+            .env("COAX_SHUTDOWN_TIMEOUT_SECS", "2")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("start coax"),
+    );
+    let base = format!("http://127.0.0.1:{port}");
+    let client = reqwest::Client::new();
+    let up = std::time::Instant::now() + Duration::from_secs(20);
+    while client.get(format!("{base}/healthz")).send().await.is_err() {
+        assert!(std::time::Instant::now() < up, "coax did not come up");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let created: Value = client
+        .post(format!("{base}/v1/sessions"))
+        .json(&large_config())
+        .send()
+        .await
+        .expect("create")
+        .json()
+        .await
+        .expect("json");
+    let id = created["id"].as_str().expect("id").to_string();
+    let addr = format!("127.0.0.1:{port}").parse().expect("address");
+    let streams = stalled_streams(addr, &id, 20).await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    // ~3 MB of events for each stream, far more than its socket takes.
+    let batch: Vec<Value> = (1..=40).map(|k| observation(k, k % 5)).collect();
+    let r = client
+        .post(format!("{base}/v1/sessions/{id}/observations"))
+        .json(&json!({ "observations": batch }))
+        .send()
+        .await
+        .expect("observe");
+    assert_eq!(r.status(), reqwest::StatusCode::OK);
+    tokio::time::sleep(Duration::from_millis(500)).await;
+
+    let status = std::process::Command::new("kill")
+        .args(["-TERM", &server.0.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(status.success());
+    let sent = std::time::Instant::now();
+    let exited = loop {
+        if let Some(status) = server.0.try_wait().expect("wait") {
+            break status;
+        }
+        assert!(
+            sent.elapsed() < Duration::from_secs(4),
+            "coax still runs 4 s after SIGTERM, with a shutdown timeout of 2 s"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    println!("exited {:?} after SIGTERM", sent.elapsed());
+    assert!(exited.success(), "{exited}");
+    assert!(
+        sent.elapsed() >= Duration::from_millis(1900),
+        "the streams had their 2 s"
+    );
+    drop(streams);
 }

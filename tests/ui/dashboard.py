@@ -461,6 +461,71 @@ def polling(driver):
         w.close()
 
 
+DRAW = """
+const [state, done] = arguments;
+import("/ui/road.js").then((m) => {
+  const svg = document.createElementNS("http://www.w3.org/2000/svg", "svg");
+  svg.style.width = "1000px";
+  document.body.append(svg);
+  const started = performance.now();
+  const drawn = m.road(svg, state, null);
+  const lanes = [...svg.querySelectorAll("rect.lane")].map((r) => Number(r.dataset.lane));
+  const ms = performance.now() - started;
+  svg.remove();
+  done({ ms, lanes, drawn });
+}).catch((e) => done({ error: String(e) }));
+"""
+
+
+def lanes(driver):
+    """Lanes: the server refuses one past its range, and the page draws only the
+    lanes present, at most 12 rows, whatever the numbers it is sent (it once drew
+    every lane from the lowest to the highest: lanes 0 and 10^8 made 3*10^8
+    elements, and one past 2^53 an endless loop)."""
+    w = Watched(driver)
+    try:
+        state = w.world.state()
+        state["vehicles"][2]["lane"] = 100_000_000
+        status, _ = w.api.call("POST", f"/v1/sessions/{w.id}/observations", {
+            "step": 0, "state": state, "robot_action": 0.0, "human_action": 0.0})
+        check("lanes: an observation with lane 10^8 is refused (422)", status == 422, f"status {status}")
+        if status != 422:
+            # The page would hang on it (the old code): open a session without it.
+            w.close()
+            w = Watched(driver)
+        w.open() and wait_for(lambda: w.status() == "Stream: live")
+        for vehicle, lane in zip(w.world.cars, (100, -100)):
+            vehicle["lane"] = lane
+        w.observe()
+        rows = lambda: sorted(int(r.get_attribute("data-lane"))
+                              for r in driver.find_elements(By.CSS_SELECTOR, "#road rect.lane"))
+        shown = wait_for(lambda: rows() == [-100, 0, 100])
+        check("lanes: the road draws only the lanes present (-100, 0, 100), not the 201 between",
+              shown, f"{len(rows())} rows")
+
+        driver.set_script_timeout(20)
+        hostile = {"vehicles": [
+            {"id": "av", "role": "robot", "lane": 7, "x": 140.0, "v": 20.0},
+            {"id": "human", "role": "human", "lane": 0, "x": 100.0, "v": 22.0},
+            {"id": "far", "role": "background", "lane": 100_000, "x": 120.0, "v": 20.0},
+        ] + [{"id": f"c{k}", "role": "background", "lane": 3 * k - 30, "x": 110.0, "v": 20.0}
+             for k in range(30)]}
+        got = driver.execute_async_script(DRAW, hostile)
+        check("lanes: sent 32 lanes up to 10^5, the road module draws at most 12 rows, "
+              "the robot's and the human's among them, at once",
+              "error" not in got and len(got["lanes"]) <= 12 and {0, 7} <= set(got["lanes"])
+              and got["ms"] < 1000, json.dumps(got)[:300])
+        if "error" not in got and len(got["lanes"]) <= 12:
+            # Past 2^53 `lane++` is a no-op: the old loop never ended.
+            hostile["vehicles"][2]["lane"] = 2 ** 60
+            hostile["vehicles"][3]["lane"] = -(2 ** 60)
+            got = driver.execute_async_script(DRAW, hostile)
+            check("lanes: lanes of +-2^60 are drawn at once too", "error" not in got
+                  and got["ms"] < 1000 and len(got["lanes"]) <= 12, json.dumps(got)[:300])
+    finally:
+        w.close()
+
+
 def main():
     driver = browser()
     try:
@@ -468,6 +533,7 @@ def main():
         reconnect(driver)
         lagged(driver)
         polling(driver)
+        lanes(driver)
     finally:
         driver.quit()
 

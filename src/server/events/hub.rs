@@ -7,7 +7,9 @@
 //! the ring's lock for a push and never waits for a reader; a reader that falls
 //! further behind than the ring reaches finds its events gone and is told how many
 //! with `lagged`. Memory is bounded by the number of channels (at most
-//! `--max-streams`, see [`Hub::open`]) times the ring's byte bound.
+//! `--max-streams`, see [`Hub::open`]) times the ring's byte bound. An evicted
+//! channel's numbering outlives it ([`Numbers`]), so that event numbers of a
+//! session never restart.
 
 use std::collections::{HashMap, VecDeque};
 use std::sync::{Arc, Weak};
@@ -16,6 +18,7 @@ use parking_lot::{Mutex, RwLock};
 use tokio::sync::watch;
 
 pub(crate) use super::kind::Kind;
+use super::numbers::{Numbers, Start};
 use super::published::Published;
 use super::redis::{Deliver, Fanout};
 use super::settings::StreamSettings;
@@ -50,19 +53,22 @@ pub(crate) struct Channel {
     latest: watch::Sender<u64>,
     /// With the Redis fan-out: subscribed, and the session's current number read.
     ready: tokio::sync::OnceCell<()>,
+    /// Events numbered below this are not known here (see [`Start`]).
+    known_from: u64,
 }
 
 impl Channel {
-    fn new() -> Self {
+    fn new(start: Start) -> Self {
         Self {
             ring: Mutex::new(Ring {
                 events: VecDeque::new(),
                 bytes: 0,
-                next_seq: 1,
+                next_seq: start.next,
                 ended: false,
             }),
             latest: watch::Sender::new(0),
             ready: tokio::sync::OnceCell::new(),
+            known_from: start.known_from,
         }
     }
 
@@ -127,6 +133,9 @@ struct Counts {
 /// The event channels of one server (see the module documentation).
 pub struct Hub {
     channels: RwLock<HashMap<SessionId, Arc<Channel>>>,
+    /// Without the Redis fan-out: the numbering of evicted channels. Taken while
+    /// `channels` is held for writing, never the other way round.
+    numbers: Mutex<Numbers>,
     counts: Mutex<Counts>,
     bounds: Bounds,
     max_streams: usize,
@@ -135,6 +144,8 @@ pub struct Hub {
     expiry_check: std::time::Duration,
     /// The shortest time between two writes of a stream.
     coalesce: std::time::Duration,
+    /// How long a stream's socket may accept nothing while an event waits.
+    stall: std::time::Duration,
     /// With `--store redis`: events go through Redis, so that every replica's
     /// streams see them.
     fanout: Option<Fanout>,
@@ -167,6 +178,7 @@ impl Hub {
             let fanout = fanout.map(|f| f.with_hub(hub));
             Self {
                 channels: RwLock::default(),
+                numbers: Mutex::default(),
                 counts: Mutex::default(),
                 bounds: Bounds {
                     events: settings.buffer_events().max(1),
@@ -176,6 +188,7 @@ impl Hub {
                 max_streams_per_tenant: settings.max_streams_per_tenant,
                 expiry_check: super::settings::expiry_check(ttl),
                 coalesce: settings.coalesce(),
+                stall: settings.stall(),
                 fanout,
             }
         }))
@@ -206,10 +219,24 @@ impl Hub {
         kind: Kind,
         value: &impl serde::Serialize,
     ) -> Published {
-        if !self.watched(id) {
+        self.publish_with(id, kind, || value)
+    }
+
+    /// Publishes what `make` builds as an event of session `id`, if it is watched
+    /// (only then is it built); if not, counts it for a later resume.
+    pub fn publish_with<T: serde::Serialize>(
+        &self,
+        id: SessionId,
+        kind: Kind,
+        make: impl FnOnce() -> T,
+    ) -> Published {
+        // Unwatched: counted if its channel was evicted, and looked at again in
+        // case the channel was made meanwhile (which takes the count under the
+        // same lock), so that no event goes unnumbered and uncounted.
+        if !self.watched(id) && (self.numbers.lock().count(id) || !self.watched(id)) {
             return Published::done();
         }
-        match serde_json::to_string(value) {
+        match serde_json::to_string(&make()) {
             Ok(data) => self.publish(id, kind, data),
             Err(e) => {
                 tracing::error!(error = %e, "cannot serialise an event");
@@ -218,8 +245,17 @@ impl Hub {
         }
     }
 
+    /// An event of session `id` that is not built (nobody watched when its request
+    /// began): counted, if the session's channel was evicted, for a later resume.
+    pub fn unbuilt(&self, id: SessionId) {
+        if self.fanout.is_none() {
+            self.numbers.lock().count(id);
+        }
+    }
+
     /// Session `id` is gone: its readers get `end` and their streams close.
     pub fn end(&self, id: SessionId, reason: EndReason) -> Published {
+        self.numbers.lock().forget(id);
         self.publish_json(id, Kind::End, &EndEvent { reason })
     }
 
@@ -282,6 +318,13 @@ impl Hub {
         let next = channel.ring.lock().next_seq;
         let (want, pending) = match last_event_id {
             None => (next, VecDeque::new()),
+            // From a numbering this channel does not know (forgotten after an
+            // eviction): how many events followed is not known.
+            Some(last) if last.saturating_add(1) < channel.known_from => {
+                (next, VecDeque::from([Out::Lagged(0)]))
+            }
+            // Events counted while the channel was evicted are not kept: `fill`
+            // tells them as `lagged`.
             Some(last) if last < next => (last + 1, VecDeque::new()),
             // Ahead of anything numbered here: events numbered before this channel
             // existed (it was evicted and opened anew), so how many are gone is not
@@ -299,7 +342,8 @@ impl Hub {
     }
 
     /// The channel of `id`, made if need be; making one past `--max-streams`
-    /// channels first drops those without readers (kept only for a resume).
+    /// channels first drops those without readers (kept only for a resume), whose
+    /// numbering [`Numbers`] keeps.
     fn channel(&self, id: SessionId) -> Arc<Channel> {
         if let Some(c) = self.channels.read().get(&id) {
             return Arc::clone(c);
@@ -315,13 +359,30 @@ impl Hub {
                 .map(|(id, _)| *id)
                 .collect();
             for idle in idle {
-                channels.remove(&idle);
-                if let Some(fanout) = &self.fanout {
-                    fanout.unsubscribe(idle);
+                let Some(evicted) = channels.remove(&idle) else {
+                    continue;
+                };
+                match &self.fanout {
+                    Some(fanout) => fanout.unsubscribe(idle),
+                    None => {
+                        let ring = evicted.ring.lock();
+                        if !ring.ended {
+                            let start = Start {
+                                next: ring.next_seq,
+                                known_from: evicted.known_from,
+                            };
+                            self.numbers.lock().keep(idle, start);
+                        }
+                    }
                 }
             }
         }
-        let channel = Arc::new(Channel::new());
+        // With the Redis fan-out the numbering is Redis' (`advance_to`).
+        let start = match self.fanout {
+            Some(_) => Start::FIRST,
+            None => self.numbers.lock().take(id),
+        };
+        let channel = Arc::new(Channel::new(start));
         channels.insert(id, Arc::clone(&channel));
         channel
     }
@@ -358,6 +419,12 @@ impl Hub {
     /// The shortest time between two writes of a stream (`--event-coalesce-ms`).
     pub fn coalesce(&self) -> std::time::Duration {
         self.coalesce
+    }
+
+    /// How long a stream's socket may accept nothing while an event waits for it
+    /// (`--event-stall-secs`).
+    pub fn stall(&self) -> std::time::Duration {
+        self.stall
     }
 
     /// Open streams, all tenants.
@@ -438,8 +505,9 @@ impl Subscription {
         let _ = self.rx.changed().await;
     }
 
-    /// Takes every kept event from `want` on into `pending`, with a `lagged` for
-    /// each gap.
+    /// Takes the next kept event from `want` on into `pending`, after a `lagged`
+    /// for a gap before it. One at a time: a reader holds no event the ring has
+    /// dropped but the one it is being given.
     fn fill(&mut self) {
         let ring = self.channel.ring.lock();
         // From the back: a reader that keeps up wants the newest one or two, and a
@@ -451,13 +519,14 @@ impl Subscription {
                 .rev()
                 .take_while(|e| e.seq >= self.want)
                 .count();
-        for e in ring.events.iter().skip(start) {
+        if let Some(e) = ring.events.get(start) {
             if e.seq > self.want {
                 self.pending.push_back(Out::Lagged(e.seq - self.want));
             }
             self.want = e.seq + 1;
             self.done |= e.kind == Kind::End;
             self.pending.push_back(Out::Event(Arc::clone(e)));
+            return;
         }
         if !self.done && ring.next_seq > self.want {
             self.pending

@@ -8,6 +8,7 @@
 //!   events;
 //! - [`redis`]: with `--store redis`, the events through Redis pub/sub, so that a
 //!   stream on one replica sees what every replica answers;
+//! - [`numbers`]: the numbering of sessions whose channel was evicted;
 //! - [`kind`]: the kinds of event; [`settings`]: the flags; [`published`]: what a
 //!   route waits on before it answers.
 //!
@@ -16,6 +17,7 @@
 
 mod hub;
 mod kind;
+mod numbers;
 pub(crate) mod publish;
 mod published;
 mod redis;

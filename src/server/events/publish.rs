@@ -41,8 +41,9 @@ pub(crate) fn replay(before: &Session, batch: &[model::Observation]) -> Option<V
 
 /// Publishes one `observation` event per observation of an applied request:
 /// `observations` as received, `steps` the views of a batch ([`replay`]; `None`
-/// for a single observation, whose view is `answer`). The [`Published`] is the
-/// last event's (they are numbered in order).
+/// for a single observation, whose view is `answer`, and for a batch nobody
+/// watched when it began, whose events but the last are only counted). The
+/// [`Published`] is the last event's (they are numbered in order).
 pub(crate) fn observations(
     hub: &Hub,
     id: SessionId,
@@ -50,16 +51,24 @@ pub(crate) fn observations(
     steps: Option<Vec<StepView>>,
     answer: &ObservationResponse,
 ) -> Published {
-    let steps = steps.unwrap_or_else(|| {
-        vec![StepView {
-            belief: answer.belief.clone(),
-            estimate: answer.estimate.clone(),
-            entropy: answer.entropy,
-            jsd_step: answer.jsd_step,
-        }]
-    });
+    let n = observations.len();
+    let mut steps = steps.map(Vec::into_iter);
     let mut last = Published::done();
-    for (o, view) in observations.into_iter().zip(steps) {
+    for (i, o) in observations.into_iter().enumerate() {
+        let view = match steps.as_mut() {
+            Some(steps) => steps.next(),
+            None if i + 1 == n => Some(StepView {
+                belief: answer.belief.clone(),
+                estimate: answer.estimate.clone(),
+                entropy: answer.entropy,
+                jsd_step: answer.jsd_step,
+            }),
+            None => None,
+        };
+        let Some(view) = view else {
+            hub.unbuilt(id);
+            continue;
+        };
         let event = ObservationEvent {
             step: o.step,
             state: o.state,

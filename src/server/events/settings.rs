@@ -31,11 +31,22 @@ pub struct StreamSettings {
     #[arg(long, env = "COAX_EVENT_COALESCE_MS", default_value_t = 20,
           value_parser = clap::value_parser!(u64).range(0..=1000))]
     pub event_coalesce_ms: u64,
+    /// A stream whose socket accepts no byte for this many s while an event waits
+    /// for it (its reader stopped reading) is closed.
+    #[arg(long, env = "COAX_EVENT_STALL_SECS", default_value_t = 30,
+          value_parser = clap::value_parser!(u64).range(1..=3600))]
+    pub event_stall_secs: u64,
 }
 
 /// A comment line on every idle stream this often, so that proxies and clients see
 /// the connection alive and a reader that went away is noticed.
 pub(crate) const KEEP_ALIVE: Duration = Duration::from_secs(15);
+
+/// Most bytes of events a stream gives its connection before the connection has
+/// written them: past it the stream waits, so a reader that does not read holds at
+/// most this (or one larger event) in the process. Several small events of one
+/// coalescing window still go out in one write.
+pub(crate) const WRITE_BURST: usize = 64 * 1024;
 
 /// How often an open stream checks that its session has not expired: a quarter of
 /// the TTL, within [0.1 s, 5 s], so `end` (`expired`) follows the expiry by at most
@@ -55,5 +66,9 @@ impl StreamSettings {
 
     pub fn coalesce(&self) -> Duration {
         Duration::from_millis(self.event_coalesce_ms)
+    }
+
+    pub fn stall(&self) -> Duration {
+        Duration::from_secs(self.event_stall_secs)
     }
 }

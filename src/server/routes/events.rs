@@ -9,11 +9,12 @@ use super::responses::{Internal, NotFound, StoreUnavailable, Unauthorized};
 use super::sessions::parse_id;
 use crate::server::error::ApiError;
 use crate::server::events::stream::{sse, Watch};
+use crate::server::write_progress::WriteProgress;
 use crate::server::{AppState, Tenant};
 use crate::wire::Problem;
 
 /// The session's events as they happen, as Server-Sent Events, each with `id:` (the
-/// session's event number, from 1, +1 per event) and `event:`: `observation` (one
+/// session's event number, from 1, +1 per event, kept while nobody watches) and `event:`: `observation` (one
 /// per applied observation, a batch one per observation in it: `step`, `state`,
 /// `robot_action`, `human_action`, and the `belief`, `estimate`, `entropy` and
 /// `jsd_step` after it; `ObservationEvent`), `plan` (one per plan answered: the
@@ -25,7 +26,9 @@ use crate::wire::Problem;
 /// events), or `lagged` for those no longer kept. A stream is written at most once
 /// per `--event-coalesce-ms` (20 ms): an event is sent at once, or, if the last
 /// write was sooner, at the end of that window with the others of it, so no later
-/// than 20 ms after it happens. A comment line every 15 s keeps an idle stream open.
+/// than 20 ms after it happens. A comment line every 15 s keeps an idle stream open;
+/// a stream whose reader takes nothing for `--event-stall-secs` (30 s) while an
+/// event waits is closed (reconnect with `Last-Event-ID`).
 /// Reading the stream does not renew the session.
 #[utoipa::path(
     get,
@@ -51,6 +54,7 @@ pub(crate) async fn events(
     State(state): State<AppState>,
     Extension(tenant): Extension<Tenant>,
     Path(id): Path<String>,
+    progress: Option<Extension<std::sync::Arc<WriteProgress>>>,
     headers: HeaderMap,
 ) -> Result<Response, ApiError> {
     let id = parse_id(&id)?;
@@ -62,7 +66,11 @@ pub(crate) async fn events(
         hub: std::sync::Arc::clone(&state.events),
         store: std::sync::Arc::clone(&state.store),
         stopping: state.stopping.subscribe(),
+        progress: progress.map(|Extension(p)| p),
     };
+    if let Some(progress) = &watch.progress {
+        progress.want_small_buffer();
+    }
     let mut response = sse(subscription, watch).into_response();
     let h = response.headers_mut();
     h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));

@@ -117,11 +117,13 @@ pub(crate) async fn plan(
     }
     state.metrics.record_plan(plan.micros);
     let response = PlanResponse::from_plan(&plan, &request.state);
-    if state.events.watched(id) {
-        let event = PlanEvent::new(request.mode, request.state, response.clone());
-        let published = state.events.publish_json(id, Kind::Plan, &event);
-        published.numbered_by(deadline.at).await;
-    }
+    state
+        .events
+        .publish_with(id, Kind::Plan, || {
+            PlanEvent::new(request.mode, request.state, response.clone())
+        })
+        .numbered_by(deadline.at)
+        .await;
     Ok(Json(response))
 }
 
