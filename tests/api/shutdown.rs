@@ -164,15 +164,18 @@ async fn sigterm_ends_the_server_within_the_shutdown_timeout_while_streams_are_s
     let addr = format!("127.0.0.1:{port}").parse().expect("address");
     let streams = stalled_streams(addr, &id, 20).await;
     tokio::time::sleep(Duration::from_millis(300)).await;
-    // ~3 MB of events for each stream, far more than its socket takes.
-    let batch: Vec<Value> = (1..=40).map(|k| observation(k, k % 5)).collect();
-    let r = client
-        .post(format!("{base}/v1/sessions/{id}/observations"))
-        .json(&json!({ "observations": batch }))
-        .send()
-        .await
-        .expect("observe");
-    assert_eq!(r.status(), reqwest::StatusCode::OK);
+    // ~11 MB of events for each stream, more than its socket takes even with the
+    // kernel's send buffer grown to its 4 MiB.
+    for steps in [1..=50, 51..=100, 101..=150] {
+        let batch: Vec<Value> = steps.map(|k| observation(k, k % 5)).collect();
+        let r = client
+            .post(format!("{base}/v1/sessions/{id}/observations"))
+            .json(&json!({ "observations": batch }))
+            .send()
+            .await
+            .expect("observe");
+        assert_eq!(r.status(), reqwest::StatusCode::OK);
+    }
     tokio::time::sleep(Duration::from_millis(500)).await;
 
     let status = std::process::Command::new("kill")
