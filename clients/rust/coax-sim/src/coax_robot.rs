@@ -228,9 +228,14 @@ pub struct Decision {
     pub manoeuvre: bool,
     /// Scenario 2: the gap the robot opens ahead of itself, m.
     pub gap_target_m: Option<f64>,
-    /// The belief it held, in Φ's order (not written to the paper's summary).
+    /// The belief it held over the first parameter's grid (not written to the
+    /// paper's summary).
     #[serde(skip)]
     pub belief: Vec<f64>,
+    /// The belief it held over Φ, in the order of [`CoaxRobot::hypotheses`] (not
+    /// written to the paper's summary).
+    #[serde(skip)]
+    pub joint: Vec<f64>,
     /// The server's estimate then (not written to the paper's summary).
     #[serde(skip)]
     pub estimate: wire::Estimate,
@@ -240,9 +245,12 @@ pub struct Decision {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BeliefSample {
     pub t: f64,
-    /// The belief over the parameter's grid: with several model families, the sum
-    /// over the families of each grid point's mass (the marginal of the parameter).
+    /// The belief over the first parameter's grid: its marginal, the sum over the
+    /// model families and the other parameters of each grid value's mass.
     pub belief: Vec<f64>,
+    /// The belief over Φ, in the order of [`CoaxRobot::hypotheses`].
+    #[serde(skip)]
+    pub joint: Vec<f64>,
     pub map: f64,
     pub mean: f64,
     pub entropy: f64,
@@ -260,9 +268,13 @@ pub struct CoaxRobot {
     session: String,
     approach: Approach,
     plan: RobotPlan,
-    /// The estimated parameter's name and grid values.
+    /// The first estimated parameter's name and grid values.
     parameter: String,
     grid: Vec<f64>,
+    /// Per hypothesis of Φ, the index of its first parameter's value in `grid`.
+    first_index: Vec<usize>,
+    /// Φ, in the order of every belief the server answers with.
+    pub hypotheses: Vec<wire::Hypothesis>,
     /// Human standstill gap for the `time_gap` variant's headway, m.
     human_min_gap: f64,
     cruise: HoldSpeed,
@@ -338,7 +350,7 @@ impl CoaxRobot {
     ) -> Result<Self, coax_client::Error> {
         let view = runtime.block_on(client.create_session(config))?;
         let p = &config.parameters[0];
-        let grid = (0..p.count)
+        let grid: Vec<f64> = (0..p.count)
             .map(|k| {
                 if p.count == 1 {
                     p.min
@@ -351,8 +363,16 @@ impl CoaxRobot {
             .ok()
             .and_then(|v| v.as_str().map(str::to_string))
             .unwrap_or_default();
-        let sample = sample_of(0.0, &view.belief, &view.estimate, view.entropy, &parameter);
-        debug_assert_eq!(sample.belief.len(), p.count as usize);
+        let first_index = grid_indices(&view.hypotheses, &parameter, &grid);
+        let sample = sample_of(
+            0.0,
+            &view.belief,
+            &view.estimate,
+            view.entropy,
+            &parameter,
+            &first_index,
+            grid.len(),
+        );
         let mut samples = Vec::new();
         if variant.sample_at.iter().any(|&s| s.abs() < 1e-9) {
             samples.push(sample.clone());
@@ -370,6 +390,8 @@ impl CoaxRobot {
             plan,
             parameter,
             grid,
+            first_index,
+            hypotheses: view.hypotheses,
             human_min_gap,
             mode: Mode::Passive,
             step: 0,
@@ -425,7 +447,15 @@ impl CoaxRobot {
             .block_on(self.client.observe(&self.session, &observation))
         {
             Ok(r) => {
-                let s = sample_of(t, &r.belief, &r.estimate, r.entropy, &self.parameter);
+                let s = sample_of(
+                    t,
+                    &r.belief,
+                    &r.estimate,
+                    r.entropy,
+                    &self.parameter,
+                    &self.first_index,
+                    self.grid.len(),
+                );
                 if s.map != self.map_since.1 {
                     self.map_since = (t, s.map);
                 }
@@ -519,6 +549,7 @@ impl CoaxRobot {
             manoeuvre,
             gap_target_m: gap_target,
             belief: last.belief,
+            joint: last.joint,
             estimate: last.estimate,
         });
         self.mode = if manoeuvre { Mode::Wait } else { Mode::Cruise };
@@ -805,25 +836,37 @@ pub fn traffic_state(vehicles: &[Vehicle]) -> wire::TrafficState {
     }
 }
 
+/// Per hypothesis, the index of the grid value nearest its value of `parameter`.
+fn grid_indices(hypotheses: &[wire::Hypothesis], parameter: &str, grid: &[f64]) -> Vec<usize> {
+    hypotheses
+        .iter()
+        .map(|h| {
+            let v = h.values.get(parameter).copied().unwrap_or(f64::NAN);
+            (0..grid.len())
+                .min_by(|&a, &b| (grid[a] - v).abs().total_cmp(&(grid[b] - v).abs()))
+                .unwrap_or(0)
+        })
+        .collect()
+}
+
 fn sample_of(
     t: f64,
     belief: &[f64],
     estimate: &wire::Estimate,
     entropy: f64,
     parameter: &str,
+    first_index: &[usize],
+    grid_len: usize,
 ) -> BeliefSample {
-    // Φ is model-major (one block of grid points per family): fold the blocks.
-    let families = estimate.models.len().max(1);
-    let grid_len = belief.len() / families;
+    // The first parameter's marginal: each hypothesis's mass to its grid value.
     let mut marginal = vec![0.0; grid_len];
-    for block in belief.chunks(grid_len.max(1)) {
-        for (m, b) in marginal.iter_mut().zip(block) {
-            *m += b;
-        }
+    for (&k, b) in first_index.iter().zip(belief) {
+        marginal[k] += b;
     }
     BeliefSample {
         t,
         belief: marginal,
+        joint: belief.to_vec(),
         map: estimate.map.get(parameter).copied().unwrap_or(f64::NAN),
         mean: estimate.mean.get(parameter).copied().unwrap_or(f64::NAN),
         entropy,

@@ -30,6 +30,7 @@ pub mod coax_robot;
 pub mod collision;
 pub mod command;
 pub mod controller;
+pub mod delayed_driver;
 pub mod idm;
 pub mod lane_change;
 pub mod metrics;

@@ -4,7 +4,7 @@
 //! coax-sim world scenario1 --controller hold --out out/s1 [--set human.v0=27]...
 //! coax-sim config scenario2 [--set ...]      # print the full config as JSON
 //! coax-sim paper [--server URL] [--out results] [--only velocity] [--set velocity.world.human.v0=27]
-//! coax-sim study --scenario velocity --humans 30 --seed 1 --out study/velocity
+//! coax-sim study --scenario velocity --humans 30 --seeds 1,2,3 --out study/velocity
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -23,6 +23,7 @@ use coax_sim::plot::{class_metric_chart, speeds_chart, ClassMetric};
 use coax_sim::run::run;
 use coax_sim::scenario::ScenarioConfig;
 use coax_sim::study::policy::Policy;
+use coax_sim::study::population::Kind as PopulationKind;
 use coax_sim::study::report;
 use coax_sim::study::session::Model;
 use coax_sim::study::{run_all, Scenario, StudyConfig, StudyPlan};
@@ -93,8 +94,22 @@ enum Command {
         #[arg(long, default_value_t = 30)]
         humans: usize,
         /// Seed of the population, the noise and the `random` policy.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, conflicts_with = "seeds")]
         seed: u64,
+        /// Several seeds, comma-separated (e.g. 1,2,3): one population of `--humans`
+        /// per seed, pooled into one report with per-seed figures.
+        #[arg(long)]
+        seeds: Option<String>,
+        /// The drivers: drawn (IDM drivers whose T, a, b are drawn while the model
+        /// assumes fixed values), matched (IDM drivers with the model's T, a, b) or
+        /// wrong-family (drivers of neither model family).
+        #[arg(long, default_value = "drawn")]
+        population: String,
+        /// Nuisance parameters to estimate jointly with the scenario's, comma-separated:
+        /// time_gap (velocity only), a_max, b, rationality; 5 grid values each, spanning
+        /// the population's range (rationality 0.1…10, log-spaced).
+        #[arg(long)]
+        estimate: Option<String>,
         /// σ of the human's action noise, m/s².
         #[arg(long, default_value_t = 0.1)]
         noise: f64,
@@ -176,6 +191,9 @@ fn execute(command: Command) -> Result<(), Error> {
             scenario,
             humans,
             seed,
+            seeds,
+            population,
+            estimate,
             noise,
             policies,
             models,
@@ -195,16 +213,30 @@ fn execute(command: Command) -> Result<(), Error> {
             };
             let jobs =
                 jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+            let seeds = match &seeds {
+                Some(text) => parse_seeds(text)?,
+                None => vec![seed],
+            };
+            let estimate: Vec<String> = estimate
+                .as_deref()
+                .unwrap_or("")
+                .split(',')
+                .map(str::trim)
+                .filter(|s| !s.is_empty())
+                .map(str::to_string)
+                .collect();
             let config = StudyConfig {
                 scenario,
                 humans,
-                seed,
+                seed: seeds[0],
                 noise,
                 policies,
                 models,
+                population: PopulationKind::parse(&population)?,
+                estimate,
                 jobs,
             };
-            study(Server::new(server, api_key), config, &out)
+            study(Server::new(server, api_key), config, &seeds, &out)
         }
         Command::PaperConfig { sets } => {
             let config = PaperConfig::load(None, &sets)?;
@@ -302,31 +334,63 @@ fn connect(server: Server) -> Result<Connection, Error> {
     })
 }
 
-fn study(server: Server, config: StudyConfig, out: &Path) -> Result<(), Error> {
-    let command =
-        format!(
-        "coax-sim study --scenario {} --humans {} --seed {} --noise {} --policies {} --models {}",
+/// `1,2,3` as seeds: at least one, none twice.
+fn parse_seeds(text: &str) -> Result<Vec<u64>, String> {
+    let mut seeds = Vec::new();
+    for part in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let seed: u64 = part
+            .parse()
+            .map_err(|_| format!("--seeds: {part:?} is not a seed (a whole number ≥ 0)"))?;
+        if seeds.contains(&seed) {
+            return Err(format!("--seeds: {seed} is listed twice"));
+        }
+        seeds.push(seed);
+    }
+    if seeds.is_empty() {
+        return Err("--seeds: give at least one seed".into());
+    }
+    Ok(seeds)
+}
+
+fn study(server: Server, config: StudyConfig, seeds: &[u64], out: &Path) -> Result<(), Error> {
+    let mut command = format!(
+        "coax-sim study --scenario {} --humans {} --seeds {} --noise {} --policies {} --models {} --population {}",
         config.scenario.name(),
         config.humans,
-        config.seed,
+        seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(","),
         config.noise,
         config.policies.iter().map(|p| p.name()).collect::<Vec<_>>().join(","),
         config.models.iter().map(|m| m.name()).collect::<Vec<_>>().join(","),
+        config.population.name(),
     );
-    let plan = StudyPlan::new(config)?;
+    if !config.estimate.is_empty() {
+        command.push_str(&format!(" --estimate {}", config.estimate.join(",")));
+    }
+    let plans = seeds
+        .iter()
+        .map(|&seed| {
+            StudyPlan::new(StudyConfig {
+                seed,
+                ..config.clone()
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let c = connect(server)?;
     let client = &c.client;
-    let runs = plan.config.humans * plan.config.policies.len();
+    let runs = plans.len() * config.humans * config.policies.len();
     eprintln!(
         "coax-sim: Coax at {}; {runs} runs, {} at a time; writing {}",
         c.url,
-        plan.config.jobs,
+        config.jobs,
         out.display()
     );
     let started = std::time::Instant::now();
     let progress = std::io::stderr().is_terminal();
-    let results = run_all(client, &c.handle, &plan, progress).map_err(|e| e.to_string())?;
-    let study = report::study(&plan, results);
+    let mut results = Vec::with_capacity(runs);
+    for plan in &plans {
+        results.extend(run_all(client, &c.handle, plan, progress).map_err(|e| e.to_string())?);
+    }
+    let study = report::study(&plans, results);
     report::write(out, &study, &command).map_err(|e| e.to_string())?;
     print!("{}", report::markdown(&study, &command));
     let wall = started.elapsed().as_secs_f64();
@@ -340,7 +404,8 @@ fn study(server: Server, config: StudyConfig, out: &Path) -> Result<(), Error> {
         .filter(|r| r.collision || !r.errors.is_empty())
         .map(|r| {
             format!(
-                "human {} {}: collision {}, errors {:?}",
+                "seed {} human {} {}: collision {}, errors {:?}",
+                r.seed,
                 r.human,
                 r.policy.name(),
                 r.collision,

@@ -5,8 +5,9 @@
 //!
 //! 1. every vehicle's acceleration is computed from `s`: the robot's comes from the
 //!    [`RobotCommand`], every other vehicle's from its own IDM with its leader in `s`
-//!    (a lane that ends is a stopped obstacle of length 0 at `x_end`), the human's
-//!    plus its action noise if one is set ([`World::set_human_noise`]);
+//!    (a lane that ends is a stopped obstacle of length 0 at `x_end`) — or the
+//!    human's from its [`DelayedDriver`] if one is set ([`World::set_human_driver`]) —
+//!    the human's plus its action noise if one is set ([`World::set_human_noise`]);
 //! 2. every vehicle moves ballistically ([`ballistic`]);
 //! 3. collisions are looked for ([`crate::collision`]); one stops the world;
 //! 4. at the boundary t + dt lane changes happen instantaneously, in this order: the
@@ -22,6 +23,7 @@ use thiserror::Error;
 
 use crate::collision::{self, Collision};
 use crate::command::RobotCommand;
+use crate::delayed_driver::DelayedDriver;
 use crate::lane_change::{self, LaneChange, LaneChangeConfig, LaneChangeKind, LaneChangeRefused};
 use crate::road::{follower_among, leader_among, LaneGap, Leader, Road};
 use crate::vehicle::{ballistic, Vehicle, VehicleClass, VehicleId};
@@ -89,6 +91,8 @@ pub struct World {
     /// Action noise of the human, one value per step (m/s²): step k adds
     /// `human_noise[k]` to the human's IDM acceleration. Empty (the default): none.
     human_noise: Vec<f64>,
+    /// The human's driving law instead of its IDM, if set ([`World::set_human_driver`]).
+    human_driver: Option<DelayedDriver>,
 }
 
 impl World {
@@ -160,6 +164,7 @@ impl World {
             collision: None,
             accel: vec![0.0; n],
             human_noise: Vec::new(),
+            human_driver: None,
         })
     }
 
@@ -217,6 +222,12 @@ impl World {
     /// a real human's would.
     pub fn set_human_noise(&mut self, noise: Vec<f64>) {
         self.human_noise = noise;
+    }
+
+    /// Makes the human drive by `driver` instead of its IDM (its lane changes still
+    /// weigh IDM accelerations with its IDM parameters, [`crate::lane_change`]).
+    pub fn set_human_driver(&mut self, driver: DelayedDriver) {
+        self.human_driver = Some(driver);
     }
 
     /// The human's action noise per step, m/s² (empty: none).
@@ -353,9 +364,13 @@ impl World {
                 VehicleClass::Robot => command.accel,
                 class => {
                     let me = &self.vehicles[i];
-                    let a = me
-                        .idm
-                        .acceleration(me.v, self.leader_at(i).map(|l| l.lead()));
+                    let lead = self.leader_at(i).map(|l| l.lead());
+                    let a = match &mut self.human_driver {
+                        Some(driver) if class == VehicleClass::Human => {
+                            driver.acceleration(me.v, lead)
+                        }
+                        _ => me.idm.acceleration(me.v, lead),
+                    };
                     match self.human_noise.get(self.steps as usize) {
                         Some(e) if class == VehicleClass::Human => (a + e).max(-me.idm.b_max),
                         _ => a,

@@ -9,6 +9,7 @@ use coax_sim::command::RobotCommand;
 use coax_sim::controller::{from_fn, HoldSpeed, RobotController};
 use coax_sim::scenario::HUMAN_ID;
 use coax_sim::study::policy::Policy;
+use coax_sim::study::population::Kind;
 use coax_sim::study::report;
 use coax_sim::study::session::Model;
 use coax_sim::study::{run_all, Scenario, StudyConfig, StudyPlan};
@@ -26,6 +27,8 @@ fn config(scenario: Scenario, humans: usize, policies: &[Policy]) -> StudyConfig
         noise: 0.1,
         policies: policies.to_vec(),
         models: scenario.default_models(),
+        population: Kind::Drawn,
+        estimate: Vec::new(),
         jobs: 2,
     }
 }
@@ -87,7 +90,7 @@ fn the_same_seed_writes_the_same_study_byte_for_byte_and_the_oracle_is_right() {
     for attempt in 0..2 {
         let plan = StudyPlan::new(config(Scenario::Velocity, 2, &policies)).unwrap();
         let runs = run_all(&client, server.runtime().handle(), &plan, false).unwrap();
-        let study = report::study(&plan, runs);
+        let study = report::study(std::slice::from_ref(&plan), runs);
         let dir =
             std::env::temp_dir().join(format!("coax-sim-study-{}-{attempt}", std::process::id()));
         report::write(&dir, &study, "coax-sim study (test)").unwrap();
@@ -132,7 +135,7 @@ fn the_same_seed_writes_the_same_study_byte_for_byte_and_the_oracle_is_right() {
         }
         let json: serde_json::Value = serde_json::from_slice(&texts[attempt].0).unwrap();
         for key in [
-            "scenario", "seed", "humans", "policies", "times", "runs", "summary", "paired",
+            "scenario", "seeds", "humans", "policies", "times", "runs", "summary", "paired",
         ] {
             assert!(json.get(key).is_some(), "study.json lacks {key}");
         }

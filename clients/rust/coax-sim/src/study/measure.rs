@@ -2,9 +2,12 @@
 //! metrics the summary is computed from.
 //!
 //! - **Estimates** at 5, 10, 20, 30, 50 s and at the decision: MAP and posterior mean,
-//!   the 90 % credible interval [q₀.₀₅, q₀.₉₅] of the grid belief (q_p the smallest
-//!   grid value whose cumulative mass reaches p), the absolute error of MAP and mean
-//!   against the truth, the entropy (nats) and the model posterior.
+//!   the absolute error of MAP and mean against the truth, the entropy (nats) and
+//!   the model posterior.
+//! - **Honesty**, at the same times, for every estimated parameter the human has a
+//!   true value of (`interval.rs`, the grid as cells): the credible interval at the
+//!   session's level, its width, whether it covers the truth, and the marginal's CDF
+//!   at the truth (the PIT: uniform on [0, 1] if the belief is calibrated).
 //! - **Decision**: when, whether it influences, and whether that was right. Scenario
 //!   1: right iff it influences exactly the humans whose true v0 ≥ 23 m/s. Scenario
 //!   2: right iff the gap it opens, s0 + T₀.₉·20 + 15 m, is at least the human's true
@@ -29,12 +32,15 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use crate::coax_robot::{quantile_of, BeliefSample, Manoeuvre};
+use coax_client::wire;
+
+use crate::coax_robot::{BeliefSample, Manoeuvre};
 use crate::metrics::{mean_speed_over_last, TimeSeries};
 use crate::paper::{ControlTotals, Experiment, RunEntry, RunRecord};
 use crate::scenario::{HUMAN_ID, ROBOT_ID};
 use crate::vehicle::VehicleClass;
 
+use super::interval::covers;
 use super::policy::{band, Policy};
 use super::population::Human;
 use super::session::model_posterior;
@@ -54,12 +60,20 @@ pub struct AtTime {
     pub t: f64,
     pub map: BTreeMap<String, f64>,
     pub mean: BTreeMap<String, f64>,
-    pub ci90: BTreeMap<String, [f64; 2]>,
+    /// Every estimated parameter's credible interval at the session's level.
+    pub interval: BTreeMap<String, [f64; 2]>,
+    /// Its width, in the parameter's unit.
+    pub width: BTreeMap<String, f64>,
+    /// Whether it holds the truth (parameters with a truth).
+    pub covers: BTreeMap<String, bool>,
+    /// The marginal CDF at the truth (parameters with a truth).
+    pub pit: BTreeMap<String, f64>,
     /// |MAP − truth|.
     pub abs_error: BTreeMap<String, f64>,
     /// |mean − truth|.
     pub abs_error_mean: BTreeMap<String, f64>,
-    pub ci90_covers_truth: bool,
+    /// Whether the scenario's parameter's interval holds its truth.
+    pub covers_truth: bool,
     /// nats.
     pub entropy: f64,
     pub models: BTreeMap<String, f64>,
@@ -106,6 +120,7 @@ pub struct Outcome {
 /// One run (human × policy), as written to `study.json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunResult {
+    pub seed: u64,
     pub human: usize,
     pub policy: Policy,
     /// The estimated parameter's true value.
@@ -135,26 +150,40 @@ pub fn time_key(t: f64) -> String {
 
 fn at_time(
     plan: &StudyPlan,
-    truth: f64,
+    human: &Human,
+    hypotheses: &[wire::Hypothesis],
     s: &BeliefSample,
     models: BTreeMap<String, f64>,
 ) -> AtTime {
-    let (t, belief, map, mean, entropy) = (s.t, &s.belief, s.map, s.mean, s.entropy);
     let name = plan.config.scenario.parameter().to_string();
-    let lo = quantile_of(&plan.grid, belief, 0.05);
-    let hi = quantile_of(&plan.grid, belief, 0.95);
+    let truth = human.truth(&name).unwrap_or(f64::NAN);
     let one = |v: f64| BTreeMap::from([(name.clone(), v)]);
-    AtTime {
-        t,
-        map: one(map),
-        mean: one(mean),
-        ci90: BTreeMap::from([(name.clone(), [lo, hi])]),
-        abs_error: one((map - truth).abs()),
-        abs_error_mean: one((mean - truth).abs()),
-        ci90_covers_truth: lo <= truth + 1e-9 && truth <= hi + 1e-9,
-        entropy,
+    let mut a = AtTime {
+        t: s.t,
+        map: s.estimate.map.clone(),
+        mean: s.estimate.mean.clone(),
+        interval: BTreeMap::new(),
+        width: BTreeMap::new(),
+        covers: BTreeMap::new(),
+        pit: BTreeMap::new(),
+        abs_error: one((s.map - truth).abs()),
+        abs_error_mean: one((s.mean - truth).abs()),
+        covers_truth: false,
+        entropy: s.entropy,
         models,
+    };
+    for e in &plan.estimated {
+        let marginal = e.cells.marginal(&s.joint, hypotheses, &e.name);
+        let interval = e.cells.interval(&marginal, plan.level);
+        a.interval.insert(e.name.clone(), interval);
+        a.width.insert(e.name.clone(), interval[1] - interval[0]);
+        if let Some(x) = human.truth(&e.name) {
+            a.covers.insert(e.name.clone(), covers(interval, x));
+            a.pit.insert(e.name.clone(), e.cells.cdf(&marginal, x));
+        }
     }
+    a.covers_truth = a.covers.get(&name).copied().unwrap_or(false);
+    a
 }
 
 /// The smallest gap and time-to-collision of the robot's and the human's pairs
@@ -196,9 +225,10 @@ fn speed_range(series: &TimeSeries, until: f64) -> MinMax {
     MinMax { min, max }
 }
 
-/// Measures one run (module docs); `samples` are the beliefs at [`super::TIMES`],
-/// `lengths` the vehicles' lengths in the series' track order. Regret is filled in
-/// later ([`set_regret`]).
+/// Measures one run (module docs); `samples` are the beliefs at [`super::TIMES`]
+/// over Φ = `hypotheses`, `lengths` the vehicles' lengths in the series' track
+/// order. Regret is filled in later ([`set_regret`]).
+#[allow(clippy::too_many_arguments)] // each is one part of the run measured
 pub fn measure(
     plan: &StudyPlan,
     experiment: &Experiment,
@@ -206,6 +236,7 @@ pub fn measure(
     policy: Policy,
     record: &RunRecord,
     samples: &[BeliefSample],
+    hypotheses: &[wire::Hypothesis],
     lengths: &[f64],
 ) -> RunResult {
     let scenario = plan.config.scenario;
@@ -216,7 +247,7 @@ pub fn measure(
     let mut at = BTreeMap::new();
     for s in samples {
         let m = model_posterior(models, &s.estimate);
-        at.insert(time_key(s.t), at_time(plan, truth, s, m));
+        at.insert(time_key(s.t), at_time(plan, human, hypotheses, s, m));
     }
     let cruise = experiment.robot.cruise_speed;
     let required = experiment.world.human.idm.min_gap + human.time_gap * cruise;
@@ -238,13 +269,17 @@ pub fn measure(
         let s = BeliefSample {
             t: d.t,
             belief: d.belief.clone(),
+            joint: d.joint.clone(),
             map: d.map,
             mean: d.mean,
             entropy: d.entropy,
             models: d.estimate.models.clone(),
             estimate: d.estimate.clone(),
         };
-        at.insert("decision".to_string(), at_time(plan, truth, &s, m));
+        at.insert(
+            "decision".to_string(),
+            at_time(plan, human, hypotheses, &s, m),
+        );
     }
     let human_track = series.track_of(HUMAN_ID);
     let final_speed = human_track.and_then(|k| mean_speed_over_last(series, k, 20.0));
@@ -285,6 +320,7 @@ pub fn measure(
     let gathering = speed_range(series, until);
     let b = band(scenario);
     RunResult {
+        seed: human.seed,
         human: human.index,
         policy,
         truth,
@@ -376,14 +412,37 @@ pub fn metrics(scenario: Scenario, r: &RunResult) -> Vec<(String, Kind, f64)> {
         ));
         m.push((format!("entropy_at_{key}"), Mean, o(a.map(|a| a.entropy))));
         m.push((
-            format!("ci90_covers_truth_at_{key}"),
+            format!("covers_truth_at_{key}"),
             Proportion,
-            o(a.map(|a| b(a.ci90_covers_truth))),
+            o(a.map(|a| b(a.covers_truth))),
+        ));
+        m.push((
+            format!("interval_width_at_{key}"),
+            Mean,
+            o(a.and_then(|a| a.width.get(scenario.parameter()).copied())),
+        ));
+        m.push((
+            format!("pit_at_{key}"),
+            Mean,
+            o(a.and_then(|a| a.pit.get(scenario.parameter()).copied())),
         ));
         if let Some(a) = a {
             for (model, mass) in &a.models {
                 m.push((format!("model_{model}_at_{key}"), Mean, *mass));
             }
+        }
+    }
+    // The nuisance parameters' honesty at the decision.
+    if let Some(a) = r.at.get("decision") {
+        for (name, &covered) in a.covers.iter().filter(|(n, _)| *n != scenario.parameter()) {
+            m.push((
+                format!("covers_truth_{name}_at_decision"),
+                Proportion,
+                b(covered),
+            ));
+        }
+        for (name, &w) in a.width.iter().filter(|(n, _)| *n != scenario.parameter()) {
+            m.push((format!("interval_width_{name}_at_decision"), Mean, w));
         }
     }
     let out = &r.outcome;

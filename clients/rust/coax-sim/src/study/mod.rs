@@ -15,6 +15,7 @@
 //! put in (human, policy) order, so `study.json` depends on the seed alone: no run
 //! time or latency is written into it.
 
+pub mod interval;
 pub mod measure;
 pub mod policy;
 pub mod population;
@@ -31,6 +32,7 @@ use serde::Serialize;
 use tokio::runtime::Handle;
 
 use crate::coax_robot::CoaxRobot;
+use crate::delayed_driver::DelayedDriver;
 use crate::paper::{Experiment, RunRecord};
 use crate::run::run_with;
 use crate::world::World;
@@ -38,7 +40,7 @@ use crate::world::World;
 use measure::RunResult;
 use policy::Policy;
 use population::Human;
-use session::Model;
+use session::{Estimated, Model};
 
 type Error = Box<dyn std::error::Error + Send + Sync>;
 
@@ -102,6 +104,10 @@ pub struct StudyConfig {
     pub policies: Vec<Policy>,
     #[serde(serialize_with = "model_names")]
     pub models: Vec<Model>,
+    /// The kind of drivers (`population.rs`).
+    pub population: population::Kind,
+    /// Nuisance parameters estimated jointly with the scenario's (`--estimate`).
+    pub estimate: Vec<String>,
     /// Parallel runs.
     #[serde(skip)]
     pub jobs: usize,
@@ -117,8 +123,12 @@ pub struct StudyPlan {
     /// The paper job's experiment for the scenario, with the study's session.
     pub base: Experiment,
     pub session: wire::SessionConfig,
-    /// The estimated parameter's grid values.
+    /// The estimated parameters, the scenario's first, with their cells.
+    pub estimated: Vec<Estimated>,
+    /// The scenario's parameter's grid values.
     pub grid: Vec<f64>,
+    /// The credible intervals' level: the session's.
+    pub level: f64,
     pub population: Vec<Human>,
 }
 
@@ -142,21 +152,15 @@ impl StudyPlan {
             ));
         }
         let band = policy::band(config.scenario);
-        let session = session::session_config(config.scenario, &config.models, band)?;
+        let (session, estimated) =
+            session::session_config(config.scenario, &config.models, band, &config.estimate)?;
         let mut base = session::base_experiment(config.scenario);
         base.session = session.clone();
-        let p = &session.parameters[0];
-        let grid = (0..p.count)
-            .map(|k| {
-                if p.count < 2 {
-                    p.min
-                } else {
-                    p.min + k as f64 * (p.max - p.min) / (p.count - 1) as f64
-                }
-            })
-            .collect();
+        let grid = estimated[0].cells.values.clone();
+        let level = session::level(&session);
         let steps = base.world.steps() as usize;
         let population = population::population(
+            config.population,
             config.scenario,
             config.seed,
             config.humans,
@@ -167,7 +171,9 @@ impl StudyPlan {
             config,
             base,
             session,
+            estimated,
             grid,
+            level,
             population,
         })
     }
@@ -184,6 +190,19 @@ impl StudyPlan {
         e.world.robot.headway = human.start_headway;
         let mut world = e.world.build()?;
         world.set_human_noise(human.noise.clone());
+        if let Some(delay) = human.reaction_delay_s {
+            let idm = &e.world.human.idm;
+            world.set_human_driver(DelayedDriver::new(
+                human.v0,
+                human.time_gap,
+                idm.min_gap,
+                human.a_max,
+                human.b,
+                idm.b_max,
+                delay,
+                world.dt(),
+            ));
+        }
         Ok((e, world))
     }
 }
@@ -220,6 +239,7 @@ pub fn run_one(
     let lengths: Vec<f64> = world.vehicles().iter().map(|v| v.length).collect();
     let run = run_with(&mut world, &mut robot, experiment.world.steps(), |_, _| {});
     let samples = std::mem::take(&mut robot.samples);
+    let hypotheses = std::mem::take(&mut robot.hypotheses);
     let record = RunRecord {
         approach,
         beliefs: std::mem::take(&mut robot.beliefs),
@@ -239,6 +259,7 @@ pub fn run_one(
         policy,
         &record,
         &samples,
+        &hypotheses,
         &lengths,
     ))
 }

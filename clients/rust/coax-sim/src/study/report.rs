@@ -12,9 +12,9 @@ use crate::coax_robot::SpeedBand;
 use crate::output::{write_figure, write_json, write_text};
 use crate::plot::{band_chart, BandCurve};
 
-use super::measure::{metrics, time_key, Kind, RunResult};
+use super::measure::{metrics, time_key, Kind as MetricKind, RunResult};
 use super::policy::{band, Policy, EARLIEST_DECISION_S};
-use super::population::Human;
+use super::population::{Human, Kind};
 use super::stats::{self, Interval};
 use super::{Scenario, StudyPlan, TIMES};
 
@@ -36,11 +36,34 @@ pub struct BinCell {
     pub regret: Interval,
 }
 
+/// Who the drivers are and what the robot's model knows of them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Drivers {
+    pub kind: Kind,
+    /// The human-model parameters drawn per human (`v0`, `T`, `a`, `b`).
+    pub drawn: Vec<String>,
+    /// The nuisance parameters the model holds fixed, with the values it assumes.
+    pub assumed: BTreeMap<String, f64>,
+    /// The parameters the session estimates (the scenario's first).
+    pub estimated: Vec<String>,
+    /// All of it in words.
+    pub description: String,
+}
+
+/// The summary of one seed's runs.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SeedSummary {
+    pub summary: BTreeMap<String, BTreeMap<String, Interval>>,
+    pub paired: BTreeMap<String, BTreeMap<String, Interval>>,
+}
+
 /// `study.json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Study {
     pub scenario: Scenario,
-    pub seed: u64,
+    /// The seeds pooled (each a population of `humans`).
+    pub seeds: Vec<u64>,
+    /// Humans per seed.
     pub humans: usize,
     /// σ of the human's action noise, m/s².
     pub noise_sigma: f64,
@@ -48,19 +71,28 @@ pub struct Study {
     pub policies: Vec<Policy>,
     /// The estimated parameter.
     pub parameter: String,
+    pub drivers: Drivers,
+    /// The credible intervals' level (the session's).
+    pub level: f64,
     /// The times the belief is read at, s (and at the decision).
     pub times: Vec<f64>,
     /// The robot's speed band, m/s.
     pub band: SpeedBand,
     /// The decision rule every policy shares, in words.
     pub rule: String,
-    /// Every human's draw.
+    /// Every human's draw, seed by seed.
     pub population: Vec<Human>,
     pub runs: Vec<RunResult>,
-    /// `{policy: {metric: {mean, ci95, n}}}`.
+    /// Pooled over the seeds: `{policy: {metric: {mean, ci95, n}}}`.
     pub summary: BTreeMap<String, BTreeMap<String, Interval>>,
-    /// `{"active-vs-X": {metric: {mean, ci95, n}}}`: paired `active − X`.
+    /// Pooled: `{"active-vs-X": {metric: {mean, ci95, n}}}`, paired `active − X` per
+    /// (seed, human).
     pub paired: BTreeMap<String, BTreeMap<String, Interval>>,
+    /// Each seed's own summary and paired differences, keyed by the seed.
+    pub per_seed: BTreeMap<String, SeedSummary>,
+    /// Per policy, the PIT of the scenario's parameter at the decision in ten bins of
+    /// 0.1 (uniform if the belief is calibrated).
+    pub pit_histogram: BTreeMap<String, [usize; 10]>,
     pub bins: Vec<Bin>,
 }
 
@@ -87,50 +119,45 @@ pub fn rule(scenario: Scenario) -> String {
     }
 }
 
-/// Per metric, its kind and its value per human (NaN where missing), for one policy.
+/// Per metric, its kind and its value per unit (NaN where missing), for one policy;
+/// `unit` numbers a run's (seed, human).
 fn table(
     scenario: Scenario,
-    humans: usize,
+    units: usize,
     runs: &[&RunResult],
-) -> BTreeMap<String, (Kind, Vec<f64>)> {
-    let mut out: BTreeMap<String, (Kind, Vec<f64>)> = BTreeMap::new();
+    unit: &impl Fn(&RunResult) -> usize,
+) -> BTreeMap<String, (MetricKind, Vec<f64>)> {
+    let mut out: BTreeMap<String, (MetricKind, Vec<f64>)> = BTreeMap::new();
     for r in runs {
         for (name, kind, value) in metrics(scenario, r) {
             let entry = out
                 .entry(name)
-                .or_insert_with(|| (kind, vec![f64::NAN; humans]));
-            entry.1[r.human] = value;
+                .or_insert_with(|| (kind, vec![f64::NAN; units]));
+            entry.1[unit(r)] = value;
         }
     }
     out
 }
 
-fn interval(kind: Kind, values: &[f64]) -> Interval {
-    match kind {
-        Kind::Proportion => stats::proportion(values),
-        Kind::Mean => stats::mean_ci(values),
-    }
-}
+type Summaries = (
+    BTreeMap<String, BTreeMap<String, Interval>>,
+    BTreeMap<String, BTreeMap<String, Interval>>,
+);
 
-/// The bins of the truth: scenario 1 around the 23 m/s cutoff, scenario 2 by 0.5 s.
-pub fn bin_edges(scenario: Scenario) -> Vec<f64> {
-    match scenario {
-        Scenario::Velocity => vec![20.0, 21.5, 23.0, 24.5, 26.0, 29.0, 32.0],
-        Scenario::Headway => vec![1.0, 1.5, 2.0, 2.5],
-    }
-}
-
-/// Summarises the runs.
-pub fn study(plan: &StudyPlan, runs: Vec<RunResult>) -> Study {
-    let c = &plan.config;
-    let by_policy: BTreeMap<Policy, Vec<&RunResult>> = c
-        .policies
+/// Per policy each metric's interval, and the paired `active − X`.
+fn summarise(
+    scenario: Scenario,
+    policies: &[Policy],
+    runs: &[&RunResult],
+    units: usize,
+    unit: &impl Fn(&RunResult) -> usize,
+) -> Summaries {
+    let tables: BTreeMap<Policy, BTreeMap<String, (MetricKind, Vec<f64>)>> = policies
         .iter()
-        .map(|&p| (p, runs.iter().filter(|r| r.policy == p).collect()))
-        .collect();
-    let tables: BTreeMap<Policy, BTreeMap<String, (Kind, Vec<f64>)>> = by_policy
-        .iter()
-        .map(|(&p, rs)| (p, table(c.scenario, c.humans, rs)))
+        .map(|&p| {
+            let rs: Vec<&RunResult> = runs.iter().copied().filter(|r| r.policy == p).collect();
+            (p, table(scenario, units, &rs, unit))
+        })
         .collect();
     let summary = tables
         .iter()
@@ -155,6 +182,148 @@ pub fn study(plan: &StudyPlan, runs: Vec<RunResult>) -> Study {
             paired.insert(format!("active-vs-{}", p.name()), d);
         }
     }
+    (summary, paired)
+}
+
+fn interval(kind: MetricKind, values: &[f64]) -> Interval {
+    match kind {
+        MetricKind::Proportion => stats::proportion(values),
+        MetricKind::Mean => stats::mean_ci(values),
+    }
+}
+
+/// The bins of the truth: scenario 1 around the 23 m/s cutoff, scenario 2 by 0.5 s.
+pub fn bin_edges(scenario: Scenario) -> Vec<f64> {
+    match scenario {
+        Scenario::Velocity => vec![20.0, 21.5, 23.0, 24.5, 26.0, 29.0, 32.0],
+        Scenario::Headway => vec![1.0, 1.5, 2.0, 2.5],
+    }
+}
+
+/// Who the drivers of `plan` are (module docs of `population.rs`), in data and words.
+pub fn drivers(plan: &StudyPlan) -> Drivers {
+    let c = &plan.config;
+    let h = &plan.session.human;
+    let main = c.scenario.parameter();
+    let estimated: Vec<String> = plan.estimated.iter().map(|e| e.name.clone()).collect();
+    // (wire name, symbol, the population's range, the model's fixed value)
+    let nuisance: Vec<(&str, &str, &str, f64)> = match c.scenario {
+        Scenario::Velocity => vec![
+            ("time_gap", "T", "U(1, 2) s", h.time_gap),
+            ("a_max", "a", "U(0.6, 1.2) m/s²", h.a_max),
+            ("b", "b", "U(1.2, 2.0) m/s²", h.b),
+        ],
+        Scenario::Headway => vec![
+            ("a_max", "a", "U(0.6, 1.2) m/s²", h.a_max),
+            ("b", "b", "U(1.2, 2.0) m/s²", h.b),
+        ],
+    };
+    let mut drawn: Vec<String> = vec![match c.scenario {
+        Scenario::Velocity => "v0".into(),
+        Scenario::Headway => "T".into(),
+    }];
+    let mut assumed = BTreeMap::new();
+    let mut words = Vec::new();
+    for (name, symbol, range, fixed) in &nuisance {
+        let is_estimated = estimated.iter().any(|e| e == name);
+        let is_drawn = c.population != Kind::Matched;
+        if is_drawn {
+            drawn.push(symbol.to_string());
+        }
+        if !is_estimated {
+            assumed.insert(name.to_string(), *fixed);
+        }
+        words.push(match (is_drawn, is_estimated) {
+            (true, true) => format!("{symbol} drawn from {range}, estimated"),
+            (true, false) => format!("{symbol} drawn from {range}, assumed {fixed} by the model"),
+            (false, true) => format!("{symbol} = {fixed} (the model's value), estimated"),
+            (false, false) => format!("{symbol} = {fixed}, as the model assumes"),
+        });
+    }
+    let driver = match c.population {
+        Kind::Drawn => "IDM drivers",
+        Kind::Matched => "IDM drivers with the model's nuisance values",
+        Kind::WrongFamily => {
+            "drivers of neither family (constant-acceleration approach to v0, linear \
+             time-gap follower, reaction delay τ ~ U(0.3, 1.0) s; population.rs)"
+        }
+    };
+    let extra: Vec<&String> = estimated.iter().filter(|e| *e != main).collect();
+    let description = format!(
+        "population `{}`: {driver}; {}{}",
+        c.population.name(),
+        words.join("; "),
+        if extra.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "; estimated jointly with `{main}`: {}",
+                extra
+                    .iter()
+                    .map(|e| format!("`{e}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        }
+    );
+    Drivers {
+        kind: c.population,
+        drawn,
+        assumed,
+        estimated,
+        description,
+    }
+}
+
+/// Per policy, the PIT at the decision in ten bins.
+fn pit_histogram(
+    policies: &[Policy],
+    runs: &[RunResult],
+    parameter: &str,
+) -> BTreeMap<String, [usize; 10]> {
+    policies
+        .iter()
+        .map(|p| {
+            let mut counts = [0; 10];
+            for r in runs.iter().filter(|r| r.policy == *p) {
+                if let Some(&u) = r.at.get("decision").and_then(|a| a.pit.get(parameter)) {
+                    counts[((u * 10.0).floor().max(0.0) as usize).min(9)] += 1;
+                }
+            }
+            (p.name().to_string(), counts)
+        })
+        .collect()
+}
+
+/// Summarises the runs of one or more seeds: `plans` share everything but the seed,
+/// `runs` are every plan's, in (seed, human, policy) order.
+pub fn study(plans: &[StudyPlan], runs: Vec<RunResult>) -> Study {
+    let plan = &plans[0];
+    let c = &plan.config;
+    let seeds: Vec<u64> = plans.iter().map(|p| p.config.seed).collect();
+    let position = |seed: u64| seeds.iter().position(|&s| s == seed).unwrap_or(0);
+    let unit = |r: &RunResult| position(r.seed) * c.humans + r.human;
+    let all: Vec<&RunResult> = runs.iter().collect();
+    let (summary, paired) = summarise(c.scenario, &c.policies, &all, seeds.len() * c.humans, &unit);
+    let per_seed = seeds
+        .iter()
+        .map(|&seed| {
+            let mine: Vec<&RunResult> = runs.iter().filter(|r| r.seed == seed).collect();
+            let (summary, paired) = summarise(
+                c.scenario,
+                &c.policies,
+                &mine,
+                c.humans,
+                &|r: &RunResult| r.human,
+            );
+            (seed.to_string(), SeedSummary { summary, paired })
+        })
+        .collect();
+    let by_policy: BTreeMap<Policy, Vec<&RunResult>> = c
+        .policies
+        .iter()
+        .map(|&p| (p, runs.iter().filter(|r| r.policy == p).collect()))
+        .collect();
     let edges = bin_edges(c.scenario);
     let bins = edges
         .windows(2)
@@ -193,19 +362,23 @@ pub fn study(plan: &StudyPlan, runs: Vec<RunResult>) -> Study {
         .collect();
     Study {
         scenario: c.scenario,
-        seed: c.seed,
+        seeds,
         humans: c.humans,
         noise_sigma: c.noise,
         models: c.models.iter().map(|m| m.name().to_string()).collect(),
         policies: c.policies.clone(),
         parameter: c.scenario.parameter().to_string(),
+        drivers: drivers(plan),
+        level: plan.level,
         times: TIMES.to_vec(),
         band: band(c.scenario),
         rule: rule(c.scenario),
-        population: plan.population.clone(),
+        population: plans.iter().flat_map(|p| p.population.clone()).collect(),
+        pit_histogram: pit_histogram(&c.policies, &runs, c.scenario.parameter()),
         runs,
         summary,
         paired,
+        per_seed,
         bins,
     }
 }
@@ -235,7 +408,18 @@ pub fn shown(scenario: Scenario) -> Vec<(&'static str, &'static str)> {
         ("abs_error_map_at_decision", "|MAP − truth| at decision"),
         ("abs_error_mean_at_decision", "|mean − truth| at decision"),
         ("entropy_at_decision", "entropy at decision (nats)"),
-        ("ci90_covers_truth_at_decision", "90 % CI covers truth"),
+        (
+            "covers_truth_at_decision",
+            "credible interval covers truth at decision",
+        ),
+        (
+            "interval_width_at_decision",
+            "credible interval width at decision",
+        ),
+        (
+            "pit_at_decision",
+            "PIT (posterior CDF at truth) at decision",
+        ),
         ("merged", "human changed lanes"),
     ];
     match scenario {
@@ -282,22 +466,26 @@ fn escape(text: &str) -> String {
 
 /// `study.md`: the setup and the tables. `command` is the command line that made it.
 pub fn markdown(s: &Study, command: &str) -> String {
-    let n = s.humans;
+    let n = s.humans * s.seeds.len();
     let mut md = format!("# coax-sim study: {}\n\n`{command}`\n\n", s.scenario.name());
+    let seeds: Vec<String> = s.seeds.iter().map(|x| x.to_string()).collect();
     let _ = writeln!(
         md,
-        "{} humans (seed {}), action noise σ = {} m/s², models {}, estimating `{}`; robot speed band \
-         {}–{} m/s (`active`'s plans are kept in it by the server, every other gathering action is clamped into it).\n\nDecision rule: {}.\n",
+        "{} humans × {} seed(s) ({}) = N {n}, action noise σ = {} m/s², models {}, estimating `{}`; robot speed band \
+         {}–{} m/s (`active`'s plans are kept in it by the server, every other gathering action is clamped into it).\n\n\
+         Drivers: {}.\n\nDecision rule: {}.\n",
         s.humans,
-        s.seed,
+        s.seeds.len(),
+        seeds.join(", "),
         s.noise_sigma,
         s.models.join(","),
-        s.parameter,
+        s.drivers.estimated.join("`, `"),
         s.band.min,
         s.band.max,
+        s.drivers.description,
         s.rule
     );
-    md.push_str("Means with 95 % CIs (t for means, Wilson for proportions); \"(n k)\" where fewer than all humans have the value.\n\n");
+    md.push_str("Means with 95 % CIs (t for means, Wilson for proportions), pooled over the seeds (paired per seed and human); \"(n k)\" where fewer than all N have the value.\n\n");
     let policies: Vec<&str> = s.policies.iter().map(|p| p.name()).collect();
     let header = |md: &mut String, first: &str, cols: &[String]| {
         let _ = writeln!(md, "| {first} | {} |", cols.join(" | "));
@@ -380,6 +568,118 @@ pub fn markdown(s: &Study, command: &str) -> String {
     };
     over_time(&mut md, "|MAP − truth| over time", "abs_error_map");
     over_time(&mut md, "Entropy over time (nats)", "entropy");
+    let level = format!("{:.0} %", 100.0 * s.level);
+    over_time(
+        &mut md,
+        &format!("Honesty: the {level} credible interval covers the truth (Wilson 95 % CI)"),
+        "covers_truth",
+    );
+    over_time(
+        &mut md,
+        &format!("Honesty: {level} credible interval width"),
+        "interval_width",
+    );
+    over_time(
+        &mut md,
+        "Honesty: PIT, the posterior CDF at the truth (0.5 on average if calibrated)",
+        "pit",
+    );
+    let rows: Vec<(String, String)> = keys
+        .iter()
+        .map(|key| (format!("covers_truth_at_{key}"), key.clone()))
+        .collect();
+    paired(
+        &mut md,
+        "Honesty: paired differences of coverage, active − X",
+        "t (s)",
+        &rows,
+    );
+    md.push_str("\n## Honesty: PIT at the decision, counts per tenth of [0, 1]\n\n");
+    header(
+        &mut md,
+        "policy",
+        &(0..10)
+            .map(|k| format!("{:.1}", k as f64 / 10.0))
+            .collect::<Vec<_>>(),
+    );
+    for (p, counts) in &s.pit_histogram {
+        let cells: Vec<String> = counts.iter().map(|c| c.to_string()).collect();
+        let _ = writeln!(md, "| {p} | {} |", cells.join(" | "));
+    }
+    let nuisance: Vec<&String> = s
+        .drivers
+        .estimated
+        .iter()
+        .filter(|e| **e != s.parameter)
+        .collect();
+    for name in nuisance {
+        let _ = write!(md, "\n## Honesty of `{name}` at the decision\n\n");
+        header(
+            &mut md,
+            "metric",
+            &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>(),
+        );
+        for (metric, label) in [
+            (
+                format!("covers_truth_{name}_at_decision"),
+                "interval covers truth",
+            ),
+            (
+                format!("interval_width_{name}_at_decision"),
+                "interval width",
+            ),
+        ] {
+            let cells: Vec<String> = policies
+                .iter()
+                .map(|p| {
+                    s.summary
+                        .get(*p)
+                        .and_then(|m| m.get(&metric))
+                        .map_or("–".into(), |i| cell(i, 2, n))
+                })
+                .collect();
+            let _ = writeln!(md, "| {label} | {} |", cells.join(" | "));
+        }
+    }
+    if s.seeds.len() > 1 {
+        md.push_str("\n## Per seed: does it hold in every seed?\n\n");
+        let mut cols: Vec<String> = policies.iter().map(|p| p.to_string()).collect();
+        let pairs: Vec<&String> = s
+            .paired
+            .keys()
+            .filter(|k| *k == "active-vs-passive")
+            .collect();
+        cols.extend(pairs.iter().map(|k| k.replace("active-vs-", "active − ")));
+        header(&mut md, "metric, seed", &cols);
+        for (key, label) in [
+            ("decision_correct", "decision right"),
+            (
+                "covers_truth_at_decision",
+                "interval covers truth at decision",
+            ),
+            ("interval_width_at_decision", "interval width at decision"),
+            ("abs_error_map_at_decision", "\\|MAP − truth\\| at decision"),
+        ] {
+            for (seed, one) in &s.per_seed {
+                let mut cells: Vec<String> = policies
+                    .iter()
+                    .map(|p| {
+                        one.summary
+                            .get(*p)
+                            .and_then(|m| m.get(key))
+                            .map_or("–".into(), |i| cell(i, 2, s.humans))
+                    })
+                    .collect();
+                cells.extend(pairs.iter().map(|k| {
+                    one.paired
+                        .get(*k)
+                        .and_then(|m| m.get(key))
+                        .map_or("–".into(), |i| cell(i, 2, s.humans))
+                }));
+                let _ = writeln!(md, "| {label}, seed {seed} | {} |", cells.join(" | "));
+            }
+        }
+    }
     // With several models, the posterior mass of each over time: how soon each
     // policy tells which kind of driver it is.
     if s.models.len() > 1 {

@@ -9,7 +9,73 @@ use coax_client::wire;
 use crate::coax_robot::SpeedBand;
 use crate::paper::{Experiment, PaperConfig};
 
+use super::interval::Cells;
 use super::Scenario;
+
+/// Values per nuisance grid of `--estimate`.
+pub const NUISANCE_COUNT: u64 = 5;
+
+/// One estimated parameter of a study session: its wire name, its grid as the
+/// session gives it and its cells.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimated {
+    pub name: String,
+    /// The session's grid, as JSON (a log grid carries `"scale": "log"`).
+    pub grid: serde_json::Value,
+    pub cells: Cells,
+}
+
+impl Estimated {
+    fn new(name: &str, min: f64, max: f64, count: u64, log: bool) -> Self {
+        let mut grid = serde_json::json!({"name": name, "min": min, "max": max, "count": count});
+        if log {
+            grid["scale"] = "log".into();
+        }
+        let values = (0..count)
+            .map(|k| {
+                let f = if count < 2 {
+                    0.0
+                } else {
+                    k as f64 / (count - 1) as f64
+                };
+                if log {
+                    min * (max / min).powf(f)
+                } else {
+                    min + f * (max - min)
+                }
+            })
+            .collect();
+        Self {
+            name: name.to_string(),
+            grid,
+            cells: Cells { values, log },
+        }
+    }
+
+    /// The grid of a nuisance parameter `--estimate` names, in `scenario`: its values
+    /// span the population's range of it ([`super::population`]), 5 of them;
+    /// `rationality` 0.1…10 on a log grid. A name the population does not draw, or
+    /// the scenario's estimated parameter, is an error listing the known ones.
+    pub fn nuisance(scenario: Scenario, name: &str) -> Result<Self, String> {
+        let n = NUISANCE_COUNT;
+        let known = match scenario {
+            Scenario::Velocity => "time_gap, a_max, b, rationality",
+            Scenario::Headway => "a_max, b, rationality",
+        };
+        Ok(match (scenario, name) {
+            (Scenario::Velocity, "time_gap") => Self::new(name, 1.0, 2.0, n, false),
+            (_, "a_max") => Self::new(name, 0.6, 1.2, n, false),
+            (_, "b") => Self::new(name, 1.2, 2.0, n, false),
+            (_, "rationality") => Self::new(name, 0.1, 10.0, n, true),
+            _ => {
+                return Err(format!(
+                    "--estimate {name:?}: not a nuisance parameter of {} (known: {known})",
+                    scenario.name()
+                ))
+            }
+        })
+    }
+}
 
 /// A human-model family the robot may assume.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -74,17 +140,43 @@ pub fn base_experiment(scenario: Scenario) -> Experiment {
 /// job's. So does the grid, except that scenario 1's drops its point v0 = 0, which
 /// the `idm` model cannot hold: 29 values 36/29·k m/s, k = 1…29 (1.24…36), for every
 /// model, so that `features`, `idm` and later both share one grid.
+///
+/// Every `nuisance` parameter is estimated jointly after it ([`Estimated::nuisance`]);
+/// the grids come back as [`Estimated`], the scenario's parameter first.
 pub fn session_config(
     scenario: Scenario,
     models: &[Model],
     band: SpeedBand,
-) -> Result<wire::SessionConfig, String> {
+    nuisance: &[String],
+) -> Result<(wire::SessionConfig, Vec<Estimated>), String> {
     let mut config = base_experiment(scenario).session;
     if scenario == Scenario::Velocity {
         let p = &mut config.parameters[0];
         let step = (p.max - p.min) / (p.count - 1) as f64;
         p.min += step;
         p.count -= 1;
+    }
+    let p = &config.parameters[0];
+    let mut estimated = vec![Estimated::new(
+        scenario.parameter(),
+        p.min,
+        p.max,
+        p.count,
+        false,
+    )];
+    for name in nuisance {
+        if estimated.iter().any(|e| &e.name == name) {
+            return Err(format!("--estimate {name:?} is listed twice"));
+        }
+        let e = Estimated::nuisance(scenario, name)?;
+        let grid = serde_json::from_value(e.grid.clone()).map_err(|err| {
+            format!(
+                "--estimate {name:?}: this build's wire does not take {}: {err}",
+                e.grid
+            )
+        })?;
+        config.parameters.push(grid);
+        estimated.push(e);
     }
     config.human.model = match models {
         [] => return Err("--models: name at least one model".into()),
@@ -95,7 +187,13 @@ pub fn session_config(
         min: band.min,
         max: Some(band.max),
     };
-    Ok(config)
+    Ok((config, estimated))
+}
+
+/// The credible intervals' level a session reads its belief at: 0.9, the server's
+/// default (WIRE25 `belief.level`).
+pub fn level(_config: &wire::SessionConfig) -> f64 {
+    0.9
 }
 
 /// The posterior mass per model of a session's answer (a session view or an
@@ -117,7 +215,9 @@ mod tests {
     #[test]
     fn the_session_assumes_the_listed_models_inside_the_band() {
         let band = super::super::policy::band(Scenario::Velocity);
-        let c = session_config(Scenario::Velocity, &[Model::Idm], band).unwrap();
+        let (c, estimated) = session_config(Scenario::Velocity, &[Model::Idm], band, &[]).unwrap();
+        assert_eq!(estimated.len(), 1);
+        assert_eq!(estimated[0].cells.values.len(), 29);
         assert_eq!(
             c.human.model,
             wire::HumanModels::One(wire::HumanModelName::Idm)
@@ -127,8 +227,13 @@ mod tests {
         let p = &c.parameters[0];
         assert_eq!((p.count, p.max), (29, 36.0));
         assert!((p.min - 36.0 / 29.0).abs() < 1e-12);
-        let both =
-            session_config(Scenario::Velocity, &[Model::Features, Model::Idm], band).unwrap();
+        let (both, _) = session_config(
+            Scenario::Velocity,
+            &[Model::Features, Model::Idm],
+            band,
+            &[],
+        )
+        .unwrap();
         assert_eq!(
             both.human.model,
             wire::HumanModels::Several(vec![
@@ -139,5 +244,36 @@ mod tests {
         assert!(Model::parse_list("features,idn")
             .unwrap_err()
             .contains("known"));
+    }
+
+    #[test]
+    fn nuisance_grids_span_the_populations_ranges() {
+        let band = super::super::policy::band(Scenario::Velocity);
+        let (c, estimated) = session_config(
+            Scenario::Velocity,
+            &[Model::Idm],
+            band,
+            &["time_gap".into()],
+        )
+        .unwrap();
+        assert_eq!(c.parameters.len(), 2);
+        assert_eq!(c.parameters[1].name, wire::ParameterName::TimeGap);
+        assert_eq!((c.parameters[1].min, c.parameters[1].max), (1.0, 2.0));
+        assert_eq!(estimated[1].cells.values, vec![1.0, 1.25, 1.5, 1.75, 2.0]);
+        let log = Estimated::nuisance(Scenario::Velocity, "rationality").unwrap();
+        let v = &log.cells.values;
+        assert!(
+            (v[0] - 0.1).abs() < 1e-12 && (v[2] - 1.0).abs() < 1e-12 && (v[4] - 10.0).abs() < 1e-9
+        );
+        assert_eq!(log.grid["scale"], "log");
+        let err = Estimated::nuisance(Scenario::Headway, "time_gap").unwrap_err();
+        assert!(err.contains("a_max, b, rationality"), "{err}");
+        let band = super::super::policy::band(Scenario::Headway);
+        let twice = ["a_max".to_string(), "a_max".to_string()];
+        assert!(
+            session_config(Scenario::Headway, &[Model::Idm], band, &twice)
+                .unwrap_err()
+                .contains("twice")
+        );
     }
 }
