@@ -7,6 +7,7 @@ use coax::server::EmbeddedServer;
 use coax_client::Client;
 use coax_sim::command::RobotCommand;
 use coax_sim::controller::{from_fn, HoldSpeed, RobotController};
+use coax_sim::delayed_driver::DelayedDriver;
 use coax_sim::scenario::HUMAN_ID;
 use coax_sim::study::policy::Policy;
 use coax_sim::study::population::Kind;
@@ -219,4 +220,152 @@ fn a_robot_left_fast_by_its_gathering_does_not_change_lanes_into_a_slower_car() 
         "collided: {:?}, errors {:?}",
         run.collision_detail, run.errors
     );
+}
+
+/// A `wrong-family` human drives by its delayed law, not its IDM: step k's
+/// acceleration is a [`DelayedDriver`]'s, fed the same states, plus ε_k.
+#[test]
+fn a_wrong_family_human_drives_by_its_delayed_law() {
+    let plan = StudyPlan::new(StudyConfig {
+        population: Kind::WrongFamily,
+        ..config(Scenario::Velocity, 2, &[Policy::Passive])
+    })
+    .unwrap();
+    let human = &plan.population[1];
+    let delay = human.reaction_delay_s.expect("a delayed driver");
+    let (e, mut world) = plan.prepare(human).unwrap();
+    let idm = e.world.human.idm;
+    let mut law = DelayedDriver::new(
+        human.v0,
+        human.time_gap,
+        idm.min_gap,
+        human.a_max,
+        human.b,
+        idm.b_max,
+        delay,
+        world.dt(),
+    );
+    assert!(law.delay_steps >= 3, "τ = {delay} s");
+    let mut robot = HoldSpeed::new(20.0);
+    let mut differs_from_idm = false;
+    for k in 0..600 {
+        let h = world.human().unwrap().clone();
+        let lead = world.leader_of(HUMAN_ID).map(|l| l.lead());
+        let expected = (law.acceleration(h.v, lead) + human.noise[k]).max(-idm.b_max);
+        differs_from_idm |=
+            (h.idm.acceleration(h.v, lead) + human.noise[k] - expected).abs() > 0.05;
+        let command = robot.act(world.t(), &world);
+        world.step(&command).unwrap();
+        let applied = world.human().unwrap().a;
+        assert!(
+            (applied - expected).abs() < 1e-12,
+            "step {k}: {applied} vs {expected}"
+        );
+    }
+    assert!(differs_from_idm, "the delayed law never differed from IDM");
+}
+
+/// The honesty fields of a small pooled study: a `wrong-family` population over two
+/// seeds, the time gap estimated jointly with v0.
+#[test]
+fn a_pooled_study_reports_coverage_pit_and_width_per_seed_and_pooled() {
+    let server = server();
+    let client = Client::new(server.url());
+    let policies = [Policy::Active, Policy::Passive];
+    let plans: Vec<StudyPlan> = [3, 4]
+        .into_iter()
+        .map(|seed| {
+            StudyPlan::new(StudyConfig {
+                seed,
+                models: vec![Model::Idm],
+                population: Kind::WrongFamily,
+                estimate: vec!["time_gap".into()],
+                ..config(Scenario::Velocity, 2, &policies)
+            })
+            .unwrap()
+        })
+        .collect();
+    let mut runs = Vec::new();
+    for plan in &plans {
+        runs.extend(run_all(&client, server.runtime().handle(), plan, false).unwrap());
+    }
+    let study = report::study(&plans, runs);
+    let dir = std::env::temp_dir().join(format!("coax-sim-pooled-{}", std::process::id()));
+    report::write(&dir, &study, "coax-sim study (test)").unwrap();
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("study.json")).unwrap()).unwrap();
+    let md = std::fs::read_to_string(dir.join("study.md")).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(json["seeds"], serde_json::json!([3, 4]));
+    assert_eq!(json["level"], 0.9);
+    assert_eq!(json["drivers"]["kind"], "wrong-family");
+    assert_eq!(
+        json["drivers"]["estimated"],
+        serde_json::json!(["desired_velocity", "time_gap"])
+    );
+    assert_eq!(
+        json["drivers"]["assumed"],
+        serde_json::json!({"a_max": 0.73, "b": 1.67})
+    );
+    assert_eq!(json["runs"].as_array().unwrap().len(), 8);
+    for run in json["runs"].as_array().unwrap() {
+        assert!(run["errors"].as_array().unwrap().is_empty(), "{run}");
+        assert_eq!(run["collision"], false, "{run}");
+        for key in ["10", "decision"] {
+            let at = &run["at"][key];
+            for name in ["desired_velocity", "time_gap"] {
+                let [lo, hi] = [
+                    at["interval"][name][0].as_f64().unwrap(),
+                    at["interval"][name][1].as_f64().unwrap(),
+                ];
+                assert!(lo < hi, "{name} at {key}: [{lo}, {hi}]");
+                assert!((at["width"][name].as_f64().unwrap() - (hi - lo)).abs() < 1e-12);
+                let pit = at["pit"][name].as_f64().unwrap();
+                assert!((0.0..=1.0).contains(&pit));
+                let truth = if name == "time_gap" {
+                    json["population"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .find(|h| h["seed"] == run["seed"] && h["index"] == run["human"])
+                        .unwrap()["time_gap"]
+                        .as_f64()
+                        .unwrap()
+                } else {
+                    run["truth"].as_f64().unwrap()
+                };
+                assert_eq!(at["covers"][name], lo - 1e-9 <= truth && truth <= hi + 1e-9);
+            }
+            assert_eq!(at["covers_truth"], at["covers"]["desired_velocity"]);
+        }
+    }
+    let pooled = &json["summary"]["active"]["covers_truth_at_decision"];
+    assert_eq!(pooled["n"], 4);
+    assert!(pooled["ci95"].is_array(), "Wilson interval: {pooled}");
+    assert_eq!(
+        json["per_seed"]["3"]["summary"]["active"]["covers_truth_at_decision"]["n"],
+        2
+    );
+    assert_eq!(
+        json["paired"]["active-vs-passive"]["covers_truth_at_decision"]["n"],
+        4
+    );
+    assert!(json["summary"]["passive"]["interval_width_at_decision"]["mean"].is_number());
+    assert!(json["summary"]["passive"]["covers_truth_time_gap_at_decision"]["n"] == 4);
+    let counts: u64 = json["pit_histogram"]["active"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_u64().unwrap())
+        .sum();
+    assert_eq!(counts, 4);
+    for text in [
+        "Honesty: the 90 % credible interval covers the truth",
+        "Per seed",
+        "population `wrong-family`",
+        "T drawn from U(1, 2) s, estimated",
+        "a drawn from U(0.6, 1.2) m/s², assumed 0.73 by the model",
+    ] {
+        assert!(md.contains(text), "study.md lacks {text:?}");
+    }
 }
