@@ -41,12 +41,9 @@ impl Cells {
         if n < 2 {
             return vec![g.first().copied().unwrap_or(0.0); 2];
         }
-        let (to, from): (fn(f64) -> f64, fn(f64) -> f64) = if self.log {
-            (f64::ln, f64::exp)
-        } else {
-            (|x| x, |x| x)
-        };
-        let s: Vec<f64> = g.iter().map(|&x| to(x)).collect();
+        let log = self.log;
+        let from = |x: f64| if log { x.exp() } else { x };
+        let s: Vec<f64> = g.iter().map(|&x| if log { x.ln() } else { x }).collect();
         let mut edges = Vec::with_capacity(n + 1);
         edges.push(from(s[0] - 0.5 * (s[1] - s[0])).max(0.0));
         for w in s.windows(2) {
