@@ -7,7 +7,9 @@
 //! - **Honesty**, at the same times, for every estimated parameter the human has a
 //!   true value of (`interval.rs`, the grid as cells): the credible interval at the
 //!   session's level, its width, whether it covers the truth, and the marginal's CDF
-//!   at the truth (the PIT: uniform on [0, 1] if the belief is calibrated).
+//!   at the truth (the PIT: uniform on [0, 1] if the belief is calibrated); beside
+//!   them the server's own intervals and its model-fit test (`estimate.intervals`,
+//!   `estimate.fit`) where the server sends them: a fit alarm is `fit.flagged`.
 //! - **Decision**: when, whether it influences, and whether that was right. Scenario
 //!   1: right iff it influences exactly the humans whose true v0 ≥ 23 m/s. Scenario
 //!   2: right iff the gap it opens, s0 + T₀.₉·20 + 15 m, is at least the human's true
@@ -74,9 +76,55 @@ pub struct AtTime {
     pub abs_error_mean: BTreeMap<String, f64>,
     /// Whether the scenario's parameter's interval holds its truth.
     pub covers_truth: bool,
+    /// The server's own intervals (`estimate.intervals`), where it sends them.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub server_interval: BTreeMap<String, [f64; 2]>,
+    /// The server's model-fit test (`estimate.fit`), where it sends one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit: Option<Fit>,
     /// nats.
     pub entropy: f64,
     pub models: BTreeMap<String, f64>,
+}
+
+/// The server's model-fit test at one time (`estimate.fit`, WIRE25).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Fit {
+    /// Absent while the window holds fewer than the test needs.
+    pub p_value: Option<f64>,
+    /// p below the session's alarm threshold.
+    pub flagged: bool,
+    /// Observations in the window.
+    pub observations: u64,
+    /// Observed human actions outside the action grid's cells so far.
+    pub out_of_grid: u64,
+}
+
+/// The server's intervals and fit test in `estimate`, read from its JSON so that a
+/// server without them (before WIRE25) gives none.
+fn server_honesty(estimate: &wire::Estimate) -> (BTreeMap<String, [f64; 2]>, Option<Fit>) {
+    let json = serde_json::to_value(estimate).unwrap_or_default();
+    let intervals = json
+        .get("intervals")
+        .and_then(|v| v.as_object())
+        .map(|m| {
+            m.iter()
+                .filter_map(|(name, i)| {
+                    Some((
+                        name.clone(),
+                        [i.get("lower")?.as_f64()?, i.get("upper")?.as_f64()?],
+                    ))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let fit = json.get("fit").filter(|f| f.is_object()).map(|f| Fit {
+        p_value: f.get("p_value").and_then(|p| p.as_f64()),
+        flagged: f.get("flagged").and_then(|b| b.as_bool()).unwrap_or(false),
+        observations: f.get("observations").and_then(|n| n.as_u64()).unwrap_or(0),
+        out_of_grid: f.get("out_of_grid").and_then(|n| n.as_u64()).unwrap_or(0),
+    });
+    (intervals, fit)
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -158,6 +206,7 @@ fn at_time(
     let name = plan.config.scenario.parameter().to_string();
     let truth = human.truth(&name).unwrap_or(f64::NAN);
     let one = |v: f64| BTreeMap::from([(name.clone(), v)]);
+    let (server_interval, fit) = server_honesty(&s.estimate);
     let mut a = AtTime {
         t: s.t,
         map: s.estimate.map.clone(),
@@ -169,6 +218,8 @@ fn at_time(
         abs_error: one((s.map - truth).abs()),
         abs_error_mean: one((s.mean - truth).abs()),
         covers_truth: false,
+        server_interval,
+        fit,
         entropy: s.entropy,
         models,
     };
@@ -420,6 +471,16 @@ pub fn metrics(scenario: Scenario, r: &RunResult) -> Vec<(String, Kind, f64)> {
             format!("interval_width_at_{key}"),
             Mean,
             o(a.and_then(|a| a.width.get(scenario.parameter()).copied())),
+        ));
+        m.push((
+            format!("fit_flagged_at_{key}"),
+            Proportion,
+            o(a.and_then(|a| a.fit.as_ref()).map(|f| b(f.flagged))),
+        ));
+        m.push((
+            format!("fit_p_value_at_{key}"),
+            Mean,
+            o(a.and_then(|a| a.fit.as_ref()).and_then(|f| f.p_value)),
         ));
         m.push((
             format!("pit_at_{key}"),

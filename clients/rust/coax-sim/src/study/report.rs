@@ -584,6 +584,16 @@ pub fn markdown(s: &Study, command: &str) -> String {
         "Honesty: PIT, the posterior CDF at the truth (0.5 on average if calibrated)",
         "pit",
     );
+    if s.summary
+        .values()
+        .any(|m| m.get("fit_flagged_at_decision").is_some_and(|i| i.n > 0))
+    {
+        over_time(
+            &mut md,
+            "Honesty: the server's model-fit alarm (share of runs flagged, Wilson 95 % CI)",
+            "fit_flagged",
+        );
+    }
     let rows: Vec<(String, String)> = keys
         .iter()
         .map(|key| (format!("covers_truth_at_{key}"), key.clone()))
@@ -658,6 +668,7 @@ pub fn markdown(s: &Study, command: &str) -> String {
                 "interval covers truth at decision",
             ),
             ("interval_width_at_decision", "interval width at decision"),
+            ("fit_flagged_at_decision", "fit alarm at decision"),
             ("abs_error_map_at_decision", "\\|MAP − truth\\| at decision"),
         ] {
             for (seed, one) in &s.per_seed {

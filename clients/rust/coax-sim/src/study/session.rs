@@ -190,10 +190,16 @@ pub fn session_config(
     Ok((config, estimated))
 }
 
-/// The credible intervals' level a session reads its belief at: 0.9, the server's
-/// default (WIRE25 `belief.level`).
-pub fn level(_config: &wire::SessionConfig) -> f64 {
-    0.9
+/// The server's credible-interval level when a session names none (WIRE25).
+pub const DEFAULT_LEVEL: f64 = 0.9;
+
+/// The credible intervals' level of a session: its `belief.level`, read from its
+/// JSON so that a server without one (before WIRE25) gives [`DEFAULT_LEVEL`].
+pub fn level(config: &wire::SessionConfig) -> f64 {
+    serde_json::to_value(config)
+        .ok()
+        .and_then(|c| c.pointer("/belief/level").and_then(|l| l.as_f64()))
+        .unwrap_or(DEFAULT_LEVEL)
 }
 
 /// The posterior mass per model of a session's answer (a session view or an
