@@ -111,6 +111,7 @@ fn main() {
             config: &config,
             hypotheses: &hypotheses,
             belief: &belief,
+            evidence_weight: 1.0,
             state: &state,
             spec: &spec,
         };

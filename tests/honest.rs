@@ -167,7 +167,11 @@ fn the_fit_test_p_values_match_the_independent_vectors() {
             e.record(z, FitSettings::DEFAULT.window);
         }
         let fit = e.fit(&FitSettings::DEFAULT);
-        close_p(&c.about, fit.p_value.expect("a p-value"), c.expected.p_value);
+        close_p(
+            &c.about,
+            fit.p_value.expect("a p-value"),
+            c.expected.p_value,
+        );
     }
 }
 
@@ -178,7 +182,11 @@ fn the_evidence_weight_after_each_residual_matches_the_independent_vectors() {
         let mut e = Evidence::default();
         for (t, (&z, want)) in c.residuals.iter().zip(&c.expected).enumerate() {
             e.record(z, 50);
-            close(&format!("{} #{t}: ρ̂", c.about), e.correlation(), want.correlation);
+            close(
+                &format!("{} #{t}: ρ̂", c.about),
+                e.correlation(),
+                want.correlation,
+            );
             let w = e.weight(coax::model::EvidenceCounting::Tempered);
             close(&format!("{} #{t}: η", c.about), w, want.weight);
         }
@@ -197,7 +205,10 @@ fn sessions_with_tempered_evidence_and_rationality_match_the_independent_vectors
         let mut session = Session::new(Arc::clone(&config));
         for (k, step) in case.steps.iter().enumerate() {
             let at = |what: &str| format!("session {si} step {k}: {what}");
-            let o = step.observation.validate("", &limits).expect("valid observation");
+            let o = step
+                .observation
+                .validate("", &limits)
+                .expect("valid observation");
             let outcome = session.observe(std::slice::from_ref(&o)).expect("applies");
             assert_eq!(
                 !outcome.out_of_grid.is_empty(),
@@ -230,13 +241,22 @@ fn sessions_with_tempered_evidence_and_rationality_match_the_independent_vectors
             for (name, w) in &want.sd {
                 close(&at(&format!("sd.{name}")), estimate.sd[name], *w);
             }
-            assert_eq!(estimate.fit.observations, want.fit.observations, "{}", at("fit n"));
+            assert_eq!(
+                estimate.fit.observations,
+                want.fit.observations,
+                "{}",
+                at("fit n")
+            );
             match (estimate.fit.p_value, want.fit.p_value) {
                 (Some(got), Some(w)) => close_p(&at("fit.p_value"), got, w),
                 (None, None) => {}
                 (got, w) => panic!("{}: {got:?} vs {w:?}", at("fit.p_value")),
             }
-            close(&at("ρ̂"), estimate.evidence.correlation, want.evidence.correlation);
+            close(
+                &at("ρ̂"),
+                estimate.evidence.correlation,
+                want.evidence.correlation,
+            );
             close(&at("η"), estimate.evidence.weight, want.evidence.weight);
         }
     }

@@ -139,6 +139,7 @@ fn params() -> impl Strategy<Value = HumanParams> {
                     b,
                     delta,
                     b_max,
+                    rationality: 1.0,
                 }
             },
         )
@@ -157,11 +158,11 @@ fn model() -> impl Strategy<Value = HumanModel> {
             |((families, weights), params, rationality, min, width, count)| HumanModel {
                 params: HumanParams {
                     family: families[0],
+                    rationality,
                     ..params
                 },
                 families,
                 weights,
-                rationality,
                 actions: Grid::new(min, min + width, count).unwrap(),
             },
         )
@@ -408,7 +409,7 @@ fn fast_likelihoods_equal_the_definition(
         let scale = scratch
             .iter()
             .chain(std::iter::once(&model.reward(&ctx, p, human_action)))
-            .fold(0.0f64, |m, r| m.max((model.rationality * r).abs()));
+            .fold(0.0f64, |m, r| m.max((model.params.rationality * r).abs()));
         prop_assert!(
             close_log_at(f, s, scale),
             "hypothesis {i}: fast {f} vs definition {s}, utilities up to {scale:e} nats ({:e})",

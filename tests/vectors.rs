@@ -85,7 +85,9 @@ fn check(vectors: &BeliefVectors) {
         // session asks for with `independent` evidence; the default tempers it (§4.6).
         let mut wire_config = vs.config.clone();
         wire_config.belief.evidence = coax::wire::EvidenceCounting::Independent;
-        let config = wire_config.validate(&limits).expect("vector config is valid");
+        let config = wire_config
+            .validate(&limits)
+            .expect("vector config is valid");
         let names: Vec<&str> = config.space.axes().iter().map(|a| a.param.name()).collect();
         let mut session = Session::new(Arc::clone(&config));
         for (k, step) in vs.steps.iter().enumerate() {

@@ -96,7 +96,8 @@ impl Evidence {
 
     /// ρ̂ = (Σ z_t·z_{t−1} + n₀·ρ₀)/(Σ z_{t−1}² + n₀), clamped to [0, 0.99].
     pub fn correlation(&self) -> f64 {
-        let rho = (self.cross + PRIOR_PAIRS * PRIOR_CORRELATION) / (self.lagged_squares + PRIOR_PAIRS);
+        let rho =
+            (self.cross + PRIOR_PAIRS * PRIOR_CORRELATION) / (self.lagged_squares + PRIOR_PAIRS);
         rho.clamp(0.0, MAX_CORRELATION)
     }
 
@@ -190,7 +191,10 @@ mod tests {
             e.fit(&s)
         };
         assert!(run(&|_| 0.8).flagged, "a steady bias of 0.8 σ");
-        assert!(run(&|t| if t % 2 == 0 { 2.5 } else { -2.5 }).flagged, "too wide");
+        assert!(
+            run(&|t| if t % 2 == 0 { 2.5 } else { -2.5 }).flagged,
+            "too wide"
+        );
         let quiet = run(&|t| if t % 2 == 0 { 0.3 } else { -0.3 });
         assert!(!quiet.flagged && quiet.p_value.unwrap() > 0.5);
         let mut short = Evidence::default();

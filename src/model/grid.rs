@@ -135,7 +135,13 @@ impl Grid {
         if self.count == 1 {
             return (self.min, self.min);
         }
-        let mid = |a: f64, b: f64| if self.log { (a * b).sqrt() } else { 0.5 * (a + b) };
+        let mid = |a: f64, b: f64| {
+            if self.log {
+                (a * b).sqrt()
+            } else {
+                0.5 * (a + b)
+            }
+        };
         let v = self.value(k);
         let lower = if k == 0 {
             let next = self.value(1);

@@ -27,8 +27,8 @@ pub mod speed_band;
 
 pub use action_table::ActionTable;
 pub use belief::{entropy, jsd, Belief, BeliefError};
-pub use evidence::{Evidence, EvidenceCounting, Fit, FitSettings};
 pub use dynamics::{ballistic, transition, transition_into, Role, State, StateError, Vehicle};
+pub use evidence::{Evidence, EvidenceCounting, Fit, FitSettings};
 pub use grid::{Grid, GridError};
 pub use human::{FeatureWeights, HumanModel, HumanParams, ModelFamily, ResponseContext};
 pub use hypothesis::{Axis, HypothesisSpace, Param};

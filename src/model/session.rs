@@ -373,7 +373,12 @@ impl Session {
         let human = &self.config.human;
         for (index, o) in batch.iter().enumerate() {
             // The residual under the predictive before this observation (§4.5).
-            let ctx = ResponseContext::new(&o.state, o.robot_action, &self.config.background, self.config.dt);
+            let ctx = ResponseContext::new(
+                &o.state,
+                o.robot_action,
+                &self.config.background,
+                self.config.dt,
+            );
             let pit = probability_integral_transform(
                 human,
                 &ctx,

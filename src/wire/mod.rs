@@ -33,12 +33,11 @@ mod validation_errors;
 pub use crate::planner::Solver;
 pub use config::{
     ActionGrid, BackgroundConfig, BeliefConfig, EvidenceCounting, FeatureWeights, GridScale,
-    HumanConfig,
-    HumanModelName, HumanModels, ParameterGrid, ParameterName, Prior, PriorName, RobotConfig, SessionConfig,
-    SpeedBand,
+    HumanConfig, HumanModelName, HumanModels, ParameterGrid, ParameterName, Prior, PriorName,
+    RobotConfig, SessionConfig, SpeedBand,
 };
-pub use events::{EndEvent, EndReason, LaggedEvent, ObservationEvent, PlanEvent};
 pub use estimate::{Estimate, EvidenceWeight, FitReport, IntervalBounds};
+pub use events::{EndEvent, EndReason, LaggedEvent, ObservationEvent, PlanEvent};
 pub use observation::{
     Observation, ObservationBatch, ObservationRequest, ObservationResponse, TrafficState,
     VehicleRole, VehicleState,

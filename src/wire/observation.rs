@@ -115,25 +115,46 @@ pub enum ObservationRequest {
 #[schema(example = json!({
     "step": 0,
     "belief": [
-        0.28166739919063094,
-        0.3868903264067937,
-        0.33144227440257534
+        0.3305295953618516,
+        0.33609781017747814,
+        0.33337259446067036
     ],
     "estimate": {
         "map": {
             "desired_velocity": 25.0
         },
         "mean": {
-            "desired_velocity": 25.248874376059725
+            "desired_velocity": 25.014214995494093
         },
         "models": {
             "features": 1.0
         },
-        "map_model": "features"
+        "map_model": "features",
+        "level": 0.9,
+        "intervals": {
+            "desired_velocity": {
+                "lower": 17.5,
+                "upper": 32.5
+            }
+        },
+        "sd": {
+            "desired_velocity": 4.073984864903913
+        },
+        "fit": {
+            "window": 50,
+            "observations": 1,
+            "flagged": false,
+            "out_of_grid": 0
+        },
+        "evidence": {
+            "correlation": 0.9,
+            "weight": 0.05263157894736841
+        }
     },
-    "entropy": 1.090289295684763,
-    "jsd_step": 0.0020842985350976043,
+    "entropy": 1.0985890297978136,
+    "jsd_step": 5.814939468602302e-06,
     "applied": 1,
+    "warnings": [],
     "expires_at": "2026-12-17T13:00:00.100Z"
 }))]
 pub struct ObservationResponse {
@@ -158,4 +179,3 @@ pub struct ObservationResponse {
     #[schema(example = "2026-12-17T13:00:00.000Z")]
     pub expires_at: String,
 }
-

@@ -18,7 +18,8 @@ use super::{Estimate, HumanModelName, SessionConfig};
                 "name": "desired_velocity",
                 "min": 20.0,
                 "max": 30.0,
-                "count": 3
+                "count": 3,
+                "scale": "linear"
             }
         ],
         "human": {
@@ -67,7 +68,11 @@ use super::{Estimate, HumanModelName, SessionConfig};
         },
         "belief": {
             "prior": "uniform",
-            "mixing": 0.0
+            "mixing": 0.0,
+            "evidence": "tempered",
+            "level": 0.9,
+            "fit_window": 50,
+            "fit_alarm": 0.01
         }
     },
     "steps": 0,
@@ -107,7 +112,27 @@ use super::{Estimate, HumanModelName, SessionConfig};
         "models": {
             "features": 1.0
         },
-        "map_model": "features"
+        "map_model": "features",
+        "level": 0.9,
+        "intervals": {
+            "desired_velocity": {
+                "lower": 17.5,
+                "upper": 32.5
+            }
+        },
+        "sd": {
+            "desired_velocity": 4.0824829046386295
+        },
+        "fit": {
+            "window": 50,
+            "observations": 0,
+            "flagged": false,
+            "out_of_grid": 0
+        },
+        "evidence": {
+            "correlation": 0.9,
+            "weight": 0.05263157894736841
+        }
     },
     "entropy": 1.0986122886681096
 }))]

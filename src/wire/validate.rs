@@ -4,8 +4,8 @@ use std::sync::Arc;
 
 use super::ValidationErrors;
 use super::{
-    ActionGrid, GridScale, HumanModels, Observation, ParameterName, Prior, SessionConfig, SpeedBand,
-    TrafficState, VehicleRole,
+    ActionGrid, GridScale, HumanModels, Observation, ParameterName, Prior, SessionConfig,
+    SpeedBand, TrafficState, VehicleRole,
 };
 use crate::limits::Limits;
 use crate::model::{self, Axis, Belief, Grid, HypothesisSpace, ModelFamily, Param, Role};
@@ -223,11 +223,14 @@ impl SessionConfig {
         }
         let level = self.belief.level;
         if c.finite("belief.level", level) && !(0.5..=0.999).contains(&level) {
-            c.errors
-                .push("belief.level", format!("must be in [0.5, 0.999], got {level}"));
+            c.errors.push(
+                "belief.level",
+                format!("must be in [0.5, 0.999], got {level}"),
+            );
         }
         let window = self.belief.fit_window;
-        let window_range = model::FitSettings::MIN_OBSERVATIONS as u64..=model::FitSettings::MAX_WINDOW as u64;
+        let window_range =
+            model::FitSettings::MIN_OBSERVATIONS as u64..=model::FitSettings::MAX_WINDOW as u64;
         if !window_range.contains(&window) {
             c.errors.push(
                 "belief.fit_window",
@@ -240,8 +243,10 @@ impl SessionConfig {
         }
         let alarm = self.belief.fit_alarm;
         if c.finite("belief.fit_alarm", alarm) && !(alarm > 0.0 && alarm < 1.0) {
-            c.errors
-                .push("belief.fit_alarm", format!("must be in (0, 1), got {alarm}"));
+            c.errors.push(
+                "belief.fit_alarm",
+                format!("must be in (0, 1), got {alarm}"),
+            );
         }
         let space = axes.map(|axes| HypothesisSpace::new(axes, families.clone().expect("checked")));
         let prior = space.as_ref().and_then(|space| match &self.belief.prior {

@@ -196,18 +196,7 @@ def test_a_step_whose_followed_vehicle_coax_cannot_place_in_the_humans_lane_is_n
     env.close()
 
 
-def server_sends_warnings(client):
-    view = client.create_session(SessionConfig(parameters=[GRID]))
-    state = {"vehicles": [{"id": "r", "role": "robot", "lane": 0, "x": 50.0, "v": 20.0},
-                          {"id": "h", "role": "human", "lane": 0, "x": 0.0, "v": 20.0}]}
-    answer = client.observe(view.id, {"step": 0, "state": state, "robot_action": 0.0, "human_action": 0.0})
-    client.delete_session(view.id)
-    return getattr(answer, "warnings", None) is not None or "warnings" in answer.extra
-
-
 def test_human_actions_outside_coax_default_grid_are_warned_with_their_step(client):
-    if not server_sends_warnings(client):
-        pytest.skip("this server's observation answers have no `warnings`")
     # Coax's default action grid stops at 2 m/s² (its last cell at 2.125); an IDMVehicle
     # far behind the ego, at 20 m/s towards 30, accelerates at up to 2.4.
     env = CoaxEnv(make_env(duration=3.0), client, SessionConfig(parameters=[GRID]),

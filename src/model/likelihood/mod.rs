@@ -143,11 +143,7 @@ fn by_rationality(
 
 /// `job`'s kernel at the widest vector width.
 fn run_kernel(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
-    VectorWidth::run_widest(Kernel {
-        job,
-        scratch,
-        out,
-    });
+    VectorWidth::run_widest(Kernel { job, scratch, out });
 }
 
 /// [`kernel`] as a [`VectorKernel`], so that it runs at the widest vector width.

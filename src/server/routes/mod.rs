@@ -12,7 +12,6 @@ mod responses;
 mod session_list;
 mod sessions;
 
-
 use axum::Router;
 use utoipa::OpenApi;
 use utoipa_axum::router::OpenApiRouter;

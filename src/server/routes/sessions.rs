@@ -1,6 +1,5 @@
 //! `POST /v1/sessions`, `GET` and `DELETE /v1/sessions/{id}`.
 
-
 use axum::extract::{Path, State};
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
