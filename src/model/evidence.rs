@@ -16,9 +16,10 @@ pub enum EvidenceCounting {
     /// Each log-likelihood is multiplied by η = (1 − ρ̂)/(1 + ρ̂), ρ̂ the residuals'
     /// running lag-1 autocorrelation: an AR(1) series of n residuals carries the
     /// information of n·η independent ones.
-    #[default]
     Tempered,
-    /// Every observation counts fully: the paper's recursion.
+    /// Every observation counts fully: the paper's recursion, and the default until
+    /// the study has measured `Tempered` against it (`docs/model.md` §4.6).
+    #[default]
     Independent,
 }
 

@@ -373,10 +373,10 @@ pub struct BeliefConfig {
     /// ε ∈ [0, 1): after each update `b ← (1 − ε)·b + ε/|Φ|`. 0 is the paper's exact
     /// recursion; ε > 0 keeps every hypothesis alive and tracks a drifting human.
     pub mixing: f64,
-    /// How each observation's evidence is counted: `tempered` (default) weighs its
-    /// log-likelihood by η = (1 − ρ̂)/(1 + ρ̂), ρ̂ the residuals' lag-1
-    /// autocorrelation, because consecutive actions of one driver are not
-    /// independent; `independent` is the paper's exact recursion (η = 1).
+    /// How each observation's evidence is counted: `independent` (default) is the
+    /// paper's exact recursion (η = 1); `tempered` weighs each log-likelihood by
+    /// η = (1 − ρ̂)/(1 + ρ̂), ρ̂ the residuals' lag-1 autocorrelation, because
+    /// consecutive actions of one driver are not independent.
     pub evidence: EvidenceCounting,
     /// The credible level of the estimate's `intervals`, in (0, 1).
     #[schema(minimum = 0.5, maximum = 0.999)]
@@ -394,7 +394,7 @@ impl Default for BeliefConfig {
         Self {
             prior: Prior::Named(PriorName::Uniform),
             mixing: model::SessionConfig::DEFAULT_MIXING,
-            evidence: EvidenceCounting::Tempered,
+            evidence: EvidenceCounting::Independent,
             level: model::interval::DEFAULT_LEVEL,
             fit_window: model::FitSettings::DEFAULT.window as u64,
             fit_alarm: model::FitSettings::DEFAULT.alarm,
@@ -407,9 +407,9 @@ impl Default for BeliefConfig {
 #[serde(rename_all = "snake_case")]
 pub enum EvidenceCounting {
     /// Weighted by the residuals' effective sample size.
-    #[default]
     Tempered,
-    /// Every observation fully: the paper's recursion.
+    /// Every observation fully: the paper's recursion (the default).
+    #[default]
     Independent,
 }
 

@@ -115,16 +115,16 @@ pub enum ObservationRequest {
 #[schema(example = json!({
     "step": 0,
     "belief": [
-        0.3305295953618516,
-        0.33609781017747814,
-        0.33337259446067036
+        0.28166739919063094,
+        0.3868903264067937,
+        0.33144227440257534
     ],
     "estimate": {
         "map": {
             "desired_velocity": 25.0
         },
         "mean": {
-            "desired_velocity": 25.014214995494093
+            "desired_velocity": 25.248874376059725
         },
         "models": {
             "features": 1.0
@@ -138,7 +138,7 @@ pub enum ObservationRequest {
             }
         },
         "sd": {
-            "desired_velocity": 4.073984864903913
+            "desired_velocity": 3.9071477300930204
         },
         "fit": {
             "window": 50,
@@ -148,11 +148,11 @@ pub enum ObservationRequest {
         },
         "evidence": {
             "correlation": 0.9,
-            "weight": 0.05263157894736841
+            "weight": 1.0
         }
     },
-    "entropy": 1.0985890297978136,
-    "jsd_step": 5.814939468602302e-06,
+    "entropy": 1.090289295684763,
+    "jsd_step": 0.0020842985350976043,
     "applied": 1,
     "warnings": [],
     "expires_at": "2026-12-17T13:00:00.100Z"

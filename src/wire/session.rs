@@ -69,7 +69,7 @@ use super::{Estimate, HumanModelName, SessionConfig};
         "belief": {
             "prior": "uniform",
             "mixing": 0.0,
-            "evidence": "tempered",
+            "evidence": "independent",
             "level": 0.9,
             "fit_window": 50,
             "fit_alarm": 0.01
@@ -131,7 +131,7 @@ use super::{Estimate, HumanModelName, SessionConfig};
         },
         "evidence": {
             "correlation": 0.9,
-            "weight": 0.05263157894736841
+            "weight": 1.0
         }
     },
     "entropy": 1.0986122886681096

@@ -173,7 +173,7 @@ def session(config: dict) -> Session:
         action_hi=a_hi,
         weights={k: float(w) for k, w in dict(ex.WEIGHT_DEFAULTS, **human.get("weights", {})).items()},
         background={k: float(w) for k, w in dict(ex.BACKGROUND_DEFAULTS, **config.get("background", {})).items()},
-        tempered=belief_cfg.get("evidence", "tempered") == "tempered",
+        tempered=belief_cfg.get("evidence", "independent") == "tempered",
         belief=np.full(n, 1.0 / n),
         z=[],
     )
@@ -305,7 +305,7 @@ def run(config: dict, observations: list) -> dict:
 def sessions() -> list:
     a = run(
         {"parameters": [{"name": "desired_velocity", "min": 0, "max": 36, "count": 30}],
-         "human": {"model": "features"}},
+         "human": {"model": "features"}, "belief": {"evidence": "tempered"}},
         drive([vehicle("av", "robot", 0, 60.0, 14.0), vehicle("h", "human", 0, 20.0, 19.0),
                vehicle("bg", "background", 1, 35.0, 22.0, 4.5)],
               15, lambda n: 0.2 if n < 8 else -0.4, idm_human(22.0, 1.2, 0.3), seed=1),
@@ -316,7 +316,7 @@ def sessions() -> list:
     b = run(
         {"parameters": [{"name": "desired_velocity", "min": 10, "max": 34, "count": 13},
                         {"name": "rationality", "min": 0.1, "max": 10, "count": 5, "scale": "log"}],
-         "human": {"model": ["features", "idm"]}},
+         "human": {"model": ["features", "idm"]}, "belief": {"evidence": "tempered"}},
         obs_b,
     )
     c = run(

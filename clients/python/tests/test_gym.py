@@ -202,16 +202,17 @@ def test_human_actions_outside_coax_default_grid_are_warned_with_their_step(clie
     env = CoaxEnv(make_env(duration=3.0), client, SessionConfig(parameters=[GRID]),
                   watch=follower_at(20.0, 30.0, gap=150.0, ego_speed=30.0), schedule=Schedule(observe_every=5))
     env.reset(seed=1)
-    done, warned, above = False, [], []
+    done, warned, above = False, {}, []
     while not done:
         _, _, terminated, truncated, info = env.step(env.env_action(0.0))
         c = info["coax"]
         if c["human_action"] > 2.125:
             above.append(c["step"] - 1)
-        warned += c["warnings"]
+        # `warnings` is the last batch's, reported at every step until the next one.
+        warned.update({w["step"]: w for w in c["warnings"]})
         done = terminated or truncated
     env.close()
     assert above, "the human left the grid"
-    assert sorted(w["step"] for w in warned) == above
-    assert all(w["field"].endswith(".human_action") for w in warned)
+    assert sorted(warned) == above
+    assert all(w["field"].endswith(".human_action") for w in warned.values())
     assert c["out_of_grid"] == len(above) and c["fit"]["out_of_grid"] == len(above)
