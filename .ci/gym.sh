@@ -44,5 +44,5 @@ cd "$root/clients/python"
 echo "gym.sh: the example, with highway-env's preset"
 "$venv/bin/python" examples/highway_probe.py --embedded --check --target-speed 22 25.6 29.4
 echo "gym.sh: the example, with Coax's defaults"
-"$venv/bin/python" examples/highway_probe.py --embedded --defaults --target-speed 29.4 --expect-warnings
+"$venv/bin/python" examples/highway_probe.py --embedded --defaults --target-speed 29.4
 echo "gym.sh: done after $(( $(date +%s) - started )) s"
