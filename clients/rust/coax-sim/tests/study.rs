@@ -369,3 +369,40 @@ fn a_pooled_study_reports_coverage_pit_and_width_per_seed_and_pooled() {
         assert!(md.contains(text), "study.md lacks {text:?}");
     }
 }
+
+/// The study's own cell-aware interval (`interval.rs`) is the server's
+/// `estimate.intervals`, on a linear and a log grid, and every answer carries the
+/// server's fit test.
+#[test]
+fn the_studys_credible_interval_is_the_servers() {
+    let server = server();
+    let client = Client::new(server.url());
+    let plan = StudyPlan::new(StudyConfig {
+        models: vec![Model::Features, Model::Idm],
+        estimate: vec!["time_gap".into(), "rationality".into()],
+        ..config(Scenario::Velocity, 2, &[Policy::Passive])
+    })
+    .unwrap();
+    let runs = run_all(&client, server.runtime().handle(), &plan, false).unwrap();
+    let mut compared = 0;
+    for r in &runs {
+        for (key, a) in &r.at {
+            assert!(a.fit.is_some(), "human {} at {key}: no fit", r.human);
+            for (name, mine) in &a.interval {
+                let theirs = a.server_interval.get(name).unwrap_or_else(|| {
+                    panic!("human {} at {key}: no server interval of {name}", r.human)
+                });
+                for (m, t) in mine.iter().zip(theirs) {
+                    assert!(
+                        (m - t).abs() <= 1e-9 * t.abs().max(1.0),
+                        "human {} at {key}, {name}: study {mine:?}, server {theirs:?}",
+                        r.human
+                    );
+                }
+                compared += 1;
+            }
+        }
+    }
+    // 2 humans × (5 times + the decision) × 3 parameters.
+    assert_eq!(compared, 2 * 6 * 3);
+}
