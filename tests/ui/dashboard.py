@@ -527,8 +527,11 @@ def lanes(driver):
         for vehicle, lane in zip(w.world.cars, (100, -100)):
             vehicle["lane"] = lane
         w.observe()
-        rows = lambda: sorted(int(r.get_attribute("data-lane"))
-                              for r in driver.find_elements(By.CSS_SELECTOR, "#road rect.lane"))
+        # Read in one script, so that a redraw between finding a row and reading it
+        # cannot leave a stale element.
+        rows = lambda: sorted(int(v) for v in driver.execute_script(
+            "return [...document.querySelectorAll('#road rect.lane')]"
+            ".map((r) => r.getAttribute('data-lane'))"))
         shown = wait_for(lambda: rows() == [-100, 0, 100])
         check("lanes: the road draws only the lanes present (-100, 0, 100), not the 201 between",
               shown, f"{len(rows())} rows")

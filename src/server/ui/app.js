@@ -221,7 +221,13 @@ class SessionView {
   add(step, belief, estimate, entropy, jsd) {
     this.steps.push(step);
     this.columns.push(Float64Array.from(belief));
+    // The server's credible interval (docs/model.md §4.4); a server without one gets
+    // the 5 % and 95 % quantiles of the marginal.
     const marginals = this.layout.axes.map((axis, k) => {
+      const interval = estimate.intervals?.[axis.name];
+      if (interval && Number.isFinite(interval.lower) && Number.isFinite(interval.upper)) {
+        return { lo: interval.lower, hi: interval.upper };
+      }
       const mass = this.layout.marginal(belief, k);
       return { lo: quantile(axis.values, mass, 0.05), hi: quantile(axis.values, mass, 0.95) };
     });
