@@ -57,12 +57,18 @@ pub fn probability_integral_transform(
     (pit / STRATA as f64).clamp(0.0, 1.0)
 }
 
-/// Whether the observed action `u` lies outside the cells of U^H (below the lowest
-/// cell's lower edge or above the highest cell's upper edge).
-pub fn is_out_of_grid(model: &HumanModel, u: f64) -> bool {
+/// The span of U^H's cells, `(lower edge of the lowest, upper edge of the highest)`,
+/// m/s²: where an observed action is inside the grid.
+pub fn action_span(model: &HumanModel) -> (f64, f64) {
     let grid = &model.actions;
     let (lo, _) = grid.cell(0, f64::NEG_INFINITY);
     let (_, hi) = grid.cell(grid.len() - 1, f64::NEG_INFINITY);
+    (lo, hi)
+}
+
+/// Whether the observed action `u` lies outside [`action_span`].
+pub fn is_out_of_grid(model: &HumanModel, u: f64) -> bool {
+    let (lo, hi) = action_span(model);
     !(lo..=hi).contains(&u)
 }
 

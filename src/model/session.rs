@@ -69,11 +69,31 @@ impl SessionConfig {
         human_action: f64,
         out: &mut Vec<f64>,
     ) {
+        let ctx = self.context(state, robot_action);
+        self.log_likelihoods_in(&ctx, hypotheses, human_action, out);
+    }
+
+    /// What the human's utility needs of `(s, u_R)` in this session (its background
+    /// IDM and dt).
+    pub fn context(&self, state: &State, robot_action: f64) -> ResponseContext {
+        ResponseContext::new(state, robot_action, &self.background, self.dt)
+    }
+
+    /// [`SessionConfig::log_likelihoods`] in a context already built, with the
+    /// per-thread scratch.
+    fn log_likelihoods_in(
+        &self,
+        ctx: &ResponseContext,
+        hypotheses: &[HumanParams],
+        human_action: f64,
+        out: &mut Vec<f64>,
+    ) {
         thread_local! {
             static SCRATCH: RefCell<LikelihoodScratch> = RefCell::default();
         }
         SCRATCH.with_borrow_mut(|scratch| {
-            self.log_likelihoods_with(hypotheses, state, robot_action, human_action, scratch, out)
+            self.human
+                .log_likelihoods_into(ctx, hypotheses, human_action, scratch, out)
         });
     }
 
@@ -90,7 +110,7 @@ impl SessionConfig {
         scratch: &mut LikelihoodScratch,
         out: &mut Vec<f64>,
     ) {
-        let ctx = ResponseContext::new(state, robot_action, &self.background, self.dt);
+        let ctx = self.context(state, robot_action);
         self.human
             .log_likelihoods_into(&ctx, hypotheses, human_action, scratch, out);
     }
@@ -373,12 +393,7 @@ impl Session {
         let human = &self.config.human;
         for (index, o) in batch.iter().enumerate() {
             // The residual under the predictive before this observation (§4.5).
-            let ctx = ResponseContext::new(
-                &o.state,
-                o.robot_action,
-                &self.config.background,
-                self.config.dt,
-            );
+            let ctx = self.config.context(&o.state, o.robot_action);
             let pit = probability_integral_transform(
                 human,
                 &ctx,
@@ -391,13 +406,8 @@ impl Session {
                 out_of_grid.push(index);
             }
             let weight = evidence.weight(self.config.evidence);
-            self.config.log_likelihoods(
-                &self.hypotheses,
-                &o.state,
-                o.robot_action,
-                o.human_action,
-                &mut log_lik,
-            );
+            self.config
+                .log_likelihoods_in(&ctx, &self.hypotheses, o.human_action, &mut log_lik);
             if index + 1 == batch.len() && index > 0 {
                 before_last = Some(belief.clone());
             }

@@ -179,9 +179,7 @@ fn response(
     is_batch: bool,
 ) -> ObservationResponse {
     let belief = session.belief();
-    let actions = &session.config().human.actions;
-    let (lo, _) = actions.cell(0, f64::NEG_INFINITY);
-    let (_, hi) = actions.cell(actions.len() - 1, f64::NEG_INFINITY);
+    let (lo, hi) = model::predictive::action_span(&session.config().human);
     let warnings = outcome
         .out_of_grid
         .iter()
