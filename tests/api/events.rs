@@ -689,8 +689,10 @@ async fn a_stream_whose_reader_stops_reading_holds_one_event_and_is_closed_when_
     // observations' own memory, the same with or without the bound (docs/security.md).
 
     // Nothing read for the stall timeout (3 s): the streams are closed, so a reader
-    // that comes back drains what was sent and then finds the end.
-    tokio::time::sleep(Duration::from_secs(5)).await;
+    // that comes back drains what was sent and then finds the end. The wait leaves
+    // the server 5 s past the timeout, for a loaded machine (a fresh-clone run beside
+    // a release build missed a 2 s margin).
+    tokio::time::sleep(Duration::from_secs(8)).await;
     let mut buf = vec![0; 1 << 16];
     for mut s in streams {
         let drained = tokio::time::timeout(Duration::from_secs(5), async {
