@@ -131,6 +131,10 @@ enum Command {
         /// Runs in parallel (default: the number of CPUs).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Override a field of every run's session config:
+        /// `--set belief.evidence=tempered` (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
@@ -200,6 +204,7 @@ fn execute(command: Command) -> Result<(), Error> {
             server,
             api_key,
             jobs,
+            sets,
             out,
         } => {
             let scenario = Scenario::parse(&scenario)?;
@@ -234,6 +239,7 @@ fn execute(command: Command) -> Result<(), Error> {
                 models,
                 population: PopulationKind::parse(&population)?,
                 estimate,
+                session_sets: sets,
                 jobs,
             };
             study(Server::new(server, api_key), config, &seeds, &out)

@@ -30,6 +30,7 @@ fn config(scenario: Scenario, humans: usize, policies: &[Policy]) -> StudyConfig
         models: scenario.default_models(),
         population: Kind::Drawn,
         estimate: Vec::new(),
+        session_sets: Vec::new(),
         jobs: 2,
     }
 }

@@ -82,6 +82,10 @@ pub struct AtTime {
     /// The server's model-fit test (`estimate.fit`), where it sends one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fit: Option<Fit>,
+    /// The weight η the server gives an observation now (`estimate.evidence.weight`:
+    /// 1 when independent), where it sends one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub evidence_weight: Option<f64>,
     /// nats.
     pub entropy: f64,
     pub models: BTreeMap<String, f64>,
@@ -100,9 +104,11 @@ pub struct Fit {
     pub out_of_grid: u64,
 }
 
-/// The server's intervals and fit test in `estimate`, read from its JSON so that a
-/// server without them (before WIRE25) gives none.
-fn server_honesty(estimate: &wire::Estimate) -> (BTreeMap<String, [f64; 2]>, Option<Fit>) {
+/// The server's intervals, fit test and evidence weight in `estimate`, read from its
+/// JSON so that a server without them (before WIRE25) gives none.
+fn server_honesty(
+    estimate: &wire::Estimate,
+) -> (BTreeMap<String, [f64; 2]>, Option<Fit>, Option<f64>) {
     let json = serde_json::to_value(estimate).unwrap_or_default();
     let intervals = json
         .get("intervals")
@@ -124,7 +130,8 @@ fn server_honesty(estimate: &wire::Estimate) -> (BTreeMap<String, [f64; 2]>, Opt
         observations: f.get("observations").and_then(|n| n.as_u64()).unwrap_or(0),
         out_of_grid: f.get("out_of_grid").and_then(|n| n.as_u64()).unwrap_or(0),
     });
-    (intervals, fit)
+    let weight = json.pointer("/evidence/weight").and_then(|w| w.as_f64());
+    (intervals, fit, weight)
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -206,7 +213,7 @@ fn at_time(
     let name = plan.config.scenario.parameter().to_string();
     let truth = human.truth(&name).unwrap_or(f64::NAN);
     let one = |v: f64| BTreeMap::from([(name.clone(), v)]);
-    let (server_interval, fit) = server_honesty(&s.estimate);
+    let (server_interval, fit, evidence_weight) = server_honesty(&s.estimate);
     let mut a = AtTime {
         t: s.t,
         map: s.estimate.map.clone(),
@@ -220,6 +227,7 @@ fn at_time(
         covers_truth: false,
         server_interval,
         fit,
+        evidence_weight,
         entropy: s.entropy,
         models,
     };
@@ -481,6 +489,11 @@ pub fn metrics(scenario: Scenario, r: &RunResult) -> Vec<(String, Kind, f64)> {
             format!("fit_p_value_at_{key}"),
             Mean,
             o(a.and_then(|a| a.fit.as_ref()).and_then(|f| f.p_value)),
+        ));
+        m.push((
+            format!("evidence_weight_at_{key}"),
+            Mean,
+            o(a.and_then(|a| a.evidence_weight)),
         ));
         m.push((
             format!("pit_at_{key}"),

@@ -108,6 +108,8 @@ pub struct StudyConfig {
     pub population: population::Kind,
     /// Nuisance parameters estimated jointly with the scenario's (`--estimate`).
     pub estimate: Vec<String>,
+    /// `key.path=value` overrides of the session config (`--set belief.evidence=tempered`).
+    pub session_sets: Vec<String>,
     /// Parallel runs.
     #[serde(skip)]
     pub jobs: usize,
@@ -154,6 +156,7 @@ impl StudyPlan {
         let band = policy::band(config.scenario);
         let (session, estimated) =
             session::session_config(config.scenario, &config.models, band, &config.estimate)?;
+        let session = session::with_overrides(session, &config.session_sets)?;
         let mut base = session::base_experiment(config.scenario);
         base.session = session.clone();
         let grid = estimated[0].cells.values.clone();

@@ -594,6 +594,16 @@ pub fn markdown(s: &Study, command: &str) -> String {
             "fit_flagged",
         );
     }
+    if s.summary.values().any(|m| {
+        m.get("evidence_weight_at_decision")
+            .is_some_and(|i| i.n > 0)
+    }) {
+        over_time(
+            &mut md,
+            "Honesty: the weight η of one observation (1: counted fully)",
+            "evidence_weight",
+        );
+    }
     let rows: Vec<(String, String)> = keys
         .iter()
         .map(|key| (format!("covers_truth_at_{key}"), key.clone()))

@@ -190,6 +190,22 @@ pub fn session_config(
     Ok((config, estimated))
 }
 
+/// `config` with `key.path=value` overrides applied to its JSON (`--set`); a key the
+/// config does not have is an error that names it.
+pub fn with_overrides(
+    config: wire::SessionConfig,
+    sets: &[String],
+) -> Result<wire::SessionConfig, String> {
+    if sets.is_empty() {
+        return Ok(config);
+    }
+    let mut value = serde_json::to_value(&config).map_err(|e| e.to_string())?;
+    for set in sets {
+        crate::overrides::apply(&mut value, set).map_err(|e| format!("--set {set:?}: {e}"))?;
+    }
+    serde_json::from_value(value).map_err(|e| format!("--set: the session config: {e}"))
+}
+
 /// The server's credible-interval level when a session names none (WIRE25).
 pub const DEFAULT_LEVEL: f64 = 0.9;
 
@@ -250,6 +266,20 @@ mod tests {
         assert!(Model::parse_list("features,idn")
             .unwrap_err()
             .contains("known"));
+    }
+
+    #[test]
+    fn overrides_change_the_session_and_name_an_unknown_key() {
+        let band = super::super::policy::band(Scenario::Velocity);
+        let (c, _) = session_config(Scenario::Velocity, &[Model::Idm], band, &[]).unwrap();
+        let tempered =
+            with_overrides(c.clone(), &["belief.evidence=tempered".to_string()]).unwrap();
+        assert_eq!(
+            serde_json::to_value(&tempered).unwrap()["belief"]["evidence"],
+            "tempered"
+        );
+        let err = with_overrides(c, &["belief.evidense=tempered".to_string()]).unwrap_err();
+        assert!(err.contains("belief.evidense"), "{err}");
     }
 
     #[test]
