@@ -13,9 +13,9 @@ use statrs::distribution::{ChiSquared, ContinuousCDF, Normal};
 /// How the update counts the evidence of an observation (`belief.evidence`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum EvidenceCounting {
-    /// Each log-likelihood is multiplied by η = (1 − ρ̂)/(1 + ρ̂), ρ̂ the residuals'
-    /// running lag-1 autocorrelation: an AR(1) series of n residuals carries the
-    /// information of n·η independent ones.
+    /// Each log-likelihood is multiplied by η = min(1, 1/τ̂), τ̂ the residuals'
+    /// integrated autocorrelation time: n correlated residuals carry the information
+    /// of n·η independent ones.
     Tempered,
     /// Every observation counts fully: the paper's recursion, and the default until
     /// the study has measured `Tempered` against it (`docs/model.md` §4.6).
@@ -50,15 +50,17 @@ impl Default for FitSettings {
     }
 }
 
-/// The correlation ρ̂ starts from: as if [`PRIOR_PAIRS`] pairs of residuals with this
-/// correlation had been seen. Consecutive actions of a driver at 10 Hz are strongly
-/// correlated, so the first observations are counted cautiously until the data say
-/// otherwise.
-pub const PRIOR_CORRELATION: f64 = 0.9;
-/// The weight of [`PRIOR_CORRELATION`], in pairs of residuals.
-pub const PRIOR_PAIRS: f64 = 10.0;
-/// ρ̂ is kept in [0, 0.99], so η ∈ [0.005, 1].
-pub const MAX_CORRELATION: f64 = 0.99;
+/// Residuals per batch of the overlapping batch means: 20 observations, 2 s at the
+/// default dt. τ̂ cannot much exceed it (a batch's (Σz)²/B is at most its Σz²), so
+/// η ≳ 1/20: tempering widens a belief by at most about √20 ≈ 4.5.
+pub const BATCH: usize = 20;
+/// The prior: as if one batch's worth of this many of the model's own residuals
+/// (independent, unit variance) had been seen. It is in the units of the model's
+/// noise, so residuals the model explains (|z| ≪ 1, as a deterministic driver the
+/// model fits gives) move τ̂ little however correlated they are, while residuals it
+/// does not explain (|z| ≳ 1 and persistent: a wrong model) take τ̂ to their own
+/// within a few dozen observations.
+pub const PRIOR_RESIDUALS: f64 = 10.0;
 /// PITs are clipped to [1e-6, 1 − 1e-6] before Φ⁻¹, so that an action outside every
 /// hypothesis's support has |z| = 4.75, not ∞.
 pub const PIT_CLIP: f64 = 1e-6;
@@ -66,13 +68,13 @@ pub const PIT_CLIP: f64 = 1e-6;
 /// The residual state of a session.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Evidence {
-    /// The last residual, if any.
-    pub last: Option<f64>,
-    /// `Σ z_t·z_{t−1}` over consecutive pairs.
-    pub cross: f64,
-    /// `Σ z_{t−1}²` over the same pairs.
-    pub lagged_squares: f64,
-    /// The most recent residuals, oldest first, at most the fit window.
+    /// `Σ_t (z_{t−B+1} + … + z_t)²/B` over every t ≥ B: the overlapping batches'
+    /// squared sums.
+    pub batch_squares: f64,
+    /// `Σ_t (z_{t−B+1}² + … + z_t²)/B` over the same batches.
+    pub batch_spread: f64,
+    /// The most recent residuals, oldest first: the fit window's, and at least
+    /// [`BATCH`].
     pub window: VecDeque<f64>,
     /// Observed human actions outside the human action grid's cells, all told.
     pub out_of_grid: u64,
@@ -95,35 +97,49 @@ impl Evidence {
         Normal::standard().inverse_cdf(pit.clamp(PIT_CLIP, 1.0 - PIT_CLIP))
     }
 
-    /// ρ̂ = (Σ z_t·z_{t−1} + n₀·ρ₀)/(Σ z_{t−1}² + n₀), clamped to [0, 0.99].
-    pub fn correlation(&self) -> f64 {
-        let rho =
-            (self.cross + PRIOR_PAIRS * PRIOR_CORRELATION) / (self.lagged_squares + PRIOR_PAIRS);
-        rho.clamp(0.0, MAX_CORRELATION)
+    /// The residuals' integrated autocorrelation time τ̂ (n residuals carry the
+    /// information of n/τ̂ independent ones), by overlapping batch means with the
+    /// prior of [`PRIOR_RESIDUALS`] unit residuals:
+    ///
+    /// ```text
+    /// τ̂ = (Σ_t (Σ_batch z)²/B + n₀) / (Σ_t Σ_batch z²/B + n₀)
+    /// ```
+    ///
+    /// Independent residuals give each batch a squared sum of the mean of its squares
+    /// (τ̂ ≈ 1); residuals with a persistent part, up to B times it. Before the first
+    /// batch τ̂ = 1.
+    pub fn autocorrelation_time(&self) -> f64 {
+        (self.batch_squares + PRIOR_RESIDUALS) / (self.batch_spread + PRIOR_RESIDUALS)
     }
 
-    /// η: (1 − ρ̂)/(1 + ρ̂) when tempered, 1 when independent.
+    /// η = min(1, 1/τ̂) when tempered, 1 when independent.
     pub fn weight(&self, counting: EvidenceCounting) -> f64 {
         match counting {
             EvidenceCounting::Independent => 1.0,
-            EvidenceCounting::Tempered => {
-                let rho = self.correlation();
-                (1.0 - rho) / (1.0 + rho)
-            }
+            EvidenceCounting::Tempered => (1.0 / self.autocorrelation_time()).min(1.0),
         }
     }
 
+    /// The lag-1 correlation of an AR(1) series with the same τ̂ (τ = (1 + ρ)/(1 − ρ)),
+    /// in [0, 1): what `estimate.evidence.correlation` reports.
+    pub fn correlation(&self) -> f64 {
+        let tau = self.autocorrelation_time().max(1.0);
+        (tau - 1.0) / (tau + 1.0)
+    }
+
     /// Adds the residual `z` of the observation just made; the window keeps the last
-    /// `window` residuals.
+    /// max(`window`, [`BATCH`]) residuals.
     pub fn record(&mut self, z: f64, window: usize) {
-        if let Some(last) = self.last {
-            self.cross += z * last;
-            self.lagged_squares += last * last;
-        }
-        self.last = Some(z);
         self.window.push_back(z);
-        while self.window.len() > window {
+        while self.window.len() > window.max(BATCH) {
             self.window.pop_front();
+        }
+        if self.window.len() >= BATCH {
+            let batch = || self.window.iter().rev().take(BATCH);
+            let sum: f64 = batch().sum();
+            let squares: f64 = batch().map(|z| z * z).sum();
+            self.batch_squares += sum * sum / BATCH as f64;
+            self.batch_spread += squares / BATCH as f64;
         }
     }
 
@@ -137,7 +153,8 @@ impl Evidence {
     /// (Bonferroni over the two: a spread the model does not expect, or a bias, each
     /// flag it, and P(p < α) ≤ α under the model).
     pub fn fit(&self, settings: &FitSettings) -> Fit {
-        let n = self.window.len();
+        let recent = || self.window.iter().rev().take(settings.window);
+        let n = recent().count();
         if n < FitSettings::MIN_OBSERVATIONS {
             return Fit {
                 observations: n,
@@ -145,8 +162,8 @@ impl Evidence {
                 flagged: false,
             };
         }
-        let squares: f64 = self.window.iter().map(|z| z * z).sum();
-        let sum: f64 = self.window.iter().sum();
+        let squares: f64 = recent().map(|z| z * z).sum();
+        let sum: f64 = recent().sum();
         let spread = ChiSquared::new(n as f64)
             .map(|c| c.sf(squares))
             .unwrap_or(1.0);
@@ -164,21 +181,50 @@ impl Evidence {
 mod tests {
     use super::*;
 
+    fn recorded(z: &dyn Fn(usize) -> f64, n: usize) -> Evidence {
+        let mut e = Evidence::default();
+        for t in 0..n {
+            e.record(z(t), FitSettings::DEFAULT.window);
+        }
+        e
+    }
+
     #[test]
-    fn white_residuals_drive_the_weight_towards_one_and_a_constant_bias_towards_its_floor() {
-        let mut white = Evidence::default();
-        // A deterministic sequence with no lag-1 correlation: +1, +1, −1, −1, …
-        for t in 0..400 {
-            white.record(if (t / 2) % 2 == 0 { 1.0 } else { -1.0 }, 50);
-        }
-        assert!(white.weight(EvidenceCounting::Tempered) > 0.9);
-        let mut biased = Evidence::default();
-        for _ in 0..400 {
-            biased.record(0.8, 50);
-        }
-        let floor = (1.0 - MAX_CORRELATION) / (1.0 + MAX_CORRELATION);
-        assert!((biased.weight(EvidenceCounting::Tempered) - floor).abs() < 1e-12);
+    fn white_residuals_are_counted_fully_and_a_steady_bias_at_one_batchs_worth() {
+        // A deterministic sequence with no correlation at any lag: +1, +1, −1, −1, …
+        let white = recorded(&|t| if (t / 2) % 2 == 0 { 1.0 } else { -1.0 }, 400);
+        assert_eq!(white.weight(EvidenceCounting::Tempered), 1.0);
+        // A wrong model: a steady bias of 1.5 σ. Each batch is worth one residual.
+        let biased = recorded(&|_| 1.5, 400);
+        let eta = biased.weight(EvidenceCounting::Tempered);
+        assert!((eta - 1.0 / BATCH as f64).abs() < 0.01, "{eta}");
         assert_eq!(biased.weight(EvidenceCounting::Independent), 1.0);
+        assert!(biased.correlation() > 0.85);
+    }
+
+    #[test]
+    fn residuals_the_model_explains_count_more_than_residuals_it_does_not() {
+        // 10 s at 10 Hz of the same persistent shape, at 0.05 σ and at 1 σ.
+        let explained = recorded(&|_| 0.05, 100).weight(EvidenceCounting::Tempered);
+        let unexplained = recorded(&|_| 1.0, 100).weight(EvidenceCounting::Tempered);
+        assert!(
+            explained > 0.5 && unexplained < 0.1,
+            "{explained} {unexplained}"
+        );
+    }
+
+    #[test]
+    fn the_fit_test_reads_only_its_window() {
+        let mut e = recorded(&|_| 3.0, 30);
+        for _ in 0..10 {
+            e.record(0.0, 10);
+        }
+        let fit = e.fit(&FitSettings {
+            window: 10,
+            alarm: 0.01,
+        });
+        assert_eq!(fit.observations, 10);
+        assert!(!fit.flagged);
     }
 
     #[test]

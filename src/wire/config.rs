@@ -375,8 +375,8 @@ pub struct BeliefConfig {
     pub mixing: f64,
     /// How each observation's evidence is counted: `independent` (default) is the
     /// paper's exact recursion (η = 1); `tempered` weighs each log-likelihood by
-    /// η = (1 − ρ̂)/(1 + ρ̂), ρ̂ the residuals' lag-1 autocorrelation, because
-    /// consecutive actions of one driver are not independent.
+    /// η = 1/τ̂, τ̂ the residuals' integrated autocorrelation time (overlapping batch
+    /// means of 20), because consecutive actions of one driver are not independent.
     pub evidence: EvidenceCounting,
     /// The credible level of the estimate's `intervals`, in (0, 1).
     #[schema(minimum = 0.5, maximum = 0.999)]

@@ -69,9 +69,11 @@ pub struct FitReport {
 /// The evidence weight η of `docs/model.md` §4.6.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct EvidenceWeight {
-    /// ρ̂, the residuals' lag-1 autocorrelation (with its prior), in [0, 0.99].
+    /// The lag-1 correlation ρ of the AR(1) series whose residuals are worth as much
+    /// (τ̂ = (1 + ρ)/(1 − ρ), τ̂ the residuals' integrated autocorrelation time), in
+    /// [0, 1).
     pub correlation: f64,
-    /// η = (1 − ρ̂)/(1 + ρ̂) with `tempered` evidence, 1 with `independent`.
+    /// η = min(1, 1/τ̂) with `tempered` evidence, 1 with `independent`.
     pub weight: f64,
 }
 

@@ -147,7 +147,7 @@ pub enum ObservationRequest {
             "out_of_grid": 0
         },
         "evidence": {
-            "correlation": 0.9,
+            "correlation": 0.0,
             "weight": 1.0
         }
     },

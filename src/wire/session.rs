@@ -130,7 +130,7 @@ use super::{Estimate, HumanModelName, SessionConfig};
             "out_of_grid": 0
         },
         "evidence": {
-            "correlation": 0.9,
+            "correlation": 0.0,
             "weight": 1.0
         }
     },

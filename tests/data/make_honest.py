@@ -36,7 +36,7 @@ MIN_FIT_OBSERVATIONS = 10
 STRATA = 64
 PIT_CLAMP = 1e-6
 TOLERANCE = 1e-12
-N0, RHO0, RHO_MAX = 10.0, 0.9, 0.99
+N0, BATCH = 10.0, 20
 
 
 # --- §1.2 grids and cells ---------------------------------------------------------------
@@ -111,12 +111,15 @@ def fit_p_value(z) -> float:
 
 
 def evidence(z) -> dict:
-    """ρ̂ and η from every consecutive pair of the residuals so far (§4.6)."""
+    """τ̂ by overlapping batch means of every residual so far, with the prior of N0 unit
+    residuals, then η = min(1, 1/τ̂) and the AR(1) correlation of the same τ̂ (§4.6)."""
     z = np.asarray(z, dtype=float)
-    cross = float(np.sum(z[1:] * z[:-1])) if len(z) > 1 else 0.0
-    square = float(np.sum(z[:-1] * z[:-1])) if len(z) > 1 else 0.0
-    rho = min(max((cross + N0 * RHO0) / (square + N0), 0.0), RHO_MAX)
-    return {"correlation": rho, "weight": (1.0 - rho) / (1.0 + rho)}
+    ends = range(BATCH - 1, len(z))
+    between = sum(float(np.sum(z[t - BATCH + 1 : t + 1])) ** 2 / BATCH for t in ends)
+    within = sum(float(np.sum(z[t - BATCH + 1 : t + 1] ** 2)) / BATCH for t in ends)
+    tau = (between + N0) / (within + N0)
+    t1 = max(tau, 1.0)
+    return {"correlation": (t1 - 1.0) / (t1 + 1.0), "weight": min(1.0, 1.0 / tau)}
 
 
 # --- sessions: Φ with per-hypothesis β, likelihoods, the predictive ----------------------
@@ -377,14 +380,15 @@ def evidence_cases() -> list:
     rng = np.random.default_rng(11)
     white = [round(float(x), 4) for x in rng.standard_normal(40)]
     ar = [0.0]
-    for _ in range(29):
+    for _ in range(59):
         ar.append(round(0.95 * ar[-1] + 0.3 * float(rng.standard_normal()), 4))
     cases = [
-        {"about": "docs/model.md §4.6 worked example", "residuals": [0.5, 0.4, -0.2]},
+        {"about": "docs/model.md §4.6 worked example", "residuals": [1.0] * 21},
+        {"about": "fewer residuals than a batch: the prior alone", "residuals": [0.5, 0.4, -0.2]},
         {"about": "white residuals: η rises towards 1", "residuals": white},
         {"about": "AR(1) residuals at 0.95", "residuals": ar[1:]},
-        {"about": "a steady bias: ρ̂ clamped at 0.99", "residuals": [3.0] * 20},
-        {"about": "alternating: ρ̂ clamped at 0", "residuals": [2.0, -2.0] * 10},
+        {"about": "a steady bias: τ̂ towards the batch length", "residuals": [3.0] * 60},
+        {"about": "alternating: τ̂ below 1, η 1", "residuals": [2.0, -2.0] * 30},
     ]
     for case in cases:
         case["expected"] = [evidence(case["residuals"][: k + 1]) for k in range(len(case["residuals"]))]
@@ -394,7 +398,7 @@ def evidence_cases() -> list:
 ABOUT = (
     "Worked examples of docs/model.md §1.2 (log grids, cells), §3.3 (per-hypothesis β), "
     "§4.4 (credible intervals and sd), §4.5 (the predictive PIT with 64 systematic strata, "
-    "its normal score z, the fit test's p-value) and §4.6 (tempered evidence: ρ̂, η, the "
+    "its normal score z, the fit test's p-value) and §4.6 (tempered evidence: τ̂ as ρ, η, the "
     "weighted update), computed by tests/data/make_honest.py from the text of those "
     "sections alone (numpy, scipy's ndtri and chi2.sf), with the dynamics and utilities of "
     "the independent numpy port benches/numpy_baseline/exhaustive.py; not from src/model. "

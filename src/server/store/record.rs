@@ -111,11 +111,13 @@ pub struct StoredState {
 }
 
 /// [`Evidence`], serialisable.
+/// A record of the AR(1) estimator's time (its fields `last`, `cross`,
+/// `lagged_squares`) reads with fresh sums and its window.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
 pub struct StoredEvidence {
-    pub last: Option<f64>,
-    pub cross: f64,
-    pub lagged_squares: f64,
+    pub batch_squares: f64,
+    pub batch_spread: f64,
     pub window: Vec<f64>,
     pub out_of_grid: u64,
 }
@@ -123,9 +125,8 @@ pub struct StoredEvidence {
 impl From<&Evidence> for StoredEvidence {
     fn from(e: &Evidence) -> Self {
         Self {
-            last: e.last,
-            cross: e.cross,
-            lagged_squares: e.lagged_squares,
+            batch_squares: e.batch_squares,
+            batch_spread: e.batch_spread,
             window: e.window.iter().copied().collect(),
             out_of_grid: e.out_of_grid,
         }
@@ -135,9 +136,8 @@ impl From<&Evidence> for StoredEvidence {
 impl From<StoredEvidence> for Evidence {
     fn from(e: StoredEvidence) -> Self {
         Self {
-            last: e.last,
-            cross: e.cross,
-            lagged_squares: e.lagged_squares,
+            batch_squares: e.batch_squares,
+            batch_spread: e.batch_spread,
             window: e.window.into(),
             out_of_grid: e.out_of_grid,
         }

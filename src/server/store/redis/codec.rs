@@ -1,13 +1,15 @@
 //! The binary form of a [`StoredState`] in Redis (the `s` field of a session's hash),
 //! which keeps every f64 bit for bit.
 //!
-//! Format 4: format byte (4), the owning tenant (u16 length + UTF-8), the creation
+//! Format 5: format byte (5), the owning tenant (u16 length + UTF-8), the creation
 //! time (u64, ms since the Unix epoch), observations (u64), a flag byte for
 //! [`StoredLastApplied`] and, if set, its step (u64), fingerprint (u64) and
 //! `jsd_step` (f64), then |Φ| (u32) and the belief as f64, then the residual state
-//! ([`StoredEvidence`]): a flag byte and, if set, the last residual (f64), the two
-//! sums (f64 each), the out-of-grid count (u64) and the window (u32 length, f64s) —
-//! all little-endian. Format 3 is format 4 without |Φ| and the residual state (the
+//! ([`StoredEvidence`]): the two batch sums (f64 each), the out-of-grid count (u64)
+//! and the window (u32 length, f64s) — all little-endian.
+//! Format 4 kept the AR(1) estimator's state in place of the sums (a flag byte, an
+//! optional f64 and two f64s); it reads with its window, its out-of-grid count and
+//! fresh sums. Format 3 is format 4 without |Φ| and the residual state (the
 //! belief is the rest; it reads with no residuals). Format 2 is
 //! format 3 without the creation time (it reads as unknown, 0); format 1, written
 //! before tenants existed, is format 2 without the tenant: it reads as the open
@@ -22,7 +24,9 @@ use crate::server::tenant::Tenant;
 use crate::wire;
 
 /// The format [`encode_state`] writes.
-const STATE_FORMAT: u8 = 4;
+const STATE_FORMAT: u8 = 5;
+/// The format with the AR(1) estimator's residual state, still read.
+const STATE_FORMAT_AR1: u8 = 4;
 /// The format without the residual state, still read.
 const STATE_FORMAT_NO_EVIDENCE: u8 = 3;
 /// The format without a creation time, still read.
@@ -54,15 +58,8 @@ pub fn encode_state(state: &StoredState) -> Vec<u8> {
         out.extend_from_slice(&p.to_bits().to_le_bytes());
     }
     let e = &state.evidence;
-    match e.last {
-        None => out.push(0),
-        Some(z) => {
-            out.push(1);
-            out.extend_from_slice(&z.to_bits().to_le_bytes());
-        }
-    }
-    out.extend_from_slice(&e.cross.to_bits().to_le_bytes());
-    out.extend_from_slice(&e.lagged_squares.to_bits().to_le_bytes());
+    out.extend_from_slice(&e.batch_squares.to_bits().to_le_bytes());
+    out.extend_from_slice(&e.batch_spread.to_bits().to_le_bytes());
     out.extend_from_slice(&e.out_of_grid.to_le_bytes());
     out.extend_from_slice(&(e.window.len() as u32).to_le_bytes());
     for z in &e.window {
@@ -88,8 +85,8 @@ pub struct StateHead {
 /// a backend failure) when it is truncated or malformed.
 pub fn decode_state(state: &[u8]) -> Result<StoredState, StoreError> {
     let (head, rest) = decode_head(state)?;
-    let (belief, evidence) = if state[0] == STATE_FORMAT {
-        decode_tail(rest)?
+    let (belief, evidence) = if state[0] == STATE_FORMAT || state[0] == STATE_FORMAT_AR1 {
+        decode_tail(rest, state[0])?
     } else {
         if rest.len() % 8 != 0 {
             return Err(corrupt("belief is not a whole number of f64"));
@@ -106,8 +103,8 @@ pub fn decode_state(state: &[u8]) -> Result<StoredState, StoreError> {
     })
 }
 
-/// Format 4's belief and residual state.
-fn decode_tail(mut rest: &[u8]) -> Result<(Vec<f64>, StoredEvidence), StoreError> {
+/// Format 5's (or 4's) belief and residual state.
+fn decode_tail(mut rest: &[u8], format: u8) -> Result<(Vec<f64>, StoredEvidence), StoreError> {
     let mut take = |n: usize| -> Result<&[u8], StoreError> {
         if rest.len() < n {
             return Err(corrupt("state is truncated"));
@@ -119,13 +116,20 @@ fn decode_tail(mut rest: &[u8]) -> Result<(Vec<f64>, StoredEvidence), StoreError
     let count = |b: &[u8]| u32::from_le_bytes(b.try_into().expect("4 bytes")) as usize;
     let n = count(take(4)?);
     let belief = floats(take(n.checked_mul(8).ok_or_else(|| corrupt("|Φ|"))?)?);
-    let last = match take(1)? {
-        [0] => None,
-        [1] => Some(f64::from_bits(word(take(8)?))),
-        _ => return Err(corrupt("bad flag")),
+    let (batch_squares, batch_spread) = if format == STATE_FORMAT_AR1 {
+        match take(1)? {
+            [0] => {}
+            [1] => drop(take(8)?),
+            _ => return Err(corrupt("bad flag")),
+        }
+        take(16)?;
+        (0.0, 0.0)
+    } else {
+        (
+            f64::from_bits(word(take(8)?)),
+            f64::from_bits(word(take(8)?)),
+        )
     };
-    let cross = f64::from_bits(word(take(8)?));
-    let lagged_squares = f64::from_bits(word(take(8)?));
     let out_of_grid = word(take(8)?);
     let w = count(take(4)?);
     let window = floats(take(w.checked_mul(8).ok_or_else(|| corrupt("window"))?)?);
@@ -135,9 +139,8 @@ fn decode_tail(mut rest: &[u8]) -> Result<(Vec<f64>, StoredEvidence), StoreError
     Ok((
         belief,
         StoredEvidence {
-            last,
-            cross,
-            lagged_squares,
+            batch_squares,
+            batch_spread,
             window,
             out_of_grid,
         },
@@ -178,7 +181,7 @@ fn decode_head(state: &[u8]) -> Result<(StateHead, &[u8]), StoreError> {
     let format = take(1)?[0];
     let tenant = match format {
         STATE_FORMAT_UNTENANTED => Tenant::open(),
-        STATE_FORMAT | STATE_FORMAT_NO_EVIDENCE | STATE_FORMAT_UNDATED => {
+        STATE_FORMAT | STATE_FORMAT_AR1 | STATE_FORMAT_NO_EVIDENCE | STATE_FORMAT_UNDATED => {
             let len = u16::from_le_bytes(take(2)?.try_into().expect("2 bytes"));
             let name = std::str::from_utf8(take(usize::from(len))?)
                 .map_err(|_| corrupt("tenant is not UTF-8"))?;
@@ -186,7 +189,7 @@ fn decode_head(state: &[u8]) -> Result<(StateHead, &[u8]), StoreError> {
         }
         _ => return Err(corrupt("unknown state format")),
     };
-    let created_ms = if format == STATE_FORMAT || format == STATE_FORMAT_NO_EVIDENCE {
+    let created_ms = if format >= STATE_FORMAT_NO_EVIDENCE {
         word(take(8)?)
     } else {
         0
@@ -237,9 +240,8 @@ mod tests {
             tenant,
             created_ms: 1_781_000_000_123,
             evidence: StoredEvidence {
-                last: Some(-0.3),
-                cross: 12.5,
-                lagged_squares: 13.25,
+                batch_squares: 12.5,
+                batch_spread: 13.25,
                 window: vec![0.1, -0.3],
                 out_of_grid: 2,
             },
@@ -259,7 +261,28 @@ mod tests {
         3 + s.tenant.as_str().len() + 8 + 8 + 1 + 24
     }
 
-    /// Format 4 less |Φ| and the residual state: format 3.
+    /// Format 5 with format 4's residual state: a flag byte, a residual, two sums.
+    fn format_4(s: &StoredState) -> Vec<u8> {
+        let mut old = encode_state(s);
+        let at = head_len(s) + 4 + 8 * s.belief.len();
+        old.splice(at..at + 16, [[1u8].as_slice(), &[0u8; 24]].concat());
+        old[0] = STATE_FORMAT_AR1;
+        old
+    }
+
+    #[test]
+    fn a_state_of_format_4_reads_with_its_window_and_fresh_sums() {
+        let s = state(Tenant::new("team-a"));
+        let back = decode_state(&format_4(&s)).expect("decodes");
+        let evidence = StoredEvidence {
+            batch_squares: 0.0,
+            batch_spread: 0.0,
+            ..s.evidence.clone()
+        };
+        assert_eq!(back, StoredState { evidence, ..s });
+    }
+
+    /// Format 5 less |Φ| and the residual state: format 3.
     fn format_3(s: &StoredState) -> Vec<u8> {
         let mut old = encode_state(s);
         let head = head_len(s);
