@@ -10,6 +10,7 @@
 mod auth;
 mod certs;
 mod events;
+mod events_numbering;
 mod events_outage;
 mod helpers;
 mod outage;

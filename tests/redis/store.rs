@@ -469,3 +469,173 @@ async fn an_expired_session_leaves_the_listing() {
     let listed = list_all(&s, "team-a", 10).await;
     assert_eq!(listed.iter().map(|x| x.id).collect::<Vec<_>>(), [kept]);
 }
+
+/// What Redis runs while `list` runs (scripts' commands included, by `MONITOR`).
+async fn commands_of_a_listing(
+    redis: &RedisServer,
+    store: &Arc<dyn SessionStore>,
+    tenant: &str,
+) -> (Vec<SessionSummary>, Vec<String>) {
+    use futures_util::StreamExt;
+    let client = redis::Client::open(redis.url()).expect("client");
+    let mut monitor = client
+        .get_async_monitor()
+        .await
+        .expect("monitor")
+        .into_on_message::<String>();
+    let listed = list_all(store, tenant, 50).await;
+    let marker = "coax-test-listing-done";
+    let _: String = redis::cmd("ECHO")
+        .arg(marker)
+        .query_async(&mut client.get_multiplexed_async_connection().await.expect("c"))
+        .await
+        .expect("ECHO");
+    let mut seen = Vec::new();
+    while let Some(line) = tokio::time::timeout(Duration::from_secs(5), monitor.next())
+        .await
+        .expect("MONITOR")
+    {
+        if line.contains(marker) {
+            break;
+        }
+        seen.push(line);
+    }
+    (listed, seen)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_listing_reads_each_sessions_summary_not_its_belief() {
+    let redis = RedisServer::start();
+    let s = store(&redis, Duration::from_secs(60), 100);
+    let mut ids = Vec::new();
+    for _ in 0..3 {
+        ids.push(s.create(record_of("team-a")).await.expect("created"));
+    }
+    s.update(ids[1], |r| {
+        r.session.observe(&[model_observation(4, 1)]).map(|_| ())
+    })
+    .await
+    .expect("store")
+    .expect("observed");
+    let (listed, commands) = commands_of_a_listing(&redis, &s, "team-a").await;
+    assert_eq!(listed.len(), 3);
+    let observed = listed.iter().find(|x| x.id == ids[1]).expect("listed");
+    assert_eq!((observed.steps, observed.last_step), (1, Some(4)));
+    let reads: Vec<&String> = commands
+        .iter()
+        .filter(|c| c.contains("\"coax:session:"))
+        .collect();
+    assert!(
+        reads.iter().any(|c| c.contains("\"HGET\"")),
+        "MONITOR shows the listing's reads: {commands:?}"
+    );
+    assert!(
+        reads.iter().all(|c| !c.ends_with("\"s\"")),
+        "the listing read a whole state (belief included): {reads:?}"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_session_written_before_the_summary_field_lists_as_before() {
+    let redis = RedisServer::start();
+    let s = store(&redis, Duration::from_secs(60), 100);
+    let id = s.create(record_of("team-a")).await.expect("created");
+    s.update(id, |r| {
+        r.session.observe(&[model_observation(3, 1)]).map(|_| ())
+    })
+    .await
+    .expect("store")
+    .expect("observed");
+    let mut conn = redis::Client::open(redis.url())
+        .expect("client")
+        .get_multiplexed_async_connection()
+        .await
+        .expect("connection");
+    // The previous version wrote no `h`.
+    let removed: u64 = redis::cmd("HDEL")
+        .arg(format!("coax:session:{id}"))
+        .arg("h")
+        .query_async(&mut conn)
+        .await
+        .expect("HDEL");
+    assert_eq!(removed, 1);
+    let listed = list_all(&s, "team-a", 10).await;
+    assert_eq!(
+        listed
+            .iter()
+            .map(|x| (x.id, x.steps, x.last_step))
+            .collect::<Vec<_>>(),
+        [(id, 1, Some(3))]
+    );
+    // Its next write adds the summary.
+    s.update(id, |r| {
+        r.session.observe(&[model_observation(4, 1)]).map(|_| ())
+    })
+    .await
+    .expect("store")
+    .expect("observed");
+    let (listed, commands) = commands_of_a_listing(&redis, &s, "team-a").await;
+    assert_eq!((listed[0].steps, listed[0].last_step), (2, Some(4)));
+    assert!(
+        commands.iter().all(|c| !c.ends_with("\"s\"")),
+        "{commands:?}"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_session_of_format_3_without_the_summary_lists_and_loads() {
+    let redis = RedisServer::start();
+    let s = store(&redis, Duration::from_secs(60), 100);
+    let id = s.create(record_of("team-a")).await.expect("created");
+    s.update(id, |r| {
+        r.session.observe(&[model_observation(3, 1)]).map(|_| ())
+    })
+    .await
+    .expect("store")
+    .expect("observed");
+    let before = s.get(id).await.expect("live");
+    let mut conn = redis::Client::open(redis.url())
+        .expect("client")
+        .get_multiplexed_async_connection()
+        .await
+        .expect("connection");
+    let key = format!("coax:session:{id}");
+    let (head, state): (Vec<u8>, Vec<u8>) = redis::cmd("HMGET")
+        .arg(&key)
+        .arg("h")
+        .arg("s")
+        .query_async(&mut conn)
+        .await
+        .expect("HMGET");
+    // Format 3, as written before |Φ|, the residual state and `h`: the head with
+    // its format byte, then the belief alone.
+    let phi = u32::from_le_bytes(state[head.len()..head.len() + 4].try_into().expect("|Φ|"));
+    let mut old = head.clone();
+    old[0] = 3;
+    old.extend_from_slice(&state[head.len() + 4..head.len() + 4 + 8 * phi as usize]);
+    let () = redis::pipe()
+        .cmd("HSET")
+        .arg(&key)
+        .arg("s")
+        .arg(old)
+        .ignore()
+        .cmd("HDEL")
+        .arg(&key)
+        .arg("h")
+        .ignore()
+        .query_async(&mut conn)
+        .await
+        .expect("rewritten");
+    let listed = list_all(&s, "team-a", 10).await;
+    assert_eq!(
+        listed
+            .iter()
+            .map(|x| (x.id, x.steps, x.last_step))
+            .collect::<Vec<_>>(),
+        [(id, 1, Some(3))]
+    );
+    let back = s.get(id).await.expect("loads");
+    assert_eq!(back.session.belief(), before.session.belief());
+    assert_eq!(back.session.observations(), 1);
+    assert_eq!(back.session.last_applied(), before.session.last_applied());
+}

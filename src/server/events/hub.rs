@@ -195,16 +195,40 @@ impl Hub {
     }
 
     /// Whether events of session `id` may have a reader: only then are they built.
-    /// With the Redis fan-out, always (a reader may be on another replica).
-    pub fn watched(&self, id: SessionId) -> bool {
-        self.fanout.is_some() || self.channels.read().contains_key(&id)
+    /// With the Redis fan-out, a reader may be on another replica: Redis is asked
+    /// (see `redis::Fanout::watched`).
+    pub async fn watched(&self, id: SessionId) -> bool {
+        if self.channels.read().contains_key(&id) {
+            return true;
+        }
+        match &self.fanout {
+            Some(fanout) => fanout.watched(id).await,
+            None => false,
+        }
+    }
+
+    /// `n` events of session `id` that are not built, nobody watching: counted into
+    /// the session's numbering, so that a later stream or resume sees them as a gap
+    /// (with the Redis fan-out in Redis; in memory if its channel was evicted,
+    /// [`Numbers`]).
+    pub fn unbuilt(&self, id: SessionId, n: u64) -> Published {
+        if n == 0 {
+            return Published::done();
+        }
+        match &self.fanout {
+            Some(fanout) => fanout.count(id, n),
+            None => {
+                self.numbers.lock().count(id, n);
+                Published::done()
+            }
+        }
     }
 
     /// Publishes an event of session `id` with JSON `data`; never waits for a
     /// reader (the route waits on the [`Published`] for the event's number).
     pub fn publish(&self, id: SessionId, kind: Kind, data: String) -> Published {
         match &self.fanout {
-            Some(fanout) => fanout.send(id, kind, data),
+            Some(fanout) => fanout.send(id, kind, &data, kind == Kind::End),
             None => {
                 self.deliver(id, None, kind, data.into_boxed_str());
                 Published::done()
@@ -212,28 +236,46 @@ impl Hub {
         }
     }
 
-    /// Publishes `value` as an event of session `id`, if it is watched.
+    /// Publishes what `make` builds as an event of session `id`, if it is watched
+    /// ([`Hub::watched`]; only then is it built); if not, counts it
+    /// ([`Hub::unbuilt`]).
+    pub async fn publish_with<T: serde::Serialize>(
+        &self,
+        id: SessionId,
+        kind: Kind,
+        make: impl FnOnce() -> T,
+    ) -> Published {
+        if self.fanout.is_some() && !self.watched(id).await {
+            return self.unbuilt(id, 1);
+        }
+        self.publish_built(id, kind, make)
+    }
+
+    /// Publishes `value` as an event of session `id` without asking Redis whether
+    /// it is watched: the caller did ([`Hub::watched`]), or it is an `end` (which
+    /// also deletes the session's event counter in Redis).
     pub fn publish_json(
         &self,
         id: SessionId,
         kind: Kind,
         value: &impl serde::Serialize,
     ) -> Published {
-        self.publish_with(id, kind, || value)
+        self.publish_built(id, kind, || value)
     }
 
-    /// Publishes what `make` builds as an event of session `id`, if it is watched
-    /// (only then is it built); if not, counts it for a later resume.
-    pub fn publish_with<T: serde::Serialize>(
+    /// Publishes what `make` builds: with the Redis fan-out always; in memory if
+    /// `id` has a channel here, else (unbuilt) counts it for a later resume.
+    fn publish_built<T: serde::Serialize>(
         &self,
         id: SessionId,
         kind: Kind,
         make: impl FnOnce() -> T,
     ) -> Published {
-        // Unwatched: counted if its channel was evicted, and looked at again in
-        // case the channel was made meanwhile (which takes the count under the
-        // same lock), so that no event goes unnumbered and uncounted.
-        if !self.watched(id) && (self.numbers.lock().count(id) || !self.watched(id)) {
+        // In memory and unwatched: counted if its channel was evicted, and looked
+        // at again in case the channel was made meanwhile (which takes the count
+        // under the same lock), so that no event goes unnumbered and uncounted.
+        let here = || self.channels.read().contains_key(&id);
+        if self.fanout.is_none() && !here() && (self.numbers.lock().count(id, 1) || !here()) {
             return Published::done();
         }
         match serde_json::to_string(&make()) {
@@ -242,14 +284,6 @@ impl Hub {
                 tracing::error!(error = %e, "cannot serialise an event");
                 Published::done()
             }
-        }
-    }
-
-    /// An event of session `id` that is not built (nobody watched when its request
-    /// began): counted, if the session's channel was evicted, for a later resume.
-    pub fn unbuilt(&self, id: SessionId) {
-        if self.fanout.is_none() {
-            self.numbers.lock().count(id);
         }
     }
 

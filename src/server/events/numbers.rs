@@ -76,12 +76,12 @@ impl Numbers {
         })
     }
 
-    /// Counts an event of `id` published while it has no channel; whether `id`
+    /// Counts `n` events of `id` published while it has no channel; whether `id`
     /// is kept here.
-    pub(crate) fn count(&mut self, id: SessionId) -> bool {
+    pub(crate) fn count(&mut self, id: SessionId, n: u64) -> bool {
         match self.kept.get_mut(&id) {
             Some(start) => {
-                start.next += 1;
+                start.next = start.next.saturating_add(n);
                 true
             }
             None => false,
@@ -121,7 +121,7 @@ mod tests {
             start.known_from > 10 && start.next == start.known_from,
             "{start:?}"
         );
-        assert!(numbers.count(ids[KEPT]));
+        assert!(numbers.count(ids[KEPT], 1));
         assert_eq!(numbers.take(ids[KEPT]).next, 10 + KEPT as u64 + 1);
     }
 }

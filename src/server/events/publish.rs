@@ -41,44 +41,49 @@ pub(crate) fn replay(before: &Session, batch: &[model::Observation]) -> Option<V
 /// Publishes one `observation` event per observation of an applied request:
 /// `observations` as received, `steps` the views of a batch ([`replay`]; `None`
 /// for a single observation, whose view is `answer`, and for a batch nobody
-/// watched when it began, whose events but the last are only counted). The
-/// [`Published`] is the last event's (they are numbered in order).
-pub(crate) fn observations(
+/// watched when it began, whose events but the last are only counted,
+/// [`Hub::unbuilt`]). The [`Published`] is the last event's (they are numbered in
+/// order).
+pub(crate) async fn observations(
     hub: &Hub,
     id: SessionId,
-    observations: Vec<wire::Observation>,
+    mut observations: Vec<wire::Observation>,
     steps: Option<Vec<StepView>>,
     answer: &ObservationResponse,
 ) -> Published {
-    let n = observations.len();
-    let mut steps = steps.map(Vec::into_iter);
+    let Some(steps) = steps else {
+        let Some(o) = observations.pop() else {
+            return Published::done();
+        };
+        // Queued ahead of the last event: waiting for that one waits for both.
+        let _ = hub.unbuilt(id, observations.len() as u64);
+        let view = || StepView {
+            belief: answer.belief.clone(),
+            estimate: answer.estimate.clone(),
+            entropy: answer.entropy,
+            jsd_step: answer.jsd_step,
+        };
+        return hub
+            .publish_with(id, Kind::Observation, || event(o, view()))
+            .await;
+    };
     let mut last = Published::done();
-    for (i, o) in observations.into_iter().enumerate() {
-        let view = match steps.as_mut() {
-            Some(steps) => steps.next(),
-            None if i + 1 == n => Some(StepView {
-                belief: answer.belief.clone(),
-                estimate: answer.estimate.clone(),
-                entropy: answer.entropy,
-                jsd_step: answer.jsd_step,
-            }),
-            None => None,
-        };
-        let Some(view) = view else {
-            hub.unbuilt(id);
-            continue;
-        };
-        let event = ObservationEvent {
-            step: o.step,
-            state: o.state,
-            robot_action: o.robot_action,
-            human_action: o.human_action,
-            belief: view.belief,
-            estimate: view.estimate,
-            entropy: view.entropy,
-            jsd_step: view.jsd_step,
-        };
-        last = hub.publish_json(id, Kind::Observation, &event);
+    for (o, view) in observations.into_iter().zip(steps) {
+        last = hub.publish_json(id, Kind::Observation, &event(o, view));
     }
     last
+}
+
+/// The event of observation `o`, with the view of the belief after it.
+fn event(o: wire::Observation, view: StepView) -> ObservationEvent {
+    ObservationEvent {
+        step: o.step,
+        state: o.state,
+        robot_action: o.robot_action,
+        human_action: o.human_action,
+        belief: view.belief,
+        estimate: view.estimate,
+        entropy: view.entropy,
+        jsd_step: view.jsd_step,
+    }
 }

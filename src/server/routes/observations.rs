@@ -54,7 +54,7 @@ pub(crate) async fn observe(
     let id = parse_id(&id)?;
     let (batch, is_batch, ids, received) = parse_observations(&body, &state.limits)?;
     // A batch's events need the belief after each of its observations.
-    let replay = is_batch && state.events.watched(id);
+    let replay = is_batch && state.events.watched(id).await;
     let owner = tenant.clone();
     let store = Arc::clone(&state.store);
     // The update commits only if it claims the gate before the deadline.
@@ -107,6 +107,7 @@ pub(crate) async fn observe(
     );
     if response.applied > 0 {
         publish::observations(&state.events, id, received, steps, &response)
+            .await
             .numbered_by(deadline.at)
             .await;
     }

@@ -123,6 +123,7 @@ pub(crate) async fn plan(
         .publish_with(id, Kind::Plan, || {
             PlanEvent::new(request.mode, request.state, response.clone())
         })
+        .await
         .numbered_by(deadline.at)
         .await;
     Ok(Json(response))

@@ -35,6 +35,7 @@ pub use self::listing::{ListPage, SessionSummary};
 pub use self::memory::MemoryStore;
 pub use self::record::{Record, StoredRecord};
 pub(crate) use self::record::{StoredEvidence, StoredLastApplied, StoredState, ValidConfig};
+pub(crate) use self::redis::event_counter_key;
 pub use self::redis::{codec as redis_codec, RedisStore};
 pub use self::session_store::{SessionStore, StoreFuture, Update};
 pub(crate) use self::settings::{OpenError, StoreSettings};

@@ -13,7 +13,10 @@
 //! before tenants existed, is format 2 without the tenant: it reads as the open
 //! tenant's.
 //!
-//! [`decode_summary`] reads only the head (up to the belief): what a listing needs.
+//! The head alone (the state up to |Φ|, or up to the belief in formats 1-3,
+//! [`encode_head`]) is also kept in its own field (`h`), so that a listing reads
+//! only that, whatever the belief's size; [`decode_summary`] reads it (or a whole
+//! state of any format: it stops at the head).
 
 use crate::server::store::{
     StoreError, StoredEvidence, StoredLastApplied, StoredRecord, StoredState,
@@ -30,30 +33,16 @@ const STATE_FORMAT_UNDATED: u8 = 2;
 /// The format without a tenant, still read.
 const STATE_FORMAT_UNTENANTED: u8 = 1;
 
-/// `state` in its binary form (see the module documentation).
+/// `state` in its binary form (see the module documentation): its head
+/// ([`encode_head`]), then |Φ|, the belief and the residual state.
 pub fn encode_state(state: &StoredState) -> Vec<u8> {
-    let tenant = state.tenant.as_str().as_bytes();
-    let tenant = &tenant[..tenant.len().min(usize::from(u16::MAX))];
-    let mut out = Vec::with_capacity(44 + tenant.len() + 8 * state.belief.len());
-    out.push(STATE_FORMAT);
-    out.extend_from_slice(&(tenant.len() as u16).to_le_bytes());
-    out.extend_from_slice(tenant);
-    out.extend_from_slice(&state.created_ms.to_le_bytes());
-    out.extend_from_slice(&state.observations.to_le_bytes());
-    match state.last {
-        None => out.push(0),
-        Some(last) => {
-            out.push(1);
-            out.extend_from_slice(&last.step.to_le_bytes());
-            out.extend_from_slice(&last.fingerprint.to_le_bytes());
-            out.extend_from_slice(&last.jsd_step.to_bits().to_le_bytes());
-        }
-    }
+    let e = &state.evidence;
+    // |Φ|, the flag and last residual, the two sums, the count, the window's length.
+    let mut out = encode_head_with_room(state, 41 + 8 * (state.belief.len() + e.window.len()));
     out.extend_from_slice(&(state.belief.len() as u32).to_le_bytes());
     for p in &state.belief {
         out.extend_from_slice(&p.to_bits().to_le_bytes());
     }
-    let e = &state.evidence;
     match e.last {
         None => out.push(0),
         Some(z) => {
@@ -67,6 +56,34 @@ pub fn encode_state(state: &StoredState) -> Vec<u8> {
     out.extend_from_slice(&(e.window.len() as u32).to_le_bytes());
     for z in &e.window {
         out.extend_from_slice(&z.to_bits().to_le_bytes());
+    }
+    out
+}
+
+/// The head of `state` (everything before |Φ|), as [`encode_state`] begins: what
+/// a listing reads.
+pub fn encode_head(state: &StoredState) -> Vec<u8> {
+    encode_head_with_room(state, 0)
+}
+
+/// The head, in a buffer with `room` more bytes reserved.
+fn encode_head_with_room(state: &StoredState, room: usize) -> Vec<u8> {
+    let tenant = state.tenant.as_str().as_bytes();
+    let tenant = &tenant[..tenant.len().min(usize::from(u16::MAX))];
+    let mut out = Vec::with_capacity(44 + tenant.len() + room);
+    out.push(STATE_FORMAT);
+    out.extend_from_slice(&(tenant.len() as u16).to_le_bytes());
+    out.extend_from_slice(tenant);
+    out.extend_from_slice(&state.created_ms.to_le_bytes());
+    out.extend_from_slice(&state.observations.to_le_bytes());
+    match state.last {
+        None => out.push(0),
+        Some(last) => {
+            out.push(1);
+            out.extend_from_slice(&last.step.to_le_bytes());
+            out.extend_from_slice(&last.fingerprint.to_le_bytes());
+            out.extend_from_slice(&last.jsd_step.to_bits().to_le_bytes());
+        }
     }
     out
 }
@@ -151,7 +168,8 @@ fn floats(bytes: &[u8]) -> Vec<f64> {
         .collect()
 }
 
-/// The head of a state's binary form, which may be cut after the head.
+/// The head of a state's binary form, which may be cut after the head
+/// ([`encode_head`]).
 pub fn decode_summary(state: &[u8]) -> Result<StateHead, StoreError> {
     Ok(decode_head(state)?.0)
 }
@@ -326,5 +344,8 @@ mod tests {
         assert_eq!(head.created_ms, s.created_ms);
         assert_eq!(head.observations, 7);
         assert_eq!(head.last, s.last);
+        assert_eq!(encode_head(&s).len(), head_len(&s));
+        assert_eq!(decode_summary(&encode_head(&s)).expect("head"), head);
+        assert!(bytes.starts_with(&encode_head(&s)));
     }
 }

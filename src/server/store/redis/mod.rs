@@ -6,8 +6,12 @@
 //! - `coax:session:{id}`, a hash: `v` the record's version (an integer, 1 at
 //!   creation, +1 per write), `c` the wire configuration as JSON (written once, and
 //!   read and validated once per process: it never changes), `s` the state (belief,
-//!   observation count, [`LastApplied`], owner) in the binary form of [`codec`]; `t`
-//!   the owning tenant. The key expires after the TTL; every access renews it.
+//!   observation count, [`LastApplied`], owner) in the binary form of [`codec`], `h`
+//!   the head of `s` (all but the belief: what a listing reads), `t` the owning
+//!   tenant. The key expires after the TTL; every access renews it.
+//! - `coax:events:{id}:seq`, the number of the session's last event
+//!   ([`crate::server::events`]), renewed with the session (so a session used
+//!   without events keeps its numbering) and deleted by its `end`.
 //! - `coax:sessions`, a sorted set: session id → the key's expiry time (ms, Redis'
 //!   clock). It counts live sessions for the session limit and `/metrics` without
 //!   `SCAN`; expired members are pruned on every create and every count refresh.
@@ -54,7 +58,7 @@ use std::time::Duration;
 use ::redis::aio::{ConnectionManager, ConnectionManagerConfig};
 use ::redis::{RedisError, RetryMethod};
 
-use self::codec::{decode_state, decode_summary, encode_state};
+use self::codec::{decode_state, decode_summary, encode_head, encode_state};
 use self::scripts::{COMPARE_AND_SET, COUNT, CREATE, DELETE, LIST, LOAD};
 use super::record::{from_unix_ms, unix_ms};
 use super::{
@@ -82,6 +86,12 @@ const CREATED_PREFIX: &str = "coax:created:";
 
 /// The prefix of every session key, [`session_key`].
 const SESSION_PREFIX: &str = "coax:session:";
+
+/// `coax:events:{id}:seq`, the number of the session's last event (see the module
+/// documentation): the event fan-out increments it, the store renews it.
+pub(crate) fn event_counter_key(id: SessionId) -> String {
+    format!("coax:events:{id}:seq")
+}
 
 /// Most configurations [`RedisStore`] keeps parsed; past it the cache starts over.
 const CONFIG_CACHE_ENTRIES: usize = 65_536;
@@ -266,6 +276,7 @@ impl RedisStore {
         let mut invocation = LOAD.key(session_key(id));
         invocation
             .key(INDEX_KEY)
+            .key(event_counter_key(id))
             .arg(self.ttl_ms())
             .arg(id.to_string())
             .arg(if cached.is_some() { "0" } else { "1" })
@@ -299,15 +310,17 @@ impl RedisStore {
         version: u64,
         record: &Record,
     ) -> Result<bool, StoreError> {
-        let state = encode_state(&StoredState::from(record));
+        let state = StoredState::from(record);
         let mut invocation = COMPARE_AND_SET.key(session_key(id));
         invocation
             .key(INDEX_KEY)
+            .key(event_counter_key(id))
             .arg(version)
-            .arg(state)
+            .arg(encode_state(&state))
             .arg(self.ttl_ms())
             .arg(id.to_string())
-            .arg(TENANT_PREFIX);
+            .arg(TENANT_PREFIX)
+            .arg(encode_head(&state));
         let outcome: i64 = self.call(invocation.invoke_async(&mut self.conn())).await?;
         match outcome {
             1 => Ok(true),
@@ -371,7 +384,8 @@ impl SessionStore for RedisStore {
         Box::pin(async move {
             let config = serde_json::to_vec(&*record.config)
                 .map_err(|e| StoreError::Backend(format!("cannot serialise config: {e}")))?;
-            let state = encode_state(&StoredState::from(&record));
+            let stored = StoredState::from(&record);
+            let (state, head) = (encode_state(&stored), encode_head(&stored));
             loop {
                 let id = uuid::Uuid::new_v4();
                 let mut invocation = CREATE.key(session_key(id));
@@ -386,7 +400,8 @@ impl SessionStore for RedisStore {
                     .arg(id.to_string())
                     .arg(self.max_sessions_per_tenant.unwrap_or(0))
                     .arg(record.tenant.as_str())
-                    .arg(unix_ms(record.created));
+                    .arg(unix_ms(record.created))
+                    .arg(&head);
                 let (outcome, wait_ms): (i64, u64) =
                     self.call(invocation.invoke_async(&mut self.conn())).await?;
                 match outcome {

@@ -3,14 +3,17 @@
 //!
 //! Every script starts with [`PRELUDE`]: `now_ms()`, Redis' own clock (so that
 //! replicas whose clocks differ agree on expiry), and `renew`, which extends a
-//! session's expiry in its key, the index and its tenant's index.
+//! session's expiry in its key, its event counter, the index and its tenant's
+//! index.
 
 use std::sync::LazyLock;
 
 use redis::Script;
 
 /// The functions every script may call. `renew` takes the session key as
-/// `KEYS[1]` and the index as `KEYS[2]`, the layout of every script here.
+/// `KEYS[1]`, the index as `KEYS[2]` and the session's event counter
+/// (`coax:events:{id}:seq`) as `KEYS[3]`, the layout of the scripts that call it:
+/// the counter lives as long as the session, whether or not it has events.
 const PRELUDE: &str = r"
 local function now_ms()
   local t = redis.call('TIME')
@@ -18,6 +21,7 @@ local function now_ms()
 end
 local function renew(ttl, id, tenant_prefix)
   redis.call('PEXPIRE', KEYS[1], ttl)
+  redis.call('PEXPIRE', KEYS[3], ttl)
   local now = now_ms()
   redis.call('ZADD', KEYS[2], 'XX', now + tonumber(ttl), id)
   local tenant = redis.call('HGET', KEYS[1], 't')
@@ -42,7 +46,8 @@ fn script(shebang: &str, body: &str) -> Script {
 
 /// Creates a session unless a limit is reached. KEYS: session, index, the tenant's
 /// index, the tenant's creation index. ARGV: config, state, ttl ms, limit, id,
-/// tenant limit (0: none), tenant, creation time (ms since the Unix epoch).
+/// tenant limit (0: none), tenant, creation time (ms since the Unix epoch), the
+/// state's head (`h`, what a listing reads).
 /// Returns `{live count after, 0}`, `{-1, 0}` when full, `{-2, 0}` when the id is
 /// taken, `{-3, ms until the tenant's oldest session expires}` when the tenant is
 /// at its limit.
@@ -63,7 +68,7 @@ if tenant_limit > 0 and redis.call('ZCARD', KEYS[3]) >= tenant_limit then
   return {-3, math.max(0, tonumber(oldest[2]) - now)}
 end
 if redis.call('EXISTS', KEYS[1]) == 1 then return {-2, 0} end
-redis.call('HSET', KEYS[1], 'v', 1, 'c', ARGV[1], 's', ARGV[2], 't', ARGV[7])
+redis.call('HSET', KEYS[1], 'v', 1, 'c', ARGV[1], 's', ARGV[2], 't', ARGV[7], 'h', ARGV[9])
 redis.call('PEXPIRE', KEYS[1], ARGV[3])
 redis.call('ZADD', KEYS[2], now + tonumber(ARGV[3]), ARGV[5])
 redis.call('ZADD', KEYS[3], now + tonumber(ARGV[3]), ARGV[5])
@@ -73,8 +78,8 @@ return {live + 1, 0}
     )
 });
 
-/// Reads a session and renews its expiry (in the index and its tenant's). KEYS:
-/// session, index. ARGV: ttl ms, id, `1` to include the configuration, the tenant
+/// Reads a session and renews its expiry (in the index and its tenant's, and its
+/// event counter's). KEYS: session, index, event counter. ARGV: ttl ms, id, `1` to include the configuration, the tenant
 /// index prefix. Returns nil, or `[version, config or nil, state]`.
 pub(crate) static LOAD: LazyLock<Script> = LazyLock::new(|| {
     script(
@@ -95,9 +100,9 @@ return r
     )
 });
 
-/// Writes the state if the version is still the one read. KEYS: session, index.
-/// ARGV: expected version, state, ttl ms, id, the tenant index prefix. Returns 1
-/// written, 0 conflict, -1 gone.
+/// Writes the state (and its head) if the version is still the one read. KEYS:
+/// session, index, event counter. ARGV: expected version, state, ttl ms, id, the
+/// tenant index prefix, the state's head. Returns 1 written, 0 conflict, -1 gone.
 pub(crate) static COMPARE_AND_SET: LazyLock<Script> = LazyLock::new(|| {
     script(
         // Refused whole while Redis is out of memory, like `CREATE`.
@@ -107,7 +112,7 @@ local v = redis.call('HGET', KEYS[1], 'v')
 if not v then return -1 end
 if v ~= ARGV[1] then return 0 end
 redis.call('HINCRBY', KEYS[1], 'v', 1)
-redis.call('HSET', KEYS[1], 's', ARGV[2])
+redis.call('HSET', KEYS[1], 's', ARGV[2], 'h', ARGV[6])
 renew(ARGV[3], ARGV[4], ARGV[5])
 return 1
 ",
@@ -149,7 +154,10 @@ return redis.call('ZCARD', KEYS[1])
 /// tenant's creation index, the tenant's index. ARGV: the cursor's creation time
 /// (`+inf` from the newest), the cursor's id (empty from the newest), how many, the
 /// session key prefix. Returns `[[id, expiry ms, head of the state], ...]`, the head
-/// being the state up to its belief (`codec::decode_summary`).
+/// being the state up to its belief (`codec::decode_summary`): the `h` field, so
+/// that a page costs Redis the same whatever the beliefs' size. A record written
+/// before `h` existed has none: its head is cut from `s` (read whole), until its
+/// next write adds `h`.
 pub(crate) static LIST: LazyLock<Script> = LazyLock::new(|| {
     script(
         // Only prunes: allowed out of memory.
@@ -161,6 +169,13 @@ local function head_len(s)
   if format ~= 1 then n = 3 + string.byte(s, 2) + 256 * string.byte(s, 3) end
   if format >= 3 then n = n + 8 end
   return n + 8 + 1 + 24
+end
+local function head_of(key)
+  local head = redis.call('HGET', key, 'h')
+  if head then return head end
+  local s = redis.call('HGET', key, 's')
+  if not s then return false end
+  return string.sub(s, 1, head_len(s))
 end
 local now = now_ms()
 prune_tenant(KEYS[2], KEYS[1], now)
@@ -175,11 +190,11 @@ while #out < want do
     local before = cursor_id ~= '' and tonumber(created) == tonumber(max) and id >= cursor_id
     if not before and #out < want then
       local key = ARGV[4] .. id
-      local state = redis.call('HGET', key, 's')
+      local head = head_of(key)
       local ttl = redis.call('PTTL', key)
-      if state and ttl > 0 then
-        out[#out + 1] = {id, now + ttl, string.sub(state, 1, head_len(state))}
-      elseif not state then
+      if head and ttl > 0 then
+        out[#out + 1] = {id, now + ttl, head}
+      elseif not head then
         stale[#stale + 1] = id
       end
     end
