@@ -523,3 +523,57 @@ fn parse(payload: &[u8]) -> Option<(u64, Kind, &str)> {
     let (kind, data) = rest.split_once('\n')?;
     Some((seq.parse().ok()?, Kind::parse(kind)?, data))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fan-out whose Redis is not there: nothing leaves the queue but by failing.
+    fn unreachable() -> Fanout {
+        Fanout::new(
+            "redis://127.0.0.1:1/0",
+            Duration::from_secs(60),
+            Duration::from_millis(200),
+        )
+        .expect("fan-out")
+    }
+
+    #[tokio::test(flavor = "current_thread")]
+    async fn the_relay_queue_is_bounded_in_bytes() {
+        let fanout = unreachable();
+        let id = SessionId::new_v4();
+        // Each a little under half of the bound, with its `kind \n` prefix.
+        let half = "x".repeat(RELAY_QUEUE_BYTES / 2 - 64);
+        // No await in between: the relay task has not run, the queue holds all.
+        let _first = fanout.send(id, Kind::Observation, &half, false);
+        let _second = fanout.send(id, Kind::Observation, &half, false);
+        assert_eq!(fanout.lost.lock().get(&id), None, "two halves fit");
+        let _third = fanout.send(id, Kind::Observation, &"x".repeat(200), false);
+        assert_eq!(fanout.lost.lock().get(&id), Some(&1), "past the bound: dropped");
+        // Counting takes no bytes.
+        let _count = fanout.count(id, 5);
+        assert_eq!(fanout.lost.lock().get(&id), Some(&1));
+    }
+
+    #[tokio::test(flavor = "current_thread")]
+    async fn one_event_larger_than_the_bound_still_goes_when_the_queue_is_empty() {
+        let fanout = unreachable();
+        let id = SessionId::new_v4();
+        let large = "x".repeat(RELAY_QUEUE_BYTES + 1);
+        let _first = fanout.send(id, Kind::Observation, &large, false);
+        assert_eq!(fanout.lost.lock().get(&id), None);
+    }
+
+    #[test]
+    fn a_counter_that_went_backwards_numbers_on() {
+        let mut epochs = Epochs::default();
+        let id = SessionId::new_v4();
+        assert_eq!(epochs.number(id, 7), 7);
+        assert_eq!(epochs.number(id, 8), 8);
+        // Restarted at 1: numbered on from 8.
+        assert_eq!(epochs.number(id, 1), 9);
+        assert_eq!(epochs.number(id, 2), 10);
+        // A gap within the new epoch stays a gap.
+        assert_eq!(epochs.number(id, 5), 13);
+    }
+}
