@@ -549,7 +549,11 @@ mod tests {
         let _second = fanout.send(id, Kind::Observation, &half, false);
         assert_eq!(fanout.lost.lock().get(&id), None, "two halves fit");
         let _third = fanout.send(id, Kind::Observation, &"x".repeat(200), false);
-        assert_eq!(fanout.lost.lock().get(&id), Some(&1), "past the bound: dropped");
+        assert_eq!(
+            fanout.lost.lock().get(&id),
+            Some(&1),
+            "past the bound: dropped"
+        );
         // Counting takes no bytes.
         let _count = fanout.count(id, 5);
         assert_eq!(fanout.lost.lock().get(&id), Some(&1));
