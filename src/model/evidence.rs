@@ -15,11 +15,12 @@ use statrs::distribution::{ChiSquared, ContinuousCDF, Normal};
 pub enum EvidenceCounting {
     /// Each log-likelihood is multiplied by η = min(1, 1/τ̂), τ̂ the residuals'
     /// integrated autocorrelation time: n correlated residuals carry the information
-    /// of n·η independent ones.
-    Tempered,
-    /// Every observation counts fully: the paper's recursion, and the default until
-    /// the study has measured `Tempered` against it (`docs/model.md` §4.6).
+    /// of n·η independent ones. The default: measured by the study, it covers the
+    /// truth more often than `Independent` in every population tried
+    /// (`docs/model.md` §4.6).
     #[default]
+    Tempered,
+    /// Every observation counts fully: the paper's recursion.
     Independent,
 }
 

@@ -373,8 +373,8 @@ pub struct BeliefConfig {
     /// ε ∈ [0, 1): after each update `b ← (1 − ε)·b + ε/|Φ|`. 0 is the paper's exact
     /// recursion; ε > 0 keeps every hypothesis alive and tracks a drifting human.
     pub mixing: f64,
-    /// How each observation's evidence is counted: `independent` (default) is the
-    /// paper's exact recursion (η = 1); `tempered` weighs each log-likelihood by
+    /// How each observation's evidence is counted: `independent` is the paper's
+    /// exact recursion (η = 1); `tempered` (default) weighs each log-likelihood by
     /// η = 1/τ̂, τ̂ the residuals' integrated autocorrelation time (overlapping batch
     /// means of 20), because consecutive actions of one driver are not independent.
     pub evidence: EvidenceCounting,
@@ -394,7 +394,7 @@ impl Default for BeliefConfig {
         Self {
             prior: Prior::Named(PriorName::Uniform),
             mixing: model::SessionConfig::DEFAULT_MIXING,
-            evidence: EvidenceCounting::Independent,
+            evidence: EvidenceCounting::Tempered,
             level: model::interval::DEFAULT_LEVEL,
             fit_window: model::FitSettings::DEFAULT.window as u64,
             fit_alarm: model::FitSettings::DEFAULT.alarm,
@@ -406,10 +406,10 @@ impl Default for BeliefConfig {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum EvidenceCounting {
-    /// Weighted by the residuals' effective sample size.
-    Tempered,
-    /// Every observation fully: the paper's recursion (the default).
+    /// Weighted by the residuals' effective sample size (the default).
     #[default]
+    Tempered,
+    /// Every observation fully: the paper's recursion.
     Independent,
 }
 

@@ -69,7 +69,7 @@ use super::{Estimate, HumanModelName, SessionConfig};
         "belief": {
             "prior": "uniform",
             "mixing": 0.0,
-            "evidence": "independent",
+            "evidence": "tempered",
             "level": 0.9,
             "fit_window": 50,
             "fit_alarm": 0.01
