@@ -110,7 +110,7 @@ fn families() -> impl Strategy<Value = Vec<ModelFamily>> {
     prop_oneof![
         Just(vec![ModelFamily::Features]),
         Just(vec![ModelFamily::Idm]),
-        Just(vec![ModelFamily::Features, ModelFamily::Idm]),
+        Just(ModelFamily::ALL.to_vec()),
         Just(vec![ModelFamily::Idm, ModelFamily::Features]),
     ]
 }

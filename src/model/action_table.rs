@@ -142,12 +142,12 @@ mod tests {
             following: 100.0,
         };
         let human = HumanModel {
-            families: vec![ModelFamily::Features, ModelFamily::Idm],
+            families: ModelFamily::ALL.to_vec(),
             weights: w,
             params: HumanParams::default(),
             actions: Grid::new(-4.0, 2.0, 25).unwrap(),
         };
-        for family in [ModelFamily::Features, ModelFamily::Idm] {
+        for &family in ModelFamily::ALL {
             for state in [&s, &lone] {
                 let ctx = ResponseContext::new(state, 0.625, &IdmParams::default(), 0.1);
                 let mut table = ActionTable::default();

@@ -77,13 +77,13 @@ pub enum GridScale {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ParameterName {
-    /// m/s, both models.
+    /// m/s, every family.
     DesiredVelocity,
     /// m, `features` only.
     DesiredHeadway,
-    /// s, both models.
+    /// s, every family.
     TimeGap,
-    /// m, both models.
+    /// m, every family.
     MinGap,
     /// m/s², `idm` only.
     AMax,

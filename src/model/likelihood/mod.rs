@@ -192,7 +192,7 @@ mod tests {
 
     fn model() -> HumanModel {
         HumanModel {
-            families: vec![ModelFamily::Features, ModelFamily::Idm],
+            families: ModelFamily::ALL.to_vec(),
             weights: FeatureWeights {
                 speed: 1.0,
                 accel: 1.0,
@@ -233,8 +233,9 @@ mod tests {
     fn every_vector_width_gives_bit_identical_likelihoods() {
         let ctx = context();
         let model = model();
-        for (family, hyps) in [ModelFamily::Features, ModelFamily::Idm]
-            .into_iter()
+        for (family, hyps) in ModelFamily::ALL
+            .iter()
+            .copied()
             .flat_map(|f| hypothesis_sets(f).map(|h| (f, h)))
         {
             let job = Job {

@@ -25,7 +25,7 @@ use coax_sim::scenario::ScenarioConfig;
 use coax_sim::study::policy::Policy;
 use coax_sim::study::population::Kind as PopulationKind;
 use coax_sim::study::report;
-use coax_sim::study::session::Model;
+use coax_sim::study::session::parse_models;
 use coax_sim::study::{run_all, Scenario, StudyConfig, StudyPlan};
 use std::io::IsTerminal;
 
@@ -213,7 +213,7 @@ fn execute(command: Command) -> Result<(), Error> {
                 None => Policy::all_for(scenario),
             };
             let models = match &models {
-                Some(text) => Model::parse_list(text)?,
+                Some(text) => parse_models(text)?,
                 None => scenario.default_models(),
             };
             let jobs =

@@ -77,48 +77,26 @@ impl Estimated {
     }
 }
 
-/// A human-model family the robot may assume.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Model {
-    Features,
-    Idm,
-}
+/// A human-model family the robot may assume: the server's list of families.
+pub type Model = coax::model::ModelFamily;
 
-impl Model {
-    pub fn name(self) -> &'static str {
-        match self {
-            Model::Features => "features",
-            Model::Idm => "idm",
+/// Parses comma-separated family names (`features,idm`); an unknown name is an error
+/// listing the known ones.
+pub fn parse_models(text: &str) -> Result<Vec<Model>, String> {
+    let known = || Model::NAMES.join(", ");
+    let mut out = Vec::new();
+    for name in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let m = Model::from_name(name)
+            .ok_or_else(|| format!("unknown model {name:?} (known: {})", known()))?;
+        if out.contains(&m) {
+            return Err(format!("model {name:?} is listed twice"));
         }
+        out.push(m);
     }
-
-    fn wire(self) -> wire::HumanModelName {
-        match self {
-            Model::Features => wire::HumanModelName::Features,
-            Model::Idm => wire::HumanModelName::Idm,
-        }
+    if out.is_empty() {
+        return Err(format!("no models given (known: {})", known()));
     }
-
-    /// Parses `features`, `idm` or `features,idm`; an unknown name is an error
-    /// listing the known ones.
-    pub fn parse_list(text: &str) -> Result<Vec<Model>, String> {
-        let mut out = Vec::new();
-        for name in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-            let m = match name {
-                "features" => Model::Features,
-                "idm" => Model::Idm,
-                other => return Err(format!("unknown model {other:?} (known: features, idm)")),
-            };
-            if out.contains(&m) {
-                return Err(format!("model {name:?} is listed twice"));
-            }
-            out.push(m);
-        }
-        if out.is_empty() {
-            return Err("no models given (known: features, idm)".into());
-        }
-        Ok(out)
-    }
+    Ok(out)
 }
 
 /// The paper job's experiment a study scenario starts from: scenario 1 `velocity`
@@ -180,8 +158,8 @@ pub fn session_config(
     }
     config.human.model = match models {
         [] => return Err("--models: name at least one model".into()),
-        [one] => wire::HumanModels::One(one.wire()),
-        several => wire::HumanModels::Several(several.iter().map(|m| m.wire()).collect()),
+        [one] => wire::HumanModels::One((*one).into()),
+        several => wire::HumanModels::Several(several.iter().map(|&m| m.into()).collect()),
     };
     config.robot.speed = wire::SpeedBand {
         min: band.min,
@@ -263,9 +241,7 @@ mod tests {
                 wire::HumanModelName::Idm
             ])
         );
-        assert!(Model::parse_list("features,idn")
-            .unwrap_err()
-            .contains("known"));
+        assert!(parse_models("features,idn").unwrap_err().contains("known"));
     }
 
     #[test]
