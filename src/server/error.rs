@@ -139,6 +139,12 @@ pub enum ApiError {
         /// `--max-queued-plans`.
         limit: usize,
     },
+    /// The tenant holds `limit` plans, running or waiting for the planner.
+    #[error("this tenant has its limit of {limit} plans running or waiting; retry later")]
+    TenantPlanLimit {
+        /// `--max-plans-per-tenant`.
+        limit: usize,
+    },
     /// A request header is malformed or repeated (400); `name` is lower-case.
     #[error("header `{name}`: {message}")]
     BadHeader {
@@ -224,6 +230,7 @@ impl ApiError {
             Self::RateLimited { .. }
             | Self::TenantSessionLimit { .. }
             | Self::TenantHypothesisLimit { .. }
+            | Self::TenantPlanLimit { .. }
             | Self::StreamLimit { .. } => StatusCode::TOO_MANY_REQUESTS,
             Self::HypothesisLimit { .. } => StatusCode::SERVICE_UNAVAILABLE,
             Self::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
@@ -284,6 +291,7 @@ impl ApiError {
             Self::Store(StoreError::Unavailable(_) | StoreError::Contended { .. })
             | Self::Unready(_)
             | Self::PlannerBusy { .. }
+            | Self::TenantPlanLimit { .. }
             | Self::ShuttingDown
             | Self::HypothesisLimit { .. }
             | Self::StreamLimit { .. } => Some(u64::from(RETRY_AFTER_SECS)),
@@ -340,6 +348,9 @@ impl ApiError {
             }
             Self::Unready(_) => Some(("not-ready", "Not ready")),
             Self::PlannerBusy { .. } => Some(("planner-busy", "Planner busy")),
+            Self::TenantPlanLimit { .. } => {
+                Some(("tenant-plan-limit", "Tenant plan limit reached"))
+            }
             Self::ShuttingDown => Some(("shutting-down", "Shutting down")),
             Self::Unauthorized => Some(("unauthorized", "Unauthorized")),
             Self::RateLimited { .. } => Some(("rate-limited", "Too many requests")),
@@ -408,6 +419,7 @@ impl ApiError {
             | Self::Store(_)
             | Self::Unready(_)
             | Self::PlannerBusy { .. }
+            | Self::TenantPlanLimit { .. }
             | Self::Unauthorized
             | Self::RateLimited { .. }
             | Self::TenantSessionLimit { .. }

@@ -24,9 +24,9 @@
 //!   flagged (`estimate.fit.flagged`); `coax_fit_alarms_raised_total`: counter, of
 //!   those the ones that turned a session's flag on, i.e. sessions newly flagged;
 //! - `coax_plans_total`, `coax_plan_compute_seconds_total`, `coax_plans_rejected_total`;
-//! - `coax_plans_running`: gauge, plans the planner is computing now (they share
-//!   its threads, so there may be more than threads); `coax_plans_queued`: gauge,
-//!   plans admitted but not yet started; `coax_plans_admitted_max`: gauge, the
+//! - `coax_plans_running`: gauge, plans the planner is computing now (one at a
+//!   time has its pool, [`plan_queue`](super::plan_queue)); `coax_plans_queued`:
+//!   gauge, plans admitted but waiting for their turn; `coax_plans_admitted_max`: gauge, the
 //!   admission limit (`--max-queued-plans`): running + queued never exceed it,
 //!   and past it a plan is answered 503;
 //! - `process_cpu_seconds_total`, `process_resident_memory_bytes`,

@@ -11,6 +11,7 @@
 //!   one tenant sees it;
 //! - [`metrics`]: Prometheus series; [`settings`]: flags and environment;
 //!   [`setup_error`]: why the server cannot start;
+//! - [`plan_queue`]: the planner's turns, round-robin by tenant;
 //! - [`serve`]: the accept loop (connection cap, connection timeouts, graceful
 //!   shutdown, its timeout); [`write_progress`]: what a connection's socket tells
 //!   its response; [`deadline`]: the request timeout of the changing requests (the
@@ -39,6 +40,7 @@ mod healthcheck;
 mod logging;
 mod metrics;
 mod owned_sessions;
+mod plan_queue;
 mod process_metrics;
 mod request_id;
 mod retry_after;
@@ -121,6 +123,9 @@ pub struct AppState {
     pub plan_slots: Arc<Semaphore>,
     /// The number of those permits, `--max-queued-plans`.
     pub(crate) plan_limit: usize,
+    /// Which admitted plan has the planner's pool, and the turns of the others:
+    /// round-robin by tenant, at most `--max-plans-per-tenant` of each.
+    pub(crate) plan_queue: Arc<plan_queue::PlanQueue>,
     /// The CORS layer of `--cors-origins` (`None`: off).
     pub(crate) cors: Option<tower_http::cors::CorsLayer>,
     /// `true` once the server stops: running plans are abandoned (503), so that
@@ -188,6 +193,9 @@ impl AppState {
             tenant_sessions,
             plan_slots: Arc::new(Semaphore::new(plan_limit)),
             plan_limit,
+            plan_queue: Arc::new(plan_queue::PlanQueue::new(size(
+                settings.max_plans_per_tenant,
+            ))),
             cors: cors::layer(&settings.cors_origins),
             stopping: Arc::new(tokio::sync::watch::Sender::new(false)),
             events,

@@ -7,6 +7,7 @@ mod cors;
 mod end_to_end;
 mod events;
 mod failures;
+mod fairness;
 mod hardening;
 mod helpers;
 mod limits;

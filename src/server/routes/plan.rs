@@ -6,7 +6,7 @@ use std::sync::Arc;
 use axum::extract::{Path, State};
 use axum::{Extension, Json};
 
-use super::responses::{BodyErrors, Internal, NotFound, RateLimited, Unauthorized};
+use super::responses::{BodyErrors, Internal, NotFound, Unauthorized};
 use super::sessions::parse_id;
 use crate::planner::{PlanError, PlanInput};
 use crate::server::deadline::Deadline;
@@ -19,7 +19,8 @@ use crate::wire::{PlanEvent, PlanRequest, PlanResponse, Problem};
 /// Plans the robot's next actions from the session's current belief (`docs/model.md` §5):
 /// `probe` maximises the expected information about the human minus λ·safety cost,
 /// `influence` the feature objective under the session's estimate. Planning runs
-/// on the planner's own thread pool and never changes the session.
+/// on the planner's own thread pool, one plan at a time, the waiting plans served
+/// round-robin by tenant; it never changes the session.
 #[utoipa::path(
     post,
     path = "/v1/sessions/{id}/plan",
@@ -33,7 +34,8 @@ use crate::wire::{PlanEvent, PlanRequest, PlanResponse, Problem};
         NotFound,
         (status = 422, description = "Invalid request (`errors` names each field), over the planner's work budget or the exhaustive limit, or no feasible plan", body = Problem, content_type = "application/problem+json"),
         Unauthorized,
-        RateLimited,
+        (status = 429, description = "The tenant is over its request rate, or has its limit of plans running or waiting (`--max-plans-per-tenant`)", body = Problem, content_type = "application/problem+json",
+            headers(("retry-after" = u64, description = "Seconds to wait before trying again"))),
         Internal,
         (status = 503, description = "The planner holds its limit of queued plans (`--max-queued-plans`; retry after `Retry-After` s), or the request outlived the request timeout", body = Problem, content_type = "application/problem+json",
             headers(("retry-after" = u64, description = "Seconds to wait before trying again (a busy planner)"))),
@@ -59,6 +61,18 @@ pub(crate) async fn plan(
                 limit: state.plan_limit,
             }
         })?;
+    // Then the tenant's own share: at most `--max-plans-per-tenant` admitted.
+    let mut admission = state.plan_queue.admit(&tenant).map_err(|full| {
+        state.metrics.record_plan_rejected();
+        ApiError::TenantPlanLimit { limit: full.0 }
+    })?;
+    let mut stopping = state.stopping.subscribe();
+    // The plan's turn on the pool, waited for here rather than on a blocking thread.
+    tokio::select! {
+        () = admission.turn() => {}
+        () = tokio::time::sleep_until(deadline.at) => return Err(deadline.error()),
+        _ = stopping.wait_for(|stopping| *stopping) => return Err(ApiError::ShuttingDown),
+    }
     let planner = Arc::clone(&state.planner);
     // Set at the deadline, at shutdown, or when this handler is dropped (the client
     // went away): the planner then stops within a rollout step and frees the slot.
@@ -68,7 +82,10 @@ pub(crate) async fn plan(
     // The planner blocks its caller while its rayon pool works; a blocking-pool
     // thread waits for it, so tokio's workers keep serving other requests.
     let task = tokio::task::spawn_blocking(move || {
+        // Held until the planner returns, which it does within a rollout step of
+        // `stop`: only then has the next plan the pool.
         let _slot = slot;
+        let _turn = admission;
         let session = &record.session;
         planner.plan_cancellable(
             &PlanInput {
@@ -82,7 +99,6 @@ pub(crate) async fn plan(
             &flag,
         )
     });
-    let mut stopping = state.stopping.subscribe();
     let joined = tokio::select! {
         joined = task => joined,
         () = tokio::time::sleep_until(deadline.at) => {

@@ -1,0 +1,158 @@
+//! The planner between tenants: one tenant's long plans keep another tenant's
+//! plan waiting for at most one of them, and a tenant holds at most
+//! `--max-plans-per-tenant` plans admitted.
+
+use std::time::{Duration, Instant};
+
+use axum::body::Body;
+use axum::http::{Method, Request, StatusCode};
+use serde_json::{json, Value};
+use tower::ServiceExt;
+
+use crate::helpers::{keys_file, settings, TestApp};
+use crate::plan::state;
+
+const HEAVY: &str = "fairness-key-of-the-heavy-tenant-0123";
+const LIGHT: &str = "fairness-key-of-the-light-tenant-4567";
+
+fn app(configure: impl FnOnce(&mut coax::server::ServerSettings)) -> TestApp {
+    let mut s = settings();
+    s.access.api_keys_file = Some(keys_file(&format!("heavy:{HEAVY}\nlight:{LIGHT}\n")));
+    // The long plans are over the default work budget.
+    s.limits.max_plan_work = 1e14;
+    configure(&mut s);
+    TestApp::with(s, Duration::from_secs(3600))
+}
+
+/// A joint 30 × 30 session's probe plan of K = 5 stages of 40 steps: seconds.
+fn joint() -> Value {
+    json!({"parameters": [
+        {"name": "desired_velocity", "min": 10, "max": 36, "count": 30},
+        {"name": "desired_headway", "min": 5, "max": 100, "count": 30}
+    ]})
+}
+
+fn long_plan() -> Value {
+    json!({"mode": "probe", "state": state(), "horizon": 5, "hold": 40})
+}
+
+fn short_plan() -> Value {
+    json!({"mode": "probe", "state": state(), "horizon": 1, "hold": 1})
+}
+
+async fn create(app: &TestApp, key: &str, config: &Value) -> String {
+    let r = app
+        .request_as(key, Method::POST, "/v1/sessions", Some(config))
+        .await;
+    assert_eq!(r.status, StatusCode::CREATED, "{}", r.text());
+    r.json()["id"].as_str().expect("id").to_string()
+}
+
+/// `POST …/plan` as `key`, in a task of its own: its status, problem type and
+/// `Retry-After`, and when it was answered.
+fn spawn_plan(
+    app: &TestApp,
+    key: &str,
+    id: &str,
+    body: &Value,
+) -> tokio::task::JoinHandle<(StatusCode, Value, Option<String>, Instant)> {
+    let request = Request::builder()
+        .method(Method::POST)
+        .uri(format!("/v1/sessions/{id}/plan"))
+        .header("authorization", format!("Bearer {key}"))
+        .header("content-type", "application/json")
+        .body(Body::from(body.to_string()))
+        .expect("request");
+    let router = app.router.clone();
+    tokio::spawn(async move {
+        let response = router.oneshot(request).await.expect("infallible");
+        let answered = Instant::now();
+        let status = response.status();
+        let retry_after = response
+            .headers()
+            .get("retry-after")
+            .map(|v| v.to_str().expect("ascii").to_string());
+        let body = axum::body::to_bytes(response.into_body(), usize::MAX)
+            .await
+            .expect("body");
+        let body = serde_json::from_slice(&body).unwrap_or(Value::Null);
+        (status, body, retry_after, answered)
+    })
+}
+
+/// Waits until `admitted` more plans than the `free` queue slots left hold slots,
+/// and one of them is computing.
+async fn wait_admitted(app: &TestApp, free: usize, admitted: usize) {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while app.state.plan_slots.available_permits() > free - admitted
+        || app.state.planner.running() == 0
+    {
+        assert!(Instant::now() < deadline, "the plans were not admitted");
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    // The last one's handler passes from its queue slot to its tenant's share.
+    tokio::time::sleep(Duration::from_millis(100)).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_tenants_plan_waits_for_at_most_one_of_another_tenants_long_plans() {
+    let app = app(|_| {});
+    let heavy = create(&app, HEAVY, &joint()).await;
+    let light = create(&app, LIGHT, &crate::helpers::config()).await;
+    let free = app.state.plan_slots.available_permits();
+    let long: Vec<_> = (0..4)
+        .map(|_| spawn_plan(&app, HEAVY, &heavy, &long_plan()))
+        .collect();
+    wait_admitted(&app, free, 4).await;
+
+    let started = Instant::now();
+    let (status, body, _, answered) = spawn_plan(&app, LIGHT, &light, &short_plan())
+        .await
+        .expect("the short plan");
+    assert_eq!(status, StatusCode::OK, "{body}");
+    // The long plans answered by then: at most the one that had the pool.
+    let mut before = 0;
+    for plan in &long {
+        if plan.is_finished() {
+            before += 1;
+        }
+    }
+    println!(
+        "the short plan was answered after {:?}, {before} long plans before it",
+        answered - started
+    );
+    assert!(
+        before <= 1,
+        "{before} of the other tenant's long plans went first"
+    );
+    for plan in long {
+        plan.abort();
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_tenant_holds_at_most_its_limit_of_plans_and_another_tenant_still_plans() {
+    let app = app(|s| s.max_plans_per_tenant = 2);
+    let heavy = create(&app, HEAVY, &joint()).await;
+    let light = create(&app, LIGHT, &crate::helpers::config()).await;
+    let free = app.state.plan_slots.available_permits();
+    let long: Vec<_> = (0..2)
+        .map(|_| spawn_plan(&app, HEAVY, &heavy, &long_plan()))
+        .collect();
+    wait_admitted(&app, free, 2).await;
+
+    let (status, body, retry_after, _) = spawn_plan(&app, HEAVY, &heavy, &long_plan())
+        .await
+        .expect("the third plan");
+    assert_eq!(status, StatusCode::TOO_MANY_REQUESTS, "{body}");
+    assert_eq!(body["type"], "urn:coax:problem:tenant-plan-limit");
+    assert_eq!(retry_after.as_deref(), Some("1"));
+
+    let (status, body, _, _) = spawn_plan(&app, LIGHT, &light, &short_plan())
+        .await
+        .expect("the other tenant's plan");
+    assert_eq!(status, StatusCode::OK, "{body}");
+    for plan in long {
+        plan.abort();
+    }
+}
