@@ -18,26 +18,29 @@ const LIGHT: &str = "fairness-key-of-the-light-tenant-4567";
 fn app(configure: impl FnOnce(&mut coax::server::ServerSettings)) -> TestApp {
     let mut s = settings();
     s.access.api_keys_file = Some(keys_file(&format!("heavy:{HEAVY}\nlight:{LIGHT}\n")));
-    // The long plans are over the default work budget.
-    s.limits.max_plan_work = 1e14;
+    // Long enough for a long plan and the one that waits for it on a busy machine.
+    s.request_timeout_secs = 300;
     configure(&mut s);
     TestApp::with(s, Duration::from_secs(3600))
 }
 
-/// A joint 30 × 30 session's probe plan of K = 5 stages of 40 steps: seconds.
-fn joint() -> Value {
-    json!({"parameters": [
-        {"name": "desired_velocity", "min": 10, "max": 36, "count": 30},
-        {"name": "desired_headway", "min": 5, "max": 100, "count": 30}
-    ]})
+/// The largest session (|Φ| = 4096, |U^H| = |U^R| = 101), whose probe plan of K = 2
+/// stages of 5 steps is under the default work budget and takes seconds: six of
+/// them once kept another tenant's plan waiting past its timeout.
+fn large() -> Value {
+    json!({
+        "parameters": [{"name": "desired_velocity", "min": 10, "max": 36, "count": 4096}],
+        "human": {"actions": {"min": -4, "max": 2, "count": 101}},
+        "robot": {"actions": {"min": -3, "max": 2, "count": 101}}
+    })
 }
 
 fn long_plan() -> Value {
-    json!({"mode": "probe", "state": state(), "horizon": 5, "hold": 40})
+    json!({"mode": "probe", "state": state(), "horizon": 2, "hold": 5})
 }
 
 fn short_plan() -> Value {
-    json!({"mode": "probe", "state": state(), "horizon": 1, "hold": 1})
+    json!({"mode": "probe", "state": state(), "horizon": 3, "hold": 5})
 }
 
 async fn create(app: &TestApp, key: &str, config: &Value) -> String {
@@ -97,7 +100,7 @@ async fn wait_admitted(app: &TestApp, free: usize, admitted: usize) {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_tenants_plan_waits_for_at_most_one_of_another_tenants_long_plans() {
     let app = app(|_| {});
-    let heavy = create(&app, HEAVY, &joint()).await;
+    let heavy = create(&app, HEAVY, &large()).await;
     let light = create(&app, LIGHT, &crate::helpers::config()).await;
     let free = app.state.plan_slots.available_permits();
     let long: Vec<_> = (0..4)
@@ -133,7 +136,7 @@ async fn a_tenants_plan_waits_for_at_most_one_of_another_tenants_long_plans() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_tenant_holds_at_most_its_limit_of_plans_and_another_tenant_still_plans() {
     let app = app(|s| s.max_plans_per_tenant = 2);
-    let heavy = create(&app, HEAVY, &joint()).await;
+    let heavy = create(&app, HEAVY, &large()).await;
     let light = create(&app, LIGHT, &crate::helpers::config()).await;
     let free = app.state.plan_slots.available_permits();
     let long: Vec<_> = (0..2)
