@@ -126,6 +126,12 @@ impl Planner {
         estimate(input, &self.config)
     }
 
+    /// Refuses, before any work, a request the solver will not take or that is over
+    /// the work budget (what [`Planner::plan`] checks first).
+    pub fn check(&self, input: &PlanInput) -> Result<(), PlanError> {
+        check_size(input, &self.config)
+    }
+
     /// Plans from `input` (`docs/model.md` §5). The returned `value`/`info_gain` are
     /// the exact objective of the returned actions; infeasible plans are never
     /// returned.

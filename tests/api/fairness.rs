@@ -1,5 +1,5 @@
 //! The planner between tenants: one tenant's long plans keep another tenant's
-//! plan waiting for at most one of them, and a tenant holds at most
+//! plan waiting for at most the one running, and a tenant holds at most
 //! `--max-plans-per-tenant` plans admitted.
 
 use std::time::{Duration, Instant};
@@ -51,6 +51,9 @@ async fn create(app: &TestApp, key: &str, config: &Value) -> String {
     r.json()["id"].as_str().expect("id").to_string()
 }
 
+/// A plan's status, problem document, `Retry-After` and when it was answered.
+type Answer = (StatusCode, Value, Option<String>, Instant);
+
 /// `POST …/plan` as `key`, in a task of its own: its status, problem type and
 /// `Retry-After`, and when it was answered.
 fn spawn_plan(
@@ -58,7 +61,7 @@ fn spawn_plan(
     key: &str,
     id: &str,
     body: &Value,
-) -> tokio::task::JoinHandle<(StatusCode, Value, Option<String>, Instant)> {
+) -> tokio::task::JoinHandle<Answer> {
     let request = Request::builder()
         .method(Method::POST)
         .uri(format!("/v1/sessions/{id}/plan"))
@@ -97,40 +100,64 @@ async fn wait_admitted(app: &TestApp, free: usize, admitted: usize) {
     tokio::time::sleep(Duration::from_millis(100)).await;
 }
 
+/// How many of `plans` were answered by now.
+fn answered(plans: &[tokio::task::JoinHandle<Answer>]) -> usize {
+    plans.iter().filter(|p| p.is_finished()).count()
+}
+
+/// Other tenants' long plans keep a light tenant's plan waiting for the one that
+/// has the pool, not for all of them. Measured in this run: one long plan alone,
+/// then eight at once and the light tenant's plan behind them. Rayon's workers take
+/// the running plans' tasks before a newly injected plan's, so before the turns the
+/// light plan waited for about half the eight (≈ 4 long plans' time); now it waits
+/// for at most the one running when it came.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_tenants_plan_waits_for_at_most_one_of_another_tenants_long_plans() {
+async fn a_tenants_plan_waits_for_the_running_plan_of_another_tenant_not_for_all_its_plans() {
+    const LONG: usize = 8;
     let app = app(|_| {});
     let heavy = create(&app, HEAVY, &large()).await;
     let light = create(&app, LIGHT, &crate::helpers::config()).await;
-    let free = app.state.plan_slots.available_permits();
-    let long: Vec<_> = (0..4)
-        .map(|_| spawn_plan(&app, HEAVY, &heavy, &long_plan()))
-        .collect();
-    wait_admitted(&app, free, 4).await;
 
     let started = Instant::now();
-    let (status, body, _, answered) = spawn_plan(&app, LIGHT, &light, &short_plan())
+    let (status, body, _, done) = spawn_plan(&app, HEAVY, &heavy, &long_plan())
+        .await
+        .expect("the long plan alone");
+    assert_eq!(status, StatusCode::OK, "{body}");
+    let alone = done - started;
+    let started = Instant::now();
+    let (status, body, _, done) = spawn_plan(&app, LIGHT, &light, &short_plan())
+        .await
+        .expect("the short plan alone");
+    assert_eq!(status, StatusCode::OK, "{body}");
+    let short_alone = done - started;
+
+    let free = app.state.plan_slots.available_permits();
+    let long: Vec<_> = (0..LONG)
+        .map(|_| spawn_plan(&app, HEAVY, &heavy, &long_plan()))
+        .collect();
+    wait_admitted(&app, free, LONG).await;
+    let started = Instant::now();
+    let (status, body, _, done) = spawn_plan(&app, LIGHT, &light, &short_plan())
         .await
         .expect("the short plan");
     assert_eq!(status, StatusCode::OK, "{body}");
-    // The long plans answered by then: at most the one that had the pool.
-    let mut before = 0;
-    for plan in &long {
-        if plan.is_finished() {
-            before += 1;
-        }
-    }
+    let waited = done - started;
+    let before = answered(&long);
     println!(
-        "the short plan was answered after {:?}, {before} long plans before it",
-        answered - started
-    );
-    assert!(
-        before <= 1,
-        "{before} of the other tenant's long plans went first"
+        "long plan alone {alone:?}, short plan alone {short_alone:?}; behind {LONG} long \
+         plans the short plan was answered after {waited:?}, {before} long plans before it"
     );
     for plan in long {
         plan.abort();
     }
+    // The long plan running when the short one came, then the short one: at most
+    // one long plan's time, with half of one more for a busy machine.
+    let bound = alone * 3 / 2 + short_alone + Duration::from_secs(1);
+    assert!(
+        waited <= bound,
+        "the short plan waited {waited:?}, more than {bound:?} (one long plan: {alone:?})"
+    );
+    assert!(before <= 1, "{before} long plans were answered before it");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -8,7 +8,8 @@ use axum::{Extension, Json};
 
 use super::responses::{BodyErrors, Internal, NotFound, Unauthorized};
 use super::sessions::parse_id;
-use crate::planner::{PlanError, PlanInput};
+use crate::model::{self, Session};
+use crate::planner::{PlanError, PlanInput, PlanSpec};
 use crate::server::deadline::Deadline;
 use crate::server::error::ApiError;
 use crate::server::events::Kind;
@@ -51,6 +52,10 @@ pub(crate) async fn plan(
     let id = parse_id(&id)?;
     let (start, spec) = request.validate(&state.limits)?;
     let record = state.sessions_of(&tenant).get(id).await?;
+    // A plan over the work budget is refused now, not after its turn.
+    state
+        .planner
+        .check(&input(&record.session, &start, &spec))?;
     // Admission: a full queue answers 503 now; queued plans would only wait out
     // the request timeout while each holds a blocking thread.
     let slot = Arc::clone(&state.plan_slots)
@@ -86,18 +91,7 @@ pub(crate) async fn plan(
         // `stop`: only then has the next plan the pool.
         let _slot = slot;
         let _turn = admission;
-        let session = &record.session;
-        planner.plan_cancellable(
-            &PlanInput {
-                config: session.config(),
-                hypotheses: session.hypotheses(),
-                belief: session.belief(),
-                evidence_weight: session.evidence_weight(),
-                state: &start,
-                spec: &spec,
-            },
-            &flag,
-        )
+        planner.plan_cancellable(&input(&record.session, &start, &spec), &flag)
     });
     let joined = tokio::select! {
         joined = task => joined,
@@ -142,6 +136,18 @@ pub(crate) async fn plan(
         .numbered_by(deadline.at)
         .await;
     Ok(Json(response))
+}
+
+/// The planner's input: `spec` from `start` on `session`'s belief.
+fn input<'a>(session: &'a Session, start: &'a model::State, spec: &'a PlanSpec) -> PlanInput<'a> {
+    PlanInput {
+        config: session.config(),
+        hypotheses: session.hypotheses(),
+        belief: session.belief(),
+        evidence_weight: session.evidence_weight(),
+        state: start,
+        spec,
+    }
 }
 
 /// Sets its flag when dropped.
