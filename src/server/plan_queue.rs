@@ -2,14 +2,14 @@
 //! between tenants.
 //!
 //! Plans sharing the pool do not share it fairly: rayon's workers take the tasks of
-//! the plans already running before a newly injected plan's, so six 7 s plans kept
-//! a 120 ms plan of another tenant waiting past its request timeout. So one plan at
-//! a time has the pool (and all its threads), and the plans waiting for it are
-//! served round-robin by tenant: a tenant that starts waiting joins the back of the
-//! ring, and the tenant whose plan ends rejoins it at the back if it has more
-//! waiting. A plan therefore waits for at most one plan of each other tenant (the
-//! one running, and one of each tenant ahead of it in the ring), however many those
-//! tenants send. Each tenant holds at most `--max-plans-per-tenant` plans admitted,
+//! the plans already running before a newly injected plan's, so each parallel
+//! section of a plan waits behind one of every plan in the pool, and six 7 s plans
+//! kept a 120 ms plan of another tenant waiting past its request timeout. So one
+//! plan at a time has the pool (and all its threads), and the plans waiting for it
+//! are served round-robin by tenant: a tenant that starts waiting joins the back of
+//! the ring, and the tenant whose plan ends rejoins it at the back if it has more
+//! waiting. A plan therefore waits for at most the plan running and one plan of
+//! each tenant ahead of it in the ring, however many those tenants send. Each tenant holds at most `--max-plans-per-tenant` plans admitted,
 //! running or waiting, so that no tenant fills `--max-queued-plans` alone.
 
 use std::collections::{HashMap, VecDeque};

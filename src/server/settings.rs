@@ -91,7 +91,8 @@ pub struct ServerSettings {
     /// Plans one tenant (without API keys: all clients together) may have admitted
     /// at once, running or waiting; more are answered 429 with `Retry-After`. The
     /// planner runs one plan at a time and serves the waiting ones round-robin by
-    /// tenant, so a plan waits for at most one plan of each other tenant.
+    /// tenant, so a plan waits for at most the plan running and one plan of each
+    /// other tenant with plans waiting.
     #[arg(long, env = "COAX_MAX_PLANS_PER_TENANT", default_value_t = 16,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub max_plans_per_tenant: u64,

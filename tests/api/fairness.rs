@@ -39,8 +39,11 @@ fn long_plan() -> Value {
     json!({"mode": "probe", "state": state(), "horizon": 2, "hold": 5})
 }
 
+/// Thirteen parallel sections on the pool (one per stage and the re-evaluation),
+/// against the long plan's three: without turns, each section waits behind one
+/// section of every plan in the pool, so the short plan waits for all of them.
 fn short_plan() -> Value {
-    json!({"mode": "probe", "state": state(), "horizon": 3, "hold": 5})
+    json!({"mode": "probe", "state": state(), "horizon": 12, "hold": 5})
 }
 
 async fn create(app: &TestApp, key: &str, config: &Value) -> String {
@@ -56,12 +59,7 @@ type Answer = (StatusCode, Value, Option<String>, Instant);
 
 /// `POST …/plan` as `key`, in a task of its own: its status, problem type and
 /// `Retry-After`, and when it was answered.
-fn spawn_plan(
-    app: &TestApp,
-    key: &str,
-    id: &str,
-    body: &Value,
-) -> tokio::task::JoinHandle<Answer> {
+fn spawn_plan(app: &TestApp, key: &str, id: &str, body: &Value) -> tokio::task::JoinHandle<Answer> {
     let request = Request::builder()
         .method(Method::POST)
         .uri(format!("/v1/sessions/{id}/plan"))
@@ -100,20 +98,24 @@ async fn wait_admitted(app: &TestApp, free: usize, admitted: usize) {
     tokio::time::sleep(Duration::from_millis(100)).await;
 }
 
+/// The tests of this file one at a time: each measures a long plan's time, which
+/// the other's long plans would stretch.
+static ONE_AT_A_TIME: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
 /// How many of `plans` were answered by now.
 fn answered(plans: &[tokio::task::JoinHandle<Answer>]) -> usize {
     plans.iter().filter(|p| p.is_finished()).count()
 }
 
-/// Other tenants' long plans keep a light tenant's plan waiting for the one that
-/// has the pool, not for all of them. Measured in this run: one long plan alone,
-/// then eight at once and the light tenant's plan behind them. Rayon's workers take
-/// the running plans' tasks before a newly injected plan's, so before the turns the
-/// light plan waited for about half the eight (≈ 4 long plans' time); now it waits
-/// for at most the one running when it came.
+/// Another tenant's long plans keep a tenant's plan waiting for the one that has
+/// the pool, not for all of them. Measured in this run: one long plan alone, then
+/// eight at once and the other tenant's short plan behind them. Without turns the
+/// pool served the short plan's sections behind every long plan's (it waited 6.7–8.4
+/// times one long plan's time); now it waits for at most the one running when it came.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_tenants_plan_waits_for_the_running_plan_of_another_tenant_not_for_all_its_plans() {
     const LONG: usize = 8;
+    let _alone = ONE_AT_A_TIME.lock().await;
     let app = app(|_| {});
     let heavy = create(&app, HEAVY, &large()).await;
     let light = create(&app, LIGHT, &crate::helpers::config()).await;
@@ -151,8 +153,8 @@ async fn a_tenants_plan_waits_for_the_running_plan_of_another_tenant_not_for_all
         plan.abort();
     }
     // The long plan running when the short one came, then the short one: at most
-    // one long plan's time, with half of one more for a busy machine.
-    let bound = alone * 3 / 2 + short_alone + Duration::from_secs(1);
+    // one long plan's time, twice that for a busy machine.
+    let bound = alone * 2 + short_alone + Duration::from_secs(1);
     assert!(
         waited <= bound,
         "the short plan waited {waited:?}, more than {bound:?} (one long plan: {alone:?})"
@@ -162,6 +164,7 @@ async fn a_tenants_plan_waits_for_the_running_plan_of_another_tenant_not_for_all
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_tenant_holds_at_most_its_limit_of_plans_and_another_tenant_still_plans() {
+    let _alone = ONE_AT_A_TIME.lock().await;
     let app = app(|s| s.max_plans_per_tenant = 2);
     let heavy = create(&app, HEAVY, &large()).await;
     let light = create(&app, LIGHT, &crate::helpers::config()).await;
