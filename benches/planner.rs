@@ -6,6 +6,9 @@
 //! 1…36 m/s) beside `features` alone on the same grid; `band/…` is the reference
 //! instance with a speed band that is checked at every step and never binds.
 //!
+//! `probe_plan/two_families_x30…` are the pair of issue 25's speed criterion: both
+//! families × 30 speeds, without and with 5 β values in the belief.
+//!
 //! The road state and the passive observation are `benches/common`'s.
 //!
 //! `cargo bench -j1 --bench planner -- --warm-up-time 1 --measurement-time 5`
@@ -130,6 +133,20 @@ fn bench_case(
         expected.micros,
         expected.search_rows,
         expected.exact_rows
+    );
+    let probs = belief.probs();
+    let mut by_beta: Vec<(f64, f64)> = Vec::new();
+    for (p, h) in probs.iter().zip(&hypotheses) {
+        match by_beta.iter_mut().find(|(b, _)| *b == h.rationality) {
+            Some((_, mass)) => *mass += p,
+            None => by_beta.push((h.rationality, *p)),
+        }
+    }
+    eprintln!(
+        "{name}: belief support {} of {} (b > 1e-6: {}), mass per β {by_beta:.3?}",
+        probs.iter().filter(|&&p| p > 0.0).count(),
+        probs.len(),
+        probs.iter().filter(|&&p| p > 1e-6).count(),
     );
     let runs = (2_000_000 / expected.micros.max(1)).clamp(2, 50);
     let started = (cpu_ticks(), std::time::Instant::now());
@@ -279,6 +296,29 @@ fn band(c: &mut Criterion) {
     }
 }
 
+/// Issue 25's speed criterion: the probe plan over both families × 30 speeds, without
+/// and with β estimated on 5 values (|Φ| 60 and 300), after the same passive
+/// observation, with the same request; the only difference is β in the belief.
+fn beta(c: &mut Criterion) {
+    let two = planner(2);
+    for (name, beta) in [
+        ("two_families_x30", false),
+        ("two_families_x30_x5_beta", true),
+    ] {
+        let config = common::two_families_config(beta);
+        let (belief, state) = after_passive_observation(&config, planner_state());
+        bench_case(
+            c,
+            &format!("probe_plan/{name}/after_passive/2_threads"),
+            &two,
+            &config,
+            &belief,
+            &state,
+            &probe(),
+        );
+    }
+}
+
 fn joint(c: &mut Criterion) {
     let config = config(true);
     let (belief, state) = after_passive_observation(&config, planner_state());
@@ -298,7 +338,7 @@ criterion_group!(benches, reference);
 criterion_group! {
     name = additions;
     config = Criterion::default().sample_size(20);
-    targets = models, band
+    targets = models, band, beta
 }
 criterion_group! {
     name = slow;

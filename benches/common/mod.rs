@@ -108,6 +108,38 @@ pub fn session_config(
 /// code; 1…36 m/s with `idm`, which needs v0 > 0), times 30 time gaps 0.5…3 s if
 /// `joint`, of one model or several.
 pub fn belief_config(models: &[wire::HumanModelName], joint: bool) -> Arc<SessionConfig> {
+    belief_config_with(models, joint, None)
+}
+
+/// The two families, `features` then `idm`, of the benches that set a belief over
+/// both beside one without β or with it.
+pub const TWO_FAMILIES: [wire::HumanModelName; 2] =
+    [wire::HumanModelName::Features, wire::HumanModelName::Idm];
+
+/// The β axis of issue 25's speed criterion: 5 rationalities 0.1…10, log-spaced.
+pub fn rationality_grid() -> wire::ParameterGrid {
+    wire::ParameterGrid {
+        name: wire::ParameterName::Rationality,
+        min: 0.1,
+        max: 10.0,
+        count: 5,
+        scale: wire::GridScale::Log,
+    }
+}
+
+/// Both families over 30 desired velocities 1…36 m/s (|Φ| 60), times
+/// [`rationality_grid`] if `beta` (|Φ| 300): the pair whose only difference is β
+/// in the belief.
+pub fn two_families_config(beta: bool) -> Arc<SessionConfig> {
+    belief_config_with(&TWO_FAMILIES, false, beta.then(rationality_grid))
+}
+
+/// [`belief_config`] with `extra` as the last axis.
+pub fn belief_config_with(
+    models: &[wire::HumanModelName],
+    joint: bool,
+    extra: Option<wire::ParameterGrid>,
+) -> Arc<SessionConfig> {
     let grid = |name, min, max| wire::ParameterGrid {
         name,
         min,
@@ -124,6 +156,7 @@ pub fn belief_config(models: &[wire::HumanModelName], joint: bool) -> Arc<Sessio
     if joint {
         parameters.push(grid(wire::ParameterName::TimeGap, 0.5, 3.0));
     }
+    parameters.extend(extra);
     let model = match models {
         [one] => wire::HumanModels::One(*one),
         several => wire::HumanModels::Several(several.to_vec()),
