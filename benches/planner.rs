@@ -298,7 +298,8 @@ fn band(c: &mut Criterion) {
 
 /// Issue 25's speed criterion: the probe plan over both families × 30 speeds, without
 /// and with β estimated on 5 values (|Φ| 60 and 300), after the same passive
-/// observation, with the same request; the only difference is β in the belief.
+/// observation, with the same request; the only difference is β in the belief. The
+/// same pair from the uniform prior, where β has not been learned yet.
 fn beta(c: &mut Criterion) {
     let two = planner(2);
     for (name, beta) in [
@@ -314,6 +315,16 @@ fn beta(c: &mut Criterion) {
             &config,
             &belief,
             &state,
+            &probe(),
+        );
+        // From the uniform prior β stays uncertain: every hypothesis carries mass.
+        bench_case(
+            c,
+            &format!("probe_plan/{name}/uniform_prior/2_threads"),
+            &two,
+            &config,
+            &config.prior,
+            &planner_state(),
             &probe(),
         );
     }
