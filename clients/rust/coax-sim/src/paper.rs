@@ -193,7 +193,12 @@ impl Default for PaperConfig {
                 ..wire::RobotConfig::default()
             },
             background: wire::BackgroundConfig::default(),
-            belief: wire::BeliefConfig::default(),
+            // The paper's recursion, which the paper job reproduces; the server's
+            // default tempers the evidence (docs/model.md §4.6).
+            belief: wire::BeliefConfig {
+                evidence: wire::EvidenceCounting::Independent,
+                ..wire::BeliefConfig::default()
+            },
         };
         // The `following` weight sets how far above its own speed a human that keeps
         // a gap is read to want to drive: 50 (the server's default is 100, tuned

@@ -112,8 +112,8 @@ pub fn base_experiment(scenario: Scenario) -> Experiment {
 
 /// The session of a study run: the paper job's session for `scenario`, with the
 /// robot assuming `models` and keeping to the speed `band` (the server refuses plans
-/// that leave it). The
-/// estimated parameter, β = 1, the weights of `features` and the fixed IDM fields
+/// that leave it) and the server's default belief settings (tempered evidence,
+/// where the paper job asks for the paper's recursion). The estimated parameter, β = 1, the weights of `features` and the fixed IDM fields
 /// of `idm` (the paper's human, `coax::model::IdmParams::PAPER`) stay the paper
 /// job's. So does the grid, except that scenario 1's drops its point v0 = 0, which
 /// the `idm` model cannot hold: 29 values 36/29·k m/s, k = 1…29 (1.24…36), for every
@@ -128,6 +128,8 @@ pub fn session_config(
     nuisance: &[String],
 ) -> Result<(wire::SessionConfig, Vec<Estimated>), String> {
     let mut config = base_experiment(scenario).session;
+    // The belief a user gets (the paper job asks for the paper's recursion).
+    config.belief = wire::BeliefConfig::default();
     if scenario == Scenario::Velocity {
         let p = &mut config.parameters[0];
         let step = (p.max - p.min) / (p.count - 1) as f64;
