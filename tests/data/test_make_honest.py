@@ -94,11 +94,14 @@ def test_fit_examples_by_hand():
 
 
 def test_evidence_example_by_hand():
-    e = mh.evidence([0.5, 0.4, -0.2])
-    rho = (0.5 * 0.4 + 0.4 * -0.2 + 9) / (0.25 + 0.16 + 10)
-    assert e["correlation"] == pytest.approx(rho)
-    assert e["weight"] == pytest.approx((1 - rho) / (1 + rho))
-    assert mh.evidence([]) == pytest.approx({"correlation": 0.9, "weight": 0.1 / 1.9})
+    # docs/model.md §4.6: 21 residuals of 1 make two batches with S = 20, V = 1.
+    e = mh.evidence([1.0] * 21)
+    tau = (2 * 20 + 10) / (2 * 1 + 10)
+    assert e["weight"] == pytest.approx(1 / tau) == pytest.approx(0.24)
+    assert e["correlation"] == pytest.approx((tau - 1) / (tau + 1))
+    # Before the first batch, τ̂ = 1 whatever the residuals.
+    assert mh.evidence([0.5, 0.4, -0.2]) == pytest.approx({"correlation": 0.0, "weight": 1.0})
+    assert mh.evidence([]) == pytest.approx({"correlation": 0.0, "weight": 1.0})
 
 
 def test_sessions_show_the_out_of_grid_action_and_eta_one_when_independent():
