@@ -132,3 +132,27 @@ def test_a_band_no_plan_can_keep_is_counted_and_the_robot_holds_inside_it(base_u
     assert {r.command for r in run.records if r.mode == "probe"} == {"infeasible"}
     assert summary["final_models"] == pytest.approx({"features": 1.0}, abs=1e-12)
     assert summary["final_map_model"] == "features"
+
+
+def test_a_krauss_human_runs_and_the_run_reports_its_interval_and_fit(base_url, tmp_path):
+    # 6 s: the interval and the fit test (p-value from 10 residuals on) of every step.
+    args = ["scenario1", "--server", base_url, "--out", str(tmp_path), "--duration", "6",
+            "--car-follow-model", "krauss", "--evidence", "independent"]
+    if require_plan():
+        args.append("--require-plan")
+    assert main(args) == 0
+    summary = json.loads((tmp_path / "scenario1.json").read_text())
+    assert summary["config"]["human"]["car_follow_model"] == "Krauss"
+    assert summary["config"]["evidence"] == "independent"
+    with (tmp_path / "scenario1.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    for row in rows:
+        lo, hi = float(row["ci_lower"]), float(row["ci_upper"])
+        assert 0.0 <= lo < hi <= 36.0 + 36.0 / 29  # whole cells of the 0…36 grid
+        assert row["fit_flagged"] in ("True", "False")
+        assert float(row["evidence_weight"]) == 1.0  # independent: η = 1
+    assert all(row["fit_p_value"] != "" for row in rows[10:])
+    h = summary["final_honesty"]
+    assert h["interval"] == [float(rows[-1]["ci_lower"]), float(rows[-1]["ci_upper"])]
+    assert h["covered"] == (h["interval"][0] <= TRUTH <= h["interval"][1])
+    assert summary["fit_flagged_ever"] == any(row["fit_flagged"] == "True" for row in rows)

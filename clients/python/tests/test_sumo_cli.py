@@ -132,3 +132,39 @@ def test_api_key_has_help_and_is_left_out_of_the_recorded_command():
     assert "COAX_API_KEY" in (parse().subparser._option_string_actions["--api-key"].help or "")
     words = _command_words(["scenario1", "--api-key", "s3cret", "--api-key=s3cret", "--humans", "2"])
     assert "s3cret" not in " ".join(words) and "--api-key KEY" in words
+
+
+# -- the SUMO human's car-following model, the session's evidence counting ----
+
+
+def test_the_human_is_sumos_idm_unless_car_follow_model_names_another_of_sumos_models():
+    assert config_from_args(parse()).human.car_follow_model == "IDM"
+    for given, name in (("Krauss", "Krauss"), ("eidm", "EIDM"), ("W99", "W99"), ("acc", "ACC"),
+                        ("kraussorig1", "KraussOrig1"), ("CC", "CC")):
+        c = config_from_args(parse("--car-follow-model", given))
+        assert c.human.car_follow_model == name
+        assert c.background.car_follow_model == "IDM"  # the background stays SUMO's IDM
+
+
+@pytest.mark.parametrize("value, message", [
+    ("Kraus", "unknown SUMO car-following model 'Kraus': choose from IDM, IDMM, EIDM, Krauss"),
+    ("", "unknown SUMO car-following model ''"),
+    ("Rail", "Rail is not supported: SUMO's Rail model needs the Euler update"),
+])
+def test_a_car_follow_model_sumo_does_not_have_or_this_driver_cannot_run_is_a_usage_error(value, message, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(BASE + ["--car-follow-model", value])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --car-follow-model" in err and message in err, err
+
+
+def test_evidence_becomes_the_sessions_belief_evidence_and_is_left_to_the_server_by_default():
+    assert "belief" not in session_config()
+    assert session_config("--evidence", "independent")["belief"] == {"evidence": "independent"}
+    assert session_config("--evidence", "tempered", "--mixing", "0.01")["belief"] == {
+        "evidence": "tempered", "mixing": 0.01}
+    assert session_config("--mixing", "0.01")["belief"] == {"mixing": 0.01}
+    with pytest.raises(SystemExit) as e:
+        parse("--evidence", "batch")
+    assert e.value.code == 2

@@ -23,7 +23,7 @@ from typing import List, Optional, Tuple
 
 from ..client import API_KEY_ENV, Client
 from ..errors import ApiError, CoaxError
-from .network import IdmType, Layout
+from .network import CAR_FOLLOW_MODELS, UNSUPPORTED, IdmType, Layout
 from .scenario1 import Scenario1, Scenario1Config, ScenarioFailed
 
 
@@ -53,6 +53,19 @@ def parse_models(text: str) -> List[str]:
     if len(set(names)) != len(names):
         raise argparse.ArgumentTypeError(f"a model is listed twice in {text!r}")
     return names
+
+
+def parse_car_follow_model(text: str) -> str:
+    """``--car-follow-model NAME``: one of SUMO's models, any letter case, as SUMO spells it."""
+    by_lower = {m.lower(): m for m in CAR_FOLLOW_MODELS}
+    name = by_lower.get(text.strip().lower())
+    if name is None:
+        raise argparse.ArgumentTypeError(
+            f"unknown SUMO car-following model {text!r}: choose from "
+            f"{', '.join(m for m in CAR_FOLLOW_MODELS if m not in UNSUPPORTED)}")
+    if name in UNSUPPORTED:
+        raise argparse.ArgumentTypeError(f"{name} is not supported: {UNSUPPORTED[name]}")
+    return name
 
 
 def parse_speed_band(text: str) -> Tuple[float, Optional[float]]:
@@ -115,7 +128,11 @@ def _parser() -> argparse.ArgumentParser:
                      help="with --humans: runs at once, each in its own worker process (libsumo is one "
                           "simulation per process)")
     g = s.add_argument_group("the SUMO human (the truth)")
-    g.add_argument("--true-desired-speed", type=float, default=25.0, help="the human's IDM v0 (vType maxSpeed), m/s")
+    g.add_argument("--car-follow-model", type=parse_car_follow_model, default="IDM", metavar="NAME",
+                   help="the human's SUMO car-following model (vType carFollowModel): "
+                        + ", ".join(m for m in CAR_FOLLOW_MODELS if m not in UNSUPPORTED) + " (not Rail); accel, decel, tau, minGap, maxSpeed and sigma "
+                        "go to every model, delta only to IDM, IDMM and EIDM")
+    g.add_argument("--true-desired-speed", type=float, default=25.0, help="the human's desired speed (vType maxSpeed), m/s")
     g.add_argument("--human-accel", type=float, default=0.73, help="IDM a_max (vType accel), m/s²")
     g.add_argument("--human-decel", type=float, default=1.67, help="IDM b (vType decel), m/s²")
     g.add_argument("--human-tau", type=float, default=1.5, help="IDM time gap T (vType tau), s")
@@ -157,6 +174,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="several families, e.g. features,idm: the session's human.model list, whose "
                              "posterior is reported per step; default: --human-model alone")
     m.add_argument("--mixing", type=float, default=0.0, help="belief mixing ε")
+    m.add_argument("--evidence", choices=["tempered", "independent"],
+                   help="the session's belief.evidence (docs/model.md §4.6); default: the server's")
     m.add_argument("--grid-min", type=float, default=0.0, help="desired-velocity grid minimum, m/s (idm: > 0)")
     m.add_argument("--grid-max", type=float, default=36.0, help="desired-velocity grid maximum, m/s")
     m.add_argument("--grid-count", type=int, default=30, help="desired-velocity grid points")
@@ -172,7 +191,7 @@ def config_from_args(a: argparse.Namespace) -> Scenario1Config:
         human=IdmType(accel=a.human_accel, decel=a.human_decel, tau=a.human_tau, min_gap=a.human_min_gap,
                       delta=a.human_delta, max_speed=a.true_desired_speed, sigma=a.human_sigma,
                       lc_speed_gain=a.human_lc_speed_gain, lc_keep_right=a.human_lc_keep_right,
-                      lc_assertive=a.human_lc_assertive),
+                      lc_assertive=a.human_lc_assertive, car_follow_model=a.car_follow_model),
         background=IdmType(max_speed=a.background_desired_speed, sigma=a.background_sigma),
         layout=Layout(human_v=a.human_v, headway=a.headway, robot_v=a.cruise_speed,
                       background_count=a.background_count, background_v=a.background_speed,
@@ -190,6 +209,7 @@ def config_from_args(a: argparse.Namespace) -> Scenario1Config:
         human_model=a.human_model,
         models=a.models,
         mixing=a.mixing,
+        evidence=a.evidence,
         robot_speed=a.robot_speed,
         grid_min=a.grid_min,
         grid_max=a.grid_max,
@@ -240,6 +260,7 @@ def run_scenario1(url: str, config: Scenario1Config, out: Path, api_key: Optiona
     brief = {k: summary[k] for k in (
         "approach", "steps", "truth_desired_velocity", "final_map", "final_mean", "final_entropy",
         "models", "final_models", "final_map_model",
+        "final_honesty", "fit_flagged_ever", "fit_flagged_first_t",
         "decision_t", "human_lane_changes", "human_speed_before_influence", "human_speed_last_10s",
         "robot_speed_band", "robot_speed_min", "robot_speed_max",
         "collisions", "plan_available", "plan_calls", "plan_fallback_steps", "plan_infeasible",

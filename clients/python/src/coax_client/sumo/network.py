@@ -34,9 +34,31 @@ def sumo_binary(name: str) -> str:
     return str(path)
 
 
+#: SUMO's car-following models (``carFollowModel``), as SUMO spells them.
+CAR_FOLLOW_MODELS = (
+    "IDM", "IDMM", "EIDM", "Krauss", "KraussOrig1", "KraussPS", "KraussX", "SmartSK", "Daniel1",
+    "PWagner2009", "BKerner", "Wiedemann", "W99", "ACC", "CACC", "Rail", "CC",
+)
+
+#: The models that read IDM's acceleration exponent ``delta``.
+IDM_FAMILY = ("IDM", "IDMM", "EIDM")
+
+#: Models this driver cannot run, and why (SUMO refuses them with its settings here).
+UNSUPPORTED = {
+    "Rail": "SUMO's Rail model needs the Euler update; the driver steps ballistically "
+            "(--step-method.ballistic, docs/model.md §2.3)",
+}
+
+#: Lanes of the road (SUMO's CC model needs the count as ``lanesCount``).
+ROAD_LANES = 2
+
+
 @dataclass
 class IdmType:
-    """A SUMO vType with ``carFollowModel="IDM"`` (the scenario's IDM drivers)."""
+    """A SUMO vType: the scenario's drivers, IDM unless ``car_follow_model`` names
+    another of SUMO's models. ``accel``, ``decel``, ``emergencyDecel``, ``tau``,
+    ``minGap``, ``maxSpeed`` and ``sigma`` go to every model; ``delta`` only to the
+    IDM family (:data:`IDM_FAMILY`), the one place a vType is written."""
 
     accel: float = 0.73
     decel: float = 1.67
@@ -50,12 +72,24 @@ class IdmType:
     lc_speed_gain: float = 1.0
     lc_keep_right: float = 1.0
     lc_assertive: float = 1.0
+    car_follow_model: str = "IDM"
+
+    def __post_init__(self) -> None:
+        if self.car_follow_model not in CAR_FOLLOW_MODELS:
+            raise ValueError(f"unknown SUMO car-following model {self.car_follow_model!r}: "
+                             f"choose from {', '.join(CAR_FOLLOW_MODELS)}")
+        if self.car_follow_model in UNSUPPORTED:
+            raise ValueError(UNSUPPORTED[self.car_follow_model])
 
     def xml(self, type_id: str, color: str) -> str:
+        model = self.car_follow_model
+        extra = f'delta="{self.delta}" ' if model in IDM_FAMILY else ""
+        if model == "CC":
+            extra += f'lanesCount="{ROAD_LANES}" '
         return (
-            f'  <vType id="{type_id}" vClass="passenger" carFollowModel="IDM" accel="{self.accel}" '
-            f'decel="{self.decel}" emergencyDecel="{self.emergency_decel}" tau="{self.tau}" '
-            f'minGap="{self.min_gap}" delta="{self.delta}" maxSpeed="{self.max_speed}" '
+            f'  <vType id="{type_id}" vClass="passenger" carFollowModel="{model}" '
+            f'accel="{self.accel}" decel="{self.decel}" emergencyDecel="{self.emergency_decel}" '
+            f'tau="{self.tau}" minGap="{self.min_gap}" {extra}maxSpeed="{self.max_speed}" '
             f'speedFactor="1" speedDev="0" sigma="{self.sigma}" length="{self.length}" '
             f'laneChangeModel="LC2013" lcSpeedGain="{self.lc_speed_gain}" '
             f'lcKeepRight="{self.lc_keep_right}" lcAssertive="{self.lc_assertive}" color="{color}"/>\n'
@@ -129,7 +163,7 @@ def write_scenario(
     # its vType's maxSpeed (speedFactor 1, speedDev 0).
     edges.write_text(
         "<edges>\n"
-        '  <edge id="road" from="start" to="end" numLanes="2" speed="60"/>\n'
+        f'  <edge id="road" from="start" to="end" numLanes="{ROAD_LANES}" speed="60"/>\n'
         "</edges>\n"
     )
     subprocess.run(

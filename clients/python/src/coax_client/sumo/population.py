@@ -1,6 +1,7 @@
 """``scenario1 --humans N``: a paired population study of scenario 1 in SUMO.
 
-N SUMO humans with drawn IDM parameters each meet the robot twice, once per policy:
+N SUMO humans with drawn parameters (of the command line's ``--car-follow-model``,
+IDM by default) each meet the robot twice, once per policy:
 
 - ``active``: the driver's schedule (5 s hold / 5 s probe plans, ``--approach active``);
 - ``passive``: the robot holds its cruise speed, never probes (``--approach passive``).
@@ -17,7 +18,7 @@ SHA-256 of ``"coax-sumo-population:<seed>:<i>"``, so human i is the same whateve
 N, the policies or ``--jobs``:
 
 =============  ==============  ===========================================
-draw           range           SUMO vType attribute (``carFollowModel="IDM"``)
+draw           range           SUMO vType attribute (any ``carFollowModel``)
 =============  ==============  ===========================================
 v0             U(20, 32) m/s   ``maxSpeed`` (speedFactor 1, speedDev 0, lane limit 60 m/s)
 T (time gap)   U(1, 2) s       ``tau``
@@ -32,7 +33,12 @@ numbers.
 
 **Outputs**: ``population.json`` (setup, draws, per-run results, ``summary``
 per policy and metric as ``{mean, ci95, n}``, ``paired`` ``active − passive``) and
-``population.md`` (the tables). Both are the same bytes for the same seed and flags,
+``population.md`` (the tables). Each run records, at the decision and at its end, the
+credible interval of desired_velocity, whether it covers v0 and its width, the fit
+test (flagged, p-value; ``fit_flagged_by``: at some step up to the decision) and the
+evidence weight η; "covered or flagged" is the interval covering v0 at the decision
+or the fit test having flagged the human by then. ``population.json`` and
+``population.md`` are the same bytes for the same seed and flags,
 except ``population.json``'s ``timing`` (wall clock, plan latencies).
 
 **Parallel runs**: libsumo is one simulation per process, so ``jobs > 1`` runs
@@ -58,7 +64,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 from ..client import Client
 from ..errors import CoaxError
 from . import stats
-from .scenario1 import Scenario1, Scenario1Config, ScenarioFailed, jsonable
+from .scenario1 import Scenario1, Scenario1Config, ScenarioFailed, honesty_at, jsonable
 
 log = logging.getLogger("coax_client.sumo")
 
@@ -73,6 +79,18 @@ METRICS: List[Tuple[str, str, str]] = [
     ("abs_error_mean_at_decision", "m", "|mean − truth| at decision (m/s)"),
     ("entropy_at_decision", "m", "entropy at decision (nats)"),
     # model_<family>_at_decision rows go here when the session holds several families.
+    # Honesty (docs/model.md §4.4–4.6): the credible interval of desired_velocity, the
+    # fit test, the evidence weight η.
+    ("covered_at_decision", "p", "interval covers v0 at decision"),
+    ("width_at_decision", "m", "interval width at decision (m/s)"),
+    ("fit_flagged_at_decision", "p", "fit flagged at decision"),
+    ("fit_flagged_by_decision", "p", "fit flagged at some step up to the decision"),
+    ("covered_or_flagged", "p", "covered at decision or flagged up to it"),
+    ("fit_p_at_decision", "m", "fit p-value at decision"),
+    ("evidence_weight_at_decision", "m", "evidence weight η at decision"),
+    ("covered_end", "p", "interval covers v0 at the end"),
+    ("width_end", "m", "interval width at the end (m/s)"),
+    ("fit_flagged_ever", "p", "fit flagged at some step of the run"),
     ("merged", "p", "human changed lanes"),
     ("merge_time_s", "m", "lane change time (s), runs with one"),
     ("merged_before_decision", "p", "human changed lanes before the decision"),
@@ -165,6 +183,8 @@ def measure(run: Scenario1, summary: Dict[str, Any], human: Human, policy: str,
             "entropy": at.entropy,
             "models": dict(at.models),
             "map_model": at.map_model,
+            **honesty_at(at, truth),
+            "fit_flagged_by": any(x.fit_flagged for x in r[:n]),
         }
     return {
         "human": human.index,
@@ -184,6 +204,8 @@ def measure(run: Scenario1, summary: Dict[str, Any], human: Human, policy: str,
         "final_map": summary["final_map"],
         "final_entropy": summary["final_entropy"],
         "final_models": summary["final_models"],
+        "end": honesty_at(r[-1], truth) if r else None,
+        "fit_flagged_ever": any(x.fit_flagged for x in r),
         "steps": summary["steps"],
         "plan_available": summary["plan_available"],
         "plan_calls": summary["plan_calls"],
@@ -255,7 +277,22 @@ def metrics(r: Dict[str, Any], models: Sequence[str]) -> List[Tuple[str, str, fl
     def num(x: Any) -> float:
         return nan if x is None else float(x)
 
+    # Honesty keys are absent from runs recorded before them: NaN, skipped.
+    at = d or {}
+    end = r.get("end") or {}
+    cov = at.get("covered")
+    by = at.get("fit_flagged_by")
     values = {
+        "covered_at_decision": num(cov),
+        "width_at_decision": num(at.get("width")),
+        "fit_flagged_at_decision": num(at.get("fit_flagged")),
+        "fit_flagged_by_decision": num(by),
+        "covered_or_flagged": nan if cov is None or by is None else float(cov or by),
+        "fit_p_at_decision": num(at.get("fit_p_value")),
+        "evidence_weight_at_decision": num(at.get("evidence_weight")),
+        "covered_end": num(end.get("covered")),
+        "width_end": num(end.get("width")),
+        "fit_flagged_ever": num(r.get("fit_flagged_ever")),
         "decision_correct": nan if d is None else float(d["correct"]),
         "influenced": nan if d is None else float(d["influence"]),
         "decision_time_s": d["t"] if d is not None and d["influence"] else nan,
@@ -333,6 +370,14 @@ def cell(i: stats.Interval, humans: int, digits: int = 2) -> str:
     return s
 
 
+def _interval_cell(d: Dict[str, Any]) -> str:
+    """``[lo, hi] ✓`` (covers v0) or ``✗``; ``–`` without an interval."""
+    i = d.get("interval")
+    if not i:
+        return "–"
+    return f"[{i[0]:.2f}, {i[1]:.2f}] " + ("✓" if d.get("covered") else "✗")
+
+
 def _esc(text: str) -> str:
     return text.replace("|", "\\|")
 
@@ -344,10 +389,12 @@ def markdown(study: Dict[str, Any], summary, paired) -> str:
     lines = [
         "# SUMO scenario 1: population study", "",
         f"`{study['command']}`", "",
-        f"{n} SUMO IDM humans (seed {study['seed']}; v0 ~ U(20, 32) m/s → maxSpeed, T ~ U(1, 2) s → tau, "
+        f"{n} SUMO {study.get('car_follow_model', 'IDM')} humans (carFollowModel; seed {study['seed']}; "
+        f"v0 ~ U(20, 32) m/s → maxSpeed, T ~ U(1, 2) s → tau, "
         f"a ~ U(0.6, 1.2) m/s² → accel, b ~ U(1.2, 2.0) m/s² → decel), each run under both policies "
         f"({', '.join(study['policies'])}); {study['duration_s']:g} s per run; models {','.join(models)}, "
-        f"desired-velocity grid {g['min']:g}…{g['max']:g} m/s in {g['count']}.", "",
+        f"desired-velocity grid {g['min']:g}…{g['max']:g} m/s in {g['count']}; belief.evidence "
+        f"{study.get('evidence') or 'the server default'}.", "",
         f"Decision rule: {study['rule']}.", "",
         "Means with 95 % CIs (Student t for means, Wilson for proportions); \"(n k)\" where fewer than all "
         "humans have the value.", "",
@@ -369,7 +416,8 @@ def markdown(study: Dict[str, Any], summary, paired) -> str:
             lines.append(f"| {_esc(label)} | " + " | ".join(cells) + " |")
     lines += ["", "## Per human", "",
               "| human | v0 | T | a | b | " + " | ".join(
-                  f"{p}: decision, MAP at decision, lane change (s)" for p in study["policies"]) + " |",
+                  f"{p}: decision, MAP, interval at decision, fit, lane change (s)"
+                  for p in study["policies"]) + " |",
               "|---|---|---|---|---|" + "---|" * len(study["policies"])]
     by = {(r["human"], r["policy"]): r for r in study["runs"]}
     for h in study["population"]:
@@ -382,7 +430,8 @@ def markdown(study: Dict[str, Any], summary, paired) -> str:
                 continue
             what = ("influence" if d["influence"] else "none") + (" ✓" if d["correct"] else " ✗")
             lc = "–" if r["merge_time_s"] is None else f"{r['merge_time_s']:.1f}"
-            cells.append(f"{what}, {d['map']:.2f}, {lc}")
+            cells.append(f"{what}, {d['map']:.2f}, {_interval_cell(d)}, "
+                         f"{'flagged' if d.get('fit_flagged_by') else 'ok'}, {lc}")
         lines.append(f"| {h['index']} | {h['v0']:.2f} | {h['time_gap']:.2f} | {h['a_max']:.2f} | {h['b']:.2f} | "
                      + " | ".join(cells) + " |")
     failed = sum(1 for r in study["runs"] if r["failure"])
@@ -409,11 +458,13 @@ def study(base: Scenario1Config, seed: int, humans: int, url: str, jobs: int, ou
         "humans": humans,
         "policies": list(POLICIES),
         "models": models,
+        "car_follow_model": base.human.car_follow_model,
+        "evidence": base.evidence,
         "duration_s": base.duration,
         "cutoff": base.cutoff,
         "grid": {"min": base.grid_min, "max": base.grid_max, "count": base.grid_count},
         "rule": rule(base),
-        "mapping": {"v0": "vType maxSpeed (speedFactor 1, speedDev 0, lane limit 60 m/s)",
+        "mapping": {"car_follow_model": "vType carFollowModel", "v0": "vType maxSpeed (speedFactor 1, speedDev 0, lane limit 60 m/s)",
                     "time_gap": "vType tau", "a_max": "vType accel", "b": "vType decel"},
         "population": [asdict(h) for h in people],
         "runs": runs,

@@ -30,6 +30,12 @@ answering), the robot falls back to holding its speed (the cruise speed while
 probing, the block speed while influencing) and says so loudly; ``require_plan``
 makes that an error.
 
+Every step also records the estimate's credible interval of ``desired_velocity``
+(docs/model.md §4.4), its model-fit test (§4.5: flagged, p-value) and its evidence
+weight η (§4.6); the summary says whether the last interval covers the truth and
+whether the fit test ever flagged the human. The human's SUMO model is IDM unless
+``human.car_follow_model`` names another of SUMO's.
+
 The session may hold several human-model families (``models``, e.g.
 ``["features", "idm"]``: docs/model.md §1.4); every step records the estimate's
 ``models`` (each family's posterior mass) and ``map_model``. ``robot_speed``
@@ -108,6 +114,8 @@ class Scenario1Config:
     # Several families (sent as the list human.model); None: the one human_model.
     models: Optional[List[str]] = None
     mixing: float = 0.0
+    # The session's belief.evidence ("tempered" or "independent"); None: the server's.
+    evidence: Optional[str] = None
     # The session's robot.speed band (min, max), m/s; max None: no upper bound.
     # None: the server's default (min 0, no max).
     robot_speed: Optional[Tuple[float, Optional[float]]] = None
@@ -143,12 +151,57 @@ class StepRecord:
     jsd_step: float
     truth: float
     map_model: str = ""
+    # The estimate's credible interval of desired_velocity (NaN: a server without one),
+    # its fit test (flagged; p-value, NaN before there is one) and evidence weight η.
+    ci_lower: float = math.nan
+    ci_upper: float = math.nan
+    fit_flagged: bool = False
+    fit_p_value: float = math.nan
+    evidence_weight: float = math.nan
     # Each family's posterior mass (the estimate's `models`); CSV columns p_<family>.
     models: Dict[str, float] = field(default_factory=dict)
 
 
 class ScenarioFailed(RuntimeError):
     pass
+
+
+def honesty_of(estimate) -> Dict[str, Any]:
+    """The estimate's interval of desired_velocity, fit test and evidence weight as
+    StepRecord fields; NaN (flagged False) where the server sends none."""
+    interval = estimate.interval("desired_velocity")
+    fit = estimate.fit or {}
+    evidence = estimate.evidence or {}
+
+    def num(x: Any) -> float:
+        return math.nan if x is None else float(x)
+
+    return {
+        "ci_lower": math.nan if interval is None else interval[0],
+        "ci_upper": math.nan if interval is None else interval[1],
+        "fit_flagged": bool(fit.get("flagged", False)),
+        "fit_p_value": num(fit.get("p_value")),
+        "evidence_weight": num(evidence.get("weight")),
+    }
+
+
+def covered(lower: float, upper: float, truth: float) -> Optional[bool]:
+    """Whether [lower, upper] holds the truth (docs/model.md §4.4); None without an interval."""
+    if math.isnan(lower) or math.isnan(upper):
+        return None
+    return lower <= truth <= upper
+
+
+def honesty_at(rec: "StepRecord", truth: float) -> Dict[str, Any]:
+    """What the run reports of one step's estimate: interval, coverage, width, fit, η."""
+    return {
+        "interval": None if math.isnan(rec.ci_lower) else [rec.ci_lower, rec.ci_upper],
+        "covered": covered(rec.ci_lower, rec.ci_upper, truth),
+        "width": None if math.isnan(rec.ci_lower) else rec.ci_upper - rec.ci_lower,
+        "fit_flagged": rec.fit_flagged,
+        "fit_p_value": None if math.isnan(rec.fit_p_value) else rec.fit_p_value,
+        "evidence_weight": None if math.isnan(rec.evidence_weight) else rec.evidence_weight,
+    }
 
 
 def _sumo_module(use_traci: bool):
@@ -197,7 +250,8 @@ class Scenario1:
             parameters=[self.grid],
             human=HumanConfig(rationality=c.rationality, model=list(c.models) if c.models else c.human_model),
             robot=band,
-            belief=None if c.mixing == 0 else BeliefConfig(mixing=c.mixing),
+            belief=None if c.mixing == 0 and c.evidence is None else BeliefConfig(
+                mixing=None if c.mixing == 0 else c.mixing, evidence=c.evidence),
         )
 
     def _models_of(self, estimate) -> Tuple[Dict[str, float], str]:
@@ -457,6 +511,7 @@ class Scenario1:
                     human_lane=human.lane, human_leader=leader, human_gap=gap,
                     map=map_v, mean=mean_v, entropy=answer.entropy, jsd_step=answer.jsd_step,
                     truth=c.human.max_speed, map_model=map_model, models=models,
+                    **honesty_of(answer.estimate),
                 )
             )
 
@@ -496,6 +551,11 @@ class Scenario1:
             "models": c.model_names(),
             "final_models": dict(last.models) if last else None,
             "final_map_model": last.map_model if last else None,
+            # The last estimate's interval, coverage, fit and η; whether any step's fit
+            # test flagged the human.
+            "final_honesty": honesty_at(last, truth) if last else None,
+            "fit_flagged_ever": any(x.fit_flagged for x in r),
+            "fit_flagged_first_t": next((x.t for x in r if x.fit_flagged), None),
             "initial_abs_error_mean": abs(sum(self.grid.values()) / len(self.grid.values()) - truth),
             "final_abs_error_mean": abs(last.mean - truth) if last else None,
             "final_abs_error_map": abs(last.map - truth) if last else None,
