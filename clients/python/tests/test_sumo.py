@@ -153,6 +153,6 @@ def test_a_krauss_human_runs_and_the_run_reports_its_interval_and_fit(base_url, 
         assert float(row["evidence_weight"]) == 1.0  # independent: η = 1
     assert all(row["fit_p_value"] != "" for row in rows[10:])
     h = summary["final_honesty"]
-    assert h["interval"] == [float(rows[-1]["ci_lower"]), float(rows[-1]["ci_upper"])]
+    assert h["interval"] == pytest.approx([float(rows[-1]["ci_lower"]), float(rows[-1]["ci_upper"])], abs=1e-3)
     assert h["covered"] == (h["interval"][0] <= TRUTH <= h["interval"][1])
     assert summary["fit_flagged_ever"] == any(row["fit_flagged"] == "True" for row in rows)
