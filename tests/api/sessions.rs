@@ -27,7 +27,7 @@ async fn creating_a_session_answers_201_with_the_effective_config_and_a_uniform_
     assert_eq!(c["background"]["v0"], 25.0);
     assert_eq!(
         c["belief"],
-        json!({"prior": "uniform", "mixing": 0.0, "evidence": "independent",
+        json!({"prior": "uniform", "mixing": 0.0, "evidence": "tempered",
                "level": 0.9, "fit_window": 50, "fit_alarm": 0.01})
     );
     assert_eq!(
