@@ -7,6 +7,8 @@ use std::process::Command;
 
 use coax_sim::paper::PaperConfig;
 use coax_sim::scenario::ScenarioConfig;
+use coax_sim::study::session::{self, Model};
+use coax_sim::study::{policy, Scenario};
 
 fn docs() -> Vec<(String, String)> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -19,7 +21,8 @@ fn docs() -> Vec<(String, String)> {
         .collect()
 }
 
-/// Every `--set KEY=VALUE` in the docs (placeholders like `key.path=value` skipped).
+/// Every `--set KEY=VALUE` in the docs (placeholders like `key.path=value` or
+/// `KEY=VALUE` skipped).
 fn documented_sets() -> Vec<(String, String)> {
     let mut out = Vec::new();
     for (file, text) in docs() {
@@ -28,7 +31,8 @@ fn documented_sets() -> Vec<(String, String)> {
             .filter(|t| !t.is_empty())
             .collect();
         for w in tokens.windows(2) {
-            if w[0] == "--set" && w[1].contains('=') && !w[1].starts_with("key.path") {
+            let placeholder = w[1].starts_with("key.path") || w[1].starts_with("KEY=");
+            if w[0] == "--set" && w[1].contains('=') && !placeholder {
                 let set = w[1].trim_end_matches([')', ',', '.', ';']).to_string();
                 out.push((file.clone(), set));
             }
@@ -43,15 +47,28 @@ fn every_documented_set_example_applies() {
     assert!(sets.len() >= 4, "too few examples found: {sets:?}");
     for (file, set) in sets {
         let first = set.split('.').next().unwrap_or("");
+        let set = std::slice::from_ref(&set);
         let result = if PaperConfig::NAMES.contains(&first) {
-            PaperConfig::load(None, std::slice::from_ref(&set)).map(|_| ())
-        } else {
-            ScenarioConfig::scenario1()
-                .with_overrides(std::slice::from_ref(&set))
+            PaperConfig::load(None, set)
                 .map(|_| ())
-                .map_err(Into::into)
+                .map_err(|e| e.to_string())
+        } else {
+            // A world's `--set` (`config`, `world`) or a study's (a field of every
+            // run's session config): whichever takes it.
+            let band = policy::band(Scenario::Velocity);
+            let (config, _) = session::session_config(Scenario::Velocity, &[Model::Idm], band, &[])
+                .expect("the study's session");
+            ScenarioConfig::scenario1()
+                .with_overrides(set)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+                .or_else(|world| {
+                    session::with_overrides(config, set)
+                        .map(|_| ())
+                        .map_err(|study| format!("{world}; as a study's: {study}"))
+                })
         };
-        assert!(result.is_ok(), "{file}: --set {set}: {:?}", result.err());
+        assert!(result.is_ok(), "{file}: --set {set:?}: {:?}", result.err());
     }
 }
 
