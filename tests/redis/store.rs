@@ -535,8 +535,14 @@ async fn the_listing_reads_each_sessions_summary_not_its_belief() {
     );
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_session_written_before_the_summary_field_lists_as_before() {
+/// A Redis server, its store, a session of tenant a observed once (step 3), and a
+/// connection to look at what it wrote.
+async fn a_session_observed_once() -> (
+    RedisServer,
+    Arc<dyn SessionStore>,
+    coax::server::SessionId,
+    redis::aio::MultiplexedConnection,
+) {
     let redis = RedisServer::start();
     let s = store(&redis, Duration::from_secs(60), 100);
     let id = s.create(record_of("team-a")).await.expect("created");
@@ -546,11 +552,17 @@ async fn a_session_written_before_the_summary_field_lists_as_before() {
     .await
     .expect("store")
     .expect("observed");
-    let mut conn = redis::Client::open(redis.url())
+    let conn = redis::Client::open(redis.url())
         .expect("client")
         .get_multiplexed_async_connection()
         .await
         .expect("connection");
+    (redis, s, id, conn)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_session_written_before_the_summary_field_lists_as_before() {
+    let (redis, s, id, mut conn) = a_session_observed_once().await;
     // The previous version wrote no `h`.
     let removed: u64 = redis::cmd("HDEL")
         .arg(format!("coax:session:{id}"))
@@ -584,21 +596,8 @@ async fn a_session_written_before_the_summary_field_lists_as_before() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_session_of_format_3_without_the_summary_lists_and_loads() {
-    let redis = RedisServer::start();
-    let s = store(&redis, Duration::from_secs(60), 100);
-    let id = s.create(record_of("team-a")).await.expect("created");
-    s.update(id, |r| {
-        r.session.observe(&[model_observation(3, 1)]).map(|_| ())
-    })
-    .await
-    .expect("store")
-    .expect("observed");
+    let (_redis, s, id, mut conn) = a_session_observed_once().await;
     let before = s.get(id).await.expect("live");
-    let mut conn = redis::Client::open(redis.url())
-        .expect("client")
-        .get_multiplexed_async_connection()
-        .await
-        .expect("connection");
     let key = format!("coax:session:{id}");
     let (head, state): (Vec<u8>, Vec<u8>) = redis::cmd("HMGET")
         .arg(&key)
