@@ -7,7 +7,6 @@ use coax::server::EmbeddedServer;
 use coax_client::Client;
 use coax_sim::command::RobotCommand;
 use coax_sim::controller::{from_fn, HoldSpeed, RobotController};
-use coax_sim::delayed_driver::DelayedDriver;
 use coax_sim::scenario::HUMAN_ID;
 use coax_sim::study::policy::Policy;
 use coax_sim::study::population::Kind;
@@ -224,7 +223,7 @@ fn a_robot_left_fast_by_its_gathering_does_not_change_lanes_into_a_slower_car() 
 }
 
 /// A `wrong-family` human drives by its delayed law, not its IDM: step k's
-/// acceleration is a [`DelayedDriver`]'s, fed the same states, plus ε_k.
+/// acceleration is a `DelayedDriver`'s, fed the same states, plus ε_k.
 #[test]
 fn a_wrong_family_human_drives_by_its_delayed_law() {
     let plan = StudyPlan::new(StudyConfig {
@@ -236,16 +235,9 @@ fn a_wrong_family_human_drives_by_its_delayed_law() {
     let delay = human.reaction_delay_s.expect("a delayed driver");
     let (e, mut world) = plan.prepare(human).unwrap();
     let idm = e.world.human.idm;
-    let mut law = DelayedDriver::new(
-        human.v0,
-        human.time_gap,
-        idm.min_gap,
-        human.a_max,
-        human.b,
-        idm.b_max,
-        delay,
-        world.dt(),
-    );
+    let mut law = human
+        .delayed_driver(&idm, world.dt())
+        .expect("a delayed driver");
     assert!(law.delay_steps >= 3, "τ = {delay} s");
     let mut robot = HoldSpeed::new(20.0);
     let mut differs_from_idm = false;

@@ -32,7 +32,6 @@ use serde::Serialize;
 use tokio::runtime::Handle;
 
 use crate::coax_robot::CoaxRobot;
-use crate::delayed_driver::DelayedDriver;
 use crate::paper::{Experiment, RunRecord};
 use crate::run::run_with;
 use crate::world::World;
@@ -193,18 +192,8 @@ impl StudyPlan {
         e.world.robot.headway = human.start_headway;
         let mut world = e.world.build()?;
         world.set_human_noise(human.noise.clone());
-        if let Some(delay) = human.reaction_delay_s {
-            let idm = &e.world.human.idm;
-            world.set_human_driver(DelayedDriver::new(
-                human.v0,
-                human.time_gap,
-                idm.min_gap,
-                human.a_max,
-                human.b,
-                idm.b_max,
-                delay,
-                world.dt(),
-            ));
+        if let Some(driver) = human.delayed_driver(&e.world.human.idm, world.dt()) {
+            world.set_human_driver(driver);
         }
         Ok((e, world))
     }

@@ -61,6 +61,8 @@ use rand_core::{RngCore, SeedableRng};
 use serde::Serialize;
 
 use super::Scenario;
+use crate::delayed_driver::DelayedDriver;
+use crate::idm::IdmParams;
 
 /// What a stream is used for (module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -162,6 +164,25 @@ pub struct Human {
     /// ε_k per step, m/s² (not written: it is re-derived from the seed).
     #[serde(skip)]
     pub noise: Vec<f64>,
+}
+
+impl Human {
+    /// The `delayed` driver's law (none for an `idm` driver): this human's v0, T, a
+    /// and b, the world's s0 and b_max (`idm`), at the world's step `dt`.
+    pub fn delayed_driver(&self, idm: &IdmParams, dt: f64) -> Option<DelayedDriver> {
+        self.reaction_delay_s.map(|delay| {
+            DelayedDriver::new(
+                self.v0,
+                self.time_gap,
+                idm.min_gap,
+                self.a_max,
+                self.b,
+                idm.b_max,
+                delay,
+                dt,
+            )
+        })
+    }
 }
 
 /// Human `index` of a `kind` population of the study seeded `seed` (module docs);

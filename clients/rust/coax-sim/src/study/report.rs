@@ -487,6 +487,19 @@ pub fn markdown(s: &Study, command: &str) -> String {
     );
     md.push_str("Means with 95 % CIs (t for means, Wilson for proportions), pooled over the seeds (paired per seed and human); \"(n k)\" where fewer than all N have the value.\n\n");
     let policies: Vec<&str> = s.policies.iter().map(|p| p.name()).collect();
+    // A row's cells: `metric` per policy, pooled.
+    let per_policy = |metric: &str| -> String {
+        let cells: Vec<String> = policies
+            .iter()
+            .map(|p| {
+                s.summary
+                    .get(*p)
+                    .and_then(|m| m.get(metric))
+                    .map_or("–".into(), |i| cell(i, 2, n))
+            })
+            .collect();
+        cells.join(" | ")
+    };
     let header = |md: &mut String, first: &str, cols: &[String]| {
         let _ = writeln!(md, "| {first} | {} |", cols.join(" | "));
         let _ = writeln!(md, "|---|{}", "---|".repeat(cols.len()));
@@ -498,16 +511,7 @@ pub fn markdown(s: &Study, command: &str) -> String {
         &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>(),
     );
     for (key, label) in shown(s.scenario) {
-        let cells: Vec<String> = policies
-            .iter()
-            .map(|p| {
-                s.summary
-                    .get(*p)
-                    .and_then(|m| m.get(key))
-                    .map_or("–".into(), |i| cell(i, 2, n))
-            })
-            .collect();
-        let _ = writeln!(md, "| {} | {} |", escape(label), cells.join(" | "));
+        let _ = writeln!(md, "| {} | {} |", escape(label), per_policy(key));
     }
     // One row per (metric, label): the paired differences active − X of every X.
     let paired = |md: &mut String, title: &str, first: &str, rows: &[(String, String)]| {
@@ -553,17 +557,11 @@ pub fn markdown(s: &Study, command: &str) -> String {
             &policies.iter().map(|p| p.to_string()).collect::<Vec<_>>(),
         );
         for key in &keys {
-            let metric = format!("{metric}_at_{key}");
-            let cells: Vec<String> = policies
-                .iter()
-                .map(|p| {
-                    s.summary
-                        .get(*p)
-                        .and_then(|m| m.get(&metric))
-                        .map_or("–".into(), |i| cell(i, 2, n))
-                })
-                .collect();
-            let _ = writeln!(md, "| {key} | {} |", cells.join(" | "));
+            let _ = writeln!(
+                md,
+                "| {key} | {} |",
+                per_policy(&format!("{metric}_at_{key}"))
+            );
         }
     };
     over_time(&mut md, "|MAP − truth| over time", "abs_error_map");
@@ -649,16 +647,7 @@ pub fn markdown(s: &Study, command: &str) -> String {
                 "interval width",
             ),
         ] {
-            let cells: Vec<String> = policies
-                .iter()
-                .map(|p| {
-                    s.summary
-                        .get(*p)
-                        .and_then(|m| m.get(&metric))
-                        .map_or("–".into(), |i| cell(i, 2, n))
-                })
-                .collect();
-            let _ = writeln!(md, "| {label} | {} |", cells.join(" | "));
+            let _ = writeln!(md, "| {label} | {} |", per_policy(&metric));
         }
     }
     if s.seeds.len() > 1 {
