@@ -82,21 +82,8 @@ async fn sigterm_ends_the_server_within_seconds_while_plans_run() {
     );
     let base = format!("http://127.0.0.1:{port}");
     let client = reqwest::Client::new();
-    let up = Instant::now() + Duration::from_secs(20);
-    while client.get(format!("{base}/healthz")).send().await.is_err() {
-        assert!(Instant::now() < up, "coax did not come up");
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
-    let created: Value = client
-        .post(format!("{base}/v1/sessions"))
-        .json(&joint())
-        .send()
-        .await
-        .expect("create")
-        .json()
-        .await
-        .expect("json");
-    let id = created["id"].as_str().expect("id").to_string();
+    crate::end_to_end::wait_up(&client, &base).await;
+    let id = crate::end_to_end::create_session(&client, &base, &joint()).await;
     let plans: Vec<_> = (0..3)
         .map(|_| {
             let request = client

@@ -24,6 +24,32 @@ impl Drop for Server {
     }
 }
 
+/// Waits (up to 20 s) until the server at `base` answers `/healthz` with a success.
+pub(crate) async fn wait_up(client: &reqwest::Client, base: &str) {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        match client.get(format!("{base}/healthz")).send().await {
+            Ok(r) if r.status().is_success() => return,
+            _ if Instant::now() < deadline => tokio::time::sleep(Duration::from_millis(50)).await,
+            other => panic!("coax did not come up: {other:?}"),
+        }
+    }
+}
+
+/// Creates a session of `config` on the server at `base`; its id.
+pub(crate) async fn create_session(client: &reqwest::Client, base: &str, config: &Value) -> String {
+    let created: Value = client
+        .post(format!("{base}/v1/sessions"))
+        .json(config)
+        .send()
+        .await
+        .expect("create")
+        .json()
+        .await
+        .expect("json");
+    created["id"].as_str().expect("id").to_string()
+}
+
 fn sigterm(child: &Child) {
     let status = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
@@ -46,14 +72,7 @@ async fn the_binary_serves_create_observe_get_and_stops_on_sigterm() {
     );
     let base = format!("http://127.0.0.1:{port}");
     let client = reqwest::Client::new();
-    let deadline = Instant::now() + Duration::from_secs(20);
-    loop {
-        match client.get(format!("{base}/healthz")).send().await {
-            Ok(r) if r.status().is_success() => break,
-            _ if Instant::now() < deadline => tokio::time::sleep(Duration::from_millis(50)).await,
-            other => panic!("coax did not come up: {other:?}"),
-        }
-    }
+    wait_up(&client, &base).await;
 
     let created = client
         .post(format!("{base}/v1/sessions"))

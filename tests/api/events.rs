@@ -628,21 +628,9 @@ async fn a_stream_whose_reader_stops_reading_holds_one_event_and_is_closed_when_
     let pid = server.0.id();
     let base = format!("http://127.0.0.1:{port}");
     let client = reqwest::Client::new();
-    let up = std::time::Instant::now() + Duration::from_secs(20);
-    while client.get(format!("{base}/healthz")).send().await.is_err() {
-        assert!(std::time::Instant::now() < up, "coax did not come up");
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
-    let created: Value = client
-        .post(format!("{base}/v1/sessions"))
-        .json(&crate::shutdown::large_config())
-        .send()
-        .await
-        .expect("create")
-        .json()
-        .await
-        .expect("json");
-    let id = created["id"].as_str().expect("id").to_string();
+    crate::end_to_end::wait_up(&client, &base).await;
+    let id =
+        crate::end_to_end::create_session(&client, &base, &crate::shutdown::large_config()).await;
     // Streams whose readers never read (plain sockets, default buffers).
     let n = 40;
     let mut streams = Vec::new();

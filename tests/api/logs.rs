@@ -3,23 +3,11 @@
 
 use std::io::Read;
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-use crate::end_to_end::{free_port, Server, COAX};
+use crate::end_to_end::{free_port, wait_up, Server, COAX};
 use crate::helpers::{config, keys_file};
-
-async fn wait_up(client: &reqwest::Client, base: &str) {
-    let deadline = Instant::now() + Duration::from_secs(20);
-    loop {
-        match client.get(format!("{base}/healthz")).send().await {
-            Ok(r) if r.status().is_success() => return,
-            _ if Instant::now() < deadline => tokio::time::sleep(Duration::from_millis(50)).await,
-            other => panic!("coax did not come up: {other:?}"),
-        }
-    }
-}
 
 /// Starts the binary with `format`, sends a create and a 404 with request ids,
 /// stops it and returns its stderr (stdout must stay empty).

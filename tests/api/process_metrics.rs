@@ -45,11 +45,7 @@ async fn metrics_carry_cpu_memory_open_files_and_threads_of_the_process() {
     );
     let base = format!("http://127.0.0.1:{port}");
     let client = reqwest::Client::new();
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while client.get(format!("{base}/healthz")).send().await.is_err() {
-        assert!(Instant::now() < deadline, "coax did not come up");
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
+    crate::end_to_end::wait_up(&client, &base).await;
     let text = scrape(&client, &base).await;
     for line in [
         "# TYPE process_cpu_seconds_total counter",

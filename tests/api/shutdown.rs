@@ -146,21 +146,8 @@ async fn sigterm_ends_the_server_within_the_shutdown_timeout_while_streams_are_s
     );
     let base = format!("http://127.0.0.1:{port}");
     let client = reqwest::Client::new();
-    let up = std::time::Instant::now() + Duration::from_secs(20);
-    while client.get(format!("{base}/healthz")).send().await.is_err() {
-        assert!(std::time::Instant::now() < up, "coax did not come up");
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
-    let created: Value = client
-        .post(format!("{base}/v1/sessions"))
-        .json(&large_config())
-        .send()
-        .await
-        .expect("create")
-        .json()
-        .await
-        .expect("json");
-    let id = created["id"].as_str().expect("id").to_string();
+    crate::end_to_end::wait_up(&client, &base).await;
+    let id = crate::end_to_end::create_session(&client, &base, &large_config()).await;
     let addr = format!("127.0.0.1:{port}").parse().expect("address");
     let streams = stalled_streams(addr, &id, 20).await;
     tokio::time::sleep(Duration::from_millis(300)).await;
