@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Instructions per belief update (examples/belief_instructions.rs under valgrind's
-# callgrind): each case run with N and 2N updates, the difference divided by N, so
+# Instructions per belief update and per whole `Session::observe` (the update plus the
+# predictive residual, evidence and fingerprint; examples/belief_instructions.rs under
+# valgrind's callgrind): each case run with N and 2N updates, the difference divided by N, so
 # that start-up and set-up cancel. Needs valgrind (Debian: `apt-get install valgrind`).
 #
-#   benches/belief_instructions.sh [N]      # N = 500 by default; ≈ 2 minutes
+#   benches/belief_instructions.sh [N]      # N = 500 by default; ≈ 4 minutes
 set -euo pipefail
 cd "$(dirname "$0")/.."
 n=${1:-500}
@@ -13,12 +14,18 @@ count() {
     valgrind --tool=callgrind --callgrind-out-file=/dev/null "$bin" "$@" 2>&1 \
         | awk '/Collected :/ {print $NF}'
 }
-echo "| model | |Φ| | instructions per update |"
-echo "| --- | ---: | ---: |"
+per() {
+    local one two
+    one=$(count "$@" "$n" ${mode:+"$mode"})
+    two=$(count "$@" $((2 * n)) ${mode:+"$mode"})
+    echo $(( (two - one) / n ))
+}
+echo "| model | |Φ| | instructions per update | per \`Session::observe\` |"
+echo "| --- | ---: | ---: | ---: |"
 for model in features idm; do
     for phi in 30 900; do
-        one=$(count "$model" "$phi" "$n")
-        two=$(count "$model" "$phi" $((2 * n)))
-        echo "| \`$model\` | $phi | $(( (two - one) / n )) |"
+        update=$(mode='' per "$model" "$phi")
+        observe=$(mode=observe per "$model" "$phi")
+        echo "| \`$model\` | $phi | $update | $observe |"
     done
 done

@@ -4,20 +4,31 @@
 //! the host's load does not change; `benches/belief_instructions.sh` runs it twice
 //! under callgrind and divides the difference by the number of updates.
 //!
+//! With a fourth argument `observe`, each iteration is the whole `Session::observe`
+//! of that observation on a fresh copy of the session (the bench's `observe` case:
+//! step rule, fingerprint, the predictive residual, likelihoods, update, evidence,
+//! `jsd_step`), the model's work behind one `POST …/observations`.
+//!
 //! ```text
 //! cargo run --release --example belief_instructions -- features 900 1000
+//! cargo run --release --example belief_instructions -- idm 900 1000 observe
 //! ```
 
 #[path = "../benches/common/mod.rs"]
 mod common;
 
+use std::sync::Arc;
+
+use coax::model::Session;
 use coax::wire::HumanModelName;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let usage = "usage: belief_instructions features|idm 30|900 UPDATES";
-    let [model, phi, n] = &args[..] else {
-        panic!("{usage}");
+    let usage = "usage: belief_instructions features|idm 30|900 UPDATES [observe]";
+    let (model, phi, n, observe) = match &args[..] {
+        [model, phi, n] => (model, phi, n, false),
+        [model, phi, n, mode] if mode == "observe" => (model, phi, n, true),
+        _ => panic!("{usage}"),
     };
     let model = match model.as_str() {
         "features" => HumanModelName::Features,
@@ -35,6 +46,20 @@ fn main() {
     let o = common::belief_observation(1);
     let mut log_lik = Vec::with_capacity(hypotheses.len());
     let mut check = 0.0;
+    if observe {
+        let session = Session::new(Arc::clone(&cfg));
+        for _ in 0..n {
+            let mut s = session.clone();
+            s.observe(std::slice::from_ref(&o))
+                .expect("an observation the hypotheses allow");
+            check += s.belief().probs()[0];
+        }
+        println!(
+            "{n} observations of {} hypotheses, Σ b[0] = {check:e}",
+            hypotheses.len()
+        );
+        return;
+    }
     for _ in 0..n {
         let mut belief = cfg.prior.clone();
         common::likelihoods_and_update(&cfg, &hypotheses, &o, &mut log_lik, &mut belief);

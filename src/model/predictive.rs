@@ -3,7 +3,7 @@
 //! evidence weight are built on.
 
 use super::human::{HumanModel, HumanParams, ResponseContext};
-use crate::numerics::log_sum_exp_reference;
+use crate::numerics::{exp_taylor_3e16, shifted_sum_exp_in_place};
 
 /// How many strata of the belief's mass stand for it in the predictive.
 pub const STRATA: usize = 64;
@@ -27,13 +27,14 @@ pub fn probability_integral_transform(
     probs: &[f64],
     u: f64,
 ) -> f64 {
-    let n = model.actions.len();
+    // The shares depend on u and U^H alone: computed once, not once per stratum.
+    let shares = cell_shares(model, u);
     let total: f64 = probs.iter().sum();
     let mut pit = 0.0;
     let mut cumulative = 0.0;
     let mut h = 0;
     let mut stratum = 0;
-    let mut row = vec![0.0; n];
+    let mut row = vec![0.0; shares.len()];
     while stratum < STRATA && h < probs.len() {
         cumulative += probs[h];
         let mut count = 0usize;
@@ -42,7 +43,7 @@ pub fn probability_integral_transform(
             stratum += 1;
         }
         if count > 0 {
-            pit += count as f64 * hypothesis_cdf(model, ctx, &hypotheses[h], u, &mut row);
+            pit += count as f64 * hypothesis_cdf(model, ctx, &hypotheses[h], &shares, &mut row);
         }
         h += 1;
     }
@@ -51,7 +52,7 @@ pub fn probability_integral_transform(
     if stratum < STRATA {
         if let Some(last) = probs.iter().rposition(|&p| p > 0.0) {
             let rest = (STRATA - stratum) as f64;
-            pit += rest * hypothesis_cdf(model, ctx, &hypotheses[last], u, &mut row);
+            pit += rest * hypothesis_cdf(model, ctx, &hypotheses[last], &shares, &mut row);
         }
     }
     (pit / STRATA as f64).clamp(0.0, 1.0)
@@ -72,33 +73,38 @@ pub fn is_out_of_grid(model: &HumanModel, u: f64) -> bool {
     !(lo..=hi).contains(&u)
 }
 
-/// `F_φ(u)` of one hypothesis; `row` has length |U^H|.
+/// Per action ũ_k of U^H, the share of its cell at or below `u`:
+/// `clamp((u − lo_k)/(hi_k − lo_k), 0, 1)`.
+fn cell_shares(model: &HumanModel, u: f64) -> Vec<f64> {
+    let grid = &model.actions;
+    (0..grid.len())
+        .map(|k| {
+            let (lo, hi) = grid.cell(k, f64::NEG_INFINITY);
+            if u >= hi {
+                1.0
+            } else if u <= lo {
+                0.0
+            } else {
+                (u - lo) / (hi - lo)
+            }
+        })
+        .collect()
+}
+
+/// `F_φ(u) = Σ_k share_k·e_k / Σ_k e_k` of one hypothesis, `e_k = exp(β·r_φ(ũ_k) − m)`
+/// shifted by the largest term (the same softmax as §3.3's `exp(β·r − LSE)`, with
+/// each term's exponential taken once); `row` has length |U^H|.
 fn hypothesis_cdf(
     model: &HumanModel,
     ctx: &ResponseContext,
     p: &HumanParams,
-    u: f64,
+    shares: &[f64],
     row: &mut [f64],
 ) -> f64 {
-    let grid = &model.actions;
     model.rewards_on_grid(ctx, p, row);
-    let beta = p.rationality;
-    let lse = log_sum_exp_reference(row, beta);
-    let mut cdf = 0.0;
-    for (k, &r) in row.iter().enumerate() {
-        let (lo, hi) = grid.cell(k, f64::NEG_INFINITY);
-        let share = if u >= hi {
-            1.0
-        } else if u <= lo {
-            0.0
-        } else {
-            (u - lo) / (hi - lo)
-        };
-        if share > 0.0 {
-            cdf += share * (beta * r - lse).exp();
-        }
-    }
-    cdf
+    let (_, total) = shifted_sum_exp_in_place(row, p.rationality, exp_taylor_3e16);
+    let below: f64 = shares.iter().zip(row.iter()).map(|(s, e)| s * e).sum();
+    below / total
 }
 
 #[cfg(test)]
@@ -154,8 +160,30 @@ mod tests {
     fn a_point_mass_belief_gives_its_hypothesis_own_cdf() {
         let (model, ctx, hyps) = setup();
         let mut row = vec![0.0; 25];
-        let own = hypothesis_cdf(&model, &ctx, &hyps[1], 0.1, &mut row);
+        let own = hypothesis_cdf(&model, &ctx, &hyps[1], &cell_shares(&model, 0.1), &mut row);
         let pit = probability_integral_transform(&model, &ctx, &hyps, &[0.0, 1.0, 0.0], 0.1);
         assert!((pit - own).abs() < 1e-15);
+    }
+
+    #[test]
+    fn each_hypothesis_cdf_is_the_definition_with_libm() {
+        // F_φ(u) = Σ_k exp(β·r_k − LSE)·share_k, summed in order with libm's exp.
+        let (model, ctx, hyps) = setup();
+        let mut row = vec![0.0; model.actions.len()];
+        for p in &hyps {
+            for u in [-2.0, -0.37, 0.0, 0.31, 1.9] {
+                let shares = cell_shares(&model, u);
+                model.rewards_on_grid(&ctx, p, &mut row);
+                let beta = p.rationality;
+                let lse = crate::numerics::log_sum_exp_reference(&row, beta);
+                let defined: f64 = row
+                    .iter()
+                    .zip(&shares)
+                    .map(|(r, s)| s * (beta * r - lse).exp())
+                    .sum();
+                let fast = hypothesis_cdf(&model, &ctx, p, &shares, &mut row);
+                assert!((fast - defined).abs() < 1e-14, "{fast} against {defined}");
+            }
+        }
     }
 }
