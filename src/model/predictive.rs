@@ -2,6 +2,7 @@
 //! action falls in it (`docs/model.md` §4.5): the residual the model-fit test and the
 //! evidence weight are built on.
 
+use super::action_table::ActionTable;
 use super::human::{HumanModel, HumanParams, ResponseContext};
 use crate::numerics::{exp_taylor_3e16, shifted_sum_exp_in_place};
 
@@ -27,8 +28,11 @@ pub fn probability_integral_transform(
     probs: &[f64],
     u: f64,
 ) -> f64 {
-    // The shares depend on u and U^H alone: computed once, not once per stratum.
+    // The shares depend on u and U^H alone, the table on (s, u_R): both computed once,
+    // not once per stratum; the table's rows are bit for bit `rewards_on_grid`'s.
     let shares = cell_shares(model, u);
+    let mut table = ActionTable::default();
+    table.fill(model, ctx);
     let total: f64 = probs.iter().sum();
     let mut pit = 0.0;
     let mut cumulative = 0.0;
@@ -43,7 +47,8 @@ pub fn probability_integral_transform(
             stratum += 1;
         }
         if count > 0 {
-            pit += count as f64 * hypothesis_cdf(model, ctx, &hypotheses[h], &shares, &mut row);
+            pit += count as f64
+                * hypothesis_cdf(&table, model, ctx, &hypotheses[h], &shares, &mut row);
         }
         h += 1;
     }
@@ -52,7 +57,7 @@ pub fn probability_integral_transform(
     if stratum < STRATA {
         if let Some(last) = probs.iter().rposition(|&p| p > 0.0) {
             let rest = (STRATA - stratum) as f64;
-            pit += rest * hypothesis_cdf(model, ctx, &hypotheses[last], &shares, &mut row);
+            pit += rest * hypothesis_cdf(&table, model, ctx, &hypotheses[last], &shares, &mut row);
         }
     }
     (pit / STRATA as f64).clamp(0.0, 1.0)
@@ -93,15 +98,17 @@ fn cell_shares(model: &HumanModel, u: f64) -> Vec<f64> {
 
 /// `F_φ(u) = Σ_k share_k·e_k / Σ_k e_k` of one hypothesis, `e_k = exp(β·r_φ(ũ_k) − m)`
 /// shifted by the largest term (the same softmax as §3.3's `exp(β·r − LSE)`, with
-/// each term's exponential taken once); `row` has length |U^H|.
+/// each term's exponential taken once), its rewards from `table` (filled for `ctx`);
+/// `row` has length |U^H|.
 fn hypothesis_cdf(
+    table: &ActionTable,
     model: &HumanModel,
     ctx: &ResponseContext,
     p: &HumanParams,
     shares: &[f64],
     row: &mut [f64],
 ) -> f64 {
-    model.rewards_on_grid(ctx, p, row);
+    table.rewards(model, ctx, p, row);
     let (_, total) = shifted_sum_exp_in_place(row, p.rationality, exp_taylor_3e16);
     let below: f64 = shares.iter().zip(row.iter()).map(|(s, e)| s * e).sum();
     below / total
@@ -160,7 +167,10 @@ mod tests {
     fn a_point_mass_belief_gives_its_hypothesis_own_cdf() {
         let (model, ctx, hyps) = setup();
         let mut row = vec![0.0; 25];
-        let own = hypothesis_cdf(&model, &ctx, &hyps[1], &cell_shares(&model, 0.1), &mut row);
+        let mut table = ActionTable::default();
+        table.fill(&model, &ctx);
+        let shares = cell_shares(&model, 0.1);
+        let own = hypothesis_cdf(&table, &model, &ctx, &hyps[1], &shares, &mut row);
         let pit = probability_integral_transform(&model, &ctx, &hyps, &[0.0, 1.0, 0.0], 0.1);
         assert!((pit - own).abs() < 1e-15);
     }
@@ -170,7 +180,13 @@ mod tests {
         // F_φ(u) = Σ_k exp(β·r_k − LSE)·share_k, summed in order with libm's exp.
         let (model, ctx, hyps) = setup();
         let mut row = vec![0.0; model.actions.len()];
-        for p in &hyps {
+        let mut table = ActionTable::default();
+        table.fill(&model, &ctx);
+        let every_family = ModelFamily::ALL
+            .iter()
+            .flat_map(|&family| hyps.iter().map(move |h| HumanParams { family, ..*h }));
+        for p in every_family {
+            let p = &p;
             for u in [-2.0, -0.37, 0.0, 0.31, 1.9] {
                 let shares = cell_shares(&model, u);
                 model.rewards_on_grid(&ctx, p, &mut row);
@@ -181,7 +197,7 @@ mod tests {
                     .zip(&shares)
                     .map(|(r, s)| s * (beta * r - lse).exp())
                     .sum();
-                let fast = hypothesis_cdf(&model, &ctx, p, &shares, &mut row);
+                let fast = hypothesis_cdf(&table, &model, &ctx, p, &shares, &mut row);
                 assert!((fast - defined).abs() < 1e-14, "{fast} against {defined}");
             }
         }
