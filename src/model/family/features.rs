@@ -12,7 +12,7 @@ use crate::model::action_table::{gap_floor, ActionTable};
 use crate::model::dynamics::ballistic;
 use crate::model::human::{FeatureWeights, HumanModel, HumanParams, ResponseContext};
 use crate::model::hypothesis::Param;
-use crate::model::likelihood::{Job, LikelihoodScratch};
+use crate::model::likelihood::{FactoredRows, Job, LikelihoodScratch, Peaks};
 use crate::numerics::{
     dot_in_lanes, exp_shifted_by_max, exp_signed, exp_taylor_3e16, geometric_dot, ln_in_place,
     log_sum_exp_in_place, GaussianOnGrid,
@@ -75,7 +75,8 @@ impl Family for Features {
             }
             _ => {
                 for (l, p) in out.iter_mut().zip(job.hypotheses) {
-                    *l = beta * observed.reward(w, p) - log_sum_exp(w, p, scratch, beta);
+                    *l = beta * observed.reward(w, p)
+                        - log_sum_exp(&scratch.table, w, p, &mut scratch.rewards, beta);
                 }
             }
         }
@@ -189,13 +190,14 @@ fn rewards_less_leader_cost(
 /// `log Σ_k exp(β·r_φ(ũ_k))` of one `features` hypothesis, term by term.
 #[inline(always)]
 fn log_sum_exp(
+    table: &ActionTable,
     w: &FeatureWeights,
     p: &HumanParams,
-    scratch: &mut LikelihoodScratch,
+    rewards: &mut [f64],
     beta: f64,
 ) -> f64 {
-    table_rewards(&scratch.table, w, p, &mut scratch.rewards);
-    log_sum_exp_in_place(&mut scratch.rewards, beta, exp_taylor_3e16)
+    table_rewards(table, w, p, rewards);
+    log_sum_exp_in_place(rewards, beta, exp_taylor_3e16)
 }
 
 /// How a `features` hypothesis set factors: Φ = speeds × leaders, row-major either
@@ -299,6 +301,12 @@ impl Factoring {
 /// and V lies past either end of the next speeds (most V of a grid: v' spans a few
 /// tenths of a m/s), `A_V[k] = q^k·G_k` from that end, so the sum is
 /// `Σ_k q^k·(G_k·B_L[k])` with `G·B_L` formed once per leader: no speed row is written.
+///
+/// The steps: the leader rows ([`Kernel::leader_rows`]); the speed rows' Gaussian, if
+/// they are one ([`Kernel::gaussian`]), and then the leader rows shaped by it and each
+/// speed's peak ([`Kernel::shaped_leader_rows`], [`Kernel::speed_peaks`]); per speed,
+/// the sums against every leader ([`Kernel::sums_from_end`] or [`Kernel::sums_by_dot`]);
+/// the logarithms ([`Kernel::finish`]).
 #[inline(always)]
 fn factored(
     job: &Job<'_>,
@@ -308,142 +316,245 @@ fn factored(
     scratch: &mut LikelihoodScratch,
     out: &mut [f64],
 ) {
-    // Below ln 1e-250 the sum is recomputed: terms lost to underflow are < 1e-307
-    // each, so above it they change the sum by less than 1e-50 relative.
-    const LN_TRUSTED_SUM: f64 = -575.6;
-    let beta = job.beta;
-    let n = scratch.table.actions().len();
-    let mut row = std::mem::take(&mut scratch.speed_rows);
-    let mut leader_rows = std::mem::take(&mut scratch.leader_rows);
-    let mut shaped = std::mem::take(&mut scratch.shaped_leader_rows);
-    let mut leader_offsets = std::mem::take(&mut scratch.leader_offsets);
-    let mut shape = std::mem::take(&mut scratch.shape);
-    let mut offsets = std::mem::take(&mut scratch.offsets);
-    let mut peak_at = std::mem::take(&mut scratch.peak_at);
-    let mut peak_d = std::mem::take(&mut scratch.peak_d);
-    let mut peak_q = std::mem::take(&mut scratch.peak_q);
-    let speed_term = |v: f64, p: &HumanParams| {
-        let dv = v - p.desired_velocity;
-        beta * (-w.speed * dv * dv)
-    };
+    let LikelihoodScratch {
+        table,
+        rewards,
+        rows,
+        shape,
+        peaks,
+        offsets,
+        ..
+    } = scratch;
+    let k = Kernel::new(job, w, f, observed, table);
+    k.leader_rows(rewards, rows);
+    let gaussian = k.gaussian(shape);
+    // A geometric sum costs more than a dot product, so the one-sided sums pay only
+    // while a speed row would serve few leaders (measured: V alone gains, 30 × 30
+    // does not).
+    let one_sided = gaussian.as_ref().filter(|_| f.leaders <= 2);
+    rows.shaped_leader.clear();
+    peaks.clear();
+    if let Some(g) = one_sided {
+        k.shaped_leader_rows(g, rows);
+        k.speed_peaks(g, peaks);
+    }
+    // Each hypothesis's sum goes to `out` and its offset to `offsets`; the logarithms
+    // are taken together at the end.
+    offsets.clear();
+    offsets.resize(out.len(), 0.0);
+    let mut sums = Sums { out, offsets };
+    for i in 0..f.speeds {
+        match (peaks.end_half(i, k.n), one_sided) {
+            (Some(half), Some(g)) => {
+                let peak = (peaks.d[i], peaks.q[i]);
+                k.sums_from_end(i, g, half, peak, rows, &mut sums)
+            }
+            _ => k.sums_by_dot(i, gaussian.as_ref(), rows, &mut sums),
+        }
+    }
+    k.finish(out, offsets, rewards);
+}
 
-    leader_rows.clear();
-    leader_offsets.clear();
-    for j in 0..f.leaders {
-        let p = &job.hypotheses[f.hypothesis(0, j)];
-        leader_rewards(&scratch.table, w, p, &mut scratch.rewards);
-        let start = leader_rows.len();
-        leader_rows.extend(scratch.rewards.iter().map(|&b| beta * b));
-        let m = exp_shifted_by_max(&mut leader_rows[start..]);
-        leader_offsets.push(beta * observed.leader_reward(w, p) - m);
+/// What every step of [`factored`] reads: the job, its factoring and the context's
+/// per-action values (`n` actions).
+struct Kernel<'a, 'j> {
+    job: &'a Job<'j>,
+    w: &'a FeatureWeights,
+    f: &'a Factoring,
+    observed: &'a ObservedAction,
+    table: &'a ActionTable,
+    n: usize,
+}
+
+/// Where [`factored`]'s per-hypothesis sums and offsets go.
+struct Sums<'a> {
+    out: &'a mut [f64],
+    offsets: &'a mut [f64],
+}
+
+impl Sums<'_> {
+    #[inline(always)]
+    fn put(&mut self, h: usize, offset: f64, sum: f64) {
+        self.out[h] = sum;
+        self.offsets[h] = offset;
+    }
+}
+
+impl<'a, 'j> Kernel<'a, 'j> {
+    #[inline(always)]
+    fn new(
+        job: &'a Job<'j>,
+        w: &'a FeatureWeights,
+        f: &'a Factoring,
+        observed: &'a ObservedAction,
+        table: &'a ActionTable,
+    ) -> Self {
+        let n = table.actions().len();
+        Self {
+            job,
+            w,
+            f,
+            observed,
+            table,
+            n,
+        }
     }
 
-    // v'(ũ_k) = v + ũ_k·dt is a uniform grid unless the human stops within the step
-    // (ballistic), and then the speed term is a Gaussian on it: no exp per point.
-    let uniform = scratch
-        .table
-        .actions()
-        .first()
-        .is_some_and(|&u0| job.ctx.v + u0 * job.ctx.dt >= 0.0);
-    let gaussian = uniform
-        .then(|| GaussianOnGrid::new(beta * w.speed, scratch.table.next_speeds(), &mut shape))
-        .flatten();
-    // Per leader, G_k·B_L[k] from the low end and G_k·B_L[n−1−k] from the high end.
-    // A geometric sum costs more than a dot product, so this pays only while a
-    // speed row would serve few leaders (measured: V alone gains, 30 × 30 does not).
-    let one_sided = gaussian.as_ref().filter(|_| f.leaders <= 2);
-    shaped.clear();
-    if let Some(g) = one_sided {
-        for b in leader_rows.chunks_exact(n) {
+    /// `β·a_V` at next speed `v` for the speed of `p`.
+    #[inline(always)]
+    fn speed_term(&self, v: f64, p: &HumanParams) -> f64 {
+        let dv = v - p.desired_velocity;
+        self.job.beta * (-self.w.speed * dv * dv)
+    }
+
+    /// Every leader's row `B_L` (exponentiated, shifted by its maximum `m_L`) into
+    /// `rows.leader`, and its `β·b_L(u) − m_L` into `rows.leader_offsets`; `rewards`
+    /// is scratch.
+    #[inline(always)]
+    fn leader_rows(&self, rewards: &mut [f64], rows: &mut FactoredRows) {
+        let beta = self.job.beta;
+        let FactoredRows {
+            leader: rows,
+            leader_offsets: offsets,
+            ..
+        } = rows;
+        rows.clear();
+        offsets.clear();
+        for j in 0..self.f.leaders {
+            let p = &self.job.hypotheses[self.f.hypothesis(0, j)];
+            leader_rewards(self.table, self.w, p, rewards);
+            let start = rows.len();
+            rows.extend(rewards.iter().map(|&b| beta * b));
+            let m = exp_shifted_by_max(&mut rows[start..]);
+            offsets.push(beta * self.observed.leader_reward(self.w, p) - m);
+        }
+    }
+
+    /// The speed rows' Gaussian on the next speeds, when there is one: v'(ũ_k) =
+    /// v + ũ_k·dt is a uniform grid unless the human stops within the step
+    /// (ballistic), and then the speed term is a Gaussian on it, with no exp per point.
+    #[inline(always)]
+    fn gaussian<'s>(&self, shape: &'s mut Vec<f64>) -> Option<GaussianOnGrid<'s>> {
+        let ctx = self.job.ctx;
+        let uniform = self
+            .table
+            .actions()
+            .first()
+            .is_some_and(|&u0| ctx.v + u0 * ctx.dt >= 0.0);
+        let c = self.job.beta * self.w.speed;
+        uniform
+            .then(|| GaussianOnGrid::new(c, self.table.next_speeds(), shape))
+            .flatten()
+    }
+
+    /// Per leader, `G_k·B_L[k]` from the low end and `G_k·B_L[n−1−k]` from the high end.
+    #[inline(always)]
+    fn shaped_leader_rows(&self, g: &GaussianOnGrid<'_>, rows: &mut FactoredRows) {
+        let shaped = &mut rows.shaped_leader;
+        for b in rows.leader.chunks_exact(self.n) {
             shaped.extend(g.shape.iter().zip(b).map(|(g, b)| g * b));
             shaped.extend(g.shape.iter().zip(b.iter().rev()).map(|(g, b)| g * b));
         }
     }
 
-    // Each speed's peak on the grid of v', and for a peak at an end its ratio q toward
-    // the other end, q = exp(∓2c·d·δ) (see `GaussianOnGrid`): the exps in one
-    // vectorised pass rather than one libm call per speed.
-    peak_at.clear();
-    peak_d.clear();
-    peak_q.clear();
-    if let Some(g) = one_sided {
-        for i in 0..f.speeds {
-            let v0 = job.hypotheses[f.hypothesis(i, 0)].desired_velocity;
+    /// Each speed's peak on the grid of v', and for a peak at an end its ratio q toward
+    /// the other end, q = exp(∓2c·d·δ) (see `GaussianOnGrid`): the exps in one
+    /// vectorised pass rather than one libm call per speed.
+    #[inline(always)]
+    fn speed_peaks(&self, g: &GaussianOnGrid<'_>, peaks: &mut Peaks) {
+        for i in 0..self.f.speeds {
+            let v0 = self.job.hypotheses[self.f.hypothesis(i, 0)].desired_velocity;
             let (k, d) = g
-                .nearest(v0, scratch.table.next_speeds())
+                .nearest(v0, self.table.next_speeds())
                 .unwrap_or((usize::MAX, f64::NAN));
-            peak_at.push(k);
-            peak_d.push(d);
             let rate = 2.0 * g.c * d * g.step;
-            peak_q.push(if k == 0 { -rate } else { rate });
+            peaks.push(k, d, if k == 0 { -rate } else { rate });
         }
-        for q in &mut peak_q {
+        for q in peaks.q.iter_mut() {
             *q = exp_signed(*q);
         }
     }
 
-    // Each hypothesis's sum goes to `out` and its offset to `offsets`; the logarithms
-    // are taken together at the end.
-    offsets.clear();
-    offsets.resize(out.len(), 0.0);
-    let mut finish = |h: usize, offset: f64, sum: f64| {
-        out[h] = sum;
-        offsets[h] = offset;
-    };
-    for i in 0..f.speeds {
-        let p = &job.hypotheses[f.hypothesis(i, 0)];
-        let v0 = p.desired_velocity;
-        // Peak at an end: (the half of `shaped` that starts there, q toward the other).
-        let from_end = match peak_at.get(i) {
-            Some(0) => Some(0),
-            Some(&k) if k == n - 1 => Some(n),
-            _ => None,
-        };
-        if let (Some(half), Some(g)) = (from_end, one_sided) {
-            let (d, q) = (peak_d[i], peak_q[i]);
-            let speed_offset = speed_term(observed.v_next, p) - g.c * (-d * d);
-            for j in 0..f.leaders {
-                let gb = &shaped[2 * n * j + half..][..n];
-                let sum = gb[0] + geometric_dot(q, &gb[1..]);
-                finish(f.hypothesis(i, j), speed_offset + leader_offsets[j], sum);
-            }
-            continue;
+    /// Speed `i`'s sums against every leader as geometric sums over the shaped leader
+    /// rows from the end its peak `(d, q)` is at (`half`: 0 the low end, n the high).
+    #[inline(always)]
+    fn sums_from_end(
+        &self,
+        i: usize,
+        g: &GaussianOnGrid<'_>,
+        half: usize,
+        (d, q): (f64, f64),
+        rows: &FactoredRows,
+        sums: &mut Sums<'_>,
+    ) {
+        let (shaped, leader_offsets) = (&rows.shaped_leader, &rows.leader_offsets);
+        let n = self.n;
+        let p = &self.job.hypotheses[self.f.hypothesis(i, 0)];
+        let speed_offset = self.speed_term(self.observed.v_next, p) - g.c * (-d * d);
+        for (j, &leader_offset) in leader_offsets.iter().enumerate() {
+            let gb = &shaped[2 * n * j + half..][..n];
+            let sum = gb[0] + geometric_dot(q, &gb[1..]);
+            sums.put(self.f.hypothesis(i, j), speed_offset + leader_offset, sum);
         }
+    }
+
+    /// Speed `i`'s row `A_V` (from the Gaussian when it fills one, else term by
+    /// term), then its dot product with every leader row.
+    #[inline(always)]
+    fn sums_by_dot(
+        &self,
+        i: usize,
+        gaussian: Option<&GaussianOnGrid<'_>>,
+        rows: &mut FactoredRows,
+        sums: &mut Sums<'_>,
+    ) {
+        let FactoredRows {
+            speed: row,
+            leader: leader_rows,
+            leader_offsets,
+            ..
+        } = rows;
+        let p = &self.job.hypotheses[self.f.hypothesis(i, 0)];
+        let next_speeds = self.table.next_speeds();
         row.clear();
-        row.resize(n, 0.0);
-        let filled = gaussian
-            .as_ref()
-            .and_then(|g| g.fill_row(v0, scratch.table.next_speeds(), &mut row));
+        row.resize(self.n, 0.0);
+        let filled = gaussian.and_then(|g| g.fill_row(p.desired_velocity, next_speeds, row));
         let m = filled.unwrap_or_else(|| {
-            for (a, &v) in row.iter_mut().zip(scratch.table.next_speeds()) {
-                *a = speed_term(v, p);
+            for (a, &v) in row.iter_mut().zip(next_speeds) {
+                *a = self.speed_term(v, p);
             }
-            exp_shifted_by_max(&mut row)
+            exp_shifted_by_max(row)
         });
-        let speed_offset = speed_term(observed.v_next, p) - m;
-        for (j, b) in leader_rows.chunks_exact(n).enumerate() {
-            let sum = dot_in_lanes(&row, b);
-            finish(f.hypothesis(i, j), speed_offset + leader_offsets[j], sum);
+        let speed_offset = self.speed_term(self.observed.v_next, p) - m;
+        for (j, b) in leader_rows.chunks_exact(self.n).enumerate() {
+            let sum = dot_in_lanes(row, b);
+            sums.put(
+                self.f.hypothesis(i, j),
+                speed_offset + leader_offsets[j],
+                sum,
+            );
         }
     }
-    ln_in_place(out);
-    for (h, (l, &offset)) in out.iter_mut().zip(&offsets).enumerate() {
-        *l = if *l >= LN_TRUSTED_SUM {
-            offset - *l
-        } else {
-            let p = &job.hypotheses[h];
-            beta * observed.reward(w, p) - log_sum_exp(w, p, scratch, beta)
-        };
+
+    /// `log p = offset − ln(sum)` for every hypothesis (`out` holds the sums), and term
+    /// by term where the sum is too small to trust; `rewards` is scratch.
+    #[inline(always)]
+    fn finish(&self, out: &mut [f64], offsets: &[f64], rewards: &mut [f64]) {
+        // Below ln 1e-250 the sum is recomputed: terms lost to underflow are < 1e-307
+        // each, so above it they change the sum by less than 1e-50 relative.
+        const LN_TRUSTED_SUM: f64 = -575.6;
+        let beta = self.job.beta;
+        ln_in_place(out);
+        for (h, (l, &offset)) in out.iter_mut().zip(offsets).enumerate() {
+            *l = if *l >= LN_TRUSTED_SUM {
+                offset - *l
+            } else {
+                let p = &self.job.hypotheses[h];
+                beta * self.observed.reward(self.w, p)
+                    - log_sum_exp(self.table, self.w, p, rewards, beta)
+            };
+        }
     }
-    scratch.speed_rows = row;
-    scratch.leader_rows = leader_rows;
-    scratch.shaped_leader_rows = shaped;
-    scratch.leader_offsets = leader_offsets;
-    scratch.shape = shape;
-    scratch.offsets = offsets;
-    scratch.peak_at = peak_at;
-    scratch.peak_d = peak_d;
-    scratch.peak_q = peak_q;
 }
 
 /// The observed action's own φ-independent values (`features`).

@@ -99,7 +99,8 @@ impl Family for Idm {
             Some(g) => gaussian(&g, beta, u, &targets, scratch, out),
             None => {
                 for (l, &a) in out.iter_mut().zip(&targets) {
-                    *l = beta * reward(u, a) - log_sum_exp(a, beta, scratch);
+                    *l = beta * reward(u, a)
+                        - log_sum_exp(&scratch.table, a, beta, &mut scratch.rewards);
                 }
             }
         }
@@ -132,9 +133,9 @@ fn table_rewards(table: &ActionTable, a: f64, out: &mut [f64]) {
 
 /// `ln Σ_k exp(β·(−(ũ_k − a)²))` term by term.
 #[inline(always)]
-fn log_sum_exp(a: f64, beta: f64, scratch: &mut LikelihoodScratch) -> f64 {
-    table_rewards(&scratch.table, a, &mut scratch.rewards);
-    log_sum_exp_in_place(&mut scratch.rewards, beta, exp_taylor_3e16)
+fn log_sum_exp(table: &ActionTable, a: f64, beta: f64, rewards: &mut [f64]) -> f64 {
+    table_rewards(table, a, rewards);
+    log_sum_exp_in_place(rewards, beta, exp_taylor_3e16)
 }
 
 /// [`Idm::log_likelihoods`]' passes over the hypotheses when U^H is a uniform grid `g`.
@@ -147,30 +148,27 @@ fn gaussian(
     scratch: &mut LikelihoodScratch,
     out: &mut [f64],
 ) {
-    let n = scratch.table.actions().len();
-    let mut peak_at = std::mem::take(&mut scratch.peak_at);
-    let mut peak_d = std::mem::take(&mut scratch.peak_d);
-    let mut peak_q = std::mem::take(&mut scratch.peak_q);
-    let mut offsets = std::mem::take(&mut scratch.offsets);
-    peak_at.clear();
-    peak_d.clear();
-    peak_q.clear();
+    let LikelihoodScratch {
+        table,
+        rewards,
+        peaks,
+        offsets,
+        ..
+    } = scratch;
+    let n = table.actions().len();
+    peaks.clear();
     offsets.clear();
     for &a in targets {
         // A non-finite a_φ (k = usize::MAX) is summed term by term below.
-        let (k, d) = g
-            .nearest(a, scratch.table.actions())
-            .unwrap_or((usize::MAX, 0.0));
-        peak_at.push(k);
-        peak_d.push(d);
-        peak_q.push(-2.0 * g.c * d * g.step);
+        let (k, d) = g.nearest(a, table.actions()).unwrap_or((usize::MAX, 0.0));
+        peaks.push(k, d, -2.0 * g.c * d * g.step);
     }
-    for q in &mut peak_q {
+    for q in &mut peaks.q {
         *q = exp_signed(*q);
     }
     let mut last: Option<(u64, f64)> = None;
     for (h, &a) in targets.iter().enumerate() {
-        let (k, d, q) = (peak_at[h], peak_d[h], peak_q[h]);
+        let (k, d, q) = (peaks.at[h], peaks.d[h], peaks.q[h]);
         offsets.push(beta * reward(u, a) - g.c * (-d * d));
         out[h] = match last {
             Some((bits, sum)) if bits == a.to_bits() => sum,
@@ -185,16 +183,12 @@ fn gaussian(
         };
     }
     ln_in_place(out);
-    for (h, (l, &offset)) in out.iter_mut().zip(&offsets).enumerate() {
-        *l = if peak_at[h] == usize::MAX {
+    for (h, (l, &offset)) in out.iter_mut().zip(offsets.iter()).enumerate() {
+        *l = if peaks.at[h] == usize::MAX {
             let a = targets[h];
-            beta * reward(u, a) - log_sum_exp(a, beta, scratch)
+            beta * reward(u, a) - log_sum_exp(table, a, beta, rewards)
         } else {
             offset - *l
         };
     }
-    scratch.peak_at = peak_at;
-    scratch.peak_d = peak_d;
-    scratch.peak_q = peak_q;
-    scratch.offsets = offsets;
 }

@@ -14,19 +14,12 @@ pub struct LikelihoodScratch {
     pub(in crate::model) table: ActionTable,
     /// `r_φ(ũ_k)` of the hypothesis at hand.
     pub(in crate::model) rewards: Vec<f64>,
-    /// A factored `features` set's rows: one `A_V` at a time, and every `B_L` (|U^H|
-    /// values each) with the observed action's `β·b_L(u) − m_L`; `G·B_L` from either
-    /// end when the speed rows are Gaussian.
-    pub(in crate::model) speed_rows: Vec<f64>,
-    pub(in crate::model) leader_rows: Vec<f64>,
-    pub(in crate::model) shaped_leader_rows: Vec<f64>,
-    pub(in crate::model) leader_offsets: Vec<f64>,
+    /// A factored `features` set's rows.
+    pub(in crate::model) rows: FactoredRows,
     /// `G_j` of a [`crate::numerics::GaussianOnGrid`].
     pub(in crate::model) shape: Vec<f64>,
     /// Per Gaussian peak: its grid index, its `d`, its `q`.
-    pub(in crate::model) peak_at: Vec<usize>,
-    pub(in crate::model) peak_d: Vec<f64>,
-    pub(in crate::model) peak_q: Vec<f64>,
+    pub(in crate::model) peaks: Peaks,
     /// Per hypothesis: what its log-sum-exp's logarithm is subtracted from.
     pub(in crate::model) offsets: Vec<f64>,
     /// Per hypothesis: `idm`'s `a_φ`.
@@ -36,6 +29,50 @@ pub struct LikelihoodScratch {
     pub(in crate::model) group: Vec<HumanParams>,
     pub(in crate::model) group_at: Vec<usize>,
     pub(in crate::model) group_out: Vec<f64>,
+}
+
+/// A factored `features` set's rows: one `A_V` at a time, and every `B_L` (|U^H|
+/// values each) with the observed action's `β·b_L(u) − m_L`; `G·B_L` from either end
+/// when the speed rows are Gaussian.
+#[derive(Debug, Clone, Default)]
+pub(in crate::model) struct FactoredRows {
+    pub(in crate::model) speed: Vec<f64>,
+    pub(in crate::model) leader: Vec<f64>,
+    pub(in crate::model) shaped_leader: Vec<f64>,
+    pub(in crate::model) leader_offsets: Vec<f64>,
+}
+
+/// Per peak of a [`crate::numerics::GaussianOnGrid`] row: its grid index, its
+/// distance `d` from the nearest grid point and its ratio `q` toward the other end.
+#[derive(Debug, Clone, Default)]
+pub(in crate::model) struct Peaks {
+    pub(in crate::model) at: Vec<usize>,
+    pub(in crate::model) d: Vec<f64>,
+    pub(in crate::model) q: Vec<f64>,
+}
+
+impl Peaks {
+    pub(in crate::model) fn clear(&mut self) {
+        self.at.clear();
+        self.d.clear();
+        self.q.clear();
+    }
+
+    /// For a peak `i` at an end of a row of `n`, where the shaped half that starts
+    /// at that end begins (0 the low end, `n` the high end).
+    pub(in crate::model) fn end_half(&self, i: usize, n: usize) -> Option<usize> {
+        match self.at.get(i) {
+            Some(0) => Some(0),
+            Some(&end) if end == n - 1 => Some(n),
+            _ => None,
+        }
+    }
+
+    pub(in crate::model) fn push(&mut self, at: usize, d: f64, q: f64) {
+        self.at.push(at);
+        self.d.push(d);
+        self.q.push(q);
+    }
 }
 
 impl LikelihoodScratch {

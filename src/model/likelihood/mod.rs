@@ -37,8 +37,8 @@
 
 mod job;
 
-pub(in crate::model) use job::Job;
 pub use job::LikelihoodScratch;
+pub(in crate::model) use job::{FactoredRows, Job, Peaks};
 
 use super::human::{HumanModel, HumanParams, ModelFamily, ResponseContext};
 use crate::numerics::{VectorKernel, VectorWidth};
