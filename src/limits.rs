@@ -1,5 +1,5 @@
 //! Size limits on what one request may ask of the server. Every limit is a setting
-//! (`coax --help`); the defaults are in the README.
+//! (`coax --help`); the defaults are in docs/security.md.
 
 /// Sizes past which input is refused with a 4xx naming the field.
 #[derive(Debug, Clone, Copy, PartialEq)]
