@@ -26,7 +26,8 @@
 //! - 503 with `Retry-After` when the planner holds its limit of queued plans: an
 //!   overloaded planner answers at once rather than letting requests pile up until
 //!   they time out;
-//! - 500: anything else; the body says nothing internal and the cause is logged once.
+//! - 500: anything else, a panic included; the body says nothing internal and the
+//!   cause is logged once.
 
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
@@ -482,6 +483,18 @@ pub(crate) fn problem(status: StatusCode, detail: String, errors: Vec<FieldError
         detail,
         errors,
     }
+}
+
+/// The answer to a panic in a handler or a middleware (the catch-panic layer of
+/// [`crate::server::app`]): the 500 problem document of every internal error, the
+/// panic's message logged once, never sent.
+pub(crate) fn panic_response(panic: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    let message = panic
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| panic.downcast_ref::<&str>().copied())
+        .unwrap_or("no message");
+    ApiError::Internal(format!("panic: {message}")).into_response()
 }
 
 /// `problem` as an `application/problem+json` response.

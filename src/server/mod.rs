@@ -65,6 +65,7 @@ use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::{middleware, Extension, Router};
 use tokio::sync::Semaphore;
+use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::limit::RequestBodyLimitLayer;
 use tower_http::timeout::TimeoutLayer;
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
@@ -216,8 +217,15 @@ impl AppState {
 /// The whole service: the route table, `/openapi.json`, `/docs`, the dashboard `/ui`
 /// ([`ui`]), and the middleware
 /// (metrics, one tracing span per request, timeout, body limit, problem bodies for
-/// errors raised outside the handlers).
+/// errors raised outside the handlers, a 500 problem document for a panic).
 pub fn app(state: AppState) -> Router {
+    app_with(state, Router::new())
+}
+
+/// [`app`] with `extra` routes merged beside the route table, under the same
+/// middleware: how a test exercises the middleware on a route of its own (one that
+/// panics, say) without the service having one.
+pub fn app_with(state: AppState, extra: Router) -> Router {
     let limit = state.max_body_bytes;
     let timeout = state.request_timeout;
     let backstop = timeout + state.commit_grace;
@@ -226,6 +234,7 @@ pub fn app(state: AppState) -> Router {
     let cors = state.cors.clone();
     let (router, api) = routes::router(state);
     let router = router
+        .merge(extra)
         .merge(SwaggerUi::new("/docs").url("/openapi.json", api))
         .merge(ui::router())
         .fallback(|| async {
@@ -253,6 +262,9 @@ pub fn app(state: AppState) -> Router {
         // no more than its headers.
         .layer(middleware::from_fn_with_state(access, access::guard))
         .layer(middleware::from_fn(bounded_head))
+        // Inside the trace, metrics and request-id layers, so that a panic's 500 is
+        // logged, counted and carries the id like any other answer.
+        .layer(CatchPanicLayer::custom(error::panic_response))
         // One line per request at INFO (target `tower_http`, so `RUST_LOG=info,tower_http=warn`
         // drops them), with method, route template, status, latency and request id.
         // Refusals that matter to an operator (5xx) are logged by `ApiError` at WARN/ERROR.

@@ -257,3 +257,33 @@ async fn a_change_answered_503_at_the_timeout_is_never_applied() {
     assert_eq!(r.status, StatusCode::NO_CONTENT, "{}", r.text());
     assert_eq!(inner.live_sessions(), 0);
 }
+
+/// A bug's panic in a handler is answered like any internal error: the 500 problem
+/// document a store failure gets, with the request's id, the panic's message not
+/// sent; and the server goes on answering.
+#[tokio::test]
+async fn a_panicking_handler_is_a_500_problem_document() {
+    let extra = axum::Router::new().route(
+        "/test/panic",
+        axum::routing::get(|| async {
+            if std::hint::black_box(true) {
+                panic!("a bug at {SECRET}");
+            }
+        }),
+    );
+    let app = TestApp::with_routes(settings(), Duration::from_secs(3600), extra);
+    let r = app
+        .request_with(
+            axum::http::Method::GET,
+            "/test/panic",
+            &[("x-request-id", "panic-1")],
+            axum::body::Body::empty(),
+        )
+        .await;
+    let p = r.problem(StatusCode::INTERNAL_SERVER_ERROR);
+    assert!(!r.text().contains("hunter2") && !r.text().contains("bug"), "{p}");
+    assert_eq!(r.header("x-request-id"), Some("panic-1"));
+    let store_failure = broken_app().post("/v1/sessions", &config()).await;
+    assert_eq!(p, store_failure.json());
+    assert_eq!(app.get("/healthz").await.status, StatusCode::OK);
+}

@@ -6,7 +6,7 @@ use std::time::Duration;
 use axum::body::Body;
 use axum::http::{header, HeaderMap, Method, Request, StatusCode};
 use axum::Router;
-use coax::server::{app, AppState, MemoryStore, ServerSettings, SessionStore};
+use coax::server::{app_with, AppState, MemoryStore, ServerSettings, SessionStore};
 use http_body_util::BodyExt;
 use serde_json::Value;
 use tower::ServiceExt;
@@ -82,10 +82,15 @@ impl TestApp {
     }
 
     pub fn with(settings: ServerSettings, ttl: Duration) -> Self {
+        Self::with_routes(settings, ttl, Router::new())
+    }
+
+    /// The service with `extra` routes of the test's own under its middleware.
+    pub fn with_routes(settings: ServerSettings, ttl: Duration, extra: Router) -> Self {
         let store = Arc::new(MemoryStore::new(ttl, settings.max_sessions));
         let state = AppState::new(Arc::clone(&store) as Arc<dyn SessionStore>, &settings);
         Self {
-            router: app(state.clone()),
+            router: app_with(state.clone(), extra),
             state,
             store,
         }
