@@ -78,7 +78,7 @@ pub use cors::parse_origin as parse_cors_origin;
 pub use embedded::EmbeddedServer;
 pub use error::ApiError;
 pub use extract::decode as decode_json;
-pub use healthcheck::{probe as healthcheck, target as healthcheck_target};
+pub use healthcheck::{probe as healthcheck, target as healthcheck_target, HealthcheckError};
 pub use logging::init as init_logging;
 pub use metrics::{Metrics, ROUTES as METRIC_ROUTES};
 pub use serve::{raise_fd_limit, serve, ConnectionSettings};

@@ -11,6 +11,37 @@ use prometheus_client::metrics::counter::ConstCounter;
 use prometheus_client::metrics::gauge::ConstGauge;
 use prometheus_client::registry::Unit;
 
+/// Why a scrape has no process series.
+#[derive(Debug)]
+pub(crate) enum SampleError {
+    /// `/proc` could not be read.
+    #[cfg(target_os = "linux")]
+    Proc(procfs::ProcError),
+    /// Not Linux: there is no `/proc`.
+    #[cfg(not(target_os = "linux"))]
+    NoProc,
+}
+
+impl std::fmt::Display for SampleError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            #[cfg(target_os = "linux")]
+            Self::Proc(e) => e.fmt(f),
+            #[cfg(not(target_os = "linux"))]
+            Self::NoProc => f.write_str("process metrics are read from /proc, which only Linux has"),
+        }
+    }
+}
+
+impl std::error::Error for SampleError {}
+
+#[cfg(target_os = "linux")]
+impl From<procfs::ProcError> for SampleError {
+    fn from(e: procfs::ProcError) -> Self {
+        Self::Proc(e)
+    }
+}
+
 /// What one scrape reads of this process.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct ProcessSample {
@@ -26,32 +57,27 @@ pub(crate) struct ProcessSample {
 impl ProcessSample {
     /// This process, now.
     #[cfg(target_os = "linux")]
-    pub(crate) fn read() -> Result<Self, String> {
+    pub(crate) fn read() -> Result<Self, SampleError> {
         use procfs::process::{LimitValue, Process};
-        let me = Process::myself().map_err(|e| e.to_string())?;
-        let stat = me.stat().map_err(|e| e.to_string())?;
+        let me = Process::myself()?;
+        let stat = me.stat()?;
         let ticks = procfs::ticks_per_second().max(1) as f64;
-        let max_fds = match me
-            .limits()
-            .map_err(|e| e.to_string())?
-            .max_open_files
-            .soft_limit
-        {
+        let max_fds = match me.limits()?.max_open_files.soft_limit {
             LimitValue::Value(n) => Some(n),
             LimitValue::Unlimited => None,
         };
         Ok(Self {
             cpu_seconds: (stat.utime + stat.stime) as f64 / ticks,
             resident_bytes: stat.rss.saturating_mul(procfs::page_size()),
-            open_fds: me.fd_count().map_err(|e| e.to_string())? as u64,
+            open_fds: me.fd_count()? as u64,
             max_fds,
             threads: u64::try_from(stat.num_threads).unwrap_or(0),
         })
     }
 
     #[cfg(not(target_os = "linux"))]
-    pub fn read() -> Result<Self, String> {
-        Err("process metrics are read from /proc, which only Linux has".into())
+    pub(crate) fn read() -> Result<Self, SampleError> {
+        Err(SampleError::NoProc)
     }
 }
 

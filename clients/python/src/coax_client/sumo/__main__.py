@@ -99,6 +99,7 @@ def positive_int(text: str) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
+    d = Scenario1Config()  # every flag's default is the config's: stated once, there
     p = argparse.ArgumentParser(prog="python -m coax_client.sumo", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="scenario", required=True)
@@ -112,12 +113,12 @@ def _parser() -> argparse.ArgumentParser:
                    "'Authorization: Bearer KEY' (default: $COAX_API_KEY)")
     s.add_argument("--coax-bin", help="coax binary for --embedded (default: $COAX_BIN, target/{release,debug}/coax)")
     s.add_argument("--out", default="results/sumo", help="output directory")
-    s.add_argument("--duration", type=float, default=60.0, help="simulated time, s")
-    s.add_argument("--approach", choices=["active", "passive"], default="active",
+    s.add_argument("--duration", type=float, default=d.duration, help="simulated time, s")
+    s.add_argument("--approach", choices=["active", "passive"], default=d.approach,
                    help="active: alternate passive and probing phases; passive: never probe (the paper's baseline)")
     s.add_argument("--require-plan", action="store_true", help="fail when the server has no /plan instead of holding speed")
     s.add_argument("--traci", action="store_true", help="run SUMO as a TraCI server process instead of in-process libsumo")
-    s.add_argument("--seed", type=int, default=1,
+    s.add_argument("--seed", type=int, default=d.layout.seed,
                    help="SUMO seed and background gap jitter; with --humans also the population's draws")
     pop = s.add_argument_group("population study (instead of one run)")
     pop.add_argument("--humans", type=positive_int, metavar="N",
@@ -128,57 +129,57 @@ def _parser() -> argparse.ArgumentParser:
                      help="with --humans: runs at once, each in its own worker process (libsumo is one "
                           "simulation per process)")
     g = s.add_argument_group("the SUMO human (the truth)")
-    g.add_argument("--car-follow-model", type=parse_car_follow_model, default="IDM", metavar="NAME",
+    g.add_argument("--car-follow-model", type=parse_car_follow_model, default=d.human.car_follow_model, metavar="NAME",
                    help="the human's SUMO car-following model (vType carFollowModel): "
                         + ", ".join(m for m in CAR_FOLLOW_MODELS if m not in UNSUPPORTED) + " (not Rail); accel, decel, tau, minGap, maxSpeed and sigma "
                         "go to every model, delta only to IDM, IDMM and EIDM")
-    g.add_argument("--true-desired-speed", type=float, default=25.0, help="the human's desired speed (vType maxSpeed), m/s")
-    g.add_argument("--human-accel", type=float, default=0.73, help="IDM a_max (vType accel), m/s²")
-    g.add_argument("--human-decel", type=float, default=1.67, help="IDM b (vType decel), m/s²")
-    g.add_argument("--human-tau", type=float, default=1.5, help="IDM time gap T (vType tau), s")
-    g.add_argument("--human-min-gap", type=float, default=2.0, help="IDM s0 (vType minGap), m")
-    g.add_argument("--human-delta", type=float, default=4.0, help="IDM acceleration exponent δ")
-    g.add_argument("--human-sigma", type=float, default=0.0, help="SUMO driver imperfection (vType sigma)")
-    g.add_argument("--human-lc-speed-gain", type=float, default=5.0, help="LC2013 lcSpeedGain")
-    g.add_argument("--human-lc-assertive", type=float, default=3.0, help="LC2013 lcAssertive")
-    g.add_argument("--human-lc-keep-right", type=float, default=1.0, help="LC2013 lcKeepRight")
-    g.add_argument("--human-v", type=float, default=20.0, help="initial speed, m/s")
+    g.add_argument("--true-desired-speed", type=float, default=d.human.max_speed, help="the human's desired speed (vType maxSpeed), m/s")
+    g.add_argument("--human-accel", type=float, default=d.human.accel, help="IDM a_max (vType accel), m/s²")
+    g.add_argument("--human-decel", type=float, default=d.human.decel, help="IDM b (vType decel), m/s²")
+    g.add_argument("--human-tau", type=float, default=d.human.tau, help="IDM time gap T (vType tau), s")
+    g.add_argument("--human-min-gap", type=float, default=d.human.min_gap, help="IDM s0 (vType minGap), m")
+    g.add_argument("--human-delta", type=float, default=d.human.delta, help="IDM acceleration exponent δ")
+    g.add_argument("--human-sigma", type=float, default=d.human.sigma, help="SUMO driver imperfection (vType sigma)")
+    g.add_argument("--human-lc-speed-gain", type=float, default=d.human.lc_speed_gain, help="LC2013 lcSpeedGain")
+    g.add_argument("--human-lc-assertive", type=float, default=d.human.lc_assertive, help="LC2013 lcAssertive")
+    g.add_argument("--human-lc-keep-right", type=float, default=d.human.lc_keep_right, help="LC2013 lcKeepRight")
+    g.add_argument("--human-v", type=float, default=d.layout.human_v, help="initial speed, m/s")
     b = s.add_argument_group("background traffic (left lane)")
-    b.add_argument("--background-count", type=int, default=12, help="number of background cars")
-    b.add_argument("--background-speed", type=float, default=24.0, help="initial speed, m/s")
-    b.add_argument("--background-desired-speed", type=float, default=30.0, help="IDM v0, m/s")
-    b.add_argument("--background-sigma", type=float, default=0.0, help="SUMO driver imperfection (vType sigma)")
-    b.add_argument("--wide-gap", type=float, default=180.0, help="the one wide gap in the background, m")
+    b.add_argument("--background-count", type=int, default=d.layout.background_count, help="number of background cars")
+    b.add_argument("--background-speed", type=float, default=d.layout.background_v, help="initial speed, m/s")
+    b.add_argument("--background-desired-speed", type=float, default=d.background.max_speed, help="IDM v0, m/s")
+    b.add_argument("--background-sigma", type=float, default=d.background.sigma, help="SUMO driver imperfection (vType sigma)")
+    b.add_argument("--wide-gap", type=float, default=d.layout.wide_gap, help="the one wide gap in the background, m")
     r = s.add_argument_group("the robot")
-    r.add_argument("--headway", type=float, default=100.0, help="robot ahead of the human, bumper to bumper, m")
-    r.add_argument("--cruise-speed", type=float, default=20.0,
+    r.add_argument("--headway", type=float, default=d.layout.headway, help="robot ahead of the human, bumper to bumper, m")
+    r.add_argument("--cruise-speed", type=float, default=d.cruise_speed,
                    help="initial speed and the speed held while passive, m/s")
-    r.add_argument("--cutoff", type=float, default=23.0, help="influence when MAP desired velocity ≥ this, m/s")
-    r.add_argument("--block-speed", type=float, default=17.0, help="influence target robot speed, m/s")
-    r.add_argument("--decide-min-s", type=float, default=20.0, help="earliest influence decision, s")
-    r.add_argument("--passive-s", type=float, default=5.0, help="length of each passive phase, s")
-    r.add_argument("--probe-s", type=float, default=5.0, help="length of each probing phase, s")
-    r.add_argument("--horizon", type=int, default=5, help="plan stages K")
-    r.add_argument("--hold", type=int, default=10, help="steps each stage's action is held for")
-    r.add_argument("--safety-weight", type=float, default=1.0, help="plan safety weight λ")
+    r.add_argument("--cutoff", type=float, default=d.cutoff, help="influence when MAP desired velocity ≥ this, m/s")
+    r.add_argument("--block-speed", type=float, default=d.block_speed, help="influence target robot speed, m/s")
+    r.add_argument("--decide-min-s", type=float, default=d.decide_min_s, help="earliest influence decision, s")
+    r.add_argument("--passive-s", type=float, default=d.passive_s, help="length of each passive phase, s")
+    r.add_argument("--probe-s", type=float, default=d.probe_s, help="length of each probing phase, s")
+    r.add_argument("--horizon", type=int, default=d.horizon, help="plan stages K")
+    r.add_argument("--hold", type=int, default=d.hold, help="steps each stage's action is held for")
+    r.add_argument("--safety-weight", type=float, default=d.safety_weight, help="plan safety weight λ")
     r.add_argument("--robot-speed", type=parse_speed_band, metavar="MIN:MAX",
                    help="the session's robot.speed band, m/s, which every plan keeps (MIN: for no maximum; "
                         "the hold-speed targets are clipped into it too); "
                         "default: the server's (min 0, no maximum)")
     m = s.add_argument_group("the session (Coax's model)")
-    m.add_argument("--rationality", type=float, default=1.0, help="Boltzmann rationality β")
+    m.add_argument("--rationality", type=float, default=d.rationality, help="Boltzmann rationality β")
     family = m.add_mutually_exclusive_group()
-    family.add_argument("--human-model", choices=MODEL_FAMILIES, default="features",
+    family.add_argument("--human-model", choices=MODEL_FAMILIES, default=d.human_model,
                         help="the one human-model family the session holds")
     family.add_argument("--models", type=parse_models, metavar="NAME[,NAME]",
                         help="several families, e.g. features,idm: the session's human.model list, whose "
                              "posterior is reported per step; default: --human-model alone")
-    m.add_argument("--mixing", type=float, default=0.0, help="belief mixing ε")
+    m.add_argument("--mixing", type=float, default=d.mixing, help="belief mixing ε")
     m.add_argument("--evidence", choices=["tempered", "independent"],
                    help="the session's belief.evidence (docs/model.md §4.6); default: the server's")
-    m.add_argument("--grid-min", type=float, default=0.0, help="desired-velocity grid minimum, m/s (idm: > 0)")
-    m.add_argument("--grid-max", type=float, default=36.0, help="desired-velocity grid maximum, m/s")
-    m.add_argument("--grid-count", type=int, default=30, help="desired-velocity grid points")
+    m.add_argument("--grid-min", type=float, default=d.grid_min, help="desired-velocity grid minimum, m/s (idm: > 0)")
+    m.add_argument("--grid-max", type=float, default=d.grid_max, help="desired-velocity grid maximum, m/s")
+    m.add_argument("--grid-count", type=int, default=d.grid_count, help="desired-velocity grid points")
     s.add_argument("-v", "--verbose", action="store_true", help="debug logging, including every HTTP request")
     s.set_defaults(subparser=s)  # for errors found after parsing
     return p

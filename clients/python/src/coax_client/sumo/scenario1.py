@@ -88,7 +88,7 @@ class Scenario1Config:
     # LC2013 with lcSpeedGain 5 and lcAssertive 3: with SUMO's defaults (1, 1) an IDM
     # driver with b = 1.67 m/s² finds no gap in 24–30 m/s traffic safe enough and
     # changes only once the left lane is empty, blocked or not (README).
-    human: IdmType = field(default_factory=lambda: IdmType(max_speed=25.0, lc_speed_gain=5.0, lc_assertive=3.0))
+    human: IdmType = field(default_factory=lambda: IdmType(lc_speed_gain=5.0, lc_assertive=3.0))
     background: IdmType = field(default_factory=lambda: IdmType(max_speed=30.0))
     layout: Layout = field(default_factory=Layout)
     robot_length: float = 5.0
