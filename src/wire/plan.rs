@@ -239,7 +239,7 @@ pub struct PlanResponse {
     /// Probe only: the plan's information measure, nats.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub info_gain: Option<f64>,
-    /// The plan's safety cost (docs/model.md §5.2).
+    /// The plan's safety cost (see the README's definition).
     pub safety_cost: f64,
     /// The state after each stage under the MAP hypothesis.
     pub predicted: Vec<TrafficState>,
