@@ -28,7 +28,9 @@ impl std::fmt::Display for SampleError {
             #[cfg(target_os = "linux")]
             Self::Proc(e) => e.fmt(f),
             #[cfg(not(target_os = "linux"))]
-            Self::NoProc => f.write_str("process metrics are read from /proc, which only Linux has"),
+            Self::NoProc => {
+                f.write_str("process metrics are read from /proc, which only Linux has")
+            }
         }
     }
 }

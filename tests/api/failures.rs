@@ -281,7 +281,10 @@ async fn a_panicking_handler_is_a_500_problem_document() {
         )
         .await;
     let p = r.problem(StatusCode::INTERNAL_SERVER_ERROR);
-    assert!(!r.text().contains("hunter2") && !r.text().contains("bug"), "{p}");
+    assert!(
+        !r.text().contains("hunter2") && !r.text().contains("bug"),
+        "{p}"
+    );
     assert_eq!(r.header("x-request-id"), Some("panic-1"));
     let store_failure = broken_app().post("/v1/sessions", &config()).await;
     assert_eq!(p, store_failure.json());
