@@ -10,13 +10,15 @@
 //!   and a page of sessions; [`events`]: the event stream's data; [`problem`]: error
 //!   documents;
 //! - [`validate`] and [`validate_plan`]: wire → model, every bad field named, into
-//!   [`validation_errors`]; [`ranges`]: the value bounds they check.
+//!   [`validation_errors`], with the one-value checks of [`checker`]; [`ranges`]: the
+//!   value bounds they check.
 //!
 //! The modules are private: the shapes are re-exported here by name.
 
 // An item only the crate uses says `pub(crate)`, so the surface above stays the list.
 #![warn(unreachable_pub)]
 
+mod checker;
 mod config;
 mod estimate;
 mod events;

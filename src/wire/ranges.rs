@@ -109,13 +109,6 @@ pub(crate) fn physical_range(field: &str) -> Option<Range> {
     }
 }
 
-/// What is wrong with `x` at `field` when it lies outside the field's physical range.
-pub(crate) fn out_of_range(field: &str, x: f64) -> Option<String> {
-    let mut errors = ValidationErrors::default();
-    check_range(field, x, physical_range(field), &mut errors);
-    errors.0.pop().map(|e| e.message)
-}
-
 /// Records an error under `field` when `x` lies outside `range`; whether it is within.
 pub(crate) fn check_range(
     field: &str,

@@ -2,89 +2,15 @@
 
 use std::sync::Arc;
 
+use super::checker::Checker;
 use super::ValidationErrors;
 use super::{
-    ActionGrid, GridScale, HumanModels, Observation, ParameterName, Prior, SessionConfig,
-    SpeedBand, TrafficState, VehicleRole,
+    ActionGrid, BackgroundConfig, BeliefConfig, GridScale, HumanConfig, HumanModels, Observation,
+    ParameterGrid, ParameterName, Prior, SessionConfig, SpeedBand, TrafficState, VehicleRole,
+    VehicleState,
 };
 use crate::limits::Limits;
 use crate::model::{self, Axis, Belief, Grid, HypothesisSpace, ModelFamily, Param, Role};
-
-/// Checks for one number; each records an error under `field` and returns whether
-/// the value passed, so that dependent checks can be skipped.
-struct Checker<'a> {
-    errors: &'a mut ValidationErrors,
-}
-
-impl Checker<'_> {
-    fn finite(&mut self, field: &str, x: f64) -> bool {
-        if x.is_finite() {
-            super::ranges::check_range(field, x, super::ranges::physical_range(field), self.errors)
-        } else {
-            self.errors.push(field, "must be a finite number");
-            false
-        }
-    }
-
-    fn positive(&mut self, field: &str, x: f64) -> bool {
-        if !self.finite(field, x) {
-            return false;
-        }
-        if x > 0.0 {
-            true
-        } else {
-            self.errors.push(field, format!("must be > 0, got {x}"));
-            false
-        }
-    }
-
-    fn non_negative(&mut self, field: &str, x: f64) -> bool {
-        if !self.finite(field, x) {
-            return false;
-        }
-        if x >= 0.0 {
-            true
-        } else {
-            self.errors.push(field, format!("must be ≥ 0, got {x}"));
-            false
-        }
-    }
-
-    /// A grid with `count` in `1..=max_count`.
-    fn grid(
-        &mut self,
-        field: &str,
-        min: f64,
-        max: f64,
-        count: u64,
-        max_count: usize,
-    ) -> Option<Grid> {
-        let ok_min = self.finite(&format!("{field}.min"), min);
-        let ok_max = self.finite(&format!("{field}.max"), max);
-        if count == 0 {
-            self.errors
-                .push(format!("{field}.count"), "must be at least 1");
-            return None;
-        }
-        if count > max_count as u64 {
-            self.errors.push(
-                format!("{field}.count"),
-                format!("must be at most {max_count} (the server's limit), got {count}"),
-            );
-            return None;
-        }
-        if !(ok_min && ok_max) {
-            return None;
-        }
-        match Grid::new(min, max, count as usize) {
-            Ok(g) => Some(g),
-            Err(e) => {
-                self.errors.push(field, e.to_string());
-                None
-            }
-        }
-    }
-}
 
 /// `human.model` → the listed families: at least one, none twice.
 fn families(c: &mut Checker, models: &HumanModels) -> Option<Vec<ModelFamily>> {
@@ -111,11 +37,10 @@ fn families(c: &mut Checker, models: &HumanModels) -> Option<Vec<ModelFamily>> {
 /// A speed band at `field` (`robot.speed`, or a plan's `robot_speed`): `min` finite
 /// and ≥ 0, `max` (if any) finite and ≥ `min`.
 pub(super) fn speed_band(
-    errors: &mut ValidationErrors,
+    c: &mut Checker,
     field: &str,
     band: &SpeedBand,
 ) -> Option<model::SpeedBand> {
-    let mut c = Checker { errors };
     let ok_min = c.non_negative(&format!("{field}.min"), band.min);
     let max = match band.max {
         None => f64::INFINITY,
@@ -149,173 +74,240 @@ fn param_of(name: ParameterName) -> Param {
 }
 
 impl SessionConfig {
-    /// The model's session configuration, or every invalid field.
+    /// The model's session configuration, or every invalid field (listed in the
+    /// order of [`SessionConfig::check`]'s steps).
     pub fn validate(&self, limits: &Limits) -> Result<Arc<model::SessionConfig>, ValidationErrors> {
         let mut errors = ValidationErrors::default();
-        let mut c = Checker {
-            errors: &mut errors,
-        };
+        let pieces = self.check(
+            &mut Checker {
+                errors: &mut errors,
+            },
+            limits,
+        );
+        match pieces.assemble(self) {
+            Some(config) if errors.is_empty() => Ok(Arc::new(config)),
+            _ => Err(errors),
+        }
+    }
+
+    /// Every check, each step naming what it refuses: `dt`, `human`, `parameters`,
+    /// `background`, `robot`, `belief`.
+    fn check(&self, c: &mut Checker, limits: &Limits) -> Pieces {
         if c.positive("dt", self.dt) && self.dt > 10.0 {
             c.errors.push("dt", "must be at most 10 s");
         }
-
-        let h = &self.human;
-        c.positive("human.rationality", h.rationality);
-        let actions = action_grid(&mut c, "human.actions", &h.actions, limits);
-        let w = &h.weights;
-        for (name, x) in [
-            ("speed", w.speed),
-            ("accel", w.accel),
-            ("headway", w.headway),
-            ("safety", w.safety),
-            ("following", w.following),
-        ] {
-            c.non_negative(&format!("human.weights.{name}"), x);
-        }
-        let families = families(&mut c, &h.model);
-        // A family that divides by v0 (`idm`) needs it above 0 even when it is fixed.
-        let needs_positive_velocity = families.as_ref().is_some_and(|f| {
-            f.iter()
-                .any(|&family| Param::DesiredVelocity.must_be_positive_in(family))
+        let (actions, families) = human(c, &self.human, limits);
+        let space = families.as_ref().and_then(|families| {
+            let axes = parameter_axes(c, &self.parameters, families, limits)?;
+            Some(HypothesisSpace::new(axes, families.clone()))
         });
-        for (name, x) in [
-            ("desired_velocity", h.desired_velocity),
-            ("desired_headway", h.desired_headway),
-            ("min_gap", h.min_gap),
-            ("time_gap", h.time_gap),
-            ("b_max", h.b_max),
-        ] {
-            c.non_negative(&format!("human.{name}"), x);
-        }
-        for (name, x) in [("a_max", h.a_max), ("b", h.b), ("delta", h.delta)] {
-            c.positive(&format!("human.{name}"), x);
-        }
-        if needs_positive_velocity {
-            c.positive("human.desired_velocity", h.desired_velocity);
-        }
-
-        let axes = families
+        let background = background(c, &self.background);
+        let robot_actions = action_grid(c, "robot.actions", &self.robot.actions, limits);
+        let robot_speed = speed_band(c, "robot.speed", &self.robot.speed);
+        let fit = belief_settings(c, &self.belief);
+        let prior = space
             .as_ref()
-            .and_then(|f| parameter_axes(&mut c, self, f, limits));
+            .and_then(|space| prior(c, &self.belief.prior, space.len()));
+        Pieces {
+            actions,
+            families,
+            space,
+            background,
+            robot_actions,
+            robot_speed,
+            fit,
+            prior,
+        }
+    }
+}
 
-        let bg = &self.background;
-        for (name, x) in [
-            ("a_max", bg.a_max),
-            ("b", bg.b),
-            ("v0", bg.v0),
-            ("delta", bg.delta),
-        ] {
-            c.positive(&format!("background.{name}"), x);
-        }
-        for (name, x) in [
-            ("time_gap", bg.time_gap),
-            ("min_gap", bg.min_gap),
-            ("b_max", bg.b_max),
-        ] {
-            c.non_negative(&format!("background.{name}"), x);
-        }
-        let robot_actions = action_grid(&mut c, "robot.actions", &self.robot.actions, limits);
-        let robot_speed = speed_band(c.errors, "robot.speed", &self.robot.speed);
+/// A session config's checked pieces; `None` where a check failed (and said why).
+struct Pieces {
+    actions: Option<Grid>,
+    families: Option<Vec<ModelFamily>>,
+    space: Option<HypothesisSpace>,
+    background: model::IdmParams,
+    robot_actions: Option<Grid>,
+    robot_speed: Option<model::SpeedBand>,
+    fit: model::FitSettings,
+    prior: Option<Belief>,
+}
 
-        let mixing = self.belief.mixing;
-        if c.non_negative("belief.mixing", mixing) && mixing >= 1.0 {
-            c.errors.push("belief.mixing", "must be < 1");
-        }
-        let level = self.belief.level;
-        if c.finite("belief.level", level) && !(0.5..=0.999).contains(&level) {
+impl Pieces {
+    /// The model's session configuration of `config`, if every piece passed.
+    fn assemble(self, config: &SessionConfig) -> Option<model::SessionConfig> {
+        Some(model::SessionConfig {
+            dt: config.dt,
+            space: self.space?,
+            human: human_model(&config.human, self.actions?, self.families?),
+            robot_actions: self.robot_actions?,
+            robot_speed: self.robot_speed?,
+            background: self.background,
+            prior: self.prior?,
+            mixing: config.belief.mixing,
+            evidence: config.belief.evidence.into(),
+            level: config.belief.level,
+            fit: self.fit,
+        })
+    }
+}
+
+/// `human`: its numbers, then its action grid and families, which the session needs
+/// (the families also for the parameters' axes).
+fn human(
+    c: &mut Checker,
+    h: &HumanConfig,
+    limits: &Limits,
+) -> (Option<Grid>, Option<Vec<ModelFamily>>) {
+    c.positive("human.rationality", h.rationality);
+    let actions = action_grid(c, "human.actions", &h.actions, limits);
+    let w = &h.weights;
+    for (name, x) in [
+        ("speed", w.speed),
+        ("accel", w.accel),
+        ("headway", w.headway),
+        ("safety", w.safety),
+        ("following", w.following),
+    ] {
+        c.non_negative(&format!("human.weights.{name}"), x);
+    }
+    let families = families(c, &h.model);
+    for (name, x) in [
+        ("desired_velocity", h.desired_velocity),
+        ("desired_headway", h.desired_headway),
+        ("min_gap", h.min_gap),
+        ("time_gap", h.time_gap),
+        ("b_max", h.b_max),
+    ] {
+        c.non_negative(&format!("human.{name}"), x);
+    }
+    for (name, x) in [("a_max", h.a_max), ("b", h.b), ("delta", h.delta)] {
+        c.positive(&format!("human.{name}"), x);
+    }
+    // A family that divides by v0 (`idm`) needs it above 0 even when it is fixed.
+    let needs_positive_velocity = families.as_ref().is_some_and(|f| {
+        f.iter()
+            .any(|&family| Param::DesiredVelocity.must_be_positive_in(family))
+    });
+    if needs_positive_velocity {
+        c.positive("human.desired_velocity", h.desired_velocity);
+    }
+    (actions, families)
+}
+
+/// The model's human of a checked `human`.
+fn human_model(h: &HumanConfig, actions: Grid, families: Vec<ModelFamily>) -> model::HumanModel {
+    let w = &h.weights;
+    model::HumanModel {
+        weights: model::FeatureWeights {
+            speed: w.speed,
+            accel: w.accel,
+            headway: w.headway,
+            safety: w.safety,
+            following: w.following,
+        },
+        params: model::HumanParams {
+            family: families[0],
+            desired_velocity: h.desired_velocity,
+            desired_headway: h.desired_headway,
+            min_gap: h.min_gap,
+            time_gap: h.time_gap,
+            a_max: h.a_max,
+            b: h.b,
+            delta: h.delta,
+            b_max: h.b_max,
+            rationality: h.rationality,
+        },
+        actions,
+        families,
+    }
+}
+
+/// `background`: the IDM of the other vehicles.
+fn background(c: &mut Checker, bg: &BackgroundConfig) -> model::IdmParams {
+    for (name, x) in [
+        ("a_max", bg.a_max),
+        ("b", bg.b),
+        ("v0", bg.v0),
+        ("delta", bg.delta),
+    ] {
+        c.positive(&format!("background.{name}"), x);
+    }
+    for (name, x) in [
+        ("time_gap", bg.time_gap),
+        ("min_gap", bg.min_gap),
+        ("b_max", bg.b_max),
+    ] {
+        c.non_negative(&format!("background.{name}"), x);
+    }
+    model::IdmParams {
+        a_max: bg.a_max,
+        b: bg.b,
+        v0: bg.v0,
+        time_gap: bg.time_gap,
+        min_gap: bg.min_gap,
+        delta: bg.delta,
+        b_max: bg.b_max,
+    }
+}
+
+/// `belief`'s numbers: `mixing` in [0, 1), `level` in [0.5, 0.999], and the
+/// model-fit test's window and alarm, which it returns.
+fn belief_settings(c: &mut Checker, belief: &BeliefConfig) -> model::FitSettings {
+    if c.non_negative("belief.mixing", belief.mixing) && belief.mixing >= 1.0 {
+        c.errors.push("belief.mixing", "must be < 1");
+    }
+    let level = belief.level;
+    if c.finite("belief.level", level) && !(0.5..=0.999).contains(&level) {
+        c.errors.push(
+            "belief.level",
+            format!("must be in [0.5, 0.999], got {level}"),
+        );
+    }
+    let window = belief.fit_window;
+    let window_range =
+        model::FitSettings::MIN_OBSERVATIONS as u64..=model::FitSettings::MAX_WINDOW as u64;
+    if !window_range.contains(&window) {
+        c.errors.push(
+            "belief.fit_window",
+            format!(
+                "must be in [{}, {}], got {window}",
+                window_range.start(),
+                window_range.end()
+            ),
+        );
+    }
+    let alarm = belief.fit_alarm;
+    if c.finite("belief.fit_alarm", alarm) && !(alarm > 0.0 && alarm < 1.0) {
+        c.errors.push(
+            "belief.fit_alarm",
+            format!("must be in (0, 1), got {alarm}"),
+        );
+    }
+    model::FitSettings {
+        window: window as usize,
+        alarm,
+    }
+}
+
+/// `belief.prior` over |Φ| = `size` hypotheses: uniform, or `size` weights.
+fn prior(c: &mut Checker, prior: &Prior, size: usize) -> Option<Belief> {
+    match prior {
+        Prior::Named(_) => Some(Belief::uniform(size)),
+        Prior::Weights(w) if w.len() != size => {
             c.errors.push(
-                "belief.level",
-                format!("must be in [0.5, 0.999], got {level}"),
+                "belief.prior",
+                format!("needs |Φ| = {size} weights, got {}", w.len()),
             );
+            None
         }
-        let window = self.belief.fit_window;
-        let window_range =
-            model::FitSettings::MIN_OBSERVATIONS as u64..=model::FitSettings::MAX_WINDOW as u64;
-        if !window_range.contains(&window) {
-            c.errors.push(
-                "belief.fit_window",
-                format!(
-                    "must be in [{}, {}], got {window}",
-                    window_range.start(),
-                    window_range.end()
-                ),
-            );
-        }
-        let alarm = self.belief.fit_alarm;
-        if c.finite("belief.fit_alarm", alarm) && !(alarm > 0.0 && alarm < 1.0) {
-            c.errors.push(
-                "belief.fit_alarm",
-                format!("must be in (0, 1), got {alarm}"),
-            );
-        }
-        let space = axes.map(|axes| HypothesisSpace::new(axes, families.clone().expect("checked")));
-        let prior = space.as_ref().and_then(|space| match &self.belief.prior {
-            Prior::Named(_) => Some(Belief::uniform(space.len())),
-            Prior::Weights(w) if w.len() != space.len() => {
-                c.errors.push(
-                    "belief.prior",
-                    format!("needs |Φ| = {} weights, got {}", space.len(), w.len()),
-                );
+        Prior::Weights(w) => match Belief::from_weights(w) {
+            Ok(b) => Some(b),
+            Err(e) => {
+                c.errors.push("belief.prior", e.to_string());
                 None
             }
-            Prior::Weights(w) => match Belief::from_weights(w) {
-                Ok(b) => Some(b),
-                Err(e) => {
-                    c.errors.push("belief.prior", e.to_string());
-                    None
-                }
-            },
-        });
-
-        errors.into_result(|| {
-            let families = families.expect("checked");
-            Arc::new(model::SessionConfig {
-                dt: self.dt,
-                space: space.expect("checked"),
-                human: model::HumanModel {
-                    weights: model::FeatureWeights {
-                        speed: w.speed,
-                        accel: w.accel,
-                        headway: w.headway,
-                        safety: w.safety,
-                        following: w.following,
-                    },
-                    params: model::HumanParams {
-                        family: families[0],
-                        desired_velocity: h.desired_velocity,
-                        desired_headway: h.desired_headway,
-                        min_gap: h.min_gap,
-                        time_gap: h.time_gap,
-                        a_max: h.a_max,
-                        b: h.b,
-                        delta: h.delta,
-                        b_max: h.b_max,
-                        rationality: h.rationality,
-                    },
-                    actions: actions.expect("checked"),
-                    families,
-                },
-                robot_actions: robot_actions.expect("checked"),
-                robot_speed: robot_speed.expect("checked"),
-                background: model::IdmParams {
-                    a_max: bg.a_max,
-                    b: bg.b,
-                    v0: bg.v0,
-                    time_gap: bg.time_gap,
-                    min_gap: bg.min_gap,
-                    delta: bg.delta,
-                    b_max: bg.b_max,
-                },
-                prior: prior.expect("checked"),
-                mixing,
-                evidence: self.belief.evidence.into(),
-                level,
-                fit: model::FitSettings {
-                    window: window as usize,
-                    alarm,
-                },
-            })
-        })
+        },
     }
 }
 
@@ -327,11 +319,10 @@ fn action_grid(c: &mut Checker, field: &str, g: &ActionGrid, limits: &Limits) ->
 /// each family's restrictions, |Φ| within the limit.
 fn parameter_axes(
     c: &mut Checker,
-    config: &SessionConfig,
+    params: &[ParameterGrid],
     families: &[ModelFamily],
     limits: &Limits,
 ) -> Option<Vec<Axis>> {
-    let params = &config.parameters;
     if params.is_empty() {
         c.errors
             .push("parameters", "estimate at least one parameter");
@@ -353,76 +344,119 @@ fn parameter_axes(
     for (i, p) in params.iter().enumerate() {
         let field = format!("parameters[{i}]");
         let param = param_of(p.name);
-        if let Some(f) = families.iter().find(|&&f| !param.is_estimable_in(f)) {
-            c.errors.push(
-                format!("{field}.name"),
-                format!(
-                    "`{}` is not a field of the `{}` model",
-                    param.name(),
-                    f.name()
-                ),
-            );
-            ok = false;
-        }
-        if axes.iter().any(|a: &Axis| a.param == param) {
-            c.errors.push(
-                format!("{field}.name"),
-                format!("`{}` is estimated twice", param.name()),
-            );
-            ok = false;
-        }
-        let range = super::ranges::parameter_range(param_of(p.name).name());
-        for (end, x) in [("min", p.min), ("max", p.max)] {
-            if x.is_finite()
-                && !super::ranges::check_range(&format!("{field}.{end}"), x, range, c.errors)
-            {
-                ok = false;
-            }
-        }
-        let grid = c
-            .grid(&field, p.min, p.max, p.count, limits.max_hypotheses)
-            .and_then(|grid| match p.scale {
-                GridScale::Linear => Some(grid),
-                GridScale::Log => match Grid::log_spaced(grid.min(), grid.max(), grid.len()) {
-                    Ok(g) => Some(g),
-                    Err(e) => {
-                        c.errors.push(format!("{field}.min"), e.to_string());
-                        None
-                    }
-                },
-            });
-        match grid {
+        ok &= parameter_name(c, &field, param, families, &axes);
+        ok &= parameter_bounds(c, &field, p);
+        match parameter_grid(c, &field, p, limits) {
             Some(grid) => {
-                let needs_positive = families.iter().find(|&&f| param.must_be_positive_in(f));
-                if let Some(family) = needs_positive.filter(|_| grid.min() <= 0.0) {
-                    c.errors.push(
-                        format!("{field}.min"),
-                        format!(
-                            "`{}` must stay above 0 in the {} model",
-                            param.name(),
-                            family.name()
-                        ),
-                    );
-                    ok = false;
-                }
-                if needs_positive.is_none() && grid.min() < 0.0 {
-                    c.errors.push(
-                        format!("{field}.min"),
-                        format!("`{}` must be ≥ 0", param.name()),
-                    );
-                    ok = false;
-                }
+                ok &= parameter_sign(c, &field, param, &grid, families);
                 axes.push(Axis { param, grid });
             }
             None => ok = false,
         }
     }
-    if !ok {
-        return None;
+    (ok && hypothesis_count(c, &axes, families.len(), limits)).then_some(axes)
+}
+
+/// `parameters[i].name`: a field of every listed family, and not estimated twice.
+fn parameter_name(
+    c: &mut Checker,
+    field: &str,
+    param: Param,
+    families: &[ModelFamily],
+    axes: &[Axis],
+) -> bool {
+    let mut ok = true;
+    if let Some(f) = families.iter().find(|&&f| !param.is_estimable_in(f)) {
+        c.errors.push(
+            format!("{field}.name"),
+            format!(
+                "`{}` is not a field of the `{}` model",
+                param.name(),
+                f.name()
+            ),
+        );
+        ok = false;
     }
+    if axes.iter().any(|a| a.param == param) {
+        c.errors.push(
+            format!("{field}.name"),
+            format!("`{}` is estimated twice", param.name()),
+        );
+        ok = false;
+    }
+    ok
+}
+
+/// `parameters[i].min` and `.max` within the parameter's range (a value that is not
+/// finite is the grid's to name).
+fn parameter_bounds(c: &mut Checker, field: &str, p: &ParameterGrid) -> bool {
+    let range = super::ranges::parameter_range(param_of(p.name).name());
+    let mut ok = true;
+    for (end, x) in [("min", p.min), ("max", p.max)] {
+        if x.is_finite()
+            && !super::ranges::check_range(&format!("{field}.{end}"), x, range, c.errors)
+        {
+            ok = false;
+        }
+    }
+    ok
+}
+
+/// `parameters[i]`'s grid, linear or log-spaced.
+fn parameter_grid(
+    c: &mut Checker,
+    field: &str,
+    p: &ParameterGrid,
+    limits: &Limits,
+) -> Option<Grid> {
+    let grid = c.grid(field, p.min, p.max, p.count, limits.max_hypotheses)?;
+    match p.scale {
+        GridScale::Linear => Some(grid),
+        GridScale::Log => match Grid::log_spaced(grid.min(), grid.max(), grid.len()) {
+            Ok(g) => Some(g),
+            Err(e) => {
+                c.errors.push(format!("{field}.min"), e.to_string());
+                None
+            }
+        },
+    }
+}
+
+/// A grid's sign: above 0 where a listed family divides by the parameter, else ≥ 0.
+fn parameter_sign(
+    c: &mut Checker,
+    field: &str,
+    param: Param,
+    grid: &Grid,
+    families: &[ModelFamily],
+) -> bool {
+    let needs_positive = families.iter().find(|&&f| param.must_be_positive_in(f));
+    if let Some(family) = needs_positive.filter(|_| grid.min() <= 0.0) {
+        c.errors.push(
+            format!("{field}.min"),
+            format!(
+                "`{}` must stay above 0 in the {} model",
+                param.name(),
+                family.name()
+            ),
+        );
+        return false;
+    }
+    if needs_positive.is_none() && grid.min() < 0.0 {
+        c.errors.push(
+            format!("{field}.min"),
+            format!("`{}` must be ≥ 0", param.name()),
+        );
+        return false;
+    }
+    true
+}
+
+/// |Φ| = families × the axes' sizes within `--max-hypotheses`.
+fn hypothesis_count(c: &mut Checker, axes: &[Axis], families: usize, limits: &Limits) -> bool {
     let size = axes
         .iter()
-        .try_fold(families.len(), |n, a| n.checked_mul(a.grid.len()))
+        .try_fold(families, |n, a| n.checked_mul(a.grid.len()))
         .unwrap_or(usize::MAX);
     if size > limits.max_hypotheses {
         c.errors.push(
@@ -432,9 +466,9 @@ fn parameter_axes(
                 limits.max_hypotheses
             ),
         );
-        return None;
+        return false;
     }
-    Some(axes)
+    true
 }
 
 impl TrafficState {
@@ -463,26 +497,12 @@ impl TrafficState {
             return None;
         }
         let mut c = Checker { errors };
-        let mut vehicles = Vec::with_capacity(self.vehicles.len());
-        for (i, v) in self.vehicles.iter().enumerate() {
-            let f = format!("{field}.vehicles[{i}]");
-            super::ranges::check_id(&format!("{f}.id"), &v.id, c.errors);
-            super::ranges::check_lane(&format!("{f}.lane"), v.lane, c.errors);
-            c.finite(&format!("{f}.x"), v.x);
-            c.non_negative(&format!("{f}.v"), v.v);
-            c.non_negative(&format!("{f}.length"), v.length);
-            vehicles.push(model::Vehicle {
-                role: match v.role {
-                    VehicleRole::Robot => Role::Robot,
-                    VehicleRole::Human => Role::Human,
-                    VehicleRole::Background => Role::Background,
-                },
-                lane: v.lane,
-                x: v.x,
-                v: v.v,
-                length: v.length,
-            });
-        }
+        let vehicles: Vec<_> = self
+            .vehicles
+            .iter()
+            .enumerate()
+            .map(|(i, v)| vehicle(&mut c, &format!("{field}.vehicles[{i}]"), v))
+            .collect();
         match model::State::new(vehicles) {
             Ok(s) if errors.0.len() == before => Some(s),
             Ok(_) => None,
@@ -491,6 +511,26 @@ impl TrafficState {
                 None
             }
         }
+    }
+}
+
+/// `vehicles[i]` at `field`: its id and lane, position, speed and length.
+fn vehicle(c: &mut Checker, field: &str, v: &VehicleState) -> model::Vehicle {
+    super::ranges::check_id(&format!("{field}.id"), &v.id, c.errors);
+    super::ranges::check_lane(&format!("{field}.lane"), v.lane, c.errors);
+    c.finite(&format!("{field}.x"), v.x);
+    c.non_negative(&format!("{field}.v"), v.v);
+    c.non_negative(&format!("{field}.length"), v.length);
+    model::Vehicle {
+        role: match v.role {
+            VehicleRole::Robot => Role::Robot,
+            VehicleRole::Human => Role::Human,
+            VehicleRole::Background => Role::Background,
+        },
+        lane: v.lane,
+        x: v.x,
+        v: v.v,
+        length: v.length,
     }
 }
 
@@ -523,31 +563,37 @@ impl Observation {
         let state = self.state.check_into(&prefix("state"), limits, errors);
         let before = errors.0.len();
         super::ranges::check_step(&prefix("step"), self.step, errors);
-        let mut ok = state.is_some() && errors.0.len() == before;
+        let mut ok = errors.0.len() == before;
+        let mut c = Checker { errors };
         for (name, a) in [
             ("robot_action", self.robot_action),
             ("human_action", self.human_action),
         ] {
-            let mut c = Checker {
-                errors: &mut *errors,
-            };
-            if !c.finite(&prefix(name), a) {
-                ok = false;
-            } else if a.abs() > limits.max_abs_action {
-                errors.push(
-                    prefix(name),
-                    format!("|{name}| must be at most {} m/s²", limits.max_abs_action),
-                );
-                ok = false;
-            }
+            ok &= action(&mut c, &prefix(name), name, a, limits);
         }
-        ok.then(|| model::Observation {
+        let state = state.filter(|_| ok)?;
+        Some(model::Observation {
             step: self.step,
-            state: state.expect("checked"),
+            state,
             robot_action: self.robot_action,
             human_action: self.human_action,
         })
     }
+}
+
+/// An observed acceleration at `field`: finite, at most `--max-abs-action` in size.
+fn action(c: &mut Checker, field: &str, name: &str, a: f64, limits: &Limits) -> bool {
+    if !c.finite(field, a) {
+        return false;
+    }
+    if a.abs() > limits.max_abs_action {
+        c.errors.push(
+            field,
+            format!("|{name}| must be at most {} m/s²", limits.max_abs_action),
+        );
+        return false;
+    }
+    true
 }
 
 /// Validates a batch of observations (`observations[i]…` paths).

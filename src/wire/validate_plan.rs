@@ -1,8 +1,10 @@
 //! `PlanRequest` → the planner's validated [`PlanSpec`] and start state (`docs/model.md`
 //! §5, §6).
 
+use super::checker::Checker;
+use super::validate::speed_band;
 use super::ValidationErrors;
-use super::{EstimateKind, Feature, Information, PlanMode, PlanRequest};
+use super::{EstimateKind, Feature, FeatureTarget, Information, PlanMode, PlanRequest};
 use crate::limits::Limits;
 use crate::model;
 use crate::planner::{self, FeatureTerm, PlanSpec};
@@ -49,135 +51,101 @@ impl PlanRequest {
                 None
             }
         };
-        let mut push = |field: &str, message: String| {
-            errors.0.push(super::FieldError {
-                field: field.to_string(),
-                message,
-            })
+        let mut c = Checker {
+            errors: &mut errors,
         };
-        let bounded = |x: u64, max: usize| (1..=max as u64).contains(&x);
-        if !bounded(self.horizon, limits.max_horizon) {
-            push(
-                "horizon",
-                format!(
-                    "must be in 1..={}, got {}",
-                    limits.max_horizon, self.horizon
-                ),
-            );
-        }
-        if !bounded(self.hold, limits.max_hold) {
-            push(
-                "hold",
-                format!("must be in 1..={}, got {}", limits.max_hold, self.hold),
-            );
-        }
-        if !self.safety_weight.is_finite() {
-            push("safety_weight", "must be a finite number".into());
-        } else if self.safety_weight < 0.0 {
-            push(
-                "safety_weight",
-                format!("must be ≥ 0, got {}", self.safety_weight),
-            );
-        } else if let Some(m) = super::ranges::out_of_range("safety_weight", self.safety_weight) {
-            push("safety_weight", m);
-        }
+        c.count("horizon", self.horizon, limits.max_horizon);
+        c.count("hold", self.hold, limits.max_hold);
+        c.weight("safety_weight", self.safety_weight);
         let mode = match self.mode {
-            PlanMode::Probe => {
-                if self.objective.is_some() {
-                    push(
-                        "objective",
-                        "only influence requests carry an objective".into(),
-                    );
-                }
-                if self.estimate.is_some() {
-                    push(
-                        "estimate",
-                        "only influence requests carry an estimate".into(),
-                    );
-                }
-                planner::PlanMode::Probe {
-                    information: match self.information.unwrap_or_default() {
-                        Information::Jsd => planner::Information::Jsd,
-                        Information::Entropy => planner::Information::Entropy,
-                    },
-                }
-            }
-            PlanMode::Influence => {
-                if self.information.is_some() {
-                    push(
-                        "information",
-                        "only probe requests carry an information measure".into(),
-                    );
-                }
-                let mut terms = Vec::new();
-                match &self.objective {
-                    None => push(
-                        "objective",
-                        "an influence request needs an objective".into(),
-                    ),
-                    Some(o) if o.is_empty() => {
-                        push("objective", "needs at least one feature".into())
-                    }
-                    Some(o) => {
-                        for (feature, t) in o {
-                            let field = format!("objective.{}", feature.name());
-                            let target = format!("{field}.target");
-                            if !t.target.is_finite() {
-                                push(&target, "must be a finite number".into());
-                            } else if let Some(m) = super::ranges::out_of_range(&target, t.target) {
-                                push(&target, m);
-                            }
-                            if !t.weight.is_finite() {
-                                push(&format!("{field}.weight"), "must be a finite number".into());
-                            } else if t.weight < 0.0 {
-                                push(
-                                    &format!("{field}.weight"),
-                                    format!("must be ≥ 0, got {}", t.weight),
-                                );
-                            } else if let Some(m) =
-                                super::ranges::out_of_range(&format!("{field}.weight"), t.weight)
-                            {
-                                push(&format!("{field}.weight"), m);
-                            }
-                            terms.push(FeatureTerm {
-                                feature: feature_of(*feature),
-                                target: t.target,
-                                weight: t.weight,
-                            });
-                        }
-                    }
-                }
-                planner::PlanMode::Influence {
-                    objective: terms,
-                    estimate: match self.estimate.unwrap_or_default() {
-                        EstimateKind::Map => planner::EstimateKind::Map,
-                        EstimateKind::Mean => planner::EstimateKind::Mean,
-                    },
-                }
-            }
+            PlanMode::Probe => self.probe(&mut c),
+            PlanMode::Influence => self.influence(&mut c),
         };
-        let robot_speed = self
-            .robot_speed
-            .as_ref()
-            .map(|band| super::validate::speed_band(&mut errors, "robot_speed", band));
-        if !errors.is_empty() {
+        let robot_speed = match &self.robot_speed {
+            None => Some(None),
+            Some(band) => speed_band(&mut c, "robot_speed", band).map(Some),
+        };
+        let (Some(state), Some(robot_speed)) = (state, robot_speed) else {
             return Err(errors);
-        }
-        let spec = PlanSpec {
-            mode,
-            horizon: self.horizon as usize,
-            hold: self.hold as usize,
-            solver: self.solver,
-            safety_weight: self.safety_weight,
-            robot_speed: robot_speed.map(|b| b.expect("checked")),
         };
-        Ok((state.expect("checked"), spec))
+        errors.into_result(|| {
+            let spec = PlanSpec {
+                mode,
+                horizon: self.horizon as usize,
+                hold: self.hold as usize,
+                solver: self.solver,
+                safety_weight: self.safety_weight,
+                robot_speed,
+            };
+            (state, spec)
+        })
+    }
+
+    /// A probe's mode: no influence fields, the information measure (JSD by default).
+    fn probe(&self, c: &mut Checker) -> planner::PlanMode {
+        if self.objective.is_some() {
+            c.errors
+                .push("objective", "only influence requests carry an objective");
+        }
+        if self.estimate.is_some() {
+            c.errors
+                .push("estimate", "only influence requests carry an estimate");
+        }
+        planner::PlanMode::Probe {
+            information: match self.information.unwrap_or_default() {
+                Information::Jsd => planner::Information::Jsd,
+                Information::Entropy => planner::Information::Entropy,
+            },
+        }
+    }
+
+    /// An influence's mode: no information measure, a non-empty objective, the
+    /// estimate acted on (MAP by default).
+    fn influence(&self, c: &mut Checker) -> planner::PlanMode {
+        if self.information.is_some() {
+            c.errors.push(
+                "information",
+                "only probe requests carry an information measure",
+            );
+        }
+        let objective = match &self.objective {
+            None => {
+                c.errors
+                    .push("objective", "an influence request needs an objective");
+                Vec::new()
+            }
+            Some(o) if o.is_empty() => {
+                c.errors.push("objective", "needs at least one feature");
+                Vec::new()
+            }
+            Some(o) => o.iter().map(|(f, t)| objective_term(c, *f, t)).collect(),
+        };
+        planner::PlanMode::Influence {
+            objective,
+            estimate: match self.estimate.unwrap_or_default() {
+                EstimateKind::Map => planner::EstimateKind::Map,
+                EstimateKind::Mean => planner::EstimateKind::Mean,
+            },
+        }
+    }
+}
+
+/// `objective.<feature>`: its target finite, its weight finite and ≥ 0, each within
+/// its range.
+fn objective_term(c: &mut Checker, feature: Feature, t: &FeatureTarget) -> FeatureTerm {
+    let field = format!("objective.{}", feature.name());
+    c.finite(&format!("{field}.target"), t.target);
+    c.weight(&format!("{field}.weight"), t.weight);
+    FeatureTerm {
+        feature: feature_of(feature),
+        target: t.target,
+        weight: t.weight,
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::super::{FeatureTarget, TrafficState, VehicleRole, VehicleState};
+    use super::super::{TrafficState, VehicleRole, VehicleState};
     use super::*;
 
     fn vehicle(id: &str, role: VehicleRole, x: f64) -> VehicleState {
