@@ -1,12 +1,11 @@
 //! Prometheus metrics in the text exposition format (version 0.0.4), kept with
 //! `prometheus-client` (the Prometheus project's Rust client).
 //!
-//! Why that crate rather than the hand-written registry it replaces, or
-//! `metrics` + `metrics-exporter-prometheus`:
+//! Why that crate rather than a registry of our own, or `metrics` +
+//! `metrics-exporter-prometheus` (`docs/architecture.md`, "Decisions"):
 //! - its label sets are types: every label here is an enum or a `&'static str`
-//!   chosen from a fixed list, so no label can take its value from a request
-//!   (a request with a 20 KB method name once made a series of its own, and 400 of
-//!   them grew the process by 300 MiB);
+//!   chosen from a fixed list, so no label can take its value from a request, and
+//!   the series are bounded whatever the requests say;
 //! - each server has its own [`Registry`], where `metrics` installs one global
 //!   recorder per process (the tests run many servers in one process);
 //! - a request updates its series' atomics under a shared read lock; only the

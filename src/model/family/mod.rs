@@ -5,10 +5,9 @@
 //!
 //! A family's file implements [`Family`] (`interface.rs`): its wire name, which
 //! parameters it has and which must stay above 0, its utility, and optionally faster
-//! forms of the utility's row over U^H and of the likelihood. This file is above the
-//! families and the types they use, so that imports point one way: the families
-//! read `human`, `action_table`, `hypothesis` and `likelihood::job`, and the methods
-//! here (on those types) are what the rest of the crate calls.
+//! forms of the utility's row over U^H and of the likelihood. The families read
+//! `human`, `action_table`, `hypothesis` and `likelihood::job`; the methods here (on
+//! those types) are what the rest of the crate calls.
 
 mod features;
 mod idm;

@@ -89,8 +89,8 @@ return {n, receivers}
     )
 });
 
-/// Where received events go: the hub (a trait, so that this module does not
-/// import the hub that holds it).
+/// Where received events go: the hub, as this module needs it (the two methods
+/// below, nothing else of it).
 pub(crate) trait Deliver: Send + Sync {
     /// An event numbered `seq` of session `id`.
     fn deliver(&self, id: SessionId, seq: u64, kind: Kind, data: Box<str>);
