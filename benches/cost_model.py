@@ -326,7 +326,7 @@ def section(args: argparse.Namespace, counters: list[dict], medians: dict[str, f
             "criterion median from that one command: noisy, compare within the run.",
             "**Plan time.** Exponents are least-squares slopes of log time (or work) on "
             "log factor over the values shown; *cost model W* is the work budget's "
-            "worst case (`Planner::estimate`, docs/planner.md, \"Work budget\"), "
+            "worst case (`Planner::worst_case_work`, docs/planner.md, \"Work budget\"), "
             "*counted work* the same formula on the rows and branch steps the planner "
             "counted.",
             planner_table(ss),

@@ -26,7 +26,8 @@ mod common;
 use coax::model::{Belief, Role, SessionConfig, State};
 use coax::numerics::{exp_taylor_3e16, VectorKernel, VectorWidth};
 use coax::planner::{
-    budget, Information, Plan, PlanInput, PlanMode, PlanSpec, Planner, PlannerConfig, Solver,
+    Information, Plan, PlanInput, PlanMode, PlanSpec, Planner, PlannerConfig, Solver, PER_BRANCH,
+    PER_VEHICLE_PAIR,
 };
 use coax::wire;
 use coax::Limits;
@@ -110,12 +111,11 @@ fn planner_state(vehicles: usize) -> State {
     State::new(cars).unwrap()
 }
 
-/// The work budget's formula (`coax::planner::budget::work`) on the work `plan` did
+/// The work budget's formula (`budget::work` in `src/planner/budget.rs`) on the work `plan` did
 /// rather than its worst case: |U^H| utilities per counted row, `c_v·V² + c_b` per
 /// counted branch step.
 fn counted(plan: &Plan, human_actions: usize, vehicles: usize) -> f64 {
-    let per_branch_step =
-        budget::PER_VEHICLE_PAIR * (vehicles * vehicles) as f64 + budget::PER_BRANCH;
+    let per_branch_step = PER_VEHICLE_PAIR * (vehicles * vehicles) as f64 + PER_BRANCH;
     human_actions as f64 * (plan.search_rows + plan.exact_rows) as f64
         + per_branch_step * plan.branch_steps as f64
 }
@@ -174,7 +174,7 @@ fn bench_plan(
         i.hold,
         i.vehicles,
         i.threads,
-        planner.estimate(&input),
+        planner.worst_case_work(&input),
         expected.nodes,
         expected.search_rows,
         expected.exact_rows,

@@ -115,7 +115,7 @@ fn main() {
             state: &state,
             spec: &spec,
         };
-        let estimate = planner.estimate(&input);
+        let estimate = planner.worst_case_work(&input);
         let p = planner.plan(&input).expect("a plan");
         let runs = (1_000_000 / p.micros.max(1)).clamp(3, 100);
         let start = cpu_seconds();

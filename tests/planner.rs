@@ -7,8 +7,8 @@ use coax::model::{
     jsd, transition, Belief, HumanParams, ResponseContext, Role, SessionConfig, State,
 };
 use coax::planner::{
-    safety, Feature, FeatureTerm, Information, PlanError, PlanInput, PlanMode, PlanSpec, Planner,
-    PlannerConfig, Solver,
+    overlaps, state_cost, Feature, FeatureTerm, Information, PlanError, PlanInput, PlanMode,
+    PlanSpec, Planner, PlannerConfig, Solver, DEFAULT_FEASIBILITY_THRESHOLD,
 };
 use coax::wire;
 use coax::Limits;
@@ -407,8 +407,8 @@ fn reference_probe(inst: &Instance, actions: &[f64], hold: usize) -> (f64, f64, 
                 c.log_likelihoods(&inst.hypotheses, &s, u, u_h, &mut ll);
                 b.update(&ll, c.mixing).unwrap();
                 s = transition(&s, u, u_h, &c.background, c.dt);
-                safety_cost += safety::state_cost(&s, &c.background) * c.dt;
-                if w > safety::DEFAULT_FEASIBILITY_THRESHOLD && safety::overlaps(&s) {
+                safety_cost += state_cost(&s, &c.background) * c.dt;
+                if w > DEFAULT_FEASIBILITY_THRESHOLD && overlaps(&s) {
                     feasible = false;
                 }
             }
@@ -571,7 +571,7 @@ fn requests_over_the_work_budget_or_the_sequence_limit_are_refused() {
 
 /// The work the planner counted (utility rows, branch steps), in the budget's units.
 fn counted_work(plan: &coax::planner::Plan, human_actions: usize, vehicles: usize) -> f64 {
-    use coax::planner::budget::{PER_BRANCH, PER_VEHICLE_PAIR};
+    use coax::planner::{PER_BRANCH, PER_VEHICLE_PAIR};
     let v = vehicles as f64;
     (plan.search_rows + plan.exact_rows) as f64 * human_actions as f64
         + plan.branch_steps as f64 * (PER_VEHICLE_PAIR * v * v + PER_BRANCH)
@@ -591,7 +591,7 @@ fn the_work_estimate_is_never_below_the_work_the_planner_counts() {
                 inst.config.human.actions.len(),
                 inst.state.vehicles().len(),
             );
-            let estimate = p.estimate(&input);
+            let estimate = p.worst_case_work(&input);
             assert!(
                 counted <= estimate && estimate <= 20.0 * counted,
                 "seed {seed} {solver:?}: counted {counted:e}, estimate {estimate:e}"
@@ -639,7 +639,7 @@ fn the_joint_30_by_30_grid_with_a_uniform_belief_fits_the_default_work_budget() 
         state: &state,
         spec: &spec,
     };
-    let w = planner(1).estimate(&input);
+    let w = planner(1).worst_case_work(&input);
     assert!(w < Limits::default().max_plan_work, "{w:e}");
 }
 

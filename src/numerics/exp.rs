@@ -1,14 +1,15 @@
 //! Two fast `e^x` for `x ≤ 0`, named for how they compute it and how close they come:
 //! measured against libm's `exp` over 2·10⁷ points of `[−708, 0]`, the Taylor one is
 //! within 2.3·10⁻¹⁶ relative (one ulp) and the table one within 9.7·10⁻¹².
-//! The likelihoods and the belief update use the first, where exactness matters; the
-//! planner's search uses the second, where only the ranking of plans does.
+//! The likelihoods, the belief update and the planner use the first; only tests call
+//! the second (the log-sum-exp tests run both).
 
 /// Where [`exp_taylor_3e16`]'s range ends: below it (`e^x < 3.3·10⁻³⁰⁸`, past the
 /// normal range) the result is 0, not libm's subnormal.
 pub const EXP_TAYLOR_FLOOR: f64 = -708.0;
 
 /// Below this [`exp_table_1e11`] gives 0 (libm: at most `e^−700 ≈ 9.9·10⁻³⁰⁵`).
+#[cfg(test)]
 const EXP_TABLE_FLOOR: f64 = -700.0;
 
 /// `e^x` for `x ≤ 0` within 3·10⁻¹⁶ relative of libm, branch-free and table-free so
@@ -64,6 +65,7 @@ pub fn exp_taylor_3e16(x: f64) -> f64 {
 }
 
 /// `2^(j/8)`, j = 0…7.
+#[cfg(test)]
 const EXP2_EIGHTHS: [f64; 8] = [
     1.0,
     1.090_507_732_665_257_7,
@@ -75,7 +77,7 @@ const EXP2_EIGHTHS: [f64; 8] = [
     1.834_008_086_409_342_4,
 ];
 
-/// `e^x` for `x ≤ 0` within 10⁻¹¹ relative, for the planner's search only.
+/// `e^x` for `x ≤ 0` within 10⁻¹¹ relative; test-only.
 ///
 /// Definition: `e^x = 2^n·2^(j/8)·e^r`, `k = 8n + j = round(8x/ln 2)`,
 /// `|r| ≤ ln2/16`, with a degree-5 Taylor polynomial for `e^r` (truncation error
@@ -83,8 +85,9 @@ const EXP2_EIGHTHS: [f64; 8] = [
 /// about twice libm's throughput, though the table lookup does not vectorise.
 ///
 /// Requirements: `x ≤ 0`. Below −700 the result is 0.
+#[cfg(test)]
 #[inline(always)]
-pub fn exp_table_1e11(x: f64) -> f64 {
+pub(super) fn exp_table_1e11(x: f64) -> f64 {
     const SHIFTER: f64 = 6_755_399_441_055_744.0; // 1.5·2^52: adding it rounds to an integer.
     if x < EXP_TABLE_FLOOR {
         return 0.0;

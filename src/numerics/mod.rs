@@ -20,7 +20,7 @@ mod ln;
 mod log_sum_exp;
 
 pub use dispatch::{VectorKernel, VectorWidth};
-pub use exp::{exp_signed, exp_table_1e11, exp_taylor_3e16, EXP_TAYLOR_FLOOR};
+pub use exp::{exp_signed, exp_taylor_3e16, EXP_TAYLOR_FLOOR};
 pub use gaussian_on_grid::GaussianOnGrid;
 pub use lanes::{
     dot_in_lanes, exp_shifted_by_max, geometric_dot, geometric_fill, max_scaled_in_lanes,

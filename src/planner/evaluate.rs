@@ -1,7 +1,7 @@
 //! The exact objective of a given plan: its rollouts from the start, scored.
 
 use super::objective::Objective;
-use super::problem::Problem;
+use super::plan_problem::PlanProblem;
 use super::rollout::{expand, RolloutSet, Scenario};
 use super::scratch::ThreadScratch;
 
@@ -21,7 +21,7 @@ pub struct Evaluation {
 
 /// The exact objective of the plan with action indices `actions` (on U^R), on
 /// `problem`'s exact rollouts, whatever solver its request names.
-pub fn evaluate(problem: &Problem, actions: &[usize]) -> Evaluation {
+pub fn evaluate(problem: &PlanProblem, actions: &[usize]) -> Evaluation {
     let exact = &problem.exact;
     let mut root = RolloutSet::new();
     root.reset_root(problem.input.state, &exact.prior, &exact.members);

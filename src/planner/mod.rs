@@ -1,49 +1,56 @@
 //! The planner of `docs/model.md` §5: probe (the paper's eq. 7) and influence
 //! (eq. 10) plans over `K` stages of `hold` steps, solved by a parallel dynamic
-//! program ([`solvers::dp`]) or by enumeration ([`solvers::exhaustive`]). No HTTP here: the server
-//! calls [`Planner::plan`] from a blocking task.
+//! program (`solvers/dp.rs`) or by enumeration (`solvers/exhaustive.rs`). No HTTP
+//! here: the server calls [`Planner::plan`] from a blocking task.
 //!
 //! - [`request`]: the validated request ([`PlanSpec`]) and what the planner returns.
 //! - [`config`]: the planner's knobs ([`PlannerConfig`]).
-//! - [`pool`]: the [`Planner`], its dedicated rayon pool and pooled workspaces;
+//! - [`planner`]: the [`Planner`], its dedicated rayon pool and pooled workspaces;
 //!   [`run`]: one plan, search then exact re-evaluation; [`scratch`]: the reusable
 //!   buffers; [`budget`]: the work budget.
-//! - [`problem`]: what one plan works on; [`followed`]: the hypotheses it follows,
-//!   exact or pruned.
-//! - [`search`]: the solver seam ([`search::Search`]); [`solvers`]: the two
-//!   solvers and their list, which maps each [`Solver`], the name a request gives
-//!   ([`solver`]), to one.
+//! - [`plan_problem`]: what one plan works on; [`followed`]: the hypotheses it
+//!   follows, exact or pruned.
+//! - [`solvers`]: everything about solvers: the name a request gives ([`Solver`]),
+//!   the seam a solver implements (`solvers/search.rs`), the two solvers and the
+//!   list of them, which maps each name to one.
 //! - [`rollout`]: the shared rollout engine (one step for many φ* at once);
-//!   [`kernel`]: its utility rows.
+//!   [`utility_rows`]: its utility rows.
 //! - [`objective`], [`probe`], [`influence`], [`safety`]: the objective's terms;
 //!   [`evaluate`]: the exact objective of a given plan; [`predict`]: its states.
 //!
+//! The modules are private: what other crates use is re-exported here by name.
+//!
 //! See `docs/planner.md` for the definitions, pruning rules and measurements.
 
-pub mod budget;
-pub mod config;
-pub mod evaluate;
-pub mod followed;
-pub mod influence;
-pub mod kernel;
-pub mod objective;
-pub mod pool;
-pub mod predict;
-pub mod probe;
-pub mod problem;
-pub mod request;
-pub mod rollout;
-pub mod run;
-pub mod safety;
-pub mod scratch;
-pub mod search;
-pub mod solver;
-pub mod solvers;
+mod budget;
+mod config;
+mod evaluate;
+mod followed;
+mod influence;
+mod objective;
+mod plan_problem;
+// Named for the type it holds, so a reader finds `Planner` in `planner.rs`; private, so
+// no path says `planner::planner`.
+#[allow(clippy::module_inception)]
+mod planner;
+mod predict;
+mod probe;
+mod request;
+mod rollout;
+mod run;
+mod safety;
+mod scratch;
+mod solvers;
+mod utility_rows;
 
+/// The work budget's constants, for benches and tests that count a plan's work.
+pub use budget::{PER_BRANCH, PER_VEHICLE_PAIR};
 pub use config::PlannerConfig;
 pub use evaluate::Evaluation;
-pub use pool::{Planner, PlannerBuildError};
+pub use planner::{Planner, PlannerBuildError};
 pub use request::{
     EstimateKind, Feature, FeatureTerm, Information, Plan, PlanError, PlanInput, PlanMode, PlanSpec,
 };
-pub use solver::Solver;
+/// The safety terms, for tests that score a plan by hand.
+pub use safety::{overlaps, state_cost, DEFAULT_FEASIBILITY_THRESHOLD};
+pub use solvers::Solver;

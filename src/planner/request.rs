@@ -1,6 +1,6 @@
 //! What the planner is asked and what it answers (`docs/model.md` §5).
 
-use super::solver::Solver;
+use super::solvers::name::Solver;
 use crate::model::{Belief, HumanParams, SessionConfig, SpeedBand, State};
 
 /// The information measure of a probe plan.

@@ -20,9 +20,9 @@
 //! stays at 0 (Bayes' rule), so its likelihood is not used.
 
 use super::influence;
-use super::kernel::{row_log_sums, ActionTable, RowScratch};
 use super::request::FeatureTerm;
 use super::safety;
+use super::utility_rows::{row_log_sums, ActionTable, RowScratch};
 use crate::model::human::argmax_first;
 use crate::model::{
     ballistic, transition_into, Belief, Grid, HumanParams, LikelihoodScratch, ResponseContext,

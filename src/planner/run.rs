@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use super::budget::{self, Phase, Sizes};
 use super::config::PlannerConfig;
 use super::evaluate::{evaluate_sequence, Evaluation};
-use super::problem::Problem;
+use super::plan_problem::PlanProblem;
 use super::request::{PlanError, PlanInput};
 use super::scratch::Workspace;
 use super::solvers::search_for;
@@ -24,7 +24,7 @@ pub struct Outcome {
     pub evaluation: Evaluation,
     /// Stage expansions of the search plus the stages of the exact re-evaluations.
     pub nodes: u64,
-    /// The human the predicted states assume ([`Problem::predicted`]).
+    /// The human the predicted states assume ([`PlanProblem::predicted`]).
     pub predicted: HumanParams,
     /// Time of the search, µs.
     pub search_micros: u64,
@@ -43,16 +43,16 @@ pub fn check_size(input: &PlanInput, config: &PlannerConfig) -> Result<(), PlanE
     solver.refuse(input, config)?;
     budget::check(
         Sizes::of(input),
-        estimate(input, config),
+        worst_case_work(input, config),
         config.work_budget,
     )
 }
 
-/// The work budget's worst-case estimate of planning `input` ([`budget::work`]):
+/// The worst-case work of planning `input` ([`budget::work`]):
 /// the solver's search, then the exact re-evaluation of its candidates (K stages of
 /// `hold` steps each on the exact rollouts).
-pub fn estimate(input: &PlanInput, config: &PlannerConfig) -> f64 {
-    let problem = Problem::new(input, config);
+pub fn worst_case_work(input: &PlanInput, config: &PlannerConfig) -> f64 {
+    let problem = PlanProblem::new(input, config);
     let found = search_for(input.spec.solver).work(&problem);
     let exact_steps = (found.candidates * input.spec.horizon * input.spec.hold) as f64;
     let phases = [
@@ -78,7 +78,7 @@ pub fn run(
     let started = Instant::now();
     let rows_at_start = ws.threads.rows_computed();
     let branch_steps_at_start = ws.threads.branch_steps();
-    let problem = Problem::new(input, config);
+    let problem = PlanProblem::new(input, config);
     let exact = &problem.exact;
     ws.exact_root
         .reset_root(input.state, &exact.prior, &exact.members);

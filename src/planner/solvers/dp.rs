@@ -16,14 +16,14 @@
 
 use rayon::prelude::*;
 
+use super::search::{Found, Search, SearchWork};
 use crate::planner::budget::Phase;
 use crate::planner::config::PlannerConfig;
 use crate::planner::followed::Followed;
 use crate::planner::objective::Objective;
-use crate::planner::problem::Problem;
+use crate::planner::plan_problem::PlanProblem;
 use crate::planner::rollout::{expand, RolloutSet, Scenario};
 use crate::planner::scratch::{ThreadScratches, Workspace};
-use crate::planner::search::{Found, Search, SearchWork};
 
 /// The `dp` solver. A probe search follows the pruned hypotheses
 /// ([`Followed::pruned`]), their likelihoods from their utility rows; an influence
@@ -36,7 +36,7 @@ impl Search for Dp {
         "dp"
     }
 
-    fn search(&self, problem: &Problem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found {
+    fn search(&self, problem: &PlanProblem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found {
         let config = problem.config;
         let pruned = problem
             .is_probe()
@@ -68,7 +68,7 @@ impl Search for Dp {
 
     /// `hold·E` steps following the hypotheses the search follows (pruned for a
     /// probe, the one rollout for influence); `candidates` re-evaluated.
-    fn work(&self, problem: &Problem) -> SearchWork {
+    fn work(&self, problem: &PlanProblem) -> SearchWork {
         let config = problem.config;
         let input = &problem.input;
         let e = expansions(input.config.robot_actions.len(), input.spec.horizon, config);

@@ -5,14 +5,14 @@
 
 use rayon::prelude::*;
 
+use super::search::{Found, Search, SearchWork};
 use crate::planner::budget::{self, Phase};
 use crate::planner::config::PlannerConfig;
 use crate::planner::objective::Objective;
-use crate::planner::problem::Problem;
+use crate::planner::plan_problem::PlanProblem;
 use crate::planner::request::{PlanError, PlanInput};
 use crate::planner::rollout::{expand, RolloutSet, Scenario, StepScratch};
 use crate::planner::scratch::{ThreadScratches, Workspace};
-use crate::planner::search::{Found, Search, SearchWork};
 
 /// The `exhaustive` solver, on the exact rollouts: its one candidate is the optimum.
 #[derive(Debug, Clone, Copy, Default)]
@@ -23,7 +23,7 @@ impl Search for Exhaustive {
         "exhaustive"
     }
 
-    fn search(&self, problem: &Problem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found {
+    fn search(&self, problem: &PlanProblem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found {
         let exact = &problem.exact;
         let out = search(
             pool,
@@ -41,7 +41,7 @@ impl Search for Exhaustive {
 
     /// `hold·E` steps of the exact rollouts, `E = Σ_{k=1}^{K} |U^R|^k` (every
     /// prefix); its one candidate re-evaluated.
-    fn work(&self, problem: &Problem) -> SearchWork {
+    fn work(&self, problem: &PlanProblem) -> SearchWork {
         let input = &problem.input;
         let e = expansions(input.config.robot_actions.len(), input.spec.horizon);
         SearchWork {

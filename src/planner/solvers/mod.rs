@@ -6,8 +6,10 @@
 //! [`crate::planner::solver`] must stay a leaf below the solvers (they read the
 //! request types, which name it).
 
-pub mod dp;
-pub mod exhaustive;
+mod dp;
+mod exhaustive;
+pub(super) mod name;
+mod search;
 
 use std::fmt;
 use std::sync::LazyLock;
@@ -18,8 +20,8 @@ use utoipa::ToSchema;
 
 use self::dp::Dp;
 use self::exhaustive::Exhaustive;
-use crate::planner::search::Search;
-use crate::planner::solver::Solver;
+pub use self::name::Solver;
+pub use self::search::Search;
 
 /// Every solver, in the wire's order (the OpenAPI enumeration's). Names are distinct.
 pub static ALL: &[&dyn Search] = &[&Dp, &Exhaustive];

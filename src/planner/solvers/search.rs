@@ -1,16 +1,16 @@
 //! [`Search`]: the seam between the planner and its solvers. A solver is a type
-//! implementing it in a file of its own under `solvers/` ([`super::solvers::dp`],
-//! [`super::solvers::exhaustive`]), with an entry in [`super::solvers::ALL`]: the
+//! implementing it in a file of its own under `solvers/` ([`super::dp`],
+//! [`super::exhaustive`]), with an entry in [`super::ALL`]: the
 //! request's [`Solver`] is one of their [`Search::name`]s, and
-//! [`super::solvers::search_for`] finds the solver by it.
+//! [`super::search_for`] finds the solver by it.
 //!
-//! [`Solver`]: super::solver::Solver
+//! [`Solver`]: super::name::Solver
 
-use super::budget::Phase;
-use super::config::PlannerConfig;
-use super::problem::Problem;
-use super::request::{PlanError, PlanInput};
-use super::scratch::Workspace;
+use crate::planner::budget::Phase;
+use crate::planner::config::PlannerConfig;
+use crate::planner::plan_problem::PlanProblem;
+use crate::planner::request::{PlanError, PlanInput};
+use crate::planner::scratch::Workspace;
 
 /// What a search found: candidate plans (action indices on U^R), best first, for
 /// the exact re-evaluation, and the stage expansions it made. No candidates: every
@@ -32,7 +32,7 @@ pub struct SearchWork {
     pub candidates: usize,
 }
 
-/// A solver: finds candidate plans for a [`Problem`] on the planner's pool.
+/// A solver: finds candidate plans for a [`PlanProblem`] on the planner's pool.
 pub trait Search: Sync {
     /// The wire name a request gives it (`solver`), distinct among the listed
     /// solvers. A method rather than a constant, so that the list's trait objects
@@ -42,14 +42,14 @@ pub trait Search: Sync {
     /// The candidates for `problem`, searched on `pool` with the buffers of `ws`
     /// (`ws.threads` holds one scratch per thread of `pool`). The search may stop
     /// early when a thread's scratch says the plan was abandoned
-    /// ([`super::rollout::StepScratch::stopped`]); what it returns then is ignored.
-    fn search(&self, problem: &Problem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found;
+    /// ([`crate::planner::rollout::StepScratch::stopped`]); what it returns then is ignored.
+    fn search(&self, problem: &PlanProblem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found;
 
     /// The worst-case work of searching `problem` (the work budget's part that
-    /// depends on the solver, [`super::budget::work`]): its rollout steps and the
+    /// depends on the solver, [`crate::planner::budget::work`]): its rollout steps and the
     /// hypotheses it follows, and how many candidates it returns for the exact
     /// re-evaluation.
-    fn work(&self, problem: &Problem) -> SearchWork;
+    fn work(&self, problem: &PlanProblem) -> SearchWork;
 
     /// Refuses, before any work, a request this solver will not take (checked before
     /// the work budget, as the more specific refusal). By default none is refused.

@@ -8,10 +8,10 @@ use std::time::Instant;
 
 use super::config::PlannerConfig;
 use super::evaluate::{evaluate, Evaluation};
+use super::plan_problem::PlanProblem;
 use super::predict::predict;
-use super::problem::Problem;
 use super::request::{Plan, PlanError, PlanInput};
-use super::run::{check_size, estimate, run};
+use super::run::{check_size, run, worst_case_work};
 use super::scratch::Workspace;
 
 /// Why a [`Planner`] could not be built.
@@ -120,10 +120,10 @@ impl Planner {
         Lease { planner: self, ws }
     }
 
-    /// The work budget's estimate of planning `input` (docs/planner.md, "Work
-    /// budget"); a request over [`PlannerConfig::work_budget`] is refused.
-    pub fn estimate(&self, input: &PlanInput) -> f64 {
-        estimate(input, &self.config)
+    /// The worst-case work of planning `input` (docs/planner.md, "Work budget"); a
+    /// request over [`PlannerConfig::work_budget`] is refused.
+    pub fn worst_case_work(&self, input: &PlanInput) -> f64 {
+        worst_case_work(input, &self.config)
     }
 
     /// Refuses, before any work, a request the solver will not take or that is over
@@ -182,7 +182,7 @@ impl Planner {
     /// The exact objective of the plan with action indices `actions` (on U^R) from
     /// `input`, whatever `input.spec.solver` says.
     pub fn evaluate(&self, input: &PlanInput, actions: &[usize]) -> Evaluation {
-        evaluate(&Problem::new(input, &self.config), actions)
+        evaluate(&PlanProblem::new(input, &self.config), actions)
     }
 }
 

@@ -1,12 +1,12 @@
 //! [`Solver`]: the name of the search a plan request asks for, also the wire's type.
 //! A leaf without the list of solvers: the request types name it, the solvers read
 //! the request types, so the list and everything that reads it (the names, the
-//! lookups, the serde and OpenAPI forms) are in [`super::solvers`], above both.
+//! lookups, the serde and OpenAPI forms) are in [`super`], above both.
 
 /// The search a plan request names (`solver`, default `dp`): the wire name of one of
-/// [`super::solvers::ALL`]. Made only by [`super::solvers::by_name`] (which
+/// [`super::ALL`]. Made only by [`super::by_name`] (which
 /// deserialising goes through) and as the constants below, which a test holds to the
-/// list, so that [`super::solvers::search_for`] finds every `Solver`.
+/// list, so that [`super::search_for`] finds every `Solver`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Solver(&'static str);
 
@@ -17,7 +17,7 @@ impl Solver {
     /// `exhaustive`, every sequence of U^R^K, for callers that name it in code.
     pub const Exhaustive: Self = Self("exhaustive");
 
-    /// The listed solver named `name` (`name` is its [`super::search::Search::name`]).
+    /// The listed solver named `name` (`name` is its [`super::Search::name`]).
     pub(super) const fn listed(name: &'static str) -> Self {
         Self(name)
     }

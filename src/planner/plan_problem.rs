@@ -1,4 +1,4 @@
-//! [`Problem`]: what one plan (or one evaluation) works on, read from its
+//! [`PlanProblem`]: what one plan (or one evaluation) works on, read from its
 //! [`PlanInput`]: the exact rollouts to follow and how their result is scored.
 
 use super::config::PlannerConfig;
@@ -9,9 +9,9 @@ use super::rollout::Scenario;
 use crate::model::HumanParams;
 
 /// One plan's problem. Solvers may follow other hypotheses in their search (`dp`
-/// prunes them) through [`Problem::scenario`] and [`Problem::objective`]; the plan
-/// returned is always scored on [`Problem::exact`].
-pub struct Problem<'a> {
+/// prunes them) through [`PlanProblem::scenario`] and [`PlanProblem::objective`]; the plan
+/// returned is always scored on [`PlanProblem::exact`].
+pub struct PlanProblem<'a> {
     /// The request and the session it plans for.
     pub input: PlanInput<'a>,
     /// The planner's settings.
@@ -28,7 +28,7 @@ pub struct Problem<'a> {
     pub predicted: HumanParams,
 }
 
-impl<'a> Problem<'a> {
+impl<'a> PlanProblem<'a> {
     /// The problem of `input`: for probe, the exact rollouts of every φ*
     /// ([`Followed::exact`]) and the MAP hypothesis for `predicted`; for influence,
     /// the one rollout under φ̂ (the request's estimate).
