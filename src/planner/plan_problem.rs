@@ -8,6 +8,12 @@ use super::request::{EstimateKind, FeatureTerm, Information, PlanError, PlanInpu
 use super::rollout::Scenario;
 use crate::model::HumanParams;
 
+// Test only: the problems built on this thread, so that a test can count a plan's.
+#[cfg(test)]
+thread_local! {
+    pub(super) static BUILT: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
 /// One plan's problem. Solvers may follow other hypotheses in their search (`dp`
 /// prunes them) through [`PlanProblem::scenario`] and [`PlanProblem::objective`]; the plan
 /// returned is always scored on [`PlanProblem::exact`].
@@ -33,6 +39,8 @@ impl<'a> PlanProblem<'a> {
     /// ([`Followed::exact`]) and the MAP hypothesis for `predicted`; for influence,
     /// the one rollout under φ̂ (the request's estimate).
     pub fn new(input: &PlanInput<'a>, config: &'a PlannerConfig) -> Self {
+        #[cfg(test)]
+        BUILT.with(|n| n.set(n.get() + 1));
         let (exact, information, influence, predicted) = match &input.spec.mode {
             PlanMode::Probe { information } => (
                 Followed::exact(input, config.feasibility_threshold),

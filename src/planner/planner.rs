@@ -11,7 +11,7 @@ use super::evaluate::{evaluate, Evaluation};
 use super::plan_problem::PlanProblem;
 use super::predict::predict;
 use super::request::{Plan, PlanError, PlanInput};
-use super::run::{check_size, run, worst_case_work};
+use super::run::PreparedPlan;
 use super::scratch::Workspace;
 
 /// Why a [`Planner`] could not be built.
@@ -123,13 +123,13 @@ impl Planner {
     /// The worst-case work of planning `input` (docs/planner.md, "Work budget"); a
     /// request over [`PlannerConfig::work_budget`] is refused.
     pub fn worst_case_work(&self, input: &PlanInput) -> f64 {
-        worst_case_work(input, &self.config)
+        PreparedPlan::new(input, &self.config).worst_case_work()
     }
 
     /// Refuses, before any work, a request the solver will not take or that is over
     /// the work budget (what [`Planner::plan`] checks first).
     pub fn check(&self, input: &PlanInput) -> Result<(), PlanError> {
-        check_size(input, &self.config)
+        PreparedPlan::new(input, &self.config).check()
     }
 
     /// Plans from `input` (`docs/model.md` §5). The returned `value`/`info_gain` are
@@ -149,10 +149,11 @@ impl Planner {
     ) -> Result<Plan, PlanError> {
         let started = Instant::now();
         let _running = Running::count(&self.running);
-        check_size(input, &self.config)?;
+        let prepared = PreparedPlan::new(input, &self.config);
+        prepared.check()?;
         let result = {
             let mut lease = self.lease(stop);
-            run(&self.pool, &self.config, input, &mut lease.ws)
+            prepared.run(&self.pool, &mut lease.ws)
         };
         if stop.load(Ordering::Relaxed) {
             return Err(PlanError::Cancelled);
@@ -190,9 +191,11 @@ impl Planner {
 mod tests {
     use super::*;
     use crate::limits::Limits;
-    use crate::model::{Role, State, Vehicle};
-    use crate::planner::request::{Information, PlanMode, PlanSpec};
-    use crate::planner::Solver;
+    use crate::model::{HumanParams, Role, SessionConfig, State, Vehicle};
+    use crate::planner::request::{
+        EstimateKind, Feature, FeatureTerm, Information, PlanMode, PlanSpec,
+    };
+    use crate::planner::{plan_problem, solvers, Solver};
     use crate::wire;
 
     fn car(role: Role, x: f64, v: f64) -> Vehicle {
@@ -205,8 +208,8 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_plan_that_panics_leaves_the_next_plan_on_its_thread_working() {
+    /// A session of 4 hypotheses, and a state of a robot ahead of the human.
+    fn session() -> (Arc<SessionConfig>, Vec<HumanParams>, State) {
         let config = wire::SessionConfig {
             dt: 0.1,
             parameters: vec![wire::ParameterGrid {
@@ -229,16 +232,68 @@ mod tests {
             car(Role::Human, 100.0, 20.0),
         ])
         .expect("a valid state");
-        let spec = PlanSpec {
-            mode: PlanMode::Probe {
-                information: Information::Jsd,
-            },
+        (config, hypotheses, state)
+    }
+
+    /// A two-stage plan of `mode` by `solver`.
+    fn spec(mode: PlanMode, solver: Solver) -> PlanSpec {
+        PlanSpec {
+            mode,
             horizon: 2,
             hold: 2,
-            solver: Solver::Dp,
+            solver,
             safety_weight: 0.1,
             robot_speed: None,
+        }
+    }
+
+    fn probe() -> PlanMode {
+        PlanMode::Probe {
+            information: Information::Jsd,
+        }
+    }
+
+    #[test]
+    fn a_plan_builds_its_problem_and_resolves_its_solver_once() {
+        let (config, hypotheses, state) = session();
+        let planner = Planner::new(PlannerConfig::from_limits(&Limits::default(), 1)).unwrap();
+        let influence = PlanMode::Influence {
+            objective: vec![FeatureTerm {
+                feature: Feature::HumanSpeed,
+                target: 25.0,
+                weight: 1.0,
+            }],
+            estimate: EstimateKind::Map,
         };
+        for mode in [probe(), influence] {
+            for solver in [Solver::Dp, Solver::Exhaustive] {
+                let spec = spec(mode.clone(), solver);
+                let input = PlanInput {
+                    config: &config,
+                    hypotheses: &hypotheses,
+                    belief: &config.prior,
+                    evidence_weight: 1.0,
+                    state: &state,
+                    spec: &spec,
+                };
+                let problems = plan_problem::BUILT.get();
+                let solvers = solvers::RESOLVED.get();
+                planner.plan(&input).expect("a plan");
+                let what = format!("{solver:?}, {mode:?}");
+                assert_eq!(plan_problem::BUILT.get() - problems, 1, "problems: {what}");
+                assert_eq!(
+                    solvers::RESOLVED.get() - solvers,
+                    1,
+                    "solver lookups: {what}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_plan_that_panics_leaves_the_next_plan_on_its_thread_working() {
+        let (config, hypotheses, state) = session();
+        let spec = spec(probe(), Solver::Dp);
         let input = PlanInput {
             config: &config,
             hypotheses: &hypotheses,

@@ -1,5 +1,7 @@
-//! One plan, start to end, on a [`Workspace`]: the solver's search, then the exact
-//! re-evaluation of its candidates, keeping the best feasible one
+//! One plan, start to end: [`PreparedPlan`] resolves the request's solver and builds
+//! its [`PlanProblem`] once, refuses it before any work if the solver will not take
+//! it or it is over the work budget, and then runs it: the solver's search, then the
+//! exact re-evaluation of its candidates, keeping the best feasible one
 //! (`docs/planner.md`, "Solvers").
 
 use std::time::Instant;
@@ -9,13 +11,14 @@ use rayon::prelude::*;
 use super::budget::{self, Phase, Sizes};
 use super::config::PlannerConfig;
 use super::evaluate::{evaluate_sequence, Evaluation};
+use super::followed::Followed;
 use super::plan_problem::PlanProblem;
 use super::request::{PlanError, PlanInput};
 use super::scratch::Workspace;
-use super::solvers::search_for;
+use super::solvers::{search_for, Search};
 use crate::model::HumanParams;
 
-/// The plan a [`run`] found.
+/// The plan a [`PreparedPlan::run`] found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
     /// Action indices on U^R.
@@ -36,24 +39,118 @@ pub struct Outcome {
     pub branch_steps: u64,
 }
 
-/// Refuses, before any work, a request the solver will not take or whose worst-case
-/// work ([`budget::work`]) is over `config.work_budget`.
-pub fn check_size(input: &PlanInput, config: &PlannerConfig) -> Result<(), PlanError> {
-    let solver = search_for(input.spec.solver);
-    solver.refuse(input, config)?;
-    budget::check(
-        Sizes::of(input),
-        worst_case_work(input, config),
-        config.work_budget,
-    )
+/// One plan, made ready once: its problem, the solver its request names and what that
+/// solver's search follows, with the plan's worst-case work. [`PreparedPlan::run`]
+/// consumes it, so the plan it runs is the one that was checked, and nothing on the
+/// way builds a second problem or looks the solver up again.
+pub struct PreparedPlan<'a> {
+    problem: PlanProblem<'a>,
+    solver: &'static dyn Search,
+    /// The hypotheses the search follows when not the exact ones ([`Search::follows`]).
+    searched: Option<Followed>,
+    /// [`PreparedPlan::worst_case_work`].
+    work: f64,
 }
 
-/// The worst-case work of planning `input` ([`budget::work`]):
-/// the solver's search, then the exact re-evaluation of its candidates (K stages of
-/// `hold` steps each on the exact rollouts).
-pub fn worst_case_work(input: &PlanInput, config: &PlannerConfig) -> f64 {
-    let problem = PlanProblem::new(input, config);
-    let found = search_for(input.spec.solver).work(&problem);
+impl<'a> PreparedPlan<'a> {
+    /// Resolves `input`'s solver, builds its problem, lets the solver prepare what
+    /// its search follows, and counts the plan's worst-case work; refuses nothing.
+    pub fn new(input: &PlanInput<'a>, config: &'a PlannerConfig) -> Self {
+        let solver = search_for(input.spec.solver);
+        let problem = PlanProblem::new(input, config);
+        let searched = solver.follows(&problem);
+        let followed = searched.as_ref().unwrap_or(&problem.exact);
+        let work = worst_case_work(&problem, solver, followed);
+        Self {
+            problem,
+            solver,
+            searched,
+            work,
+        }
+    }
+
+    /// The worst-case work of the plan ([`budget::work`]): the solver's search, then
+    /// the exact re-evaluation of its candidates.
+    pub fn worst_case_work(&self) -> f64 {
+        self.work
+    }
+
+    /// Refuses, before any work, a plan the solver will not take (the more specific
+    /// refusal, so first) or whose worst-case work is over `config.work_budget`.
+    pub fn check(&self) -> Result<(), PlanError> {
+        self.solver.refuse(&self.problem)?;
+        budget::check(
+            Sizes::of(&self.problem.input),
+            self.work,
+            self.problem.config.work_budget,
+        )
+    }
+
+    /// Plans on `pool` (whose threads `ws.threads` has a scratch for each of): the
+    /// candidates of the solver, re-evaluated exactly, the best feasible one by exact
+    /// value (the first on ties).
+    pub fn run(self, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Result<Outcome, PlanError> {
+        let Self {
+            problem,
+            solver,
+            searched,
+            ..
+        } = self;
+        let started = Instant::now();
+        let rows_at_start = ws.threads.rows_computed();
+        let branch_steps_at_start = ws.threads.branch_steps();
+        let exact = &problem.exact;
+        ws.exact_root
+            .reset_root(problem.input.state, &exact.prior, &exact.members);
+
+        let followed = searched.as_ref().unwrap_or(exact);
+        let found = solver.search(&problem, followed, pool, ws);
+        if found.candidates.is_empty() {
+            return Err(problem.no_plan());
+        }
+        let search_micros = started.elapsed().as_micros() as u64;
+        let rows_after_search = ws.threads.rows_computed();
+
+        let (sc, objective) = (problem.scenario(exact), problem.objective(exact));
+        let (root, threads) = (&ws.exact_root, &ws.threads);
+        let evaluated: Vec<Evaluation> = pool.install(|| {
+            found
+                .candidates
+                .par_iter()
+                .map(|actions| {
+                    evaluate_sequence(&sc, &objective, root, actions, &mut threads.current())
+                })
+                .collect()
+        });
+        let nodes = found.nodes + (found.candidates.len() * problem.input.spec.horizon) as u64;
+        let mut best: Option<(usize, Evaluation)> = None;
+        for (i, e) in evaluated.into_iter().enumerate() {
+            if e.feasible && best.as_ref().is_none_or(|(_, b)| e.value > b.value) {
+                best = Some((i, e));
+            }
+        }
+        let (i, evaluation) = best.ok_or_else(|| problem.no_plan())?;
+        let rows_after_exact = ws.threads.rows_computed();
+        let mut candidates = found.candidates;
+        Ok(Outcome {
+            actions: candidates.swap_remove(i),
+            evaluation,
+            nodes,
+            predicted: problem.predicted,
+            search_micros,
+            search_rows: rows_after_search - rows_at_start,
+            exact_rows: rows_after_exact - rows_after_search,
+            branch_steps: ws.threads.branch_steps() - branch_steps_at_start,
+        })
+    }
+}
+
+/// The worst-case work of `problem` searched by `solver` following `followed`
+/// ([`budget::work`]): the search's phase, then the exact re-evaluation of its
+/// candidates (K stages of `hold` steps each on the exact rollouts).
+fn worst_case_work(problem: &PlanProblem, solver: &dyn Search, followed: &Followed) -> f64 {
+    let input = &problem.input;
+    let found = solver.work(problem, followed);
     let exact_steps = (found.candidates * input.spec.horizon * input.spec.hold) as f64;
     let phases = [
         found.search,
@@ -64,61 +161,4 @@ pub fn worst_case_work(input: &PlanInput, config: &PlannerConfig) -> f64 {
         input.config.human.actions.len(),
         input.state.vehicles().len(),
     )
-}
-
-/// Plans from `input` on `pool` (whose threads `ws.threads` has a scratch for
-/// each of): the candidates of the request's solver, re-evaluated exactly, the best
-/// feasible one by exact value (the first on ties).
-pub fn run(
-    pool: &rayon::ThreadPool,
-    config: &PlannerConfig,
-    input: &PlanInput,
-    ws: &mut Workspace,
-) -> Result<Outcome, PlanError> {
-    let started = Instant::now();
-    let rows_at_start = ws.threads.rows_computed();
-    let branch_steps_at_start = ws.threads.branch_steps();
-    let problem = PlanProblem::new(input, config);
-    let exact = &problem.exact;
-    ws.exact_root
-        .reset_root(input.state, &exact.prior, &exact.members);
-
-    let found = search_for(input.spec.solver).search(&problem, pool, ws);
-    if found.candidates.is_empty() {
-        return Err(problem.no_plan());
-    }
-    let search_micros = started.elapsed().as_micros() as u64;
-    let rows_after_search = ws.threads.rows_computed();
-
-    let (sc, objective) = (problem.scenario(exact), problem.objective(exact));
-    let (root, threads) = (&ws.exact_root, &ws.threads);
-    let evaluated: Vec<Evaluation> = pool.install(|| {
-        found
-            .candidates
-            .par_iter()
-            .map(|actions| {
-                evaluate_sequence(&sc, &objective, root, actions, &mut threads.current())
-            })
-            .collect()
-    });
-    let nodes = found.nodes + (found.candidates.len() * input.spec.horizon) as u64;
-    let mut best: Option<(usize, Evaluation)> = None;
-    for (i, e) in evaluated.into_iter().enumerate() {
-        if e.feasible && best.as_ref().is_none_or(|(_, b)| e.value > b.value) {
-            best = Some((i, e));
-        }
-    }
-    let (i, evaluation) = best.ok_or_else(|| problem.no_plan())?;
-    let rows_after_exact = ws.threads.rows_computed();
-    let mut candidates = found.candidates;
-    Ok(Outcome {
-        actions: candidates.swap_remove(i),
-        evaluation,
-        nodes,
-        predicted: problem.predicted,
-        search_micros,
-        search_rows: rows_after_search - rows_at_start,
-        exact_rows: rows_after_exact - rows_after_search,
-        branch_steps: ws.threads.branch_steps() - branch_steps_at_start,
-    })
 }

@@ -36,12 +36,22 @@ impl Search for Dp {
         "dp"
     }
 
-    fn search(&self, problem: &PlanProblem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found {
-        let config = problem.config;
-        let pruned = problem
+    /// For a probe, the pruned hypotheses ([`Followed::pruned`]); for influence, the
+    /// one exact rollout.
+    fn follows(&self, problem: &PlanProblem) -> Option<Followed> {
+        problem
             .is_probe()
-            .then(|| Followed::pruned(&problem.input, config));
-        let followed = pruned.as_ref().unwrap_or(&problem.exact);
+            .then(|| Followed::pruned(&problem.input, problem.config))
+    }
+
+    fn search(
+        &self,
+        problem: &PlanProblem,
+        followed: &Followed,
+        pool: &rayon::ThreadPool,
+        ws: &mut Workspace,
+    ) -> Found {
+        let config = problem.config;
         if ws.nodes.is_empty() {
             ws.nodes.push(RolloutSet::new());
         }
@@ -52,7 +62,8 @@ impl Search for Dp {
             &mut ws.nodes,
             &mut ws.children,
             &Scenario {
-                fast: pruned.is_some(),
+                // The pruned hypotheses' likelihoods come from their utility rows.
+                fast: problem.is_probe(),
                 ..problem.scenario(followed)
             },
             &problem.objective(followed),
@@ -68,18 +79,13 @@ impl Search for Dp {
 
     /// `hold·E` steps following the hypotheses the search follows (pruned for a
     /// probe, the one rollout for influence); `candidates` re-evaluated.
-    fn work(&self, problem: &PlanProblem) -> SearchWork {
+    fn work(&self, problem: &PlanProblem, followed: &Followed) -> SearchWork {
         let config = problem.config;
         let input = &problem.input;
         let e = expansions(input.config.robot_actions.len(), input.spec.horizon, config);
         let steps = (input.spec.hold as f64) * e;
-        let search = if problem.is_probe() {
-            Phase::of(&Followed::pruned(input, config), true, steps)
-        } else {
-            Phase::of(&problem.exact, false, steps)
-        };
         SearchWork {
-            search,
+            search: Phase::of(followed, problem.is_probe(), steps),
             candidates: config.candidates.max(1),
         }
     }

@@ -7,10 +7,10 @@ use rayon::prelude::*;
 
 use super::search::{Found, Search, SearchWork};
 use crate::planner::budget::{self, Phase};
-use crate::planner::config::PlannerConfig;
+use crate::planner::followed::Followed;
 use crate::planner::objective::Objective;
 use crate::planner::plan_problem::PlanProblem;
-use crate::planner::request::{PlanError, PlanInput};
+use crate::planner::request::PlanError;
 use crate::planner::rollout::{expand, RolloutSet, Scenario, StepScratch};
 use crate::planner::scratch::{ThreadScratches, Workspace};
 
@@ -23,8 +23,15 @@ impl Search for Exhaustive {
         "exhaustive"
     }
 
-    fn search(&self, problem: &PlanProblem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found {
-        let exact = &problem.exact;
+    /// Follows the exact rollouts (the default of [`Search::follows`]), from their
+    /// root `ws.exact_root`.
+    fn search(
+        &self,
+        problem: &PlanProblem,
+        exact: &Followed,
+        pool: &rayon::ThreadPool,
+        ws: &mut Workspace,
+    ) -> Found {
         let out = search(
             pool,
             &ws.threads,
@@ -41,27 +48,21 @@ impl Search for Exhaustive {
 
     /// `hold·E` steps of the exact rollouts, `E = Σ_{k=1}^{K} |U^R|^k` (every
     /// prefix); its one candidate re-evaluated.
-    fn work(&self, problem: &PlanProblem) -> SearchWork {
+    fn work(&self, problem: &PlanProblem, exact: &Followed) -> SearchWork {
         let input = &problem.input;
         let e = expansions(input.config.robot_actions.len(), input.spec.horizon);
         SearchWork {
-            search: Phase::of(
-                &problem.exact,
-                problem.is_probe(),
-                input.spec.hold as f64 * e,
-            ),
+            search: Phase::of(exact, problem.is_probe(), input.spec.hold as f64 * e),
             candidates: 1,
         }
     }
 
     /// Refuses more than `config.max_sequences` sequences `|U^R|^K`.
-    fn refuse(&self, input: &PlanInput, config: &PlannerConfig) -> Result<(), PlanError> {
+    fn refuse(&self, problem: &PlanProblem) -> Result<(), PlanError> {
+        let (input, limit) = (&problem.input, problem.config.max_sequences);
         let sequences = budget::sequences(input.config.robot_actions.len(), input.spec.horizon);
-        if sequences > config.max_sequences {
-            return Err(PlanError::TooManySequences {
-                sequences,
-                limit: config.max_sequences,
-            });
+        if sequences > limit {
+            return Err(PlanError::TooManySequences { sequences, limit });
         }
         Ok(())
     }

@@ -42,8 +42,16 @@ pub fn by_name(name: &str) -> Option<Solver> {
         .map(|s| Solver::listed(s.name()))
 }
 
+// Test only: the solvers resolved on this thread, so that a test can count a plan's.
+#[cfg(test)]
+thread_local! {
+    pub(in crate::planner) static RESOLVED: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
 /// The implementation of `solver`.
 pub fn search_for(solver: Solver) -> &'static dyn Search {
+    #[cfg(test)]
+    RESOLVED.with(|n| n.set(n.get() + 1));
     ALL.iter()
         .copied()
         .find(|s| s.name() == solver.name())

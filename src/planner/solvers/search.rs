@@ -7,9 +7,9 @@
 //! [`Solver`]: super::name::Solver
 
 use crate::planner::budget::Phase;
-use crate::planner::config::PlannerConfig;
+use crate::planner::followed::Followed;
 use crate::planner::plan_problem::PlanProblem;
-use crate::planner::request::{PlanError, PlanInput};
+use crate::planner::request::PlanError;
 use crate::planner::scratch::Workspace;
 
 /// What a search found: candidate plans (action indices on U^R), best first, for
@@ -32,28 +32,45 @@ pub struct SearchWork {
     pub candidates: usize,
 }
 
-/// A solver: finds candidate plans for a [`PlanProblem`] on the planner's pool.
+/// A solver: finds candidate plans for a [`PlanProblem`] on the planner's pool. The
+/// planner prepares each plan once ([`crate::planner::run::PreparedPlan`]): it asks
+/// the solver what its search follows ([`Search::follows`]), then gives that to both
+/// [`Search::work`] and [`Search::search`].
 pub trait Search: Sync {
     /// The wire name a request gives it (`solver`), distinct among the listed
     /// solvers. A method rather than a constant, so that the list's trait objects
     /// carry it.
     fn name(&self) -> &'static str;
 
-    /// The candidates for `problem`, searched on `pool` with the buffers of `ws`
-    /// (`ws.threads` holds one scratch per thread of `pool`). The search may stop
-    /// early when a thread's scratch says the plan was abandoned
-    /// ([`crate::planner::rollout::StepScratch::stopped`]); what it returns then is ignored.
-    fn search(&self, problem: &PlanProblem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found;
+    /// The hypotheses the search of `problem` follows, when they are not the exact
+    /// rollouts ([`PlanProblem::exact`], the default).
+    fn follows(&self, _problem: &PlanProblem) -> Option<Followed> {
+        None
+    }
 
-    /// The worst-case work of searching `problem` (the work budget's part that
-    /// depends on the solver, [`crate::planner::budget::work`]): its rollout steps and the
-    /// hypotheses it follows, and how many candidates it returns for the exact
-    /// re-evaluation.
-    fn work(&self, problem: &PlanProblem) -> SearchWork;
+    /// The candidates for `problem`, following `followed` ([`Search::follows`], or
+    /// the exact rollouts), searched on `pool` with the buffers of `ws` (`ws.threads`
+    /// holds one scratch per thread of `pool`; `ws.exact_root` is the root of the
+    /// exact rollouts). The search may stop early when a thread's scratch says the
+    /// plan was abandoned ([`crate::planner::rollout::StepScratch::stopped`]); what it
+    /// returns then is ignored.
+    fn search(
+        &self,
+        problem: &PlanProblem,
+        followed: &Followed,
+        pool: &rayon::ThreadPool,
+        ws: &mut Workspace,
+    ) -> Found;
 
-    /// Refuses, before any work, a request this solver will not take (checked before
+    /// The worst-case work of searching `problem` following `followed` (the work
+    /// budget's part that depends on the solver, [`crate::planner::budget::work`]):
+    /// its rollout steps and the hypotheses it follows, and how many candidates it
+    /// returns for the exact re-evaluation.
+    fn work(&self, problem: &PlanProblem, followed: &Followed) -> SearchWork;
+
+    /// Refuses, before any work, a problem this solver will not take (checked before
     /// the work budget, as the more specific refusal). By default none is refused.
-    fn refuse(&self, _input: &PlanInput, _config: &PlannerConfig) -> Result<(), PlanError> {
+    fn refuse(&self, _problem: &PlanProblem) -> Result<(), PlanError> {
         Ok(())
     }
 }
