@@ -1,7 +1,6 @@
 //! [`Followed`]: the hypotheses a search or an evaluation follows, exactly or pruned
 //! for `dp`'s search (`docs/planner.md`, "Solvers").
 
-use super::config::PlannerConfig;
 use super::request::PlanInput;
 use super::rollout::Member;
 use crate::model::HumanParams;
@@ -9,6 +8,22 @@ use crate::model::HumanParams;
 /// The largest total prior mass of φ* an exact evaluation leaves out (its least
 /// likely ones); see [`Followed::exact`].
 pub const EXACT_TAIL_MASS: f64 = 1e-12;
+
+/// How a search prunes the hypotheses it follows ([`Followed::pruned`]). Thresholds
+/// are on the start belief b.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pruning {
+    /// The objective follows the φ* with b(φ*) ≥ this only (capped at max b, so that
+    /// the MAP is always followed); the others above the feasibility threshold are
+    /// followed for feasibility only, so feasibility in the search is exact.
+    pub follow_threshold: f64,
+    /// At most this many followed φ* (representatives of equal-mass strata).
+    pub max_followed: usize,
+    /// The belief is tracked over the hypotheses with b ≥ this only (renormalised).
+    pub support_threshold: f64,
+    /// At most this many tracked hypotheses (representatives of equal-mass strata).
+    pub max_tracked: usize,
+}
 
 /// The hypotheses one search follows: parameters (the first `tracked` are the
 /// beliefs' support), start belief over them and members, in a compact order.
@@ -86,12 +101,12 @@ impl Followed {
         }
     }
 
-    /// The pruned rollouts of `dp`'s search (see [`PlannerConfig`]): the support is
+    /// The pruned rollouts of `dp`'s search (see [`Pruning`]): the support is
     /// `{b ≥ min(t_support, max b)}`, at most `max_tracked` representatives; the
     /// followed φ* are `{b ≥ min(t_follow, max b)}`, at most `max_followed`
-    /// representatives; every other φ* with b above the feasibility threshold is
-    /// followed with weight 0, for feasibility only.
-    pub fn pruned(input: &PlanInput, config: &PlannerConfig) -> Self {
+    /// representatives; every other φ* with b above `threshold` (the feasibility
+    /// threshold) is followed with weight 0, for feasibility only.
+    pub fn pruned(input: &PlanInput, pruning: &Pruning, threshold: f64) -> Self {
         let probs = input.belief.probs();
         let max_b = probs.iter().cloned().fold(0.0, f64::max);
         let above = |t: f64| -> Vec<usize> {
@@ -101,20 +116,19 @@ impl Followed {
                 .collect()
         };
         let tracked = representatives(
-            &above(config.search_support_threshold),
+            &above(pruning.support_threshold),
             probs,
-            config.search_max_tracked,
+            pruning.max_tracked,
         );
         let mass: f64 = tracked.iter().map(|&(_, m)| m).sum();
         let mut params: Vec<HumanParams> =
             tracked.iter().map(|&(j, _)| input.hypotheses[j]).collect();
         let prior = tracked.iter().map(|&(_, m)| m / mass).collect();
         let followed = representatives(
-            &above(config.search_follow_threshold),
+            &above(pruning.follow_threshold),
             probs,
-            config.search_max_followed,
+            pruning.max_followed,
         );
-        let threshold = config.feasibility_threshold;
         let mut members = Vec::new();
         for &(j, m) in &followed {
             params.push(input.hypotheses[j]);

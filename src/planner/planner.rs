@@ -13,6 +13,7 @@ use super::predict::predict;
 use super::request::{Plan, PlanError, PlanInput};
 use super::run::PreparedPlan;
 use super::scratch::Workspace;
+use super::solvers::Solvers;
 
 /// Why a [`Planner`] could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -27,6 +28,8 @@ pub enum PlannerBuildError {
 pub struct Planner {
     pool: rayon::ThreadPool,
     config: PlannerConfig,
+    /// Every listed solver, made with `config`.
+    solvers: Solvers,
     workspaces: Mutex<Vec<Workspace>>,
     /// Plans being computed now ([`Planner::running`]).
     running: AtomicUsize,
@@ -82,6 +85,7 @@ impl Planner {
             .build()?;
         Ok(Self {
             pool,
+            solvers: Solvers::new(&config),
             config,
             workspaces: Mutex::new(Vec::new()),
             running: AtomicUsize::new(0),
@@ -123,13 +127,13 @@ impl Planner {
     /// The worst-case work of planning `input` (docs/planner.md, "Work budget"); a
     /// request over [`PlannerConfig::work_budget`] is refused.
     pub fn worst_case_work(&self, input: &PlanInput) -> f64 {
-        PreparedPlan::new(input, &self.config).worst_case_work()
+        PreparedPlan::new(input, &self.config, &self.solvers).worst_case_work()
     }
 
     /// Refuses, before any work, a request the solver will not take or that is over
     /// the work budget (what [`Planner::plan`] checks first).
     pub fn check(&self, input: &PlanInput) -> Result<(), PlanError> {
-        PreparedPlan::new(input, &self.config).check()
+        PreparedPlan::new(input, &self.config, &self.solvers).check()
     }
 
     /// Plans from `input` (`docs/model.md` §5). The returned `value`/`info_gain` are
@@ -149,7 +153,7 @@ impl Planner {
     ) -> Result<Plan, PlanError> {
         let started = Instant::now();
         let _running = Running::count(&self.running);
-        let prepared = PreparedPlan::new(input, &self.config);
+        let prepared = PreparedPlan::new(input, &self.config, &self.solvers);
         prepared.check()?;
         let result = {
             let mut lease = self.lease(stop);
@@ -277,12 +281,12 @@ mod tests {
                     spec: &spec,
                 };
                 let problems = plan_problem::BUILT.get();
-                let solvers = solvers::RESOLVED.get();
+                let lookups = solvers::RESOLVED.get();
                 planner.plan(&input).expect("a plan");
                 let what = format!("{solver:?}, {mode:?}");
                 assert_eq!(plan_problem::BUILT.get() - problems, 1, "problems: {what}");
                 assert_eq!(
-                    solvers::RESOLVED.get() - solvers,
+                    solvers::RESOLVED.get() - lookups,
                     1,
                     "solver lookups: {what}"
                 );

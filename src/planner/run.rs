@@ -15,7 +15,7 @@ use super::followed::Followed;
 use super::plan_problem::PlanProblem;
 use super::request::{PlanError, PlanInput};
 use super::scratch::Workspace;
-use super::solvers::{search_for, Search};
+use super::solvers::{Search, Solvers};
 use crate::model::HumanParams;
 
 /// The plan a [`PreparedPlan::run`] found.
@@ -45,7 +45,7 @@ pub struct Outcome {
 /// way builds a second problem or looks the solver up again.
 pub struct PreparedPlan<'a> {
     problem: PlanProblem<'a>,
-    solver: &'static dyn Search,
+    solver: &'a dyn Search,
     /// The hypotheses the search follows when not the exact ones ([`Search::follows`]).
     searched: Option<Followed>,
     /// [`PreparedPlan::worst_case_work`].
@@ -53,10 +53,11 @@ pub struct PreparedPlan<'a> {
 }
 
 impl<'a> PreparedPlan<'a> {
-    /// Resolves `input`'s solver, builds its problem, lets the solver prepare what
-    /// its search follows, and counts the plan's worst-case work; refuses nothing.
-    pub fn new(input: &PlanInput<'a>, config: &'a PlannerConfig) -> Self {
-        let solver = search_for(input.spec.solver);
+    /// Resolves `input`'s solver among `solvers`, builds its problem, lets the solver
+    /// prepare what its search follows, and counts the plan's worst-case work;
+    /// refuses nothing.
+    pub fn new(input: &PlanInput<'a>, config: &'a PlannerConfig, solvers: &'a Solvers) -> Self {
+        let solver = solvers.get(input.spec.solver);
         let problem = PlanProblem::new(input, config);
         let searched = solver.follows(&problem);
         let followed = searched.as_ref().unwrap_or(&problem.exact);

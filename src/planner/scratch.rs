@@ -81,15 +81,12 @@ impl ThreadScratches {
     }
 }
 
-/// The buffers of one plan in flight, reused by the next.
+/// The buffers of one plan in flight that every solver shares, reused by the next
+/// (a solver's own buffers are its own).
 #[derive(Debug, Default)]
 pub struct Workspace {
     /// One scratch per thread of the planner's pool.
     pub threads: ThreadScratches,
-    /// `dp`'s kept partial plans of a stage; `nodes[0]` is its root.
-    pub nodes: Vec<RolloutSet>,
-    /// `dp`'s children of a stage.
-    pub children: Vec<RolloutSet>,
     /// The root of the exact rollouts.
     pub exact_root: RolloutSet,
 }

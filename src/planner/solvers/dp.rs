@@ -14,104 +14,34 @@
 //! the final belief), so this is a heuristic DP: the kept partial plan of a cell is
 //! the one whose rollouts so far score best.
 
+use std::sync::{Mutex, MutexGuard, PoisonError};
+
 use rayon::prelude::*;
 
-use super::search::{Found, Search, SearchWork};
+use super::search::{Found, Listed, Search, SearchWork};
 use crate::planner::budget::Phase;
 use crate::planner::config::PlannerConfig;
-use crate::planner::followed::Followed;
+use crate::planner::followed::{Followed, Pruning};
 use crate::planner::objective::Objective;
 use crate::planner::plan_problem::PlanProblem;
 use crate::planner::rollout::{expand, RolloutSet, Scenario};
 use crate::planner::scratch::{ThreadScratches, Workspace};
 
-/// The `dp` solver. A probe search follows the pruned hypotheses
-/// ([`Followed::pruned`]), their likelihoods from their utility rows; an influence
-/// search, the one exact rollout.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Dp;
-
-impl Search for Dp {
-    fn name(&self) -> &'static str {
-        "dp"
-    }
-
-    /// For a probe, the pruned hypotheses ([`Followed::pruned`]); for influence, the
-    /// one exact rollout.
-    fn follows(&self, problem: &PlanProblem) -> Option<Followed> {
-        problem
-            .is_probe()
-            .then(|| Followed::pruned(&problem.input, problem.config))
-    }
-
-    fn search(
-        &self,
-        problem: &PlanProblem,
-        followed: &Followed,
-        pool: &rayon::ThreadPool,
-        ws: &mut Workspace,
-    ) -> Found {
-        let config = problem.config;
-        if ws.nodes.is_empty() {
-            ws.nodes.push(RolloutSet::new());
-        }
-        ws.nodes[0].reset_root(problem.input.state, &followed.prior, &followed.members);
-        search(
-            pool,
-            &ws.threads,
-            &mut ws.nodes,
-            &mut ws.children,
-            &Scenario {
-                // The pruned hypotheses' likelihoods come from their utility rows.
-                fast: problem.is_probe(),
-                ..problem.scenario(followed)
-            },
-            &problem.objective(followed),
-            Settings {
-                horizon: problem.input.spec.horizon,
-                per_cell: config.per_cell,
-                max_cells: config.max_cells,
-                candidates: config.candidates,
-                grain: config.grain,
-            },
-        )
-    }
-
-    /// `hold·E` steps following the hypotheses the search follows (pruned for a
-    /// probe, the one rollout for influence); `candidates` re-evaluated.
-    fn work(&self, problem: &PlanProblem, followed: &Followed) -> SearchWork {
-        let config = problem.config;
-        let input = &problem.input;
-        let e = expansions(input.config.robot_actions.len(), input.spec.horizon, config);
-        let steps = (input.spec.hold as f64) * e;
-        SearchWork {
-            search: Phase::of(followed, problem.is_probe(), steps),
-            candidates: config.candidates.max(1),
-        }
-    }
+/// The `dp` solver, with its settings and its buffers. A probe search follows the
+/// pruned hypotheses ([`Followed::pruned`]), their likelihoods from their utility
+/// rows; an influence search, the one exact rollout.
+#[derive(Debug, Default)]
+pub struct Dp {
+    settings: Settings,
+    /// The buffers of the searches in flight, one set each, reused by the next.
+    buffers: Mutex<Vec<Buffers>>,
 }
 
-/// `E = Σ_{k=0}^{K−1} |U^R|·min(w·((|U^R| − 1)·k + 1), w·c, |U^R|^k)`: the partial
-/// plans kept at stage k — the cells of the speed lattice, at most `c` =
-/// `max_cells` of them (the beam), times `w` = `per_cell` per cell — each extended
-/// by every action.
-pub fn expansions(robot_actions: usize, horizon: usize, config: &PlannerConfig) -> f64 {
-    let n = robot_actions as f64;
-    let w = config.per_cell.max(1) as f64;
-    let beam = config.max_cells.max(2) as f64;
-    (0..horizon)
-        .map(|k| {
-            let cells = ((n - 1.0) * k as f64 + 1.0).min(beam);
-            n * (w * cells).min(n.powi(k as i32))
-        })
-        .sum()
-}
-
-/// Settings of the search.
-#[derive(Debug, Clone, Copy)]
+/// `dp`'s knobs, each default stated once in [`Settings::DEFAULT`].
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
-    /// K, stages.
-    pub horizon: usize,
+    /// Which hypotheses a probe search follows.
+    pub pruning: Pruning,
     /// Partial plans kept per speed cell.
     pub per_cell: usize,
     /// At most this many cells survive a stage (the best by score): a beam over the
@@ -123,21 +53,143 @@ pub struct Settings {
     pub grain: usize,
 }
 
-/// Runs the search from `nodes[0]` (the root). `nodes` and `children` are reused
-/// pools of sets; `threads` holds the scratch of each of the pool's threads.
-pub fn search(
+impl Settings {
+    /// The defaults (`docs/planner.md`, "Solvers").
+    pub const DEFAULT: Self = Self {
+        pruning: Pruning {
+            follow_threshold: 1e-3,
+            max_followed: 8,
+            support_threshold: 1e-4,
+            max_tracked: 12,
+        },
+        per_cell: 1,
+        max_cells: 12,
+        candidates: 2,
+        grain: 1,
+    };
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// The reusable sets of one search.
+#[derive(Debug, Default)]
+struct Buffers {
+    /// A stage's kept partial plans; `nodes[0]` is the root.
+    nodes: Vec<RolloutSet>,
+    /// A stage's children.
+    children: Vec<RolloutSet>,
+}
+
+impl Dp {
+    /// The idle buffers. Held only to push or pop; a lock poisoned elsewhere is
+    /// taken over, as every buffer is overwritten before it is read.
+    fn buffers(&self) -> MutexGuard<'_, Vec<Buffers>> {
+        self.buffers.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+}
+
+impl Listed for Dp {
+    const NAME: &'static str = "dp";
+
+    /// The defaults: no flag sets `dp`'s knobs.
+    fn new(_config: &PlannerConfig) -> Self {
+        Self::default()
+    }
+}
+
+impl Search for Dp {
+    /// For a probe, the pruned hypotheses ([`Followed::pruned`]); for influence, the
+    /// one exact rollout.
+    fn follows(&self, problem: &PlanProblem) -> Option<Followed> {
+        problem.is_probe().then(|| {
+            let threshold = problem.config.feasibility_threshold;
+            Followed::pruned(&problem.input, &self.settings.pruning, threshold)
+        })
+    }
+
+    fn search(
+        &self,
+        problem: &PlanProblem,
+        followed: &Followed,
+        pool: &rayon::ThreadPool,
+        ws: &Workspace,
+    ) -> Found {
+        // A search that panics drops its buffers; the next one allocates new ones.
+        let mut buffers = self.buffers().pop().unwrap_or_default();
+        if buffers.nodes.is_empty() {
+            buffers.nodes.push(RolloutSet::new());
+        }
+        buffers.nodes[0].reset_root(problem.input.state, &followed.prior, &followed.members);
+        let found = search(
+            pool,
+            &ws.threads,
+            &mut buffers,
+            &Scenario {
+                // The pruned hypotheses' likelihoods come from their utility rows.
+                fast: problem.is_probe(),
+                ..problem.scenario(followed)
+            },
+            &problem.objective(followed),
+            problem.input.spec.horizon,
+            &self.settings,
+        );
+        self.buffers().push(buffers);
+        found
+    }
+
+    /// `hold·E` steps following the hypotheses the search follows (pruned for a
+    /// probe, the one rollout for influence); `candidates` re-evaluated.
+    fn work(&self, problem: &PlanProblem, followed: &Followed) -> SearchWork {
+        let input = &problem.input;
+        let e = expansions(
+            input.config.robot_actions.len(),
+            input.spec.horizon,
+            &self.settings,
+        );
+        let steps = (input.spec.hold as f64) * e;
+        SearchWork {
+            search: Phase::of(followed, problem.is_probe(), steps),
+            candidates: self.settings.candidates.max(1),
+        }
+    }
+}
+
+/// `E = Σ_{k=0}^{K−1} |U^R|·min(w·((|U^R| − 1)·k + 1), w·c, |U^R|^k)`: the partial
+/// plans kept at stage k — the cells of the speed lattice, at most `c` =
+/// `max_cells` of them (the beam), times `w` = `per_cell` per cell — each extended
+/// by every action.
+pub fn expansions(robot_actions: usize, horizon: usize, settings: &Settings) -> f64 {
+    let n = robot_actions as f64;
+    let w = settings.per_cell.max(1) as f64;
+    let beam = settings.max_cells.max(2) as f64;
+    (0..horizon)
+        .map(|k| {
+            let cells = ((n - 1.0) * k as f64 + 1.0).min(beam);
+            n * (w * cells).min(n.powi(k as i32))
+        })
+        .sum()
+}
+
+/// Runs the search of `horizon` stages from `buffers.nodes[0]` (the root), reusing
+/// the sets of `buffers`; `threads` holds the scratch of each of the pool's threads.
+fn search(
     pool: &rayon::ThreadPool,
     threads: &ThreadScratches,
-    nodes: &mut Vec<RolloutSet>,
-    children: &mut Vec<RolloutSet>,
+    buffers: &mut Buffers,
     sc: &Scenario,
     objective: &Objective,
-    settings: Settings,
+    horizon: usize,
+    settings: &Settings,
 ) -> Found {
+    let Buffers { nodes, children } = buffers;
     let n_actions = sc.robot_actions().len();
     let mut live = 1;
     let mut expanded = 0u64;
-    for k in 0..settings.horizon {
+    for k in 0..horizon {
         let tasks = live * n_actions;
         if children.len() < tasks {
             children.resize_with(tasks, RolloutSet::new);
@@ -177,7 +229,7 @@ pub fn search(
         expanded += tasks as u64;
 
         let mut order: Vec<usize> = (0..tasks).filter(|&i| !children[i].infeasible).collect();
-        if k + 1 == settings.horizon {
+        if k + 1 == horizon {
             order.sort_by(|&a, &b| {
                 children[b]
                     .score
@@ -265,12 +317,12 @@ mod tests {
 
     #[test]
     fn the_reference_lattice_has_414_expansions_within_the_beam() {
-        let config = PlannerConfig {
+        let settings = Settings {
             per_cell: 1,
             max_cells: 12,
-            ..PlannerConfig::default()
+            ..Settings::DEFAULT
         };
         // 9·(1 + 9 + 12 + 12 + 12): stages 2–4 have 17, 25, 33 cells, the beam keeps 12.
-        assert_eq!(expansions(9, 5, &config), 414.0);
+        assert_eq!(expansions(9, 5, &settings), 414.0);
     }
 }

@@ -5,8 +5,9 @@
 
 use rayon::prelude::*;
 
-use super::search::{Found, Search, SearchWork};
+use super::search::{Found, Listed, Search, SearchWork};
 use crate::planner::budget::{self, Phase};
+use crate::planner::config::PlannerConfig;
 use crate::planner::followed::Followed;
 use crate::planner::objective::Objective;
 use crate::planner::plan_problem::PlanProblem;
@@ -15,14 +16,24 @@ use crate::planner::rollout::{expand, RolloutSet, Scenario, StepScratch};
 use crate::planner::scratch::{ThreadScratches, Workspace};
 
 /// The `exhaustive` solver, on the exact rollouts: its one candidate is the optimum.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Exhaustive;
+#[derive(Debug, Clone, Copy)]
+pub struct Exhaustive {
+    /// Most sequences `|U^R|^K` it enumerates; a request for more is refused.
+    max_sequences: u64,
+}
+
+impl Listed for Exhaustive {
+    const NAME: &'static str = "exhaustive";
+
+    /// Its limit is the one a user sets ([`PlannerConfig::max_sequences`]).
+    fn new(config: &PlannerConfig) -> Self {
+        Self {
+            max_sequences: config.max_sequences,
+        }
+    }
+}
 
 impl Search for Exhaustive {
-    fn name(&self) -> &'static str {
-        "exhaustive"
-    }
-
     /// Follows the exact rollouts (the default of [`Search::follows`]), from their
     /// root `ws.exact_root`.
     fn search(
@@ -30,7 +41,7 @@ impl Search for Exhaustive {
         problem: &PlanProblem,
         exact: &Followed,
         pool: &rayon::ThreadPool,
-        ws: &mut Workspace,
+        ws: &Workspace,
     ) -> Found {
         let out = search(
             pool,
@@ -57,9 +68,9 @@ impl Search for Exhaustive {
         }
     }
 
-    /// Refuses more than `config.max_sequences` sequences `|U^R|^K`.
+    /// Refuses more than `max_sequences` sequences `|U^R|^K`.
     fn refuse(&self, problem: &PlanProblem) -> Result<(), PlanError> {
-        let (input, limit) = (&problem.input, problem.config.max_sequences);
+        let (input, limit) = (&problem.input, self.max_sequences);
         let sequences = budget::sequences(input.config.robot_actions.len(), input.spec.horizon);
         if sequences > limit {
             return Err(PlanError::TooManySequences { sequences, limit });

@@ -1,10 +1,12 @@
-//! The solvers, one file each, and the one list of them ([`ALL`]): a new solver is
-//! its file and, here, its `mod` line and its entry in the list. Its wire name is
-//! its [`Search::name`]; everything that maps names to solvers reads the list:
-//! [`names`], [`by_name`], [`search_for`] and the wire form of [`Solver`] (serde and
-//! the OpenAPI enumeration), which lives here rather than beside the type because
-//! [`crate::planner::solver`] must stay a leaf below the solvers (they read the
-//! request types, which name it).
+//! Everything about solvers: the name a request gives ([`Solver`], `name.rs`), the
+//! seam a solver implements (`search.rs`), the solvers, one file each, and the one
+//! list of them ([`ALL`]). A new solver is its file (a type implementing [`Search`]
+//! and [`Listed`], carrying its own settings and buffers) and, here, its `mod` line
+//! and its entry in the list. Everything that maps names to solvers reads the list:
+//! [`names`], [`by_name`], a planner's [`Solvers`] and the wire form of [`Solver`]
+//! (serde and the OpenAPI enumeration), which lives here rather than beside the
+//! type because `name.rs` must stay a leaf below the solvers (they read the request
+//! types, which name it).
 
 mod dp;
 mod exhaustive;
@@ -21,25 +23,46 @@ use utoipa::ToSchema;
 use self::dp::Dp;
 use self::exhaustive::Exhaustive;
 pub use self::name::Solver;
-pub use self::search::Search;
+pub use self::search::{Listed, Search};
+use crate::planner::config::PlannerConfig;
+
+/// A solver of the list: its wire name and how a planner makes it.
+pub struct Entry {
+    /// [`Listed::NAME`].
+    pub name: &'static str,
+    make: fn(&PlannerConfig) -> Box<dyn Search>,
+}
+
+impl Entry {
+    /// The entry of `S`.
+    const fn of<S: Listed>() -> Self {
+        Self {
+            name: S::NAME,
+            make: make::<S>,
+        }
+    }
+}
+
+fn make<S: Listed>(config: &PlannerConfig) -> Box<dyn Search> {
+    Box::new(S::new(config))
+}
 
 /// Every solver, in the wire's order (the OpenAPI enumeration's). Names are distinct.
-pub static ALL: &[&dyn Search] = &[&Dp, &Exhaustive];
+pub static ALL: &[Entry] = &[Entry::of::<Dp>(), Entry::of::<Exhaustive>()];
 
 /// The wire names of [`ALL`], in its order.
 pub fn names() -> &'static [&'static str] {
-    // Built once: serde's `unknown_variant` wants a `'static` slice, and the names are
-    // only reachable through the trait objects, at run time.
+    // Built once: serde's `unknown_variant` wants a `'static` slice.
     static NAMES: LazyLock<Vec<&'static str>> =
-        LazyLock::new(|| ALL.iter().map(|s| s.name()).collect());
+        LazyLock::new(|| ALL.iter().map(|s| s.name).collect());
     &NAMES
 }
 
 /// The listed solver of wire name `name`, if there is one.
 pub fn by_name(name: &str) -> Option<Solver> {
     ALL.iter()
-        .find(|s| s.name() == name)
-        .map(|s| Solver::listed(s.name()))
+        .find(|s| s.name == name)
+        .map(|s| Solver::listed(s.name))
 }
 
 // Test only: the solvers resolved on this thread, so that a test can count a plan's.
@@ -48,14 +71,32 @@ thread_local! {
     pub(in crate::planner) static RESOLVED: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
 }
 
-/// The implementation of `solver`.
-pub fn search_for(solver: Solver) -> &'static dyn Search {
-    #[cfg(test)]
-    RESOLVED.with(|n| n.set(n.get() + 1));
-    ALL.iter()
-        .copied()
-        .find(|s| s.name() == solver.name())
-        .expect("a Solver names a listed solver (by_name, or a constant the tests check)")
+/// A planner's solvers, one of each of [`ALL`] in its order, made with the planner's
+/// settings.
+pub struct Solvers(Vec<Box<dyn Search>>);
+
+impl Solvers {
+    /// Every listed solver, made from `config`.
+    pub fn new(config: &PlannerConfig) -> Self {
+        Self(ALL.iter().map(|s| (s.make)(config)).collect())
+    }
+
+    /// The solver `solver` names.
+    pub fn get(&self, solver: Solver) -> &dyn Search {
+        #[cfg(test)]
+        RESOLVED.with(|n| n.set(n.get() + 1));
+        let at = ALL
+            .iter()
+            .position(|s| s.name == solver.name())
+            .expect("a Solver names a listed solver (by_name, or a constant the tests check)");
+        &*self.0[at]
+    }
+}
+
+impl fmt::Debug for Solvers {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_list().entries(names()).finish()
+    }
 }
 
 impl Serialize for Solver {
@@ -142,11 +183,12 @@ mod tests {
     fn every_solver_has_a_distinct_name_that_round_trips_through_the_wire() {
         let distinct: BTreeSet<&str> = names().iter().copied().collect();
         assert_eq!(distinct.len(), ALL.len(), "names {:?}", names());
-        for &search in ALL {
-            let name = search.name();
+        let solvers = Solvers::new(&PlannerConfig::default());
+        for entry in ALL {
+            let name = entry.name;
             let solver = by_name(name).expect(name);
             assert_eq!(solver.name(), name);
-            assert_eq!(search_for(solver).name(), name);
+            solvers.get(solver);
             let json = serde_json::to_value(solver).unwrap();
             assert_eq!(json, serde_json::Value::from(name));
             assert_eq!(serde_json::from_value::<Solver>(json).unwrap(), solver);
@@ -155,9 +197,11 @@ mod tests {
 
     #[test]
     fn the_constants_and_the_default_name_listed_solvers() {
+        let solvers = Solvers::new(&PlannerConfig::default());
         for (solver, name) in [(Solver::Dp, "dp"), (Solver::Exhaustive, "exhaustive")] {
             assert_eq!(by_name(solver.name()), Some(solver));
-            assert_eq!(search_for(solver).name(), name);
+            assert_eq!(solver.name(), name);
+            solvers.get(solver);
         }
         assert_eq!(Solver::default(), Solver::Dp);
     }

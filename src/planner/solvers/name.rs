@@ -6,7 +6,7 @@
 /// The search a plan request names (`solver`, default `dp`): the wire name of one of
 /// [`super::ALL`]. Made only by [`super::by_name`] (which
 /// deserialising goes through) and as the constants below, which a test holds to the
-/// list, so that [`super::search_for`] finds every `Solver`.
+/// list, so that [`super::Solvers::get`] finds every `Solver`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Solver(&'static str);
 
@@ -17,7 +17,7 @@ impl Solver {
     /// `exhaustive`, every sequence of U^R^K, for callers that name it in code.
     pub const Exhaustive: Self = Self("exhaustive");
 
-    /// The listed solver named `name` (`name` is its [`super::Search::name`]).
+    /// The listed solver named `name` (`name` is its [`super::Listed::NAME`]).
     pub(super) const fn listed(name: &'static str) -> Self {
         Self(name)
     }

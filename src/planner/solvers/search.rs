@@ -1,12 +1,13 @@
 //! [`Search`]: the seam between the planner and its solvers. A solver is a type
-//! implementing it in a file of its own under `solvers/` ([`super::dp`],
-//! [`super::exhaustive`]), with an entry in [`super::ALL`]: the
-//! request's [`Solver`] is one of their [`Search::name`]s, and
-//! [`super::search_for`] finds the solver by it.
+//! implementing it and [`Listed`] in a file of its own under `solvers/`
+//! ([`super::dp`], [`super::exhaustive`]), carrying its own settings and buffers,
+//! with an entry in [`super::ALL`]: the request's [`Solver`] is one of their
+//! [`Listed::NAME`]s, and [`super::Solvers::get`] finds a planner's solver by it.
 //!
 //! [`Solver`]: super::name::Solver
 
 use crate::planner::budget::Phase;
+use crate::planner::config::PlannerConfig;
 use crate::planner::followed::Followed;
 use crate::planner::plan_problem::PlanProblem;
 use crate::planner::request::PlanError;
@@ -36,12 +37,7 @@ pub struct SearchWork {
 /// planner prepares each plan once ([`crate::planner::run::PreparedPlan`]): it asks
 /// the solver what its search follows ([`Search::follows`]), then gives that to both
 /// [`Search::work`] and [`Search::search`].
-pub trait Search: Sync {
-    /// The wire name a request gives it (`solver`), distinct among the listed
-    /// solvers. A method rather than a constant, so that the list's trait objects
-    /// carry it.
-    fn name(&self) -> &'static str;
-
+pub trait Search: Send + Sync {
     /// The hypotheses the search of `problem` follows, when they are not the exact
     /// rollouts ([`PlanProblem::exact`], the default).
     fn follows(&self, _problem: &PlanProblem) -> Option<Followed> {
@@ -59,7 +55,7 @@ pub trait Search: Sync {
         problem: &PlanProblem,
         followed: &Followed,
         pool: &rayon::ThreadPool,
-        ws: &mut Workspace,
+        ws: &Workspace,
     ) -> Found;
 
     /// The worst-case work of searching `problem` following `followed` (the work
@@ -73,4 +69,16 @@ pub trait Search: Sync {
     fn refuse(&self, _problem: &PlanProblem) -> Result<(), PlanError> {
         Ok(())
     }
+}
+
+/// A solver the list can name and make ([`super::ALL`]): a constant and a
+/// constructor, which the trait objects of [`Search`] cannot carry.
+pub trait Listed: Search + Sized + 'static {
+    /// The wire name a request gives it (`solver`), distinct among the listed
+    /// solvers.
+    const NAME: &'static str;
+
+    /// The solver of a planner built with `config`: its own settings (their defaults
+    /// stated in its file), and those a user sets, read from `config`.
+    fn new(config: &PlannerConfig) -> Self;
 }
