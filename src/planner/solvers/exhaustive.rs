@@ -5,26 +5,44 @@
 
 use rayon::prelude::*;
 
+use super::search::{Found, Listed, Search, SearchWork};
 use crate::planner::budget::{self, Phase};
 use crate::planner::config::PlannerConfig;
+use crate::planner::followed::Followed;
 use crate::planner::objective::Objective;
-use crate::planner::problem::Problem;
-use crate::planner::request::{PlanError, PlanInput};
+use crate::planner::plan_problem::PlanProblem;
+use crate::planner::request::PlanError;
 use crate::planner::rollout::{expand, RolloutSet, Scenario, StepScratch};
 use crate::planner::scratch::{ThreadScratches, Workspace};
-use crate::planner::search::{Found, Search, SearchWork};
 
 /// The `exhaustive` solver, on the exact rollouts: its one candidate is the optimum.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Exhaustive;
+#[derive(Debug, Clone, Copy)]
+pub struct Exhaustive {
+    /// Most sequences `|U^R|^K` it enumerates; a request for more is refused.
+    max_sequences: u64,
+}
+
+impl Listed for Exhaustive {
+    const NAME: &'static str = "exhaustive";
+
+    /// Its limit is the one a user sets ([`PlannerConfig::max_sequences`]).
+    fn new(config: &PlannerConfig) -> Self {
+        Self {
+            max_sequences: config.max_sequences,
+        }
+    }
+}
 
 impl Search for Exhaustive {
-    fn name(&self) -> &'static str {
-        "exhaustive"
-    }
-
-    fn search(&self, problem: &Problem, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Found {
-        let exact = &problem.exact;
+    /// Follows the exact rollouts (the default of [`Search::follows`]), from their
+    /// root `ws.exact_root`.
+    fn search(
+        &self,
+        problem: &PlanProblem,
+        exact: &Followed,
+        pool: &rayon::ThreadPool,
+        ws: &Workspace,
+    ) -> Found {
         let out = search(
             pool,
             &ws.threads,
@@ -41,27 +59,21 @@ impl Search for Exhaustive {
 
     /// `hold·E` steps of the exact rollouts, `E = Σ_{k=1}^{K} |U^R|^k` (every
     /// prefix); its one candidate re-evaluated.
-    fn work(&self, problem: &Problem) -> SearchWork {
+    fn work(&self, problem: &PlanProblem, exact: &Followed) -> SearchWork {
         let input = &problem.input;
         let e = expansions(input.config.robot_actions.len(), input.spec.horizon);
         SearchWork {
-            search: Phase::of(
-                &problem.exact,
-                problem.is_probe(),
-                input.spec.hold as f64 * e,
-            ),
+            search: Phase::of(exact, problem.is_probe(), input.spec.hold as f64 * e),
             candidates: 1,
         }
     }
 
-    /// Refuses more than `config.max_sequences` sequences `|U^R|^K`.
-    fn refuse(&self, input: &PlanInput, config: &PlannerConfig) -> Result<(), PlanError> {
+    /// Refuses more than `max_sequences` sequences `|U^R|^K`.
+    fn refuse(&self, problem: &PlanProblem) -> Result<(), PlanError> {
+        let (input, limit) = (&problem.input, self.max_sequences);
         let sequences = budget::sequences(input.config.robot_actions.len(), input.spec.horizon);
-        if sequences > config.max_sequences {
-            return Err(PlanError::TooManySequences {
-                sequences,
-                limit: config.max_sequences,
-            });
+        if sequences > limit {
+            return Err(PlanError::TooManySequences { sequences, limit });
         }
         Ok(())
     }

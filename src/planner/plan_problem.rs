@@ -1,4 +1,4 @@
-//! [`Problem`]: what one plan (or one evaluation) works on, read from its
+//! [`PlanProblem`]: what one plan (or one evaluation) works on, read from its
 //! [`PlanInput`]: the exact rollouts to follow and how their result is scored.
 
 use super::config::PlannerConfig;
@@ -8,10 +8,16 @@ use super::request::{EstimateKind, FeatureTerm, Information, PlanError, PlanInpu
 use super::rollout::Scenario;
 use crate::model::HumanParams;
 
+// Test only: the problems built on this thread, so that a test can count a plan's.
+#[cfg(test)]
+thread_local! {
+    pub(super) static BUILT: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
 /// One plan's problem. Solvers may follow other hypotheses in their search (`dp`
-/// prunes them) through [`Problem::scenario`] and [`Problem::objective`]; the plan
-/// returned is always scored on [`Problem::exact`].
-pub struct Problem<'a> {
+/// prunes them) through [`PlanProblem::scenario`] and [`PlanProblem::objective`]; the plan
+/// returned is always scored on [`PlanProblem::exact`].
+pub struct PlanProblem<'a> {
     /// The request and the session it plans for.
     pub input: PlanInput<'a>,
     /// The planner's settings.
@@ -28,11 +34,13 @@ pub struct Problem<'a> {
     pub predicted: HumanParams,
 }
 
-impl<'a> Problem<'a> {
+impl<'a> PlanProblem<'a> {
     /// The problem of `input`: for probe, the exact rollouts of every φ*
     /// ([`Followed::exact`]) and the MAP hypothesis for `predicted`; for influence,
     /// the one rollout under φ̂ (the request's estimate).
     pub fn new(input: &PlanInput<'a>, config: &'a PlannerConfig) -> Self {
+        #[cfg(test)]
+        BUILT.with(|n| n.set(n.get() + 1));
         let (exact, information, influence, predicted) = match &input.spec.mode {
             PlanMode::Probe { information } => (
                 Followed::exact(input, config.feasibility_threshold),
