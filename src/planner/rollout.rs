@@ -237,14 +237,13 @@ impl StepScratch {
 /// (the rollout step of `docs/model.md` §5), accumulating safety cost and influence
 /// reward and flagging infeasibility. `dst`'s previous content is discarded. Stops
 /// early once `dst` is infeasible.
+///
+/// Per branch ([`step_branch`]): the tracked hypotheses' rows (search only,
+/// [`tracked_rows`]), each member's response ([`respond`]), then per group of members
+/// that responded alike its likelihoods ([`group_log_likelihoods`]) and its new branch
+/// ([`emit_branch`]).
 pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws: &mut StepScratch) {
-    let human = &sc.config.human;
-    let nu = human.actions.len();
-    let ns = sc.params.len();
-    let nt = sc.tracked;
-    let background = &sc.config.background;
-    let dt = sc.config.dt;
-    ws.ensure(ns, nu);
+    ws.ensure(sc.params.len(), sc.config.human.actions.len());
     ws.betas.clear();
     ws.betas.extend(sc.params.iter().map(|p| p.rationality));
 
@@ -259,7 +258,7 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
     // every branch shares the robot of.
     if let Some(first) = src.branches().first() {
         let robot = first.state.robot();
-        let (_, v_next) = ballistic(robot.x, robot.v, u_r, dt);
+        let (_, v_next) = ballistic(robot.x, robot.v, u_r, sc.config.dt);
         if !sc.band.allows(robot.v, v_next) {
             dst.infeasible = true;
             return;
@@ -268,121 +267,189 @@ pub fn step(sc: &Scenario, u_r: f64, src: &RolloutSet, dst: &mut RolloutSet, ws:
 
     ws.branch_steps += src.branches().len() as u64;
     for b in src.branches() {
-        let ctx = ResponseContext::new(&b.state, u_r, background, dt);
-        let probs = b.belief.probs();
-        ws.has_row.iter_mut().for_each(|h| *h = false);
-        // A branch of zero weight (followed for feasibility only) adds nothing to the
-        // objective: its belief is not updated, and its few rows skip the table.
-        let update = sc.track_belief && b.weight > 0.0;
-        let use_table = update || b.end - b.start > 2;
-        if use_table {
-            ws.table.fill(human, &ctx);
-        }
-        if update && sc.fast {
-            ws.rows_computed += probs.iter().filter(|&&p| p > 0.0).count() as u64;
-            for (j, &p) in probs.iter().enumerate() {
-                if p > 0.0 {
-                    let row = &mut ws.rows[j * nu..(j + 1) * nu];
-                    ws.table.rewards(human, &ctx, &sc.params[j], row);
-                    ws.has_row[j] = true;
-                }
-            }
-            let rows = &ws.rows[..nt * nu];
-            row_log_sums(
-                rows,
-                nu,
-                &ws.has_row[..nt],
-                &ws.betas[..nt],
-                &mut ws.lse,
-                &mut ws.row_scratch,
-            );
-        }
-        let start = dst.members.len();
-        for m in &src.members[b.start..b.end] {
-            let j = m.hyp as usize;
-            let row = &mut ws.rows[j * nu..(j + 1) * nu];
-            if !ws.has_row[j] {
-                if use_table {
-                    ws.table.rewards(human, &ctx, &sc.params[j], row);
-                } else {
-                    human.rewards_on_grid(&ctx, &sc.params[j], row);
-                }
-                ws.has_row[j] = true;
-                ws.rows_computed += 1;
-            }
-            let q = argmax_first(row) as u32;
-            dst.members.push(Member { q, ..*m });
-        }
-        let end = dst.members.len();
-        // Keys are unique (hyp), so the unstable sort is deterministic.
-        dst.members[start..end].sort_unstable_by_key(|m| (m.q, m.hyp));
-
-        let mut g0 = start;
-        while g0 < end {
-            let q = dst.members[g0].q;
-            let mut g1 = g0 + 1;
-            while g1 < end && dst.members[g1].q == q {
-                g1 += 1;
-            }
-            let group = &dst.members[g0..g1];
-            let weight: f64 = group.iter().map(|m| m.weight).sum();
-            let guarded = group.iter().any(|m| m.guard);
-            let u_h = human.actions.value(q as usize);
-            if update && sc.fast {
-                for (j, l) in ws.log_lik[..nt].iter_mut().enumerate() {
-                    *l = if probs[j] > 0.0 {
-                        sc.params[j].rationality * ws.rows[j * nu + q as usize] - ws.lse[j]
-                    } else {
-                        f64::NEG_INFINITY
-                    };
-                }
-            } else if update {
-                human.log_likelihoods_into(
-                    &ctx,
-                    &sc.params[..nt],
-                    u_h,
-                    &mut ws.likelihood,
-                    &mut ws.kernel_log_lik,
-                );
-                ws.rows_computed += nt as u64;
-                let kernel = ws.kernel_log_lik.iter();
-                for ((l, &k), &p) in ws.log_lik[..nt].iter_mut().zip(kernel).zip(probs) {
-                    *l = if p > 0.0 { k } else { f64::NEG_INFINITY };
-                }
-            }
-            let slot = dst.next_slot(&b.state);
-            transition_into(
-                &b.state,
-                u_r,
-                u_h,
-                background,
-                dt,
-                &mut ws.transition,
-                &mut slot.state,
-            );
-            slot.belief.assign_probs(probs);
-            if update {
-                // An observation no tracked hypothesis allows leaves the belief as it
-                // was (Belief::update's contract); it cannot happen for u_H = Q(φ*).
-                let _ = slot.belief.update_weighted(
-                    &ws.log_lik[..nt],
-                    sc.evidence_weight,
-                    sc.config.mixing,
-                );
-            }
-            slot.start = g0;
-            slot.end = g1;
-            slot.weight = weight;
-            slot.guarded = guarded;
-            slot.safety = b.safety + safety::state_cost(&slot.state, background) * dt;
-            slot.reward = b.reward + influence::step_reward(sc.influence, &slot.state, u_r);
-            if guarded && safety::overlaps(&slot.state) {
-                dst.infeasible = true;
-                return;
-            }
-            g0 = g1;
+        if !step_branch(sc, u_r, b, &src.members[b.start..b.end], dst, ws) {
+            dst.infeasible = true;
+            return;
         }
     }
+}
+
+/// One branch `b` (with its `members`) of [`step`] into `dst`; false if it made the
+/// set infeasible.
+#[inline]
+fn step_branch(
+    sc: &Scenario,
+    u_r: f64,
+    b: &Branch,
+    members: &[Member],
+    dst: &mut RolloutSet,
+    ws: &mut StepScratch,
+) -> bool {
+    let human = &sc.config.human;
+    let ctx = ResponseContext::new(&b.state, u_r, &sc.config.background, sc.config.dt);
+    let probs = b.belief.probs();
+    ws.has_row.iter_mut().for_each(|h| *h = false);
+    // A branch of zero weight (followed for feasibility only) adds nothing to the
+    // objective: its belief is not updated, and its few rows skip the table.
+    let update = sc.track_belief && b.weight > 0.0;
+    let use_table = update || members.len() > 2;
+    if use_table {
+        ws.table.fill(human, &ctx);
+    }
+    if update && sc.fast {
+        tracked_rows(sc, &ctx, probs, ws);
+    }
+    let (start, end) = respond(sc, &ctx, members, use_table, dst, ws);
+    let mut g0 = start;
+    while g0 < end {
+        let q = dst.members[g0].q;
+        let g1 = g0 + dst.members[g0..end].iter().take_while(|m| m.q == q).count();
+        if update {
+            let u_h = human.actions.value(q as usize);
+            group_log_likelihoods(sc, &ctx, probs, q as usize, u_h, ws);
+        }
+        if !emit_branch(sc, u_r, b, (g0, g1), q, update, dst, ws) {
+            return false;
+        }
+        g0 = g1;
+    }
+    true
+}
+
+/// The search's rows (`fast`): every tracked hypothesis with mass gets its utility row
+/// and its row's normaliser ([`row_log_sums`]).
+#[inline]
+fn tracked_rows(sc: &Scenario, ctx: &ResponseContext, probs: &[f64], ws: &mut StepScratch) {
+    let (human, nu, nt) = (&sc.config.human, sc.config.human.actions.len(), sc.tracked);
+    ws.rows_computed += probs.iter().filter(|&&p| p > 0.0).count() as u64;
+    for (j, &p) in probs.iter().enumerate() {
+        if p > 0.0 {
+            let row = &mut ws.rows[j * nu..(j + 1) * nu];
+            ws.table.rewards(human, ctx, &sc.params[j], row);
+            ws.has_row[j] = true;
+        }
+    }
+    let rows = &ws.rows[..nt * nu];
+    row_log_sums(
+        rows,
+        nu,
+        &ws.has_row[..nt],
+        &ws.betas[..nt],
+        &mut ws.lse,
+        &mut ws.row_scratch,
+    );
+}
+
+/// Each of `members`' response `Q` (the argmax of its row, computed if not yet),
+/// pushed to `dst.members` sorted by (response, hypothesis): their range there.
+#[inline]
+fn respond(
+    sc: &Scenario,
+    ctx: &ResponseContext,
+    members: &[Member],
+    use_table: bool,
+    dst: &mut RolloutSet,
+    ws: &mut StepScratch,
+) -> (usize, usize) {
+    let (human, nu) = (&sc.config.human, sc.config.human.actions.len());
+    let start = dst.members.len();
+    for m in members {
+        let j = m.hyp as usize;
+        let row = &mut ws.rows[j * nu..(j + 1) * nu];
+        if !ws.has_row[j] {
+            if use_table {
+                ws.table.rewards(human, ctx, &sc.params[j], row);
+            } else {
+                human.rewards_on_grid(ctx, &sc.params[j], row);
+            }
+            ws.has_row[j] = true;
+            ws.rows_computed += 1;
+        }
+        let q = argmax_first(row) as u32;
+        dst.members.push(Member { q, ..*m });
+    }
+    let end = dst.members.len();
+    // Keys are unique (hyp), so the unstable sort is deterministic.
+    dst.members[start..end].sort_unstable_by_key(|m| (m.q, m.hyp));
+    (start, end)
+}
+
+/// `log p(u_H | φ)` of every tracked φ with mass (−∞ for the others) into
+/// `ws.log_lik`, for the response `q` (`u_h`, m/s²): from the rows in the search, from
+/// the model's likelihood kernel in an exact rollout.
+#[inline]
+fn group_log_likelihoods(
+    sc: &Scenario,
+    ctx: &ResponseContext,
+    probs: &[f64],
+    q: usize,
+    u_h: f64,
+    ws: &mut StepScratch,
+) {
+    let (nu, nt) = (sc.config.human.actions.len(), sc.tracked);
+    if sc.fast {
+        for (j, l) in ws.log_lik[..nt].iter_mut().enumerate() {
+            *l = if probs[j] > 0.0 {
+                sc.params[j].rationality * ws.rows[j * nu + q] - ws.lse[j]
+            } else {
+                f64::NEG_INFINITY
+            };
+        }
+        return;
+    }
+    sc.config.human.log_likelihoods_into(
+        ctx,
+        &sc.params[..nt],
+        u_h,
+        &mut ws.likelihood,
+        &mut ws.kernel_log_lik,
+    );
+    ws.rows_computed += nt as u64;
+    let kernel = ws.kernel_log_lik.iter();
+    for ((l, &k), &p) in ws.log_lik[..nt].iter_mut().zip(kernel).zip(probs) {
+        *l = if p > 0.0 { k } else { f64::NEG_INFINITY };
+    }
+}
+
+/// The new branch of `b`'s members `g0..g1` of `dst.members`, which all responded `q`:
+/// its state, belief (updated with `ws.log_lik` if `update`), weight, safety cost and
+/// influence reward. False if it overlaps a vehicle while guarded (infeasible).
+#[allow(clippy::too_many_arguments)] // one group's facts: its branch, range and response
+#[inline]
+fn emit_branch(
+    sc: &Scenario,
+    u_r: f64,
+    b: &Branch,
+    (g0, g1): (usize, usize),
+    q: u32,
+    update: bool,
+    dst: &mut RolloutSet,
+    ws: &mut StepScratch,
+) -> bool {
+    let background = &sc.config.background;
+    let group = &dst.members[g0..g1];
+    let weight: f64 = group.iter().map(|m| m.weight).sum();
+    let guarded = group.iter().any(|m| m.guard);
+    let (u_h, dt) = (sc.config.human.actions.value(q as usize), sc.config.dt);
+    let slot = dst.next_slot(&b.state);
+    let (state, scratch) = (&mut slot.state, &mut ws.transition);
+    transition_into(&b.state, u_r, u_h, background, dt, scratch, state);
+    slot.belief.assign_probs(b.belief.probs());
+    if update {
+        // An observation no tracked hypothesis allows leaves the belief as it was
+        // (Belief::update's contract); it cannot happen for u_H = Q(φ*).
+        let log_lik = &ws.log_lik[..sc.tracked];
+        let _ = slot
+            .belief
+            .update_weighted(log_lik, sc.evidence_weight, sc.config.mixing);
+    }
+    slot.start = g0;
+    slot.end = g1;
+    slot.weight = weight;
+    slot.guarded = guarded;
+    slot.safety = b.safety + safety::state_cost(&slot.state, background) * dt;
+    slot.reward = b.reward + influence::step_reward(sc.influence, &slot.state, u_r);
+    !(guarded && safety::overlaps(&slot.state))
 }
 
 /// Extends `parent` by one stage: robot action index `action` held for `hold` steps,
