@@ -1,6 +1,6 @@
-//! The command line as documented: every `--set` example in the READMEs and the
-//! help texts works, the summary's truth follows the simulated human, and unknown
-//! names are errors listing the known ones.
+//! The command line as documented: every `--set` example in the READMEs, docs/paper.md,
+//! docs/study.md and the help texts works, the summary's truth follows the simulated
+//! human, and unknown names are errors listing the known ones.
 
 use std::path::Path;
 use std::process::Command;
@@ -12,13 +12,19 @@ use coax_sim::study::{policy, Scenario};
 
 fn docs() -> Vec<(String, String)> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    ["README.md", "../../../README.md", "src/main.rs"]
-        .iter()
-        .map(|f| {
-            let text = std::fs::read_to_string(root.join(f)).expect("the doc exists");
-            (f.to_string(), text)
-        })
-        .collect()
+    [
+        "README.md",
+        "../../../README.md",
+        "../../../docs/paper.md",
+        "../../../docs/study.md",
+        "src/main.rs",
+    ]
+    .iter()
+    .map(|f| {
+        let text = std::fs::read_to_string(root.join(f)).expect("the doc exists");
+        (f.to_string(), text)
+    })
+    .collect()
 }
 
 /// Every `--set KEY=VALUE` in the docs (placeholders like `key.path=value` or
