@@ -106,10 +106,11 @@ impl Serialize for Solver {
 }
 
 impl<'de> Deserialize<'de> for Solver {
-    /// As a derived enum of unit variants would, so that the API's answers to a bad
-    /// `solver` stay as they were: through `deserialize_enum` (serde_json refuses a
-    /// value that is neither a string nor a one-key object as malformed JSON, and
-    /// takes `{"dp": null}`), a name not listed failing as an unknown variant.
+    /// As a derived enum of unit variants would, so that a bad `solver` gets the
+    /// answers of any other enum field of the API: through `deserialize_enum`
+    /// (serde_json refuses a value that is neither a string nor a one-key object as
+    /// malformed JSON, and takes `{"dp": null}`), a name not listed failing as an
+    /// unknown variant.
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         d.deserialize_enum("Solver", names(), SolverVisitor)
     }
