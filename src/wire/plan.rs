@@ -239,7 +239,9 @@ pub struct PlanResponse {
     /// Probe only: the plan's information measure, nats.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub info_gain: Option<f64>,
-    /// The plan's safety cost (see the README's definition).
+    /// The plan's safety cost, m²·s (`docs/model.md` §5.2): the squared shortfalls of
+    /// the watched gaps below the background's s0 + T·v, summed over the predicted
+    /// steps times dt (for probe, weighted by the belief over φ*).
     pub safety_cost: f64,
     /// The state after each stage under the MAP hypothesis.
     pub predicted: Vec<TrafficState>,
