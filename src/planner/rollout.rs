@@ -304,11 +304,11 @@ fn step_branch(
     while g0 < end {
         let q = dst.members[g0].q;
         let g1 = g0 + dst.members[g0..end].iter().take_while(|m| m.q == q).count();
+        let u_h = human.actions.value(q as usize);
         if update {
-            let u_h = human.actions.value(q as usize);
             group_log_likelihoods(sc, &ctx, probs, q as usize, u_h, ws);
         }
-        if !emit_branch(sc, u_r, b, (g0, g1), q, update, dst, ws) {
+        if !emit_branch(sc, u_r, b, (g0, g1), u_h, update, dst, ws) {
             return false;
         }
         g0 = g1;
@@ -411,7 +411,7 @@ fn group_log_likelihoods(
     }
 }
 
-/// The new branch of `b`'s members `g0..g1` of `dst.members`, which all responded `q`:
+/// The new branch of `b`'s members `g0..g1` of `dst.members`, which all responded `u_h`:
 /// its state, belief (updated with `ws.log_lik` if `update`), weight, safety cost and
 /// influence reward. False if it overlaps a vehicle while guarded (infeasible).
 #[allow(clippy::too_many_arguments)] // one group's facts: its branch, range and response
@@ -421,7 +421,7 @@ fn emit_branch(
     u_r: f64,
     b: &Branch,
     (g0, g1): (usize, usize),
-    q: u32,
+    u_h: f64,
     update: bool,
     dst: &mut RolloutSet,
     ws: &mut StepScratch,
@@ -430,7 +430,7 @@ fn emit_branch(
     let group = &dst.members[g0..g1];
     let weight: f64 = group.iter().map(|m| m.weight).sum();
     let guarded = group.iter().any(|m| m.guard);
-    let (u_h, dt) = (sc.config.human.actions.value(q as usize), sc.config.dt);
+    let dt = sc.config.dt;
     let slot = dst.next_slot(&b.state);
     let (state, scratch) = (&mut slot.state, &mut ws.transition);
     transition_into(&b.state, u_r, u_h, background, dt, scratch, state);
