@@ -6,7 +6,8 @@
 //! - [`request`]: the validated request ([`PlanSpec`]) and what the planner returns.
 //! - [`config`]: the planner's knobs ([`PlannerConfig`]).
 //! - [`planner`]: the [`Planner`], its dedicated rayon pool and pooled workspaces;
-//!   [`run`]: one plan, search then exact re-evaluation; [`scratch`]: the reusable
+//!   [`run`]: one plan, prepared once, then search and exact re-evaluation;
+//!   [`held_plan`]: a prepared plan that owns its inputs, to wait in a queue; [`scratch`]: the reusable
 //!   buffers; [`budget`]: the work budget.
 //! - [`plan_problem`]: what one plan works on; [`followed`]: the hypotheses it
 //!   follows, exact or pruned.
@@ -26,6 +27,7 @@ mod budget;
 mod config;
 mod evaluate;
 mod followed;
+mod held_plan;
 mod influence;
 mod objective;
 mod plan_problem;
@@ -47,6 +49,7 @@ mod utility_rows;
 pub use budget::{PER_BRANCH, PER_VEHICLE_PAIR};
 pub use config::PlannerConfig;
 pub use evaluate::Evaluation;
+pub use held_plan::{HeldPlan, PlanOrder};
 pub use planner::{Planner, PlannerBuildError};
 pub use request::{
     EstimateKind, Feature, FeatureTerm, Information, Plan, PlanError, PlanInput, PlanMode, PlanSpec,

@@ -130,12 +130,6 @@ impl Planner {
         PreparedPlan::new(input, &self.config, &self.solvers).worst_case_work()
     }
 
-    /// Refuses, before any work, a request the solver will not take or that is over
-    /// the work budget (what [`Planner::plan`] checks first).
-    pub fn check(&self, input: &PlanInput) -> Result<(), PlanError> {
-        PreparedPlan::new(input, &self.config, &self.solvers).check()
-    }
-
     /// Plans from `input` (`docs/model.md` §5). The returned `value`/`info_gain` are
     /// the exact objective of the returned actions; infeasible plans are never
     /// returned.
@@ -151,10 +145,24 @@ impl Planner {
         input: &PlanInput,
         stop: &Arc<AtomicBool>,
     ) -> Result<Plan, PlanError> {
+        let prepared = self.prepare(input);
+        prepared.check()?;
+        self.run(&prepared, stop)
+    }
+
+    /// `input` made ready to check and run ([`PreparedPlan::new`]).
+    pub(super) fn prepare<'a>(&'a self, input: &PlanInput<'a>) -> PreparedPlan<'a> {
+        PreparedPlan::new(input, &self.config, &self.solvers)
+    }
+
+    /// Runs a checked `prepared` ([`Planner::plan_cancellable`]'s second half).
+    pub(super) fn run(
+        &self,
+        prepared: &PreparedPlan,
+        stop: &Arc<AtomicBool>,
+    ) -> Result<Plan, PlanError> {
         let started = Instant::now();
         let _running = Running::count(&self.running);
-        let prepared = PreparedPlan::new(input, &self.config, &self.solvers);
-        prepared.check()?;
         let result = {
             let mut lease = self.lease(stop);
             prepared.run(&self.pool, &mut lease.ws)
@@ -163,6 +171,7 @@ impl Planner {
             return Err(PlanError::Cancelled);
         }
         let found = result?;
+        let input = prepared.input();
         let grid = &input.config.robot_actions;
         Ok(Plan {
             actions: found
@@ -176,7 +185,7 @@ impl Planner {
             predicted: predict(input, &found.predicted, &found.actions),
             solver: input.spec.solver,
             nodes: found.nodes,
-            micros: started.elapsed().as_micros() as u64,
+            micros: (prepared.preparation() + started.elapsed()).as_micros() as u64,
             search_micros: found.search_micros,
             search_rows: found.search_rows,
             exact_rows: found.exact_rows,
@@ -199,7 +208,7 @@ mod tests {
     use crate::planner::request::{
         EstimateKind, Feature, FeatureTerm, Information, PlanMode, PlanSpec,
     };
-    use crate::planner::{plan_problem, solvers, Solver};
+    use crate::planner::{plan_problem, solvers, HeldPlan, PlanOrder, Solver};
     use crate::wire;
 
     fn car(role: Role, x: f64, v: f64) -> Vehicle {
@@ -292,6 +301,46 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_held_plan_is_prepared_once_and_runs_on_another_thread_unprepared() {
+        let (config, _, state) = session();
+        let planner =
+            Arc::new(Planner::new(PlannerConfig::from_limits(&Limits::default(), 1)).unwrap());
+        let session = crate::model::Session::new(config);
+        let spec = spec(probe(), Solver::Dp);
+        let direct = planner
+            .plan(&PlanInput::of(&session, &state, &spec))
+            .expect("a plan");
+        let counts = || (plan_problem::BUILT.get(), solvers::RESOLVED.get());
+        let before = counts();
+        let held = HeldPlan::new(
+            Arc::clone(&planner),
+            PlanOrder {
+                session,
+                start: state,
+                spec,
+            },
+        );
+        held.check().expect("under the budget");
+        let after = counts();
+        assert_eq!((after.0 - before.0, after.1 - before.1), (1, 1));
+        // The route's way: prepared and checked here, run on a blocking thread.
+        let (plan, built_there) = std::thread::spawn(move || {
+            let before = counts();
+            let plan = held.run(&Arc::new(AtomicBool::new(false)));
+            let after = counts();
+            (plan, (after.0 - before.0, after.1 - before.1))
+        })
+        .join()
+        .unwrap();
+        assert_eq!(built_there, (0, 0), "run prepares nothing again");
+        let plan = plan.expect("a plan");
+        assert_eq!(
+            (plan.actions, plan.value, plan.predicted),
+            (direct.actions, direct.value, direct.predicted)
+        );
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! What the planner is asked and what it answers (`docs/model.md` §5).
 
 use super::solvers::name::Solver;
-use crate::model::{Belief, HumanParams, SessionConfig, SpeedBand, State};
+use crate::model::{Belief, HumanParams, Session, SessionConfig, SpeedBand, State};
 
 /// The information measure of a probe plan.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -121,7 +121,19 @@ pub struct PlanInput<'a> {
     pub spec: &'a PlanSpec,
 }
 
-impl PlanInput<'_> {
+impl<'a> PlanInput<'a> {
+    /// `spec` from `state` on `session`'s belief.
+    pub fn of(session: &'a Session, state: &'a State, spec: &'a PlanSpec) -> Self {
+        Self {
+            config: session.config(),
+            hypotheses: session.hypotheses(),
+            belief: session.belief(),
+            evidence_weight: session.evidence_weight(),
+            state,
+            spec,
+        }
+    }
+
     /// The speed band this plan keeps to: the request's, else the session's.
     pub fn speed_band(&self) -> SpeedBand {
         self.spec.robot_speed.unwrap_or(self.config.robot_speed)

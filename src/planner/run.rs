@@ -4,7 +4,7 @@
 //! exact re-evaluation of its candidates, keeping the best feasible one
 //! (`docs/planner.md`, "Solvers").
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
@@ -40,9 +40,10 @@ pub struct Outcome {
 }
 
 /// One plan, made ready once: its problem, the solver its request names and what that
-/// solver's search follows, with the plan's worst-case work. [`PreparedPlan::run`]
-/// consumes it, so the plan it runs is the one that was checked, and nothing on the
-/// way builds a second problem or looks the solver up again.
+/// solver's search follows, with the plan's worst-case work. [`PreparedPlan::check`]
+/// and [`PreparedPlan::run`] both work on it, so the plan that runs is the one that
+/// was checked, and nothing on the way builds a second problem or looks the solver up
+/// again.
 pub struct PreparedPlan<'a> {
     problem: PlanProblem<'a>,
     solver: &'a dyn Search,
@@ -50,6 +51,9 @@ pub struct PreparedPlan<'a> {
     searched: Option<Followed>,
     /// [`PreparedPlan::worst_case_work`].
     work: f64,
+    /// How long preparing took: part of the plan's time, even when the plan waited
+    /// between preparing and running.
+    preparation: Duration,
 }
 
 impl<'a> PreparedPlan<'a> {
@@ -57,6 +61,7 @@ impl<'a> PreparedPlan<'a> {
     /// prepare what its search follows, and counts the plan's worst-case work;
     /// refuses nothing.
     pub fn new(input: &PlanInput<'a>, config: &'a PlannerConfig, solvers: &'a Solvers) -> Self {
+        let started = Instant::now();
         let solver = solvers.get(input.spec.solver);
         let problem = PlanProblem::new(input, config);
         let searched = solver.follows(&problem);
@@ -67,7 +72,18 @@ impl<'a> PreparedPlan<'a> {
             solver,
             searched,
             work,
+            preparation: started.elapsed(),
         }
+    }
+
+    /// The plan's input.
+    pub fn input(&self) -> &PlanInput<'a> {
+        &self.problem.input
+    }
+
+    /// How long [`PreparedPlan::new`] took.
+    pub fn preparation(&self) -> Duration {
+        self.preparation
     }
 
     /// The worst-case work of the plan ([`budget::work`]): the solver's search, then
@@ -90,7 +106,7 @@ impl<'a> PreparedPlan<'a> {
     /// Plans on `pool` (whose threads `ws.threads` has a scratch for each of): the
     /// candidates of the solver, re-evaluated exactly, the best feasible one by exact
     /// value (the first on ties).
-    pub fn run(self, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Result<Outcome, PlanError> {
+    pub fn run(&self, pool: &rayon::ThreadPool, ws: &mut Workspace) -> Result<Outcome, PlanError> {
         let Self {
             problem,
             solver,
@@ -105,7 +121,7 @@ impl<'a> PreparedPlan<'a> {
             .reset_root(problem.input.state, &exact.prior, &exact.members);
 
         let followed = searched.as_ref().unwrap_or(exact);
-        let found = solver.search(&problem, followed, pool, ws);
+        let found = solver.search(problem, followed, pool, ws);
         if found.candidates.is_empty() {
             return Err(problem.no_plan());
         }

@@ -8,8 +8,7 @@ use axum::{Extension, Json};
 
 use super::responses::{BodyErrors, Internal, NotFound, Unauthorized};
 use super::sessions::parse_id;
-use crate::model::{self, Session};
-use crate::planner::{PlanError, PlanInput, PlanSpec};
+use crate::planner::{HeldPlan, PlanError, PlanOrder};
 use crate::server::deadline::Deadline;
 use crate::server::error::ApiError;
 use crate::server::events::Kind;
@@ -52,10 +51,16 @@ pub(crate) async fn plan(
     let id = parse_id(&id)?;
     let (start, spec) = request.validate(&state.limits)?;
     let record = state.sessions_of(&tenant).get(id).await?;
-    // A plan over the work budget is refused now, not after its turn.
-    state
-        .planner
-        .check(&input(&record.session, &start, &spec))?;
+    // Prepared once, here; refused now if over the work budget, not after its turn.
+    let plan = HeldPlan::new(
+        Arc::clone(&state.planner),
+        PlanOrder {
+            session: record.session,
+            start,
+            spec,
+        },
+    );
+    plan.check()?;
     // Admission: a full queue answers 503 now; queued plans would only wait out
     // the request timeout while each holds a blocking thread.
     let slot = Arc::clone(&state.plan_slots)
@@ -78,7 +83,6 @@ pub(crate) async fn plan(
         () = tokio::time::sleep_until(deadline.at) => return Err(deadline.error()),
         _ = stopping.wait_for(|stopping| *stopping) => return Err(ApiError::ShuttingDown),
     }
-    let planner = Arc::clone(&state.planner);
     // Set at the deadline, at shutdown, or when this handler is dropped (the client
     // went away): the planner then stops within a rollout step and frees the slot.
     let stop = Arc::new(AtomicBool::new(false));
@@ -91,7 +95,7 @@ pub(crate) async fn plan(
         // `stop`: only then has the next plan the pool.
         let _slot = slot;
         let _turn = admission;
-        planner.plan_cancellable(&input(&record.session, &start, &spec), &flag)
+        plan.run(&flag)
     });
     let joined = tokio::select! {
         joined = task => joined,
@@ -137,18 +141,6 @@ pub(crate) async fn plan(
         .numbered_by(deadline.at)
         .await;
     Ok(Json(response))
-}
-
-/// The planner's input: `spec` from `start` on `session`'s belief.
-fn input<'a>(session: &'a Session, start: &'a model::State, spec: &'a PlanSpec) -> PlanInput<'a> {
-    PlanInput {
-        config: session.config(),
-        hypotheses: session.hypotheses(),
-        belief: session.belief(),
-        evidence_weight: session.evidence_weight(),
-        state: start,
-        spec,
-    }
 }
 
 /// Sets its flag when dropped.
