@@ -102,7 +102,7 @@ impl Planner {
         self.pool.current_num_threads()
     }
 
-    /// Plans inside [`Planner::plan_cancellable`] now. They share the pool's
+    /// Plans running now (past their preparation and check). They share the pool's
     /// threads (rayon interleaves their work), so more plans than threads may run.
     pub fn running(&self) -> usize {
         self.running.load(Ordering::Relaxed)

@@ -25,8 +25,8 @@ use super::safety;
 use super::utility_rows::{row_log_sums, ActionTable, RowScratch};
 use crate::model::human::argmax_first;
 use crate::model::{
-    ballistic, transition_into, Belief, Grid, HumanParams, LikelihoodScratch, ResponseContext,
-    SessionConfig, SpeedBand, State,
+    ballistic, transition_into, Belief, Grid, HumanModel, HumanParams, LikelihoodScratch,
+    ResponseContext, SessionConfig, SpeedBand, State,
 };
 
 /// What a rollout needs that does not change during one plan.
@@ -316,6 +316,21 @@ fn step_branch(
     true
 }
 
+/// `r_φ` on U^H from the step's action table ([`ActionTable::rewards`]), out of line:
+/// inlined into the step's parts, the `features` loop compiles to 1–2 % more
+/// instructions per plan (docs/benchmarks.md, "The planner's refactor, in
+/// instructions"); one call per hypothesis and step is nothing beside its |U^H| loop.
+#[inline(never)]
+fn table_row(
+    table: &ActionTable,
+    human: &HumanModel,
+    ctx: &ResponseContext,
+    p: &HumanParams,
+    row: &mut [f64],
+) {
+    table.rewards(human, ctx, p, row);
+}
+
 /// The search's rows (`fast`): every tracked hypothesis with mass gets its utility row
 /// and its row's normaliser ([`row_log_sums`]).
 #[inline]
@@ -325,7 +340,7 @@ fn tracked_rows(sc: &Scenario, ctx: &ResponseContext, probs: &[f64], ws: &mut St
     for (j, &p) in probs.iter().enumerate() {
         if p > 0.0 {
             let row = &mut ws.rows[j * nu..(j + 1) * nu];
-            ws.table.rewards(human, ctx, &sc.params[j], row);
+            table_row(&ws.table, human, ctx, &sc.params[j], row);
             ws.has_row[j] = true;
         }
     }
@@ -358,7 +373,7 @@ fn respond(
         let row = &mut ws.rows[j * nu..(j + 1) * nu];
         if !ws.has_row[j] {
             if use_table {
-                ws.table.rewards(human, ctx, &sc.params[j], row);
+                table_row(&ws.table, human, ctx, &sc.params[j], row);
             } else {
                 human.rewards_on_grid(ctx, &sc.params[j], row);
             }
