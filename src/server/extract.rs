@@ -86,7 +86,22 @@ fn is_json(headers: &HeaderMap) -> bool {
 }
 
 /// `bytes` as a `T`, with the error policy of [`ApiJson`].
+///
+/// Decoded first without tracking the path: the tracking (a string per key) costs
+/// about as much as the decoding, and only an error needs it, so a body that fails
+/// is decoded a second time, with it ([`decode_naming_field`]).
 pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    let mut de = serde_json::Deserializer::from_slice(bytes);
+    if let Ok(value) = T::deserialize(&mut de) {
+        if de.end().is_ok() {
+            return Ok(value);
+        }
+    }
+    decode_naming_field(bytes)
+}
+
+/// [`decode`]'s answer for a body that fails: the error names the offending field.
+fn decode_naming_field<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     let mut de = serde_json::Deserializer::from_slice(bytes);
     let value = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         // A body that does not fit `T` may also not be JSON at all further on
