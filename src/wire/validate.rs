@@ -1,5 +1,7 @@
 //! Wire input → validated model types, naming every offending field.
 
+use std::borrow::Cow;
+use std::fmt::Write as _;
 use std::sync::Arc;
 
 use super::checker::Checker;
@@ -497,11 +499,18 @@ impl TrafficState {
             return None;
         }
         let mut c = Checker { errors };
+        // One path buffer for every field of every vehicle: the paths are the
+        // checks' keys (ranges), so they are built even when nothing fails.
+        let mut path = String::with_capacity(field.len() + 32);
         let vehicles: Vec<_> = self
             .vehicles
             .iter()
             .enumerate()
-            .map(|(i, v)| vehicle(&mut c, &format!("{field}.vehicles[{i}]"), v))
+            .map(|(i, v)| {
+                path.clear();
+                let _ = write!(path, "{field}.vehicles[{i}]");
+                vehicle(&mut c, &mut path, v)
+            })
             .collect();
         match model::State::new(vehicles) {
             Ok(s) if errors.0.len() == before => Some(s),
@@ -514,13 +523,26 @@ impl TrafficState {
     }
 }
 
-/// `vehicles[i]` at `field`: its id and lane, position, speed and length.
-fn vehicle(c: &mut Checker, field: &str, v: &VehicleState) -> model::Vehicle {
-    super::ranges::check_id(&format!("{field}.id"), &v.id, c.errors);
-    super::ranges::check_lane(&format!("{field}.lane"), v.lane, c.errors);
-    c.finite(&format!("{field}.x"), v.x);
-    c.non_negative(&format!("{field}.v"), v.v);
-    c.non_negative(&format!("{field}.length"), v.length);
+/// `vehicles[i]` at `path`: its id and lane, position, speed and length. Each
+/// field's path is `path` with its name appended; `path` is left as it was.
+fn vehicle(c: &mut Checker, path: &mut String, v: &VehicleState) -> model::Vehicle {
+    let len = path.len();
+    let field = |path: &mut String, name: &str| {
+        path.truncate(len);
+        path.push('.');
+        path.push_str(name);
+    };
+    field(path, "id");
+    super::ranges::check_id(path, &v.id, c.errors);
+    field(path, "lane");
+    super::ranges::check_lane(path, v.lane, c.errors);
+    field(path, "x");
+    c.finite(path, v.x);
+    field(path, "v");
+    c.non_negative(path, v.v);
+    field(path, "length");
+    c.non_negative(path, v.length);
+    path.truncate(len);
     model::Vehicle {
         role: match v.role {
             VehicleRole::Robot => Role::Robot,
@@ -553,11 +575,11 @@ impl Observation {
         limits: &Limits,
         errors: &mut ValidationErrors,
     ) -> Option<model::Observation> {
-        let prefix = |name: &str| {
+        let prefix = |name: &'static str| -> Cow<'static, str> {
             if field.is_empty() {
-                name.to_string()
+                Cow::Borrowed(name)
             } else {
-                format!("{field}.{name}")
+                Cow::Owned(format!("{field}.{name}"))
             }
         };
         let state = self.state.check_into(&prefix("state"), limits, errors);
