@@ -128,20 +128,27 @@ fn parse_observations(
     body: &[u8],
     limits: &Limits,
 ) -> Result<(Vec<model::Observation>, bool, u64, Vec<wire::Observation>), ApiError> {
-    let is_batch = serde_json::from_slice::<BatchProbe>(body)
-        .map(|p| p.observations.is_some())
-        .unwrap_or(false);
-    if is_batch {
-        let batch: wire::ObservationBatch = decode(body)?;
-        let observations = wire::validate_batch(&batch.observations, limits)?;
-        let ids = ids_digest(&batch.observations);
-        Ok((observations, true, ids, batch.observations))
-    } else {
-        let single: wire::Observation = decode(body)?;
-        let ids = ids_digest(std::slice::from_ref(&single));
-        let validated = single.validate("", limits)?;
-        Ok((vec![validated], false, ids, vec![single]))
-    }
+    // Most bodies are one valid observation, decoded as that without the probe: an
+    // observation has no `observations` field and refuses unknown ones, so a body
+    // that decodes as one is never a batch.
+    let single = match serde_json::from_slice::<wire::Observation>(body) {
+        Ok(single) => single,
+        Err(_) => {
+            let is_batch = serde_json::from_slice::<BatchProbe>(body)
+                .map(|p| p.observations.is_some())
+                .unwrap_or(false);
+            if is_batch {
+                let batch: wire::ObservationBatch = decode(body)?;
+                let observations = wire::validate_batch(&batch.observations, limits)?;
+                let ids = ids_digest(&batch.observations);
+                return Ok((observations, true, ids, batch.observations));
+            }
+            decode(body)?
+        }
+    };
+    let ids = ids_digest(std::slice::from_ref(&single));
+    let validated = single.validate("", limits)?;
+    Ok((vec![validated], false, ids, vec![single]))
 }
 
 /// A digest of every vehicle id of `batch`, in order: the part of a request that the
