@@ -97,9 +97,31 @@ use extract::BodyLimit;
 use owned_sessions::OwnedSessions;
 use tenant_sessions::TenantSessions;
 
-/// What every handler shares.
+/// What every handler shares: its [`AppFields`] behind one `Arc`, so that the
+/// clones axum makes of it for each request (one per boxed layer and per `State`
+/// extractor, ≈ 20 for an observation) each cost one reference count. Read through
+/// `Deref`; a change before the app is built (`DerefMut`) copies the fields if they
+/// are shared, so a clone stays an independent value as it was.
 #[derive(Clone)]
-pub struct AppState {
+pub struct AppState(Arc<AppFields>);
+
+impl std::ops::Deref for AppState {
+    type Target = AppFields;
+
+    fn deref(&self) -> &AppFields {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for AppState {
+    fn deref_mut(&mut self) -> &mut AppFields {
+        Arc::make_mut(&mut self.0)
+    }
+}
+
+/// The fields of [`AppState`].
+#[derive(Clone)]
+pub struct AppFields {
     /// Where the sessions live.
     pub store: Arc<dyn SessionStore>,
     pub(crate) limits: Limits,
@@ -181,7 +203,7 @@ impl AppState {
             &limits,
             settings.planner_threads(),
         ))?;
-        Ok(Self {
+        Ok(Self(Arc::new(AppFields {
             store,
             limits,
             metrics: Arc::default(),
@@ -200,7 +222,7 @@ impl AppState {
             cors: cors::layer(&settings.cors_origins),
             stopping: Arc::new(tokio::sync::watch::Sender::new(false)),
             events,
-        })
+        })))
     }
 
     /// When a session used now expires, RFC 3339: every use renews it to the TTL.
