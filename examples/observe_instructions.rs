@@ -65,9 +65,7 @@ impl World {
         .clamp(-3.0, 2.0);
         let human_action = idm(16.0, self.cars[2].1, Some(self.gap(2))).clamp(-4.0, 2.0);
         let lead_action = idm(20.0, self.cars[0].1, None);
-        let car = |id: &str, role: &str, (x, v): (f64, f64)| {
-            serde_json::json!({"id": id, "role": role, "lane": 0, "x": x, "v": v, "length": LENGTH})
-        };
+        let car = |id: &str, role: &str, (x, v): (f64, f64)| serde_json::json!({"id": id, "role": role, "lane": 0, "x": x, "v": v, "length": LENGTH});
         let body = serde_json::json!({
             "step": step,
             "state": {"vehicles": [
@@ -79,7 +77,11 @@ impl World {
             "human_action": human_action,
         })
         .to_string();
-        for (car, a) in self.cars.iter_mut().zip([lead_action, robot_action, human_action]) {
+        for (car, a) in self
+            .cars
+            .iter_mut()
+            .zip([lead_action, robot_action, human_action])
+        {
             let v = (car.1 + a * DT).max(0.0);
             car.0 += 0.5 * (car.1 + v) * DT;
             car.1 = v;
@@ -106,7 +108,12 @@ fn digest(hash: &mut u64, bytes: &[u8]) {
     }
 }
 
-async fn call(router: &axum::Router, method: Method, uri: &str, body: String) -> (StatusCode, Vec<u8>) {
+async fn call(
+    router: &axum::Router,
+    method: Method,
+    uri: &str,
+    body: String,
+) -> (StatusCode, Vec<u8>) {
     let request = Request::builder()
         .method(method)
         .uri(uri)
@@ -115,7 +122,9 @@ async fn call(router: &axum::Router, method: Method, uri: &str, body: String) ->
         .expect("request");
     let response = router.clone().oneshot(request).await.expect("infallible");
     let status = response.status();
-    let bytes = to_bytes(response.into_body(), usize::MAX).await.expect("body");
+    let bytes = to_bytes(response.into_body(), usize::MAX)
+        .await
+        .expect("body");
     (status, bytes.to_vec())
 }
 
@@ -148,15 +157,24 @@ fn main() {
         ));
         let state = AppState::new(store as Arc<dyn SessionStore>, &settings);
         let router = app(state);
-        let config = r#"{"parameters": [{"name": "desired_velocity", "min": 0, "max": 36, "count": 30}]}"#;
+        let config =
+            r#"{"parameters": [{"name": "desired_velocity", "min": 0, "max": 36, "count": 30}]}"#;
         let (status, bytes) = call(&router, Method::POST, "/v1/sessions", config.into()).await;
         assert_eq!(status, StatusCode::CREATED, "create");
         let created: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
-        let uri = format!("/v1/sessions/{}/observations", created["id"].as_str().expect("id"));
+        let uri = format!(
+            "/v1/sessions/{}/observations",
+            created["id"].as_str().expect("id")
+        );
         let mut hash = 0xcbf2_9ce4_8422_2325;
         for body in bodies.into_iter().take(n as usize) {
             let (status, bytes) = call(&router, Method::POST, &uri, body).await;
-            assert_eq!(status, StatusCode::OK, "{}", String::from_utf8_lossy(&bytes));
+            assert_eq!(
+                status,
+                StatusCode::OK,
+                "{}",
+                String::from_utf8_lossy(&bytes)
+            );
             if with_digest {
                 digest(&mut hash, &bytes);
             }
