@@ -3,6 +3,8 @@
 use std::sync::Arc;
 
 use axum::extract::{Path, State};
+use axum::http::{header, HeaderValue};
+use axum::response::{IntoResponse, Response};
 use axum::{Extension, Json};
 use serde::de::IgnoredAny;
 use serde::Deserialize;
@@ -50,7 +52,7 @@ pub(crate) async fn observe(
     deadline: Deadline,
     Path(id): Path<String>,
     JsonBytes(body): JsonBytes,
-) -> Result<Json<ObservationResponse>, ApiError> {
+) -> Result<Answer, ApiError> {
     let id = parse_id(&id)?;
     let (batch, is_batch, ids, received) = parse_observations(&body, &state.limits)?;
     // A batch's events need the belief after each of its observations.
@@ -111,7 +113,30 @@ pub(crate) async fn observe(
             .numbered_by(deadline.at)
             .await;
     }
-    Ok(Json(response))
+    Ok(Answer(response))
+}
+
+/// The answer as JSON, as axum's `Json` writes it, into a buffer sized for it at once:
+/// `Json` starts at 128 bytes and reallocates its way up to an answer's ≈ 1.3 KB
+/// (|Φ| 30), more with a larger belief.
+pub(crate) struct Answer(ObservationResponse);
+
+impl IntoResponse for Answer {
+    fn into_response(self) -> Response {
+        let mut body = Vec::with_capacity(1536 + 24 * self.0.belief.len());
+        match serde_json::to_writer(&mut body, &self.0) {
+            Ok(()) => (
+                [(
+                    header::CONTENT_TYPE,
+                    HeaderValue::from_static("application/json"),
+                )],
+                body,
+            )
+                .into_response(),
+            // `Json`'s own answer to a value it cannot write.
+            Err(_) => Json(self.0).into_response(),
+        }
+    }
 }
 
 /// Only whether the body has an `observations` key: a batch is told from a single
