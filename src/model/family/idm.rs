@@ -73,40 +73,77 @@ impl Family for Idm {
     /// logarithms.
     #[inline(always)]
     fn log_likelihoods(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
-        let (ctx, u, beta) = (job.ctx, job.u, job.beta);
-        let lead = ctx.leader.map(|l| (l.gap, l.v));
         let mut targets = std::mem::take(&mut scratch.targets);
-        targets.clear();
-        // The free-road term depends on (v0, δ) only: one `powf` per distinct pair in a
-        // row (a grid whose later axis is not `desired_velocity`).
-        let mut free: Option<((u64, u64), f64)> = None;
-        for p in job.hypotheses {
-            let idm = p.idm();
-            let key = (idm.v0.to_bits(), idm.delta.to_bits());
-            let free_term = match free {
-                Some((k, f)) if k == key => f,
-                _ => {
-                    let f = idm.free_term(ctx.v);
-                    free = Some((key, f));
-                    f
-                }
-            };
-            // = target(ctx, p), bit for bit.
-            targets.push(idm.acceleration_with_free_term(free_term, ctx.v, lead));
-        }
-        let mut shape = std::mem::take(&mut scratch.shape);
-        match GaussianOnGrid::new(beta, scratch.table.actions(), &mut shape) {
-            Some(g) => gaussian(&g, beta, u, &targets, scratch, out),
-            None => {
-                for (l, &a) in out.iter_mut().zip(&targets) {
-                    *l = beta * reward(u, a)
-                        - log_sum_exp(&scratch.table, a, beta, &mut scratch.rewards);
-                }
-            }
-        }
-        scratch.shape = shape;
+        fill_targets(job, &mut targets);
+        scored(job.beta, job.u, &targets, scratch, out);
         scratch.targets = targets;
     }
+
+    /// `a_φ` does not depend on β: the IDM is evaluated once per hypothesis of the
+    /// whole run (its `powf` shared by the hypotheses that differ in β alone, which a
+    /// grid with a later `rationality` axis puts side by side), then each β's
+    /// hypotheses are scored as in a single-β job.
+    #[inline(always)]
+    fn log_likelihoods_by_rationality(
+        job: &Job<'_>,
+        scratch: &mut LikelihoodScratch,
+        out: &mut [f64],
+    ) {
+        let mut targets = std::mem::take(&mut scratch.targets);
+        fill_targets(job, &mut targets);
+        let mut split = std::mem::take(&mut scratch.split);
+        split.split(job.hypotheses);
+        for g in 0..split.betas.len() {
+            let beta = split.betas[g];
+            let (group_targets, group_out) = split.gather_values(g, &targets);
+            scored(beta, job.u, group_targets, scratch, group_out);
+            split.scatter(g, out);
+        }
+        scratch.split = split;
+        scratch.targets = targets;
+    }
+}
+
+/// `a_φ` of each of `job`'s hypotheses, in order, into `targets`.
+#[inline(always)]
+fn fill_targets(job: &Job<'_>, targets: &mut Vec<f64>) {
+    let ctx = job.ctx;
+    let lead = ctx.leader.map(|l| (l.gap, l.v));
+    targets.clear();
+    // The free-road term depends on (v0, δ) only: one `powf` per distinct pair in a
+    // row (a grid whose later axes are not `desired_velocity`).
+    let mut free: Option<((u64, u64), f64)> = None;
+    for p in job.hypotheses {
+        let idm = p.idm();
+        let key = (idm.v0.to_bits(), idm.delta.to_bits());
+        let free_term = match free {
+            Some((k, f)) if k == key => f,
+            _ => {
+                let f = idm.free_term(ctx.v);
+                free = Some((key, f));
+                f
+            }
+        };
+        // = target(ctx, p), bit for bit.
+        targets.push(idm.acceleration_with_free_term(free_term, ctx.v, lead));
+    }
+}
+
+/// The log-likelihoods of hypotheses of rationality `beta` and IDM targets `targets`
+/// into `out`.
+#[inline(always)]
+fn scored(beta: f64, u: f64, targets: &[f64], scratch: &mut LikelihoodScratch, out: &mut [f64]) {
+    let mut shape = std::mem::take(&mut scratch.shape);
+    match GaussianOnGrid::new(beta, scratch.table.actions(), &mut shape) {
+        Some(g) => gaussian(&g, beta, u, targets, scratch, out),
+        None => {
+            for (l, &a) in out.iter_mut().zip(targets) {
+                *l = beta * reward(u, a)
+                    - log_sum_exp(&scratch.table, a, beta, &mut scratch.rewards);
+            }
+        }
+    }
+    scratch.shape = shape;
 }
 
 /// a_φ: the IDM acceleration of the human in `s` under `p`, m/s².

@@ -71,4 +71,27 @@ pub(in crate::model) trait Family {
             *l = beta * Self::reward(model, ctx, p, u) - lse;
         }
     }
+
+    /// [`Family::log_likelihoods`] of `job`'s hypotheses when their β differ: each
+    /// scored with its own `p.rationality` (`job.beta` is the first's), bit for bit as
+    /// in a single-β job of its β. The default is one [`Family::log_likelihoods`] call
+    /// per distinct β over that β's hypotheses in their order (a grid with a
+    /// `rationality` axis leaves, for each β, a grid of the other axes, which the
+    /// family's fast path still factors); a family overrides it to share across β
+    /// what does not depend on β.
+    #[inline(always)]
+    fn log_likelihoods_by_rationality(
+        job: &Job<'_>,
+        scratch: &mut LikelihoodScratch,
+        out: &mut [f64],
+    ) {
+        let mut split = std::mem::take(&mut scratch.split);
+        split.split(job.hypotheses);
+        for g in 0..split.betas.len() {
+            let (group, group_out) = split.gather(g, job);
+            Self::log_likelihoods(&group, scratch, group_out);
+            split.scatter(g, out);
+        }
+        scratch.split = split;
+    }
 }

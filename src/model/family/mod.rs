@@ -76,6 +76,18 @@ impl ModelFamily {
     ) {
         dispatch!(self, F => F::log_likelihoods(job, scratch, out))
     }
+
+    /// [`Family::log_likelihoods_by_rationality`] of this family: `job`'s hypotheses'
+    /// β differ.
+    #[inline(always)]
+    pub(in crate::model) fn log_likelihoods_by_rationality(
+        self,
+        job: &Job<'_>,
+        scratch: &mut LikelihoodScratch,
+        out: &mut [f64],
+    ) {
+        dispatch!(self, F => F::log_likelihoods_by_rationality(job, scratch, out))
+    }
 }
 
 impl Param {

@@ -2,6 +2,7 @@
 //! context ([`Job`]) and reusable memory ([`LikelihoodScratch`]). Below the families,
 //! which read both, and the dispatch that runs them.
 
+use super::rationality::RationalitySplit;
 use crate::model::action_table::ActionTable;
 use crate::model::human::{HumanModel, HumanParams, ModelFamily, ResponseContext};
 
@@ -24,11 +25,8 @@ pub struct LikelihoodScratch {
     pub(in crate::model) offsets: Vec<f64>,
     /// Per hypothesis: `idm`'s `a_φ`.
     pub(in crate::model) targets: Vec<f64>,
-    /// A run whose β varies, split by β: one group's hypotheses, their positions in
-    /// the run and their log-likelihoods.
-    pub(in crate::model) group: Vec<HumanParams>,
-    pub(in crate::model) group_at: Vec<usize>,
-    pub(in crate::model) group_out: Vec<f64>,
+    /// A run whose β varies, grouped by β.
+    pub(in crate::model) split: RationalitySplit,
 }
 
 /// A factored `features` set's rows: one `A_V` at a time, and every `B_L` (|U^H|

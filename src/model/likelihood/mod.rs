@@ -36,11 +36,12 @@
 //!   per call once it has grown to |U^H|.
 
 mod job;
+mod rationality;
 
 pub use job::LikelihoodScratch;
 pub(in crate::model) use job::{FactoredRows, Job, Peaks};
 
-use super::human::{HumanModel, HumanParams, ModelFamily, ResponseContext};
+use super::human::{HumanModel, HumanParams, ResponseContext};
 use crate::numerics::{VectorKernel, VectorWidth};
 
 impl HumanModel {
@@ -60,7 +61,9 @@ impl HumanModel {
         scratch: &mut LikelihoodScratch,
         out: &mut Vec<f64>,
     ) {
-        out.clear();
+        // Every kernel writes each of its entries: a reused `out` of the right length
+        // is not zeroed first.
+        out.truncate(hypotheses.len());
         out.resize(hypotheses.len(), 0.0);
         scratch.prepare(self, ctx);
         let mut start = 0;
@@ -73,82 +76,31 @@ impl HumanModel {
                     .unwrap_or(hypotheses.len() - start);
             let run = &hypotheses[start..end];
             let beta = run[0].rationality;
-            if run.iter().all(|p| p.rationality == beta) {
-                let job = Job {
-                    model: self,
-                    family,
-                    beta,
-                    ctx,
-                    hypotheses: run,
-                    u,
-                };
-                run_kernel(&job, scratch, &mut out[start..end]);
-            } else {
-                by_rationality(self, family, ctx, run, u, scratch, &mut out[start..end]);
-            }
+            let job = Job {
+                model: self,
+                family,
+                beta,
+                ctx,
+                hypotheses: run,
+                u,
+            };
+            let mixed = run.iter().any(|p| p.rationality != beta);
+            VectorWidth::run_widest(Kernel {
+                job: &job,
+                mixed,
+                scratch,
+                out: &mut out[start..end],
+            });
             start = end;
         }
     }
 }
 
-/// One kernel call per distinct β of `run` (one family's hypotheses), each over that
-/// β's hypotheses in their order: a grid with a `rationality` axis leaves, for each
-/// β, a grid of the other axes, which the family's fast path still factors.
-fn by_rationality(
-    model: &HumanModel,
-    family: ModelFamily,
-    ctx: &ResponseContext,
-    run: &[HumanParams],
-    u: f64,
-    scratch: &mut LikelihoodScratch,
-    out: &mut [f64],
-) {
-    let mut done = 0;
-    let mut group = std::mem::take(&mut scratch.group);
-    let mut at = std::mem::take(&mut scratch.group_at);
-    let mut group_out = std::mem::take(&mut scratch.group_out);
-    let mut taken = vec![false; run.len()];
-    while done < run.len() {
-        let first = taken.iter().position(|t| !t).unwrap_or(0);
-        let beta = run[first].rationality;
-        group.clear();
-        at.clear();
-        for (i, p) in run.iter().enumerate().skip(first) {
-            if !taken[i] && p.rationality.to_bits() == beta.to_bits() {
-                taken[i] = true;
-                group.push(*p);
-                at.push(i);
-            }
-        }
-        group_out.clear();
-        group_out.resize(group.len(), 0.0);
-        let job = Job {
-            model,
-            family,
-            beta,
-            ctx,
-            hypotheses: &group,
-            u,
-        };
-        run_kernel(&job, scratch, &mut group_out);
-        for (&i, &l) in at.iter().zip(&group_out) {
-            out[i] = l;
-        }
-        done += group.len();
-    }
-    scratch.group = group;
-    scratch.group_at = at;
-    scratch.group_out = group_out;
-}
-
-/// `job`'s kernel at the widest vector width.
-fn run_kernel(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
-    VectorWidth::run_widest(Kernel { job, scratch, out });
-}
-
 /// [`kernel`] as a [`VectorKernel`], so that it runs at the widest vector width.
 struct Kernel<'j, 's> {
     job: &'j Job<'j>,
+    /// Whether the hypotheses' β differ.
+    mixed: bool,
     scratch: &'s mut LikelihoodScratch,
     out: &'s mut [f64],
 }
@@ -158,7 +110,12 @@ impl VectorKernel for Kernel<'_, '_> {
 
     #[inline(always)]
     fn run(self) {
-        kernel(self.job, self.scratch, self.out)
+        if self.mixed {
+            let family = self.job.family;
+            family.log_likelihoods_by_rationality(self.job, self.scratch, self.out)
+        } else {
+            kernel(self.job, self.scratch, self.out)
+        }
     }
 }
 
@@ -254,6 +211,7 @@ mod tests {
                 let mut wide = vec![0.0; hyps.len()];
                 width.run(Kernel {
                     job: &job,
+                    mixed: false,
                     scratch: &mut scratch,
                     out: &mut wide,
                 });
@@ -277,6 +235,63 @@ mod tests {
         f.extend(&i);
         assert_eq!(bits(&both), bits(&f));
         assert_ne!(bits(&both[..30]), bits(&both[30..]), "the families differ");
+    }
+
+    /// A family's run whose β differ gives each hypothesis, bit for bit, what a run
+    /// of its β alone gives it, whichever axis β is (last, first, between the
+    /// others) or in no grid order, and with a β too large for the Gaussian sums.
+    #[test]
+    fn a_run_of_several_beta_scores_each_hypothesis_as_its_beta_alone() {
+        let ctx = context();
+        let model = model();
+        let betas = [0.1, 0.3, 1.0, 3.0, 10.0, 500.0];
+        let with = |p: &HumanParams, rationality| HumanParams { rationality, ..*p };
+        for &family in ModelFamily::ALL {
+            let [list, grid] = hypothesis_sets(family);
+            let grid = &grid;
+            // `grid` is 6 speeds × 5 time gaps.
+            let orders: [Vec<HumanParams>; 4] = [
+                grid.iter()
+                    .flat_map(|p| betas.iter().map(move |&b| with(p, b)))
+                    .collect(),
+                betas
+                    .iter()
+                    .flat_map(|&b| grid.iter().map(move |p| with(p, b)))
+                    .collect(),
+                (0..6)
+                    .flat_map(|i| {
+                        betas.iter().flat_map(move |&b| {
+                            grid[5 * i..5 * i + 5].iter().map(move |p| with(p, b))
+                        })
+                    })
+                    .collect(),
+                list.iter()
+                    .enumerate()
+                    .map(|(i, p)| with(p, betas[(i * i) % betas.len()]))
+                    .collect(),
+            ];
+            for hyps in orders {
+                let mut scratch = LikelihoodScratch::default();
+                let mut mixed = Vec::new();
+                model.log_likelihoods_into(&ctx, &hyps, 0.31, &mut scratch, &mut mixed);
+                for b in betas {
+                    let alone: Vec<HumanParams> = hyps
+                        .iter()
+                        .filter(|p| p.rationality == b)
+                        .copied()
+                        .collect();
+                    let mut each = Vec::new();
+                    model.log_likelihoods_into(&ctx, &alone, 0.31, &mut scratch, &mut each);
+                    let got: Vec<f64> = hyps
+                        .iter()
+                        .zip(&mixed)
+                        .filter(|(p, _)| p.rationality == b)
+                        .map(|(_, &l)| l)
+                        .collect();
+                    assert_eq!(bits(&got), bits(&each), "{family:?}, β {b}");
+                }
+            }
+        }
     }
 
     fn bits(v: &[f64]) -> Vec<u64> {
