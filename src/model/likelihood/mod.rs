@@ -20,6 +20,11 @@
 //!   `features` a grid over V and the leader parameters factors, for `idm` `a_φ`
 //!   depends on φ alone; both sum a Gaussian on a uniform grid as powers of one `exp`,
 //!   [`crate::numerics::GaussianOnGrid`]);
+//! - a run whose β differ (a `rationality` axis) is, inside that one call, split by β
+//!   (`rationality.rs`: a grid's β blocks are found in one pass and copied by
+//!   stride) into single-β jobs, each what a run of that β alone gives, bit for bit:
+//!   the other axes still factor within each β; what does not depend on β is
+//!   shared where the family says so (`idm` evaluates `a_φ` once for all β);
 //! - the exps and logarithms of one value per hypothesis are taken in one pass over
 //!   all hypotheses, with the branch-free [`crate::numerics::exp_taylor_3e16`] and
 //!   [`crate::numerics::ln_in_place`], so that they vectorise instead of being one
