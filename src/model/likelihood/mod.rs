@@ -255,7 +255,7 @@ mod tests {
             let [list, grid] = hypothesis_sets(family);
             let grid = &grid;
             // `grid` is 6 speeds × 5 time gaps.
-            let orders: [Vec<HumanParams>; 4] = [
+            let orders: [Vec<HumanParams>; 5] = [
                 grid.iter()
                     .flat_map(|p| betas.iter().map(move |&b| with(p, b)))
                     .collect(),
@@ -273,6 +273,11 @@ mod tests {
                 list.iter()
                     .enumerate()
                     .map(|(i, p)| with(p, betas[(i * i) % betas.len()]))
+                    .collect(),
+                // Periodic, but a β twice in one period.
+                grid.iter()
+                    .enumerate()
+                    .map(|(i, p)| with(p, betas[[0, 1, 1][i % 3]]))
                     .collect(),
             ];
             for hyps in orders {

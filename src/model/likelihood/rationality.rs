@@ -26,7 +26,7 @@ pub(in crate::model) struct RationalitySplit {
 #[derive(Debug, Clone, Copy, Default)]
 enum Layout {
     /// A grid's: β constant over blocks of `block` hypotheses, the blocks cycling
-    /// through the groups in order (`block` is the size of the axes after
+    /// through the distinct β in order (`block` is the size of the axes after
     /// `rationality`), so group `g` is the `g`-th block of every cycle: found in one
     /// comparison per hypothesis, copied block by block.
     Blocks { block: usize },
@@ -185,10 +185,15 @@ fn grid_blocks(h: &[HumanParams], betas: &mut Vec<f64>) -> Option<usize> {
     if h.len() % block != 0 {
         return None;
     }
-    // One cycle: the blocks until the first β comes back.
+    // One cycle: the blocks until the first β comes back, each of a new β (else
+    // the run is listed, so that a β's hypotheses stay one job).
     for (i, b) in h.chunks_exact(block).enumerate() {
-        if i > 0 && bits(&b[0]) == first {
+        let beta = bits(&b[0]);
+        if i > 0 && beta == first {
             break;
+        }
+        if betas.iter().any(|b| b.to_bits() == beta) {
+            return None;
         }
         betas.push(b[0].rationality);
     }
