@@ -88,7 +88,12 @@ pub(in crate::model) trait Family {
         let mut split = std::mem::take(&mut scratch.split);
         split.split(job.hypotheses);
         for g in 0..split.betas.len() {
-            let (group, group_out) = split.gather(g, job);
+            let (beta, hypotheses, group_out) = split.gather(g, job.hypotheses);
+            let group = Job {
+                beta,
+                hypotheses,
+                ..*job
+            };
             Self::log_likelihoods(&group, scratch, group_out);
             split.scatter(g, out);
         }

@@ -2,7 +2,6 @@
 //! axis), grouped by β ([`RationalitySplit`]): a family without a mixed-β path of
 //! its own scores each group as one single-β kernel call.
 
-use super::job::Job;
 use crate::model::human::HumanParams;
 
 /// The hypotheses of one run grouped by β (compared bit for bit): the distinct β and
@@ -110,26 +109,21 @@ impl RationalitySplit {
         }
     }
 
-    /// Group `g` of `job` (after [`Self::split`] of its hypotheses) as a job of
-    /// its own β, and where its log-likelihoods go.
-    pub(in crate::model) fn gather<'s>(
-        &'s mut self,
+    /// Group `g` of `hypotheses` (after [`Self::split`] of them): its β, its
+    /// hypotheses, and where its log-likelihoods go.
+    pub(in crate::model) fn gather(
+        &mut self,
         g: usize,
-        job: &Job<'s>,
-    ) -> (Job<'s>, &'s mut [f64]) {
+        hypotheses: &[HumanParams],
+    ) -> (f64, &[HumanParams], &mut [f64]) {
         let mut params = std::mem::take(&mut self.params);
-        self.collect(g, job.hypotheses, &mut params);
+        self.collect(g, hypotheses, &mut params);
         self.params = params;
         // A grid's groups are of one size: `out` is zeroed once.
         let n = self.params.len();
         self.out.truncate(n);
         self.out.resize(n, 0.0);
-        let group = Job {
-            beta: self.betas[g],
-            hypotheses: &self.params,
-            ..*job
-        };
-        (group, &mut self.out)
+        (self.betas[g], &self.params, &mut self.out)
     }
 
     /// Group `g`'s entries of `values` (one per hypothesis of the run, after
