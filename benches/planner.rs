@@ -20,8 +20,7 @@ mod common;
 
 use coax::model::{Belief, SessionConfig, State};
 use coax::planner::{
-    EstimateKind, Feature, FeatureTerm, Information, Plan, PlanInput, PlanMode, PlanSpec, Planner,
-    PlannerConfig, Solver,
+    EstimateKind, Feature, FeatureTerm, Plan, PlanInput, PlanMode, PlanSpec, Planner, PlannerConfig,
 };
 use coax::wire;
 use coax::Limits;
@@ -33,13 +32,7 @@ fn config(joint: bool) -> Arc<SessionConfig> {
 }
 
 fn config_of(joint: bool, v_min: f64, model: wire::HumanModels) -> Arc<SessionConfig> {
-    let mut parameters = vec![wire::ParameterGrid {
-        name: wire::ParameterName::DesiredVelocity,
-        min: v_min,
-        max: 36.0,
-        count: 30,
-        scale: Default::default(),
-    }];
+    let mut parameters = vec![common::desired_velocities(v_min, 30)];
     if joint {
         parameters.push(wire::ParameterGrid {
             name: wire::ParameterName::TimeGap,
@@ -53,16 +46,7 @@ fn config_of(joint: bool, v_min: f64, model: wire::HumanModels) -> Arc<SessionCo
 }
 
 fn probe() -> PlanSpec {
-    PlanSpec {
-        mode: PlanMode::Probe {
-            information: Information::Jsd,
-        },
-        horizon: 5,
-        hold: 10,
-        solver: Solver::Dp,
-        safety_weight: 1.0,
-        robot_speed: None,
-    }
+    common::reference_probe()
 }
 
 fn influence() -> PlanSpec {

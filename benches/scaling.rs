@@ -26,8 +26,7 @@ mod common;
 use coax::model::{Belief, Role, SessionConfig, State};
 use coax::numerics::{exp_taylor_3e16, VectorKernel, VectorWidth};
 use coax::planner::{
-    Information, Plan, PlanInput, PlanMode, PlanSpec, Planner, PlannerConfig, Solver, PER_BRANCH,
-    PER_VEHICLE_PAIR,
+    Plan, PlanInput, PlanSpec, Planner, PlannerConfig, Solver, PER_BRANCH, PER_VEHICLE_PAIR,
 };
 use coax::wire;
 use coax::Limits;
@@ -75,13 +74,7 @@ const REFERENCE: Instance = Instance {
 /// `benches/planner.rs`'s configuration (`features`, desired_velocity 0…36) with
 /// `hypotheses` grid values and `robot_actions` actions on −3…2 m/s².
 fn planner_config(hypotheses: u64, robot_actions: u64) -> Arc<SessionConfig> {
-    let parameters = vec![wire::ParameterGrid {
-        name: wire::ParameterName::DesiredVelocity,
-        min: 0.0,
-        max: 36.0,
-        count: hypotheses,
-        scale: Default::default(),
-    }];
+    let parameters = vec![common::desired_velocities(0.0, hypotheses)];
     let robot = wire::RobotConfig {
         actions: wire::ActionGrid {
             min: -3.0,
@@ -135,14 +128,10 @@ fn bench_plan(
     let (belief, state) = after_passive_observation(&config, planner_state(i.vehicles));
     let hypotheses = config.hypotheses();
     let spec = PlanSpec {
-        mode: PlanMode::Probe {
-            information: Information::Jsd,
-        },
         horizon: i.horizon,
         hold: i.hold,
         solver: i.solver,
-        safety_weight: 1.0,
-        robot_speed: None,
+        ..common::reference_probe()
     };
     let input = PlanInput {
         config: &config,
@@ -266,13 +255,7 @@ fn belief_config(model: wire::HumanModelName, time_gaps: u64) -> Arc<SessionConf
     } else {
         0.0
     };
-    let mut parameters = vec![wire::ParameterGrid {
-        name: wire::ParameterName::DesiredVelocity,
-        min: v_min,
-        max: 36.0,
-        count: 30,
-        scale: Default::default(),
-    }];
+    let mut parameters = vec![common::desired_velocities(v_min, 30)];
     if time_gaps > 1 {
         parameters.push(wire::ParameterGrid {
             name: wire::ParameterName::TimeGap,

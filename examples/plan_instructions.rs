@@ -9,7 +9,7 @@
 #[path = "../benches/common/mod.rs"]
 mod common;
 
-use coax::planner::{Information, PlanInput, PlanMode, PlanSpec, Planner, PlannerConfig, Solver};
+use coax::planner::{PlanInput, Planner, PlannerConfig};
 use coax::{wire, Limits};
 
 fn main() {
@@ -20,13 +20,7 @@ fn main() {
     };
     let n: usize = n.parse().expect(usage);
     let config = common::session_config(
-        vec![wire::ParameterGrid {
-            name: wire::ParameterName::DesiredVelocity,
-            min: 0.0,
-            max: 36.0,
-            count: 30,
-            scale: Default::default(),
-        }],
+        vec![common::desired_velocities(0.0, 30)],
         wire::HumanModels::default(),
         Default::default(),
     );
@@ -35,16 +29,7 @@ fn main() {
         "after_passive" => common::after_passive_observation(&config, common::planner_state()),
         _ => panic!("{usage}"),
     };
-    let spec = PlanSpec {
-        mode: PlanMode::Probe {
-            information: Information::Jsd,
-        },
-        horizon: 5,
-        hold: 10,
-        solver: Solver::Dp,
-        safety_weight: 1.0,
-        robot_speed: None,
-    };
+    let spec = common::reference_probe();
     let hypotheses = config.hypotheses();
     let input = PlanInput {
         config: &config,

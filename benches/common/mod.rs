@@ -15,6 +15,7 @@ use coax::model::{
     transition, Belief, HumanParams, IdmParams, Observation, Role, Session, SessionConfig,
 };
 use coax::model::{State, Vehicle};
+use coax::planner::{Information, PlanMode, PlanSpec, Solver};
 use coax::wire;
 use coax::Limits;
 
@@ -82,6 +83,34 @@ pub fn after_passive_observation(config: &Arc<SessionConfig>, start: State) -> (
     (session.belief().clone(), s)
 }
 
+/// The benches' desired velocities: `count` values from `min` to 36 m/s (the
+/// authors' code's 0…36; `idm` needs v0 > 0, so its beliefs start at 1). The
+/// planner's reference instance has 30 from 0.
+pub fn desired_velocities(min: f64, count: u64) -> wire::ParameterGrid {
+    wire::ParameterGrid {
+        name: wire::ParameterName::DesiredVelocity,
+        min,
+        max: 36.0,
+        count,
+        scale: Default::default(),
+    }
+}
+
+/// The planner's reference probe plan (docs/planner.md): JSD, K = 5 stages held 10
+/// steps each, `dp`, λ = 1, no speed band.
+pub fn reference_probe() -> PlanSpec {
+    PlanSpec {
+        mode: PlanMode::Probe {
+            information: Information::Jsd,
+        },
+        horizon: 5,
+        hold: 10,
+        solver: Solver::Dp,
+        safety_weight: 1.0,
+        robot_speed: None,
+    }
+}
+
 /// A bench's session: 0.1 s steps over `parameters`, with the human `model` and the
 /// robot's `robot`, every other field at its default.
 pub fn session_config(
@@ -140,21 +169,20 @@ pub fn belief_config_with(
     joint: bool,
     extra: Option<wire::ParameterGrid>,
 ) -> Arc<SessionConfig> {
-    let grid = |name, min, max| wire::ParameterGrid {
-        name,
-        min,
-        max,
-        count: 30,
-        scale: Default::default(),
-    };
     let v_min = if models.contains(&wire::HumanModelName::Idm) {
         1.0
     } else {
         0.0
     };
-    let mut parameters = vec![grid(wire::ParameterName::DesiredVelocity, v_min, 36.0)];
+    let mut parameters = vec![desired_velocities(v_min, 30)];
     if joint {
-        parameters.push(grid(wire::ParameterName::TimeGap, 0.5, 3.0));
+        parameters.push(wire::ParameterGrid {
+            name: wire::ParameterName::TimeGap,
+            min: 0.5,
+            max: 3.0,
+            count: 30,
+            scale: Default::default(),
+        });
     }
     parameters.extend(extra);
     let model = match models {
