@@ -241,6 +241,12 @@ impl Access {
         })
     }
 
+    /// How many tenants requests can belong to: 1 without keys (every client is the
+    /// one open tenant), else the keys file's distinct tenants.
+    pub fn tenants(&self) -> usize {
+        self.keys.as_ref().map_or(1, ApiKeys::tenants)
+    }
+
     /// Whether `/v1` needs a key.
     pub fn is_open(&self) -> bool {
         self.keys.is_none()

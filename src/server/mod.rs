@@ -147,7 +147,8 @@ pub struct AppFields {
     /// The number of those permits, `--max-queued-plans`.
     pub(crate) plan_limit: usize,
     /// Which admitted plan has the planner's pool, and the turns of the others:
-    /// round-robin by tenant, at most `--max-plans-per-tenant` of each.
+    /// round-robin by tenant, at most `--max-plans-per-tenant` of each when there are
+    /// several tenants.
     pub(crate) plan_queue: Arc<plan_queue::PlanQueue>,
     /// The CORS layer of `--cors-origins` (`None`: off).
     pub(crate) cors: Option<tower_http::cors::CorsLayer>,
@@ -193,6 +194,13 @@ impl AppState {
         let plan_limit = usize::try_from(settings.max_queued_plans)
             .unwrap_or(usize::MAX)
             .min(Semaphore::MAX_PERMITS);
+        // A tenant's share leaves room in the queue for the others; with one tenant
+        // there are none, and the queue alone bounds its plans.
+        let per_tenant = if access.tenants() > 1 {
+            size(settings.max_plans_per_tenant)
+        } else {
+            plan_limit
+        };
         let redis = match &settings.store {
             StoreSpec::Redis(url) => Some((url.as_str(), settings.store_timeout())),
             StoreSpec::Memory => None,
@@ -216,9 +224,7 @@ impl AppState {
             tenant_sessions,
             plan_slots: Arc::new(Semaphore::new(plan_limit)),
             plan_limit,
-            plan_queue: Arc::new(plan_queue::PlanQueue::new(size(
-                settings.max_plans_per_tenant,
-            ))),
+            plan_queue: Arc::new(plan_queue::PlanQueue::new(per_tenant)),
             cors: cors::layer(&settings.cors_origins),
             stopping: Arc::new(tokio::sync::watch::Sender::new(false)),
             events,

@@ -88,11 +88,13 @@ pub struct ServerSettings {
     #[arg(long, env = "COAX_MAX_QUEUED_PLANS", default_value_t = 64,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub max_queued_plans: u64,
-    /// Plans one tenant (without API keys: all clients together) may have admitted
+    /// Plans one tenant may have admitted
     /// at once, running or waiting; more are answered 429 with `Retry-After`. The
     /// planner runs one plan at a time and serves the waiting ones round-robin by
     /// tenant, so a plan waits for at most the plan running and one plan of each
-    /// other tenant with plans waiting.
+    /// other tenant with plans waiting. It applies when the keys file names two or
+    /// more tenants; one tenant (or every client, without keys) has no one to leave
+    /// room for and is bounded by `--max-queued-plans` alone.
     #[arg(long, env = "COAX_MAX_PLANS_PER_TENANT", default_value_t = 16,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub max_plans_per_tenant: u64,

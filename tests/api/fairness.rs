@@ -189,3 +189,36 @@ async fn a_tenant_holds_at_most_its_limit_of_plans_and_another_tenant_still_plan
         plan.abort();
     }
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn one_tenant_is_bounded_by_the_queue_alone_not_by_its_share() {
+    // A fleet of one tenant's robots: the share that leaves room for other tenants
+    // would only turn its plans away while the queue has places.
+    let _alone = ONE_AT_A_TIME.lock().await;
+    let app = app(|s| {
+        s.max_plans_per_tenant = 2;
+        s.max_queued_plans = 4;
+        s.access.api_keys_file = Some(keys_file(&format!("heavy:{HEAVY}\n")));
+    });
+    let heavy = create(&app, HEAVY, &large()).await;
+    let free = app.state.plan_slots.available_permits();
+    let long: Vec<_> = (0..4)
+        .map(|_| spawn_plan(&app, HEAVY, &heavy, &long_plan()))
+        .collect();
+    wait_admitted(&app, free, 4).await;
+    assert_eq!(
+        answered(&long),
+        0,
+        "a plan within the queue was turned away"
+    );
+
+    let (status, body, retry_after, _) = spawn_plan(&app, HEAVY, &heavy, &long_plan())
+        .await
+        .expect("the fifth plan");
+    assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE, "{body}");
+    assert_eq!(body["type"], "urn:coax:problem:planner-busy");
+    assert_eq!(retry_after.as_deref(), Some("1"));
+    for plan in long {
+        plan.abort();
+    }
+}
