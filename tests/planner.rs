@@ -7,8 +7,8 @@ use coax::model::{
     jsd, transition, Belief, HumanParams, ResponseContext, Role, SessionConfig, State,
 };
 use coax::planner::{
-    overlaps, state_cost, Feature, FeatureTerm, Information, PlanError, PlanInput, PlanMode,
-    PlanSpec, Planner, PlannerConfig, Solver, DEFAULT_FEASIBILITY_THRESHOLD,
+    overlaps, state_cost, EstimateKind, Feature, FeatureTerm, Information, PlanError, PlanInput,
+    PlanMode, PlanSpec, Planner, PlannerConfig, Solver, DEFAULT_FEASIBILITY_THRESHOLD,
 };
 use coax::wire;
 use coax::Limits;
@@ -713,4 +713,586 @@ fn in_scenario_one_the_probe_plan_accelerates_away_and_gains_clearly_more_than_b
 fn a_planner_can_be_shared_between_threads() {
     fn shared<T: Send + Sync>() {}
     shared::<Planner>();
+}
+
+// --- Influence over the whole belief (`estimate` `belief` and `robust`, docs/model.md §5.5).
+
+fn influence_spec(
+    estimate: EstimateKind,
+    solver: Solver,
+    inst: &Instance,
+    lambda: f64,
+) -> PlanSpec {
+    PlanSpec {
+        mode: PlanMode::Influence {
+            objective: vec![
+                FeatureTerm {
+                    feature: Feature::HumanSpeed,
+                    target: 24.0,
+                    weight: 1.0,
+                },
+                FeatureTerm {
+                    feature: Feature::RobotAccel,
+                    target: 0.0,
+                    weight: 0.1,
+                },
+            ],
+            estimate,
+        },
+        horizon: inst.horizon,
+        hold: inst.hold,
+        solver,
+        safety_weight: lambda,
+        robot_speed: None,
+    }
+}
+
+impl Instance {
+    fn input_on<'a>(&'a self, belief: &'a Belief, spec: &'a PlanSpec) -> PlanInput<'a> {
+        PlanInput {
+            belief,
+            ..self.input(spec)
+        }
+    }
+}
+
+/// A belief of mass 1 on hypothesis `j`, with `tail` spread over the others.
+fn nearly_point_mass(n: usize, j: usize, tail: f64) -> Belief {
+    let rest = if n > 1 { tail / (n - 1) as f64 } else { 0.0 };
+    let probs = (0..n)
+        .map(|i| if i == j { 1.0 - tail } else { rest })
+        .collect();
+    Belief::from_probs_unchecked(probs)
+}
+
+#[test]
+fn belief_and_robust_on_a_point_mass_are_the_map_plan_bit_for_bit() {
+    let p = planner(2);
+    for seed in 400..406 {
+        let inst = random_instance(seed);
+        let n = inst.hypotheses.len();
+        // Exactly a point mass, and one whose other hypotheses carry less than the
+        // belief's tolerance (and each less than the feasibility threshold).
+        for tail in [0.0, 1e-4] {
+            let belief = nearly_point_mass(n, seed as usize % n, tail);
+            for solver in [Solver::Dp, Solver::Exhaustive] {
+                let map = influence_spec(EstimateKind::Map, solver, &inst, 0.05);
+                let want = p.plan(&inst.input_on(&belief, &map)).unwrap();
+                for estimate in [EstimateKind::Belief, EstimateKind::Robust] {
+                    let spec = influence_spec(estimate, solver, &inst, 0.05);
+                    let got = p.plan(&inst.input_on(&belief, &spec)).unwrap();
+                    let at = format!("seed {seed} tail {tail} {solver:?} {estimate:?}");
+                    assert_eq!(got.actions, want.actions, "{at}");
+                    assert_eq!(got.value.to_bits(), want.value.to_bits(), "{at}");
+                    assert_eq!(
+                        got.safety_cost.to_bits(),
+                        want.safety_cost.to_bits(),
+                        "{at}"
+                    );
+                    assert_eq!(got.predicted, want.predicted, "{at}");
+                }
+            }
+        }
+    }
+}
+
+/// Each hypothesis's own tracking reward and safety cost of `actions`, and whether its
+/// rollout is feasible: the `map` plan's exact evaluation on a point mass at it.
+fn per_hypothesis(p: &Planner, inst: &Instance, actions: &[usize]) -> Vec<(f64, f64, bool)> {
+    let spec = influence_spec(EstimateKind::Map, Solver::Exhaustive, inst, 0.0);
+    (0..inst.hypotheses.len())
+        .map(|j| {
+            let belief = nearly_point_mass(inst.hypotheses.len(), j, 0.0);
+            let e = p.evaluate(&inst.input_on(&belief, &spec), actions);
+            (e.value, e.safety_cost, e.feasible)
+        })
+        .collect()
+}
+
+/// The hypotheses by mass, most likely first (ties to Φ's order).
+fn by_mass(b: &Belief) -> Vec<usize> {
+    let probs = b.probs();
+    let mut order: Vec<usize> = (0..probs.len()).filter(|&j| probs[j] > 0.0).collect();
+    order.sort_by(|&a, &c| probs[c].total_cmp(&probs[a]).then(a.cmp(&c)));
+    order
+}
+
+/// docs/model.md §5.5 from the per-hypothesis evaluations: the followed set (mass
+/// left out ≤ 10⁻³, at most 64), the credible set at `level`, and the objective's
+/// (value, safety cost) of `belief` and of `robust`, or None when infeasible.
+fn belief_objective(
+    b: &Belief,
+    each: &[(f64, f64, bool)],
+    lambda: f64,
+    level: f64,
+) -> Option<((f64, f64), (f64, f64))> {
+    let probs = b.probs();
+    let order = by_mass(b);
+    let total: f64 = order.iter().map(|&j| probs[j]).sum();
+    let (mut followed, mut kept) = (Vec::new(), 0.0);
+    for &j in order.iter().take(64) {
+        followed.push(j);
+        kept += probs[j];
+        if total - kept <= 1e-3 {
+            break;
+        }
+    }
+    let mut mass = 0.0;
+    let credible: Vec<usize> = order
+        .iter()
+        .copied()
+        .take_while(|&j| {
+            let inside = mass < level * total - 1e-12;
+            mass += probs[j];
+            inside
+        })
+        .collect();
+    let guards = (0..probs.len()).filter(|&j| probs[j] > DEFAULT_FEASIBILITY_THRESHOLD);
+    if guards.clone().any(|j| !each[j].2) {
+        return None;
+    }
+    let reward: f64 = followed.iter().map(|&j| probs[j] / kept * each[j].0).sum();
+    let expected: f64 = followed.iter().map(|&j| probs[j] / kept * each[j].1).sum();
+    let worst = credible.iter().map(|&j| each[j].1).fold(0.0, f64::max);
+    Some((
+        (reward - lambda * expected, expected),
+        (reward - lambda * worst, worst),
+    ))
+}
+
+fn spread_belief(rng: &mut Rng, n: usize) -> Belief {
+    let w: Vec<f64> = (0..n).map(|_| rng.unit().powi(4) + 1e-6).collect();
+    Belief::from_weights(&w).unwrap()
+}
+
+#[test]
+fn belief_and_robust_are_the_weighted_and_worst_case_objectives_of_each_hypothesis() {
+    let p = planner(2);
+    let mut rng = Rng(11);
+    for seed in 410..416 {
+        let inst = random_instance(seed);
+        let belief = spread_belief(&mut rng, inst.hypotheses.len());
+        let lambda = 0.05;
+        for solver in [Solver::Dp, Solver::Exhaustive] {
+            for (k, estimate) in [EstimateKind::Belief, EstimateKind::Robust]
+                .into_iter()
+                .enumerate()
+            {
+                let spec = influence_spec(estimate, solver, &inst, lambda);
+                let plan = p.plan(&inst.input_on(&belief, &spec)).unwrap();
+                let idx: Vec<usize> = plan
+                    .actions
+                    .iter()
+                    .map(|&u| action_index(&inst.config, u))
+                    .collect();
+                let each = per_hypothesis(&p, &inst, &idx);
+                let both = belief_objective(&belief, &each, lambda, inst.config.level)
+                    .unwrap_or_else(|| panic!("seed {seed}: an infeasible plan returned"));
+                let (value, cost) = if k == 0 { both.0 } else { both.1 };
+                let at = format!("seed {seed} {solver:?} {estimate:?}");
+                assert!(
+                    (plan.value - value).abs() <= 1e-9,
+                    "{at}: {} vs {value}",
+                    plan.value
+                );
+                assert!((plan.safety_cost - cost).abs() <= 1e-9, "{at}");
+                assert_eq!(plan.predicted.len(), inst.horizon);
+            }
+        }
+    }
+}
+
+#[test]
+fn the_exhaustive_belief_and_robust_plans_are_never_beaten_by_random_sequences() {
+    let p = planner(2);
+    let mut rng = Rng(12);
+    for seed in 420..424 {
+        let inst = random_instance(seed);
+        let belief = spread_belief(&mut rng, inst.hypotheses.len());
+        for estimate in [EstimateKind::Belief, EstimateKind::Robust] {
+            let spec = influence_spec(estimate, Solver::Exhaustive, &inst, 0.05);
+            let input = inst.input_on(&belief, &spec);
+            let best = p.plan(&input).unwrap();
+            let n = inst.config.robot_actions.len() as u64;
+            for _ in 0..20 {
+                let seq: Vec<usize> = (0..inst.horizon).map(|_| rng.below(n) as usize).collect();
+                let e = p.evaluate(&input, &seq);
+                assert!(
+                    !e.feasible || e.value <= best.value + 1e-12,
+                    "seed {seed} {estimate:?}: {seq:?} beats the optimum"
+                );
+            }
+        }
+    }
+}
+
+#[derive(Deserialize)]
+struct InfluenceVectors {
+    instances: Vec<InfluenceInstance>,
+}
+
+#[derive(Deserialize)]
+struct InfluenceInstance {
+    config: wire::SessionConfig,
+    belief: Vec<f64>,
+    state: wire::TrafficState,
+    horizon: usize,
+    hold: usize,
+    safety_weight: f64,
+    objective: serde_json::Value,
+    plans: std::collections::BTreeMap<String, Option<InfluenceModes>>,
+    best: InfluenceModes,
+}
+
+#[derive(Deserialize)]
+struct InfluenceModes {
+    belief: InfluenceTerms,
+    robust: InfluenceTerms,
+}
+
+impl InfluenceModes {
+    fn of(&self, estimate: EstimateKind) -> &InfluenceTerms {
+        match estimate {
+            EstimateKind::Robust => &self.robust,
+            _ => &self.belief,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+struct InfluenceTerms {
+    value: f64,
+    safety_cost: f64,
+    #[serde(default)]
+    actions: Vec<f64>,
+}
+
+#[test]
+fn every_plan_of_the_influence_vectors_has_the_independent_belief_and_robust_objective() {
+    let vectors: InfluenceVectors = load("influence.json");
+    assert_eq!(vectors.instances.len(), 3);
+    let p = planner(2);
+    for (i, inst) in vectors.instances.iter().enumerate() {
+        let mut config = inst.config.clone();
+        config.belief.prior = wire::Prior::Weights(inst.belief.clone());
+        let config = config.validate(&Limits::default()).expect("valid config");
+        let state = inst
+            .state
+            .validate("state", &Limits::default())
+            .expect("valid state");
+        let hyps = config.hypotheses();
+        let request: wire::PlanRequest = serde_json::from_value(serde_json::json!({
+            "mode": "influence", "state": inst.state, "horizon": inst.horizon,
+            "hold": inst.hold, "solver": "exhaustive", "safety_weight": inst.safety_weight,
+            "objective": inst.objective,
+        }))
+        .unwrap();
+        for estimate in [EstimateKind::Belief, EstimateKind::Robust] {
+            let (_, mut spec) = request.validate(&Limits::default()).expect("valid request");
+            let PlanMode::Influence { estimate: e, .. } = &mut spec.mode else {
+                unreachable!()
+            };
+            *e = estimate;
+            let input = PlanInput {
+                config: &config,
+                hypotheses: &hyps,
+                belief: &config.prior,
+                evidence_weight: 1.0,
+                state: &state,
+                spec: &spec,
+            };
+            let close = |got: f64, want: f64| (got - want).abs() <= TOLERANCE * want.abs().max(1.0);
+            for (plan, want) in &inst.plans {
+                let actions: Vec<usize> = plan
+                    .split(',')
+                    .map(|u| action_index(&config, u.parse().unwrap()))
+                    .collect();
+                let got = p.evaluate(&input, &actions);
+                let at = format!("instance {i} {estimate:?} plan {plan}");
+                match want {
+                    None => assert!(!got.feasible, "{at}: feasible"),
+                    Some(want) => {
+                        let want = want.of(estimate);
+                        assert!(got.feasible, "{at}: infeasible");
+                        assert!(
+                            close(got.value, want.value),
+                            "{at}: value {} vs {}",
+                            got.value,
+                            want.value
+                        );
+                        assert!(
+                            close(got.safety_cost, want.safety_cost),
+                            "{at}: safety {} vs {}",
+                            got.safety_cost,
+                            want.safety_cost
+                        );
+                    }
+                }
+            }
+            let best = inst.best.of(estimate);
+            let plan = p.plan(&input).unwrap();
+            assert_eq!(plan.actions, best.actions, "instance {i} {estimate:?}");
+            assert!(close(plan.value, best.value), "instance {i} {estimate:?}");
+        }
+    }
+}
+
+/// The facts of the issue's robust claim on one random instance: the credible set C,
+/// the exhaustive `robust` and `map` plans' per-hypothesis (R_φ, safety_φ, feasible),
+/// and the `map` plan's hypothesis.
+struct RobustCase {
+    belief: Belief,
+    credible: Vec<usize>,
+    map_index: usize,
+    robust: Vec<(f64, f64, bool)>,
+    map: Vec<(f64, f64, bool)>,
+    lambda: f64,
+}
+
+// `random_instance` keeps the default level 0.9, which `robust_terms` assumes.
+fn robust_case(p: &Planner, seed: u64, lambda: f64, tracking: f64) -> RobustCase {
+    let inst = random_instance(seed);
+    let mut rng = Rng(seed ^ 0x5eed);
+    let belief = spread_belief(&mut rng, inst.hypotheses.len());
+    let plan_of = |estimate| {
+        let mut spec = influence_spec(estimate, Solver::Exhaustive, &inst, lambda);
+        if let PlanMode::Influence { objective, .. } = &mut spec.mode {
+            objective.iter_mut().for_each(|t| t.weight *= tracking);
+        }
+        let plan = p.plan(&inst.input_on(&belief, &spec)).unwrap();
+        let idx: Vec<usize> = plan
+            .actions
+            .iter()
+            .map(|&u| action_index(&inst.config, u))
+            .collect();
+        // R_φ with the request's own objective: λ = 0 evaluations of that objective.
+        let spec0 = PlanSpec {
+            safety_weight: 0.0,
+            mode: PlanMode::Influence {
+                objective: match &spec.mode {
+                    PlanMode::Influence { objective, .. } => objective.clone(),
+                    _ => unreachable!(),
+                },
+                estimate: EstimateKind::Map,
+            },
+            ..spec.clone()
+        };
+        (0..inst.hypotheses.len())
+            .map(|j| {
+                let b = nearly_point_mass(inst.hypotheses.len(), j, 0.0);
+                let e = p.evaluate(&inst.input_on(&b, &spec0), &idx);
+                (e.value, e.safety_cost, e.feasible)
+            })
+            .collect::<Vec<_>>()
+    };
+    let order = by_mass(&belief);
+    let mut mass = 0.0;
+    let credible = order
+        .iter()
+        .copied()
+        .take_while(|&j| {
+            let inside = mass < inst.config.level - 1e-12;
+            mass += belief.probs()[j];
+            inside
+        })
+        .collect();
+    RobustCase {
+        map_index: belief.map_index(),
+        credible,
+        robust: plan_of(EstimateKind::Robust),
+        map: plan_of(EstimateKind::Map),
+        belief,
+        lambda,
+    }
+}
+
+impl RobustCase {
+    /// The issue's claim: safety_φ(U_robust) ≤ safety_MAP(U_map) for every φ in C.
+    fn literal_claim_holds(&self) -> bool {
+        let own = self.map[self.map_index].1;
+        self.credible
+            .iter()
+            .all(|&j| self.robust[j].1 <= own + 1e-9)
+    }
+
+    /// (Σ_F w·R_φ(U), max_{φ∈C} safety_φ(U)) of the plan with per-hypothesis numbers
+    /// `each`, None when it is infeasible under the `robust` rule (§5.3).
+    fn robust_terms(&self, each: &[(f64, f64, bool)]) -> Option<(f64, f64)> {
+        let (_, (value, worst)) = belief_objective(&self.belief, each, self.lambda, 0.9)?;
+        Some((value + self.lambda * worst, worst))
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 24, ..Default::default() })]
+
+    /// What `robust` guarantees (docs/model.md §5.5), checked on per-hypothesis
+    /// evaluations of the two plans rather than on the robust objective itself: when
+    /// the `map` plan U_m is feasible under the robust rule, the exhaustive robust plan
+    /// U_r has a worst safety cost over C at most U_m's worst over C plus the tracking
+    /// reward it gains, divided by λ; with no tracking reward, at most U_m's worst.
+    #[test]
+    fn the_robust_plans_worst_safety_over_the_credible_set_is_at_most_the_map_plans(
+        seed in 500u64..100_000,
+        lambda in 0.01f64..5.0,
+        pure_safety in proptest::prelude::any::<bool>(),
+    ) {
+        let p = planner(1);
+        let case = robust_case(&p, seed, lambda, if pure_safety { 0.0 } else { 1.0 });
+        let (r_track, r_worst) = case.robust_terms(&case.robust).expect("robust plan feasible");
+        if let Some((m_track, m_worst)) = case.robust_terms(&case.map) {
+            let slack = (r_track - m_track) / lambda;
+            proptest::prop_assert!(
+                r_worst <= m_worst + slack + 1e-9 * m_worst.max(1.0),
+                "seed {seed}: robust worst {r_worst} > map worst {m_worst} + {slack}"
+            );
+            if pure_safety {
+                proptest::prop_assert!(r_worst <= m_worst + 1e-9 * m_worst.max(1.0));
+            }
+        }
+    }
+}
+
+#[test]
+fn the_issues_robust_claim_fails_and_the_worst_case_bound_holds() {
+    // The issue's claim — no hypothesis of C has a larger safety cost under the robust
+    // plan than the map plan has under φ_MAP — searched for on random instances.
+    let p = planner(2);
+    let mut found = None;
+    for seed in 600..700 {
+        let case = robust_case(&p, seed, 1.0, 1.0);
+        if !case.literal_claim_holds() {
+            found = Some((seed, case));
+            break;
+        }
+    }
+    let (seed, case) = found.expect("the claim held on every instance tried");
+    let own = case.map[case.map_index].1;
+    let worst = case
+        .credible
+        .iter()
+        .map(|&j| case.robust[j].1)
+        .fold(0.0, f64::max);
+    println!(
+        "seed {seed}: |C| = {}, safety_MAP(U_map) = {own}, max_C safety(U_robust) = {worst}",
+        case.credible.len()
+    );
+    assert!(worst > own);
+}
+
+#[test]
+fn the_work_budget_counts_every_hypothesis_influence_over_the_belief_follows() {
+    let p = planner(1);
+    let mut rng = Rng(13);
+    for seed in 430..436 {
+        let inst = random_instance(seed);
+        let belief = spread_belief(&mut rng, inst.hypotheses.len());
+        let probs = belief.probs();
+        // F ∪ C ∪ {b > threshold}, counted from docs/model.md §5.5.
+        let each = vec![(0.0, 0.0, true); probs.len()];
+        let order = by_mass(&belief);
+        let followed = {
+            let (mut kept, mut k) = (0.0, 0);
+            for &j in order.iter().take(64) {
+                kept += probs[j];
+                k += 1;
+                if 1.0 - kept <= 1e-3 {
+                    break;
+                }
+            }
+            k
+        };
+        let guards = probs
+            .iter()
+            .filter(|&&b| b > DEFAULT_FEASIBILITY_THRESHOLD)
+            .count();
+        let mut mass = 0.0;
+        let credible = order
+            .iter()
+            .take_while(|&&j| {
+                let inside = mass < inst.config.level - 1e-12;
+                mass += probs[j];
+                inside
+            })
+            .count();
+        assert!(belief_objective(&belief, &each, 1.0, inst.config.level).is_some());
+        for solver in [Solver::Dp, Solver::Exhaustive] {
+            let map = influence_spec(EstimateKind::Map, solver, &inst, 1.0);
+            let map_work = p.worst_case_work(&inst.input_on(&belief, &map));
+            for (estimate, rolled_out) in [
+                (EstimateKind::Belief, followed.max(guards)),
+                (EstimateKind::Robust, followed.max(guards).max(credible)),
+            ] {
+                let spec = influence_spec(estimate, solver, &inst, 1.0);
+                let input = inst.input_on(&belief, &spec);
+                let plan = p.plan(&input).expect("a plan");
+                let counted = counted_work(
+                    &plan,
+                    inst.config.human.actions.len(),
+                    inst.state.vehicles().len(),
+                );
+                let estimate_work = p.worst_case_work(&input);
+                let at = format!("seed {seed} {solver:?} {estimate:?}");
+                assert!(
+                    counted <= estimate_work && estimate_work <= 20.0 * counted,
+                    "{at}: counted {counted:e}, estimate {estimate_work:e}"
+                );
+                // The one rollout's work, once per hypothesis rolled out.
+                let ratio = estimate_work / map_work;
+                assert!(
+                    (ratio - rolled_out as f64).abs() < 1e-9 * ratio,
+                    "{at}: {ratio} vs {rolled_out}"
+                );
+                let tight = Planner::new(PlannerConfig {
+                    work_budget: map_work * 1.5,
+                    ..PlannerConfig::from_limits(&Limits::default(), 1)
+                })
+                .unwrap();
+                match tight.plan(&input) {
+                    Err(PlanError::OverBudget { hypotheses, .. }) if rolled_out > 1 => {
+                        assert_eq!(hypotheses, rolled_out, "{at}")
+                    }
+                    Ok(_) if rolled_out == 1 => {}
+                    other => panic!("{at}: {other:?}"),
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn dp_reaches_99_percent_of_the_exhaustive_optimum_for_belief_and_robust_influence() {
+    let p = planner(2);
+    let mut rng = Rng(14);
+    let mut ratios = Vec::new();
+    for seed in 440..452 {
+        let inst = random_instance(seed);
+        let belief = spread_belief(&mut rng, inst.hypotheses.len());
+        for estimate in [EstimateKind::Belief, EstimateKind::Robust] {
+            let plan = |solver| {
+                let spec = influence_spec(estimate, solver, &inst, 0.01);
+                p.plan(&inst.input_on(&belief, &spec)).unwrap()
+            };
+            let (a, b) = (plan(Solver::Dp), plan(Solver::Exhaustive));
+            assert!(a.value <= b.value + 1e-9, "seed {seed} {estimate:?}");
+            let ratio = if a.value < 0.0 {
+                b.value / a.value
+            } else {
+                1.0
+            };
+            assert!(
+                ratio >= 0.99,
+                "seed {seed} {estimate:?}: dp {} vs {}",
+                a.value,
+                b.value
+            );
+            ratios.push(ratio);
+        }
+    }
+    let worst = ratios.iter().cloned().fold(f64::INFINITY, f64::min);
+    println!(
+        "belief/robust influence dp/exhaustive over {} plans: worst {worst:.6}, median {:.6}",
+        ratios.len(),
+        median(&mut ratios)
+    );
 }

@@ -3,7 +3,8 @@
 //! (docs/planner.md, "Work budget").
 
 use super::followed::Followed;
-use super::request::{PlanError, PlanInput, PlanMode};
+use super::plan_problem::PlanProblem;
+use super::request::{PlanError, PlanMode};
 
 /// Work of one branch stepping one vehicle past another (each vehicle finds its
 /// leader among the others), in units of one utility (and its exp): fitted to the
@@ -61,7 +62,8 @@ impl Phase {
 /// The sizes of a request that its work grows with, for the refusal's message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Sizes {
-    /// `h`: |Φ| for probe, 1 for influence (one rollout, no belief).
+    /// `h`: |Φ| for probe; for influence the hypotheses rolled out (no belief): 1
+    /// for `map` and `mean`, the followed ones for `belief` and `robust`.
     pub hypotheses: usize,
     /// |U^H|.
     pub human_actions: usize,
@@ -76,13 +78,14 @@ pub struct Sizes {
 }
 
 impl Sizes {
-    /// The sizes of `input`'s request.
-    pub fn of(input: &PlanInput) -> Self {
+    /// The sizes of `problem`'s request.
+    pub fn of(problem: &PlanProblem) -> Self {
+        let input = &problem.input;
         let cfg = input.config;
         Self {
             hypotheses: match input.spec.mode {
                 PlanMode::Probe { .. } => input.hypotheses.len(),
-                PlanMode::Influence { .. } => 1,
+                PlanMode::Influence { .. } => problem.exact.members.len(),
             },
             human_actions: cfg.human.actions.len(),
             robot_actions: cfg.robot_actions.len(),

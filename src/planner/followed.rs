@@ -9,6 +9,17 @@ use crate::model::HumanParams;
 /// likely ones); see [`Followed::exact`].
 pub const EXACT_TAIL_MASS: f64 = 1e-12;
 
+/// The `belief` and `robust` influence estimates follow the most likely hypotheses
+/// until the mass left out is at most this ([`Followed::belief`]).
+pub const BELIEF_TAIL_MASS: f64 = 1e-3;
+
+/// … and at most this many of them in the objective.
+pub const MAX_BELIEF_HYPOTHESES: usize = 64;
+
+/// The tolerance of the credible set's mass comparison (the belief sums to 1 only
+/// up to rounding), as for the credible intervals (`docs/model.md` §4.4).
+const CREDIBLE_TOLERANCE: f64 = 1e-12;
+
 /// How a search prunes the hypotheses it follows ([`Followed::pruned`]). Thresholds
 /// are on the start belief b.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -144,6 +155,76 @@ impl Followed {
             params,
             tracked: tracked.len(),
             prior,
+            members,
+        }
+    }
+
+    /// The rollouts of an influence plan over the belief (`estimate` `belief` or
+    /// `robust`, `docs/model.md` §5.5), no belief tracked. With the hypotheses with
+    /// b > 0 in order of mass (ties to Φ's order):
+    ///
+    /// - the objective follows the first ones until the mass left out is at most
+    ///   [`BELIEF_TAIL_MASS`], at most [`MAX_BELIEF_HYPOTHESES`] of them, each with its
+    ///   mass renormalised over them, `w(φ) = b(φ)/Σ_followed b`;
+    /// - with `credible = Some(level)` (`robust`), the credible set is the shortest
+    ///   prefix whose mass reaches `level` (every hypothesis with b > 0 if rounding
+    ///   leaves it short); its members are marked ([`Member::credible`]), those beyond
+    ///   the objective's followed with weight 0;
+    /// - every other hypothesis with b above `threshold` (the feasibility threshold) is
+    ///   followed with weight 0, for feasibility only, as for probe.
+    ///
+    /// A point-mass belief gives exactly [`Followed::single`] of its hypothesis.
+    pub fn belief(input: &PlanInput, threshold: f64, credible: Option<f64>) -> Self {
+        let probs = input.belief.probs();
+        let mut order: Vec<usize> = (0..probs.len()).filter(|&j| probs[j] > 0.0).collect();
+        order.sort_by(|&a, &b| probs[b].total_cmp(&probs[a]).then(a.cmp(&b)));
+        let total: f64 = order.iter().map(|&j| probs[j]).sum();
+        let mut objective = 0;
+        let mut kept = 0.0;
+        while objective < order.len().min(MAX_BELIEF_HYPOTHESES.max(1)) {
+            kept += probs[order[objective]];
+            objective += 1;
+            if total - kept <= BELIEF_TAIL_MASS {
+                break;
+            }
+        }
+        let credible_len = match credible {
+            None => 0,
+            Some(level) => {
+                let mut mass = 0.0;
+                order
+                    .iter()
+                    .position(|&j| {
+                        mass += probs[j];
+                        mass >= level * total - CREDIBLE_TOLERANCE
+                    })
+                    .map_or(order.len(), |k| k + 1)
+            }
+        };
+        let mut params = Vec::new();
+        let mut members = Vec::new();
+        for (rank, &j) in order.iter().enumerate() {
+            let weight = if rank < objective {
+                probs[j] / kept
+            } else {
+                0.0
+            };
+            let in_credible = rank < credible_len;
+            let guard = probs[j] > threshold;
+            if rank < objective || in_credible || guard {
+                params.push(input.hypotheses[j]);
+                let member = Member::new(params.len() - 1, weight, guard);
+                members.push(if in_credible {
+                    member.credible()
+                } else {
+                    member
+                });
+            }
+        }
+        Self {
+            params,
+            tracked: 1,
+            prior: vec![1.0],
             members,
         }
     }

@@ -31,10 +31,14 @@ pub enum Objective<'a> {
         /// λ ≥ 0.
         safety_weight: f64,
     },
-    /// `Σ_n r(s_n) − λ·safety_cost` over the single rollout under φ̂.
+    /// `Σ_φ w(φ)·Σ_n r(s_n^φ) − λ·safety_cost` over the followed hypotheses (the one
+    /// under φ̂ for `map` and `mean`, of weight 1).
     Influence {
         /// λ ≥ 0.
         safety_weight: f64,
+        /// `robust`: the safety cost is the largest of the credible set's rollouts
+        /// ([`super::rollout::Branch::credible`]) rather than their weighted mean.
+        worst_case: bool,
     },
 }
 
@@ -42,7 +46,6 @@ impl Objective<'_> {
     /// The objective's terms on the rollouts of `set` (a partial plan's so far, or a
     /// whole plan's).
     pub fn terms(&self, set: &RolloutSet) -> Terms {
-        let safety_cost: f64 = set.branches().iter().map(|b| b.weight * b.safety).sum();
         match *self {
             Objective::Probe {
                 prior,
@@ -50,6 +53,7 @@ impl Objective<'_> {
                 information,
                 safety_weight,
             } => {
+                let safety_cost = expected_safety(set);
                 let info = probe::information(set, prior, prior_entropy, information);
                 Terms {
                     value: info - safety_weight * safety_cost,
@@ -57,7 +61,15 @@ impl Objective<'_> {
                     safety_cost,
                 }
             }
-            Objective::Influence { safety_weight } => {
+            Objective::Influence {
+                safety_weight,
+                worst_case,
+            } => {
+                let safety_cost = if worst_case {
+                    worst_safety(set)
+                } else {
+                    expected_safety(set)
+                };
                 let reward: f64 = set.branches().iter().map(|b| b.weight * b.reward).sum();
                 Terms {
                     value: reward - safety_weight * safety_cost,
@@ -72,4 +84,18 @@ impl Objective<'_> {
     pub fn value(&self, set: &RolloutSet) -> f64 {
         self.terms(set).value
     }
+}
+
+/// `Σ_φ w(φ)·safety_φ`, m²·s.
+fn expected_safety(set: &RolloutSet) -> f64 {
+    set.branches().iter().map(|b| b.weight * b.safety).sum()
+}
+
+/// `max_{φ in the credible set} safety_φ`, m²·s (0 without a credible member).
+fn worst_safety(set: &RolloutSet) -> f64 {
+    set.branches()
+        .iter()
+        .filter(|b| b.credible)
+        .map(|b| b.safety)
+        .fold(0.0, f64::max)
 }

@@ -22,46 +22,71 @@ pub struct PlanProblem<'a> {
     pub input: PlanInput<'a>,
     /// The planner's settings.
     pub config: &'a PlannerConfig,
-    /// The exact rollouts: every φ* for probe ([`Followed::exact`]), the one under
-    /// φ̂ for influence.
+    /// The exact rollouts: every φ* for probe ([`Followed::exact`]); for influence the
+    /// one under φ̂ (`map`, `mean`) or the belief's ([`Followed::belief`]).
     pub exact: Followed,
     /// Probe only: the information measure.
     information: Option<Information>,
     /// Influence only: the objective's terms.
     influence: &'a [FeatureTerm],
+    /// Influence `robust` only: the safety cost is the credible set's worst.
+    worst_case: bool,
     /// The human the returned `predicted` states assume: the MAP hypothesis for
-    /// probe, φ̂ for influence.
+    /// probe, `belief` and `robust`, φ̂ for `map` and `mean`.
     pub predicted: HumanParams,
 }
 
 impl<'a> PlanProblem<'a> {
     /// The problem of `input`: for probe, the exact rollouts of every φ*
     /// ([`Followed::exact`]) and the MAP hypothesis for `predicted`; for influence,
-    /// the one rollout under φ̂ (the request's estimate).
+    /// the one rollout under φ̂ (`map`, `mean`), or the belief's rollouts
+    /// ([`Followed::belief`], `belief` and `robust`) with the MAP for `predicted`.
     pub fn new(input: &PlanInput<'a>, config: &'a PlannerConfig) -> Self {
         #[cfg(test)]
         BUILT.with(|n| n.set(n.get() + 1));
+        let threshold = config.feasibility_threshold;
+        let map = input.hypotheses[input.belief.map_index()];
         let (exact, information, influence, predicted) = match &input.spec.mode {
             PlanMode::Probe { information } => (
-                Followed::exact(input, config.feasibility_threshold),
+                Followed::exact(input, threshold),
                 Some(*information),
                 &[][..],
-                input.hypotheses[input.belief.map_index()],
+                map,
             ),
             PlanMode::Influence {
                 objective,
                 estimate,
             } => {
-                let p = estimate_params(input, *estimate);
-                (Followed::single(p), None, &objective[..], p)
+                let exact = match *estimate {
+                    EstimateKind::Map | EstimateKind::Mean => {
+                        Followed::single(estimate_params(input, *estimate))
+                    }
+                    EstimateKind::Belief => Followed::belief(input, threshold, None),
+                    EstimateKind::Robust => {
+                        Followed::belief(input, threshold, Some(input.config.level))
+                    }
+                };
+                let predicted = match *estimate {
+                    EstimateKind::Mean => exact.params[0],
+                    _ => map,
+                };
+                (exact, None, &objective[..], predicted)
             }
         };
+        let worst_case = matches!(
+            input.spec.mode,
+            PlanMode::Influence {
+                estimate: EstimateKind::Robust,
+                ..
+            }
+        );
         Self {
             input: *input,
             config,
             exact,
             information,
             influence,
+            worst_case,
             predicted,
         }
     }
@@ -96,7 +121,10 @@ impl<'a> PlanProblem<'a> {
                 information,
                 safety_weight,
             },
-            None => Objective::Influence { safety_weight },
+            None => Objective::Influence {
+                safety_weight,
+                worst_case: self.worst_case,
+            },
         }
     }
 
@@ -111,13 +139,13 @@ impl<'a> PlanProblem<'a> {
     }
 }
 
-/// The human φ̂ an influence plan assumes: the MAP hypothesis, or the `mean`
-/// values acted on by the MAP hypothesis's family (`docs/model.md` §5).
+/// The human φ̂ a point-estimate influence plan assumes: the MAP hypothesis, or the
+/// `mean` values acted on by the MAP hypothesis's family (`docs/model.md` §5).
 fn estimate_params(input: &PlanInput, estimate: EstimateKind) -> HumanParams {
     let space = &input.config.space;
     let map = input.hypotheses[input.belief.map_index()];
     match estimate {
-        EstimateKind::Map => map,
+        EstimateKind::Map | EstimateKind::Belief | EstimateKind::Robust => map,
         EstimateKind::Mean => {
             let mut p = input.config.human.params;
             p.family = map.family;

@@ -13,7 +13,8 @@ pub enum Information {
     Entropy,
 }
 
-/// Which point estimate φ̂ the human acts by in an influence plan (`docs/model.md` §4).
+/// Which human an influence plan assumes (`docs/model.md` §5.5): one point estimate
+/// φ̂, or the belief's most likely hypotheses, each rolled out on its own.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum EstimateKind {
     /// The grid values of the most likely hypothesis.
@@ -22,6 +23,12 @@ pub enum EstimateKind {
     /// The belief-weighted mean of each estimated parameter (over all of Φ), acted
     /// on by the family of the most likely hypothesis.
     Mean,
+    /// The expectation over the hypotheses carrying the belief's mass
+    /// ([`super::followed::Followed::belief`]): tracking reward and safety cost.
+    Belief,
+    /// The tracking reward in expectation as for `Belief`, the safety cost the worst
+    /// over the credible set at the session's level.
+    Robust,
 }
 
 /// An influence feature of `docs/model.md` §5, read from a state `s_n`.
@@ -61,13 +68,13 @@ pub enum PlanMode {
         /// The information measure maximised.
         information: Information,
     },
-    /// Steer the human: maximise the feature objective of one rollout under φ̂ less
-    /// the safety cost (`docs/model.md` §5.5, the paper's eq. 10). `objective` is
-    /// non-empty.
+    /// Steer the human: maximise the feature objective less the safety cost, on one
+    /// rollout under φ̂ or in expectation over the belief (`docs/model.md` §5.5, the
+    /// paper's eq. 10). `objective` is non-empty.
     Influence {
         /// The terms `−weight·(feature − target)²`, summed over the plan's steps.
         objective: Vec<FeatureTerm>,
-        /// Which point estimate φ̂ the human is assumed to act by.
+        /// Which human the plan assumes.
         estimate: EstimateKind,
     },
 }
@@ -152,8 +159,8 @@ pub struct Plan {
     pub info_gain: Option<f64>,
     /// See [`super::safety`], m²·s.
     pub safety_cost: f64,
-    /// The state after each stage (K states): under the MAP hypothesis for probe,
-    /// under φ̂ (the estimate the plan assumes) for influence.
+    /// The state after each stage (K states): under the MAP hypothesis for probe and
+    /// for the `belief` and `robust` estimates, under φ̂ for `map` and `mean`.
     pub predicted: Vec<State>,
     /// The solver that found the plan.
     pub solver: Solver,
@@ -194,7 +201,8 @@ pub enum PlanError {
         work: f64,
         /// The largest work accepted, same unit.
         budget: f64,
-        /// |Φ| for probe, 1 for influence (one rollout).
+        /// |Φ| for probe; for influence the hypotheses rolled out (1 for `map` and
+        /// `mean`).
         hypotheses: usize,
         /// |U^H|.
         human_actions: usize,

@@ -73,6 +73,9 @@ pub struct Member {
     pub weight: f64,
     /// Whether an overlap in this member's rollout makes the plan infeasible.
     pub guard: bool,
+    /// Whether the member is in the credible set whose worst safety cost a `robust`
+    /// influence plan counts ([`Branch::credible`]).
+    pub credible: bool,
     /// The member's last response, an index on U^H (scratch).
     q: u32,
 }
@@ -85,7 +88,16 @@ impl Member {
             hyp: hyp as u32,
             weight,
             guard,
+            credible: false,
             q: 0,
+        }
+    }
+
+    /// The same member, in the credible set.
+    pub fn credible(self) -> Self {
+        Self {
+            credible: true,
+            ..self
         }
     }
 }
@@ -102,6 +114,8 @@ pub struct Branch {
     /// Σ b(φ*) over the members.
     pub weight: f64,
     guarded: bool,
+    /// Some member is in the credible set ([`Member::credible`]).
+    pub credible: bool,
     /// `Σ_n c(s_n)·dt` so far, m²·s ([`safety::state_cost`]).
     pub safety: f64,
     /// `Σ_n r(s_n)` of the influence objective so far.
@@ -156,6 +170,7 @@ impl RolloutSet {
         b.end = members.len();
         b.weight = members.iter().map(|m| m.weight).sum();
         b.guarded = false;
+        b.credible = members.iter().any(|m| m.credible);
         b.safety = 0.0;
         b.reward = 0.0;
     }
@@ -175,6 +190,7 @@ impl RolloutSet {
                 end: 0,
                 weight: 0.0,
                 guarded: false,
+                credible: false,
                 safety: 0.0,
                 reward: 0.0,
             });
@@ -445,6 +461,7 @@ fn emit_branch(
     let group = &dst.members[g0..g1];
     let weight: f64 = group.iter().map(|m| m.weight).sum();
     let guarded = group.iter().any(|m| m.guard);
+    let credible = group.iter().any(|m| m.credible);
     let dt = sc.config.dt;
     let slot = dst.next_slot(&b.state);
     let (state, scratch) = (&mut slot.state, &mut ws.transition);
@@ -462,6 +479,7 @@ fn emit_branch(
     slot.end = g1;
     slot.weight = weight;
     slot.guarded = guarded;
+    slot.credible = credible;
     slot.safety = b.safety + safety::state_cost(&slot.state, background) * dt;
     slot.reward = b.reward + influence::step_reward(sc.influence, &slot.state, u_r);
     !(guarded && safety::overlaps(&slot.state))

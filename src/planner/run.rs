@@ -97,7 +97,7 @@ impl<'a> PreparedPlan<'a> {
     pub fn check(&self) -> Result<(), PlanError> {
         self.solver.refuse(&self.problem)?;
         budget::check(
-            Sizes::of(&self.problem.input),
+            Sizes::of(&self.problem),
             self.work,
             self.problem.config.work_budget,
         )

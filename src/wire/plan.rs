@@ -47,7 +47,7 @@ pub struct PlanRequest {
     /// Influence only: `{feature: {target, weight}}`, each feature at most once.
     #[serde(default, deserialize_with = "unique_features")]
     pub objective: Option<BTreeMap<Feature, FeatureTarget>>,
-    /// Influence only: which point estimate the human acts by.
+    /// Influence only: which human the plan assumes.
     #[serde(default)]
     pub estimate: Option<EstimateKind>,
     /// This plan's robot speed band; absent: the session's `robot.speed`.
@@ -130,7 +130,7 @@ pub enum Information {
     Entropy,
 }
 
-/// Which point estimate of the human an influence plan assumes.
+/// Which human an influence plan assumes (`docs/model.md` §5.5).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum EstimateKind {
@@ -140,6 +140,12 @@ pub enum EstimateKind {
     /// The belief-weighted mean of each parameter (`estimate.mean`), driven by the
     /// family of the most likely hypothesis.
     Mean,
+    /// The expectation over the belief's most likely hypotheses (`docs/model.md`
+    /// §5.5), each rolled out with its own response: tracking reward and safety cost.
+    Belief,
+    /// Tracking reward in expectation as `belief`; safety cost the worst over the
+    /// credible set at the session's `belief.level`.
+    Robust,
 }
 
 /// An influence feature (`docs/model.md` §5.5).

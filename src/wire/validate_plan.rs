@@ -125,6 +125,8 @@ impl PlanRequest {
             estimate: match self.estimate.unwrap_or_default() {
                 EstimateKind::Map => planner::EstimateKind::Map,
                 EstimateKind::Mean => planner::EstimateKind::Mean,
+                EstimateKind::Belief => planner::EstimateKind::Belief,
+                EstimateKind::Robust => planner::EstimateKind::Robust,
             },
         }
     }

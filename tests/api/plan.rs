@@ -83,6 +83,70 @@ async fn an_influence_plan_steers_the_robot_toward_its_target_speed() {
 }
 
 #[tokio::test]
+async fn influence_over_the_belief_and_robust_influence_answer_with_their_objective() {
+    let app = TestApp::new();
+    let id = app.create_session(&config()).await;
+    app.observe(&id, &observation(1, 1)).await;
+    let before = app.session(&id).await;
+    let uri = format!("/v1/sessions/{id}/plan");
+    for estimate in ["belief", "robust"] {
+        for solver in ["dp", "exhaustive"] {
+            let body = json!({
+                "mode": "influence", "state": state(), "horizon": 2, "hold": 5,
+                "solver": solver, "estimate": estimate,
+                "objective": {"robot_speed": {"target": 17.0, "weight": 1.0}}
+            });
+            let r = app.post(&uri, &body).await;
+            assert_eq!(
+                r.status,
+                StatusCode::OK,
+                "{estimate} {solver}: {}",
+                r.text()
+            );
+            let plan = r.json();
+            assert_eq!(plan["actions"].as_array().expect("actions").len(), 2);
+            assert!(plan["value"].as_f64().expect("value").is_finite());
+            assert!(plan["safety_cost"].as_f64().expect("safety_cost") >= 0.0);
+            assert_eq!(plan["predicted"].as_array().expect("predicted").len(), 2);
+            assert!(plan.get("info_gain").is_none());
+            assert_eq!(plan["stats"]["solver"], solver);
+        }
+    }
+    assert_eq!(
+        app.session(&id).await,
+        before,
+        "planning changed the session"
+    );
+    // A name not listed is 422; a value of another type is malformed JSON (400), as
+    // for every enum field of the API. Both name the field.
+    for (bad, status) in [
+        (json!("worst"), StatusCode::UNPROCESSABLE_ENTITY),
+        (json!("Belief"), StatusCode::UNPROCESSABLE_ENTITY),
+        (json!(1), StatusCode::BAD_REQUEST),
+    ] {
+        let body = json!({
+            "mode": "influence", "state": state(), "estimate": bad,
+            "objective": {"robot_speed": {"target": 17.0, "weight": 1.0}}
+        });
+        let r = app.post(&uri, &body).await;
+        r.problem(status);
+        assert!(
+            r.fields().iter().any(|f| f == "estimate"),
+            "{bad}: fields {:?}",
+            r.fields()
+        );
+    }
+    let probe = json!({"mode": "probe", "state": state(), "estimate": "robust"});
+    let r = app.post(&uri, &probe).await;
+    r.problem(StatusCode::UNPROCESSABLE_ENTITY);
+    assert!(
+        r.fields().iter().any(|f| f == "estimate"),
+        "{:?}",
+        r.fields()
+    );
+}
+
+#[tokio::test]
 async fn invalid_plan_requests_name_the_field() {
     let app = TestApp::new();
     let id = app.create_session(&config()).await;
