@@ -125,8 +125,12 @@ class Information(_StrEnum):
 
 
 class EstimateKind(_StrEnum):
+    """Which human an influence plan assumes (docs/model.md §5.5)."""
+
     MAP = "map"
     MEAN = "mean"
+    BELIEF = "belief"
+    ROBUST = "robust"
 
 
 class EndReason(_StrEnum):
