@@ -1154,18 +1154,19 @@ proptest::proptest! {
 }
 
 #[test]
-fn the_issues_robust_claim_fails_and_the_worst_case_bound_holds() {
+fn the_issues_robust_claim_has_a_counterexample_where_the_bound_holds() {
     // The issue's claim — no hypothesis of C has a larger safety cost under the robust
     // plan than the map plan has under φ_MAP — searched for on random instances.
     let p = planner(2);
-    let mut found = None;
+    let (mut found, mut failures) = (None, 0);
     for seed in 600..700 {
         let case = robust_case(&p, seed, 1.0, 1.0);
         if !case.literal_claim_holds() {
-            found = Some((seed, case));
-            break;
+            failures += 1;
+            found = found.or(Some((seed, case)));
         }
     }
+    println!("the claim fails on {failures} of 100 instances");
     let (seed, case) = found.expect("the claim held on every instance tried");
     let own = case.map[case.map_index].1;
     let worst = case
@@ -1178,6 +1179,14 @@ fn the_issues_robust_claim_fails_and_the_worst_case_bound_holds() {
         case.credible.len()
     );
     assert!(worst > own);
+    // … where the bound of docs/model.md §5.5 holds.
+    let (r_track, r_worst) = case.robust_terms(&case.robust).expect("feasible");
+    let (m_track, m_worst) = case.robust_terms(&case.map).expect("map plan feasible");
+    assert!(r_worst <= m_worst + (r_track - m_track) / case.lambda + 1e-9 * m_worst.max(1.0));
+    println!(
+        "max_C safety(U_map) = {m_worst}, R̄(U_robust) − R̄(U_map) = {}",
+        r_track - m_track
+    );
 }
 
 #[test]
