@@ -215,7 +215,7 @@ impl Followed {
                 params.push(input.hypotheses[j]);
                 let member = Member::new(params.len() - 1, weight, guard);
                 members.push(if in_credible {
-                    member.credible()
+                    member.in_credible_set()
                 } else {
                     member
                 });

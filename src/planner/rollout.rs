@@ -94,7 +94,7 @@ impl Member {
     }
 
     /// The same member, in the credible set.
-    pub fn credible(self) -> Self {
+    pub fn in_credible_set(self) -> Self {
         Self {
             credible: true,
             ..self
