@@ -30,6 +30,13 @@ use crate::world::World;
 /// Belief snapshots are kept this often, s (the paper's figures: every 10 s).
 pub const SNAPSHOT_EVERY_S: f64 = 10.0;
 
+/// Weight of the `robot_gap` feature of the gap manoeuvre's plans, per m²: a gap 3 m
+/// off its target weighs as much as a speed 1 m/s off the leader's (weight 1).
+pub const GAP_WEIGHT: f64 = 0.1;
+
+/// The gap counts as at its target within this much of it, m.
+pub const GAP_TOLERANCE_M: f64 = 1.0;
+
 /// The belief heatmap's columns are this far apart, s (`belief_trace`).
 pub const TRACE_EVERY_S: f64 = 1.0;
 
@@ -160,19 +167,34 @@ pub enum Manoeuvre {
         /// human, m.
         alongside_m: f64,
     },
-    /// Scenario 2: change into `target_lane` (when it is safe) and open a gap ahead
-    /// of the robot sized from an upper credible bound of the belief.
+    /// Scenario 2: change into `target_lane` (when it is safe) and hold a gap of the
+    /// target size ahead of the robot, sized from the belief (s0 + T·v + `margin_m`),
+    /// until the human merges into it.
+    ///
+    /// The human merges when the gap's front is at least its headway s0 + v·T ahead
+    /// of its front and the robot at least 2 m behind its rear, braking no harder
+    /// than 4 m/s² for it ([`crate::lane_change::forced_merge`]): a gap of s0 + T·v
+    /// plus its 5 m length plus that room lets it in, so `margin_m` (the authors'
+    /// 15 m) must hold the length and the room (≈ 5 m behind a robot slower than
+    /// the human). The robot does not drop back to the human: in the scenario's
+    /// stream, slower than the human, the gap it holds drifts back to the human,
+    /// who merges into it when it is alongside. It widens the gap only when the
+    /// human does not take it: `widen_m` more after `wait_s` in which the gap was at
+    /// its target and the human neither merged nor gained 1 m on the robot (the
+    /// gap is then not drifting toward it, and the robot must drop back to it).
     OpenGap {
         target_lane: i32,
         /// The belief's quantile used as the human's desired headway (e.g. 0.9).
         quantile: f64,
         /// Added to the bound, m (the authors added 15).
         margin_m: f64,
-        /// Speed while opening the gap, m/s.
+        /// Speed while still in the old lane, m/s: slow enough for the robot's own
+        /// safety test to let it in behind a leader of the target lane.
         open_speed: f64,
-        /// The human is alongside the gap when its rear bumper is this far ahead of
-        /// the robot's front, m.
-        alongside_m: f64,
+        /// s (the paper job: 5).
+        wait_s: f64,
+        /// m (the paper job: 5).
+        widen_m: f64,
     },
 }
 
@@ -186,6 +208,101 @@ pub struct RobotPlan {
     pub cruise_speed: f64,
     /// λ of the plan requests.
     pub safety_weight: f64,
+    /// How the decision reads the belief (default `point`, the paper's scenario-1
+    /// rule).
+    #[serde(default)]
+    pub decision: DecisionRule,
+    /// The estimate the influence plans assume (the plan request's `estimate`;
+    /// default `map`).
+    #[serde(default)]
+    pub estimate: wire::EstimateKind,
+}
+
+/// How the decision reads the belief.
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum DecisionRule {
+    /// From the MAP: scenario 1 influences iff it is ≥ the cutoff (the paper's rule),
+    /// scenario 2 sizes the gap from it.
+    #[default]
+    Point,
+    /// From the whole belief: scenario 1 influences iff the expected gain beats the
+    /// expected cost ([`block_pays`]), scenario 2 sizes the gap from the upper
+    /// credible bound (the manoeuvre's `quantile`, as the authors did).
+    Belief,
+}
+
+impl DecisionRule {
+    pub const ALL: [DecisionRule; 2] = [DecisionRule::Point, DecisionRule::Belief];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            DecisionRule::Point => "point",
+            DecisionRule::Belief => "belief",
+        }
+    }
+
+    /// Parses `point` or `belief`.
+    pub fn parse(text: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|d| d.name() == text)
+    }
+}
+
+/// Scenario 1's stakes for a `belief` decision, in m/s of speed, read from the world
+/// at the decision:
+///
+/// ```text
+/// gain = mean speed of target_lane's vehicles − the human's speed   (≥ 0)
+/// cost = (cruise − block_speed) + max(0, human's speed − block_speed)
+/// ```
+///
+/// `gain` is the human's speed gain from moving into the faster lane, which a
+/// block brings about when the human wants to drive faster (v0 ≥ the cutoff);
+/// `cost` is what a block of a human that does not want to go faster loses: the
+/// robot's speed and the blocked human's, both held at `block_speed`. In the
+/// paper's scenario at 50 s: gain = 24 − 20 = 4, cost = 3 + 3 = 6.
+pub fn block_stakes(world: &World, cruise: f64, block_speed: f64, target_lane: i32) -> Stakes {
+    let lane: Vec<f64> = world
+        .vehicles()
+        .iter()
+        .filter(|v| v.lane == target_lane)
+        .map(|v| v.v)
+        .collect();
+    let human_v = world.human().map_or(cruise, |h| h.v);
+    let lane_v = if lane.is_empty() {
+        human_v
+    } else {
+        lane.iter().sum::<f64>() / lane.len() as f64
+    };
+    Stakes {
+        gain: (lane_v - human_v).max(0.0),
+        cost: (cruise - block_speed).max(0.0) + (human_v - block_speed).max(0.0),
+    }
+}
+
+/// What a right influence gains and a wrong one costs, m/s ([`block_stakes`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Stakes {
+    pub gain: f64,
+    pub cost: f64,
+}
+
+/// The expected-cost rule: influence iff P·gain > (1 − P)·cost, P the belief's mass
+/// on the values for which influencing is right. With the paper's stakes (4 and 6)
+/// that is P > 0.6.
+pub fn block_pays(p: f64, stakes: Stakes) -> bool {
+    p * stakes.gain > (1.0 - p) * stakes.cost
+}
+
+/// The belief's mass on grid values ≥ `cutoff`.
+pub fn mass_at_least(grid: &[f64], belief: &[f64], cutoff: f64) -> f64 {
+    grid.iter()
+        .zip(belief)
+        .filter(|(g, _)| **g >= cutoff - 1e-9)
+        .map(|(_, b)| b)
+        .sum()
 }
 
 /// What the controller is doing.
@@ -228,6 +345,13 @@ pub struct Decision {
     pub manoeuvre: bool,
     /// Scenario 2: the gap the robot opens ahead of itself, m.
     pub gap_target_m: Option<f64>,
+    pub rule: DecisionRule,
+    /// Scenario 1, `belief` rule: the belief's mass on v0 ≥ the cutoff and the
+    /// stakes it was weighed against.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub p_influence: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stakes: Option<Stakes>,
     /// The belief it held over the first parameter's grid (not written to the
     /// paper's summary).
     #[serde(skip)]
@@ -286,7 +410,11 @@ pub struct CoaxRobot {
     steps_left_in_stage: u64,
     map_since: (f64, f64),
     decision: Option<Decision>,
+    /// The gap the manoeuvre holds now, m (the decision's target, widened).
     gap_target: Option<f64>,
+    /// Since when the gap has been at its target without the human gaining on the
+    /// robot, and the human's lead over the robot then (s, m).
+    gap_wait: Option<(f64, f64)>,
     /// Everything recorded for the outputs.
     pub beliefs: Vec<BeliefSample>,
     /// (t, belief over the parameter's grid) every [`TRACE_EVERY_S`], for the
@@ -401,6 +529,7 @@ impl CoaxRobot {
             map_since: (0.0, f64::NAN),
             decision: None,
             gap_target: None,
+            gap_wait: None,
             beliefs: vec![sample.clone()],
             belief_trace: vec![(sample.t, sample.belief.clone())],
             plan_latency_ms: Vec::new(),
@@ -514,20 +643,34 @@ impl CoaxRobot {
         t - self.map_since.0 >= s.stable_s && last.belief[k] >= s.stable_mass
     }
 
-    fn decide(&mut self, t: f64) {
+    fn decide(&mut self, t: f64, world: &World) {
         let last = self.last.clone().expect("a belief exists from the start");
+        let rule = self.plan.decision;
+        let (mut p_influence, mut stakes) = (None, None);
         let (manoeuvre, bound, gap_target) = match self.plan.manoeuvre {
-            Manoeuvre::Block { cutoff, .. } => {
-                let value = self.variant.decide_from.unwrap_or(last.map);
-                (value >= cutoff, value, None)
-            }
+            Manoeuvre::Block {
+                cutoff,
+                block_speed,
+                target_lane,
+                ..
+            } => match (self.variant.decide_from, rule) {
+                (Some(value), _) => (value >= cutoff, value, None),
+                (None, DecisionRule::Point) => (last.map >= cutoff, last.map, None),
+                (None, DecisionRule::Belief) => {
+                    let p = mass_at_least(&self.grid, &last.belief, cutoff);
+                    let s = block_stakes(world, self.plan.cruise_speed, block_speed, target_lane);
+                    p_influence = Some(p);
+                    stakes = Some(s);
+                    (block_pays(p, s), last.map, None)
+                }
+            },
             Manoeuvre::OpenGap {
                 quantile, margin_m, ..
             } => {
-                let bound = self
-                    .variant
-                    .decide_from
-                    .unwrap_or_else(|| quantile_of(&self.grid, &last.belief, quantile));
+                let bound = self.variant.decide_from.unwrap_or_else(|| match rule {
+                    DecisionRule::Point => last.map,
+                    DecisionRule::Belief => quantile_of(&self.grid, &last.belief, quantile),
+                });
                 // A time gap becomes a headway at the cruise speed: s0 + T·v.
                 let v = self.plan.cruise_speed;
                 let headway = if self.parameter == "time_gap" {
@@ -548,6 +691,9 @@ impl CoaxRobot {
             bound,
             manoeuvre,
             gap_target_m: gap_target,
+            rule,
+            p_influence,
+            stakes,
             belief: last.belief,
             joint: last.joint,
             estimate: last.estimate,
@@ -577,7 +723,7 @@ impl CoaxRobot {
             wire::PlanMode::Influence => (
                 None,
                 Some(self.influence_objective(world)),
-                Some(wire::EstimateKind::Map),
+                Some(self.plan.estimate),
             ),
         };
         wire::PlanRequest {
@@ -603,26 +749,28 @@ impl CoaxRobot {
             }
             Manoeuvre::OpenGap {
                 open_speed,
-                alongside_m,
                 target_lane,
                 ..
             } => {
-                // Open the gap and let the human come alongside it, then keep pace
-                // with the human so the gap stays beside it until it merges.
-                let gap = self.gap_target.unwrap_or(0.0);
-                let (robot, human) = (world.robot(), world.human());
-                let robot_gap = world.leader_of(ROBOT_ID).map_or(f64::INFINITY, |l| l.gap);
-                let alongside = match (robot, human) {
-                    (Some(r), Some(h)) => h.x - h.length - r.x >= alongside_m,
-                    _ => false,
-                };
-                let in_lane = robot.is_some_and(|r| r.lane == target_lane);
-                let speed = if in_lane && robot_gap >= gap && alongside {
-                    human.map_or(self.plan.cruise_speed, |h| h.v)
-                } else {
-                    open_speed
-                };
-                o.insert(wire::Feature::RobotSpeed, target(speed, 1.0));
+                // In the target lane, hold the gap at its target and the leader's
+                // speed; before, slow down until the robot may change in.
+                let in_lane = world.robot().is_some_and(|r| r.lane == target_lane);
+                match (in_lane, world.leader_of(ROBOT_ID)) {
+                    (true, Some(leader)) => {
+                        let gap = self.gap_target.unwrap_or(0.0);
+                        o.insert(wire::Feature::RobotGap, target(gap, GAP_WEIGHT));
+                        o.insert(wire::Feature::RobotSpeed, target(leader.v, 1.0));
+                    }
+                    (true, None) => {
+                        o.insert(
+                            wire::Feature::RobotSpeed,
+                            target(self.plan.cruise_speed, 1.0),
+                        );
+                    }
+                    (false, _) => {
+                        o.insert(wire::Feature::RobotSpeed, target(open_speed, 1.0));
+                    }
+                }
             }
         }
         o.insert(wire::Feature::RobotAccel, target(0.0, 0.1));
@@ -694,6 +842,33 @@ impl CoaxRobot {
             >= -world.lane_changing().mobil.safe_braking
     }
 
+    /// The gap manoeuvre's wait (see [`Manoeuvre::OpenGap`]): while the gap is at its
+    /// target, the clock runs from the last time the human gained 1 m on the robot;
+    /// after `wait_s` the target grows by `widen_m`.
+    fn widen_if_untaken(&mut self, t: f64, world: &World, lane: i32, wait_s: f64, widen_m: f64) {
+        let (Some(r), Some(h), Some(gap)) = (world.robot(), world.human(), self.gap_target) else {
+            return;
+        };
+        let at_target = r.lane == lane
+            && world
+                .leader_of(ROBOT_ID)
+                .is_some_and(|l| l.gap >= gap - GAP_TOLERANCE_M);
+        if !at_target {
+            return;
+        }
+        // The human's rear ahead of the robot's front, m.
+        let lead = h.x - h.length - r.x;
+        match self.gap_wait {
+            Some((_, since)) if lead >= since + 1.0 => self.gap_wait = Some((t, lead)),
+            Some((start, _)) if t - start >= wait_s - 1e-9 => {
+                self.gap_target = Some(gap + widen_m);
+                self.gap_wait = None;
+            }
+            Some(_) => {}
+            None => self.gap_wait = Some((t, lead)),
+        }
+    }
+
     fn human_changed_lane(world: &World, lane: i32) -> bool {
         world.human().is_some_and(|h| h.lane == lane)
     }
@@ -712,7 +887,7 @@ impl RobotController for CoaxRobot {
                 }
             };
             if due {
-                self.decide(t);
+                self.decide(t, world);
             } else {
                 let mode = self.gathering_mode(t);
                 if mode != self.mode {
@@ -733,7 +908,12 @@ impl RobotController for CoaxRobot {
                         self.mode = Mode::Cruise;
                     }
                 }
-                Manoeuvre::OpenGap { target_lane, .. } => {
+                Manoeuvre::OpenGap {
+                    target_lane,
+                    wait_s,
+                    widen_m,
+                    ..
+                } => {
                     if world.robot().is_some_and(|r| r.lane != target_lane)
                         && self.may_change_into(world, target_lane)
                     {
@@ -741,6 +921,8 @@ impl RobotController for CoaxRobot {
                     }
                     if Self::human_changed_lane(world, target_lane) {
                         self.mode = Mode::Cruise;
+                    } else {
+                        self.widen_if_untaken(t, world, target_lane, wait_s, widen_m);
                     }
                 }
             }
@@ -890,6 +1072,38 @@ pub fn quantile_of(grid: &[f64], belief: &[f64], q: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_expected_cost_rule_influences_iff_p_gain_beats_the_rest_times_cost() {
+        let stakes = Stakes {
+            gain: 4.0,
+            cost: 6.0,
+        };
+        // 0.7·4 = 2.8 > 0.3·6 = 1.8; 0.55·4 = 2.2 < 0.45·6 = 2.7; the paper's
+        // stakes break even at P = 0.6.
+        assert!(block_pays(0.7, stakes));
+        assert!(!block_pays(0.55, stakes));
+        assert!(!block_pays(0.6, stakes));
+        assert!(block_pays(0.61, stakes));
+        // A MAP at the cutoff holding 0.4 of the mass, the rest below: the point
+        // rule influences, the belief rule does not (P = 0.4).
+        let grid = [20.0, 21.0, 22.0, 23.0, 24.0];
+        let belief = [0.2, 0.2, 0.2, 0.4, 0.0];
+        assert!((mass_at_least(&grid, &belief, 23.0) - 0.4).abs() < 1e-12);
+        assert!(!block_pays(mass_at_least(&grid, &belief, 23.0), stakes));
+    }
+
+    #[test]
+    fn scenario_1s_stakes_are_the_fast_lanes_speed_gain_and_the_blocks_speed_loss() {
+        let world = crate::scenario::ScenarioConfig::scenario1()
+            .build()
+            .unwrap();
+        // Lane 1 at 24 m/s, the human at 20: gain 4; the robot (20) and the human
+        // (20) held at 17: cost 3 + 3.
+        let s = block_stakes(&world, 20.0, 17.0, 1);
+        assert!((s.gain - 4.0).abs() < 1e-9, "{s:?}");
+        assert!((s.cost - 6.0).abs() < 1e-9, "{s:?}");
+    }
 
     #[test]
     fn the_quantile_is_the_first_grid_value_reaching_the_mass() {

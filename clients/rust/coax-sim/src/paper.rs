@@ -27,7 +27,8 @@ use coax_client::wire;
 use serde::{Deserialize, Serialize};
 
 use crate::coax_robot::{
-    Approach, BeliefSample, Decision, Manoeuvre, ModelReached, PassiveHold, RobotPlan, Schedule,
+    Approach, BeliefSample, Decision, DecisionRule, Manoeuvre, ModelReached, PassiveHold,
+    RobotPlan, Schedule,
 };
 use crate::metrics::{class_series, human_outcome, mean_speed_over_last, speed_before};
 use crate::run::Run;
@@ -170,7 +171,8 @@ fn open_gap() -> Manoeuvre {
         quantile: 0.9,
         margin_m: 15.0,
         open_speed: 15.0,
-        alongside_m: 2.0,
+        wait_s: 5.0,
+        widen_m: 5.0,
     }
 }
 
@@ -226,6 +228,8 @@ impl Default for PaperConfig {
                 },
                 cruise_speed: s1.robot.v,
                 safety_weight: 1.0,
+                decision: DecisionRule::Point,
+                estimate: wire::EstimateKind::Map,
             },
             world: s1,
             unit: "m/s".into(),
@@ -257,6 +261,9 @@ impl Default for PaperConfig {
                 manoeuvre: open_gap(),
                 cruise_speed: s2.robot.v,
                 safety_weight: 1.0,
+                // The authors sized the gap from an upper bound of the belief.
+                decision: DecisionRule::Belief,
+                estimate: wire::EstimateKind::Map,
             },
             world: s2.clone(),
             unit: "s".into(),
@@ -286,6 +293,9 @@ impl Default for PaperConfig {
                 manoeuvre: open_gap(),
                 cruise_speed: s2.robot.v,
                 safety_weight: 1.0,
+                // The authors sized the gap from an upper bound of the belief.
+                decision: DecisionRule::Belief,
+                estimate: wire::EstimateKind::Map,
             },
             world: s2,
             unit: "m".into(),

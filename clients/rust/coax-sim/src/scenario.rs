@@ -27,18 +27,21 @@
 //! **Scenario 2** (probe the desired headway, then open a gap for the human). Same
 //! start, human v0 = 20 m/s. Lane 0 ends at x = 2900 m, seen from 500 m: a robot
 //! holding 20 m/s reaches the end after 140 s, and the human (≈ 19.7 m/s) starts
-//! braking for it at ≈ 122 s. The room is needed: a human with v0 = 20 m/s can never
-//! overtake a robot doing 20 m/s, so the gap the robot opens ahead of itself reaches
-//! the human only when the robot has dropped back by the human's headway (45–125 m)
-//! plus a car length; at 15–17 m/s that takes 25–45 s (checked in
-//! `tests/scenarios.rs`), which 70 s of probing followed by the manoeuvre fit into
-//! before the lane end is in sight. A run lasts 160 s. Lane 1 carries 20
-//! background cars at 20 m/s with v0 = 30 m/s and T = 0.9 s at their equilibrium gap
-//! s_e(20) = 22.3 m: narrower than the human's desired headway s0 + v·T = 32 m at
-//! 20 m/s (it merges only into a gap at least that long, see
-//! [`crate::lane_change`]), and wide enough for the robot's 5 m + 2 × 5 m. The front
-//! car leads at v0 = 20 m/s, so the stream is at equilibrium until someone
-//! disturbs it. It spans x ≈ −200…350 m, beside the human and robot throughout.
+//! braking for it at ≈ 122 s. A run lasts 160 s. Lane 1 carries 20 background cars
+//! at 18 m/s with v0 = 30 m/s and T = 0.9 s at their equilibrium gap s_e(18) =
+//! 19.6 m: narrower than the human's desired headway s0 + v·T = 32 m at 20 m/s (it
+//! merges only into a gap at least that long, see [`crate::lane_change`]), and wide
+//! enough for the robot's 5 m + 2 × 5 m. The front car leads at v0 = 18 m/s, so the
+//! stream is at equilibrium until someone disturbs it. It spans x ≈ −120…350 m at
+//! t = 0 and falls back past the human at ≈ 2 m/s.
+//!
+//! The stream is slower than the human so that a gap the robot holds in it drifts
+//! back to the human: the human merges when the gap's front is its headway ahead
+//! of it and the robot is behind it, so the gap it merges into is the one the robot
+//! holds (checked in `tests/scenarios.rs`). In a stream at the human's own speed
+//! the human never moves along the stream: the gap it merges into reaches from the
+//! lane-1 car ahead of where the robot changed lanes (≈ 110 m ahead of the human at
+//! the decision) back to the robot, whatever gap the robot aims for (issue 27).
 
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
@@ -255,7 +258,7 @@ impl ScenarioConfig {
                 lane: 1,
                 count: 20,
                 front_x: 350.0,
-                speed: 20.0,
+                speed: 18.0,
                 gap: None,
                 time_gap_jitter: 0.0,
                 wide_gap_index: None,

@@ -66,46 +66,59 @@ fn in_scenario2_the_human_finds_no_gap_in_the_dense_stream_by_itself() {
 }
 
 #[test]
-fn in_scenario2_a_robot_that_merges_and_slows_down_opens_a_gap_the_human_merges_into() {
+fn in_scenario2_a_robot_that_merges_and_holds_a_gap_lets_the_human_merge_into_that_gap() {
     let config = ScenarioConfig::scenario2();
-    let mut world = config.build().unwrap();
-    // From 70 s: drift back at 18.5 m/s until the 5 m gaps allow the robot into lane 1,
-    // then slow to 15 m/s so the human catches up beside the gap opening ahead of it.
-    let mut open = from_fn(|t, w| {
-        let robot = w.robot().unwrap();
-        let target = match (t < 70.0, robot.lane) {
-            (true, _) => 20.0,
-            (false, 0) => 18.5,
-            (false, _) => 15.0,
-        };
-        RobotCommand {
-            accel: towards(target, robot.v),
-            change_lane: (t >= 70.0 && robot.lane == 0).then_some(1),
+    for hold in [45.0, 60.0] {
+        let mut world = config.build().unwrap();
+        // From 70 s: slow to 15 m/s until the 5 m gaps let the robot into lane 1, then
+        // hold `hold` m behind its leader; the stream, 2 m/s slower than the human,
+        // brings the gap back to it.
+        let mut open = from_fn(|t, w| {
+            let robot = w.robot().unwrap();
+            let target = match (t < 70.0, robot.lane) {
+                (true, _) => 20.0,
+                (false, 0) => 15.0,
+                (false, _) => {
+                    let leader = w.leader_of(coax_sim::scenario::ROBOT_ID).unwrap();
+                    (leader.v + 0.3 * (leader.gap - hold)).clamp(12.0, 22.0)
+                }
+            };
+            RobotCommand {
+                accel: towards(target, robot.v),
+                change_lane: (t >= 70.0 && robot.lane == 0).then_some(1),
+            }
+        });
+        let mut merged = None;
+        for _ in 0..config.steps() {
+            let command = coax_sim::controller::RobotController::act(&mut open, world.t(), &world);
+            let gap = world
+                .leader_of(coax_sim::scenario::ROBOT_ID)
+                .map_or(f64::NAN, |l| l.gap);
+            let report = world.step(&command).unwrap();
+            if let Some(c) = report.lane_changes.iter().find(|c| c.id == HUMAN_ID) {
+                merged = Some((*c, gap));
+                break;
+            }
         }
-    });
-    let mut merged = None;
-    for _ in 0..config.steps() {
-        let command = coax_sim::controller::RobotController::act(&mut open, world.t(), &world);
-        let report = world.step(&command).unwrap();
-        if let Some(c) = report.lane_changes.iter().find(|c| c.id == HUMAN_ID) {
-            merged = Some(*c);
-            break;
-        }
+        let (merged, gap) = merged.expect("the human merges into the held gap");
+        assert_eq!(merged.kind, LaneChangeKind::Forced);
+        // Before it had to brake for the lane end, which it sees from x_end − 500 m.
+        let end = config.road.lane_end.unwrap();
+        assert!(
+            world.human().unwrap().x < end.x_end - end.sight_distance,
+            "t = {}",
+            merged.t
+        );
+        assert!(
+            (gap - hold).abs() < 1.0,
+            "merged into {gap} m, held {hold} m"
+        );
+        let human = world.human().unwrap();
+        let ahead = world.leader_of(HUMAN_ID).unwrap();
+        assert!(ahead.gap >= human.idm.min_gap + human.v * human.idm.time_gap - 1.0);
+        assert_eq!(
+            world.follower_of(HUMAN_ID).unwrap().class,
+            VehicleClass::Robot
+        );
     }
-    let merged = merged.expect("the human merges into the opened gap");
-    assert_eq!(merged.kind, LaneChangeKind::Forced);
-    // Before it had to brake for the lane end, which it sees from x_end − 500 m.
-    let end = config.road.lane_end.unwrap();
-    assert!(
-        world.human().unwrap().x < end.x_end - end.sight_distance,
-        "t = {}",
-        merged.t
-    );
-    let human = world.human().unwrap();
-    let ahead = world.leader_of(HUMAN_ID).unwrap();
-    assert!(ahead.gap >= human.idm.min_gap + human.v * human.idm.time_gap - 1.0);
-    assert_eq!(
-        world.follower_of(HUMAN_ID).unwrap().class,
-        VehicleClass::Robot
-    );
 }
