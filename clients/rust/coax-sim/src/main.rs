@@ -26,7 +26,7 @@ use coax_sim::study::policy::Policy;
 use coax_sim::study::population::Kind as PopulationKind;
 use coax_sim::study::report;
 use coax_sim::study::session::parse_models;
-use coax_sim::study::{run_all, Scenario, StudyConfig, StudyPlan};
+use coax_sim::study::{parse_decisions, run_all, Scenario, StudyConfig, StudyPlan};
 use std::io::IsTerminal;
 
 #[derive(Parser)]
@@ -117,6 +117,13 @@ enum Command {
         /// passive-early, excite, random, oracle, always (scenario 1 only).
         #[arg(long)]
         policies: Option<String>,
+        /// Decision rules each policy runs with, comma-separated: point (scenario 1:
+        /// the MAP against the 23 m/s cutoff; scenario 2: the gap from the MAP),
+        /// belief (scenario 1: expected gain against expected cost; scenario 2: the
+        /// gap from the 90th percentile). Default: the paper job's, point for
+        /// velocity, belief for headway.
+        #[arg(long)]
+        decisions: Option<String>,
         /// The model(s) the robot assumes: features, idm (default: the paper job's,
         /// features for velocity, idm for headway).
         #[arg(long)]
@@ -200,6 +207,7 @@ fn execute(command: Command) -> Result<(), Error> {
             estimate,
             noise,
             policies,
+            decisions,
             models,
             server,
             api_key,
@@ -211,6 +219,10 @@ fn execute(command: Command) -> Result<(), Error> {
             let policies = match &policies {
                 Some(text) => Policy::parse_list(text, scenario)?,
                 None => Policy::all_for(scenario),
+            };
+            let decisions = match &decisions {
+                Some(text) => parse_decisions(text)?,
+                None => vec![scenario.paper_rule()],
             };
             let models = match &models {
                 Some(text) => parse_models(text)?,
@@ -236,6 +248,7 @@ fn execute(command: Command) -> Result<(), Error> {
                 seed: seeds[0],
                 noise,
                 policies,
+                decisions,
                 models,
                 population: PopulationKind::parse(&population)?,
                 estimate,
@@ -360,12 +373,13 @@ fn parse_seeds(text: &str) -> Result<Vec<u64>, String> {
 
 fn study(server: Server, config: StudyConfig, seeds: &[u64], out: &Path) -> Result<(), Error> {
     let mut command = format!(
-        "coax-sim study --scenario {} --humans {} --seeds {} --noise {} --policies {} --models {} --population {}",
+        "coax-sim study --scenario {} --humans {} --seeds {} --noise {} --policies {} --decisions {} --models {} --population {}",
         config.scenario.name(),
         config.humans,
         seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(","),
         config.noise,
         config.policies.iter().map(|p| p.name()).collect::<Vec<_>>().join(","),
+        config.decisions.iter().map(|d| d.name()).collect::<Vec<_>>().join(","),
         config.models.iter().map(|m| m.name()).collect::<Vec<_>>().join(","),
         config.population.name(),
     );

@@ -215,6 +215,19 @@ fn study_refuses_unknown_names() {
         "/nonexistent/x",
     ]);
     assert!(!ok && err.contains("known: features, idm"), "{err}");
+    let (ok, _, err) = coax_sim(&[
+        "study",
+        "--scenario",
+        "velocity",
+        "--decisions",
+        "point,beleif",
+        "--out",
+        "/nonexistent/x",
+    ]);
+    assert!(
+        !ok && err.contains("\"beleif\"") && err.contains("known: point, belief"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -26,6 +26,7 @@ fn config(scenario: Scenario, humans: usize, policies: &[Policy]) -> StudyConfig
         seed: 11,
         noise: 0.1,
         policies: policies.to_vec(),
+        decisions: vec![scenario.paper_rule()],
         models: scenario.default_models(),
         population: Kind::Drawn,
         estimate: Vec::new(),
@@ -212,7 +213,10 @@ fn a_robot_left_fast_by_its_gathering_does_not_change_lanes_into_a_slower_car() 
         server.runtime().handle(),
         &plan,
         &plan.population[17],
-        Policy::Random,
+        coax_sim::study::Arm {
+            policy: Policy::Random,
+            rule: Scenario::Headway.paper_rule(),
+        },
     )
     .unwrap();
     assert!(

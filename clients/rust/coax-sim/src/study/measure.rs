@@ -25,6 +25,14 @@
 //!   human speed minus this run's (m/s: how much speed the human lost to the
 //!   decision); scenario 2, this run's total Σ|a|·dt (robot + human + background
 //!   mean) minus the oracle's (m/s: what the interaction cost beyond the ceiling).
+//! - **Decision rule** (`point` or `belief`, `coax_robot::DecisionRule`) and, in
+//!   scenario 1, the robot's cost: its speed loss, the cruise speed minus its mean
+//!   speed from the decision to the end (m/s, the currency of the `belief` rule's
+//!   stakes); its regret against the oracle is this run's loss minus the oracle's.
+//! - **Manoeuvre** (scenario 2): the robot's Σ|a|·dt from the decision to the
+//!   human's merge (to the end without one), the time from the decision to the
+//!   merge, and the least gap and time-to-collision of the watched pairs (below)
+//!   from the merge to [`MERGE_WINDOW_S`] after it.
 //! - **Safety**: collision; over every step, the smallest bumper-to-bumper gap and
 //!   time-to-collision `gap / (v_follower − v_leader)` (closing pairs only) between
 //!   consecutive vehicles of a lane where one of them is the robot or the human; the
@@ -36,7 +44,7 @@ use serde::Serialize;
 
 use coax_client::wire;
 
-use crate::coax_robot::{BeliefSample, Manoeuvre};
+use crate::coax_robot::{BeliefSample, DecisionRule, Manoeuvre};
 use crate::metrics::{mean_speed_over_last, TimeSeries};
 use crate::paper::{ControlTotals, Experiment, RunEntry, RunRecord};
 use crate::scenario::{HUMAN_ID, ROBOT_ID};
@@ -46,7 +54,10 @@ use super::interval::covers;
 use super::policy::{band, Policy};
 use super::population::Human;
 use super::session::model_posterior;
-use super::{Scenario, StudyPlan};
+use super::{Arm, Scenario, StudyPlan};
+
+/// The merge's safety window: from the human's merge to this long after it, s.
+pub const MERGE_WINDOW_S: f64 = 5.0;
 
 /// Least and greatest of a quantity.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -170,6 +181,17 @@ pub struct Outcome {
     pub control_after_decision: Option<ControlTotals>,
     /// The robot's Σ|a|·dt until the decision, m/s.
     pub robot_effort_gathering: f64,
+    /// Scenario 1: the cruise speed minus the robot's mean speed after the
+    /// decision, m/s.
+    pub robot_cost: Option<f64>,
+    /// Scenario 2: the robot's Σ|a|·dt from the decision to the merge, m/s.
+    pub robot_effort_manoeuvre: Option<f64>,
+    /// Scenario 2: from the decision to the human's merge, s.
+    pub time_to_merge_s: Option<f64>,
+    /// Scenario 2: the watched pairs' least gap (m) and time-to-collision (s) in
+    /// the merge's window ([`MERGE_WINDOW_S`]).
+    pub merge_min_gap_m: Option<f64>,
+    pub merge_min_ttc_s: Option<f64>,
 }
 
 /// One run (human × policy), as written to `study.json`.
@@ -178,6 +200,9 @@ pub struct RunResult {
     pub seed: u64,
     pub human: usize,
     pub policy: Policy,
+    pub rule: DecisionRule,
+    /// The run's column in the report ([`super::StudyConfig::label`]).
+    pub arm: String,
     /// The estimated parameter's true value.
     pub truth: f64,
     pub collision: bool,
@@ -193,6 +218,8 @@ pub struct RunResult {
     pub at: BTreeMap<String, AtTime>,
     pub outcome: Outcome,
     pub regret: Option<f64>,
+    /// Scenario 1: the robot's cost minus the oracle's, m/s.
+    pub regret_robot_cost: Option<f64>,
     pub min_gap_m: Option<f64>,
     pub min_ttc_s: Option<f64>,
     pub errors: Vec<String>,
@@ -248,6 +275,39 @@ fn at_time(
 /// The smallest gap and time-to-collision of the robot's and the human's pairs
 /// (module docs).
 fn safety(series: &TimeSeries, lengths: &[f64]) -> (Option<f64>, Option<f64>) {
+    safety_between(series, lengths, f64::NEG_INFINITY, f64::INFINITY)
+}
+
+/// The robot's Σ|a|·dt over the steps ending in (`from`, `to`], m/s.
+pub fn robot_effort(series: &TimeSeries, from: f64, to: f64) -> f64 {
+    let k = series.first_of(VehicleClass::Robot).unwrap_or(0);
+    series
+        .samples
+        .windows(2)
+        .filter(|w| w[1].t > from + 1e-9 && w[1].t <= to + 1e-9)
+        .map(|w| w[1].a[k].abs() * (w[1].t - w[0].t))
+        .sum()
+}
+
+/// `cruise` minus the robot's mean speed over the samples from `from` on, m/s.
+pub fn robot_speed_loss(series: &TimeSeries, cruise: f64, from: f64) -> Option<f64> {
+    let k = series.first_of(VehicleClass::Robot)?;
+    let v: Vec<f64> = series
+        .samples
+        .iter()
+        .filter(|s| s.t >= from - 1e-9)
+        .map(|s| s.v[k])
+        .collect();
+    (!v.is_empty()).then(|| cruise - v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// [`safety`] over the samples with `from` ≤ t ≤ `to`.
+pub fn safety_between(
+    series: &TimeSeries,
+    lengths: &[f64],
+    from: f64,
+    to: f64,
+) -> (Option<f64>, Option<f64>) {
     let watched: Vec<bool> = series
         .tracks
         .iter()
@@ -255,7 +315,11 @@ fn safety(series: &TimeSeries, lengths: &[f64]) -> (Option<f64>, Option<f64>) {
         .collect();
     let (mut min_gap, mut min_ttc): (Option<f64>, Option<f64>) = (None, None);
     let mut order: Vec<usize> = (0..series.tracks.len()).collect();
-    for s in &series.samples {
+    for s in series
+        .samples
+        .iter()
+        .filter(|s| s.t >= from - 1e-9 && s.t <= to + 1e-9)
+    {
         order.sort_by(|&a, &b| s.lane[a].cmp(&s.lane[b]).then(s.x[a].total_cmp(&s.x[b])));
         for w in order.windows(2) {
             let (f, l) = (w[0], w[1]);
@@ -292,7 +356,8 @@ pub fn measure(
     plan: &StudyPlan,
     experiment: &Experiment,
     human: &Human,
-    policy: Policy,
+    arm: Arm,
+    label: &str,
     record: &RunRecord,
     samples: &[BeliefSample],
     hypotheses: &[wire::Hypothesis],
@@ -352,14 +417,14 @@ pub fn measure(
         _ => None,
     };
     let until = decision_t.unwrap_or(f64::INFINITY);
-    let robot_k = series.first_of(VehicleClass::Robot).unwrap_or(0);
-    let robot_effort_gathering = series
-        .samples
-        .windows(2)
-        .filter(|w| w[1].t <= until + 1e-9)
-        .map(|w| w[1].a[robot_k].abs() * (w[1].t - w[0].t))
-        .sum();
+    let robot_effort_gathering = robot_effort(series, f64::NEG_INFINITY, until);
     let velocity = scenario == Scenario::Velocity;
+    let end = series.samples.last().map_or(0.0, |s| s.t);
+    let merge = entry.merge_time_s;
+    let (merge_min_gap_m, merge_min_ttc_s) = match merge.filter(|_| !velocity) {
+        Some(m) => safety_between(series, lengths, m, m + MERGE_WINDOW_S),
+        None => (None, None),
+    };
     let outcome = Outcome {
         merged: entry.merged,
         merge_time_s: entry.merge_time_s,
@@ -374,6 +439,17 @@ pub fn measure(
         control: entry.cumulative_control,
         control_after_decision: entry.cumulative_control_manoeuvre,
         robot_effort_gathering,
+        robot_cost: decision_t
+            .filter(|_| velocity)
+            .and_then(|t| robot_speed_loss(series, cruise, t)),
+        robot_effort_manoeuvre: decision_t
+            .filter(|_| !velocity)
+            .map(|t| robot_effort(series, t, merge.unwrap_or(end))),
+        time_to_merge_s: decision_t
+            .filter(|_| !velocity)
+            .and_then(|t| Some(merge? - t)),
+        merge_min_gap_m,
+        merge_min_ttc_s,
     };
     let (min_gap_m, min_ttc_s) = safety(series, lengths);
     let gathering = speed_range(series, until);
@@ -381,7 +457,9 @@ pub fn measure(
     RunResult {
         seed: human.seed,
         human: human.index,
-        policy,
+        policy: arm.policy,
+        rule: arm.rule,
+        arm: label.to_string(),
         truth,
         collision: entry.collisions > 0,
         collision_detail: record.run.collision().map(|c| c.to_string()),
@@ -392,6 +470,7 @@ pub fn measure(
         at,
         outcome,
         regret: None,
+        regret_robot_cost: None,
         min_gap_m,
         min_ttc_s,
         errors: record.errors.clone(),
@@ -423,6 +502,11 @@ pub fn set_regret(scenario: Scenario, runs: &mut [RunResult]) {
                 .map(|(o, x)| o - x),
             Scenario::Headway => Some(total_control(r) - total_control(o)),
         };
+        r.regret_robot_cost = o
+            .outcome
+            .robot_cost
+            .zip(r.outcome.robot_cost)
+            .map(|(o, x)| x - o);
     }
 }
 
@@ -527,11 +611,21 @@ pub fn metrics(scenario: Scenario, r: &RunResult) -> Vec<(String, Kind, f64)> {
             m.push(("human_speed_gain".into(), Mean, o(out.human_speed_gain)));
             m.push(("velocity_gain_pct".into(), Mean, o(out.velocity_gain_pct)));
             m.push(("human_final_speed".into(), Mean, o(out.human_final_speed)));
+            m.push(("robot_cost".into(), Mean, o(out.robot_cost)));
+            m.push(("regret_robot_cost".into(), Mean, o(r.regret_robot_cost)));
         }
         Scenario::Headway => {
             m.push(("gap_target_m".into(), Mean, o(out.gap_target_m)));
             m.push(("gap_required_m".into(), Mean, o(out.gap_required_m)));
             m.push(("gap_opened_m".into(), Mean, o(out.gap_opened_m)));
+            m.push((
+                "robot_effort_manoeuvre".into(),
+                Mean,
+                o(out.robot_effort_manoeuvre),
+            ));
+            m.push(("time_to_merge_s".into(), Mean, o(out.time_to_merge_s)));
+            m.push(("merge_min_gap_m".into(), Mean, o(out.merge_min_gap_m)));
+            m.push(("merge_min_ttc_s".into(), Mean, o(out.merge_min_ttc_s)));
         }
     }
     let c = &out.control;
@@ -570,4 +664,69 @@ pub fn metrics(scenario: Scenario, r: &RunResult) -> Vec<(String, Kind, f64)> {
     ));
     m.push(("in_band".into(), Proportion, b(r.in_band)));
     m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::{Sample, Track};
+
+    /// A robot (track 0, lane 1) followed by a human (track 1, lane 1), both 5 m
+    /// long, sampled every second.
+    fn series(rows: &[(f64, [f64; 2], [f64; 2], f64)]) -> TimeSeries {
+        TimeSeries {
+            tracks: vec![
+                Track {
+                    id: ROBOT_ID,
+                    class: VehicleClass::Robot,
+                    label: "robot".into(),
+                },
+                Track {
+                    id: HUMAN_ID,
+                    class: VehicleClass::Human,
+                    label: "human".into(),
+                },
+            ],
+            samples: rows
+                .iter()
+                .map(|&(t, x, v, a)| Sample {
+                    t,
+                    notes: Default::default(),
+                    x: x.to_vec(),
+                    v: v.to_vec(),
+                    a: vec![a, 0.0],
+                    lane: vec![1, 1],
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn the_manoeuvre_metrics_are_the_robots_effort_speed_loss_and_the_merges_least_gap_and_ttc() {
+        // Robot at x 100, 118, 135, 150; human behind it at 80, 100, 119, 134.
+        let s = series(&[
+            (0.0, [100.0, 80.0], [20.0, 20.0], 0.0),
+            (1.0, [118.0, 100.0], [18.0, 20.0], -2.0),
+            (2.0, [135.0, 119.0], [17.0, 19.0], -1.0),
+            (3.0, [150.0, 134.0], [15.0, 15.0], 2.0),
+        ]);
+        // Σ|a|·dt over (0, 3]: 2 + 1 + 2 = 5; over (1, 3]: 3.
+        assert_eq!(robot_effort(&s, 0.0, 3.0), 5.0);
+        assert_eq!(robot_effort(&s, 1.0, 3.0), 3.0);
+        // Cruise 20 minus the mean of 18, 17, 15 (from t = 1): 20 − 50/3.
+        let loss = robot_speed_loss(&s, 20.0, 1.0).unwrap();
+        assert!((loss - (20.0 - 50.0 / 3.0)).abs() < 1e-12, "{loss}");
+        // Gaps robot rear − human front: 15, 13, 11, 11; closing at 0, 2, 2, 0 m/s:
+        // TTC 13/2 and 11/2. From t = 2: least gap 11, TTC 5.5.
+        let lengths = [5.0, 5.0];
+        assert_eq!(
+            safety_between(&s, &lengths, 2.0, 7.0),
+            (Some(11.0), Some(5.5))
+        );
+        assert_eq!(safety(&s, &lengths), (Some(11.0), Some(5.5)));
+        assert_eq!(
+            safety_between(&s, &lengths, 0.0, 1.0),
+            (Some(13.0), Some(6.5))
+        );
+    }
 }

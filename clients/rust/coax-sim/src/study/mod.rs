@@ -3,12 +3,13 @@
 //!
 //! ```text
 //! for human i in 0..N (drawn from (seed, i), population.rs):
-//!     for policy p (policy.rs):
+//!     for policy p (policy.rs), for decision rule d (--decisions: point, belief):
 //!         world  = the scenario with human i's parameters and its action noise
-//!         robot  = the paper job's robot with p's gathering and decision (same band, rule, manoeuvre)
+//!         robot  = the paper job's robot with p's gathering, deciding by d (same band, manoeuvre)
 //!         run it against the server → one record: estimates at 5/10/20/30/50 s and at the
 //!                                     decision, the decision, the outcome, safety
-//! summary: per policy, each metric's mean with its 95 % CI; paired active − X (stats.rs)
+//! summary: per policy (and rule), each metric's mean with its 95 % CI; paired active − X under
+//!          each rule and belief − point per policy (stats.rs)
 //! ```
 //!
 //! The runs go in parallel over `jobs` threads against one server; their results are
@@ -31,7 +32,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use tokio::runtime::Handle;
 
-use crate::coax_robot::CoaxRobot;
+use crate::coax_robot::{CoaxRobot, DecisionRule};
 use crate::paper::{Experiment, RunRecord};
 use crate::run::run_with;
 use crate::world::World;
@@ -79,6 +80,15 @@ impl Scenario {
         }
     }
 
+    /// The paper job's decision rule: `point` in scenario 1 (the MAP against the
+    /// cutoff), `belief` in scenario 2 (the gap from the upper credible bound).
+    pub fn paper_rule(self) -> DecisionRule {
+        match self {
+            Scenario::Velocity => DecisionRule::Point,
+            Scenario::Headway => DecisionRule::Belief,
+        }
+    }
+
     /// The models the paper job assumes (mismatched `features` in scenario 1, matched
     /// `idm` in scenario 2).
     pub fn default_models(self) -> Vec<Model> {
@@ -101,6 +111,9 @@ pub struct StudyConfig {
     /// σ of the human's action noise, m/s².
     pub noise: f64,
     pub policies: Vec<Policy>,
+    /// The decision rules each policy runs with (`oracle` and `always`, whose
+    /// decision does not read the belief, run once, with the first).
+    pub decisions: Vec<DecisionRule>,
     #[serde(serialize_with = "model_names")]
     pub models: Vec<Model>,
     /// The kind of drivers (`population.rs`).
@@ -112,6 +125,61 @@ pub struct StudyConfig {
     /// Parallel runs.
     #[serde(skip)]
     pub jobs: usize,
+}
+
+/// One policy with one decision rule: a column of the report.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+pub struct Arm {
+    pub policy: Policy,
+    pub rule: DecisionRule,
+}
+
+impl StudyConfig {
+    /// Every policy × decision rule, in order ([`StudyConfig::decisions`]).
+    pub fn arms(&self) -> Vec<Arm> {
+        let mut out = Vec::new();
+        for &policy in &self.policies {
+            for (k, &rule) in self.decisions.iter().enumerate() {
+                if k == 0 || policy.reads_belief() {
+                    out.push(Arm { policy, rule });
+                }
+            }
+        }
+        out
+    }
+
+    /// An arm's name in the report: the policy's, with `/rule` when the study
+    /// runs several rules and the policy reads the belief (`active/belief`).
+    pub fn label(&self, arm: Arm) -> String {
+        if self.decisions.len() > 1 && arm.policy.reads_belief() {
+            format!("{}/{}", arm.policy.name(), arm.rule.name())
+        } else {
+            arm.policy.name().to_string()
+        }
+    }
+}
+
+/// Parses `point,belief`; an unknown name is an error listing the known ones.
+pub fn parse_decisions(text: &str) -> Result<Vec<DecisionRule>, String> {
+    let known = || {
+        DecisionRule::ALL
+            .iter()
+            .map(|d| d.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mut out = Vec::new();
+    for name in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let d = DecisionRule::parse(name)
+            .ok_or_else(|| format!("unknown decision rule {name:?} (known: {})", known()))?;
+        if !out.contains(&d) {
+            out.push(d);
+        }
+    }
+    if out.is_empty() {
+        return Err(format!("no decision rules given (known: {})", known()));
+    }
+    Ok(out)
 }
 
 fn model_names<S: serde::Serializer>(models: &[Model], s: S) -> Result<S::Ok, S::Error> {
@@ -140,6 +208,9 @@ impl StudyPlan {
         }
         if !(config.noise.is_finite() && config.noise >= 0.0) {
             return Err(format!("--noise {}: must be ≥ 0", config.noise));
+        }
+        if config.decisions.is_empty() {
+            return Err("--decisions: at least one rule".into());
         }
         if let Some(p) = config
             .policies
@@ -199,15 +270,17 @@ impl StudyPlan {
     }
 }
 
-/// One run: human × policy.
+/// One run: human × policy × decision rule.
 pub fn run_one(
     client: &Client,
     runtime: &Handle,
     plan: &StudyPlan,
     human: &Human,
-    policy: Policy,
+    arm: Arm,
 ) -> Result<RunResult, Error> {
-    let (experiment, mut world) = plan.prepare(human)?;
+    let policy = arm.policy;
+    let (mut experiment, mut world) = plan.prepare(human)?;
+    experiment.robot.decision = arm.rule;
     let truth = experiment.truth();
     let (approach, variant) = policy::variant(
         policy,
@@ -248,7 +321,8 @@ pub fn run_one(
         plan,
         &experiment,
         human,
-        policy,
+        arm,
+        &plan.config.label(arm),
         &record,
         &samples,
         &hypotheses,
@@ -264,8 +338,9 @@ pub fn run_all(
     plan: &StudyPlan,
     progress: bool,
 ) -> Result<Vec<RunResult>, Error> {
-    let jobs: Vec<(usize, Policy)> = (0..plan.population.len())
-        .flat_map(|h| plan.config.policies.iter().map(move |&p| (h, p)))
+    let arms = plan.config.arms();
+    let jobs: Vec<(usize, Arm)> = (0..plan.population.len())
+        .flat_map(|h| arms.iter().map(move |&a| (h, a)))
         .collect();
     let bar = if progress {
         let bar = ProgressBar::new(jobs.len() as u64);
@@ -283,12 +358,12 @@ pub fn run_all(
         for _ in 0..plan.config.jobs.max(1) {
             scope.spawn(|| loop {
                 let k = next.fetch_add(1, Ordering::SeqCst);
-                let Some(&(h, policy)) = jobs.get(k) else {
+                let Some(&(h, arm)) = jobs.get(k) else {
                     break;
                 };
                 let human = &plan.population[h];
-                let result = run_one(client, runtime, plan, human, policy)
-                    .map_err(|e| format!("human {h} {}: {e}", policy.name()));
+                let result = run_one(client, runtime, plan, human, arm)
+                    .map_err(|e| format!("human {h} {}: {e}", plan.config.label(arm)));
                 bar.inc(1);
                 results
                     .lock()
@@ -306,4 +381,51 @@ pub fn run_all(
     }
     measure::set_regret(plan.config.scenario, &mut out);
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_belief_reading_policy_runs_under_each_rule_and_the_oracle_once() {
+        let config = StudyConfig {
+            scenario: Scenario::Velocity,
+            humans: 1,
+            seed: 1,
+            noise: 0.0,
+            policies: vec![Policy::Active, Policy::Passive, Policy::Oracle],
+            decisions: vec![DecisionRule::Point, DecisionRule::Belief],
+            models: vec![Model::Features],
+            population: population::Kind::Drawn,
+            estimate: Vec::new(),
+            session_sets: Vec::new(),
+            jobs: 1,
+        };
+        let labels: Vec<String> = config.arms().into_iter().map(|a| config.label(a)).collect();
+        assert_eq!(
+            labels,
+            [
+                "active/point",
+                "active/belief",
+                "passive/point",
+                "passive/belief",
+                "oracle"
+            ]
+        );
+        // One rule: the policies' own names, as before.
+        let one = StudyConfig {
+            decisions: vec![DecisionRule::Belief],
+            ..config
+        };
+        let labels: Vec<String> = one.arms().into_iter().map(|a| one.label(a)).collect();
+        assert_eq!(labels, ["active", "passive", "oracle"]);
+        assert_eq!(
+            parse_decisions("belief, point,belief").unwrap(),
+            [DecisionRule::Belief, DecisionRule::Point]
+        );
+        assert!(parse_decisions("pont")
+            .unwrap_err()
+            .contains("known: point, belief"));
+    }
 }

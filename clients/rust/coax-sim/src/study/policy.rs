@@ -6,9 +6,11 @@
 //! 2 14–26 m/s, around its 20 m/s cruise and above the 15 m/s it opens the gap at);
 //! the decision rule of the paper job ([`crate::coax_robot::Schedule`]): decide at
 //! the first convergence after 30 s — the MAP unchanged for 10 s holding ≥ 0.5 of
-//! the mass — and at 50 s (scenario 1) or 70 s (scenario 2) at the latest; scenario
-//! 1 influences iff the MAP desired speed is ≥ 23 m/s, scenario 2 opens a gap of
-//! s0 + T₀.₉·20 m/s + 15 m (T₀.₉ the belief's 90th percentile); the manoeuvre itself
+//! the mass — and at 50 s (scenario 1) or 70 s (scenario 2) at the latest; what the
+//! decision reads from the belief is the run's decision rule (`--decisions`,
+//! [`crate::coax_robot::DecisionRule`]; by default the paper job's: scenario 1
+//! influences iff the MAP desired speed is ≥ 23 m/s, scenario 2 opens a gap of
+//! s0 + T₀.₉·20 m/s + 15 m, T₀.₉ the belief's 90th percentile); the manoeuvre itself
 //! (the server's influence plans) and the IDM following after it.
 //!
 //! | policy | gathering (until the decision) | decides |
@@ -68,6 +70,12 @@ impl Policy {
             Policy::Oracle => "oracle",
             Policy::Always => "always",
         }
+    }
+
+    /// Whether its decision reads the belief (`oracle` decides from the truth,
+    /// `always` always influences): only such a policy runs under each rule.
+    pub fn reads_belief(self) -> bool {
+        !matches!(self, Policy::Oracle | Policy::Always)
     }
 
     /// Whether the policy means something in `scenario` (`always` does not in

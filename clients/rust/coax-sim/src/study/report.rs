@@ -8,7 +8,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::coax_robot::SpeedBand;
+use crate::coax_robot::{DecisionRule, SpeedBand};
 use crate::output::{write_figure, write_json, write_text};
 use crate::plot::{band_chart, BandCurve};
 
@@ -16,7 +16,7 @@ use super::measure::{metrics, time_key, Kind as MetricKind, RunResult};
 use super::policy::{band, Policy, EARLIEST_DECISION_S};
 use super::population::{Human, Kind};
 use super::stats::{self, Interval};
-use super::{Scenario, StudyPlan, TIMES};
+use super::{Scenario, StudyConfig, StudyPlan, TIMES};
 
 type Error = Box<dyn std::error::Error + Send + Sync>;
 
@@ -69,6 +69,11 @@ pub struct Study {
     pub noise_sigma: f64,
     pub models: Vec<String>,
     pub policies: Vec<Policy>,
+    /// The decision rules the policies ran with.
+    pub decisions: Vec<DecisionRule>,
+    /// The report's columns: each policy under each rule
+    /// ([`StudyConfig::label`]: `active/belief`, or the policy alone with one rule).
+    pub arms: Vec<String>,
     /// The estimated parameter.
     pub parameter: String,
     pub drivers: Drivers,
@@ -85,8 +90,10 @@ pub struct Study {
     pub runs: Vec<RunResult>,
     /// Pooled over the seeds: `{policy: {metric: {mean, ci95, n}}}`.
     pub summary: BTreeMap<String, BTreeMap<String, Interval>>,
-    /// Pooled: `{"active-vs-X": {metric: {mean, ci95, n}}}`, paired `active − X` per
-    /// (seed, human).
+    /// Pooled: `{"A-vs-B": {metric: {mean, ci95, n}}}`, paired `A − B` per (seed,
+    /// human): `active` − every other policy under each rule (`active-vs-passive`,
+    /// or `active/belief-vs-passive/belief`), and with several rules each policy's
+    /// `belief` − `point` (`active/belief-vs-active/point`).
     pub paired: BTreeMap<String, BTreeMap<String, Interval>>,
     /// Each seed's own summary and paired differences, keyed by the seed.
     pub per_seed: BTreeMap<String, SeedSummary>,
@@ -109,12 +116,15 @@ pub fn rule(scenario: Scenario) -> String {
     );
     match scenario {
         Scenario::Velocity => format!(
-            "{common}; influence (block at 17 m/s beside the widest inner-lane gap) iff the MAP desired \
-             speed is at least 23 m/s (oracle: the true v0; always: every human)"
+            "{common}; influence (block at 17 m/s beside the widest inner-lane gap) — `point`: iff the \
+             MAP desired speed is at least 23 m/s; `belief`: iff P·gain > (1 − P)·cost, P the belief's \
+             mass on v0 ≥ 23 m/s, gain the inner lane's mean speed minus the human's, cost the robot's \
+             and the human's speed lost to the block (4 and 6 m/s at 50 s: P > 0.6) (oracle: the true \
+             v0; always: every human)"
         ),
         Scenario::Headway => format!(
-            "{common}; open a gap of s0 + T_0.9·20 m/s + 15 m in lane 1, T_0.9 the belief's 90th \
-             percentile (oracle: the true T)"
+            "{common}; hold a gap of s0 + T·20 m/s + 15 m in lane 1 until the human merges into it, T \
+             the belief's MAP (`point`) or 90th percentile (`belief`) (oracle: the true T)"
         ),
     }
 }
@@ -144,42 +154,64 @@ type Summaries = (
     BTreeMap<String, BTreeMap<String, Interval>>,
 );
 
-/// Per policy each metric's interval, and the paired `active − X`.
+/// Per arm each metric's interval, and the paired differences ([`Study::paired`]).
 fn summarise(
-    scenario: Scenario,
-    policies: &[Policy],
+    config: &StudyConfig,
     runs: &[&RunResult],
     units: usize,
     unit: &impl Fn(&RunResult) -> usize,
 ) -> Summaries {
-    let tables: BTreeMap<Policy, BTreeMap<String, (MetricKind, Vec<f64>)>> = policies
-        .iter()
-        .map(|&p| {
-            let rs: Vec<&RunResult> = runs.iter().copied().filter(|r| r.policy == p).collect();
-            (p, table(scenario, units, &rs, unit))
+    let scenario = config.scenario;
+    let tables: BTreeMap<String, BTreeMap<String, (MetricKind, Vec<f64>)>> = config
+        .arms()
+        .into_iter()
+        .map(|a| {
+            let label = config.label(a);
+            let rs: Vec<&RunResult> = runs.iter().copied().filter(|r| r.arm == label).collect();
+            (label, table(scenario, units, &rs, unit))
         })
         .collect();
     let summary = tables
         .iter()
-        .map(|(p, t)| {
+        .map(|(label, t)| {
             let s = t
                 .iter()
                 .map(|(name, (kind, values))| (name.clone(), interval(*kind, values)))
                 .collect();
-            (p.name().to_string(), s)
+            (label.clone(), s)
         })
         .collect();
     let mut paired = BTreeMap::new();
-    if let Some(active) = tables.get(&Policy::Active) {
-        for (p, t) in tables.iter().filter(|(p, _)| **p != Policy::Active) {
-            let d = active
-                .iter()
-                .filter_map(|(name, (_, a))| {
-                    let (_, x) = t.get(name)?;
-                    Some((name.clone(), stats::paired(a, x)))
-                })
-                .collect();
-            paired.insert(format!("active-vs-{}", p.name()), d);
+    let mut pair = |a: &str, b: &str| {
+        let (Some(ta), Some(tb)) = (tables.get(a), tables.get(b)) else {
+            return;
+        };
+        let d = ta
+            .iter()
+            .filter_map(|(name, (_, x))| {
+                let (_, y) = tb.get(name)?;
+                Some((name.clone(), stats::paired(x, y)))
+            })
+            .collect();
+        paired.insert(format!("{a}-vs-{b}"), d);
+    };
+    let arms = config.arms();
+    for &rule in &config.decisions {
+        let active = config.label(super::Arm {
+            policy: Policy::Active,
+            rule,
+        });
+        for other in arms
+            .iter()
+            .filter(|a| a.policy != Policy::Active && (a.rule == rule || !a.policy.reads_belief()))
+        {
+            pair(&active, &config.label(*other));
+        }
+    }
+    if config.decisions.len() > 1 {
+        for &policy in config.policies.iter().filter(|p| p.reads_belief()) {
+            let label = |rule| config.label(super::Arm { policy, rule });
+            pair(&label(DecisionRule::Belief), &label(DecisionRule::Point));
         }
     }
     (summary, paired)
@@ -277,20 +309,19 @@ pub fn drivers(plan: &StudyPlan) -> Drivers {
 
 /// Per policy, the PIT at the decision in ten bins.
 fn pit_histogram(
-    policies: &[Policy],
+    arms: &[String],
     runs: &[RunResult],
     parameter: &str,
 ) -> BTreeMap<String, [usize; 10]> {
-    policies
-        .iter()
+    arms.iter()
         .map(|p| {
             let mut counts = [0; 10];
-            for r in runs.iter().filter(|r| r.policy == *p) {
+            for r in runs.iter().filter(|r| r.arm == *p) {
                 if let Some(&u) = r.at.get("decision").and_then(|a| a.pit.get(parameter)) {
                     counts[((u * 10.0).floor().max(0.0) as usize).min(9)] += 1;
                 }
             }
-            (p.name().to_string(), counts)
+            (p.clone(), counts)
         })
         .collect()
 }
@@ -304,25 +335,19 @@ pub fn study(plans: &[StudyPlan], runs: Vec<RunResult>) -> Study {
     let position = |seed: u64| seeds.iter().position(|&s| s == seed).unwrap_or(0);
     let unit = |r: &RunResult| position(r.seed) * c.humans + r.human;
     let all: Vec<&RunResult> = runs.iter().collect();
-    let (summary, paired) = summarise(c.scenario, &c.policies, &all, seeds.len() * c.humans, &unit);
+    let (summary, paired) = summarise(c, &all, seeds.len() * c.humans, &unit);
     let per_seed = seeds
         .iter()
         .map(|&seed| {
             let mine: Vec<&RunResult> = runs.iter().filter(|r| r.seed == seed).collect();
-            let (summary, paired) = summarise(
-                c.scenario,
-                &c.policies,
-                &mine,
-                c.humans,
-                &|r: &RunResult| r.human,
-            );
+            let (summary, paired) = summarise(c, &mine, c.humans, &|r: &RunResult| r.human);
             (seed.to_string(), SeedSummary { summary, paired })
         })
         .collect();
-    let by_policy: BTreeMap<Policy, Vec<&RunResult>> = c
-        .policies
+    let arms: Vec<String> = c.arms().into_iter().map(|a| c.label(a)).collect();
+    let by_policy: BTreeMap<&String, Vec<&RunResult>> = arms
         .iter()
-        .map(|&p| (p, runs.iter().filter(|r| r.policy == p).collect()))
+        .map(|a| (a, runs.iter().filter(|r| r.arm == *a).collect()))
         .collect();
     let edges = bin_edges(c.scenario);
     let bins = edges
@@ -349,7 +374,7 @@ pub fn study(plans: &[StudyPlan], runs: Vec<RunResult>) -> Study {
                         .map(|r| r.regret.unwrap_or(f64::NAN))
                         .collect();
                     (
-                        p.name().to_string(),
+                        p.to_string(),
                         BinCell {
                             accuracy: stats::proportion(&correct),
                             regret: stats::mean_ci(&regret),
@@ -367,6 +392,8 @@ pub fn study(plans: &[StudyPlan], runs: Vec<RunResult>) -> Study {
         noise_sigma: c.noise,
         models: c.models.iter().map(|m| m.name().to_string()).collect(),
         policies: c.policies.clone(),
+        decisions: c.decisions.clone(),
+        arms: arms.clone(),
         parameter: c.scenario.parameter().to_string(),
         drivers: drivers(plan),
         level: plan.level,
@@ -374,7 +401,7 @@ pub fn study(plans: &[StudyPlan], runs: Vec<RunResult>) -> Study {
         band: band(c.scenario),
         rule: rule(c.scenario),
         population: plans.iter().flat_map(|p| p.population.clone()).collect(),
-        pit_histogram: pit_histogram(&c.policies, &runs, c.scenario.parameter()),
+        pit_histogram: pit_histogram(&arms, &runs, c.scenario.parameter()),
         runs,
         summary,
         paired,
@@ -426,11 +453,20 @@ pub fn shown(scenario: Scenario) -> Vec<(&'static str, &'static str)> {
         Scenario::Velocity => {
             m.push(("human_speed_gain", "human speed gain (m/s)"));
             m.push(("human_final_speed", "human speed, last 20 s (m/s)"));
+            m.push(("robot_cost", "robot speed loss after decision (m/s)"));
+            m.push(("regret_robot_cost", "robot speed loss vs oracle (m/s)"));
         }
         Scenario::Headway => {
             m.push(("gap_target_m", "target gap (m)"));
             m.push(("gap_required_m", "gap the human needs (m)"));
             m.push(("gap_opened_m", "gap opened (m)"));
+            m.push((
+                "robot_effort_manoeuvre",
+                "robot Σ|a|·dt decision → merge (m/s)",
+            ));
+            m.push(("time_to_merge_s", "decision → merge (s)"));
+            m.push(("merge_min_gap_m", "min gap, merge + 5 s (m)"));
+            m.push(("merge_min_ttc_s", "min time-to-collision, merge + 5 s (s)"));
         }
     }
     m.extend([
@@ -486,7 +522,7 @@ pub fn markdown(s: &Study, command: &str) -> String {
         s.rule
     );
     md.push_str("Means with 95 % CIs (t for means, Wilson for proportions), pooled over the seeds (paired per seed and human); \"(n k)\" where fewer than all N have the value.\n\n");
-    let policies: Vec<&str> = s.policies.iter().map(|p| p.name()).collect();
+    let policies: Vec<&str> = s.arms.iter().map(String::as_str).collect();
     // A row's cells: `metric` per policy, pooled.
     let per_policy = |metric: &str| -> String {
         let cells: Vec<String> = policies
@@ -520,10 +556,7 @@ pub fn markdown(s: &Study, command: &str) -> String {
         }
         let _ = write!(md, "\n## {title}\n\n");
         let names: Vec<&String> = s.paired.keys().collect();
-        let cols: Vec<String> = names
-            .iter()
-            .map(|k| k.replace("active-vs-", "active − "))
-            .collect();
+        let cols: Vec<String> = names.iter().map(|k| k.replace("-vs-", " − ")).collect();
         header(md, first, &cols);
         for (metric, label) in rows {
             let cells: Vec<String> = names
@@ -543,7 +576,7 @@ pub fn markdown(s: &Study, command: &str) -> String {
         .collect();
     paired(
         &mut md,
-        "Paired differences active − X (same humans, same noise)",
+        "Paired differences A − B (same humans, same noise)",
         "metric",
         &rows,
     );
@@ -656,9 +689,9 @@ pub fn markdown(s: &Study, command: &str) -> String {
         let pairs: Vec<&String> = s
             .paired
             .keys()
-            .filter(|k| *k == "active-vs-passive")
+            .filter(|k| k.starts_with("active") && k.contains("-vs-passive"))
             .collect();
-        cols.extend(pairs.iter().map(|k| k.replace("active-vs-", "active − ")));
+        cols.extend(pairs.iter().map(|k| k.replace("-vs-", " − ")));
         header(&mut md, "metric, seed", &cols);
         for (key, label) in [
             ("decision_correct", "decision right"),
@@ -756,17 +789,17 @@ pub fn markdown(s: &Study, command: &str) -> String {
 }
 
 fn curves_over_time(s: &Study, prefix: &str) -> Vec<BandCurve> {
-    s.policies
+    s.arms
         .iter()
         .map(|p| BandCurve {
-            label: p.name().to_string(),
+            label: p.clone(),
             points: s
                 .times
                 .iter()
                 .filter_map(|&t| {
                     let i = s
                         .summary
-                        .get(p.name())?
+                        .get(p)?
                         .get(&format!("{prefix}_at_{}", time_key(t)))?;
                     Some((t, i.mean?, i.ci95))
                 })
@@ -776,15 +809,15 @@ fn curves_over_time(s: &Study, prefix: &str) -> Vec<BandCurve> {
 }
 
 fn curves_by_bin(s: &Study, pick: impl Fn(&BinCell) -> Interval) -> Vec<BandCurve> {
-    s.policies
+    s.arms
         .iter()
         .map(|p| BandCurve {
-            label: p.name().to_string(),
+            label: p.clone(),
             points: s
                 .bins
                 .iter()
                 .filter_map(|b| {
-                    let i = pick(b.policies.get(p.name())?);
+                    let i = pick(b.policies.get(p)?);
                     Some((0.5 * (b.lo + b.hi), i.mean?, i.ci95))
                 })
                 .collect(),
