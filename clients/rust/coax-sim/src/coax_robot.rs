@@ -34,8 +34,9 @@ pub const SNAPSHOT_EVERY_S: f64 = 10.0;
 /// off its target weighs as much as a speed 1 m/s off the leader's (weight 1).
 pub const GAP_WEIGHT: f64 = 0.1;
 
-/// The gap counts as at its target within this much of it, m.
-pub const GAP_TOLERANCE_M: f64 = 1.0;
+/// The gap counts as at its target within this much below it, m: the plans hold it
+/// ≈ 1.3 m short (the speed term pulls toward the leader's speed).
+pub const GAP_TOLERANCE_M: f64 = 2.5;
 
 /// The belief heatmap's columns are this far apart, s (`belief_trace`).
 pub const TRACE_EVERY_S: f64 = 1.0;
@@ -182,6 +183,8 @@ pub enum Manoeuvre {
     /// human does not take it: `widen_m` more after `wait_s` in which the gap was at
     /// its target and the human neither merged nor gained 1 m on the robot (the
     /// gap is then not drifting toward it, and the robot must drop back to it).
+    /// A gap made far ahead of the human (after `excite`'s fast gathering) is still
+    /// short of it when its lane ends: the study measures 0 of 10 such merges.
     OpenGap {
         target_lane: i32,
         /// The belief's quantile used as the human's desired headway (e.g. 0.9).
@@ -869,6 +872,18 @@ impl CoaxRobot {
         }
     }
 
+    /// Whether a vehicle of `lane` is ahead of the robot.
+    fn has_leader_in(world: &World, lane: i32) -> bool {
+        let Some(robot) = world.robot() else {
+            return false;
+        };
+        let vehicles = world.vehicles();
+        crate::road::leader_among(world.road(), vehicles, lane, robot.x, |j| {
+            vehicles[j].lane == lane && vehicles[j].id != ROBOT_ID
+        })
+        .is_some_and(|l| matches!(l.ahead, crate::road::Ahead::Vehicle(_)))
+    }
+
     fn human_changed_lane(world: &World, lane: i32) -> bool {
         world.human().is_some_and(|h| h.lane == lane)
     }
@@ -914,7 +929,11 @@ impl RobotController for CoaxRobot {
                     widen_m,
                     ..
                 } => {
+                    // Only behind a leader of the target lane: a robot ahead of the
+                    // whole stream would hold no gap (it drops back in its lane
+                    // until the stream's front has passed it).
                     if world.robot().is_some_and(|r| r.lane != target_lane)
+                        && Self::has_leader_in(world, target_lane)
                         && self.may_change_into(world, target_lane)
                     {
                         change_lane = Some(target_lane);

@@ -397,7 +397,7 @@ fn study(server: Server, config: StudyConfig, seeds: &[u64], out: &Path) -> Resu
         .collect::<Result<Vec<_>, _>>()?;
     let c = connect(server)?;
     let client = &c.client;
-    let runs = plans.len() * config.humans * config.policies.len();
+    let runs = plans.len() * config.humans * config.arms().len();
     eprintln!(
         "coax-sim: Coax at {}; {runs} runs, {} at a time; writing {}",
         c.url,
