@@ -260,8 +260,30 @@ impl Session {
         observations: u64,
         last: Option<LastApplied>,
     ) -> Self {
-        debug_assert_eq!(belief.len(), config.space.len());
         let hypotheses = config.hypotheses().into();
+        Self::restore_shared(config, hypotheses, belief, observations, last)
+    }
+
+    /// A new session of `config` whose hypothesis table is `hypotheses`, shared with
+    /// other sessions of the same configuration: |Φ| [`HumanParams`] (2.4 KiB at
+    /// |Φ| 30) not built again per session. `hypotheses` must be
+    /// `config.hypotheses()`.
+    pub fn new_shared(config: Arc<SessionConfig>, hypotheses: Arc<[HumanParams]>) -> Self {
+        let belief = config.prior.clone();
+        Self::restore_shared(config, hypotheses, belief, 0, None)
+    }
+
+    /// [`Session::restore`] with the hypothesis table `hypotheses`, which must be
+    /// `config.hypotheses()`.
+    pub fn restore_shared(
+        config: Arc<SessionConfig>,
+        hypotheses: Arc<[HumanParams]>,
+        belief: Belief,
+        observations: u64,
+        last: Option<LastApplied>,
+    ) -> Self {
+        debug_assert_eq!(belief.len(), config.space.len());
+        debug_assert_eq!(hypotheses.len(), config.space.len());
         Self {
             config,
             hypotheses,
@@ -305,6 +327,11 @@ impl Session {
 
     /// The human parameters of every hypothesis, in Φ's order.
     pub fn hypotheses(&self) -> &[HumanParams] {
+        &self.hypotheses
+    }
+
+    /// [`Session::hypotheses`], as the shared table.
+    pub fn shared_hypotheses(&self) -> &Arc<[HumanParams]> {
         &self.hypotheses
     }
 

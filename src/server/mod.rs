@@ -48,6 +48,7 @@ mod routes;
 mod serve;
 mod settings;
 mod setup_error;
+mod shared_configs;
 mod store;
 mod tenant;
 mod tenant_sessions;
@@ -157,6 +158,8 @@ pub struct AppFields {
     pub stopping: Arc<tokio::sync::watch::Sender<bool>>,
     /// The event streams: watched sessions' recent events and the open streams.
     pub events: Arc<events::Hub>,
+    /// One copy of each configuration the live sessions were created with.
+    pub(crate) configs: Arc<shared_configs::SharedConfigs>,
 }
 
 impl AppState {
@@ -228,6 +231,7 @@ impl AppState {
             cors: cors::layer(&settings.cors_origins),
             stopping: Arc::new(tokio::sync::watch::Sender::new(false)),
             events,
+            configs: Arc::default(),
         })))
     }
 

@@ -43,12 +43,8 @@ pub(crate) async fn create_session(
     deadline: Deadline,
     ApiJson(config): ApiJson<SessionConfig>,
 ) -> Result<Response, ApiError> {
-    let model = config.validate(&state.limits)?;
-    let record = Record::new(
-        std::sync::Arc::new(config),
-        Session::new(model),
-        tenant.clone(),
-    );
+    let shared = state.configs.get(config, &state.limits)?;
+    let record = Record::new(shared.wire.clone(), shared.session(), tenant.clone());
     let view_of = record.clone();
     let sessions = state.sessions_of(&tenant);
     let admission = sessions.admit(view_of.session.hypotheses().len())?;
