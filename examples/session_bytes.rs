@@ -127,6 +127,16 @@ fn main() {
 
     println!("one session, step by step:");
     let observations: Vec<Observation> = (1..=3).map(observation).collect();
+    // One session observed first, so that the per-thread likelihood scratch is not
+    // counted as the session's.
+    let warm = Session::new(
+        serde_json::from_str::<wire::SessionConfig>(CONFIG)
+            .expect("config")
+            .validate(&Limits::default())
+            .expect("valid"),
+    );
+    warm.clone().observe(&observations).expect("observed");
+    drop(warm);
     let mark = live();
     let config: wire::SessionConfig = serde_json::from_str(CONFIG).expect("config");
     let wire = Arc::new(config);
