@@ -107,3 +107,44 @@ async fn unknown_routes_and_methods_answer_problem_documents() {
         .await
         .problem(StatusCode::METHOD_NOT_ALLOWED);
 }
+
+/// A fleet creates thousands of sessions with one body: they hold one copy of the
+/// configuration and its hypotheses between them, not one each (issue 28: 3.6 KiB
+/// of a 4.4 KiB session at |Φ| 30), and a different body gets its own.
+#[tokio::test]
+async fn sessions_created_with_one_configuration_share_it() {
+    use coax::server::SessionStore;
+    let app = TestApp::new();
+    let fleet =
+        json!({"parameters": [{"name": "desired_velocity", "min": 0, "max": 36, "count": 30}]});
+    let other =
+        json!({"parameters": [{"name": "desired_velocity", "min": 0, "max": 36, "count": 29}]});
+    let mut records = Vec::new();
+    for body in [&fleet, &fleet, &other] {
+        let id = app.create_session(body).await;
+        let record = app.store.get(id.parse().expect("a uuid")).await;
+        records.push(record.expect("stored"));
+    }
+    let (a, b, c) = (&records[0], &records[1], &records[2]);
+    assert!(std::sync::Arc::ptr_eq(&a.config, &b.config));
+    assert!(std::sync::Arc::ptr_eq(
+        a.session.config(),
+        b.session.config()
+    ));
+    assert_eq!(
+        a.session.hypotheses().as_ptr(),
+        b.session.hypotheses().as_ptr()
+    );
+    assert!(!std::sync::Arc::ptr_eq(
+        a.session.config(),
+        c.session.config()
+    ));
+    assert_eq!(c.session.hypotheses().len(), 29);
+    // Sharing changes nothing a client sees.
+    let (view_a, view_b) = (
+        app.session(&app.create_session(&fleet).await).await,
+        app.session(&app.create_session(&fleet).await).await,
+    );
+    assert_eq!(view_a["config"], view_b["config"]);
+    assert_eq!(view_a["belief"], view_b["belief"]);
+}
