@@ -329,33 +329,12 @@ fn dp_reaches_99_percent_of_the_exhaustive_optimum_for_influence() {
     let mut ratios = Vec::new();
     for seed in 100..120 {
         let inst = random_instance(seed);
-        let objective = vec![
-            FeatureTerm {
-                feature: Feature::HumanSpeed,
-                target: 24.0,
-                weight: 1.0,
-            },
-            FeatureTerm {
-                feature: Feature::RobotAccel,
-                target: 0.0,
-                weight: 0.1,
-            },
-        ];
-        let spec = |solver| PlanSpec {
-            mode: PlanMode::Influence {
-                objective: objective.clone(),
-                estimate: if seed % 2 == 0 {
-                    coax::planner::EstimateKind::Map
-                } else {
-                    coax::planner::EstimateKind::Mean
-                },
-            },
-            horizon: inst.horizon,
-            hold: inst.hold,
-            solver,
-            safety_weight: 0.01,
-            robot_speed: None,
+        let estimate = if seed % 2 == 0 {
+            EstimateKind::Map
+        } else {
+            EstimateKind::Mean
         };
+        let spec = |solver| influence_spec(estimate, solver, &inst, 0.01);
         let (dp, ex) = (spec(Solver::Dp), spec(Solver::Exhaustive));
         let a = p.plan(&inst.input(&dp)).unwrap();
         let b = p.plan(&inst.input(&ex)).unwrap();
