@@ -138,10 +138,13 @@ struct Pieces {
 impl Pieces {
     /// The model's session configuration of `config`, if every piece passed.
     fn assemble(self, config: &SessionConfig) -> Option<model::SessionConfig> {
+        let space = self.space?;
+        let human = human_model(&config.human, self.actions?, self.families?);
         Some(model::SessionConfig {
+            hypothesis_table: model::SessionConfig::hypothesis_table(&space, &human),
             dt: config.dt,
-            space: self.space?,
-            human: human_model(&config.human, self.actions?, self.families?),
+            space,
+            human,
             robot_actions: self.robot_actions?,
             robot_speed: self.robot_speed?,
             background: self.background,
