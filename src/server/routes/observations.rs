@@ -18,7 +18,7 @@ use crate::model;
 use crate::server::deadline::{commit_by, Deadline};
 use crate::server::error::ApiError;
 use crate::server::events::publish;
-use crate::server::extract::{decode, JsonBytes};
+use crate::server::extract::{decode, decode_naming_field, JsonBytes};
 use crate::server::owned_sessions::check_owner;
 use crate::server::{AppState, Tenant};
 use crate::wire::{self, Estimate, FieldError, ObservationRequest, ObservationResponse, Problem};
@@ -168,7 +168,8 @@ fn parse_observations(
                 let ids = ids_digest(&batch.observations);
                 return Ok((observations, true, ids, batch.observations));
             }
-            decode(body)?
+            // It failed as one observation already: only the error is left to name.
+            decode_naming_field(body)?
         }
     };
     let ids = ids_digest(std::slice::from_ref(&single));
