@@ -70,7 +70,7 @@ fn bench_case(group: &mut BenchmarkGroup<'_, WallTime>, id: &str, cfg: &Arc<Sess
     // The answer, computed once outside the timed loops.
     let mut expected = cfg.prior.clone();
     let mut log_lik = Vec::with_capacity(n);
-    common::likelihoods_and_update(cfg, hypotheses, &o, &mut log_lik, &mut expected);
+    common::likelihoods_and_update(cfg, &hypotheses, &o, &mut log_lik, &mut expected);
     let mut fresh = Session::new(Arc::clone(cfg));
     let expected_jsd = fresh.observe(std::slice::from_ref(&o)).unwrap().jsd_step;
     assert_eq!(fresh.belief(), &expected);
@@ -79,7 +79,7 @@ fn bench_case(group: &mut BenchmarkGroup<'_, WallTime>, id: &str, cfg: &Arc<Sess
         b.iter_batched_ref(
             || cfg.prior.clone(),
             |belief: &mut Belief| {
-                common::likelihoods_and_update(cfg, hypotheses, &o, &mut log_lik, belief);
+                common::likelihoods_and_update(cfg, &hypotheses, &o, &mut log_lik, belief);
                 assert_eq!(belief.probs(), expected.probs());
             },
             BatchSize::SmallInput,

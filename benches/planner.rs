@@ -100,7 +100,7 @@ fn bench_case(
     let hypotheses = config.hypotheses();
     let input = PlanInput {
         config,
-        hypotheses,
+        hypotheses: &hypotheses,
         belief,
         evidence_weight: 1.0,
         state,
@@ -120,7 +120,7 @@ fn bench_case(
     );
     let probs = belief.probs();
     let mut by_beta: Vec<(f64, f64)> = Vec::new();
-    for (p, h) in probs.iter().zip(hypotheses) {
+    for (p, h) in probs.iter().zip(&hypotheses) {
         match by_beta.iter_mut().find(|(b, _)| *b == h.rationality) {
             Some((_, mass)) => *mass += p,
             None => by_beta.push((h.rationality, *p)),
@@ -256,7 +256,7 @@ fn band(c: &mut Criterion) {
     let hypotheses = config.hypotheses();
     let input = |spec| PlanInput {
         config: &config,
-        hypotheses,
+        hypotheses: &hypotheses,
         belief: &belief,
         evidence_weight: 1.0,
         state: &state,

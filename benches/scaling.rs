@@ -135,7 +135,7 @@ fn bench_plan(
     };
     let input = PlanInput {
         config: &config,
-        hypotheses,
+        hypotheses: &hypotheses,
         belief: &belief,
         evidence_weight: 1.0,
         state: &state,
@@ -286,7 +286,7 @@ fn belief_scaling(c: &mut Criterion) {
             let exps = n * cfg.human.actions.len();
             let mut log_lik = Vec::with_capacity(n);
             let mut expected = cfg.prior.clone();
-            common::likelihoods_and_update(&cfg, hypotheses, &o, &mut log_lik, &mut expected);
+            common::likelihoods_and_update(&cfg, &hypotheses, &o, &mut log_lik, &mut expected);
             record(format!(
                 r#"{{"group":"belief_scaling","model":"{name}","phi":{n},"exps":{exps}}}"#
             ));
@@ -295,7 +295,7 @@ fn belief_scaling(c: &mut Criterion) {
                 b.iter_batched_ref(
                     || cfg.prior.clone(),
                     |belief: &mut Belief| {
-                        common::likelihoods_and_update(&cfg, hypotheses, &o, &mut log_lik, belief);
+                        common::likelihoods_and_update(&cfg, &hypotheses, &o, &mut log_lik, belief);
                         assert_eq!(belief.probs(), expected.probs());
                     },
                     BatchSize::SmallInput,

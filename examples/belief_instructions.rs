@@ -74,7 +74,7 @@ fn main() {
     }
     for _ in 0..n {
         let mut belief = cfg.prior.clone();
-        common::likelihoods_and_update(&cfg, hypotheses, &o, &mut log_lik, &mut belief);
+        common::likelihoods_and_update(&cfg, &hypotheses, &o, &mut log_lik, &mut belief);
         check += belief.probs()[0];
     }
     println!(

@@ -109,7 +109,7 @@ fn main() {
         };
         let input = PlanInput {
             config: &config,
-            hypotheses,
+            hypotheses: &hypotheses,
             belief: &belief,
             evidence_weight: 1.0,
             state: &state,

@@ -33,7 +33,7 @@ fn main() {
     let hypotheses = config.hypotheses();
     let input = PlanInput {
         config: &config,
-        hypotheses,
+        hypotheses: &hypotheses,
         belief: &belief,
         evidence_weight: 1.0,
         state: &state,

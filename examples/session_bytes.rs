@@ -142,9 +142,9 @@ fn main() {
     let wire = Arc::new(config);
     let mark = step("wire config (parsed, Arc)", mark);
     let model = wire.validate(&Limits::default()).expect("valid");
-    let mark = step("model config + hypotheses (validated)", mark);
+    let mark = step("model config (validated, Arc)", mark);
     let mut session = Session::new(Arc::clone(&model));
-    let mark = step("Session::new (belief)", mark);
+    let mark = step("Session::new (hypotheses, belief)", mark);
     for o in &observations {
         session.observe(std::slice::from_ref(o)).expect("observed");
     }

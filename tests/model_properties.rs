@@ -192,7 +192,6 @@ fn session_config() -> impl Strategy<Value = Arc<SessionConfig>> {
             let mut w: Vec<f64> = prior.iter().cycle().take(space.len()).copied().collect();
             w[0] += 1e-3;
             Arc::new(SessionConfig {
-                hypothesis_table: SessionConfig::hypothesis_table(&space, &human),
                 dt,
                 space,
                 human,
@@ -281,7 +280,7 @@ proptest! {
         );
         let same = Arc::new(same);
         let mut log_lik = Vec::new();
-        same.log_likelihoods(same.hypotheses(), &state, robot_action, human_action, &mut log_lik);
+        same.log_likelihoods(&same.hypotheses(), &state, robot_action, human_action, &mut log_lik);
         prop_assert!(log_lik.iter().all(|l| l.to_bits() == log_lik[0].to_bits()));
         let mut session = Session::new(Arc::clone(&same));
         let o = Observation { step: 1, state, robot_action, human_action };
@@ -370,8 +369,8 @@ proptest! {
         let mut scratch = LikelihoodScratch::default();
         for (state, robot_action, human_action) in observations {
             let (mut reused, mut fresh) = (Vec::new(), Vec::new());
-            config.log_likelihoods_with(hypotheses, &state, robot_action, human_action, &mut scratch, &mut reused);
-            config.log_likelihoods(hypotheses, &state, robot_action, human_action, &mut fresh);
+            config.log_likelihoods_with(&hypotheses, &state, robot_action, human_action, &mut scratch, &mut reused);
+            config.log_likelihoods(&hypotheses, &state, robot_action, human_action, &mut fresh);
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             prop_assert_eq!(bits(&reused), bits(&fresh));
         }

@@ -96,7 +96,7 @@ fn every_plan_of_the_probe_vectors_has_the_independent_info_gain() {
         let spec = probe_spec(inst.horizon, inst.hold, Solver::Dp, 0.0);
         let input = PlanInput {
             config: &config,
-            hypotheses: hyps,
+            hypotheses: &hyps,
             belief: &config.prior,
             evidence_weight: 1.0,
             state: &state,
@@ -129,7 +129,7 @@ fn both_solvers_return_the_best_plan_of_the_probe_vectors() {
             let spec = probe_spec(inst.horizon, inst.hold, solver, 0.0);
             let input = PlanInput {
                 config: &config,
-                hypotheses: hyps,
+                hypotheses: &hyps,
                 belief: &config.prior,
                 evidence_weight: 1.0,
                 state: &state,
@@ -259,7 +259,7 @@ fn random_instance(seed: u64) -> Instance {
         ),
     ])
     .unwrap();
-    let hypotheses = config.hypotheses().to_vec();
+    let hypotheses = config.hypotheses();
     let horizon = if robot_count == 3 { 4 } else { 3 };
     Instance {
         config,
@@ -612,7 +612,7 @@ fn the_joint_30_by_30_grid_with_a_uniform_belief_fits_the_default_work_budget() 
     let spec = probe_spec(5, 10, Solver::Dp, 1.0);
     let input = PlanInput {
         config: &config,
-        hypotheses,
+        hypotheses: &hypotheses,
         belief: &belief,
         evidence_weight: 1.0,
         state: &state,
@@ -651,7 +651,7 @@ fn in_scenario_one_the_probe_plan_accelerates_away_and_gains_clearly_more_than_b
     let spec = probe_spec(5, 10, Solver::Dp, 1.0);
     let input = PlanInput {
         config: &config,
-        hypotheses,
+        hypotheses: &hypotheses,
         belief: &belief,
         evidence_weight: 1.0,
         state: &state,
@@ -974,7 +974,7 @@ fn every_plan_of_the_influence_vectors_has_the_independent_belief_and_robust_obj
             *e = estimate;
             let input = PlanInput {
                 config: &config,
-                hypotheses: hyps,
+                hypotheses: &hyps,
                 belief: &config.prior,
                 evidence_weight: 1.0,
                 state: &state,

@@ -96,7 +96,7 @@ fn the_band_allows_exactly_the_plans_of_the_independent_vectors() {
         let spec = probe(inst.horizon, inst.hold, Solver::Exhaustive, None);
         let input = PlanInput {
             config: &config,
-            hypotheses: hyps,
+            hypotheses: &hyps,
             belief: &config.prior,
             evidence_weight: 1.0,
             state: &state,
@@ -124,7 +124,7 @@ fn both_solvers_return_the_best_feasible_probe_of_the_vectors() {
             let spec = probe(inst.horizon, inst.hold, solver, None);
             let input = PlanInput {
                 config: &config,
-                hypotheses: hyps,
+                hypotheses: &hyps,
                 belief: &config.prior,
                 evidence_weight: 1.0,
                 state: &state,
@@ -159,7 +159,7 @@ fn a_plan_requests_band_overrides_the_sessions() {
     );
     let input = PlanInput {
         config: &config,
-        hypotheses: hyps,
+        hypotheses: &hyps,
         belief: &config.prior,
         evidence_weight: 1.0,
         state: &state,
@@ -225,7 +225,7 @@ fn no_solver_and_no_mode_takes_the_robot_out_of_its_band() {
             ] {
                 let input = PlanInput {
                     config: &config,
-                    hypotheses: hyps,
+                    hypotheses: &hyps,
                     belief: &config.prior,
                     evidence_weight: 1.0,
                     state: &state,
@@ -254,7 +254,7 @@ fn a_robot_outside_its_band_gets_a_plan_that_brings_it_back() {
             let spec = probe(3, 10, solver, None);
             let input = PlanInput {
                 config: &config,
-                hypotheses: hyps,
+                hypotheses: &hyps,
                 belief: &config.prior,
                 evidence_weight: 1.0,
                 state: &state,
@@ -290,7 +290,7 @@ fn when_the_band_allows_no_plan_the_answer_says_so() {
         let spec = probe(2, 5, solver, None);
         let input = PlanInput {
             config: &config,
-            hypotheses: hyps,
+            hypotheses: &hyps,
             belief: &config.prior,
             evidence_weight: 1.0,
             state: &state,

@@ -42,10 +42,6 @@ pub struct SessionConfig {
     pub level: f64,
     /// The model-fit test's window and alarm threshold (`docs/model.md` §4.5).
     pub fit: FitSettings,
-    /// Φ's human parameters, [`SessionConfig::hypothesis_table`] of `space` and
-    /// `human`: built once when the config is validated, so that the sessions of one
-    /// config share one table.
-    pub hypothesis_table: Arc<[HumanParams]>,
 }
 
 impl SessionConfig {
@@ -57,14 +53,8 @@ impl SessionConfig {
     pub const DEFAULT_MIXING: f64 = 0.0;
 
     /// The human parameters of every hypothesis, in Φ's order.
-    pub fn hypotheses(&self) -> &[HumanParams] {
-        &self.hypothesis_table
-    }
-
-    /// The hypothesis table of `space` under `human`, in Φ's order: what a validated
-    /// config holds ([`SessionConfig::hypotheses`]).
-    pub fn hypothesis_table(space: &HypothesisSpace, human: &HumanModel) -> Arc<[HumanParams]> {
-        space.all_params(&human.params).into()
+    pub fn hypotheses(&self) -> Vec<HumanParams> {
+        self.space.all_params(&self.human.params)
     }
 
     /// `log p(u_H | s, u_R, φ)` for every φ into `out` (`docs/model.md` §3.3).
@@ -249,6 +239,7 @@ pub enum SessionError {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Session {
     config: Arc<SessionConfig>,
+    hypotheses: Arc<[HumanParams]>,
     belief: Belief,
     observations: u64,
     last: Option<LastApplied>,
@@ -269,9 +260,33 @@ impl Session {
         observations: u64,
         last: Option<LastApplied>,
     ) -> Self {
+        let hypotheses = config.hypotheses().into();
+        Self::restore_shared(config, hypotheses, belief, observations, last)
+    }
+
+    /// A new session of `config` whose hypothesis table is `hypotheses`, shared with
+    /// other sessions of the same configuration: |Φ| [`HumanParams`] (2.4 KiB at
+    /// |Φ| 30) not built again per session. `hypotheses` must be
+    /// `config.hypotheses()`.
+    pub fn new_shared(config: Arc<SessionConfig>, hypotheses: Arc<[HumanParams]>) -> Self {
+        let belief = config.prior.clone();
+        Self::restore_shared(config, hypotheses, belief, 0, None)
+    }
+
+    /// [`Session::restore`] with the hypothesis table `hypotheses`, which must be
+    /// `config.hypotheses()`.
+    pub fn restore_shared(
+        config: Arc<SessionConfig>,
+        hypotheses: Arc<[HumanParams]>,
+        belief: Belief,
+        observations: u64,
+        last: Option<LastApplied>,
+    ) -> Self {
         debug_assert_eq!(belief.len(), config.space.len());
+        debug_assert_eq!(hypotheses.len(), config.space.len());
         Self {
             config,
+            hypotheses,
             belief,
             observations,
             last,
@@ -312,7 +327,12 @@ impl Session {
 
     /// The human parameters of every hypothesis, in Φ's order.
     pub fn hypotheses(&self) -> &[HumanParams] {
-        self.config.hypotheses()
+        &self.hypotheses
+    }
+
+    /// [`Session::hypotheses`], as the shared table.
+    pub fn shared_hypotheses(&self) -> &Arc<[HumanParams]> {
+        &self.hypotheses
     }
 
     /// The current belief over Φ.
@@ -404,7 +424,7 @@ impl Session {
             let pit = probability_integral_transform(
                 human,
                 &ctx,
-                self.config.hypotheses(),
+                &self.hypotheses,
                 belief.probs(),
                 o.human_action,
             );
@@ -413,12 +433,8 @@ impl Session {
                 out_of_grid.push(index);
             }
             let weight = evidence.weight(self.config.evidence);
-            self.config.log_likelihoods_in(
-                &ctx,
-                self.config.hypotheses(),
-                o.human_action,
-                &mut log_lik,
-            );
+            self.config
+                .log_likelihoods_in(&ctx, &self.hypotheses, o.human_action, &mut log_lik);
             if index + 1 == batch.len() && index > 0 {
                 before_last = Some(belief.clone());
             }

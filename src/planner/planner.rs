@@ -239,7 +239,7 @@ mod tests {
         }
         .validate(&Limits::default())
         .expect("a valid session");
-        let hypotheses = config.hypotheses().to_vec();
+        let hypotheses = config.hypotheses();
         let state = State::new(vec![
             car(Role::Robot, 130.0, 20.0),
             car(Role::Human, 100.0, 20.0),

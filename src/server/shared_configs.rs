@@ -1,6 +1,6 @@
 //! One copy of a configuration per distinct configuration, not per session: a fleet
 //! creates thousands of sessions with the same body, and each copy (the wire form,
-//! the validated model form with its |Φ| hypotheses) is 3.6 KiB at |Φ| 30, four
+//! the validated model form and its |Φ| hypotheses) is 3.6 KiB at |Φ| 30, four
 //! fifths of a session (measured with `examples/session_bytes.rs`).
 //!
 //! The table keeps weak references: a configuration lives as long as a session (or a
@@ -12,7 +12,7 @@ use std::collections::HashMap;
 use std::sync::{Arc, Weak};
 
 use crate::limits::Limits;
-use crate::model::{self, Session};
+use crate::model::{self, HumanParams, Session};
 use crate::wire::{self, ValidationErrors};
 
 /// A validated configuration, as sessions share it.
@@ -20,18 +20,20 @@ use crate::wire::{self, ValidationErrors};
 pub(crate) struct SharedConfig {
     pub(crate) wire: Arc<wire::SessionConfig>,
     pub(crate) model: Arc<model::SessionConfig>,
+    pub(crate) hypotheses: Arc<[HumanParams]>,
 }
 
 impl SharedConfig {
     /// A new session of this configuration.
     pub(crate) fn session(&self) -> Session {
-        Session::new(Arc::clone(&self.model))
+        Session::new_shared(Arc::clone(&self.model), Arc::clone(&self.hypotheses))
     }
 }
 
 struct Entry {
     wire: Weak<wire::SessionConfig>,
     model: Weak<model::SessionConfig>,
+    hypotheses: Weak<[HumanParams]>,
 }
 
 impl Entry {
@@ -39,6 +41,7 @@ impl Entry {
         Some(SharedConfig {
             wire: self.wire.upgrade()?,
             model: self.model.upgrade()?,
+            hypotheses: self.hypotheses.upgrade()?,
         })
     }
 }
@@ -88,6 +91,7 @@ impl SharedConfigs {
         }
         let model = config.validate(limits)?;
         let shared = SharedConfig {
+            hypotheses: model.hypotheses().into(),
             wire: Arc::new(config),
             model,
         };
@@ -102,6 +106,7 @@ impl SharedConfigs {
                 Entry {
                     wire: Arc::downgrade(&shared.wire),
                     model: Arc::downgrade(&shared.model),
+                    hypotheses: Arc::downgrade(&shared.hypotheses),
                 },
             );
         }
@@ -134,15 +139,16 @@ mod tests {
         let b = configs.get(config(30), &limits).expect("valid");
         assert!(Arc::ptr_eq(&a.wire, &b.wire));
         assert!(Arc::ptr_eq(&a.model, &b.model));
+        assert!(Arc::ptr_eq(&a.hypotheses, &b.hypotheses));
         let (s, t) = (a.session(), b.session());
-        assert!(std::ptr::eq(s.hypotheses(), t.hypotheses()));
+        assert!(Arc::ptr_eq(s.shared_hypotheses(), t.shared_hypotheses()));
         assert_eq!(
             s,
             Session::new(config(30).validate(&limits).expect("valid"))
         );
         let other = configs.get(config(29), &limits).expect("valid");
         assert!(!Arc::ptr_eq(&a.model, &other.model));
-        assert_eq!(other.model.hypotheses().len(), 29);
+        assert_eq!(other.hypotheses.len(), 29);
     }
 
     #[test]

@@ -138,13 +138,10 @@ struct Pieces {
 impl Pieces {
     /// The model's session configuration of `config`, if every piece passed.
     fn assemble(self, config: &SessionConfig) -> Option<model::SessionConfig> {
-        let space = self.space?;
-        let human = human_model(&config.human, self.actions?, self.families?);
         Some(model::SessionConfig {
-            hypothesis_table: model::SessionConfig::hypothesis_table(&space, &human),
             dt: config.dt,
-            space,
-            human,
+            space: self.space?,
+            human: human_model(&config.human, self.actions?, self.families?),
             robot_actions: self.robot_actions?,
             robot_speed: self.robot_speed?,
             background: self.background,
