@@ -183,8 +183,8 @@ pub enum Manoeuvre {
     /// human does not take it: `widen_m` more after `wait_s` in which the gap was at
     /// its target and the human neither merged nor gained 1 m on the robot (the
     /// gap is then not drifting toward it, and the robot must drop back to it).
-    /// A gap made far ahead of the human (after `excite`'s fast gathering) is still
-    /// short of it when its lane ends: the study measures 0 of 10 such merges.
+    /// A gap made far ahead of the human is still short of it when its lane ends
+    /// (see the study's [`crate::study::policy::Excite`]).
     OpenGap {
         target_lane: i32,
         /// The belief's quantile used as the human's desired headway (e.g. 0.9).
@@ -253,19 +253,23 @@ impl DecisionRule {
     }
 }
 
-/// Scenario 1's stakes for a `belief` decision, in m/s of speed, read from the world
-/// at the decision:
+/// Scenario 1's stakes for a `belief` decision, in m/s of speed:
 ///
 /// ```text
-/// gain = mean speed of target_lane's vehicles − the human's speed   (≥ 0)
-/// cost = (cruise − block_speed) + max(0, human's speed − block_speed)
+/// gain = mean speed of target_lane's vehicles now − cruise   (≥ 0)
+/// cost = 2·(cruise − block_speed)
 /// ```
 ///
-/// `gain` is the human's speed gain from moving into the faster lane, which a
-/// block brings about when the human wants to drive faster (v0 ≥ the cutoff);
+/// Without a block the robot drives on at `cruise` and the human behind it is held
+/// there, so `gain` is the human's speed gain from moving into the faster lane, which
+/// a block brings about when the human wants to drive faster (v0 ≥ the cutoff), and
 /// `cost` is what a block of a human that does not want to go faster loses: the
-/// robot's speed and the blocked human's, both held at `block_speed`. In the
-/// paper's scenario at 50 s: gain = 24 − 20 = 4, cost = 3 + 3 = 6.
+/// robot's speed and the blocked human's, both held at `block_speed` instead of
+/// `cruise`. Both read the cruise speed rather than the human's speed at the
+/// decision, which the gathering policy moved (a probing robot at 26 m/s has its
+/// human at ≈ 25, which left a gain of 0: measured, `active/belief` then blocked 11
+/// of the 27 humans who wanted to pass). In the paper's scenario: gain = 24 − 20 =
+/// 4, cost = 3 + 3 = 6.
 pub fn block_stakes(world: &World, cruise: f64, block_speed: f64, target_lane: i32) -> Stakes {
     let lane: Vec<f64> = world
         .vehicles()
@@ -273,15 +277,14 @@ pub fn block_stakes(world: &World, cruise: f64, block_speed: f64, target_lane: i
         .filter(|v| v.lane == target_lane)
         .map(|v| v.v)
         .collect();
-    let human_v = world.human().map_or(cruise, |h| h.v);
     let lane_v = if lane.is_empty() {
-        human_v
+        cruise
     } else {
         lane.iter().sum::<f64>() / lane.len() as f64
     };
     Stakes {
-        gain: (lane_v - human_v).max(0.0),
-        cost: (cruise - block_speed).max(0.0) + (human_v - block_speed).max(0.0),
+        gain: (lane_v - cruise).max(0.0),
+        cost: 2.0 * (cruise - block_speed).max(0.0),
     }
 }
 
@@ -1117,11 +1120,24 @@ mod tests {
         let world = crate::scenario::ScenarioConfig::scenario1()
             .build()
             .unwrap();
-        // Lane 1 at 24 m/s, the human at 20: gain 4; the robot (20) and the human
-        // (20) held at 17: cost 3 + 3.
+        // Lane 1 at 24 m/s, the robot cruising at 20: gain 4; the robot and the
+        // human held at 17 instead of 20: cost 3 + 3.
         let s = block_stakes(&world, 20.0, 17.0, 1);
         assert!((s.gain - 4.0).abs() < 1e-9, "{s:?}");
         assert!((s.cost - 6.0).abs() < 1e-9, "{s:?}");
+    }
+
+    #[test]
+    fn the_stakes_do_not_depend_on_how_fast_the_gathering_left_the_human() {
+        let scenario = crate::scenario::ScenarioConfig::scenario1();
+        let before = block_stakes(&scenario.build().unwrap(), 20.0, 17.0, 1);
+        // A probing robot sped the human up to 25 m/s, faster than the inner lane:
+        // the gain of a block is still the inner lane over the cruise speed.
+        let mut fast = scenario.clone();
+        fast.human.v = 25.0;
+        let world = fast.build().unwrap();
+        assert_eq!(world.human().map(|h| h.v), Some(25.0));
+        assert_eq!(block_stakes(&world, 20.0, 17.0, 1), before);
     }
 
     #[test]
