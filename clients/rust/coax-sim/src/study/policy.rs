@@ -18,7 +18,7 @@
 //! | `active` | 5 s hold, 5 s JSD probe plans from the server, repeated | by the rule |
 //! | `passive` | holds 20 m/s | by the rule |
 //! | `passive-early` | holds 20 m/s | at 30 s, the earliest the rule allows, from its belief |
-//! | `excite` | ±a for 4 s each, starting +a (a = 1.5 m/s², scenario 2: 1.0, its probe range) | by the rule |
+//! | `excite` | ±a for 4 s each, about the cruise speed (+a for 2 s first; a = 1.5 m/s², scenario 2: 1.0, its probe range) | by the rule |
 //! | `random` | each 1 s one action drawn uniformly from the session's robot grid | by the rule |
 //! | `oracle` | holds 20 m/s | at 30 s, from the true parameter: the ceiling |
 //! | `always` (scenario 1) | holds 20 m/s | by the rule's timing, always influences |
@@ -143,7 +143,14 @@ pub fn band(scenario: Scenario) -> SpeedBand {
 /// The earliest decision of the shared rule, s.
 pub const EARLIEST_DECISION_S: f64 = 30.0;
 
-/// `excite`: ±`accel` for `half_period` s each, starting with +`accel`.
+/// `excite`: ±`accel` for `half_period` s each, about the speed it starts from:
+/// +`accel` for the first half of a half period, then −, +, − … for whole half
+/// periods, so that the speed swings ±`accel`·`half_period`/2 about its start and
+/// the robot does not drift ahead. (Until 24 Dec 2026 it started a whole half
+/// period of +`accel`, swinging between the start and `accel`·`half_period` above
+/// it: 16 m ahead per cycle in scenario 2, which left the robot ahead of the whole
+/// stream at the decision, where it opened no gap the human could reach: 0 of 20
+/// merges.)
 #[derive(Debug, Clone, Copy)]
 pub struct Excite {
     pub accel: f64,
@@ -152,7 +159,7 @@ pub struct Excite {
 
 impl GatherRule for Excite {
     fn accel(&mut self, t: f64, _v: f64, _dt: f64) -> f64 {
-        let phase = ((t + 1e-9) / self.half_period).floor() as i64;
+        let phase = ((t + 1e-9) / self.half_period + 0.5).floor() as i64;
         if phase % 2 == 0 {
             self.accel
         } else {
@@ -317,15 +324,25 @@ mod tests {
     }
 
     #[test]
-    fn excite_alternates_every_half_period() {
+    fn excite_alternates_every_half_period_about_its_start_speed() {
         let mut e = Excite {
             accel: 1.5,
             half_period: 4.0,
         };
         assert_eq!(e.accel(0.0, 20.0, 0.1), 1.5);
-        assert_eq!(e.accel(3.9, 20.0, 0.1), 1.5);
-        assert_eq!(e.accel(4.0, 20.0, 0.1), -1.5);
-        assert_eq!(e.accel(8.0, 20.0, 0.1), 1.5);
+        assert_eq!(e.accel(1.9, 20.0, 0.1), 1.5);
+        assert_eq!(e.accel(2.0, 20.0, 0.1), -1.5);
+        assert_eq!(e.accel(5.9, 20.0, 0.1), -1.5);
+        assert_eq!(e.accel(6.0, 20.0, 0.1), 1.5);
+        // Over whole periods the speed comes back and the mean speed is the start's:
+        // the robot does not drift ahead.
+        let (dt, mut v, mut x) = (0.1, 20.0, 0.0);
+        for k in 0..800 {
+            v += e.accel(k as f64 * dt, v, dt) * dt;
+            x += v * dt;
+        }
+        assert!((v - 20.0).abs() < 1e-9, "{v}");
+        assert!((x - 20.0 * 80.0).abs() < 1.0, "{x}");
     }
 
     #[test]
