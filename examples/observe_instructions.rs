@@ -13,13 +13,10 @@
 //! digest of the answers with `expires_at` left out, so that two versions can be
 //! compared (not under valgrind: the digest costs more than a third of a request).
 
-use std::sync::Arc;
-use std::time::Duration;
+mod common;
 
-use axum::body::{to_bytes, Body};
-use axum::http::{Method, Request, StatusCode};
-use coax::server::{app, AppState, MemoryStore, ServerSettings, SessionStore};
-use tower::ServiceExt;
+use axum::http::{Method, StatusCode};
+use common::call;
 
 #[cfg(feature = "mimalloc")]
 #[global_allocator]
@@ -108,26 +105,6 @@ fn digest(hash: &mut u64, bytes: &[u8]) {
     }
 }
 
-async fn call(
-    router: &axum::Router,
-    method: Method,
-    uri: &str,
-    body: String,
-) -> (StatusCode, Vec<u8>) {
-    let request = Request::builder()
-        .method(method)
-        .uri(uri)
-        .header("content-type", "application/json")
-        .body(Body::from(body))
-        .expect("request");
-    let response = router.clone().oneshot(request).await.expect("infallible");
-    let status = response.status();
-    let bytes = to_bytes(response.into_body(), usize::MAX)
-        .await
-        .expect("body");
-    (status, bytes.to_vec())
-}
-
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let usage = "usage: observe_instructions N TOTAL [digest]";
@@ -150,13 +127,7 @@ fn main() {
         .build()
         .expect("runtime");
     runtime.block_on(async {
-        let settings = ServerSettings::defaults();
-        let store = Arc::new(MemoryStore::new(
-            Duration::from_secs(settings.session_ttl_secs),
-            settings.max_sessions,
-        ));
-        let state = AppState::new(store as Arc<dyn SessionStore>, &settings);
-        let router = app(state);
+        let router = common::router();
         let config =
             r#"{"parameters": [{"name": "desired_velocity", "min": 0, "max": 36, "count": 30}]}"#;
         let (status, bytes) = call(&router, Method::POST, "/v1/sessions", config.into()).await;

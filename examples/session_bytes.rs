@@ -16,14 +16,13 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::mem::size_of;
 use std::sync::atomic::{AtomicIsize, Ordering};
 use std::sync::Arc;
-use std::time::Duration;
 
-use axum::body::{to_bytes, Body};
-use axum::http::{Method, Request, StatusCode};
+mod common;
+
+use axum::http::{Method, StatusCode};
 use coax::model::{Evidence, HumanParams, Observation, Role, Session, State, Vehicle};
-use coax::server::{app, AppState, MemoryStore, Record, ServerSettings, SessionStore};
+use coax::server::Record;
 use coax::{wire, Limits};
-use tower::ServiceExt;
 
 /// Counts live bytes and allocations; the work is the system allocator's.
 struct Counting;
@@ -98,19 +97,11 @@ fn observation(step: u64) -> Observation {
     }
 }
 
+/// One request that must succeed: its body.
 async fn call(router: &axum::Router, method: Method, uri: &str, body: String) -> Vec<u8> {
-    let request = Request::builder()
-        .method(method)
-        .uri(uri)
-        .header("content-type", "application/json")
-        .body(Body::from(body))
-        .expect("request");
-    let response = router.clone().oneshot(request).await.expect("infallible");
-    assert!(response.status() == StatusCode::CREATED || response.status() == StatusCode::OK);
-    to_bytes(response.into_body(), usize::MAX)
-        .await
-        .expect("body")
-        .to_vec()
+    let (status, bytes) = common::call(router, method, uri, body).await;
+    assert!(status == StatusCode::CREATED || status == StatusCode::OK);
+    bytes
 }
 
 fn main() {
@@ -160,12 +151,7 @@ fn main() {
         .build()
         .expect("runtime");
     runtime.block_on(async {
-        let settings = ServerSettings::defaults();
-        let store = Arc::new(MemoryStore::new(
-            Duration::from_secs(settings.session_ttl_secs),
-            settings.max_sessions,
-        ));
-        let router = app(AppState::new(store as Arc<dyn SessionStore>, &settings));
+        let router = common::router();
         // One session first, so that lazily built state is not counted per session.
         call(&router, Method::POST, "/v1/sessions", CONFIG.into()).await;
         let mut bodies = Vec::new();
