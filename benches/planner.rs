@@ -49,7 +49,7 @@ fn probe() -> PlanSpec {
     common::reference_probe()
 }
 
-fn influence() -> PlanSpec {
+fn influence(estimate: EstimateKind) -> PlanSpec {
     PlanSpec {
         mode: PlanMode::Influence {
             objective: vec![
@@ -64,7 +64,7 @@ fn influence() -> PlanSpec {
                     weight: 0.1,
                 },
             ],
-            estimate: EstimateKind::Map,
+            estimate,
         },
         ..probe()
     }
@@ -196,15 +196,23 @@ fn reference(c: &mut Criterion) {
         &start,
         &probe(),
     );
-    bench_case(
-        c,
-        "influence/2_threads",
-        &two,
-        &config,
-        &belief,
-        &state,
-        &influence(),
-    );
+    // `map` rolls out one hypothesis; `belief` and `robust` every one carrying the
+    // belief's mass (docs/model.md §5.5), here after 5 s of watching.
+    for (name, estimate) in [
+        ("influence", EstimateKind::Map),
+        ("influence_belief", EstimateKind::Belief),
+        ("influence_robust", EstimateKind::Robust),
+    ] {
+        bench_case(
+            c,
+            &format!("{name}/2_threads"),
+            &two,
+            &config,
+            &belief,
+            &state,
+            &influence(estimate),
+        );
+    }
 }
 
 fn models(c: &mut Criterion) {
