@@ -118,9 +118,9 @@ pub fn rule(scenario: Scenario) -> String {
         Scenario::Velocity => format!(
             "{common}; influence (block at 17 m/s beside the widest inner-lane gap) — `point`: iff the \
              MAP desired speed is at least 23 m/s; `belief`: iff P·gain > (1 − P)·cost, P the belief's \
-             mass on v0 ≥ 23 m/s, gain the inner lane's mean speed minus the human's, cost the robot's \
-             and the human's speed lost to the block (4 and 6 m/s at 50 s: P > 0.6) (oracle: the true \
-             v0; always: every human)"
+             mass on v0 ≥ 23 m/s, gain the inner lane's mean speed minus the 20 m/s cruise the human is \
+             held at, cost the robot's and the human's speed lost to the block (4 and 6 m/s: P > 0.6) \
+             (oracle: the true v0; always: every human)"
         ),
         Scenario::Headway => format!(
             "{common}; hold a gap of s0 + T·20 m/s + 15 m in lane 1 until the human merges into it, T \
