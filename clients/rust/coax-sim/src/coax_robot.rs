@@ -369,6 +369,10 @@ pub struct Decision {
     /// The server's estimate then (not written to the paper's summary).
     #[serde(skip)]
     pub estimate: wire::Estimate,
+    /// How far the robot's rear was ahead of the human's front then, m (not written
+    /// to the paper's summary): where the gathering left the two.
+    #[serde(skip)]
+    pub robot_lead_m: Option<f64>,
 }
 
 /// A belief and estimates after one step.
@@ -703,6 +707,10 @@ impl CoaxRobot {
             belief: last.belief,
             joint: last.joint,
             estimate: last.estimate,
+            robot_lead_m: world
+                .robot()
+                .zip(world.human())
+                .map(|(r, h)| r.x - r.length - h.x),
         });
         self.mode = if manoeuvre { Mode::Wait } else { Mode::Cruise };
     }

@@ -29,6 +29,8 @@
 //!   scenario 1, the robot's cost: its speed loss, the cruise speed minus its mean
 //!   speed from the decision to the end (m/s, the currency of the `belief` rule's
 //!   stakes); its regret against the oracle is this run's loss minus the oracle's.
+//! - **Where the gathering left the robot**: its rear's lead over the human's front at
+//!   the decision, m.
 //! - **Manoeuvre** (scenario 2): the robot's Σ|a|·dt from the decision to the
 //!   human's merge (to the end without one), the time from the decision to the
 //!   merge, and the least gap and time-to-collision of the watched pairs (below)
@@ -156,6 +158,8 @@ pub struct DecisionOut {
     pub value: f64,
     /// Scenario 2: the gap it opens, m.
     pub gap_target_m: Option<f64>,
+    /// The robot's rear ahead of the human's front at the decision, m.
+    pub robot_lead_m: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -386,6 +390,7 @@ pub fn measure(
             correct,
             value: d.bound,
             gap_target_m: d.gap_target_m,
+            robot_lead_m: d.robot_lead_m,
         }
     });
     if let Some(d) = &record.decision {
@@ -536,6 +541,11 @@ pub fn metrics(scenario: Scenario, r: &RunResult) -> Vec<(String, Kind, f64)> {
             o(d.map(|d| b(d.influence))),
         ),
         ("decision_time_s".into(), Mean, o(d.map(|d| d.time))),
+        (
+            "robot_lead_at_decision_m".into(),
+            Mean,
+            o(d.and_then(|d| d.robot_lead_m)),
+        ),
         ("regret".into(), Mean, o(r.regret)),
     ];
     let mut keys: Vec<String> = super::TIMES.iter().map(|&t| time_key(t)).collect();

@@ -432,6 +432,10 @@ pub fn shown(scenario: Scenario) -> Vec<(&'static str, &'static str)> {
         ("influenced", "influenced"),
         ("regret", "regret vs oracle"),
         ("decision_time_s", "decision time (s)"),
+        (
+            "robot_lead_at_decision_m",
+            "robot's rear ahead of the human's front at decision (m)",
+        ),
         ("abs_error_map_at_decision", "|MAP − truth| at decision"),
         ("abs_error_mean_at_decision", "|mean − truth| at decision"),
         ("entropy_at_decision", "entropy at decision (nats)"),
