@@ -213,6 +213,16 @@ fn reference(c: &mut Criterion) {
             &influence(estimate),
         );
     }
+    // The widest belief: from the uniform prior F holds every one of the 30.
+    bench_case(
+        c,
+        "influence_belief_uniform_prior/2_threads",
+        &two,
+        &config,
+        &uniform,
+        &start,
+        &influence(EstimateKind::Belief),
+    );
 }
 
 fn models(c: &mut Criterion) {
