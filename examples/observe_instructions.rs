@@ -122,11 +122,7 @@ fn main() {
     };
     let bodies: Vec<String> = (1..=total).map(|step| world.advance(step)).collect();
 
-    let runtime = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .expect("runtime");
-    runtime.block_on(async {
+    common::block_on(async {
         let router = common::router();
         let config =
             r#"{"parameters": [{"name": "desired_velocity", "min": 0, "max": 36, "count": 30}]}"#;

@@ -146,11 +146,7 @@ fn main() {
     );
     drop((session, model, wire));
 
-    let runtime = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .expect("runtime");
-    runtime.block_on(async {
+    common::block_on(async {
         let router = common::router();
         // One session first, so that lazily built state is not counted per session.
         call(&router, Method::POST, "/v1/sessions", CONFIG.into()).await;

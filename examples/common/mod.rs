@@ -1,6 +1,8 @@
 //! What the examples that drive the server in-process share: a router over the
-//! memory store with the default settings, and one request through it.
+//! memory store with the default settings, one request through it, and the
+//! single-threaded runtime they run in.
 
+use std::future::Future;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -38,4 +40,14 @@ pub async fn call(
         .await
         .expect("body");
     (status, bytes.to_vec())
+}
+
+/// Runs `future` to its end on a current-thread runtime: no worker threads beside
+/// the one being measured.
+pub fn block_on<F: Future>(future: F) -> F::Output {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .expect("runtime")
+        .block_on(future)
 }
