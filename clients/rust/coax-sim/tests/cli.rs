@@ -188,44 +188,30 @@ fn the_documented_paper_config_example_prints_the_changed_human() {
     );
 }
 
+/// `coax-sim study ARGS --out /nonexistent/x`, which must be refused: its stderr.
+fn study_refusal(args: &[&str]) -> String {
+    let mut argv = vec!["study"];
+    argv.extend_from_slice(args);
+    argv.extend_from_slice(&["--out", "/nonexistent/x"]);
+    let (ok, _, err) = coax_sim(&argv);
+    assert!(!ok, "{argv:?} was accepted: {err}");
+    err
+}
+
 #[test]
 fn study_refuses_unknown_names() {
-    let (ok, _, err) = coax_sim(&[
-        "study",
-        "--scenario",
-        "velocity",
-        "--policies",
-        "active,pasive",
-        "--out",
-        "/nonexistent/x",
-    ]);
+    let err = study_refusal(&["--scenario", "velocity", "--policies", "active,pasive"]);
     assert!(
-        !ok && err.contains("\"pasive\"") && err.contains("passive-early"),
+        err.contains("\"pasive\"") && err.contains("passive-early"),
         "{err}"
     );
-    let (ok, _, err) = coax_sim(&["study", "--scenario", "velosity", "--out", "/nonexistent/x"]);
-    assert!(!ok && err.contains("velocity, headway"), "{err}");
-    let (ok, _, err) = coax_sim(&[
-        "study",
-        "--scenario",
-        "velocity",
-        "--models",
-        "features,idn",
-        "--out",
-        "/nonexistent/x",
-    ]);
-    assert!(!ok && err.contains("known: features, idm"), "{err}");
-    let (ok, _, err) = coax_sim(&[
-        "study",
-        "--scenario",
-        "velocity",
-        "--decisions",
-        "point,beleif",
-        "--out",
-        "/nonexistent/x",
-    ]);
+    let err = study_refusal(&["--scenario", "velosity"]);
+    assert!(err.contains("velocity, headway"), "{err}");
+    let err = study_refusal(&["--scenario", "velocity", "--models", "features,idn"]);
+    assert!(err.contains("known: features, idm"), "{err}");
+    let err = study_refusal(&["--scenario", "velocity", "--decisions", "point,beleif"]);
     assert!(
-        !ok && err.contains("\"beleif\"") && err.contains("known: point, belief"),
+        err.contains("\"beleif\"") && err.contains("known: point, belief"),
         "{err}"
     );
 }
