@@ -38,6 +38,16 @@ METRICS = {
     ],
 }
 
+ARMS = [
+    "active/point",
+    "active/belief",
+    "passive/point",
+    "passive/belief",
+    "excite/point",
+    "excite/belief",
+    "oracle",
+]
+
 PAIRS = [
     ("active/belief-vs-active/point", "active: belief − point"),
     ("passive/belief-vs-passive/point", "passive: belief − point"),
@@ -64,15 +74,7 @@ def excludes_zero(stat):
 def arms_row(study, metric):
     """Each arm's pooled mean, for the per-policy table."""
     out = []
-    for arm in [
-        "active/point",
-        "active/belief",
-        "passive/point",
-        "passive/belief",
-        "excite/point",
-        "excite/belief",
-        "oracle",
-    ]:
+    for arm in ARMS:
         s = study["summary"].get(arm, {}).get(metric)
         out.append("–" if s is None or s.get("mean") is None else f"{s['mean']:.2f}")
     return out
@@ -105,10 +107,8 @@ def main(root):
                 print("| " + " | ".join(row) + " |")
                 means.append([belief_label, label] + arms_row(study, metric))
         print()
-        arms = ["active/point", "active/belief", "passive/point", "passive/belief",
-                "excite/point", "excite/belief", "oracle"]
-        print("| belief | metric | " + " | ".join(arms) + " |")
-        print("|" + "---|" * (len(arms) + 2))
+        print("| belief | metric | " + " | ".join(ARMS) + " |")
+        print("|" + "---|" * (len(ARMS) + 2))
         for row in means:
             print("| " + " | ".join(row) + " |")
         print()
