@@ -437,6 +437,8 @@ pub struct CoaxRobot {
     /// With several model families: the first observation after which one family
     /// held at least [`CONFIDENT_MASS`] of the belief.
     pub model_confident: Option<ModelReached>,
+    /// The time of the first observation whose answer flagged the model's fit, s.
+    pub first_fit_alarm_s: Option<f64>,
     /// The belief at [`Variant::sample_at`]'s times.
     pub samples: Vec<BeliefSample>,
     last: Option<BeliefSample>,
@@ -546,6 +548,7 @@ impl CoaxRobot {
             robot_gaps: Vec::new(),
             errors: Vec::new(),
             model_confident: None,
+            first_fit_alarm_s: None,
             samples,
             last: Some(sample),
             variant,
@@ -597,6 +600,9 @@ impl CoaxRobot {
                 );
                 if s.map != self.map_since.1 {
                     self.map_since = (t, s.map);
+                }
+                if self.first_fit_alarm_s.is_none() && r.estimate.fit.flagged {
+                    self.first_fit_alarm_s = Some(t);
                 }
                 if self.model_confident.is_none() && s.models.len() > 1 {
                     if let Some((model, _)) =

@@ -410,6 +410,8 @@ pub struct RunRecord {
     pub robot_gaps: Vec<(f64, f64)>,
     pub errors: Vec<String>,
     pub model_confident: Option<ModelReached>,
+    /// When an answer first flagged the model's fit, s.
+    pub first_fit_alarm_s: Option<f64>,
 }
 
 /// `summary.json`'s entry for one run.

@@ -81,6 +81,7 @@ pub fn run_one_with(
         robot_gaps: std::mem::take(&mut robot.robot_gaps),
         errors: std::mem::take(&mut robot.errors),
         model_confident: robot.model_confident.take(),
+        first_fit_alarm_s: robot.first_fit_alarm_s.take(),
         run,
     };
     robot.finish()?;

@@ -335,6 +335,29 @@ fn a_pooled_study_reports_coverage_pit_and_width_per_seed_and_pooled() {
             }
             assert_eq!(at["covers_truth"], at["covers"]["desired_velocity"]);
         }
+        // An alarm at a sampled time up to the decision is an alarm by the decision.
+        let by_decision = run["fit_alarm_by_decision"].as_bool().expect("decided");
+        let decided_at = run["decision"]["time"].as_f64().unwrap();
+        let sampled_alarm = run["at"]
+            .as_object()
+            .unwrap()
+            .values()
+            .any(|a| a["t"].as_f64().unwrap() <= decided_at && a["fit"]["flagged"] == true);
+        assert!(by_decision || !sampled_alarm, "{run}");
+    }
+    for policy in ["active", "passive"] {
+        let m = &json["summary"][policy];
+        let (covered, alarm, either) = (
+            m["covers_truth_at_decision"]["mean"].as_f64().unwrap(),
+            m["fit_alarm_by_decision"]["mean"].as_f64().unwrap(),
+            m["covered_or_flagged_at_decision"]["mean"]
+                .as_f64()
+                .unwrap(),
+        );
+        assert!(
+            either >= covered.max(alarm) && either <= covered + alarm,
+            "{policy}: covered {covered}, alarm {alarm}, either {either}"
+        );
     }
     let pooled = &json["summary"]["active"]["covers_truth_at_decision"];
     assert_eq!(pooled["n"], 4);
@@ -359,6 +382,7 @@ fn a_pooled_study_reports_coverage_pit_and_width_per_seed_and_pooled() {
     for text in [
         "Honesty: the 90 % credible interval covers the truth",
         "Per seed",
+        "interval covers truth at decision, or fit alarm by then",
         "population `wrong-family`",
         "T drawn from U(1, 2) s, estimated",
         "a drawn from U(0.6, 1.2) m/s², assumed 0.73 by the model",

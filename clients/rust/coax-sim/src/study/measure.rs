@@ -226,6 +226,9 @@ pub struct RunResult {
     pub regret_robot_cost: Option<f64>,
     pub min_gap_m: Option<f64>,
     pub min_ttc_s: Option<f64>,
+    /// Whether some answer up to the decision flagged the model's fit (the study asks
+    /// "did the interval hold the truth, or did Coax say its model does not fit?").
+    pub fit_alarm_by_decision: Option<bool>,
     pub errors: Vec<String>,
 }
 
@@ -478,6 +481,8 @@ pub fn measure(
         regret_robot_cost: None,
         min_gap_m,
         min_ttc_s,
+        fit_alarm_by_decision: decision_t
+            .map(|t| record.first_fit_alarm_s.is_some_and(|a| a <= t + 1e-9)),
         errors: record.errors.clone(),
     }
 }
@@ -547,6 +552,18 @@ pub fn metrics(scenario: Scenario, r: &RunResult) -> Vec<(String, Kind, f64)> {
             o(d.and_then(|d| d.robot_lead_m)),
         ),
         ("regret".into(), Mean, o(r.regret)),
+        (
+            "fit_alarm_by_decision".into(),
+            Proportion,
+            o(r.fit_alarm_by_decision.map(b)),
+        ),
+        (
+            "covered_or_flagged_at_decision".into(),
+            Proportion,
+            o(r.fit_alarm_by_decision
+                .zip(r.at.get("decision"))
+                .map(|(alarm, a)| b(alarm || a.covers_truth))),
+        ),
     ];
     let mut keys: Vec<String> = super::TIMES.iter().map(|&t| time_key(t)).collect();
     keys.push("decision".into());

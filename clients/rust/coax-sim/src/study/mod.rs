@@ -314,6 +314,7 @@ pub fn run_one(
         robot_gaps: std::mem::take(&mut robot.robot_gaps),
         errors: std::mem::take(&mut robot.errors),
         model_confident: robot.model_confident.take(),
+        first_fit_alarm_s: robot.first_fit_alarm_s.take(),
         run,
     };
     robot.finish()?;

@@ -451,6 +451,14 @@ pub fn shown(scenario: Scenario) -> Vec<(&'static str, &'static str)> {
             "pit_at_decision",
             "PIT (posterior CDF at truth) at decision",
         ),
+        (
+            "fit_alarm_by_decision",
+            "fit alarm at some step by the decision",
+        ),
+        (
+            "covered_or_flagged_at_decision",
+            "interval covers truth at decision, or fit alarm by then",
+        ),
         ("merged", "human changed lanes"),
     ];
     match scenario {
@@ -705,6 +713,10 @@ pub fn markdown(s: &Study, command: &str) -> String {
             ),
             ("interval_width_at_decision", "interval width at decision"),
             ("fit_flagged_at_decision", "fit alarm at decision"),
+            (
+                "covered_or_flagged_at_decision",
+                "covered, or fit alarm by the decision",
+            ),
             ("abs_error_map_at_decision", "\\|MAP − truth\\| at decision"),
         ] {
             for (seed, one) in &s.per_seed {
