@@ -59,17 +59,20 @@ def run(url: str, target: float, duration: float, defaults: bool, seed: int, veh
         obs, info = env.reset(seed=seed)
         ego = env.unwrapped.vehicle
         speeds, crashed, warnings, done = [ego.speed], False, [], False
+        first_alarm = None  # the first step whose answer flagged the model's fit
         while not done:
             obs, reward, terminated, truncated, info = env.step()
             speeds.append(ego.speed)
             crashed = crashed or bool(info.get("crashed")) or env.human.crashed
             warnings.extend(info["coax"]["warnings"])
+            if first_alarm is None and (info["coax"].get("fit") or {}).get("flagged"):
+                first_alarm = info["coax"]["step"]
             done = terminated or truncated
         c = info["coax"]
         return {"target": c["human"]["target_speed"], "mean": c["estimate"]["mean"]["desired_velocity"],
                 "map": c["estimate"]["map"]["desired_velocity"], "idm": idm_mass(info), "entropy": c["entropy"],
                 "interval": (c.get("intervals") or {}).get("desired_velocity"), "fit": c.get("fit"),
-                "warnings": warnings, "out_of_grid": c["out_of_grid"], "crashed": crashed,
+                "warnings": warnings, "out_of_grid": c["out_of_grid"], "crashed": crashed, "first_alarm": first_alarm,
                 "ego_speed": (min(speeds), max(speeds)), "steps": c["step"], "skipped": c["skipped"]}
     finally:
         env.close()
@@ -109,7 +112,8 @@ def main() -> int:
                   f"entropy {r['entropy']:.3f}, interval {r['interval']}, ego {lo:.1f}…{hi:.1f} m/s, "
                   f"crashed {r['crashed']}, {r['steps']} steps ({r['skipped']} not sent)")
             if r["fit"] is not None:
-                print(f"  fit: {r['fit']}")
+                print(f"  fit: {r['fit']}; first alarm: "
+                      + ("none" if r["first_alarm"] is None else f"step {r['first_alarm']}"))
             print(f"  out-of-grid warnings: {r['out_of_grid']}")
             for w in r["warnings"][:3]:
                 print(f"    step {w.get('step')}: {w.get('field')}: {w.get('message')}")
