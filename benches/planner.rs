@@ -332,6 +332,29 @@ fn beta(c: &mut Criterion) {
     }
 }
 
+/// Influence over the belief with F at its cap: from the uniform prior over both
+/// families × 30 speeds × 5 β (|Φ| 300), every hypothesis carries mass, so `belief`
+/// follows only the 64 of most mass (`planner/followed.rs`'s `MAX_BELIEF_HYPOTHESES`);
+/// `map` beside it.
+fn influence_at_cap(c: &mut Criterion) {
+    let two = planner(2);
+    let config = common::two_families_config(true);
+    for (name, estimate) in [
+        ("influence", EstimateKind::Map),
+        ("influence_belief", EstimateKind::Belief),
+    ] {
+        bench_case(
+            c,
+            &format!("{name}/two_families_x30_x5_beta/uniform_prior/2_threads"),
+            &two,
+            &config,
+            &config.prior,
+            &planner_state(),
+            &influence(estimate),
+        );
+    }
+}
+
 fn joint(c: &mut Criterion) {
     let config = config(true);
     let (belief, state) = after_passive_observation(&config, planner_state());
@@ -351,7 +374,7 @@ criterion_group!(benches, reference);
 criterion_group! {
     name = additions;
     config = Criterion::default().sample_size(20);
-    targets = models, band, beta
+    targets = models, band, beta, influence_at_cap
 }
 criterion_group! {
     name = slow;
