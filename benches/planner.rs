@@ -198,21 +198,19 @@ fn reference(c: &mut Criterion) {
     );
     // `map` rolls out one hypothesis; `belief` and `robust` every one carrying the
     // belief's mass (docs/model.md §5.5), here after 5 s of watching.
-    for (name, estimate) in [
-        ("influence", EstimateKind::Map),
-        ("influence_belief", EstimateKind::Belief),
-        ("influence_robust", EstimateKind::Robust),
-    ] {
-        bench_case(
-            c,
-            &format!("{name}/2_threads"),
-            &two,
-            &config,
-            &belief,
-            &state,
-            &influence(estimate),
-        );
-    }
+    influence_cases(
+        c,
+        "",
+        &two,
+        &config,
+        &belief,
+        &state,
+        &[
+            ("influence", EstimateKind::Map),
+            ("influence_belief", EstimateKind::Belief),
+            ("influence_robust", EstimateKind::Robust),
+        ],
+    );
     // The widest belief: from the uniform prior F holds every one of the 30.
     bench_case(
         c,
@@ -337,19 +335,39 @@ fn beta(c: &mut Criterion) {
 /// follows only the 64 of most mass (`planner/followed.rs`'s `MAX_BELIEF_HYPOTHESES`);
 /// `map` beside it.
 fn influence_at_cap(c: &mut Criterion) {
-    let two = planner(2);
     let config = common::two_families_config(true);
-    for (name, estimate) in [
-        ("influence", EstimateKind::Map),
-        ("influence_belief", EstimateKind::Belief),
-    ] {
+    influence_cases(
+        c,
+        "/two_families_x30_x5_beta/uniform_prior",
+        &planner(2),
+        &config,
+        &config.prior,
+        &planner_state(),
+        &[
+            ("influence", EstimateKind::Map),
+            ("influence_belief", EstimateKind::Belief),
+        ],
+    );
+}
+
+/// One influence case per (name, estimate), named `{name}{case}/2_threads`.
+fn influence_cases(
+    c: &mut Criterion,
+    case: &str,
+    planner: &Planner,
+    config: &SessionConfig,
+    belief: &Belief,
+    state: &State,
+    estimates: &[(&str, EstimateKind)],
+) {
+    for &(name, estimate) in estimates {
         bench_case(
             c,
-            &format!("{name}/two_families_x30_x5_beta/uniform_prior/2_threads"),
-            &two,
-            &config,
-            &config.prior,
-            &planner_state(),
+            &format!("{name}{case}/2_threads"),
+            planner,
+            config,
+            belief,
+            state,
             &influence(estimate),
         );
     }
