@@ -330,6 +330,38 @@ fn beta(c: &mut Criterion) {
     }
 }
 
+/// Issue 28's |Φ| 1 500 plan: both families × 30 speeds × 5 time gaps 1…2 s × the 5 β
+/// of [`common::rationality_grid`], after the same passive observation. (The issue's
+/// 5 × a_max cannot be asked for with both families: a session refuses `a_max`, not a
+/// field of `features`; β is the other axis both families estimate.)
+fn nuisance(c: &mut Criterion) {
+    let config = common::session_config(
+        vec![
+            common::desired_velocities(1.0, 30),
+            wire::ParameterGrid {
+                name: wire::ParameterName::TimeGap,
+                min: 1.0,
+                max: 2.0,
+                count: 5,
+                scale: Default::default(),
+            },
+            common::rationality_grid(),
+        ],
+        wire::HumanModels::Several(common::TWO_FAMILIES.to_vec()),
+        Default::default(),
+    );
+    let (belief, state) = after_passive_observation(&config, planner_state());
+    bench_case(
+        c,
+        "probe_plan/two_families_x30_x5_time_gap_x5_beta/after_passive/2_threads",
+        &planner(2),
+        &config,
+        &belief,
+        &state,
+        &probe(),
+    );
+}
+
 /// Influence over the belief with F at its cap: from the uniform prior over both
 /// families × 30 speeds × 5 β (|Φ| 300), every hypothesis carries mass, so `belief`
 /// follows only the 64 of most mass (`planner/followed.rs`'s `MAX_BELIEF_HYPOTHESES`);
@@ -392,7 +424,7 @@ criterion_group!(benches, reference);
 criterion_group! {
     name = additions;
     config = Criterion::default().sample_size(20);
-    targets = models, band, beta, influence_at_cap
+    targets = models, band, beta, nuisance, influence_at_cap
 }
 criterion_group! {
     name = slow;
