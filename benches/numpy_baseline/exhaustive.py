@@ -13,10 +13,12 @@ human's argmax responses) agree bit for bit and beliefs to rounding.
 
 An instance is a JSON object in the shape of tests/data/probe.json's instances:
 ``{config, belief, state, horizon, hold}`` plus optional ``safety_weight`` (default
-1), ``information`` ("jsd" default, or "entropy") and ``robot_speed``. ``config`` is a
-session config as the server shows it (``GET /v1/sessions/{id}``'s ``config``), and
-``belief`` the session's belief, used as the prior (divided by its sum, as the
-server does with a prior given as weights).
+1), ``information`` ("jsd" default, or "entropy"), ``robot_speed`` and
+``evidence_weight``. ``config`` is a session config as the server shows it
+(``GET /v1/sessions/{id}``'s ``config``), ``belief`` the session's belief, used as the
+prior (divided by its sum, as the server does with a prior given as weights), and
+``evidence_weight`` the η its rollouts count each hypothetical observation with
+(the view's ``estimate.evidence.weight``, §4.6; default 1, the paper's recursion).
 
     python3 exhaustive.py instance.json      # prints the best plan as JSON
 """
@@ -276,11 +278,12 @@ def log_likelihoods(beta: float, rewards, q):
 # --- §4: beliefs ----------------------------------------------------------------------
 
 
-def update_beliefs(b, log_lik, mixing: float):
-    """§4.1 for every rollout's belief (rows), in log space, with mixing ε."""
+def update_beliefs(b, log_lik, mixing: float, weight: float = 1.0):
+    """§4.1 for every rollout's belief (rows), in log space, with mixing ε and the
+    evidence weighed by η (§4.6)."""
     possible = (b > 0.0) & np.isfinite(log_lik)
     with np.errstate(divide="ignore"):
-        post = np.where(possible, np.log(b) + log_lik, -np.inf)
+        post = np.where(possible, np.log(b) + weight * log_lik, -np.inf)
     post = np.exp(post - post.max(axis=1, keepdims=True))
     updated = (1.0 - mixing) * (post / post.sum(axis=1, keepdims=True)) + mixing / b.shape[1]
     # A row no hypothesis allows keeps its belief (Belief::update refuses it); it cannot
@@ -365,6 +368,7 @@ class Instance:
     robot_actions: np.ndarray
     background: dict
     mixing: float
+    evidence_weight: float
     prior: np.ndarray
     horizon: int
     hold: int
@@ -397,6 +401,7 @@ def instance(obj: dict) -> Instance:
         robot_actions=grid_values(config.get("robot", {}).get("actions", {"min": -3.0, "max": 2.0, "count": 9})),
         background=background,
         mixing=float(config.get("belief", {}).get("mixing", 0.0)),
+        evidence_weight=float(obj.get("evidence_weight", 1.0)),
         prior=prior / prior.sum(),
         horizon=int(obj["horizon"]),
         hold=int(obj["hold"]),
@@ -476,7 +481,9 @@ def evaluate_many(inst: Instance, sequences, on_step=None) -> Evaluations:
         q = np.argmax(rewards[rows, hyp], axis=1)
         if on_step is not None:
             on_step(step, q.reshape(n_plans, n))
-        belief = update_beliefs(belief, log_likelihoods(inst.beta, rewards, q), inst.mixing)
+        belief = update_beliefs(
+            belief, log_likelihoods(inst.beta, rewards, q), inst.mixing, inst.evidence_weight
+        )
         accel[:, h] = inst.human_actions[q]
         x, v = ballistic(x, v, accel, dt)
         leader, has_leader = leaders(road, x)

@@ -95,6 +95,7 @@ def reference_instance(server: Server, horizon: int, hold: int = 10) -> tuple[di
     instance = {
         "config": view["config"],
         "belief": view["belief"],
+        "evidence_weight": view["estimate"]["evidence"]["weight"],
         "state": plan["state"],
         "horizon": horizon,
         "hold": hold,

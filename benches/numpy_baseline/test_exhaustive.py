@@ -88,6 +88,13 @@ def test_the_fixture_exercises_infeasible_plans_and_the_safety_cost():
     assert any(o["server"].get("safety_cost", 0) > 0 for o in SERVER)
 
 
+def test_the_fixture_exercises_tempered_rollouts():
+    # A session's rollouts weigh their evidence by its η (§4.6); the port must too,
+    # on an instance whose plan carries information.
+    tempered = [o for o in SERVER if o.get("evidence_weight", 1.0) < 1.0 and "value" in o["server"]]
+    assert tempered and all(o["server"]["info_gain"] > 1e-3 for o in tempered)
+
+
 def test_the_leader_is_the_nearest_ahead_in_the_lane_and_the_first_listed_of_equals():
     road, x, _ = ex.road_and_state({"vehicles": [
         {"role": "robot", "lane": 0, "x": 100.0, "v": 20.0},
