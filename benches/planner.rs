@@ -34,13 +34,7 @@ fn config(joint: bool) -> Arc<SessionConfig> {
 fn config_of(joint: bool, v_min: f64, model: wire::HumanModels) -> Arc<SessionConfig> {
     let mut parameters = vec![common::desired_velocities(v_min, 30)];
     if joint {
-        parameters.push(wire::ParameterGrid {
-            name: wire::ParameterName::TimeGap,
-            min: 0.5,
-            max: 3.4,
-            count: 30,
-            scale: Default::default(),
-        });
+        parameters.push(common::time_gaps(0.5, 3.4, 30));
     }
     common::session_config(parameters, model, Default::default())
 }
@@ -338,13 +332,7 @@ fn nuisance(c: &mut Criterion) {
     let config = common::session_config(
         vec![
             common::desired_velocities(1.0, 30),
-            wire::ParameterGrid {
-                name: wire::ParameterName::TimeGap,
-                min: 1.0,
-                max: 2.0,
-                count: 5,
-                scale: Default::default(),
-            },
+            common::time_gaps(1.0, 2.0, 5),
             common::rationality_grid(),
         ],
         wire::HumanModels::Several(common::TWO_FAMILIES.to_vec()),

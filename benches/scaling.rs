@@ -257,13 +257,7 @@ fn belief_config(model: wire::HumanModelName, time_gaps: u64) -> Arc<SessionConf
     };
     let mut parameters = vec![common::desired_velocities(v_min, 30)];
     if time_gaps > 1 {
-        parameters.push(wire::ParameterGrid {
-            name: wire::ParameterName::TimeGap,
-            min: 0.5,
-            max: 3.0,
-            count: time_gaps,
-            scale: Default::default(),
-        });
+        parameters.push(common::time_gaps(0.5, 3.0, time_gaps));
     }
     common::session_config(
         parameters,

@@ -96,6 +96,17 @@ pub fn desired_velocities(min: f64, count: u64) -> wire::ParameterGrid {
     }
 }
 
+/// `count` time gaps from `min` to `max` s.
+pub fn time_gaps(min: f64, max: f64, count: u64) -> wire::ParameterGrid {
+    wire::ParameterGrid {
+        name: wire::ParameterName::TimeGap,
+        min,
+        max,
+        count,
+        scale: Default::default(),
+    }
+}
+
 /// The planner's reference probe plan (docs/planner.md): JSD, K = 5 stages held 10
 /// steps each, `dp`, λ = 1, no speed band.
 pub fn reference_probe() -> PlanSpec {
@@ -176,13 +187,7 @@ pub fn belief_config_with(
     };
     let mut parameters = vec![desired_velocities(v_min, 30)];
     if joint {
-        parameters.push(wire::ParameterGrid {
-            name: wire::ParameterName::TimeGap,
-            min: 0.5,
-            max: 3.0,
-            count: 30,
-            scale: Default::default(),
-        });
+        parameters.push(time_gaps(0.5, 3.0, 30));
     }
     parameters.extend(extra);
     let model = match models {
