@@ -6,7 +6,8 @@ answers, for test_exhaustive.py (which then needs no server).
 The instances cover what tests/data/probe.json does not: the safety cost with λ > 0,
 background vehicles in the human's lane, both model families in one belief, the
 entropy measure, a speed band that binds, plans that overlap, a request with no
-feasible plan, and rollouts whose evidence the session tempers (η < 1). Each belief comes from passive observations posted to the server.
+feasible plan, and rollouts whose evidence the session tempers (η < 1). Each belief
+comes from passive observations posted to the server.
 """
 
 from __future__ import annotations
@@ -95,6 +96,23 @@ CASES = [
         "observed": 0,
         "plan": {"horizon": 2, "hold": 3, "safety_weight": 1.0, "information": "jsd"},
     },
+    {
+        "name": "features, 100 observations: the rollouts count evidence at the session's η < 1",
+        "config": {
+            "dt": 0.1,
+            "parameters": [{"name": "desired_velocity", "min": 10, "max": 34, "count": 5}],
+            "human": {"actions": {"min": -4, "max": 2, "count": 9}},
+            "robot": {"actions": {"min": -3, "max": 2, "count": 3}},
+            "belief": {"mixing": 0.1},
+        },
+        "vehicles": [
+            car("av", "robot", 0, 150.0, 20.0),
+            car("h", "human", 0, 100.0, 20.0),
+            car("b1", "background", 1, 60.0, 22.0),
+        ],
+        "observed": 100,
+        "plan": {"horizon": 2, "hold": 5, "safety_weight": 1.0, "information": "jsd"},
+    },
 ]
 
 
@@ -116,24 +134,6 @@ def borderline(u: float, what: str) -> dict:
         "plan": {"horizon": 2, "hold": 10, "safety_weight": 1.0, "information": "jsd"},
     }
 
-
-CASES.append({
-    "name": "features, 100 observations: the rollouts count evidence at the session's η < 1",
-    "config": {
-        "dt": 0.1,
-        "parameters": [{"name": "desired_velocity", "min": 10, "max": 34, "count": 5}],
-        "human": {"actions": {"min": -4, "max": 2, "count": 9}},
-        "robot": {"actions": {"min": -3, "max": 2, "count": 3}},
-        "belief": {"mixing": 0.1},
-    },
-    "vehicles": [
-        car("av", "robot", 0, 150.0, 20.0),
-        car("h", "human", 0, 100.0, 20.0),
-        car("b1", "background", 1, 60.0, 22.0),
-    ],
-    "observed": 100,
-    "plan": {"horizon": 2, "hold": 5, "safety_weight": 1.0, "information": "jsd"},
-})
 
 CASES += [
     borderline(-5.0, "only the φ* of mass 5·10⁻⁴ overlaps, which does not make it infeasible"),
@@ -163,9 +163,7 @@ def build(server: Server, case: dict) -> dict:
         expected = {"status": status, "type": answer.get("type")}
     return {
         "name": case["name"],
-        "config": view["config"],
-        "belief": view["belief"],
-        "evidence_weight": view["estimate"]["evidence"]["weight"],
+        **reference.session_fields(view),
         "state": plan["state"],
         **case["plan"],
         "server": expected,

@@ -93,9 +93,7 @@ def reference_instance(server: Server, horizon: int, hold: int = 10) -> tuple[di
         "information": "jsd",
     }
     instance = {
-        "config": view["config"],
-        "belief": view["belief"],
-        "evidence_weight": view["estimate"]["evidence"]["weight"],
+        **session_fields(view),
         "state": plan["state"],
         "horizon": horizon,
         "hold": hold,
@@ -103,6 +101,16 @@ def reference_instance(server: Server, horizon: int, hold: int = 10) -> tuple[di
         "information": "jsd",
     }
     return instance, plan, f"{session}/plan"
+
+
+def session_fields(view: dict) -> dict:
+    """What an instance takes from a session's view (`GET /v1/sessions/{id}`): its
+    config, its belief (the prior) and the η its rollouts count evidence with (§4.6)."""
+    return {
+        "config": view["config"],
+        "belief": view["belief"],
+        "evidence_weight": view["estimate"]["evidence"]["weight"],
+    }
 
 
 def check_hypotheses(config: dict, listed: list[dict]) -> None:
