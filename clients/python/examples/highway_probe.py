@@ -20,7 +20,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import sys
-from typing import Any, Dict, Iterator
+from typing import Any, Dict, Iterator, Optional, Tuple
 
 import gymnasium
 import highway_env  # noqa: F401  (registers highway-v0)
@@ -42,13 +42,17 @@ def make_env(duration: float) -> Any:
     })
 
 
-def run(url: str, target: float, duration: float, defaults: bool, seed: int, vehicle: str) -> Dict[str, Any]:
+def run(url: str, target: float, duration: float, defaults: bool, seed: int, vehicle: str,
+        betas: Optional[Tuple[float, float, int]] = None) -> Dict[str, Any]:
     robot = RobotConfig(speed=SpeedBand(min=BAND[0], max=BAND[1]))
     human_class = getattr(behavior, vehicle)
+    parameters = [GRID]
+    if betas is not None:  # β estimated with the target speed, log-spaced
+        parameters.append(ParameterGrid("rationality", betas[0], betas[1], betas[2], scale="log"))
     if defaults:
-        config: Any = SessionConfig(parameters=[GRID], human=HumanConfig(model=["features", "idm"]), robot=robot)
+        config: Any = SessionConfig(parameters=parameters, human=HumanConfig(model=["features", "idm"]), robot=robot)
     else:
-        config = highway_idm(human_class, parameters=[GRID], robot=robot)
+        config = highway_idm(human_class, parameters=parameters, robot=robot)
 
     def watch(env: Any) -> Any:  # both at 20 m/s, the human 30 m behind the ego
         return add_follower(env, gap=30.0, speed=20.0, target_speed=target, vehicle_class=human_class)
@@ -102,11 +106,17 @@ def main() -> int:
                    help="the human's class in highway_env.vehicle.behavior (default %(default)s; LinearVehicle, "
                         "AggressiveVehicle and DefensiveVehicle are neither Coax family)")
     p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--rationality-grid", metavar="MIN:MAX:COUNT",
+                   help="estimate β with the target speed on a log grid, e.g. 0.1:10:5 (default: β fixed)")
     args = p.parse_args()
+    betas = None
+    if args.rationality_grid:
+        lo, hi, count = args.rationality_grid.split(":")
+        betas = (float(lo), float(hi), int(count))
     failed = []
     with server(args) as url:
         for target in args.target_speed:
-            r = run(url, target, args.duration, args.defaults, args.seed, args.vehicle)
+            r = run(url, target, args.duration, args.defaults, args.seed, args.vehicle, betas)
             lo, hi = r["ego_speed"]
             print(f"target {r['target']:.1f} m/s: mean {r['mean']:.2f}, MAP {r['map']:.1f}, idm mass {r['idm']:.4f}, "
                   f"entropy {r['entropy']:.3f}, interval {r['interval']}, ego {lo:.1f}…{hi:.1f} m/s, "

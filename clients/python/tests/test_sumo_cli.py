@@ -3,7 +3,9 @@ the help text, and the session config the flags produce."""
 
 import pytest
 
-from coax_client.sumo.__main__ import _parser, config_from_args, main, parse_models, parse_speed_band
+from coax_client.sumo.__main__ import (
+    _parser, config_from_args, main, parse_models, parse_rationality_grid, parse_speed_band,
+)
 from coax_client.sumo.scenario1 import Scenario1, Scenario1Config
 
 BASE = ["scenario1", "--server", "http://127.0.0.1:9"]
@@ -168,3 +170,28 @@ def test_evidence_becomes_the_sessions_belief_evidence_and_is_left_to_the_server
     with pytest.raises(SystemExit) as e:
         parse("--evidence", "batch")
     assert e.value.code == 2
+
+
+def test_a_rationality_grid_becomes_a_log_spaced_axis_after_the_desired_speeds():
+    assert parse_rationality_grid("0.1:10:5") == (0.1, 10.0, 5)
+    parameters = session_config("--rationality-grid", "0.1:10:5")["parameters"]
+    assert [p["name"] for p in parameters] == ["desired_velocity", "rationality"]
+    assert parameters[1] == {"name": "rationality", "min": 0.1, "max": 10.0, "count": 5, "scale": "log"}
+    assert [p["name"] for p in session_config()["parameters"]] == ["desired_velocity"]  # β fixed
+
+
+@pytest.mark.parametrize("value, message", [
+    ("0.1:10", "expected MIN:MAX:COUNT"),
+    ("a:10:5", "expected MIN:MAX:COUNT"),
+    ("0.1:10:2.5", "expected MIN:MAX:COUNT"),
+    ("0:10:5", "0 < MIN < MAX"),
+    ("10:0.1:5", "0 < MIN < MAX"),
+    ("0.1:inf:5", "0 < MIN < MAX"),
+    ("0.1:10:1", "COUNT ≥ 2"),
+])
+def test_a_bad_rationality_grid_is_a_usage_error_naming_the_flag(value, message, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(BASE + [f"--rationality-grid={value}"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --rationality-grid" in err and message in err, err

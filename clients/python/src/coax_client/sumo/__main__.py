@@ -68,6 +68,20 @@ def parse_car_follow_model(text: str) -> str:
     return name
 
 
+def parse_rationality_grid(text: str) -> Tuple[float, float, int]:
+    """``--rationality-grid MIN:MAX:COUNT``: a log-spaced β grid, 0 < MIN < MAX, COUNT ≥ 2."""
+    parts = text.split(":")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        lo, hi, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected MIN:MAX:COUNT (e.g. 0.1:10:5); got {text!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi and count >= 2):
+        raise argparse.ArgumentTypeError(f"need 0 < MIN < MAX (finite) and COUNT ≥ 2; got {text!r}")
+    return lo, hi, count
+
+
 def parse_speed_band(text: str) -> Tuple[float, Optional[float]]:
     """``--robot-speed MIN:MAX`` (m/s), or ``MIN:`` for no upper bound."""
     lo, sep, hi = text.partition(":")
@@ -168,6 +182,9 @@ def _parser() -> argparse.ArgumentParser:
                         "default: the server's (min 0, no maximum)")
     m = s.add_argument_group("the session (Coax's model)")
     m.add_argument("--rationality", type=float, default=d.rationality, help="Boltzmann rationality β")
+    m.add_argument("--rationality-grid", type=parse_rationality_grid, metavar="MIN:MAX:COUNT",
+                   help="estimate β jointly with the desired speed, on a log-spaced grid (e.g. 0.1:10:5); "
+                        "default: β fixed at --rationality")
     family = m.add_mutually_exclusive_group()
     family.add_argument("--human-model", choices=MODEL_FAMILIES, default=d.human_model,
                         help="the one human-model family the session holds")
@@ -207,6 +224,7 @@ def config_from_args(a: argparse.Namespace) -> Scenario1Config:
         block_speed=a.block_speed,
         decide_min_s=a.decide_min_s,
         rationality=a.rationality,
+        rationality_grid=a.rationality_grid,
         human_model=a.human_model,
         models=a.models,
         mixing=a.mixing,
