@@ -76,6 +76,7 @@ def run(url: str, target: float, duration: float, defaults: bool, seed: int, veh
         return {"target": c["human"]["target_speed"], "mean": c["estimate"]["mean"]["desired_velocity"],
                 "map": c["estimate"]["map"]["desired_velocity"], "idm": idm_mass(info), "entropy": c["entropy"],
                 "interval": (c.get("intervals") or {}).get("desired_velocity"), "fit": c.get("fit"),
+                "beta": (c["estimate"]["map"].get("rationality"), c["estimate"]["mean"].get("rationality")),
                 "warnings": warnings, "out_of_grid": c["out_of_grid"], "crashed": crashed, "first_alarm": first_alarm,
                 "ego_speed": (min(speeds), max(speeds)), "steps": c["step"], "skipped": c["skipped"]}
     finally:
@@ -124,6 +125,8 @@ def main() -> int:
             if r["fit"] is not None:
                 print(f"  fit: {r['fit']}; first alarm: "
                       + ("none" if r["first_alarm"] is None else f"step {r['first_alarm']}"))
+            if r["beta"][0] is not None:
+                print(f"  rationality β: MAP {r['beta'][0]:.3g}, mean {r['beta'][1]:.3g}")
             print(f"  out-of-grid warnings: {r['out_of_grid']}")
             for w in r["warnings"][:3]:
                 print(f"    step {w.get('step')}: {w.get('field')}: {w.get('message')}")
