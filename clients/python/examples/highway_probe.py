@@ -5,6 +5,7 @@
     python clients/python/examples/highway_probe.py --server http://127.0.0.1:8080
     python clients/python/examples/highway_probe.py --embedded --target-speed 22 26 30 --check
     python clients/python/examples/highway_probe.py --embedded --defaults   # Coax's defaults, no preset
+    python clients/python/examples/highway_probe.py --embedded --rationality-grid 0.1:3:5   # β estimated too
 
 The ego drives highway-env's 2-lane highway with Coax's probe plans; the watched human
 is an IDMVehicle 30 m behind it (lane changes off), starting at 20 m/s towards the
@@ -13,6 +14,8 @@ estimate is within 1.5 m/s of the truth, the mass on ``idm`` is ≥ 0.9, the ego
 inside its speed band and nothing collided. ``--defaults`` sends Coax's default
 session config (bumper-to-bumper gaps) instead of highway-env's preset, and prints
 the out-of-grid warnings and the model-fit signal the server gives.
+``--rationality-grid MIN:MAX:COUNT`` estimates β with the target speed on a log grid
+and prints β's estimate.
 """
 
 from __future__ import annotations
