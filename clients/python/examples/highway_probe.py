@@ -23,7 +23,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import sys
-from typing import Any, Dict, Iterator, Optional, Tuple
+from typing import Any, Dict, Iterator, Optional
 
 import gymnasium
 import highway_env  # noqa: F401  (registers highway-v0)
@@ -31,6 +31,7 @@ from highway_env.vehicle import behavior
 
 from coax_client import HumanConfig, ParameterGrid, RobotConfig, SessionConfig, SpeedBand
 from coax_client.gym import CoaxEnv, Schedule, add_follower, highway_idm, idm_mass
+from coax_client.rationality import RationalityGrid, parse_rationality_grid, rationality_axis
 from coax_client.server import CoaxServer
 
 BAND = (15.0, 35.0)  # the ego's speed band, m/s
@@ -46,12 +47,10 @@ def make_env(duration: float) -> Any:
 
 
 def run(url: str, target: float, duration: float, defaults: bool, seed: int, vehicle: str,
-        betas: Optional[Tuple[float, float, int]] = None) -> Dict[str, Any]:
+        betas: Optional[RationalityGrid] = None) -> Dict[str, Any]:
     robot = RobotConfig(speed=SpeedBand(min=BAND[0], max=BAND[1]))
     human_class = getattr(behavior, vehicle)
-    parameters = [GRID]
-    if betas is not None:  # β estimated with the target speed, log-spaced
-        parameters.append(ParameterGrid("rationality", betas[0], betas[1], betas[2], scale="log"))
+    parameters = [GRID] + rationality_axis(betas)  # β, when estimated, after the target speed
     if defaults:
         config: Any = SessionConfig(parameters=parameters, human=HumanConfig(model=["features", "idm"]), robot=robot)
     else:
@@ -110,17 +109,13 @@ def main() -> int:
                    help="the human's class in highway_env.vehicle.behavior (default %(default)s; LinearVehicle, "
                         "AggressiveVehicle and DefensiveVehicle are neither Coax family)")
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--rationality-grid", metavar="MIN:MAX:COUNT",
+    p.add_argument("--rationality-grid", type=parse_rationality_grid, metavar="MIN:MAX:COUNT",
                    help="estimate β with the target speed on a log grid, e.g. 0.1:10:5 (default: β fixed)")
     args = p.parse_args()
-    betas = None
-    if args.rationality_grid:
-        lo, hi, count = args.rationality_grid.split(":")
-        betas = (float(lo), float(hi), int(count))
     failed = []
     with server(args) as url:
         for target in args.target_speed:
-            r = run(url, target, args.duration, args.defaults, args.seed, args.vehicle, betas)
+            r = run(url, target, args.duration, args.defaults, args.seed, args.vehicle, args.rationality_grid)
             lo, hi = r["ego_speed"]
             print(f"target {r['target']:.1f} m/s: mean {r['mean']:.2f}, MAP {r['map']:.1f}, idm mass {r['idm']:.4f}, "
                   f"entropy {r['entropy']:.3f}, interval {r['interval']}, ego {lo:.1f}…{hi:.1f} m/s, "

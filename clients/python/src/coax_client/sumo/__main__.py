@@ -23,6 +23,7 @@ from typing import List, Optional, Tuple
 
 from ..client import API_KEY_ENV, Client
 from ..errors import ApiError, CoaxError
+from ..rationality import parse_rationality_grid
 from .network import CAR_FOLLOW_MODELS, UNSUPPORTED, IdmType, Layout
 from .scenario1 import Scenario1, Scenario1Config, ScenarioFailed
 
@@ -66,20 +67,6 @@ def parse_car_follow_model(text: str) -> str:
     if name in UNSUPPORTED:
         raise argparse.ArgumentTypeError(f"{name} is not supported: {UNSUPPORTED[name]}")
     return name
-
-
-def parse_rationality_grid(text: str) -> Tuple[float, float, int]:
-    """``--rationality-grid MIN:MAX:COUNT``: a log-spaced β grid, 0 < MIN < MAX, COUNT ≥ 2."""
-    parts = text.split(":")
-    try:
-        if len(parts) != 3:
-            raise ValueError
-        lo, hi, count = float(parts[0]), float(parts[1]), int(parts[2])
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected MIN:MAX:COUNT (e.g. 0.1:10:5); got {text!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi and count >= 2):
-        raise argparse.ArgumentTypeError(f"need 0 < MIN < MAX (finite) and COUNT ≥ 2; got {text!r}")
-    return lo, hi, count
 
 
 def parse_speed_band(text: str) -> Tuple[float, Optional[float]]:

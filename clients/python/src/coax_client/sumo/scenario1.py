@@ -72,6 +72,7 @@ from ..models import (
     TrafficState,
     VehicleState,
 )
+from ..rationality import RationalityGrid, rationality_axis
 from .network import HUMAN_ID, ROBOT_ID, IdmType, Layout, sumo_binary, write_scenario
 
 log = logging.getLogger("coax_client.sumo")
@@ -111,7 +112,7 @@ class Scenario1Config:
     grid_count: int = 30
     rationality: float = 1.0
     # β estimated jointly on a log grid (min, max, count); None: fixed at `rationality`.
-    rationality_grid: Optional[Tuple[float, float, int]] = None
+    rationality_grid: Optional[RationalityGrid] = None
     human_model: str = "features"
     # Several families (sent as the list human.model); None: the one human_model.
     models: Optional[List[str]] = None
@@ -249,19 +250,12 @@ class Scenario1:
             band = RobotConfig(speed=SpeedBand(min=c.robot_speed[0], max=c.robot_speed[1]))
         return SessionConfig(
             dt=c.dt,
-            parameters=[self.grid] + self.rationality_axis(),
+            parameters=[self.grid] + rationality_axis(c.rationality_grid),
             human=HumanConfig(rationality=c.rationality, model=list(c.models) if c.models else c.human_model),
             robot=band,
             belief=None if c.mixing == 0 and c.evidence is None else BeliefConfig(
                 mixing=None if c.mixing == 0 else c.mixing, evidence=c.evidence),
         )
-
-    def rationality_axis(self) -> List[ParameterGrid]:
-        """The session's β axis, after the desired speed's, when β is estimated."""
-        if self.config.rationality_grid is None:
-            return []
-        lo, hi, count = self.config.rationality_grid
-        return [ParameterGrid("rationality", lo, hi, count, scale="log")]
 
     def _models_of(self, estimate) -> Tuple[Dict[str, float], str]:
         """The estimate's (models, map_model). A server from before several models
