@@ -180,6 +180,30 @@ def test_a_rationality_grid_becomes_a_log_spaced_axis_after_the_desired_speeds()
     assert [p["name"] for p in session_config()["parameters"]] == ["desired_velocity"]  # β fixed
 
 
+def test_estimated_nuisance_parameters_become_the_populations_grids_after_the_desired_speeds():
+    parameters = session_config("--human-model", "idm", "--grid-min", "1", "--estimate", "time_gap,a_max,b",
+                                "--rationality-grid", "0.1:10:5")["parameters"]
+    assert [p["name"] for p in parameters] == ["desired_velocity", "time_gap", "a_max", "b", "rationality"]
+    assert parameters[1:4] == [{"name": "time_gap", "min": 1.0, "max": 2.0, "count": 5},
+                               {"name": "a_max", "min": 0.6, "max": 1.2, "count": 5},
+                               {"name": "b", "min": 1.2, "max": 2.0, "count": 5}]
+    assert [p["name"] for p in session_config("--estimate", "b")["parameters"]] == ["desired_velocity", "b"]
+
+
+@pytest.mark.parametrize("value, message", [
+    ("", "no parameter given"),
+    ("v0", "'v0' is not a nuisance parameter"),
+    ("desired_velocity", "is not a nuisance parameter"),
+    ("b,b", "'b' is listed twice"),
+])
+def test_a_bad_estimate_is_a_usage_error_naming_the_flag(value, message, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(BASE + [f"--estimate={value}"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --estimate" in err and message in err, err
+
+
 @pytest.mark.parametrize("value, message", [
     ("0.1:10", "expected MIN:MAX:COUNT"),
     ("a:10:5", "expected MIN:MAX:COUNT"),

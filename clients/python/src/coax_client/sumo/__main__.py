@@ -24,6 +24,7 @@ from typing import List, Optional, Tuple
 from ..client import API_KEY_ENV, Client
 from ..errors import ApiError, CoaxError
 from ..rationality import parse_rationality_grid
+from .nuisance import parse_estimate
 from .network import CAR_FOLLOW_MODELS, UNSUPPORTED, IdmType, Layout
 from .scenario1 import Scenario1, Scenario1Config, ScenarioFailed
 
@@ -172,6 +173,10 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--rationality-grid", type=parse_rationality_grid, metavar="MIN:MAX:COUNT",
                    help="estimate β jointly with the desired speed, on a log-spaced grid (e.g. 0.1:10:5); "
                         "default: β fixed at --rationality")
+    m.add_argument("--estimate", type=parse_estimate, default=[], metavar="NAME[,NAME]",
+                   help="nuisance parameters to estimate jointly with the desired speed instead of assuming "
+                        "the family's values: time_gap, a_max, b (idm; features has time_gap only), each on "
+                        "5 values over the population's range; default: none")
     family = m.add_mutually_exclusive_group()
     family.add_argument("--human-model", choices=MODEL_FAMILIES, default=d.human_model,
                         help="the one human-model family the session holds")
@@ -212,6 +217,7 @@ def config_from_args(a: argparse.Namespace) -> Scenario1Config:
         decide_min_s=a.decide_min_s,
         rationality=a.rationality,
         rationality_grid=a.rationality_grid,
+        estimate=a.estimate,
         human_model=a.human_model,
         models=a.models,
         mixing=a.mixing,

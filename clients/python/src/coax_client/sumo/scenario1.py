@@ -73,6 +73,7 @@ from ..models import (
     VehicleState,
 )
 from ..rationality import RationalityGrid, rationality_axis
+from .nuisance import nuisance_axes
 from .network import HUMAN_ID, ROBOT_ID, IdmType, Layout, sumo_binary, write_scenario
 
 log = logging.getLogger("coax_client.sumo")
@@ -113,6 +114,8 @@ class Scenario1Config:
     rationality: float = 1.0
     # β estimated jointly on a log grid (min, max, count); None: fixed at `rationality`.
     rationality_grid: Optional[RationalityGrid] = None
+    # Nuisance parameters (time_gap, a_max, b) estimated jointly, after the desired speed.
+    estimate: List[str] = field(default_factory=list)
     human_model: str = "features"
     # Several families (sent as the list human.model); None: the one human_model.
     models: Optional[List[str]] = None
@@ -250,7 +253,7 @@ class Scenario1:
             band = RobotConfig(speed=SpeedBand(min=c.robot_speed[0], max=c.robot_speed[1]))
         return SessionConfig(
             dt=c.dt,
-            parameters=[self.grid] + rationality_axis(c.rationality_grid),
+            parameters=[self.grid] + nuisance_axes(c.estimate) + rationality_axis(c.rationality_grid),
             human=HumanConfig(rationality=c.rationality, model=list(c.models) if c.models else c.human_model),
             robot=band,
             belief=None if c.mixing == 0 and c.evidence is None else BeliefConfig(
