@@ -79,10 +79,9 @@ impl Family for Idm {
         scratch.targets = targets;
     }
 
-    /// `a_φ` does not depend on β: the IDM is evaluated once per hypothesis of the
-    /// whole run (its `powf` shared by the hypotheses that differ in β alone, which a
-    /// grid with a later `rationality` axis puts side by side), then each β's
-    /// hypotheses are scored as in a single-β job.
+    /// `a_φ` does not depend on β: the IDM is evaluated for the first β's hypotheses
+    /// and kept for each next β whose other parameters are the same (a grid's), then
+    /// each β's hypotheses are scored as in a single-β job.
     #[inline(always)]
     fn log_likelihoods_by_rationality(
         job: &Job<'_>,
@@ -90,13 +89,19 @@ impl Family for Idm {
         out: &mut [f64],
     ) {
         let mut targets = std::mem::take(&mut scratch.targets);
-        fill_targets(job, &mut targets);
         let mut split = std::mem::take(&mut scratch.split);
         split.split(job.hypotheses);
         for g in 0..split.betas.len() {
-            let beta = split.betas[g];
-            let (group_targets, group_out) = split.gather_values(g, &targets);
-            scored(beta, job.u, group_targets, scratch, group_out);
+            let (same, beta, hypotheses, group_out) = split.gather(g, job.hypotheses);
+            let group = Job {
+                beta,
+                hypotheses,
+                ..*job
+            };
+            if !same {
+                fill_targets(&group, &mut targets);
+            }
+            scored(beta, job.u, &targets, scratch, group_out);
             split.scatter(g, out);
         }
         scratch.split = split;

@@ -88,7 +88,7 @@ pub(in crate::model) trait Family {
         let mut split = std::mem::take(&mut scratch.split);
         split.split(job.hypotheses);
         for g in 0..split.betas.len() {
-            let (beta, hypotheses, group_out) = split.gather(g, job.hypotheses);
+            let (_, beta, hypotheses, group_out) = split.gather(g, job.hypotheses);
             let group = Job {
                 beta,
                 hypotheses,

@@ -21,10 +21,12 @@
 //!   depends on φ alone; both sum a Gaussian on a uniform grid as powers of one `exp`,
 //!   [`crate::numerics::GaussianOnGrid`]);
 //! - a run whose β differ (a `rationality` axis) is, inside that one call, split by β
-//!   (`rationality.rs`: a grid's β blocks are found in one pass and copied by
-//!   stride) into single-β jobs, each what a run of that β alone gives, bit for bit:
-//!   the other axes still factor within each β; what does not depend on β is
-//!   shared where the family says so (`idm` evaluates `a_φ` once for all β);
+//!   (`rationality.rs`: a grid's β blocks are found, and the other parameters
+//!   found the same for every β, in one pass; the first β's hypotheses are copied by
+//!   stride and only β is rewritten for the next) into single-β jobs, each what a
+//!   run of that β alone gives, bit for bit: the other axes still factor within
+//!   each β; what does not read β is kept from one β to the next where the family
+//!   says so (`features`' factoring check, `idm`'s `a_φ`);
 //! - the exps and logarithms of one value per hypothesis are taken in one pass over
 //!   all hypotheses, with the branch-free [`crate::numerics::exp_taylor_3e16`] and
 //!   [`crate::numerics::ln_in_place`], so that they vectorise instead of being one
@@ -244,7 +246,8 @@ mod tests {
 
     /// A family's run whose β differ gives each hypothesis, bit for bit, what a run
     /// of its β alone gives it, whichever axis β is (last, first, between the
-    /// others) or in no grid order, and with a β too large for the Gaussian sums.
+    /// others) or in no grid order, when β cycles as a grid's but the other
+    /// parameters do not, and with a β too large for the Gaussian sums.
     #[test]
     fn a_run_of_several_beta_scores_each_hypothesis_as_its_beta_alone() {
         let ctx = context();
@@ -255,7 +258,7 @@ mod tests {
             let [list, grid] = hypothesis_sets(family);
             let grid = &grid;
             // `grid` is 6 speeds × 5 time gaps.
-            let orders: [Vec<HumanParams>; 5] = [
+            let orders: [Vec<HumanParams>; 7] = [
                 grid.iter()
                     .flat_map(|p| betas.iter().map(move |&b| with(p, b)))
                     .collect(),
@@ -279,6 +282,21 @@ mod tests {
                     .enumerate()
                     .map(|(i, p)| with(p, betas[[0, 1, 1][i % 3]]))
                     .collect(),
+                // A grid's β, but other parameters that differ from one β to the next.
+                list.iter()
+                    .enumerate()
+                    .map(|(i, p)| with(p, betas[i % 5]))
+                    .collect(),
+                // A grid, but for one hypothesis of the last β in the last cycle.
+                {
+                    let mut h: Vec<HumanParams> = grid
+                        .iter()
+                        .flat_map(|p| betas.iter().map(move |&b| with(p, b)))
+                        .collect();
+                    let n = h.len();
+                    h[n - 1].time_gap += 0.25;
+                    h
+                },
             ];
             for hyps in orders {
                 let mut scratch = LikelihoodScratch::default();
