@@ -58,26 +58,65 @@ impl Family for Features {
     /// parameters and that pays, else term by term on the action table's rows.
     #[inline(always)]
     fn log_likelihoods(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
-        let (model, ctx, u) = (job.model, job.ctx, job.u);
-        let beta = job.beta;
-        let w = &model.weights;
-        let (x_next, v_next) = ballistic(ctx.x, ctx.v, u, ctx.dt);
-        let observed = ObservedAction {
-            accel_cost: w.accel_cost(u),
-            v_next,
-            gap_next: ctx.leader.map(|l| l.rear_next - x_next),
-        };
-        match Factoring::of(job.hypotheses) {
-            // Worth it when rows are shared (speeds + leaders < |Φ|) or the speed
-            // rows come without exps (V alone).
-            Some(f) if f.speeds + f.leaders < job.hypotheses.len() || f.leaders == 1 => {
-                factored(job, w, &f, &observed, scratch, out)
+        scored(job, Factoring::of(job.hypotheses), scratch, out)
+    }
+
+    /// A set's factoring does not read β: checked for the first β's hypotheses and
+    /// kept for each next β whose other parameters are the same (a grid's).
+    #[inline(always)]
+    fn log_likelihoods_by_rationality(
+        job: &Job<'_>,
+        scratch: &mut LikelihoodScratch,
+        out: &mut [f64],
+    ) {
+        let mut factoring = None;
+        let mut split = std::mem::take(&mut scratch.split);
+        split.split(job.hypotheses);
+        for g in 0..split.betas.len() {
+            let (same, beta, hypotheses, group_out) = split.gather(g, job.hypotheses);
+            let group = Job {
+                beta,
+                hypotheses,
+                ..*job
+            };
+            if !same {
+                factoring = Factoring::of(hypotheses);
             }
-            _ => {
-                for (l, p) in out.iter_mut().zip(job.hypotheses) {
-                    *l = beta * observed.reward(w, p)
-                        - log_sum_exp(&scratch.table, w, p, &mut scratch.rewards, beta);
-                }
+            scored(&group, factoring, scratch, group_out);
+            split.scatter(g, out);
+        }
+        scratch.split = split;
+    }
+}
+
+/// [`Features::log_likelihoods`] of `job`, whose hypotheses factor as `factoring`
+/// says ([`Factoring::of`] them).
+#[inline(always)]
+fn scored(
+    job: &Job<'_>,
+    factoring: Option<Factoring>,
+    scratch: &mut LikelihoodScratch,
+    out: &mut [f64],
+) {
+    let (model, ctx, u) = (job.model, job.ctx, job.u);
+    let beta = job.beta;
+    let w = &model.weights;
+    let (x_next, v_next) = ballistic(ctx.x, ctx.v, u, ctx.dt);
+    let observed = ObservedAction {
+        accel_cost: w.accel_cost(u),
+        v_next,
+        gap_next: ctx.leader.map(|l| l.rear_next - x_next),
+    };
+    match factoring {
+        // Worth it when rows are shared (speeds + leaders < |Φ|) or the speed
+        // rows come without exps (V alone).
+        Some(f) if f.speeds + f.leaders < job.hypotheses.len() || f.leaders == 1 => {
+            factored(job, w, &f, &observed, scratch, out)
+        }
+        _ => {
+            for (l, p) in out.iter_mut().zip(job.hypotheses) {
+                *l = beta * observed.reward(w, p)
+                    - log_sum_exp(&scratch.table, w, p, &mut scratch.rewards, beta);
             }
         }
     }
