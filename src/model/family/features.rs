@@ -54,42 +54,29 @@ impl Family for Features {
         table_rewards(table, &model.weights, p, out)
     }
 
+    /// Whether the hypotheses are a grid over V and the leader parameters, and how: it
+    /// does not read β.
+    type Kept = Option<Factoring>;
+
+    #[inline(always)]
+    fn keep(job: &Job<'_>, _: &mut LikelihoodScratch) -> Option<Factoring> {
+        Factoring::of(job.hypotheses)
+    }
+
     /// The factored fast path when the hypotheses are a grid over V and the leader
     /// parameters and that pays, else term by term on the action table's rows.
     #[inline(always)]
-    fn log_likelihoods(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
-        scored(job, Factoring::of(job.hypotheses), scratch, out)
-    }
-
-    /// A set's factoring does not read β: checked for the first β's hypotheses and
-    /// kept for each next β whose other parameters are the same (a grid's).
-    #[inline(always)]
-    fn log_likelihoods_by_rationality(
+    fn score(
         job: &Job<'_>,
+        factoring: &Option<Factoring>,
         scratch: &mut LikelihoodScratch,
         out: &mut [f64],
     ) {
-        let mut factoring = None;
-        let mut split = std::mem::take(&mut scratch.split);
-        split.split(job.hypotheses);
-        for g in 0..split.betas.len() {
-            let (same, beta, hypotheses, group_out) = split.gather(g, job.hypotheses);
-            let group = Job {
-                beta,
-                hypotheses,
-                ..*job
-            };
-            if !same {
-                factoring = Factoring::of(hypotheses);
-            }
-            scored(&group, factoring, scratch, group_out);
-            split.scatter(g, out);
-        }
-        scratch.split = split;
+        scored(job, *factoring, scratch, out)
     }
 }
 
-/// [`Features::log_likelihoods`] of `job`, whose hypotheses factor as `factoring`
+/// [`Features::score`] of `job`, whose hypotheses factor as `factoring`
 /// says ([`Factoring::of`] them).
 #[inline(always)]
 fn scored(
@@ -254,7 +241,7 @@ fn log_sum_exp(
 /// with `m_V`, `m_L` the rows' maxima. On a V × T_h grid of 30 × 30 that is 60 rows
 /// of exps instead of 900, and 900 dot products.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Factoring {
+pub(in crate::model) struct Factoring {
     speeds: usize,
     leaders: usize,
     /// V varies slowest (Φ = V × leader) rather than fastest.

@@ -63,6 +63,14 @@ impl Family for Idm {
         table_rewards(table, target(ctx, p), out)
     }
 
+    /// `a_φ` of each hypothesis, in `scratch.targets`: it does not read β.
+    type Kept = ();
+
+    #[inline(always)]
+    fn keep(job: &Job<'_>, scratch: &mut LikelihoodScratch) {
+        fill_targets(job, &mut scratch.targets)
+    }
+
     /// `log p = β·(−(u − a_φ)²) − ln Σ_k exp(β·(−(ũ_k − a_φ)²))`.
     ///
     /// `a_φ` depends on φ alone: one IDM evaluation per hypothesis, its `powf` shared by
@@ -72,39 +80,9 @@ impl Family for Idm {
     /// (shared by neighbours with the same `a_φ`, all that brake at −b_max), then the
     /// logarithms.
     #[inline(always)]
-    fn log_likelihoods(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
-        let mut targets = std::mem::take(&mut scratch.targets);
-        fill_targets(job, &mut targets);
+    fn score(job: &Job<'_>, _: &(), scratch: &mut LikelihoodScratch, out: &mut [f64]) {
+        let targets = std::mem::take(&mut scratch.targets);
         scored(job.beta, job.u, &targets, scratch, out);
-        scratch.targets = targets;
-    }
-
-    /// `a_φ` does not depend on β: the IDM is evaluated for the first β's hypotheses
-    /// and kept for each next β whose other parameters are the same (a grid's), then
-    /// each β's hypotheses are scored as in a single-β job.
-    #[inline(always)]
-    fn log_likelihoods_by_rationality(
-        job: &Job<'_>,
-        scratch: &mut LikelihoodScratch,
-        out: &mut [f64],
-    ) {
-        let mut targets = std::mem::take(&mut scratch.targets);
-        let mut split = std::mem::take(&mut scratch.split);
-        split.split(job.hypotheses);
-        for g in 0..split.betas.len() {
-            let (same, beta, hypotheses, group_out) = split.gather(g, job.hypotheses);
-            let group = Job {
-                beta,
-                hypotheses,
-                ..*job
-            };
-            if !same {
-                fill_targets(&group, &mut targets);
-            }
-            scored(beta, job.u, &targets, scratch, group_out);
-            split.scatter(g, out);
-        }
-        scratch.split = split;
         scratch.targets = targets;
     }
 }
@@ -180,7 +158,7 @@ fn log_sum_exp(table: &ActionTable, a: f64, beta: f64, rewards: &mut [f64]) -> f
     log_sum_exp_in_place(rewards, beta, exp_taylor_3e16)
 }
 
-/// [`Idm::log_likelihoods`]' passes over the hypotheses when U^H is a uniform grid `g`.
+/// [`Idm::score`]'s passes over the hypotheses when U^H is a uniform grid `g`.
 #[inline(always)]
 fn gaussian(
     g: &GaussianOnGrid<'_>,

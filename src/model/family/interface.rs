@@ -5,15 +5,16 @@ use crate::model::action_table::ActionTable;
 use crate::model::human::{HumanModel, HumanParams, ResponseContext};
 use crate::model::hypothesis::Param;
 use crate::model::likelihood::{Job, LikelihoodScratch};
-use crate::numerics::{exp_taylor_3e16, log_sum_exp_in_place};
 
 /// Everything family-specific about a hypothesis φ = (family, θ) (`docs/model.md` §3).
 ///
-/// A family states its name, its parameters and its utility `r_φ(s, u_R, u)`; the
-/// other forms of the utility have defaults built from [`Family::reward`], correct but
-/// slower, that a family overrides with faster ones which must give the same numbers
-/// (the utilities bit for bit, the likelihoods within a few ulp: both are tested for
-/// every family).
+/// A family states its name, its parameters, its utility `r_φ(s, u_R, u)` and its
+/// likelihood kernel ([`Family::keep`] and [`Family::score`]); the other forms of the
+/// utility have defaults built from [`Family::reward`], correct but slower, that a
+/// family overrides with faster ones which must give the same numbers (the utilities
+/// bit for bit, the likelihoods within a few ulp of a kernel term by term on the
+/// defaults: both are tested for every family). The loops over a job's hypotheses
+/// and over its β are stated once, here.
 pub(in crate::model) trait Family {
     /// The wire name (`human.model`, `docs/model.md` §3).
     const NAME: &'static str;
@@ -57,28 +58,34 @@ pub(in crate::model) trait Family {
         Self::rewards_on_grid(model, ctx, p, out)
     }
 
+    /// What the family's likelihood computes from a job's hypotheses without reading
+    /// β (`features`' factoring, `idm`'s `a_φ` in `scratch.targets`): kept across the
+    /// β of a grid with a `rationality` axis, whose other parameters repeat.
+    type Kept;
+
+    /// [`Family::Kept`] of `job`'s hypotheses; `scratch` is prepared for `job`'s
+    /// context.
+    fn keep(job: &Job<'_>, scratch: &mut LikelihoodScratch) -> Self::Kept;
+
     /// `log p(u | s, u_R, φ)` (`docs/model.md` §3.3) of each of `job`'s hypotheses
-    /// (all of this family) into `out`; `scratch` is prepared for `job`'s context.
-    /// The default goes term by term; it runs inside the likelihood's vector-width
+    /// (all of this family, of rationality `job.beta`) into `out`, from what
+    /// [`Family::keep`] kept of them. It runs inside the likelihood's vector-width
     /// dispatch, so it must stay `#[inline(always)]` down to its loops.
+    fn score(job: &Job<'_>, kept: &Self::Kept, scratch: &mut LikelihoodScratch, out: &mut [f64]);
+
+    /// `log p(u | s, u_R, φ)` of each of `job`'s hypotheses (of one β) into `out`.
     #[inline(always)]
     fn log_likelihoods(job: &Job<'_>, scratch: &mut LikelihoodScratch, out: &mut [f64]) {
-        let (model, ctx, u) = (job.model, job.ctx, job.u);
-        let beta = job.beta;
-        for (l, p) in out.iter_mut().zip(job.hypotheses) {
-            Self::table_rewards(&scratch.table, model, ctx, p, &mut scratch.rewards);
-            let lse = log_sum_exp_in_place(&mut scratch.rewards, beta, exp_taylor_3e16);
-            *l = beta * Self::reward(model, ctx, p, u) - lse;
-        }
+        let kept = Self::keep(job, scratch);
+        Self::score(job, &kept, scratch, out)
     }
 
     /// [`Family::log_likelihoods`] of `job`'s hypotheses when their β differ: each
     /// scored with its own `p.rationality` (`job.beta` is the first's), bit for bit as
-    /// in a single-β job of its β. The default is one [`Family::log_likelihoods`] call
-    /// per distinct β over that β's hypotheses in their order (a grid with a
-    /// `rationality` axis leaves, for each β, a grid of the other axes, which the
-    /// family's fast path still factors); a family overrides it to share across β
-    /// what does not depend on β.
+    /// in a single-β job of its β, one β's hypotheses at a time in their order, with
+    /// [`Family::keep`] called again only when the hypotheses other than β change.
+    /// The loop is here, not behind a closure: a closure's body is a function of its
+    /// own, which the compiler need not inline into the vector-width dispatch.
     #[inline(always)]
     fn log_likelihoods_by_rationality(
         job: &Job<'_>,
@@ -87,14 +94,20 @@ pub(in crate::model) trait Family {
     ) {
         let mut split = std::mem::take(&mut scratch.split);
         split.split(job.hypotheses);
+        let mut kept = None;
         for g in 0..split.betas.len() {
-            let (_, beta, hypotheses, group_out) = split.gather(g, job.hypotheses);
+            let (same, beta, hypotheses, group_out) = split.gather(g, job.hypotheses);
             let group = Job {
                 beta,
                 hypotheses,
                 ..*job
             };
-            Self::log_likelihoods(&group, scratch, group_out);
+            if !same || kept.is_none() {
+                kept = Some(Self::keep(&group, scratch));
+            }
+            if let Some(kept) = &kept {
+                Self::score(&group, kept, scratch, group_out);
+            }
             split.scatter(g, out);
         }
         scratch.split = split;

@@ -143,6 +143,7 @@ mod tests {
     use super::super::human::FeatureWeights;
     use super::super::idm::IdmParams;
     use super::*;
+    use crate::numerics::{exp_taylor_3e16, log_sum_exp_in_place};
 
     #[test]
     fn every_family_has_a_distinct_name_that_maps_back_to_it() {
@@ -168,6 +169,17 @@ mod tests {
         }
         fn reward(model: &HumanModel, ctx: &ResponseContext, p: &HumanParams, u: f64) -> f64 {
             F::reward(model, ctx, p, u)
+        }
+        type Kept = ();
+        fn keep(_: &Job<'_>, _: &mut LikelihoodScratch) {}
+        /// Term by term from the defaults' rows and `reward`, keeping nothing.
+        fn score(job: &Job<'_>, _: &(), scratch: &mut LikelihoodScratch, out: &mut [f64]) {
+            let (model, ctx, u, beta) = (job.model, job.ctx, job.u, job.beta);
+            for (l, p) in out.iter_mut().zip(job.hypotheses) {
+                Self::table_rewards(&scratch.table, model, ctx, p, &mut scratch.rewards);
+                let lse = log_sum_exp_in_place(&mut scratch.rewards, beta, exp_taylor_3e16);
+                *l = beta * Self::reward(model, ctx, p, u) - lse;
+            }
         }
     }
 

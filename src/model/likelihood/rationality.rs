@@ -4,10 +4,10 @@
 //! hypotheses are copied for the first β only, and a family keeps what it computed
 //! from them without β (`features`' factoring, `idm`'s `a_φ`) for the others.
 //!
-//! The loop over the groups is in each family's
-//! `Family::log_likelihoods_by_rationality`, not behind a closure here: a closure's
-//! body is a function of its own, which the compiler need not inline into the
-//! vector-width dispatch, and then it runs at the baseline width.
+//! The loop over the groups is `Family::log_likelihoods_by_rationality`, not behind
+//! a closure here: a closure's body is a function of its own, which the compiler
+//! need not inline into the vector-width dispatch, and then it runs at the baseline
+//! width.
 
 use crate::model::human::HumanParams;
 
