@@ -191,9 +191,10 @@ def test_estimated_nuisance_parameters_become_the_populations_grids_after_the_de
 
 
 @pytest.mark.parametrize("value, message", [
-    ("", "no parameter given"),
-    ("v0", "'v0' is not a nuisance parameter"),
-    ("desired_velocity", "is not a nuisance parameter"),
+    ("", "expected comma-separated nuisance parameters"),
+    ("b,", "expected comma-separated nuisance parameters"),
+    ("v0", "unknown nuisance parameter 'v0'"),
+    ("desired_velocity", "unknown nuisance parameter 'desired_velocity'"),
     ("b,b", "'b' is listed twice"),
 ])
 def test_a_bad_estimate_is_a_usage_error_naming_the_flag(value, message, capsys):

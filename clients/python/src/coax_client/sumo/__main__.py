@@ -24,6 +24,7 @@ from typing import List, Optional, Tuple
 from ..client import API_KEY_ENV, Client
 from ..errors import ApiError, CoaxError
 from ..rationality import parse_rationality_grid
+from .names import parse_names
 from .nuisance import parse_estimate
 from .network import CAR_FOLLOW_MODELS, UNSUPPORTED, IdmType, Layout
 from .scenario1 import Scenario1, Scenario1Config, ScenarioFailed
@@ -45,16 +46,7 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 
 def parse_models(text: str) -> List[str]:
     """``--models features,idm``: distinct family names, comma-separated."""
-    names = [n.strip() for n in text.split(",")]
-    if not names or any(not n for n in names):
-        raise argparse.ArgumentTypeError(f"expected comma-separated model names, e.g. features,idm; got {text!r}")
-    unknown = [n for n in names if n not in MODEL_FAMILIES]
-    if unknown:
-        raise argparse.ArgumentTypeError(
-            f"unknown model {unknown[0]!r} in {text!r}: choose from {', '.join(MODEL_FAMILIES)}")
-    if len(set(names)) != len(names):
-        raise argparse.ArgumentTypeError(f"a model is listed twice in {text!r}")
-    return names
+    return parse_names(text, MODEL_FAMILIES, "model", "features,idm")
 
 
 def parse_car_follow_model(text: str) -> str:

@@ -6,10 +6,10 @@ b the population draws instead of assuming the family's fixed values
 
 from __future__ import annotations
 
-import argparse
 from typing import Dict, List, Sequence, Tuple
 
 from ..models import ParameterGrid
+from .names import parse_names
 
 NUISANCE_COUNT = 5
 """Values per nuisance grid."""
@@ -24,16 +24,7 @@ NUISANCE_RANGES: Dict[str, Tuple[float, float]] = {
 
 def parse_estimate(text: str) -> List[str]:
     """``--estimate NAME[,NAME]`` (an argparse ``type``): known names, each once."""
-    names = [n.strip() for n in text.split(",") if n.strip()]
-    known = ", ".join(NUISANCE_RANGES)
-    if not names:
-        raise argparse.ArgumentTypeError(f"no parameter given (known: {known})")
-    for n in names:
-        if n not in NUISANCE_RANGES:
-            raise argparse.ArgumentTypeError(f"{n!r} is not a nuisance parameter (known: {known})")
-        if names.count(n) > 1:
-            raise argparse.ArgumentTypeError(f"{n!r} is listed twice")
-    return names
+    return parse_names(text, NUISANCE_RANGES, "nuisance parameter", "time_gap,a_max,b")
 
 
 def nuisance_axes(names: Sequence[str]) -> List[ParameterGrid]:
